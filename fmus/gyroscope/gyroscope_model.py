@@ -1,0 +1,228 @@
+"""Chaotic symmetric gyroscope with linear-plus-cubic damping (paper section 2, eqs 1-2).
+
+Pure functions, standard library ``math`` only (this module runs inside the FMU in any
+host Python). SI units, angles in radians. The model::
+
+    theta'' = -g(theta) - c1 theta' - c2 theta'^3 + f sin(omega t) sin(theta)
+    g(theta) = alpha1_sq (1 - cos theta)^2 / sin^3 theta - beta1 sin theta
+
+The printed ratio ``(1 - cos x)^2 / sin^3 x`` is a 0/0 cancellation near x = 0 and loses
+accuracy there (and breaks adaptive integrators over long runs). It is evaluated through
+the exact identity (half-angle formulas 1 - cos x = 2 sin^2(x/2), sin x =
+2 sin(x/2) cos(x/2))::
+
+    (1 - cos x)^2 / sin^3 x = 1/2 tan(x/2) sec^2(x/2)
+
+which is well conditioned on the whole domain (-pi, pi). The force is singular only at
+x = +-pi, where the potential ``alpha1_sq/2 tan^2(theta/2) + beta1 cos(theta)`` is
+infinite: a hard wall, the motion stays inside (-pi, pi).
+
+``DEFAULTS`` is the single source of every default value (the FMU's start values).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+#: Default values: the paper's (section 2) physical parameters and initial state, and the
+#: integrator settings. Units: alpha1_sq, beta1, f [rad/s2]; c1 [1/s]; c2 [s/rad2];
+#: omega [rad/s]; theta_start [rad]; theta_dot_start [rad/s]; tolerance [1]; wall_margin [rad].
+DEFAULTS = {
+    "alpha1_sq": 100.0,
+    "beta1": 1.0,
+    "c1": 0.5,
+    "c2": 0.05,
+    "f": 35.5,
+    "omega": 2.0,
+    "theta_start": 1.0,
+    "theta_dot_start": -1.0,
+    "tolerance": 1e-10,
+    "wall_margin": 1e-3,
+}
+
+#: The physical parameters in the order the functions below unpack them.
+Params = namedtuple("Params", "alpha1_sq beta1 c1 c2 f omega")
+
+#: Smallest inner step [s] the integrator may take before it declares the step impossible.
+MIN_SUBSTEP = 1e-13
+#: Largest number of inner steps in one call of :func:`advance`.
+MAX_SUBSTEPS = 200_000
+
+
+class WallError(ArithmeticError):
+    """The motion reached the wall at +-pi (or the state became non-finite)."""
+
+
+def params(**overrides) -> Params:
+    """The physical parameters: ``DEFAULTS`` with ``overrides`` (same names, same units)."""
+    values = {k: float(overrides.pop(k, DEFAULTS[k])) for k in Params._fields}
+    if overrides:
+        raise TypeError(f"unknown gyroscope parameters: {sorted(overrides)}")
+    return Params(**values)
+
+
+def force(theta: float, alpha1_sq: float, beta1: float) -> float:
+    """Nonlinear restoring force g(theta) [rad/s2] of eq 1, theta [rad] in (-pi, pi).
+
+    Identity used: (1 - cos x)^2 / sin^3 x = 1/2 tan(x/2) sec^2(x/2) (exact, and well
+    conditioned on (-pi, pi) unlike the printed ratio, which cancels 0/0 at x = 0).
+    alpha1_sq, beta1 [rad/s2].
+    """
+    half = 0.5 * theta
+    c = math.cos(half)
+    return alpha1_sq * 0.5 * math.tan(half) / (c * c) - beta1 * math.sin(theta)
+
+
+def force_derivative(theta: float, alpha1_sq: float, beta1: float) -> float:
+    """dg/dtheta [rad/s2 per rad] at theta [rad] in (-pi, pi).
+
+    d/dx [1/2 tan(x/2) sec^2(x/2)] = 1/4 sec^2(x/2) (1 + 3 tan^2(x/2)).
+    """
+    half = 0.5 * theta
+    c = math.cos(half)
+    tn = math.tan(half)
+    return alpha1_sq * 0.25 * (1.0 + 3.0 * tn * tn) / (c * c) - beta1 * math.cos(theta)
+
+
+def acceleration(t: float, theta: float, theta_dot: float, p: Params) -> float:
+    """theta'' [rad/s2] of eq 2 at absolute time t [s], theta [rad], theta_dot [rad/s]."""
+    a2, b1, c1, c2, f, w = p
+    return (-force(theta, a2, b1) - (c1 + c2 * theta_dot * theta_dot) * theta_dot
+            + f * math.sin(w * t) * math.sin(theta))
+
+
+def rhs(t: float, state, p: Params) -> tuple[float, float]:
+    """First-order form (eq 2): state (theta [rad], theta_dot [rad/s]) at time t [s] ->
+    (theta_dot [rad/s], theta_ddot [rad/s2])."""
+    theta, theta_dot = state
+    return theta_dot, acceleration(t, theta, theta_dot, p)
+
+
+def jerk(t: float, theta: float, theta_dot: float, p: Params) -> float:
+    """theta''' [rad/s3] along the flow (time derivative of eq 2 along a solution)::
+
+        theta''' = -g'(theta) theta' - (c1 + 3 c2 theta'^2) theta''
+                   + f omega cos(omega t) sin(theta) + f sin(omega t) cos(theta) theta'
+
+    t [s], theta [rad], theta_dot [rad/s].
+    """
+    a2, b1, c1, c2, f, w = p
+    theta_ddot = acceleration(t, theta, theta_dot, p)
+    return (-force_derivative(theta, a2, b1) * theta_dot
+            - (c1 + 3.0 * c2 * theta_dot * theta_dot) * theta_ddot
+            + f * w * math.cos(w * t) * math.sin(theta)
+            + f * math.sin(w * t) * math.cos(theta) * theta_dot)
+
+
+def outputs(t: float, theta: float, theta_dot: float, p: Params) -> tuple[float, float, float,
+                                                                          float]:
+    """(theta [rad], theta_dot [rad/s], theta_ddot [rad/s2], theta_dddot [rad/s3]) at time
+    t [s], the last two analytic along the flow."""
+    return theta, theta_dot, acceleration(t, theta, theta_dot, p), jerk(t, theta, theta_dot, p)
+
+
+def check_state(t: float, theta: float, theta_dot: float, wall_margin: float) -> None:
+    """Raise :class:`WallError` unless the state is finite and |theta| < pi - wall_margin
+    (t [s], theta [rad], theta_dot [rad/s], wall_margin [rad])."""
+    if not (math.isfinite(theta) and math.isfinite(theta_dot)):
+        raise WallError(f"non-finite state theta={theta!r} rad, theta_dot={theta_dot!r} rad/s "
+                        f"at t={t:.9g} s")
+    if abs(theta) >= math.pi - wall_margin:
+        raise WallError(f"theta={theta:.12g} rad reached the wall: |theta| >= pi - wall_margin "
+                        f"= {math.pi - wall_margin:.12g} rad (theta_dot={theta_dot:.6g} rad/s) "
+                        f"at t={t:.9g} s; the force g(theta) is singular at +-pi")
+
+
+# Dormand-Prince 5(4) tableau (Dormand & Prince 1980; the pair used by ode45 / RK45).
+_C2, _C3, _C4, _C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
+_A21 = 1 / 5
+_A31, _A32 = 3 / 40, 9 / 40
+_A41, _A42, _A43 = 44 / 45, -56 / 15, 32 / 9
+_A51, _A52, _A53, _A54 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
+_A61, _A62, _A63, _A64, _A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
+_B1, _B3, _B4, _B5, _B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
+# error weights: 5th-order minus embedded 4th-order weights
+_E1, _E3, _E4, _E5, _E6, _E7 = (71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339200,
+                                22 / 525, -1 / 40)
+
+
+def advance(t: float, theta: float, theta_dot: float, h: float, p: Params,
+            tolerance: float = DEFAULTS["tolerance"],
+            wall_margin: float = DEFAULTS["wall_margin"],
+            h_try: float | None = None) -> tuple[float, float, float]:
+    """Integrate eq 2 from absolute time t [s] to t + h [s] (one communication step).
+
+    Adaptive Dormand-Prince 5(4) with local extrapolation and per-step error control:
+    a step is accepted when, for both components, |local error estimate| <= tolerance *
+    (1 + max(|y_old|, |y_new|)) (tolerance [1] is both the relative and the absolute
+    tolerance, the latter in rad and rad/s). The last inner step is shortened to end
+    exactly at t + h.
+
+    theta [rad], theta_dot [rad/s]; h_try [s] is the first inner step to try (None: h).
+    Returns (theta, theta_dot) at t + h and the inner step [s] to try next time.
+    Raises :class:`WallError` when |theta| reaches pi - wall_margin [rad] at an accepted
+    inner step, the state is non-finite, the inner step underflows :data:`MIN_SUBSTEP` or
+    more than :data:`MAX_SUBSTEPS` inner steps are needed; ``ValueError`` for h < 0.
+    """
+    if h <= 0.0:
+        if h == 0.0:
+            return theta, theta_dot, h_try if h_try else 0.0
+        raise ValueError(f"negative communication step h={h!r} s")
+    wall = math.pi - wall_margin
+    acc = acceleration
+    t_end = t + h
+    dt_prop = h if not h_try or h_try <= 0.0 else h_try
+    x, xd = theta, theta_dot
+    k1x, k1v = xd, acc(t, x, xd, p)
+    n = 0
+    while True:
+        n += 1
+        if n > MAX_SUBSTEPS:
+            raise WallError(f"more than {MAX_SUBSTEPS} inner steps in one communication step "
+                            f"at t={t:.9g} s (theta={x:.12g} rad, theta_dot={xd:.6g} rad/s)")
+        remaining = t_end - t
+        last = t + 1.01 * dt_prop >= t_end
+        dt = remaining if last else dt_prop
+        # stages 2..6, the 5th-order solution, and the FSAL stage 7 at the new point
+        x2 = x + dt * _A21 * k1x
+        v2 = xd + dt * _A21 * k1v
+        k2x, k2v = v2, acc(t + _C2 * dt, x2, v2, p)
+        x3 = x + dt * (_A31 * k1x + _A32 * k2x)
+        v3 = xd + dt * (_A31 * k1v + _A32 * k2v)
+        k3x, k3v = v3, acc(t + _C3 * dt, x3, v3, p)
+        x4 = x + dt * (_A41 * k1x + _A42 * k2x + _A43 * k3x)
+        v4 = xd + dt * (_A41 * k1v + _A42 * k2v + _A43 * k3v)
+        k4x, k4v = v4, acc(t + _C4 * dt, x4, v4, p)
+        x5 = x + dt * (_A51 * k1x + _A52 * k2x + _A53 * k3x + _A54 * k4x)
+        v5 = xd + dt * (_A51 * k1v + _A52 * k2v + _A53 * k3v + _A54 * k4v)
+        k5x, k5v = v5, acc(t + _C5 * dt, x5, v5, p)
+        x6 = x + dt * (_A61 * k1x + _A62 * k2x + _A63 * k3x + _A64 * k4x + _A65 * k5x)
+        v6 = xd + dt * (_A61 * k1v + _A62 * k2v + _A63 * k3v + _A64 * k4v + _A65 * k5v)
+        k6x, k6v = v6, acc(t + dt, x6, v6, p)
+        xn = x + dt * (_B1 * k1x + _B3 * k3x + _B4 * k4x + _B5 * k5x + _B6 * k6x)
+        vn = xd + dt * (_B1 * k1v + _B3 * k3v + _B4 * k4v + _B5 * k5v + _B6 * k6v)
+        if max(abs(x2), abs(x3), abs(x4), abs(x5), abs(x6), abs(xn)) < math.pi:
+            k7x, k7v = vn, acc(t + dt, xn, vn, p)
+            ex = dt * (_E1 * k1x + _E3 * k3x + _E4 * k4x + _E5 * k5x + _E6 * k6x + _E7 * k7x)
+            ev = dt * (_E1 * k1v + _E3 * k3v + _E4 * k4v + _E5 * k5v + _E6 * k6v + _E7 * k7v)
+            err = max(abs(ex) / (tolerance * (1.0 + max(abs(x), abs(xn)))),
+                      abs(ev) / (tolerance * (1.0 + max(abs(xd), abs(vn)))))
+        else:  # a stage jumped over the wall: the step is far too long
+            err = math.inf
+        if err <= 1.0:  # accept (a NaN error compares False: rejected)
+            t = t_end if last else t + dt
+            x, xd = xn, vn
+            k1x, k1v = k7x, k7v
+            if abs(x) >= wall or not math.isfinite(xd):
+                check_state(t, x, xd, wall_margin)
+            dt_next = dt * (5.0 if err == 0.0 else min(5.0, 0.9 * err ** -0.2))
+            if last:  # a step shortened to hit t_end says nothing against dt_prop
+                return x, xd, max(dt_next, dt_prop) if dt < dt_prop else dt_next
+            dt_prop = dt_next
+        else:
+            dt_prop = dt * (max(0.1, 0.9 * err ** -0.2) if math.isfinite(err) else 0.1)
+            if dt_prop < MIN_SUBSTEP:
+                raise WallError(f"step size underflow ({dt_prop:.3g} s) at t={t:.9g} s with "
+                                f"theta={x:.12g} rad, theta_dot={xd:.6g} rad/s: the motion "
+                                f"cannot be resolved (approaching the wall at +-pi?)")

@@ -1,0 +1,90 @@
+"""The Robot plant FMU (FMI 2.0 Co-Simulation): unicycle, kinematic or dynamic model.
+
+Declares the variables and steps by calling :mod:`robot_model`; see the README.
+"""
+
+from pythonfmu.default_experiment import DefaultExperiment
+
+try:  # part of the gyrobot package
+    from ..slavebase import DomainError, GyrobotSlave, choice, parameter, real_input, real_output
+    from . import robot_model as model
+except ImportError:  # inside the FMU
+    import robot_model as model
+    from robot_slavebase import (
+        DomainError,
+        GyrobotSlave,
+        choice,
+        parameter,
+        real_input,
+        real_output,
+    )
+
+D = model.DEFAULTS
+
+
+class Robot(GyrobotSlave):
+    """Unicycle robot: kinematic (held v_cmd, omega_cmd; exact arcs) or dynamic (held
+    wheel torques tau1, tau2, eq 9); outputs depend on the state only."""
+
+    description = ("Unicycle mobile robot plant (Zarabadipour & Yaghoubi 2019, eqs 3, 4, 9): "
+                   "kinematic (exact arcs) or dynamic (wheel torques) model")
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
+
+    INTERFACE = (
+        choice("model", D["model"], model.MODELS,
+               "kinematic: inputs v_cmd, omega_cmd; dynamic: inputs tau1, tau2 (eq 9)"),
+        parameter("m", "kg", D["m"], "true mass (the uncertain parameter), tunable during a run",
+                  tunable=True),
+        parameter("I", "kg.m2", D["I"], "moment of inertia about the vertical axis"),
+        parameter("b", "m", D["b"], "distance between the driven wheels"),
+        parameter("r", "m", D["r"], "radius of the driven wheels"),
+        parameter("x_start", "m", D["x_start"], "initial x position"),
+        parameter("y_start", "m", D["y_start"], "initial y position"),
+        parameter("theta_start", "rad", D["theta_start"], "initial heading"),
+        parameter("v_start", "m/s", D["v_start"],
+                  "initial forward velocity (dynamic: state; kinematic: output v until the "
+                  "first step)"),
+        parameter("omega_start", "rad/s", D["omega_start"],
+                  "initial angular velocity (dynamic: state; kinematic: output omega until "
+                  "the first step)"),
+        real_input("v_cmd", "m/s", D["v_cmd"], "forward velocity command (kinematic model)"),
+        real_input("omega_cmd", "rad/s", D["omega_cmd"],
+                   "angular velocity command (kinematic model)"),
+        real_input("tau1", "N.m", D["tau1"], "torque of wheel 1 (dynamic model)"),
+        real_input("tau2", "N.m", D["tau2"], "torque of wheel 2 (dynamic model)"),
+        real_output("x", "m", "position x"),
+        real_output("y", "m", "position y"),
+        real_output("theta", "rad", "heading (continuous, not wrapped)"),
+        real_output("v", "m/s", "forward velocity (kinematic: v_cmd applied over the last step)"),
+        real_output("omega", "rad/s",
+                    "angular velocity (kinematic: omega_cmd applied over the last step)"),
+        real_output("constraint_residual", "m/s",
+                    "no-slip residual of the last step (sideways chord velocity, see README)"),
+    )
+    #: Every output is a state (kinematic v, omega: the inputs held over the previous
+    #: step): no direct feedthrough, so the robot breaks algebraic loops.
+    OUTPUT_DEPENDENCIES = {}
+
+    def initialise(self):
+        model.check_parameters(self.m, self.I, self.b, self.r)
+        start = {n: getattr(self, n) for n in
+                 ("x_start", "y_start", "theta_start", "v_start", "omega_start")}
+        try:
+            model.check_finite(**start)
+        except ArithmeticError as exc:
+            raise ValueError(f"initial state: {exc}") from None
+        self.x, self.y, self.theta = self.x_start, self.y_start, self.theta_start
+        self.v, self.omega = self.v_start, self.omega_start
+        self.constraint_residual = 0.0
+
+    def step(self, t, h):
+        if self.model == "kinematic":
+            u1, u2 = self.v_cmd, self.omega_cmd
+        else:
+            u1, u2 = self.tau1, self.tau2
+        try:
+            out = model.step(self.model, self.x, self.y, self.theta, self.v, self.omega,
+                             u1, u2, h, self.m, self.I, self.b, self.r)
+        except ArithmeticError as exc:
+            raise DomainError(f"{self.model} step of {h!r} s: {exc}") from None
+        self.x, self.y, self.theta, self.v, self.omega, self.constraint_residual = out
