@@ -1,18 +1,23 @@
-"""Build gyrobot's components into FMI 2.0 Co-Simulation FMUs with pythonfmu.
+"""Build gyrobot's components into FMI 2.0 (pythonfmu) or FMI 3.0 (pythonfmu3) CS FMUs.
 
 ``build_all()`` (or the ``build_fmus.py`` script, or ``gyrobot build``) builds every
 component of :data:`fmus.COMPONENTS` into ``<out>/<ModelName>.fmu``. A component is
 rebuilt only when a digest of its sources (and of this builder, pythonfmu's and
 gyrobot's versions) changed; the digest is kept next to the FMU as ``.sha256``.
+``fmi=3`` (``build_fmus.py --fmi 3``) builds the FMI 3.0 variants from the same model
+and slave files, by default into a separate folder (:func:`default_out_dir`); the
+FMI 3.0 specifics are in :mod:`fmus.build3`.
 
 Steps for one component:
 
-1. stage ``<name>_model.py``, ``<name>_fmu.py`` and ``slavebase.py`` (renamed
-   ``<name>_slavebase.py``) in a temporary folder, and build with pythonfmu;
+1. stage ``<name>_model.py``, ``<name>_fmu.py`` and ``slavebase.py`` (FMI 3.0:
+   ``slavebase3.py``; renamed ``<name>_slavebase.py``) in a temporary folder, and
+   build with pythonfmu (FMI 3.0: pythonfmu3, see :mod:`fmus.build3`);
 2. complete the modelDescription.xml that pythonfmu writes: units (with
    UnitDefinitions), min/max, the version, and a ModelStructure with
-   ``Outputs``/``InitialUnknowns`` and declared output dependencies (pythonfmu's own
-   output fails ``fmpy.validation.validate_fmu``);
+   ``Outputs``/``InitialUnknowns`` (FMI 3.0: ``Output``/``InitialUnknown``) and
+   declared output dependencies (pythonfmu's own output fails
+   ``fmpy.validation.validate_fmu``);
 3. validate with ``fmpy.validation.validate_fmu``; any problem is a :class:`BuildError`;
 4. move the FMU into place atomically.
 """
@@ -70,27 +75,40 @@ def gyrobot_version() -> str:
         return "0+unknown"
 
 
-def default_out_dir() -> Path:
+#: FMI major version -> (environment variable, folder name) of the default output folder
+_OUT_DIRS = {2: ("GYROBOT_FMU_DIR", "fmus"), 3: ("GYROBOT_FMU3_DIR", "fmus3")}
+
+
+def _check_fmi(fmi) -> int:
+    if fmi not in _OUT_DIRS:
+        raise BuildError(f"unknown FMI version {fmi!r}; allowed: 2, 3")
+    return fmi
+
+
+def default_out_dir(fmi: int = 2) -> Path:
     """Where built FMUs go: ``$GYROBOT_FMU_DIR``, else ``<repo>/build/fmus`` for a source
-    checkout, else ``~/.cache/gyrobot/fmus`` for an installed package."""
-    env = os.environ.get("GYROBOT_FMU_DIR")
+    checkout, else ``~/.cache/gyrobot/fmus`` for an installed package; for ``fmi=3``
+    ``$GYROBOT_FMU3_DIR``, else ``.../fmus3`` in the same places."""
+    variable, folder = _OUT_DIRS[_check_fmi(fmi)]
+    env = os.environ.get(variable)
     if env:
         return Path(env).expanduser().resolve()
     repo = PACKAGE_DIR.parent
     if (repo / "pyproject.toml").is_file():
-        return repo / "build" / "fmus"
-    return Path.home() / ".cache" / "gyrobot" / "fmus"
+        return repo / "build" / folder
+    return Path.home() / ".cache" / "gyrobot" / folder
 
 
-def source_files(name: str) -> dict[str, Path]:
+def source_files(name: str, fmi: int = 2) -> dict[str, Path]:
     """Staged file name -> source path for component ``name``."""
     if name not in COMPONENTS:
         raise BuildError(f"unknown component {name!r}; allowed: {', '.join(COMPONENTS)}")
     src = PACKAGE_DIR / name
+    base = "slavebase3.py" if _check_fmi(fmi) == 3 else "slavebase.py"
     files = {
         f"{name}_fmu.py": src / f"{name}_fmu.py",
         f"{name}_model.py": src / f"{name}_model.py",
-        f"{name}_slavebase.py": PACKAGE_DIR / "slavebase.py",
+        f"{name}_slavebase.py": PACKAGE_DIR / base,
         "README.md": src / "README.md",
     }
     missing = [str(p) for p in files.values() if not p.is_file()]
@@ -99,38 +117,46 @@ def source_files(name: str) -> dict[str, Path]:
     return files
 
 
-def source_digest(name: str) -> str:
+def source_digest(name: str, fmi: int = 2) -> str:
     """SHA-256 over the component's sources, this builder and the tool versions."""
     import pythonfmu
 
     h = hashlib.sha256()
-    for staged, path in sorted(source_files(name).items()):
+    for staged, path in sorted(source_files(name, fmi).items()):
         h.update(staged.encode() + b"\0" + path.read_bytes() + b"\0")
     h.update(Path(__file__).read_bytes())
     h.update(f"pythonfmu {pythonfmu.__version__} gyrobot {gyrobot_version()}".encode())
+    if fmi == 3:
+        from . import build3
+
+        h.update(Path(build3.__file__).read_bytes() + build3.tool_versions().encode())
     return h.hexdigest()
 
 
-def fmu_path(name: str, out_dir: Path | str | None = None, build: bool = True) -> Path:
-    """Path of component ``name``'s FMU; builds it first if missing or out of date."""
-    out = Path(out_dir) if out_dir is not None else default_out_dir()
+def fmu_path(name: str, out_dir: Path | str | None = None, build: bool = True,
+             fmi: int = 2) -> Path:
+    """Path of component ``name``'s FMU (FMI ``fmi``.0); builds it first if missing or
+    out of date."""
+    out = Path(out_dir) if out_dir is not None else default_out_dir(fmi)
     if build:
-        return build_fmu(name, out)
+        return build_fmu(name, out, fmi=fmi)
     return out / f"{COMPONENTS[name]}.fmu"
 
 
-def build_all(out_dir=None, only=None, force: bool = False, log=None) -> dict[str, Path]:
+def build_all(out_dir=None, only=None, force: bool = False, log=None,
+              fmi: int = 2) -> dict[str, Path]:
     """Build the components named in ``only`` (default: all); returns name -> FMU path."""
     names = list(COMPONENTS) if not only else list(only)
-    return {n: build_fmu(n, out_dir, force=force, log=log) for n in names}
+    return {n: build_fmu(n, out_dir, force=force, log=log, fmi=fmi) for n in names}
 
 
-def build_fmu(name: str, out_dir=None, force: bool = False, log=None) -> Path:
-    """Build component ``name`` into ``out_dir`` unless its sources did not change."""
-    out = Path(out_dir) if out_dir is not None else default_out_dir()
+def build_fmu(name: str, out_dir=None, force: bool = False, log=None, fmi: int = 2) -> Path:
+    """Build component ``name`` as an FMI ``fmi``.0 FMU into ``out_dir`` (default
+    :func:`default_out_dir`) unless its sources did not change."""
+    digest = source_digest(name, fmi)  # first: names the allowed components if unknown
+    out = Path(out_dir) if out_dir is not None else default_out_dir(fmi)
     target = out / f"{COMPONENTS[name]}.fmu"
     stamp = target.with_name(target.name + ".sha256")
-    digest = source_digest(name)
     if not force and target.is_file() and stamp.is_file() and stamp.read_text().strip() == digest:
         if log:
             log(f"{name}: up to date ({target})")
@@ -138,7 +164,7 @@ def build_fmu(name: str, out_dir=None, force: bool = False, log=None) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"gyrobot_{name}_", dir=out) as tmp:
         tmp = Path(tmp)
-        built = _pythonfmu_build(name, tmp)
+        built = _pythonfmu_build(name, tmp, fmi)
         final = tmp / target.name
         _rewrite_model_description(built, final, name)
         problems = _validate(final)
@@ -147,7 +173,7 @@ def build_fmu(name: str, out_dir=None, force: bool = False, log=None) -> Path:
         os.replace(final, target)
     stamp.write_text(digest + "\n")
     if log:
-        log(f"{name}: built {target}")
+        log(f"{name}: built {target} (FMI {fmi}.0)")
     return target
 
 
@@ -167,25 +193,33 @@ def _isolated_imports(module_names):
             sys.modules.pop(m, None)
 
 
-def _pythonfmu_build(name: str, tmp: Path) -> Path:
-    from pythonfmu.builder import FmuBuilder
-
+def _pythonfmu_build(name: str, tmp: Path, fmi: int = 2) -> Path:
     stage = tmp / "stage"
     doc = tmp / "documentation"
     stage.mkdir()
     doc.mkdir()
-    files = source_files(name)
+    files = source_files(name, fmi)
     for staged, path in files.items():
         shutil.copy2(path, (doc if staged == "README.md" else stage) / staged)
-    script = stage / f"{name}_fmu.py"
-    project = [stage / f for f in files if f.endswith(".py") and f != script.name]
     modules = [Path(f).stem for f in files if f.endswith(".py")]
+    options = {}
+    if fmi == 3:  # pythonfmu3 with an entry module, see fmus/build3.py
+        from . import build3
+
+        script, project, extra_modules = build3.prepare_stage(name, stage)
+        modules += extra_modules
+        FmuBuilder, tool, options = build3.builder(), "pythonfmu3", build3.COSIMULATION_OPTIONS
+    else:
+        from pythonfmu.builder import FmuBuilder
+
+        script, tool = stage / f"{name}_fmu.py", "pythonfmu"
+        project = [stage / f for f in files if f.endswith(".py") and f != script.name]
     with _isolated_imports(modules):
         try:
             return Path(FmuBuilder.build_FMU(script, dest=tmp / "raw", project_files=project,
-                                             documentation_folder=doc))
+                                             documentation_folder=doc, **options))
         except Exception as exc:  # pythonfmu raises bare exceptions of many kinds
-            raise BuildError(f"{name}: pythonfmu could not build {script.name}: {exc}") from exc
+            raise BuildError(f"{name}: {tool} could not build {script.name}: {exc}") from exc
 
 
 # -- modelDescription.xml ----------------------------------------------------------------
@@ -202,12 +236,22 @@ def complete_model_description(root: ET.Element, slave_class) -> None:
     root.set("version", gyrobot_version())
     root.set("generationTool", f"gyrobot {gyrobot_version()} ({root.get('generationTool')})")
 
-    variables = root.find("ModelVariables").findall("ScalarVariable")
-    index = {sv.get("name"): i + 1 for i, sv in enumerate(variables)}
-    used_units = []
+    fmi3 = root.get("fmiVersion", "2.0").startswith("3.")
+    if fmi3:  # typed elements (Float64 ...); ModelStructure refers to valueReferences
+        variables = list(root.find("ModelVariables"))
+        index = {v.get("name"): int(v.get("valueReference")) for v in variables}
+        independent = [v for v in variables if v.get("causality") == "independent"]
+        for v in independent:  # the time variable FMI 3.0 requires (not in INTERFACE)
+            v.set("unit", "s")
+        variables = [v for v in variables if v not in independent]
+        used_units = ["s"] if independent else []
+    else:
+        variables = root.find("ModelVariables").findall("ScalarVariable")
+        index = {sv.get("name"): i + 1 for i, sv in enumerate(variables)}
+        used_units = []
     for sv in variables:
         var = spec[sv.get("name")]
-        value = sv.find(var.type)
+        value = sv if fmi3 else sv.find(var.type)
         if var.unit is not None:
             if var.unit not in UNITS:
                 raise BuildError(f"{slave_class.__name__}.{var.name}: unit {var.unit!r} is not "
@@ -218,6 +262,8 @@ def complete_model_description(root: ET.Element, slave_class) -> None:
         for attr in ("min", "max"):
             if getattr(var, attr) is not None:
                 value.set(attr, repr(float(getattr(var, attr))))
+        if fmi3 and var.type == "Real" and var.start is not None:
+            value.set("start", repr(float(var.start)))  # pythonfmu3 writes 16 digits only
 
     if used_units:
         units = ET.Element("UnitDefinitions")
@@ -237,13 +283,19 @@ def complete_model_description(root: ET.Element, slave_class) -> None:
     if unknown:
         raise BuildError(f"{slave_class.__name__}.OUTPUT_DEPENDENCIES names unknown "
                          f"variables: {unknown}")
-    out_node = ET.SubElement(structure, "Outputs")
-    init_node = ET.SubElement(structure, "InitialUnknowns")
+    if fmi3:  # Output and InitialUnknown elements directly in ModelStructure
+        out_node = init_node = structure
+        tags, key = ("Output", "InitialUnknown"), "valueReference"
+    else:
+        out_node = ET.SubElement(structure, "Outputs")
+        init_node = ET.SubElement(structure, "InitialUnknowns")
+        tags, key = ("Unknown", "Unknown"), "index"
     for o in sorted(outputs, key=index.get):
         deps = sorted(index[d] for d in slave_class.OUTPUT_DEPENDENCIES.get(o, ()))
-        ET.SubElement(out_node, "Unknown", index=str(index[o]),
-                      dependencies=" ".join(map(str, deps)))
-        ET.SubElement(init_node, "Unknown", index=str(index[o]))
+        ET.SubElement(out_node, tags[0], {key: str(index[o]),
+                                          "dependencies": " ".join(map(str, deps))})
+    for o in sorted(outputs, key=index.get):
+        ET.SubElement(init_node, tags[1], {key: str(index[o])})
 
 
 def _rewrite_model_description(src: Path, dst: Path, name: str) -> None:
@@ -273,9 +325,12 @@ def main(argv=None) -> int:
     parser.add_argument("--only", action="append", choices=list(COMPONENTS), metavar="NAME",
                         help=f"build only this component (repeatable): {', '.join(COMPONENTS)}")
     parser.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    parser.add_argument("--fmi", type=int, choices=sorted(_OUT_DIRS), default=2,
+                        help="FMI version: 2 (pythonfmu, default) or 3 (pythonfmu3; default "
+                             f"output folder {default_out_dir(3)})")
     args = parser.parse_args(argv)
     try:
-        build_all(args.out, args.only, force=args.force, log=print)
+        build_all(args.out, args.only, force=args.force, log=print, fmi=args.fmi)
     except BuildError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1

@@ -1,0 +1,215 @@
+"""The ``gyrobot`` command line (click).
+
+    gyrobot run FILE.yaml [--out DIR] [--format csv|parquet|both] [--quiet] [--set K=V ...]
+    gyrobot validate FILE.yaml
+    gyrobot info FMU            (a path, or a built-in component name)
+    gyrobot build [--only NAME] [--out DIR] [--force]
+
+Exit codes: 0 success; 1 the run failed (the partial result is written) or a build
+failed; 2 the system description (or a command-line argument) is invalid. Errors are
+one clear message each (file, key or variable, what is allowed), never a traceback.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+import yaml
+
+from .config import ConfigError
+
+EXIT_OK, EXIT_RUN_FAILED, EXIT_INVALID = 0, 1, 2
+
+
+def _err(text: str) -> None:
+    click.echo(text, err=True)
+
+
+def _parse_set(values) -> dict:
+    out = {}
+    for item in values:
+        key, eq, value = item.partition("=")
+        if not eq or not key:
+            raise click.BadParameter(f"{item!r}: expected KEY=VALUE, e.g. robot.m=12.0",
+                                     param_hint="--set")
+        out[key.strip()] = yaml.safe_load(value)
+    return out
+
+
+class _Progress:
+    """tqdm bar, shown only once a run has lasted ``delay`` seconds."""
+
+    def __init__(self, delay: float = 1.0):
+        self.delay = delay
+        self.bar = None
+        self.last = 0
+
+    def start(self, total):
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, unit="step", delay=self.delay, file=sys.stderr,
+                        dynamic_ncols=True, leave=False)
+
+    def update(self, k):
+        self.bar.update(k - self.last)
+        self.last = k
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="gyrobot")
+def cli():
+    """gyrobot: FMI 2.0 co-simulation of a chaos-synchronised unicycle robot."""
+
+
+@cli.command()
+@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              default=Path("results"), show_default=True, help="folder for the result files")
+@click.option("--format", "fmt", type=click.Choice(["csv", "parquet", "both"]),
+              default="parquet", show_default=True)
+@click.option("--quiet", "-q", is_flag=True, help="no progress bar, no summary")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE",
+              help="override a value, e.g. robot.m=12 or simulation.stop=2 (repeatable)")
+@click.option("--no-validate", is_flag=True,
+              help="skip fmpy's validation of every FMU (third-party FMUs that fail it)")
+def run(file, out_dir, fmt, quiet, sets, no_validate):
+    """Run the system FILE.yaml and write its result to DIR/<name>.{csv,parquet}."""
+    from .execution import run_system
+    from .validate import load_system
+    from .writers import write_result
+
+    try:
+        system = load_system(file, overrides=_parse_set(sets),
+                             validate_fmus=False if no_validate else None)
+    except ConfigError as exc:
+        _err(f"error: {exc}")
+        sys.exit(EXIT_INVALID)
+    progress = None if quiet else _Progress()
+    result = run_system(system, progress=progress)
+    stem = system.config.name or file.stem
+    try:
+        paths = write_result(result, out_dir, stem, fmt)
+    except OSError as exc:
+        _err(f"error: cannot write the result to {out_dir}: {exc}")
+        sys.exit(EXIT_RUN_FAILED)
+    if not result.ok:
+        _err(f"error: {file}: the run failed: {result.message}")
+        _err(f"partial result ({len(result.dataframe)} rows, up to "
+             f"t={result.dataframe['time'].iloc[-1] if len(result.dataframe) else system.t0:.9g}"
+             f" s) written to: " + ", ".join(map(str, paths)))
+        sys.exit(EXIT_RUN_FAILED)
+    if not quiet:
+        click.echo(f"{file}: ok, {system.n_steps} steps of {system.h:g} s "
+                   f"({system.algorithm}) in {result.wall_time:.2f} s; "
+                   f"{len(result.dataframe)} rows -> " + ", ".join(map(str, paths)))
+
+
+@cli.command()
+@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--no-validate", is_flag=True, help="skip fmpy's validation of every FMU")
+def validate(file, no_validate):
+    """Check FILE.yaml (schema, FMUs, connections, time grid) without running it."""
+    from .validate import load_system
+
+    try:
+        system = load_system(file, validate_fmus=False if no_validate else None)
+    except ConfigError as exc:
+        _err(f"error: {exc}")
+        sys.exit(EXIT_INVALID)
+    click.echo(f"{file}: valid: {len(system.components)} components, "
+               f"{len(system.connections)} connections, {system.n_steps} steps of "
+               f"{system.h:g} s ({system.algorithm}, order {' -> '.join(system.order)}), "
+               f"{len(system.record)} recorded variables")
+
+
+@cli.command()
+@click.argument("fmu")
+def info(fmu):
+    """Variables (causality, variability, unit, start) and capabilities of an FMU."""
+    from fmus import COMPONENTS
+
+    from .slave import read_model_info
+
+    path = Path(fmu)
+    if fmu in COMPONENTS and not path.exists():
+        from fmus.build import fmu_path
+
+        try:
+            path = fmu_path(fmu)
+        except Exception as exc:
+            _err(f"error: cannot build the built-in component {fmu!r}: {exc}")
+            sys.exit(EXIT_RUN_FAILED)
+    if not path.is_file():
+        _err(f"error: {fmu}: no such FMU file (or a built-in component: "
+             f"{', '.join(COMPONENTS)})")
+        sys.exit(EXIT_INVALID)
+    try:
+        mi = read_model_info(path)
+    except Exception as exc:
+        _err(f"error: {path}: cannot read the FMU: {exc}")
+        sys.exit(EXIT_INVALID)
+    click.echo(f"{path}\n  model {mi.model_name}, FMI {mi.fmi_version}, GUID {mi.guid}\n"
+               f"  generated by {mi.generation_tool}")
+    click.echo("  capabilities (Co-Simulation): " + ", ".join(
+        f"{k}={v}" for k, v in mi.capabilities.items()))
+    if any(v is not None for v in mi.default_experiment.values()):
+        click.echo("  default experiment: " + ", ".join(
+            f"{k}={v}" for k, v in mi.default_experiment.items() if v is not None))
+    rows = [("name", "type", "causality", "variability", "unit", "start", "depends on")]
+    for v in mi.variables.values():
+        deps = ""
+        if v.causality == "output":
+            d = mi.dependencies.get(v.name)
+            deps = "(undeclared: all inputs)" if d is None else " ".join(d) or "-"
+        rows.append((v.name, v.type, v.causality, v.variability or "", v.unit or "",
+                     "" if v.start is None else str(v.start), deps))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    for r in rows:
+        click.echo("  " + "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
+
+
+@cli.command()
+@click.option("--only", multiple=True, metavar="NAME", help="build only this component")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              default=None, help="output folder (default: build/fmus)")
+@click.option("--force", is_flag=True, help="rebuild even if up to date")
+def build(only, out_dir, force):
+    """Build gyrobot's FMUs (fmus.build.build_all)."""
+    from fmus import COMPONENTS
+    from fmus.build import BuildError, build_all
+
+    unknown = [n for n in only if n not in COMPONENTS]
+    if unknown:
+        _err(f"error: --only {', '.join(unknown)}: unknown component (allowed: "
+             f"{', '.join(COMPONENTS)})")
+        sys.exit(EXIT_INVALID)
+    try:
+        build_all(out_dir, list(only) or None, force=force, log=click.echo)
+    except BuildError as exc:
+        _err(f"error: {exc}")
+        sys.exit(EXIT_RUN_FAILED)
+
+
+def main(argv=None) -> int:
+    """Console-script entry point; returns the exit code."""
+    try:
+        cli.main(args=argv, prog_name="gyrobot", standalone_mode=False)
+    except click.exceptions.Abort:
+        _err("aborted")
+        return 130
+    except click.ClickException as exc:
+        exc.show()
+        return EXIT_INVALID
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return EXIT_OK
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

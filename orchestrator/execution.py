@@ -1,0 +1,157 @@
+"""Run one resolved system (one case of an experiment) and return its result.
+
+>>> from orchestrator import load_system, run_system
+>>> system = load_system("experiments/closed_loop_circle.yaml",
+...                      overrides={"simulation.step": 1e-4})
+>>> result = run_system(system)
+>>> result.ok, result.status, result.dataframe["robot.x"].iloc[-1]
+
+``run_system`` never raises for a failure during the run: the result is marked failed
+(``result.failure`` names the instance, the FMI call, the time and the FMU's message)
+and keeps every row recorded before it. Mock slaves can be passed instead of FMUs
+(``slaves={"name": MockSlave(...)}``) to test the algorithm itself.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time as _time
+from dataclasses import dataclass, field
+
+import pandas as pd
+
+from . import algorithm
+from .algorithm import Failure, RunFailedError
+from .recorder import to_dataframe
+from .slave import FMUSlave, Slave, SlaveError
+
+
+def gyrobot_version() -> str:
+    import importlib.metadata
+
+    try:
+        return importlib.metadata.version("gyrobot")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover
+        return "0+unknown"
+
+
+@dataclass
+class RunResult:
+    """A run's outcome: ``status`` is "ok" or "failed"; ``dataframe`` holds the rows
+    recorded (all of them, or those before the failure); ``metadata`` what the Parquet
+    writer stores."""
+
+    status: str
+    dataframe: pd.DataFrame
+    failure: Failure | None
+    metadata: dict = field(default_factory=dict)
+    wall_time: float = 0.0  # initialisation and loop, seconds
+    loop_time: float = 0.0  # the stepping loop alone, seconds
+    messages: dict = field(default_factory=dict)  # instance -> [(status, category, text)]
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def message(self) -> str:
+        return "" if self.failure is None else str(self.failure)
+
+
+def make_slaves(system) -> dict[str, Slave]:
+    """One :class:`FMUSlave` per component (each FMU file extracted once)."""
+    import tempfile
+
+    from fmpy import extract
+
+    slaves, dirs = {}, {}
+    for name, comp in system.components.items():
+        key = str(comp.fmu)
+        if key not in dirs:
+            dirs[key] = extract(key, tempfile.mkdtemp(prefix="gyrobot_"))
+        slaves[name] = FMUSlave(name, key, comp.model, unzip_dir=dirs[key])
+    slaves_dirs = list(dirs.values())
+    for s in slaves.values():
+        s._shared_dirs = slaves_dirs
+    return slaves
+
+
+def _cleanup(slaves: dict[str, Slave], failed: str | None) -> None:
+    import shutil
+
+    dirs = set()
+    for name, s in slaves.items():
+        try:
+            if name != failed or getattr(s, "_state", "") != "fatal":
+                s.terminate()
+        except SlaveError:
+            pass
+        with contextlib.suppress(Exception):  # nothing useful to do about it
+            s.free()
+        dirs.update(getattr(s, "_shared_dirs", ()))
+    for d in dirs:
+        shutil.rmtree(d, ignore_errors=True)
+
+
+def run_system(system, slaves: dict[str, Slave] | None = None, progress=None) -> RunResult:
+    """Run ``system`` (a :class:`~orchestrator.validate.ResolvedSystem`). ``progress`` is an
+    object with ``start(total)``, ``update(k)``, ``close()`` (see :mod:`orchestrator.cli`),
+    or None."""
+    own = slaves is None
+    slaves = make_slaves(system) if own else slaves
+    p = algorithm.plan(slaves, system)
+    params = {n: c.parameters for n, c in system.components.items()}
+    starts = {n: c.start for n, c in system.components.items()}
+    failure = None
+    t_start = _time.perf_counter()
+    t_loop = t_start
+    try:
+        algorithm.initialise(p, params, starts)
+        t_loop = _time.perf_counter()
+        if progress is not None:
+            progress.start(p.n_steps)
+            chunk = max(1, p.n_steps // 200)
+            algorithm.run_loop(p, progress=progress.update, chunk=chunk)
+        else:
+            algorithm.run_loop(p)
+    except RunFailedError as exc:
+        failure = exc.failure
+    finally:
+        if progress is not None:
+            progress.close()
+        t_end = _time.perf_counter()
+        wall, loop = t_end - t_start, t_end - t_loop
+        if own:
+            _cleanup(slaves, failure.instance if failure else None)
+    df = to_dataframe(p, system.record)
+    status = "ok" if failure is None else "failed"
+    meta = metadata(system, slaves, status, failure, wall)
+    return RunResult(status=status, dataframe=df, failure=failure, metadata=meta,
+                     wall_time=wall, loop_time=loop,
+                     messages={n: list(s.messages) for n, s in slaves.items()})
+
+
+def metadata(system, slaves, status, failure, wall) -> dict:
+    """The run's metadata (the Parquet file's ``gyrobot`` key)."""
+    fmus = {}
+    for name, s in slaves.items():
+        comp = system.components.get(name) if hasattr(system, "components") else None
+        fmus[name] = {"model_name": s.model.model_name, "guid": s.model.guid,
+                      "generation_tool": s.model.generation_tool,
+                      "path": str(comp.fmu) if comp is not None else None}
+    return {
+        "gyrobot_version": gyrobot_version(),
+        "source": getattr(system, "source", None),
+        "config": system.resolved_dict() if hasattr(system, "resolved_dict") else None,
+        "fmus": fmus,
+        "algorithm": system.algorithm,
+        "order": list(system.order),
+        "start": system.t0, "stop": system.stop, "step": system.h,
+        "n_steps": system.n_steps, "record_every": system.record_every,
+        "status": status,
+        "message": "" if failure is None else str(failure),
+        "failure": None if failure is None else {
+            "instance": failure.instance, "call": failure.call, "time": failure.time,
+            "status": failure.status, "message": failure.message},
+        "wall_time_s": wall,
+    }

@@ -1,0 +1,479 @@
+"""One co-simulation slave: an FMI 2.0 CS FMU instance, or a mock behind the same interface.
+
+A :class:`Slave` has a slow set-up side (life cycle calls, values set by name, metadata)
+and a fast stepping side used by the master's loop. :meth:`Slave.bind` hands the slave
+numpy buffers, once, before the loop: the values it must *push* (its connected inputs)
+and the buffers it must *pull* into (its outputs that are connected or recorded). After
+that, ``push()``, ``do_step(t, h, 1)`` and ``pull()`` take no names and build nothing:
+for an FMU they are the raw ``fmi2SetReal``/``fmi2DoStep``/``fmi2GetReal`` ctypes
+functions bound to ctypes arrays that share memory with those numpy buffers. Each
+returns the FMI status (0 ok, 1 warning, 2 discard, 3 error, 4 fatal).
+
+Log messages that an FMU sends through the ``fmi2CallbackLogger`` are kept per instance
+in :attr:`Slave.messages`, so a failure can be reported with the FMU's own words.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import functools
+import itertools
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: FMI 2.0 status codes
+OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
+STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+#: variable types whose values the master transfers and records, with their numpy dtype
+NUMERIC_TYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
+
+
+def status_name(status: int) -> str:
+    """``fmi2Status`` as a word (``"illegal status 7"`` outside 0..5)."""
+    return STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else f"illegal status {status}"
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One scalar variable of a model description (only what the master uses)."""
+
+    name: str
+    vr: int
+    type: str  # Real, Integer, Boolean, String (Enumeration is mapped to Integer)
+    causality: str  # parameter, calculatedParameter, input, output, local, independent
+    variability: str  # constant, fixed, tunable, discrete, continuous
+    initial: str | None = None
+    start: object = None
+    unit: str | None = None
+    description: str | None = None
+
+
+@dataclass
+class ModelInfo:
+    """What the master needs from a modelDescription.xml."""
+
+    model_name: str
+    guid: str
+    generation_tool: str | None
+    fmi_version: str
+    variables: dict[str, Variable]
+    #: output name -> names of the inputs it depends on directly; ``None`` when the FMU does
+    #: not say (FMI 2.0: then the output may depend on every input)
+    dependencies: dict[str, tuple[str, ...] | None]
+    capabilities: dict[str, object] = field(default_factory=dict)
+    default_experiment: dict[str, float | None] = field(default_factory=dict)
+
+    def feedthrough_inputs(self, output: str) -> tuple[str, ...]:
+        """Inputs that ``output`` depends on directly (all inputs when undeclared)."""
+        deps = self.dependencies.get(output, ())
+        if deps is None:
+            return tuple(v.name for v in self.variables.values() if v.causality == "input")
+        return deps
+
+
+class SlaveError(RuntimeError):
+    """An FMI call of a set-up phase (instantiate ... exit initialisation) failed."""
+
+    def __init__(self, instance: str, call: str, status: int, message: str = ""):
+        self.instance, self.call, self.status, self.message = instance, call, status, message
+        text = f"{instance}: {call} returned {status_name(status)}"
+        super().__init__(text + (f": {message}" if message else ""))
+
+
+class Slave:
+    """Interface of one instance seen by the master (see the module docstring)."""
+
+    name: str
+    model: ModelInfo
+    messages: list
+
+    # -- set-up side (may use names, may be slow) -----------------------------------------
+    def instantiate(self) -> None: ...
+    def setup_experiment(self, start: float, stop: float) -> None: ...
+    def enter_initialization_mode(self) -> None: ...
+    def exit_initialization_mode(self) -> None: ...
+    def set_value(self, name: str, value) -> None: ...
+    def get_value(self, name: str): ...
+    def terminate(self) -> None: ...
+    def free(self) -> None: ...
+
+    def bind(self, pull_real, pull_real_buf, pull_int, pull_int_buf,
+             push_real, push_real_buf, push_int, push_int_buf) -> None:
+        """Fix the variables moved each step: ``pull_*`` names are read into the numpy
+        ``pull_*_buf`` (float64 / int32) by :meth:`pull`; ``push_*`` names are written
+        from ``push_*_buf`` by :meth:`push`."""
+
+    # -- stepping side: set by bind(); each returns an FMI status --------------------------
+    def push(self) -> int: ...
+    def pull(self) -> int: ...
+    def do_step(self, t: float, h: float, no_set_prior: int = 1) -> int: ...
+
+    def last_error(self) -> str:
+        """The most recent message of level warning or worse, else the last message."""
+        for status, _category, text in reversed(self.messages):
+            if status >= WARNING:
+                return text
+        return self.messages[-1][2] if self.messages else ""
+
+
+# -- the FMU logger: one C callback for all instances, dispatched by componentEnvironment ----
+_SINKS: dict[int, list] = {}
+_KEYS = itertools.count(1)
+
+
+def _log_message(env, instance_name, status, category, message):
+    sink = _SINKS.get(env or 0)
+    text = message.decode("utf-8", "replace") if message else ""
+    if sink is None:  # an FMU instantiated by someone else (fmpy's default callbacks)
+        print(f"[{status_name(status).upper()}] {text}")
+        return
+    cat = category.decode("utf-8", "replace") if category else ""
+    sink.append((int(status), cat, text))
+
+
+_LOGGER = None
+
+
+def _callbacks(key: int):
+    """A fresh fmi2CallbackFunctions whose logger appends to ``_SINKS[key]``."""
+    global _LOGGER
+    from fmpy.fmi1 import calloc, free
+    from fmpy.fmi2 import (
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+    )
+
+    if _LOGGER is None:
+        _LOGGER = fmi2CallbackLoggerTYPE(_log_message)
+    cb = fmi2CallbackFunctions()
+    cb.logger = _LOGGER
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    cb.componentEnvironment = key
+    try:  # fmpy's C proxy formats the variadic message before it reaches Python
+        from fmpy.logging import addLoggerProxy
+
+        addLoggerProxy(ctypes.byref(cb))
+    except Exception:  # pragma: no cover - proxy library missing on this platform
+        pass
+    return cb
+
+
+# -- reading a model description ---------------------------------------------------------------
+def read_model_info(path: str) -> ModelInfo:
+    """Read an FMU's modelDescription.xml (fmpy) into a :class:`ModelInfo`. Raises whatever
+    fmpy raises for a missing, unreadable or malformed FMU."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(path), validate=False)
+    variables = {}
+    for v in md.modelVariables:
+        vtype = "Integer" if v.type == "Enumeration" else v.type
+        variables[v.name] = Variable(
+            name=v.name, vr=int(v.valueReference), type=vtype, causality=v.causality,
+            variability=v.variability, initial=v.initial, start=v.start, unit=v.unit,
+            description=v.description)
+    deps = {}
+    for u in md.outputs:
+        if u.dependencies is None:
+            deps[u.variable.name] = None
+        else:
+            deps[u.variable.name] = tuple(d.name for d in u.dependencies
+                                          if d.causality == "input")
+    for v in variables.values():  # outputs missing from ModelStructure: unknown dependencies
+        if v.causality == "output" and v.name not in deps:
+            deps[v.name] = None
+    cs = md.coSimulation
+    caps = {}
+    if cs is not None:
+        for key in ("modelIdentifier", "needsExecutionTool",
+                    "canHandleVariableCommunicationStepSize",
+                    "canInterpolateInputs", "maxOutputDerivativeOrder", "canRunAsynchronuously",
+                    "canBeInstantiatedOnlyOncePerProcess", "canNotUseMemoryManagementFunctions",
+                    "canGetAndSetFMUstate", "canSerializeFMUstate",
+                    "providesDirectionalDerivative"):
+            if hasattr(cs, key):
+                caps[key] = getattr(cs, key)
+    de = md.defaultExperiment
+    default_experiment = {} if de is None else {
+        "startTime": de.startTime, "stopTime": de.stopTime, "tolerance": de.tolerance,
+        "stepSize": de.stepSize}
+    return ModelInfo(model_name=md.modelName, guid=md.guid, generation_tool=md.generationTool,
+                     fmi_version=md.fmiVersion, variables=variables, dependencies=deps,
+                     capabilities=caps, default_experiment=default_experiment)
+
+
+class FMUSlave(Slave):
+    """One instance of an FMI 2.0 Co-Simulation FMU, loaded with fmpy."""
+
+    def __init__(self, name: str, path: str, model: ModelInfo, unzip_dir: str | None = None):
+        from fmpy import extract
+
+        if model.fmi_version != "2.0":
+            raise SlaveError(name, "load", ERROR, f"FMI version {model.fmi_version} is not 2.0")
+        if "modelIdentifier" not in model.capabilities:
+            raise SlaveError(name, "load", ERROR, "the FMU has no Co-Simulation interface")
+        self.name = name
+        self.path = str(path)
+        self.model = model
+        self.messages = []
+        self._own_dir = unzip_dir is None
+        self.unzip_dir = extract(self.path, tempfile.mkdtemp(prefix="gyrobot_")) \
+            if unzip_dir is None else unzip_dir
+        self._fmu = None
+        self._key = next(_KEYS)
+        _SINKS[self._key] = self.messages
+        self._state = "loaded"
+
+    # -- life cycle ----------------------------------------------------------------------------
+    def _check(self, call: str, status) -> None:
+        if status is not None and status > WARNING:
+            raise SlaveError(self.name, call, status, self.last_error())
+
+    def _raw(self, fname: str):
+        return self._fmu._functions[fname]
+
+    def instantiate(self) -> None:
+        from fmpy.fmi2 import FMU2Slave
+
+        self._fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=self.unzip_dir,
+                              modelIdentifier=self.model.capabilities["modelIdentifier"],
+                              instanceName=self.name)
+        self._callbacks = _callbacks(self._key)
+        # fmpy's instantiate() raises a bare Exception on NULL; call it ourselves for a message
+        try:
+            self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        except Exception as exc:
+            raise SlaveError(self.name, "fmi2Instantiate", FATAL,
+                             self.last_error() or str(exc)) from None
+        self._comp = self._fmu.component
+        self._state = "instantiated"
+        self.bind([], None, [], None, [], None, [], None)
+
+    def setup_experiment(self, start: float, stop: float) -> None:
+        f = self._raw("fmi2SetupExperiment")
+        self._check("fmi2SetupExperiment", f(self._comp, 0, 0.0, float(start), 1, float(stop)))
+
+    def enter_initialization_mode(self) -> None:
+        self._check("fmi2EnterInitializationMode",
+                    self._raw("fmi2EnterInitializationMode")(self._comp))
+        self._state = "initialization"
+
+    def exit_initialization_mode(self) -> None:
+        self._check("fmi2ExitInitializationMode",
+                    self._raw("fmi2ExitInitializationMode")(self._comp))
+        self._state = "stepping"
+
+    def set_value(self, name: str, value) -> None:
+        var = self.model.variables[name]
+        vr = (ctypes.c_uint * 1)(var.vr)
+        if var.type == "Real":
+            st = self._raw("fmi2SetReal")(self._comp, vr, 1, (ctypes.c_double * 1)(float(value)))
+        elif var.type in ("Integer", "Boolean"):
+            fn = "fmi2SetInteger" if var.type == "Integer" else "fmi2SetBoolean"
+            st = self._raw(fn)(self._comp, vr, 1, (ctypes.c_int * 1)(int(value)))
+        else:
+            arr = (ctypes.c_char_p * 1)(str(value).encode("utf-8"))
+            st = self._raw("fmi2SetString")(self._comp, vr, 1, arr)
+        self._check(f"fmi2Set{var.type} ({name}={value!r})", st)
+
+    def get_value(self, name: str):
+        var = self.model.variables[name]
+        vr = (ctypes.c_uint * 1)(var.vr)
+        if var.type == "Real":
+            out = (ctypes.c_double * 1)()
+            self._check(f"fmi2GetReal ({name})", self._raw("fmi2GetReal")(self._comp, vr, 1, out))
+            return float(out[0])
+        if var.type in ("Integer", "Boolean"):
+            out = (ctypes.c_int * 1)()
+            fn = "fmi2GetInteger" if var.type == "Integer" else "fmi2GetBoolean"
+            self._check(f"{fn} ({name})", self._raw(fn)(self._comp, vr, 1, out))
+            return int(out[0]) if var.type == "Integer" else bool(out[0])
+        out = (ctypes.c_char_p * 1)()
+        self._check(f"fmi2GetString ({name})", self._raw("fmi2GetString")(self._comp, vr, 1, out))
+        return (out[0] or b"").decode("utf-8")
+
+    def terminate(self) -> None:
+        if self._state in ("stepping", "initialization"):
+            self._state = "terminated"
+            self._check("fmi2Terminate", self._raw("fmi2Terminate")(self._comp))
+
+    def free(self) -> None:
+        if self._fmu is not None and self._state != "fatal":
+            with contextlib.suppress(Exception):
+                self._raw("fmi2FreeInstance")(self._comp)
+            with contextlib.suppress(Exception):
+                self._fmu.freeLibrary()
+        self._fmu = None
+        self._state = "freed"
+        _SINKS.pop(self._key, None)
+        if self._own_dir:
+            shutil.rmtree(self.unzip_dir, ignore_errors=True)
+
+    def mark_fatal(self) -> None:
+        """After fmi2Fatal no further call may be made to this instance."""
+        self._state = "fatal"
+
+    # -- the stepping side ---------------------------------------------------------------------
+    def bind(self, pull_real, pull_real_buf, pull_int, pull_int_buf,
+             push_real, push_real_buf, push_int, push_int_buf) -> None:
+        v = self.model.variables
+        self._bound = []  # keeps every ctypes array alive as long as the bound calls
+        calls = {"push": [], "pull": []}
+        groups = (("pull", "Get", pull_real, pull_real_buf, pull_int, pull_int_buf),
+                  ("push", "Set", push_real, push_real_buf, push_int, push_int_buf))
+        for side, verb, reals, rbuf, ints, ibuf in groups:
+            if reals:
+                vrs = (ctypes.c_uint * len(reals))(*[v[n].vr for n in reals])
+                vals = np.ctypeslib.as_ctypes(rbuf)
+                self._bound += [vrs, vals]
+                calls[side].append(functools.partial(self._raw(f"fmi2{verb}Real"), self._comp,
+                                                     vrs, len(reals), vals))
+            for typ in ("Integer", "Boolean"):
+                pos = [i for i, n in enumerate(ints or ()) if v[n].type == typ]
+                if not pos:
+                    continue
+                if pos != list(range(pos[0], pos[0] + len(pos))):
+                    raise ValueError(f"{self.name}: bind() needs the Integer variables before "
+                                     f"the Boolean ones")
+                vrs = (ctypes.c_uint * len(pos))(*[v[ints[i]].vr for i in pos])
+                vals = np.ctypeslib.as_ctypes(ibuf[pos[0]:pos[-1] + 1])
+                self._bound += [vrs, vals]
+                calls[side].append(functools.partial(self._raw(f"fmi2{verb}{typ}"), self._comp,
+                                                     vrs, len(pos), vals))
+        self.push = _combine(calls["push"])
+        self.pull = _combine(calls["pull"])
+        self.do_step = functools.partial(self._raw("fmi2DoStep"), self._comp)
+
+
+def _ok() -> int:
+    return OK
+
+
+def _combine(calls):
+    """One callable returning the worst status of ``calls`` (the call itself if only one)."""
+    if not calls:
+        return _ok
+    if len(calls) == 1:
+        return calls[0]
+    calls = tuple(calls)
+
+    def run():
+        worst = OK
+        for c in calls:
+            st = c()
+            if st > worst:
+                worst = st
+        return worst
+
+    return run
+
+
+class MockSlave(Slave):
+    """A plain-Python slave behind the :class:`Slave` interface (libcosim's mock_slave idea).
+
+    Subclasses declare ``VARIABLES`` as ``(name, type, causality, start)`` tuples and
+    ``DEPENDENCIES`` (output -> inputs it depends on directly) and implement
+    ``step(t, h)`` on the attributes named like the variables; ``compute()`` may
+    recompute outputs with direct feedthrough from the inputs (called on every pull).
+    """
+
+    VARIABLES: tuple = ()
+    DEPENDENCIES: dict = {}
+    MODEL_NAME = "Mock"
+
+    def __init__(self, name: str, **values):
+        self.name = name
+        self.messages = []
+        variables = {}
+        for vr, (vname, vtype, causality, start) in enumerate(self.VARIABLES):
+            variability = {"parameter": "fixed"}.get(causality,
+                                                      "discrete" if vtype != "Real" else
+                                                      "continuous")
+            variables[vname] = Variable(vname, vr, vtype, causality, variability, None, start)
+            setattr(self, vname, start)
+        deps = {n: tuple(self.DEPENDENCIES.get(n, ())) for n, v in variables.items()
+                if v.causality == "output"}
+        self.model = ModelInfo(self.MODEL_NAME, f"mock-{type(self).__name__}", "mock", "2.0",
+                               variables, deps)
+        for k, val in values.items():
+            setattr(self, k, val)
+        self.calls = []
+        self.bind([], None, [], None, [], None, [], None)
+
+    def instantiate(self):
+        self.calls.append("instantiate")
+
+    def setup_experiment(self, start, stop):
+        self.calls.append(("setup_experiment", start, stop))
+        self.time = start
+
+    def enter_initialization_mode(self):
+        self.calls.append("enter_initialization_mode")
+
+    def exit_initialization_mode(self):
+        self.calls.append("exit_initialization_mode")
+        self.initialise()
+
+    def initialise(self):
+        """Hook run at exit_initialization_mode."""
+
+    def set_value(self, name, value):
+        if name not in self.model.variables:
+            raise SlaveError(self.name, "set", ERROR, f"no variable {name!r}")
+        setattr(self, name, value)
+
+    def get_value(self, name):
+        self.compute()
+        return getattr(self, name)
+
+    def terminate(self):
+        self.calls.append("terminate")
+
+    def free(self):
+        self.calls.append("free")
+
+    def compute(self):
+        """Recompute direct-feedthrough outputs from the current inputs (default: none)."""
+
+    def step(self, t, h):  # pragma: no cover - always overridden
+        raise NotImplementedError
+
+    def bind(self, pull_real, pull_real_buf, pull_int, pull_int_buf,
+             push_real, push_real_buf, push_int, push_int_buf):
+        pull = list(pull_real or ()) + list(pull_int or ())
+        pull_bufs = [(pull_real_buf, i) for i in range(len(pull_real or ()))] + \
+                    [(pull_int_buf, i) for i in range(len(pull_int or ()))]
+        push = list(push_real or ()) + list(push_int or ())
+        push_bufs = [(push_real_buf, i) for i in range(len(push_real or ()))] + \
+                    [(push_int_buf, i) for i in range(len(push_int or ()))]
+
+        def do_pull():
+            self.compute()
+            for n, (buf, i) in zip(pull, pull_bufs, strict=True):
+                buf[i] = getattr(self, n)
+            return OK
+
+        def do_push():
+            for n, (buf, i) in zip(push, push_bufs, strict=True):
+                setattr(self, n, buf[i].item())
+            return OK
+
+        self.pull, self.push = do_pull, do_push
+
+    def do_step(self, t, h, no_set_prior=1):
+        try:
+            status = self.step(t, h)
+        except Exception as exc:  # like pythonfmu: an exception is reported, not raised
+            self.messages.append((ERROR, "logStatusError", f"{type(exc).__name__}: {exc}"))
+            return ERROR
+        self.time = t + h
+        return OK if status is None else int(status)
+

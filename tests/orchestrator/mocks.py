@@ -1,0 +1,95 @@
+"""Mock slaves (plain Python behind orchestrator.slave.Slave) with known closed forms."""
+
+import math
+
+from orchestrator.slave import DISCARD, ERROR, MockSlave
+
+
+class Ramp(MockSlave):
+    """y(t) = t: a source whose value tells which time it belongs to."""
+
+    VARIABLES = (("y", "Real", "output", 0.0),)
+
+    def initialise(self):
+        self.y = self.time
+
+    def step(self, t, h):
+        self.y = t + h
+
+
+class Delay(MockSlave):
+    """y(t_{k+1}) = u held over the step (no feedthrough)."""
+
+    VARIABLES = (("u", "Real", "input", 0.0), ("y", "Real", "output", -1.0))
+
+    def step(self, t, h):
+        self.y = self.u
+
+
+class Gain(MockSlave):
+    """y = k u, direct feedthrough (recomputed whenever it is read)."""
+
+    VARIABLES = (("k", "Real", "parameter", 2.0), ("u", "Real", "input", 0.0),
+                 ("y", "Real", "output", 0.0))
+    DEPENDENCIES = {"y": ("u",)}
+
+    def compute(self):
+        self.y = self.k * self.u
+
+    def step(self, t, h):
+        pass
+
+
+class Euler(MockSlave):
+    """x(t_{k+1}) = x(t_k) + h u (explicit Euler of x' = u); y = x."""
+
+    VARIABLES = (("x0", "Real", "parameter", 0.0), ("u", "Real", "input", 0.0),
+                 ("y", "Real", "output", 0.0))
+
+    def initialise(self):
+        self.y = self.x0
+
+    def step(self, t, h):
+        self.y = self.y + h * self.u
+
+
+class Counter(MockSlave):
+    """Integer output n = number of steps done; a Boolean output 'odd'."""
+
+    VARIABLES = (("n", "Integer", "output", 0), ("odd", "Boolean", "output", False))
+
+    def step(self, t, h):
+        self.n += 1
+        self.odd = bool(self.n % 2)
+
+
+class IntSink(MockSlave):
+    """Copies its Integer/Boolean inputs to outputs at each step."""
+
+    VARIABLES = (("i", "Integer", "input", 0), ("b", "Boolean", "input", False),
+                 ("i_seen", "Integer", "output", -1), ("b_seen", "Boolean", "output", False))
+
+    def step(self, t, h):
+        self.i_seen, self.b_seen = self.i, self.b
+
+
+class Faulty(MockSlave):
+    """Ramp that fails at the step starting at ``fail_at`` in the way ``mode`` says."""
+
+    VARIABLES = (("y", "Real", "output", 0.0),)
+
+    def __init__(self, name, mode, fail_at):
+        super().__init__(name)
+        self.mode, self.fail_at = mode, fail_at
+
+    def step(self, t, h):
+        if t >= self.fail_at - 1e-12:
+            if self.mode == "discard":
+                self.messages.append((ERROR, "logStatusError", f"out of domain at t={t:g}"))
+                return DISCARD
+            if self.mode == "raise":
+                raise ZeroDivisionError(f"boom at t={t:g}")
+            self.y = math.nan
+            return None
+        self.y = t + h
+        return None
