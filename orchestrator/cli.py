@@ -196,6 +196,21 @@ def build(only, out_dir, force):
         sys.exit(EXIT_RUN_FAILED)
 
 
+@cli.command("host-env")
+@click.option("--shell", type=click.Choice(["sh", "fish", "cmd", "json"]), default="sh",
+              show_default=True, help="output format")
+def host_env(shell):
+    """Print the environment a non-Python FMI host needs to run gyrobot's FMUs
+    (libpython preloaded, PYTHONHOME) for this interpreter."""
+    from .host_env import HostEnvironmentError, host_env_command
+
+    try:
+        click.echo(host_env_command(shell))
+    except HostEnvironmentError as exc:
+        _err(f"error: {exc}")
+        sys.exit(EXIT_RUN_FAILED)
+
+
 def main(argv=None) -> int:
     """Console-script entry point; returns the exit code."""
     try:
