@@ -10,9 +10,11 @@ FMI 3.0 specifics are in :mod:`fmus.build3`.
 
 Steps for one component:
 
-1. stage ``<name>_model.py``, ``<name>_fmu.py`` and ``slavebase.py`` (FMI 3.0:
-   ``slavebase3.py``; renamed ``<name>_slavebase.py``) in a temporary folder, and
-   build with pythonfmu (FMI 3.0: pythonfmu3, see :mod:`fmus.build3`);
+1. stage ``<name>_model.py``, ``<name>_fmu.py``, ``slavebase.py`` (FMI 3.0:
+   ``slavebase3.py``; renamed ``<name>_slavebase.py``) and ``slavecore.py`` (renamed
+   ``<name>_slavecore.py``, the part of the base shared by both FMI versions) in a
+   temporary folder, and build with pythonfmu (FMI 3.0: pythonfmu3, see
+   :mod:`fmus.build3`);
 2. complete the modelDescription.xml that pythonfmu writes: units (with
    UnitDefinitions), min/max, the version, and a ModelStructure with
    ``Outputs``/``InitialUnknowns`` (FMI 3.0: ``Output``/``InitialUnknown``) and
@@ -109,6 +111,7 @@ def source_files(name: str, fmi: int = 2) -> dict[str, Path]:
         f"{name}_fmu.py": src / f"{name}_fmu.py",
         f"{name}_model.py": src / f"{name}_model.py",
         f"{name}_slavebase.py": PACKAGE_DIR / base,
+        f"{name}_slavecore.py": PACKAGE_DIR / "slavecore.py",
         "README.md": src / "README.md",
     }
     missing = [str(p) for p in files.values() if not p.is_file()]

@@ -267,8 +267,14 @@ class FMUSlave(Slave):
         self._state = "initialization"
 
     def exit_initialization_mode(self) -> None:
+        seen = len(self.messages)
         self._check("fmi2ExitInitializationMode",
                     self._raw("fmi2ExitInitializationMode")(self._comp))
+        # An FMU may reject its initialisation by logging an error while still returning
+        # fmi2OK (gyrobot's pythonfmu FMUs do: pythonfmu cannot return fmi2Error there
+        # safely); treat an error-level message as the error status it stands for.
+        if any(status >= ERROR for status, _c, _t in self.messages[seen:]):
+            raise SlaveError(self.name, "fmi2ExitInitializationMode", ERROR, self.last_error())
         self._state = "stepping"
 
     def set_value(self, name: str, value) -> None:

@@ -6,14 +6,18 @@ along the flow). The physics and the integrator live in ``gyroscope_model``.
 
 import math
 
-from pythonfmu.default_experiment import DefaultExperiment
-
 try:  # part of the gyrobot package
-    from ..slavebase import DomainError, GyrobotSlave, parameter, real_output
+    from ..slavebase import DefaultExperiment, DomainError, GyrobotSlave, parameter, real_output
     from . import gyroscope_model as model
 except ImportError:  # inside the FMU
     import gyroscope_model as model
-    from gyroscope_slavebase import DomainError, GyrobotSlave, parameter, real_output
+    from gyroscope_slavebase import (
+        DefaultExperiment,
+        DomainError,
+        GyrobotSlave,
+        parameter,
+        real_output,
+    )
 
 D = model.DEFAULTS
 

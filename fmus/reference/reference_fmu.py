@@ -1,13 +1,25 @@
 """pythonfmu slave of the reference trajectory generator (see reference_model.py)."""
 
-from pythonfmu.default_experiment import DefaultExperiment
-
 try:  # part of the gyrobot package
-    from ..slavebase import DomainError, GyrobotSlave, choice, parameter, real_output
+    from ..slavebase import (
+        DefaultExperiment,
+        DomainError,
+        GyrobotSlave,
+        choice,
+        parameter,
+        real_output,
+    )
     from . import reference_model as model
 except ImportError:  # inside the FMU
     import reference_model as model
-    from reference_slavebase import DomainError, GyrobotSlave, choice, parameter, real_output
+    from reference_slavebase import (
+        DefaultExperiment,
+        DomainError,
+        GyrobotSlave,
+        choice,
+        parameter,
+        real_output,
+    )
 
 D = model.DEFAULTS
 

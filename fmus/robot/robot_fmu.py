@@ -3,14 +3,21 @@
 Declares the variables and steps by calling :mod:`robot_model`; see the README.
 """
 
-from pythonfmu.default_experiment import DefaultExperiment
-
 try:  # part of the gyrobot package
-    from ..slavebase import DomainError, GyrobotSlave, choice, parameter, real_input, real_output
+    from ..slavebase import (
+        DefaultExperiment,
+        DomainError,
+        GyrobotSlave,
+        choice,
+        parameter,
+        real_input,
+        real_output,
+    )
     from . import robot_model as model
 except ImportError:  # inside the FMU
     import robot_model as model
     from robot_slavebase import (
+        DefaultExperiment,
         DomainError,
         GyrobotSlave,
         choice,

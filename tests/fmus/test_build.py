@@ -3,12 +3,14 @@
 import ast
 import sys
 import zipfile
+from pathlib import Path
 from xml.etree import ElementTree as ET
 
 import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
+import fmus
 from fmus import COMPONENTS
 from fmus.build import UNITS, BuildError, _load_slave_class, build_fmu, source_digest
 
@@ -59,26 +61,41 @@ def test_model_description_carries_the_declared_interface(built_fmu, name):
     assert {u.variable.name for u in md.initialUnknowns} == set(outputs)
 
 
+def imported_roots(text):
+    """Top-level names of the modules that Python source ``text`` imports absolutely."""
+    for node in ast.walk(ast.parse(text)):
+        if isinstance(node, ast.Import):
+            yield from (a.name.split(".")[0] for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0:
+            yield node.module.split(".")[0]
+
+
+def assert_self_contained(files, runtime):
+    """Every ``resources/*.py`` of ``files`` (zip name -> bytes) outside the shipped
+    ``runtime`` package imports only the standard library, ``runtime`` or a shipped
+    module; returns the names of the shipped modules."""
+    sources = {n: t.decode() for n, t in files.items() if n.startswith("resources/")
+               and n.endswith(".py") and not n.startswith(f"resources/{runtime}/")}
+    shipped = {n.rsplit("/", 1)[1][:-3] for n in sources}
+    for path, text in sources.items():
+        for root in imported_roots(text):
+            assert root in sys.stdlib_module_names or root in shipped | {runtime}, (path, root)
+    return shipped
+
+
 @pytest.mark.parametrize("name", NAMES)
 def test_fmu_python_code_needs_only_the_standard_library(built_fmu, name):
     """An FMU must run in any host Python without gyrobot or numpy: the modules it ships
-    import only the standard library, pythonfmu (shipped inside) and each other."""
+    import only the standard library, pythonfmu (shipped inside) and each other. The slave
+    base and its version-independent core travel as <name>_slavebase / <name>_slavecore."""
     with zipfile.ZipFile(built_fmu(name)) as z:
-        sources = {n: z.read(n).decode() for n in z.namelist()
-                   if n.startswith("resources/") and n.endswith(".py")
-                   and not n.startswith("resources/pythonfmu/")}
-    shipped = {n.rsplit("/", 1)[1][:-3] for n in sources} | {"pythonfmu"}
-    assert f"{name}_model" in shipped and f"{name}_fmu" in shipped
-    for path, text in sources.items():
-        for node in ast.walk(ast.parse(text)):
-            if isinstance(node, ast.Import):
-                roots = [a.name.split(".")[0] for a in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.level == 0:
-                roots = [node.module.split(".")[0]]
-            else:
-                continue
-            for root in roots:
-                assert root in sys.stdlib_module_names or root in shipped, (path, root)
+        files = {n: z.read(n) for n in z.namelist()}
+    assert "resources/pythonfmu/fmi2slave.py" in files
+    shipped = assert_self_contained(files, "pythonfmu")
+    assert shipped == {f"{name}_{part}" for part in ("model", "fmu", "slavebase", "slavecore")}
+    src = Path(fmus.__file__).parent
+    assert files[f"resources/{name}_slavebase.py"] == (src / "slavebase.py").read_bytes()
+    assert files[f"resources/{name}_slavecore.py"] == (src / "slavecore.py").read_bytes()
 
 
 def test_rebuild_only_when_sources_change(tmp_path):

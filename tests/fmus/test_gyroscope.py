@@ -393,18 +393,48 @@ def test_built_fmu_discards_the_step_that_reaches_the_wall(built_fmu):
     fmu.freeInstance()
 
 
-@pytest.mark.parametrize("name, value, message", [
-    ("theta_start", 3.141, "theta_start"),
-    ("alpha1_sq", 0.0, "alpha1_sq"),
-    ("wall_margin", 0.0, "wall_margin"),
-    ("c2", -1.0, "c2"),
-    ("tolerance", 1.0, "tolerance"),
+def test_built_fmu_rejects_a_bad_start_at_initialisation(built_fmu):
+    """exitInitializationMode returns fmi2OK (fmpy raises on anything else) and logs the
+    rejection at error level; every doStep returns fmi2Discard; outputs stay finite."""
+    from fmpy.fmi1 import FMICallException
+
+    log = []
+    rows, fmu, out = _fmu_run(built_fmu("gyroscope"), 0.5, 1e-3, 0, {"theta_start": 3.141},
+                              log)
+    assert log == [(3, "Gyroscope 'gyro' at t=0.5 s: initialisation rejected: theta_start="
+                       "3.141 rad must satisfy |theta_start| < pi - wall_margin = "
+                       "3.1405926535897932 rad")]
+    assert np.all(np.isfinite(rows))
+    for _ in range(2):
+        with pytest.raises(FMICallException) as info:
+            fmu.doStep(currentCommunicationPoint=0.5, communicationStepSize=1e-3)
+        assert info.value.status == 2  # fmi2Discard
+        assert log[-1] == (3, log[0][1] + " (no further step possible)")
+    fmu.terminate()
+    fmu.freeInstance()
+
+
+@pytest.mark.parametrize("name, value, allowed", [
+    ("theta_start", 3.141, "must satisfy |theta_start| < pi - wall_margin = 3.14059265358979"),
+    ("alpha1_sq", 0.0, "must be > 0"),
+    ("wall_margin", 0.0, "must be > 0"),
+    ("c2", -1.0, "is below its minimum 0.0"),
+    ("tolerance", 1.0, "is above its maximum 0.001"),
 ])
-def test_slave_rejects_bad_parameters(name, value, message):
+def test_slave_rejects_bad_parameters(name, value, allowed):
+    """Never raised (see fmus/slavecore.py): logged at error level, every step refused."""
     slave = Gyroscope(instance_name="g")
     setattr(slave, name, value)
-    with pytest.raises(ValueError, match=message):
-        slave.exit_initialization_mode()
+    slave.setup_experiment(start_time=0.25)
+    slave.exit_initialization_mode()
+    assert slave.failure.startswith("Gyroscope 'g' at t=0.25 s: initialisation rejected: ")
+    assert f"{name}={value!r}" in slave.failure and allowed in slave.failure, slave.failure
+    assert [(q.status, q.msg) for q in slave.log_queue] == [(3, slave.failure)]
+    outputs = [slave.theta, slave.theta_dot, slave.theta_ddot, slave.theta_dddot]
+    assert all(math.isfinite(q) for q in outputs)
+    assert slave.do_step(0.25, 1e-3) is False
+    assert slave.log_queue[-1].status == 3 and slave.failure in slave.log_queue[-1].msg
+    assert [slave.theta, slave.theta_dot, slave.theta_ddot, slave.theta_dddot] == outputs
 
 
 def test_slave_outputs_at_start_time_and_after_a_step():

@@ -370,24 +370,29 @@ def test_fmu_lemniscate_heading_continuous_over_50_s(fmu):
     assert res["theta_r"].min() < -math.pi  # crossed the atan2 cut without a jump
 
 
-def test_fmu_unknown_shape_fails_at_initialisation(fmu):
-    messages = []
+@pytest.mark.parametrize("start_values, named, allowed", [
+    ({"shape": "spiral"}, "shape='spiral'",
+     "(allowed: " + ", ".join(repr(shape) for shape in model.SHAPES) + ")"),
+    ({"amplitude": 0.0}, "amplitude=0.0", "(must be finite and > 0)"),
+])
+def test_fmu_bad_parameter_is_rejected_at_initialisation(fmu, start_values, named, allowed):
+    """fmi2ExitInitializationMode returns fmi2OK after logging the rejection at error level;
+    the first fmi2DoStep returns fmi2Discard, so fmpy stops there (start point only)."""
+    calls, messages = [], []
 
     def logger(env, instance, status, category, message):
-        messages.append(message.decode())
+        messages.append((status, message.decode()))
 
-    with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
-        fmpy.simulate_fmu(fmu, stop_time=1.0, start_values={"shape": "spiral"},
-                          logger=logger, debug_logging=True)
-    log = "\n".join(messages)
-    assert "spiral" in log
-    for shape in model.SHAPES:
-        assert repr(shape) in log
-
-
-def test_fmu_bad_parameter_fails_at_initialisation(fmu):
-    with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
-        fmpy.simulate_fmu(fmu, stop_time=1.0, start_values={"amplitude": 0.0})
+    res = fmpy.simulate_fmu(fmu, stop_time=1.0, start_values=start_values, logger=logger,
+                            debug_logging=True, fmi_call_logger=calls.append)
+    called = [c.split("(", 1)[0] + " -> " + c.rsplit(" -> ", 1)[1] for c in calls
+              if c.startswith(("fmi2ExitInitializationMode", "fmi2DoStep"))]
+    assert called == ["fmi2ExitInitializationMode -> OK", "fmi2DoStep -> DISCARD"]
+    rejected = f"Reference 'Reference' at t=0 s: initialisation rejected: {named} is not allowed"
+    assert messages == [(3, f"{rejected} {allowed}"),
+                        (3, f"{rejected} {allowed} (no further step possible)")]
+    assert list(res["time"]) == [0.0, 0.0]  # no step completed
+    assert np.isfinite(np.array(res.tolist(), dtype=float)).all()
 
 
 def test_fmu_overflow_is_a_discarded_step_never_inf(fmu):

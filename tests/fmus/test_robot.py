@@ -307,22 +307,32 @@ def _slave(**params):
     return robot
 
 
-@pytest.mark.parametrize("name,value", [("m", 0.0), ("m", -1.0), ("I", 0.0), ("b", -1.0),
-                                        ("r", float("nan")), ("m", float("inf"))])
-def test_bad_parameters_fail_at_initialisation(name, value):
-    robot = _slave(**{name: value})
-    with pytest.raises(ValueError, match=rf"\b{name}="):
-        robot.exit_initialization_mode()
-
-
-def test_bad_model_fails_at_initialisation():
-    with pytest.raises(ValueError, match="'kinematic', 'dynamic'"):
-        _slave(model="bogus").exit_initialization_mode()
-
-
-def test_non_finite_start_fails_at_initialisation():
-    with pytest.raises(ValueError, match="theta_start"):
-        _slave(theta_start=float("nan")).exit_initialization_mode()
+# A rejected initialisation never raises (an exception would reach pythonfmu's C++ layer,
+# see fmus/slavecore.py): it is logged at error level, kept in .failure, and every step is
+# refused.
+@pytest.mark.parametrize("params,named,allowed", [
+    ({"m": 0.0}, "m=0.0 kg", "must be finite and > 0"),
+    ({"m": -1.0}, "m=-1.0 kg", "must be finite and > 0"),
+    ({"I": 0.0}, "I=0.0 kg.m2", "must be finite and > 0"),
+    ({"b": -1.0}, "b=-1.0 m", "must be finite and > 0"),
+    ({"r": float("nan")}, "r=nan m", "must be finite and > 0"),
+    ({"m": float("inf")}, "m=inf kg", "must be finite and > 0"),
+    ({"model": "bogus"}, "model='bogus'", "(allowed: 'kinematic', 'dynamic')"),
+    ({"theta_start": float("nan")}, "theta_start=nan", "non-finite"),
+])
+def test_bad_parameters_are_rejected_at_initialisation(params, named, allowed):
+    robot = _slave(**params)
+    robot.exit_initialization_mode()  # returns normally
+    assert robot.failure.startswith("Robot 'robot' at t=0 s: initialisation rejected: ")
+    assert named in robot.failure and allowed in robot.failure, robot.failure
+    assert [(q.status, q.msg) for q in robot.log_queue] == [(3, robot.failure)]  # error
+    outputs = [robot.x, robot.y, robot.theta, robot.v, robot.omega, robot.constraint_residual]
+    assert all(math.isfinite(q) for q in outputs)
+    for k in range(2):  # every step is refused, with the failure logged again
+        assert robot.do_step(k * 0.1, 0.1) is False
+        assert robot.log_queue[-1].status == 3
+        assert robot.log_queue[-1].msg == robot.failure + " (no further step possible)"
+    assert [robot.x, robot.y, robot.theta, robot.v, robot.omega] == outputs[:5]
 
 
 @pytest.mark.parametrize("model_name,changes,message", [
@@ -464,14 +474,26 @@ def test_fmu_dynamic_run_and_tunable_mass(robot_fmu):
     fmu.freeInstance()
 
 
-def test_fmu_bad_model_fails_initialisation(robot_fmu):
-    from fmpy.fmi1 import FMICallException
+def test_fmu_bad_model_is_rejected_at_initialisation(built_fmu):
+    """fmi2ExitInitializationMode returns fmi2OK after logging the rejection at error level
+    (naming the variable, its value and the allowed values); the first fmi2DoStep returns
+    fmi2Discard, so fmpy stops there with only the start point recorded."""
+    import fmpy
 
-    fmu, _ = _instance(robot_fmu, "bogus", strings=[("model", "bogus")])
-    with pytest.raises(FMICallException) as info:
-        fmu.exitInitializationMode()
-    assert info.value.status >= 3  # fmi2Error or fmi2Fatal
-    fmu.freeInstance()
+    calls, messages = [], []
+    res = fmpy.simulate_fmu(
+        str(built_fmu("robot")), stop_time=1.0, start_values={"model": "bogus"},
+        fmi_call_logger=calls.append, debug_logging=True,
+        logger=lambda env, instance, status, category, message: messages.append(
+            (status, message.decode())))
+    called = [c.split("(", 1)[0] + " -> " + c.rsplit(" -> ", 1)[1] for c in calls
+              if c.startswith(("fmi2ExitInitializationMode", "fmi2DoStep"))]
+    assert called == ["fmi2ExitInitializationMode -> OK", "fmi2DoStep -> DISCARD"]
+    rejected = ("Robot 'Robot' at t=0 s: initialisation rejected: model='bogus' is not "
+                "allowed (allowed: 'kinematic', 'dynamic')")
+    assert messages == [(3, rejected), (3, rejected + " (no further step possible)")]
+    assert list(res["time"]) == [0.0, 0.0]  # no step completed
+    assert all(math.isfinite(res[n][0]) for n in OUTS)
 
 
 def test_fmu_nan_input_is_discarded(robot_fmu):

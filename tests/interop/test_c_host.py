@@ -295,16 +295,19 @@ def test_c_host_with_an_active_venv_on_path(c_host, extracted, host_env):
 
 
 def test_c_host_reports_non_ok_status(c_host, extracted, host_env):
-    """An invalid String parameter: fmi2ExitInitializationMode is not fmi2OK -> exit 1
-    (fmpy refuses the same value), with the FMU's message logged to stderr."""
+    """An invalid String parameter: fmi2ExitInitializationMode returns fmi2OK after the FMU
+    logged the rejection at error level (naming the variable and the allowed values), the
+    first fmi2DoStep returns fmi2Discard -> exit 1 (fmpy sees the same statuses)."""
     ex = extracted("robot")
     case = dict(t0=0.0, h=0.1, n=3, outputs=("x",), strings={"model": "bogus"})
     done = run_c_host(c_host, ex, case, _environment(host_env))
     assert done.returncode == 1
-    assert "fmi2ExitInitializationMode returned" in done.stderr
-    assert "model='bogus' is not allowed" in done.stderr
-    assert "fmi2Fatal" in done.stderr
-    with pytest.raises(FMICallException, match="fmi2ExitInitializationMode failed"):
+    rejected = ("[fmi2Error] Robot logStatusError: Robot 'Robot' at t=0 s: initialisation "
+                "rejected: model='bogus' is not allowed (allowed: 'kinematic', 'dynamic')")
+    assert done.stderr.splitlines() == [rejected, rejected + " (no further step possible)",
+                                        "fmi2_host: fmi2DoStep returned fmi2Discard at t=0"]
+    assert parse_csv(done.stdout) == (["time", "x"], [[0.0, 0.0]])  # the start point only
+    with pytest.raises(FMICallException, match=r"fmi2DoStep failed with status 2 \(discard\)"):
         run_fmpy(ex, case)
 
 

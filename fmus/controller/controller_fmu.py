@@ -1,0 +1,194 @@
+"""pythonfmu slave of the tracking controller (the laws are in controller_model.py).
+
+The outputs are direct-feedthrough functions of (extension state, current inputs): they are
+read-only properties evaluated lazily from a cache that every fmi2SetReal/SetString
+invalidates, so getReal reflects newly set inputs without a step. A cached evaluation
+that is not finite is never shown: the last good outputs stay visible and the next doStep
+is refused (DomainError -> fmi2Discard).
+"""
+
+import math
+
+try:  # part of the gyrobot package
+    from ..slavebase import (
+        DefaultExperiment,
+        DomainError,
+        GyrobotSlave,
+        choice,
+        integer_output,
+        parameter,
+        real_input,
+        real_output,
+    )
+    from . import controller_model as model
+except ImportError:  # inside the FMU
+    import controller_model as model
+    from controller_slavebase import (
+        DefaultExperiment,
+        DomainError,
+        GyrobotSlave,
+        choice,
+        integer_output,
+        parameter,
+        real_input,
+        real_output,
+    )
+
+D = model.DEFAULTS
+
+#: input name -> (unit, description)
+INPUT_SPEC = {
+    "x": ("m", "robot x (robot.x)"),
+    "y": ("m", "robot y (robot.y)"),
+    "theta": ("rad", "robot heading, continuous (robot.theta)"),
+    "v": ("m/s", "robot forward speed (robot.v; torque laws)"),
+    "omega": ("rad/s", "robot turn rate (robot.omega; torque laws)"),
+    "x_r": ("m", "reference x (reference.x_r)"),
+    "y_r": ("m", "reference y (reference.y_r)"),
+    "theta_r": ("rad", "reference heading, continuous (reference.theta_r)"),
+    "v_r": ("m/s", "reference speed (reference.v_r)"),
+    "omega_r": ("rad/s", "reference turn rate (reference.omega_r)"),
+    "v_r_dot": ("m/s2", "dv_r/dt (reference.v_r_dot)"),
+    "omega_r_dot": ("rad/s2", "domega_r/dt (reference.omega_r_dot)"),
+    "x_r_dot": ("m/s", "dx_r/dt (reference.x_r_dot)"),
+    "y_r_dot": ("m/s", "dy_r/dt (reference.y_r_dot)"),
+    "x_r_ddot": ("m/s2", "d2x_r/dt2 (reference.x_r_ddot)"),
+    "y_r_ddot": ("m/s2", "d2y_r/dt2 (reference.y_r_ddot)"),
+    "theta_g": ("rad", "gyroscope angle (gyroscope.theta)"),
+    "theta_g_dot": ("rad/s", "gyroscope rate (gyroscope.theta_dot)"),
+    "theta_g_ddot": ("rad/s2", "gyroscope acceleration (gyroscope.theta_ddot)"),
+    "theta_g_dddot": ("rad/s3", "gyroscope jerk (gyroscope.theta_dddot)"),
+}
+
+
+def _output(name):
+    return property(lambda self: self._outputs()[name],
+                    doc=f"{name}: evaluated from (state, inputs), cached until a set")
+
+
+class Controller(GyrobotSlave):
+    """Tracking controller of the unicycle robot: law fl, fl_chaos, torque_fl or
+    torque_fl_chaos (derivations.md 3a-3d); see README.md."""
+
+    description = ("Feedback-linearising tracking controller of a unicycle robot, optionally "
+                   "synchronised with a chaotic gyroscope (laws fl, fl_chaos, torque_fl, "
+                   "torque_fl_chaos).")
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
+
+    INTERFACE = (
+        choice("law", D["law"], model.LAWS,
+               "control law: fl, fl_chaos (kinematic: v_cmd, omega_cmd), torque_fl, "
+               "torque_fl_chaos (dynamic: tau1, tau2)"),
+        parameter("pole1", "1/s", D["pole1"], "first closed-loop pole of every output channel "
+                  "(real, < 0); k_d = -(pole1 + pole2), k_p = pole1 pole2"),
+        parameter("pole2", "1/s", D["pole2"], "second closed-loop pole (real, < 0)"),
+        parameter("alpha", "1", D["alpha"], "synchronisation ratio: chaos laws track "
+                  "alpha (theta_g, theta_g_dot)", min=model.ALPHA_MIN, max=model.ALPHA_MAX),
+        parameter("m", "kg", D["m"], "nominal mass (> 0; torque laws)"),
+        parameter("I", "kg.m2", D["I"], "nominal moment of inertia (> 0; torque laws)"),
+        parameter("b", "m", D["b"], "nominal distance between the wheels (> 0; torque laws)"),
+        parameter("r", "m", D["r"], "nominal wheel radius (> 0; torque laws)"),
+        parameter("eps", None, D["eps"], "regularisation floor (> 0) of the denominators xi "
+                  "[m/s], eta [rad/s], cos(theta) [1]"),
+        parameter("xi_start", "m/s", D["xi_start"], "fl: extension state xi(t0); 0 = auto: "
+                  "v_r(t0), or +-1 m/s if abs(v_r(t0)) <= eps"),
+        parameter("eta_start", "rad/s", D["eta_start"], "fl_chaos: extension state eta(t0); "
+                  "0 = auto: omega_r(t0), or +-1 rad/s if abs(omega_r(t0)) <= eps"),
+        *(real_input(n, unit, D[n], text) for n, (unit, text) in INPUT_SPEC.items()),
+        real_output("v_cmd", "m/s", "forward speed command (kinematic laws; 0 otherwise)"),
+        real_output("omega_cmd", "rad/s", "turn rate command (kinematic laws; 0 otherwise)"),
+        real_output("tau1", "N.m", "wheel torque 1 (torque laws; 0 otherwise)"),
+        real_output("tau2", "N.m", "wheel torque 2 (torque laws; 0 otherwise)"),
+        real_output("e_x", "m", "tracking error along the robot's heading (eq 7)"),
+        real_output("e_y", "m", "tracking error across the robot's heading (eq 7)"),
+        real_output("e_theta", "rad", "heading error theta_r - theta (eq 7)"),
+        integer_output("singular_steps", "communication steps whose commands needed the "
+                       "regularisation of a denominator"),
+    )
+    #: union over the laws of model.DEPENDENCIES (the law is a parameter, the
+    #: modelDescription is one for all laws)
+    OUTPUT_DEPENDENCIES = {
+        o: tuple(n for n in model.INPUTS if any(n in d.get(o, ()) for d in
+                                                model.DEPENDENCIES.values()))
+        for o in model.OUTPUTS
+    }
+
+    v_cmd = _output("v_cmd")
+    omega_cmd = _output("omega_cmd")
+    tau1 = _output("tau1")
+    tau2 = _output("tau2")
+    e_x = _output("e_x")
+    e_y = _output("e_y")
+    e_theta = _output("e_theta")
+
+    def __init__(self, **kwargs):
+        self._par = None        # validated law parameters (set at initialisation)
+        self._ext = 0.0         # extension state xi [m/s] or eta [rad/s]
+        self._t = 0.0           # time of the current communication point [s]
+        self._cache = None      # outputs for (state, inputs), None = to be evaluated
+        self._good = dict.fromkeys(model.OUTPUTS, 0.0)   # last finite outputs
+        super().__init__(**kwargs)
+
+    # -- inputs invalidate the cached outputs ------------------------------------------------
+    def set_real(self, vrs, values):
+        super().set_real(vrs, values)
+        self._cache = None
+
+    def set_string(self, vrs, values):
+        super().set_string(vrs, values)
+        self._cache = None
+
+    # -- life cycle --------------------------------------------------------------------------
+    def initialise(self):
+        self._par = self._parameters()
+        self._ext = self._initial_extension(self._par)
+        self._t = self.start_time
+        self.singular_steps = 0
+        self._cache = self._good = self._law(self._ext, self._par)
+
+    def step(self, t, h):
+        now = self._law(self._ext, self._par)    # the commands held over [t, t+h]
+        ext = model.advance_extension(self._ext, now["ext_dot"], self._par["k_d"], h)
+        after = self._law(ext, self._par)        # refused before anything is committed
+        self._ext, self._t = ext, t + h
+        self._cache = self._good = after
+        self.singular_steps += int(now["regularised"])
+
+    # -- helpers -----------------------------------------------------------------------------
+    def _parameters(self):
+        return model.law_parameters(self.pole1, self.pole2, self.alpha, self.m, self.I,
+                                    self.b, self.r, self.eps)
+
+    def _initial_extension(self, par):
+        return model.initial_extension(self.law, self.v_r, self.omega_r, self.xi_start,
+                                       self.eta_start, par["eps"])
+
+    def _inputs(self):
+        return {n: getattr(self, n) for n in model.INPUTS}
+
+    def _law(self, ext, par):
+        """The law's outputs for (ext, current inputs); DomainError if not all finite."""
+        try:
+            out = model.evaluate(self.law, ext, self._inputs(), par)
+            bad = [n for n in model.OUTPUTS if not math.isfinite(out[n])]
+        except (ArithmeticError, ValueError) as exc:  # e.g. math.cos(inf)
+            bad = [f"{type(exc).__name__}: {exc}"]
+        if bad:
+            raise DomainError(f"law {self.law!r} gives non-finite outputs {bad} (extension "
+                              f"state {ext!r}, inputs {self._inputs()})")
+        return out
+
+    def _outputs(self):
+        """The cached outputs; before initialisation provisional ones (from the current
+        parameters and inputs); the last finite ones if the current ones are not finite."""
+        if self._cache is None:
+            try:
+                par = self._par if self._par is not None else self._parameters()
+                ext = self._ext if self._par is not None else self._initial_extension(par)
+                self._cache = self._good = self._law(ext, par)
+            except (DomainError, ValueError) as exc:
+                self._cache = self._good
+                if self._par is not None:
+                    self.warn(f"{self._where(self._t)}{exc}; the outputs keep their last "
+                              f"finite values and the next step is refused")
+        return self._cache

@@ -1,0 +1,138 @@
+"""FMI 3.0 flavour of :mod:`fmus.slavebase`, built on ``pythonfmu3``'s ``Fmi3Slave``.
+
+Same public names (:class:`GyrobotSlave`, :class:`DomainError`, :class:`Var`,
+:func:`parameter`, :func:`choice`, :func:`real_input`, :func:`real_output`,
+:func:`integer_output`, :class:`DefaultExperiment` -- here pythonfmu3's --,
+``GyrobotSlave.warn``) and the same behaviour as the FMI 2.0 base, so one slave file
+(``<name>_fmu.py``) serves both standards; the version-independent part, including the
+safety contract (no exception ever reaches pythonfmu3), is :mod:`fmus.slavecore`.
+Runtime code of an FMU: standard library and ``pythonfmu3`` only. ``fmus/build3.py``
+ships it inside each FMI 3.0 FMU as ``<name>_slavebase.py`` (with the core as
+``<name>_slavecore.py``) and binds the slave file's ``<name>_slavebase`` import to it.
+
+FMI 3.0 differences handled here:
+
+- types: Real -> ``Float64``, Integer -> ``Int32`` (Boolean, String unchanged);
+- the independent variable ``time`` (value reference 0) that FMI 3.0 requires; it
+  holds the time of the current communication point;
+- ``fmi3DoStep`` returns ``fmi3Discard`` (with ``terminateSimulation=true``: the
+  refusal is final) for a :class:`DomainError`, any other exception or a non-finite
+  output, after logging at error level; outputs keep their last good values. After a
+  rejected initialisation (logged at error level; ``fmi3ExitInitializationMode``
+  returns fmi3OK) every ``fmi3DoStep`` returns the same;
+- pythonfmu3 calls ``set_float64``/``get_float64``/``set_int32``/``get_int32``; they are
+  routed through ``set_real``/``get_real``/``set_integer``/``get_integer`` so a slave
+  that overrides the FMI 2.0 names (the controller invalidates a cache in
+  ``set_real``) behaves the same;
+- pythonfmu3 (0.3.4) drops the ``startTime`` of ``fmi3EnterInitializationMode``: the
+  slave initialises at ``t = 0``; if the first ``fmi3DoStep`` starts at another time
+  ``t0``, the slave initialises again at ``t0`` before that step (a warning is logged;
+  a rejection there is handled like one at initialisation), so every output from the
+  first step on equals the FMI 2.0 FMU's. Only the outputs read between initialisation
+  and the first step assume ``t0 = 0``.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from pythonfmu3 import (
+    Boolean,
+    DefaultExperiment,
+    Float64,
+    Fmi3Causality,
+    Fmi3Slave,
+    Fmi3Status,
+    Fmi3StepResult,
+    Fmi3Variability,
+    Int32,
+    String,
+)
+
+# fmus.slavecore in the package, <name>_slavecore inside an FMU (see fmus.slavecore)
+_core = importlib.import_module(__name__.rsplit("slavebase", 1)[0] + "slavecore")
+
+Var = _core.Var
+DomainError = _core.DomainError
+parameter, choice = _core.parameter, _core.choice
+real_input, real_output, integer_output = _core.real_input, _core.real_output, _core.integer_output
+
+__all__ = ["DefaultExperiment", "DomainError", "Fmi3Slave", "GyrobotSlave", "Var", "choice",
+           "integer_output", "parameter", "real_input", "real_output"]
+
+_TYPES = {"Real": Float64, "Integer": Int32, "Boolean": Boolean, "String": String}
+_CLASS_METADATA = ("author", "license", "description", "default_experiment")
+
+
+class GyrobotSlave(_core.SlaveCore, Fmi3Slave):
+    """Base of the four gyrobot slaves, FMI 3.0 CS. Call order:
+
+    ``__init__`` (instantiate) -> ``enter_initialization_mode`` -> parameters and
+    inputs set by the host -> ``exit_initialization_mode`` (checks, then the subclass's
+    ``initialise()``) -> repeated ``do_step`` (the subclass's ``step(t, h)``) ->
+    ``terminate``. Subclass contract: see :class:`fmus.slavecore.SlaveCore`.
+    """
+
+    ERROR, WARNING = Fmi3Status.error, Fmi3Status.warning
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        cls = type(self)
+        for attr in _CLASS_METADATA:  # Fmi3SlaveBase.__init__ resets them to None
+            setattr(self, attr, getattr(cls, attr, None))
+        self.time = 0.0
+        self.register_variable(Float64("time", causality=Fmi3Causality.independent,
+                                       variability=Fmi3Variability.continuous,
+                                       description="simulation time"))
+        self._declare_interface(_TYPES, Fmi3Causality, Fmi3Variability)
+        self._stepped = False
+
+    # -- FMI life cycle ---------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self.start_time = float(start_time)
+        self.time = self.start_time
+
+    def exit_initialization_mode(self):
+        self.time = self.start_time
+        super().exit_initialization_mode()
+
+    def do_step(self, current_time, step_size):
+        if self.failure is None and not self._stepped and current_time != self.start_time:
+            # pythonfmu3 does not pass fmi3EnterInitializationMode's startTime on
+            self.warn(self._where(current_time) + f"first step starts at {current_time!r} s, "
+                      f"not at the assumed start time {self.start_time!r} s: initialising "
+                      f"again at {current_time!r} s")
+            self.start_time = self.time = float(current_time)
+            problems = self._initialise_problems()  # never raises
+            if problems:
+                self._reject_initialisation(problems)
+        self._stepped = True
+        if super().do_step(current_time, step_size):
+            self.time = current_time + step_size
+            return Fmi3StepResult(status=Fmi3Status.ok)
+        return Fmi3StepResult(status=Fmi3Status.discard, terminateSimulation=True)
+
+    # -- FMI 2.0 names of the accessors (a slave may override those) -------------------
+    def set_float64(self, vrs, values):
+        self.set_real(vrs, values)
+
+    def get_float64(self, vrs):
+        return self.get_real(vrs)
+
+    def set_int32(self, vrs, values):
+        self.set_integer(vrs, values)
+
+    def get_int32(self, vrs):
+        return self.get_integer(vrs)
+
+    def set_real(self, vrs, values):
+        super().set_float64(vrs, values)
+
+    def get_real(self, vrs):
+        return super().get_float64(vrs)
+
+    def set_integer(self, vrs, values):
+        super().set_int32(vrs, values)
+
+    def get_integer(self, vrs):
+        return super().get_int32(vrs)
