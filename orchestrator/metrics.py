@@ -1,0 +1,138 @@
+"""Per-run metrics of an experiment: plain numpy functions on the recorded DataFrame.
+
+The DataFrame is a run's ``result.dataframe``: a ``time`` column [s] and one
+``instance.variable`` column per recorded variable, one row per RECORDED sample (every
+``record.interval`` seconds, t0 included). Which columns are the velocity pair, the
+torques, the position and the reference is the experiment's ``metrics:`` section
+(:class:`MetricSpec`). :func:`compute` returns every metric of :data:`METRICS`, NaN where
+it cannot be computed (a variable not given, no sample, a failed run's empty record).
+
+The paper's energy (eq 30) is the PLAIN SUM over the recorded samples of v^2 + w^2: its
+value depends on the record interval (halve the interval and the sum doubles), so the
+summary also gives ``record_interval``, ``horizon``, ``n_samples`` and the dt-weighted
+integral, which does not.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt
+
+Pair = tuple[str, str]
+
+#: every metric in the summary, in column order (units in :func:`compute`)
+METRICS = (
+    "energy_sum", "energy_integral", "torque_energy_sum", "torque_energy_integral",
+    "rms_position_error", "max_position_error", "peak_v", "peak_omega", "singular_steps",
+    "n_samples", "record_interval", "horizon", "t_end",
+)
+
+
+class MetricSpec(BaseModel):
+    """The experiment's ``metrics:`` section: which recorded columns the metrics use."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    transient: StrictFloat | StrictInt = Field(0.0, ge=0, description="s: the position "
+                                               "errors are computed for t >= transient")
+    velocity: Pair | None = Field(None, description="the pair (v, omega) summed in eq 30")
+    torque: Pair | None = Field(None, description="the pair (tau1, tau2) of the torque laws")
+    position: Pair | None = Field(None, description="the robot's (x, y)")
+    reference: Pair | None = Field(None, description="the reference's (x_r, y_r)")
+    singular: str = Field("controller.singular_steps", description="the Integer counter of "
+                          "regularised (singular) steps; its last value is reported")
+
+    def variables(self) -> dict[str, str]:
+        """``{"velocity[0]": "controller.v_cmd", ...}``: every column the spec names."""
+        out = {}
+        for key in ("velocity", "torque", "position", "reference"):
+            for i, name in enumerate(getattr(self, key) or ()):
+                out[f"{key}[{i}]"] = name
+        return out
+
+
+def _nan_if_empty(x: np.ndarray, value) -> float:
+    return float(value) if len(x) else math.nan
+
+
+def energy_sum(a: np.ndarray, b: np.ndarray) -> float:
+    """Eq 30: ``sum_k a_k^2 + b_k^2`` over the recorded samples. For (v [m/s], omega
+    [rad/s]) the unit is the paper's mixed m^2/s^2 + rad^2/s^2 (per sample, not per
+    second); for torques N^2 m^2. NaN for no sample."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return _nan_if_empty(a, np.sum(a * a + b * b))
+
+
+def energy_integral(t: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """``int (a^2 + b^2) dt`` by the trapezoidal rule on the recorded samples ``t`` [s]:
+    m^2/s + rad^2/s for (v, omega), N^2 m^2 s for torques. NaN for fewer than 2 samples."""
+    t, a, b = np.asarray(t, float), np.asarray(a, float), np.asarray(b, float)
+    if len(t) < 2:
+        return math.nan
+    y = a * a + b * b
+    return float(np.sum(np.diff(t) * (y[1:] + y[:-1]) / 2.0))
+
+
+def position_errors(t, x, y, x_r, y_r, transient: float) -> tuple[float, float]:
+    """``(rms, max)`` [m] of the Euclidean distance ``hypot(x - x_r, y - y_r)`` over the
+    samples with ``t >= transient`` [s] (within 1e-9 s, so a transient on the record grid
+    includes its sample). NaN when no sample is left."""
+    t = np.asarray(t, float)
+    keep = t >= transient - 1e-9 * max(1.0, abs(transient))
+    d = np.hypot(np.asarray(x, float)[keep] - np.asarray(x_r, float)[keep],
+                 np.asarray(y, float)[keep] - np.asarray(y_r, float)[keep])
+    if not len(d):
+        return math.nan, math.nan
+    return float(np.sqrt(np.mean(d * d))), float(np.max(d))
+
+
+def peak_abs(a: np.ndarray) -> float:
+    """``max |a_k|`` over all recorded samples (the unit of ``a``); NaN for no sample."""
+    a = np.asarray(a, float)
+    return float(np.max(np.abs(a))) if len(a) else math.nan
+
+
+def compute(df, spec: MetricSpec | None, record_interval: float = math.nan,
+            horizon: float = math.nan) -> dict[str, float]:
+    """Every metric of :data:`METRICS` for the recorded DataFrame ``df``:
+
+    - ``energy_sum`` / ``energy_integral``: :func:`energy_sum` / :func:`energy_integral` of
+      the ``velocity`` pair; ``torque_energy_*`` the same for ``torque``;
+    - ``rms_position_error`` / ``max_position_error`` [m]: :func:`position_errors` of
+      ``position`` against ``reference`` for t >= ``transient``;
+    - ``peak_v`` [m/s], ``peak_omega`` [rad/s]: :func:`peak_abs` of the velocity pair;
+    - ``singular_steps``: the last recorded value of ``spec.singular`` (an Integer count);
+    - ``n_samples``: recorded rows; ``record_interval`` [s] and ``horizon`` [s] as given
+      (the system's); ``t_end`` [s]: the last recorded time (< t0 + horizon for a failed
+      run).
+    """
+    out = dict.fromkeys(METRICS, math.nan)
+    cols = set(df.columns)
+    t = df["time"].to_numpy(float) if "time" in cols else np.zeros(0)
+    out.update(n_samples=len(df), record_interval=float(record_interval),
+               horizon=float(horizon), t_end=float(t[-1]) if len(t) else math.nan)
+    singular = spec.singular if spec is not None else MetricSpec().singular
+    if singular in cols and len(df):
+        out["singular_steps"] = float(df[singular].iloc[-1])
+    if spec is None:
+        return out
+
+    def has(pair):
+        return pair is not None and all(c in cols for c in pair)
+
+    if has(spec.velocity):
+        v, w = (df[c].to_numpy(float) for c in spec.velocity)
+        out.update(energy_sum=energy_sum(v, w), energy_integral=energy_integral(t, v, w),
+                   peak_v=peak_abs(v), peak_omega=peak_abs(w))
+    if has(spec.torque):
+        a, b = (df[c].to_numpy(float) for c in spec.torque)
+        out.update(torque_energy_sum=energy_sum(a, b),
+                   torque_energy_integral=energy_integral(t, a, b))
+    if has(spec.position) and has(spec.reference):
+        x, y = (df[c].to_numpy(float) for c in spec.position)
+        xr, yr = (df[c].to_numpy(float) for c in spec.reference)
+        rms, mx = position_errors(t, x, y, xr, yr, float(spec.transient))
+        out.update(rms_position_error=rms, max_position_error=mx)
+    return out
