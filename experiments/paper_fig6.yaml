@@ -1,0 +1,40 @@
+# Figure 6 of the paper (section 8.2): anti-control of chaos (law fl_chaos, section 6,
+# eqs 25-27): the outputs (e_y, e_theta) of the error model track alpha times the
+# gyroscope's (theta_g, theta_g'), both poles at -150 (the paper's value); circle, sine
+# and sinc, kinematic robot.
+# Not given by the paper, our choices:
+#   - start 0.1 m / 0.1 rad off the reference's start pose, (x, y, theta) = start +
+#     (0.1, -0.1, -0.1): circle (1.1, -0.1, pi/2 - 0.1), sine (0.1, -0.1, pi/4 - 0.1),
+#     sinc (0.1, 0.9, -0.1), so the convergence is visible (Table 1 starts ON the reference);
+#   - 10 s at 1e-3 s, Gauss-Seidel, every step recorded (record.interval = step, so
+#     energy_sum is eq 30's plain sum over every step); alpha = 0.01; eps = 1e-3.
+#   Fig 5 (fl) and Fig 6 (fl_chaos) use the SAME starts, horizon, step and alpha.
+name: paper_fig6
+description: fl_chaos law, poles -150, alpha 0.01, circle / sine / sinc, start 0.1 m / 0.1 rad off.
+system: systems/paper_loop.yaml
+set:
+  simulation.stop: 10.0
+  simulation.step: 1.0e-3
+  record.interval: 1.0e-3
+  robot.model: kinematic
+  controller.law: fl_chaos
+  controller.pole1: -150.0
+  controller.pole2: -150.0
+  controller.alpha: 0.01       # our synchronisation ratio (the paper: 1e-10 <= alpha <= 1)
+  controller.eps: 1.0e-3
+cases:
+  - name: fl_chaos_circle
+    set: {reference.shape: circle, robot.x_start: 1.1, robot.y_start: -0.1,
+          robot.theta_start: 1.4707963267948966}
+  - name: fl_chaos_sine
+    set: {reference.shape: sine, robot.x_start: 0.1, robot.y_start: -0.1,
+          robot.theta_start: 0.6853981633974483}
+  - name: fl_chaos_sinc
+    set: {reference.shape: sinc, robot.x_start: 0.1, robot.y_start: 0.9,
+          robot.theta_start: -0.1}
+metrics:
+  transient: 2.0
+  velocity: [controller.v_cmd, controller.omega_cmd]
+  position: [robot.x, robot.y]
+  reference: [reference.x_r, reference.y_r]
+plots: [path, controls, sync, gyroscope]
