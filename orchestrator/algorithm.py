@@ -8,6 +8,9 @@ computed, never accumulated, and the last grid point is ``stop`` exactly. Inputs
   feedthrough are first brought up to date at ``t_k`` (their FMU's inputs set, outputs
   read again, in the order of the feedthrough graph), so a feedthrough chain adds no
   delay; a state output reaches its targets one step late (``t_k``, not ``t_{k+1}``).
+- **jacobi-libcosim**: libcosim's fixed-step algorithm: Jacobi without the feedthrough
+  refresh (every output is the value read right after its FMU's step), and libcosim's
+  initialisation (:func:`_initialise_libcosim`); docs/system.md, docs/interop.md.
 - **Gauss-Seidel** (order given, or the topological order of the direct-feedthrough
   graph): the FMUs step one after the other; right before an FMU steps its inputs are
   set from the latest values, so an input whose source stepped earlier in the order sees
@@ -168,6 +171,8 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
     pos = {i: p for p, i in enumerate(order)}
     if system.algorithm == "jacobi":
         stale = {n for n in names if ft_src[n]}
+    elif system.algorithm == "jacobi-libcosim":  # libcosim's fixed-step scheme: outputs held
+        stale = set()
     else:
         stale = {n for n in names if any(pos[index[s]] >= pos[index[n]] for s in ft_src[n])}
     grew = True
@@ -182,7 +187,7 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
     # upstream of it (through feedthrough), so that it reads outputs consistent with their
     # sources' latest values
     pre = {i: [] for i in range(len(names))}
-    if system.algorithm != "jacobi":
+    if system.algorithm == "gauss-seidel":
         for c_dst in names:
             up = {c.src for c in system.connections if c.dst == c_dst} & stale
             grew = True
@@ -283,6 +288,9 @@ def initialise(p: Plan, parameters: dict[str, dict], start: dict[str, dict]) -> 
             if st > WARNING:
                 raise _fail(p, i, f"fmi2Get* ({mode})", st, t0)
 
+    if p.algorithm == "jacobi-libcosim":
+        _initialise_libcosim(p, guarded)
+        return
     for _ in range(len(p.slaves) + 1):  # to a fixed point (outputs may be placeholders now)
         before = (p.real_store.copy(), p.int_store.copy())
         propagate("initialisation mode")
@@ -299,6 +307,49 @@ def initialise(p: Plan, parameters: dict[str, dict], start: dict[str, dict]) -> 
         if st > WARNING:
             raise _fail(p, i, "fmi2Get* (after exitInitializationMode)", st, t0)
     propagate("after initialisation")
+    _check_finite(p, t0)
+    _record(p)
+
+
+def _initialise_libcosim(p: Plan, guarded) -> None:
+    """The rest of the initialisation as libcosim 0.11 (fixed_step_algorithm::initialize)
+    does it, in Initialization Mode: n Jacobi iterations (n = the number of FMUs): every
+    FMU's outputs read, the inputs all set from the values read in the previous
+    iteration (not in the first); then every FMU gets its inputs from the last iteration's
+    values, exits Initialization Mode and has its outputs read; these are recorded at t0
+    and set as the inputs of the first step. An FMU therefore exits with its sources'
+    Initialization-Mode outputs, not with their values after their own exit."""
+    t0 = p.t0
+
+    def pull_all(mode):
+        for i in p.dep_order:
+            st = p.slave_plans[i].slave.pull()
+            if st > WARNING:
+                raise _fail(p, i, f"fmi2Get* ({mode})", st, t0)
+
+    def take_all():  # every input from the same snapshot of outputs (Jacobi)
+        for sp in p.slave_plans:
+            if sp.in_real_idx is not None:
+                np.take(p.real_store, sp.in_real_idx, out=sp.in_real_buf)
+            if sp.in_int_idx is not None:
+                np.take(p.int_store, sp.in_int_idx, out=sp.in_int_buf)
+
+    def push(i, mode):
+        st = p.slave_plans[i].slave.push()
+        if st > WARNING:
+            raise _fail(p, i, f"fmi2Set* ({mode})", st, t0)
+
+    pull_all("initialisation mode")
+    for _ in range(len(p.slaves) - 1):
+        take_all()
+        for i in p.dep_order:
+            push(i, "initialisation mode")
+        pull_all("initialisation mode")
+    take_all()
+    for i in p.dep_order:
+        push(i, "before exitInitializationMode")
+        guarded(i, "fmi2ExitInitializationMode", p.slave_plans[i].slave.exit_initialization_mode)
+    pull_all("after exitInitializationMode")
     _check_finite(p, t0)
     _record(p)
 
@@ -327,7 +378,7 @@ def run_loop(p: Plan, progress=None, chunk: int = 0) -> None:
     pre = {i: tuple(entry(j) for j in p.pre.get(i, ())) for i in p.order}
     if any(pre.values()):  # GS with refreshes before some slots: a slower, general path
         return _run_loop_general(p, seq, refresh, pre, progress, chunk)
-    jacobi = p.algorithm == "jacobi"
+    jacobi = p.algorithm in ("jacobi", "jacobi-libcosim")
     uniform = all(e[1] == 1 for e in seq)
     chunk = chunk or N
     k = 0

@@ -1,6 +1,7 @@
 """The ``gyrobot`` command line (click).
 
     gyrobot run FILE.yaml [--out DIR] [--format csv|parquet|both] [--quiet] [--set K=V ...]
+                (FILE: a system, or an experiment: a file with a `system:` key)
     gyrobot validate FILE.yaml
     gyrobot info FMU            (a path, or a built-in component name)
     gyrobot build [--only NAME] [--out DIR] [--force]
@@ -70,7 +71,8 @@ def cli():
 @cli.command()
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
-              default=Path("results"), show_default=True, help="folder for the result files")
+              default=None, help="folder for the result files [default: results for a system, "
+                                 "results/<name> for an experiment]")
 @click.option("--format", "fmt", type=click.Choice(["csv", "parquet", "both"]),
               default="parquet", show_default=True)
 @click.option("--quiet", "-q", is_flag=True, help="no progress bar, no summary")
@@ -79,11 +81,22 @@ def cli():
 @click.option("--no-validate", is_flag=True,
               help="skip fmpy's validation of every FMU (third-party FMUs that fail it)")
 def run(file, out_dir, fmt, quiet, sets, no_validate):
-    """Run the system FILE.yaml and write its result to DIR/<name>.{csv,parquet}."""
+    """Run the system FILE.yaml and write its result to DIR/<name>.{csv,parquet}; or run
+    the experiment FILE.yaml (it has a `system:` key, see docs/experiments.md): every case
+    to DIR/cases/, the summary to DIR/summary.{csv,parquet,md}."""
+    from .config import read_yaml
     from .execution import run_system
+    from .experiment import is_experiment
     from .validate import load_system
     from .writers import write_result
 
+    try:
+        if is_experiment(read_yaml(file)):
+            _run_experiment(file, out_dir, fmt, quiet, _parse_set(sets), no_validate)
+    except ConfigError as exc:
+        _err(f"error: {exc}")
+        sys.exit(EXIT_INVALID)
+    out_dir = Path("results") if out_dir is None else out_dir
     try:
         system = load_system(file, overrides=_parse_set(sets),
                              validate_fmus=False if no_validate else None)
@@ -108,6 +121,34 @@ def run(file, out_dir, fmt, quiet, sets, no_validate):
         click.echo(f"{file}: ok, {system.n_steps} steps of {system.h:g} s "
                    f"({system.algorithm}) in {result.wall_time:.2f} s; "
                    f"{len(result.dataframe)} rows -> " + ", ".join(map(str, paths)))
+
+
+def _run_experiment(file, out_dir, fmt, quiet, overrides, no_validate):
+    """``gyrobot run EXPERIMENT.yaml``: exits 0, or 1 when a case (or a plot) failed."""
+    from .experiment import load_experiment, run_experiment
+    from .summary import compact, markdown_table
+
+    exp = load_experiment(file, overrides=overrides, validate_fmus=False if no_validate else None)
+    out_dir = Path("results") / exp.name if out_dir is None else out_dir
+    try:
+        res = run_experiment(exp, out_dir=out_dir, progress=not quiet, fmt=fmt)
+    except OSError as exc:
+        _err(f"error: cannot write the results to {out_dir}: {exc}")
+        sys.exit(EXIT_RUN_FAILED)
+    if not quiet:
+        click.echo(f"{file}: {len(exp.cases)} case(s)\n{markdown_table(compact(res.summary))}")
+        if len(res.comparison):
+            click.echo(f"\ncomparison with the paper (ratio = gyrobot / paper):\n"
+                       f"{markdown_table(res.comparison)}")
+    failed = res.summary[res.summary["status"] != "ok"]
+    for row in failed.itertuples(index=False):
+        _err(f"error: case {row.case} failed: {row.message}")
+    for text in res.plot_errors:
+        _err(f"error: plot {text}")
+    if not quiet or len(failed):
+        click.echo(f"{len(res.paths)} files written to {out_dir}",
+                   err=bool(len(failed) or res.plot_errors))
+    sys.exit(EXIT_RUN_FAILED if len(failed) or res.plot_errors else EXIT_OK)
 
 
 @cli.command()
@@ -209,6 +250,36 @@ def host_env(shell):
     except HostEnvironmentError as exc:
         _err(f"error: {exc}")
         sys.exit(EXIT_RUN_FAILED)
+
+
+@cli.command("export-ssp")
+@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--case", default=None, help="the experiment's case (id or name; default: the "
+                                           "first case)")
+@click.option("-o", "--out", "out", type=click.Path(dir_okay=False, path_type=Path),
+              required=True, help="the SSP archive to write (e.g. out.ssp)")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE",
+              help="override a value before exporting (repeatable)")
+@click.option("--no-validate", is_flag=True, help="skip fmpy's validation of every FMU")
+def export_ssp_command(file, case, out, sets, no_validate):
+    """Write the system FILE.yaml (or a case of an experiment file) as an SSP 1.0
+    archive: SystemStructure.ssd plus the FMUs under resources/ (docs/interop.md)."""
+    from .ssp import export_ssp, load_for_export
+
+    try:
+        system, name = load_for_export(file, case, overrides=_parse_set(sets),
+                                       validate_fmus=False if no_validate else None)
+    except ConfigError as exc:
+        _err(f"error: {exc}")
+        sys.exit(EXIT_INVALID)
+    try:
+        path = export_ssp(system, out, name=name)
+    except (OSError, ValueError) as exc:
+        _err(f"error: cannot write {out}: {exc}")
+        sys.exit(EXIT_RUN_FAILED)
+    click.echo(f"{file}: {name}: {len(system.components)} components, "
+               f"{len(system.connections)} connections, {system.n_steps} steps of "
+               f"{system.h:g} s ({system.algorithm}) -> {path}")
 
 
 def main(argv=None) -> int:

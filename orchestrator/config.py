@@ -70,7 +70,7 @@ class SimulationConfig(_Strict):
     start: StrictFloat | StrictInt = 0.0
     stop: StrictFloat | StrictInt
     step: StrictFloat | StrictInt = Field(gt=0)
-    algorithm: Literal["gauss-seidel", "jacobi"] = "gauss-seidel"
+    algorithm: Literal["jacobi-libcosim", "gauss-seidel", "jacobi"] = "gauss-seidel"
     order: list[str] | None = Field(None, description="Gauss-Seidel stepping order "
                                                       "(default: from the connection graph)")
 
@@ -149,8 +149,13 @@ def parse_config(data, source: str = "<dict>") -> SystemConfig:
 
 
 def read_yaml(path) -> dict:
-    """``yaml.safe_load`` of ``path``; a ConfigError names the file and the YAML problem."""
+    """``yaml.safe_load`` of ``path``; a ConfigError names the file and the YAML problem.
+    An SSP 1.0 ``.ssp`` / ``.ssd`` path gives its system's mapping (orchestrator.ssp)."""
     path = Path(path)
+    if path.suffix.lower() in (".ssp", ".ssd"):
+        from .ssp import read_ssd
+
+        return read_ssd(path)[0]
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:

@@ -455,7 +455,7 @@ def resolve(config: SystemConfig, raw: dict | None = None, source: str = "<dict>
                              + "; ".join(parts)))
         else:
             order = list(sim.order)
-    if sim.order is not None and sim.algorithm == "jacobi":
+    if sim.order is not None and sim.algorithm != "gauss-seidel":
         problems.append(("simulation.order", "an order is only used by gauss-seidel"))
 
     if problems:
@@ -469,13 +469,19 @@ def resolve(config: SystemConfig, raw: dict | None = None, source: str = "<dict>
 
 def load_system(source, overrides: dict | None = None, validate_fmus: bool | None = None,
                 fmu_dir=None, models: dict[str, ModelInfo] | None = None) -> ResolvedSystem:
-    """Load and check a system: ``source`` is a YAML file path or an already-loaded mapping
-    (relative FMU paths then resolve against the current folder). ``overrides`` as in
+    """Load and check a system: ``source`` is a YAML file path, an SSP 1.0 ``.ssp`` archive
+    or ``.ssd`` file (:mod:`orchestrator.ssp`), or an already-loaded mapping (relative FMU
+    paths then resolve against the current folder). ``overrides`` as in
     :func:`orchestrator.config.apply_overrides`. Raises ConfigError with every problem."""
     from .config import apply_overrides
 
     if isinstance(source, dict):
         raw, name, base = source, "<dict>", Path.cwd()
+    elif Path(source).suffix.lower() in (".ssp", ".ssd"):  # SSP 1.0 (orchestrator.ssp)
+        from .ssp import read_ssd
+
+        raw, base = read_ssd(source)
+        name = str(source)
     else:
         path = Path(source)
         raw, name, base = read_yaml(path), str(path), path.resolve().parent

@@ -1,0 +1,299 @@
+"""SSP 1.0 export and import (orchestrator.ssp, ``gyrobot export-ssp``, ``gyrobot run x.ssp``).
+
+References, independent of the exporter:
+- the normative SSP 1.0 XML schemas (SystemStructureDescription.xsd and
+  SystemStructureParameterValues.xsd, XSD 1.0, as shipped in the installed fmpy package
+  under fmpy/ssp/schema), validated with lxml; a wrapper schema imports both, so the
+  inline ssv:ParameterSet (an xs:any with processContents="lax" in SSD 1.0) is validated
+  too; mutated documents must fail;
+- the YAML files read with yaml.safe_load and the FMUs' modelDescription.xml read with
+  fmpy.read_model_description (not with orchestrator.slave);
+- the unit exponents of fmus.build.UNITS.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import zipfile
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+import yaml
+from lxml import etree
+
+from fmus.build import UNITS
+from orchestrator import ConfigError, load_system, run_system
+from orchestrator.cli import main
+from orchestrator.ssp import export_ssp, read_ssd
+
+ROOT = Path(__file__).resolve().parents[2]
+CIRCLE = ROOT / "experiments" / "closed_loop_circle.yaml"
+TABLE1 = ROOT / "experiments" / "paper_table1.yaml"
+SCHEMA_DIR = Path(fmpy.__file__).parent / "ssp" / "schema"
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+SHORT = {"simulation.stop": 0.05}
+
+
+@pytest.fixture(scope="module")
+def schema(tmp_path_factory):
+    wrapper = tmp_path_factory.mktemp("xsd") / "ssp10.xsd"
+    imports = "".join(
+        f'<xs:import namespace="{NS[p]}" schemaLocation="{(SCHEMA_DIR / f).as_uri()}"/>'
+        for p, f in (("ssd", "SystemStructureDescription.xsd"),
+                     ("ssv", "SystemStructureParameterValues.xsd")))
+    wrapper.write_text('<xs:schema xmlns:xs="http://www.w3.org/2001/XMLSchema">'
+                       f"{imports}</xs:schema>")
+    return etree.XMLSchema(etree.parse(str(wrapper)))
+
+
+@pytest.fixture(scope="module")
+def circle(fmu_dir):
+    return load_system(CIRCLE, overrides=SHORT, fmu_dir=fmu_dir)
+
+
+@pytest.fixture(scope="module")
+def circle_ssp(circle, tmp_path_factory):
+    return export_ssp(circle, tmp_path_factory.mktemp("ssp") / "circle.ssp")
+
+
+def _ssd(ssp: Path) -> etree._Element:
+    with zipfile.ZipFile(ssp) as z:
+        return etree.fromstring(z.read("SystemStructure.ssd"))
+
+
+def test_archive_layout_and_fmus(circle, circle_ssp):
+    with zipfile.ZipFile(circle_ssp) as z:
+        names = sorted(z.namelist())
+        digests = {n: hashlib.sha256(z.read(n)).hexdigest() for n in names}
+    assert names == ["SystemStructure.ssd", "resources/Controller.fmu",
+                     "resources/Gyroscope.fmu", "resources/Reference.fmu", "resources/Robot.fmu"]
+    for comp in circle.components.values():  # byte-identical copies of the built FMUs
+        want = hashlib.sha256(Path(comp.fmu).read_bytes()).hexdigest()
+        assert digests[f"resources/{Path(comp.fmu).name}"] == want
+
+
+def test_validates_against_ssp10_schema(schema, circle_ssp):
+    doc = _ssd(circle_ssp)
+    assert schema.validate(doc), schema.error_log
+    assert doc.get("version") == "1.0"
+
+
+def _drop_kind(doc):
+    del doc.find(".//ssd:Connector", NS).attrib["kind"]
+
+
+def _swap_order(doc):
+    exp = doc.find("ssd:DefaultExperiment", NS)
+    doc.remove(exp)
+    doc.insert(0, exp)
+
+
+def _bad_ssv_real(doc):
+    doc.find(".//ssv:Real", NS).set("value", "one point one")
+
+
+def _bad_version(doc):
+    doc.set("version", "2.0")
+
+
+def _bad_kind(doc):
+    doc.find(".//ssd:Connector", NS).set("kind", "state")
+
+
+@pytest.mark.parametrize("mutate", [_drop_kind, _swap_order, _bad_ssv_real, _bad_version,
+                                    _bad_kind])
+def test_schema_rejects_mutated_document(mutate, schema, circle_ssp):
+    doc = copy.deepcopy(_ssd(circle_ssp))
+    mutate(doc)
+    assert not schema.validate(doc)
+
+
+def test_components_connectors_match_model_descriptions(circle, circle_ssp):
+    doc = _ssd(circle_ssp)
+    raw = yaml.safe_load(CIRCLE.read_text())
+    comps = doc.findall("ssd:System/ssd:Elements/ssd:Component", NS)
+    assert [c.get("name") for c in comps] == list(raw["components"])
+    for c in comps:
+        assert c.get("type") == "application/x-fmu-sharedlibrary"
+        assert c.get("source").startswith("resources/") and c.get("source").endswith(".fmu")
+        md = fmpy.read_model_description(str(circle.components[c.get("name")].fmu))
+        want = {v.name: (v.causality, v.type, v.unit) for v in md.modelVariables
+                if v.causality in ("parameter", "input", "output")}
+        got = {}
+        for conn in c.findall("ssd:Connectors/ssd:Connector", NS):
+            (typ,) = list(conn)
+            got[conn.get("name")] = (conn.get("kind"), etree.QName(typ).localname,
+                                     typ.get("unit"))
+            assert etree.QName(typ).namespace == NS["ssc"]
+        assert got == want
+
+
+def test_units_defined_with_si_exponents(circle_ssp):
+    doc = _ssd(circle_ssp)
+    used = {e.get("unit") for e in doc.iterfind(".//ssd:Connector/ssc:Real", NS)
+            if e.get("unit")}
+    units = {u.get("name"): u.find("ssc:BaseUnit", NS)
+             for u in doc.findall("ssd:Units/ssc:Unit", NS)}
+    assert used and used == set(units)
+    for name, base in units.items():
+        exps = {k: int(v) for k, v in base.attrib.items()}
+        assert exps == UNITS[name], name
+
+
+def test_connections_parameters_experiment_match_yaml(circle_ssp):
+    doc = _ssd(circle_ssp)
+    raw = yaml.safe_load(CIRCLE.read_text())
+    conns = [f"{c.get('startElement')}.{c.get('startConnector')} -> "
+             f"{c.get('endElement')}.{c.get('endConnector')}"
+             for c in doc.findall("ssd:System/ssd:Connections/ssd:Connection", NS)]
+    assert conns == [" ".join(c.split()) for c in raw["connections"]]
+    for name, comp in raw["components"].items():
+        (el,) = doc.findall(f"ssd:System/ssd:Elements/ssd:Component[@name='{name}']", NS)
+        params = {}
+        for p in el.findall("ssd:ParameterBindings/ssd:ParameterBinding/ssd:ParameterValues/"
+                            "ssv:ParameterSet/ssv:Parameters/ssv:Parameter", NS):
+            (typ,) = list(p)
+            kind, text = etree.QName(typ).localname, typ.get("value")
+            params[p.get("name")] = float(text) if kind == "Real" else text
+        assert params == comp.get("parameters", {}), name
+    exp = doc.find("ssd:DefaultExperiment", NS)
+    assert float(exp.get("startTime")) == raw["simulation"]["start"]
+    assert float(exp.get("stopTime")) == SHORT["simulation.stop"]
+    (fixed,) = exp.findall("ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']/"
+                           "osp:Algorithm/osp:FixedStepAlgorithm", NS)
+    assert float(fixed.get("baseStepSize")) == raw["simulation"]["step"]
+
+
+def _same_system(a, b):
+    assert list(a.components) == list(b.components)
+    for n in a.components:
+        ca, cb = a.components[n], b.components[n]
+        assert (ca.parameters, ca.start, ca.step_multiple) == (cb.parameters, cb.start,
+                                                               cb.step_multiple), n
+    assert [str(c) for c in a.connections] == [str(c) for c in b.connections]
+    assert (a.t0, a.stop, a.h, a.n_steps, a.algorithm, a.order, a.record, a.record_every) == \
+           (b.t0, b.stop, b.h, b.n_steps, b.algorithm, b.order, b.record, b.record_every)
+
+
+def test_import_round_trip_and_same_run(circle, circle_ssp, tmp_path):
+    back = load_system(circle_ssp)
+    _same_system(circle, back)
+    assert back.config.name == "closed_loop_circle"
+    with zipfile.ZipFile(circle_ssp) as z:  # an extracted SSP folder's .ssd
+        z.extractall(tmp_path / "x")
+    _same_system(circle, load_system(tmp_path / "x" / "SystemStructure.ssd"))
+    ours, theirs = run_system(circle), run_system(back)
+    assert ours.ok and theirs.ok
+    assert len(ours.dataframe) == 6  # 0.05 s recorded every 1e-2 s
+    assert ours.dataframe.equals(theirs.dataframe)
+
+
+@pytest.mark.parametrize("algorithm, order, multiple", [
+    ("gauss-seidel", ["robot", "reference", "gyroscope", "controller"], 1),
+    ("jacobi", None, 5),
+    ("jacobi-libcosim", None, 1),
+])
+def test_round_trip_of_scheme_order_decimation(algorithm, order, multiple, fmu_dir, tmp_path):
+    raw = yaml.safe_load(CIRCLE.read_text())
+    raw["simulation"].update(stop=0.05, algorithm=algorithm)
+    if order:
+        raw["simulation"]["order"] = order
+    raw["components"]["gyroscope"]["step_multiple"] = multiple
+    raw["components"]["gyroscope"]["start"] = {}
+    raw["components"]["controller"]["start"] = {"x": 0.25}  # an input start value
+    system = load_system(raw, fmu_dir=fmu_dir)
+    ssp = export_ssp(system, tmp_path / "s.ssp")
+    doc = _ssd(ssp)
+    hints = doc.findall(".//ssd:Component[@name='gyroscope']/ssd:Annotations/ssc:Annotation/"
+                        "osp:StepSizeHint", NS)
+    assert [float(h.get("value")) for h in hints] == ([multiple * 1e-3] if multiple > 1 else [])
+    back = load_system(ssp)
+    _same_system(system, back)
+    assert back.components["controller"].start == {"x": 0.25}
+
+
+def test_cli_export_experiment_case_and_run(tmp_path, capsys):
+    raw = yaml.safe_load(TABLE1.read_text())
+    out = tmp_path / "sinc.ssp"
+    assert main(["export-ssp", str(TABLE1), "--case", "fl_sinc", "-o", str(out),
+                 "--set", "simulation.stop=0.1"]) == 0
+    doc = _ssd(out)
+    assert doc.get("name") == "paper_table1_fl_sinc"
+    (case,) = [c for c in raw["cases"] if c["name"] == "fl_sinc"]
+    values = {}
+    for p in doc.iterfind(".//ssv:Parameter", NS):
+        comp = p.getparent().getparent().getparent().getparent().getparent().getparent()
+        values[f"{comp.get('name')}.{p.get('name')}"] = list(p)[0].get("value")
+    for key, want in {**raw["set"], **case["set"]}.items():
+        if not key.startswith(("simulation.", "record.")):
+            got = values[key]
+            assert (float(got) if isinstance(want, float) else got) == want, key
+    assert float(doc.find("ssd:DefaultExperiment", NS).get("stopTime")) == 0.1
+    assert main(["run", str(out), "--out", str(tmp_path / "res"), "--format", "csv",
+                 "--quiet"]) == 0
+    rows = (tmp_path / "res" / "paper_table1_fl_sinc.csv").read_text().splitlines()
+    assert len(rows) == 1 + 101  # header + t = 0 .. 0.1 s every 1e-3 s
+    capsys.readouterr()
+    # without --case: the first case; an unknown case: exit 2 naming the cases
+    assert main(["export-ssp", str(TABLE1), "-o", str(tmp_path / "first.ssp"),
+                 "--set", "simulation.stop=0.1"]) == 0
+    assert _ssd(tmp_path / "first.ssp").get("name") == f"paper_table1_{raw['cases'][0]['name']}"
+    assert main(["export-ssp", str(TABLE1), "--case", "nope", "-o",
+                 str(tmp_path / "n.ssp")]) == 2
+    assert "no case 'nope' (cases: fl_circle" in capsys.readouterr().err
+
+
+def _edited(ssp: Path, tmp_path: Path, edit) -> Path:
+    with zipfile.ZipFile(ssp) as z:
+        z.extractall(tmp_path / "e")
+    ssd = tmp_path / "e" / "SystemStructure.ssd"
+    doc = etree.parse(str(ssd))
+    edit(doc.getroot())
+    doc.write(str(ssd))
+    return ssd
+
+
+def _transformation(root):
+    conn = root.find(".//ssd:Connection", NS)
+    etree.SubElement(conn, f"{{{NS['ssc']}}}LinearTransformation", factor="2")
+
+
+def _nested(root):
+    etree.SubElement(root.find("ssd:System/ssd:Elements", NS), f"{{{NS['ssd']}}}System",
+                     name="inner")
+
+
+def _system_connector(root):
+    del root.find(".//ssd:Connection", NS).attrib["startElement"]
+
+
+@pytest.mark.parametrize("edit, message", [
+    (_transformation, "connection transformations are not supported"),
+    (_nested, "ssd:System elements are not supported"),
+    (_system_connector, "connections to the system's own connectors are not supported"),
+])
+def test_unsupported_ssp_features_are_reported(edit, message, circle_ssp, tmp_path):
+    ssd = _edited(circle_ssp, tmp_path, edit)
+    with pytest.raises(ConfigError, match=message):
+        read_ssd(ssd)
+
+
+def test_foreign_ssd_defaults_to_libcosim_scheme(circle_ssp, tmp_path):
+    """An SSD without gyrobot's annotation (e.g. written by another tool): the step and
+    scheme come from libcosim's annotation, the result records every output."""
+    def strip(root):
+        for ann in root.findall("ssd:Annotations", NS):
+            root.remove(ann)
+
+    system = load_system(_edited(circle_ssp, tmp_path, strip))
+    assert (system.algorithm, system.h, system.n_steps) == ("jacobi-libcosim", 1e-3, 50)
+    assert len(system.record) == sum(
+        v.causality == "output" and v.type in ("Real", "Integer", "Boolean")
+        for c in system.components.values() for v in c.model.variables.values())
+    assert np.isclose(system.stop, 0.05)
