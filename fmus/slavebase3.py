@@ -125,14 +125,3 @@ class GyrobotSlave(_core.SlaveCore, Fmi3Slave):
     def get_int32(self, vrs):
         return self.get_integer(vrs)
 
-    def set_real(self, vrs, values):
-        super().set_float64(vrs, values)
-
-    def get_real(self, vrs):
-        return super().get_float64(vrs)
-
-    def set_integer(self, vrs, values):
-        super().set_int32(vrs, values)
-
-    def get_integer(self, vrs):
-        return super().get_int32(vrs)

@@ -119,17 +119,25 @@ class SlaveCore:
         ``types`` maps "Real"... to pythonfmu's variable classes, ``causalities`` and
         ``variabilities`` are pythonfmu's enums (looked up by name)."""
         cls = type(self)
+        readable = {"Real": {}, "Integer": {}}   # value reference -> attribute name
+        writable = {"Real": {}, "Integer": {}}
         for var in self.INTERFACE:
             if not isinstance(getattr(cls, var.name, None), property):
                 setattr(self, var.name, _ZERO[var.type] if var.start is None else var.start)
-            self.register_variable(
-                types[var.type](
-                    var.name,
-                    causality=getattr(causalities, var.causality),
-                    variability=getattr(variabilities, var.variability),
-                    description=var.description,
-                )
+            registered = types[var.type](
+                var.name,
+                causality=getattr(causalities, var.causality),
+                variability=getattr(variabilities, var.variability),
+                description=var.description,
             )
+            self.register_variable(registered)
+            if var.type in readable:
+                readable[var.type][registered.value_reference] = var.name
+                if var.causality != "output":
+                    writable[var.type][registered.value_reference] = var.name
+        self._readable, self._writable = readable, writable
+        self._in_init = False          # between enter_ and exit_initialization_mode
+        self._provisional_due = False  # outputs to recompute before the next get
         self._real_outputs = tuple(
             v.name for v in self.INTERFACE if v.causality == "output" and v.type == "Real"
         )
@@ -140,9 +148,16 @@ class SlaveCore:
         self.failure = None  # message of the rejected initialisation or refused step
 
     # -- FMI life cycle -----------------------------------------------------------------
+    def enter_initialization_mode(self):
+        """Outputs are available in Initialization Mode (FMI 2.0 initial="calculated"): they
+        are computed provisionally, by ``initialise()``, when the host reads them after
+        setting parameters or inputs; the checks and errors come at exit."""
+        self._in_init = self._provisional_due = True
+
     def exit_initialization_mode(self):
         """Check the declared choices and ranges, then run ``initialise()``; never raises
         (see the module docstring): a rejection is logged and refuses every doStep."""
+        self._in_init = self._provisional_due = False
         try:
             problems = self._declared_value_problems() or self._initialise_problems()
         except Exception as exc:  # a bug (e.g. a value of the wrong type): never raise
@@ -158,7 +173,7 @@ class SlaveCore:
         saved = [(n, getattr(self, n)) for n in self._stored_outputs]
         try:
             self.step(current_time, step_size)
-            bad = self._non_finite_outputs()
+            bad = self._non_finite_outputs(self._stored_outputs)
         except DomainError as exc:
             return self._refuse(current_time, str(exc), saved)
         except Exception as exc:  # a bug: never raise into pythonfmu (see above)
@@ -167,6 +182,49 @@ class SlaveCore:
         if bad:
             return self._refuse(current_time, f"non-finite outputs after the step: {bad}", saved)
         return True
+
+    # -- value access (pythonfmu calls these; a plain attribute per value reference) -----
+    def get_real(self, vrs):
+        if self._provisional_due:
+            self._provisional_outputs()
+        names = self._readable["Real"]
+        return [float(getattr(self, names[vr])) for vr in vrs]
+
+    def set_real(self, vrs, values):
+        names = self._writable["Real"]
+        for vr, value in zip(vrs, values):
+            setattr(self, names[vr], value)
+        self._provisional_due = self._in_init
+
+    def get_integer(self, vrs):
+        if self._provisional_due:
+            self._provisional_outputs()
+        names = self._readable["Integer"]
+        return [int(getattr(self, names[vr])) for vr in vrs]
+
+    def set_integer(self, vrs, values):
+        names = self._writable["Integer"]
+        for vr, value in zip(vrs, values):
+            setattr(self, names[vr], value)
+        self._provisional_due = self._in_init
+
+    def set_string(self, vrs, values):
+        super().set_string(vrs, values)
+        self._provisional_due = self._in_init
+
+    def _provisional_outputs(self):
+        """Initialization Mode: outputs from the current parameters and inputs. Problems
+        are not reported here (exit_initialization_mode reports them); outputs that could
+        not be computed stay finite placeholders."""
+        self._provisional_due = False
+        try:
+            if not self._declared_value_problems():
+                self.initialise()
+        except Exception:  # reported, with its message, at exit_initialization_mode
+            pass
+        for name in self._stored_outputs:
+            if not _finite(getattr(self, name)):
+                setattr(self, name, 0.0)
 
     # -- subclass hooks -----------------------------------------------------------------
     def initialise(self):
@@ -218,8 +276,11 @@ class SlaveCore:
     def _where(self, t):
         return f"{type(self).__name__} '{self.instance_name}' at t={t:.9g} s: "
 
-    def _non_finite_outputs(self):
-        return {n: getattr(self, n) for n in self._real_outputs
+    def _non_finite_outputs(self, names=None):
+        """Non-finite Real outputs among ``names`` (default: all). After a step only the
+        plain attributes are checked: an output computed on demand (a property) keeps
+        itself finite (see the Controller)."""
+        return {n: getattr(self, n) for n in (self._real_outputs if names is None else names)
                 if not _finite(getattr(self, n))}
 
     def _refuse(self, t, message, saved):

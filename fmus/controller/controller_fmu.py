@@ -147,11 +147,12 @@ class Controller(GyrobotSlave):
         self._cache = self._good = self._law(self._ext, self._par)
 
     def step(self, t, h):
-        now = self._law(self._ext, self._par)    # the commands held over [t, t+h]
-        ext = model.advance_extension(self._ext, now["ext_dot"], self._par["k_d"], h)
-        after = self._law(ext, self._par)        # refused before anything is committed
-        self._ext, self._t = ext, t + h
-        self._cache = self._good = after
+        # the commands held over [t, t+h]: those the host read (the cache is valid for the
+        # current state and inputs), else evaluated now -- a DomainError refuses the step
+        now = self._cache if self._cache is not None else self._law(self._ext, self._par)
+        self._ext = model.advance_extension(self._ext, now["ext_dot"], self._par["k_d"], h)
+        self._t = t + h
+        self._cache = None  # the outputs at t+h are evaluated when read (or at next step)
         self.singular_steps += int(now["regularised"])
 
     # -- helpers -----------------------------------------------------------------------------
@@ -180,15 +181,17 @@ class Controller(GyrobotSlave):
 
     def _outputs(self):
         """The cached outputs; before initialisation provisional ones (from the current
-        parameters and inputs); the last finite ones if the current ones are not finite."""
+        parameters and inputs); the last finite ones if the current ones are not finite
+        (then a warning is logged and the next step is refused)."""
         if self._cache is None:
             try:
                 par = self._par if self._par is not None else self._parameters()
                 ext = self._ext if self._par is not None else self._initial_extension(par)
                 self._cache = self._good = self._law(ext, par)
             except (DomainError, ValueError) as exc:
-                self._cache = self._good
+                # not cached: the next step evaluates again and is refused
                 if self._par is not None:
                     self.warn(f"{self._where(self._t)}{exc}; the outputs keep their last "
                               f"finite values and the next step is refused")
+                return self._good
         return self._cache

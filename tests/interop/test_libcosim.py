@@ -91,9 +91,10 @@ def test_paper_table1_case_equals_libcosim(case, table1, tmp_path):
         scale = max(1.0, float(np.abs(theirs[s]).max()))
         worst[s] = float(np.abs(df[s].to_numpy() - theirs[s].to_numpy()).max()) / scale
     assert max(worst.values()) < 1e-9, worst
-    # a real trajectory was compared: the robot moved and turned, the commands varied
+    # a real trajectory was compared: the robot moved and turned (on the circle, started on
+    # the reference, the commands are constant: v = omega = 1 from t0 on, in both masters)
     assert np.ptp(df["robot.x"]) + np.ptp(df["robot.y"]) > 0.5
-    assert np.ptp(df["controller.omega_cmd"]) > 0.1
+    assert np.ptp(df["robot.theta"]) > 0.2
 
 
 # -- the scheme itself, against closed forms ---------------------------------------------------
@@ -172,8 +173,12 @@ def test_chain_closed_form(tool, algorithm, form, chain, tmp_path):
 
 # -- gyrobot's other schemes vs libcosim: first order in h -------------------------------------
 def _difference(algorithm: str, h: float, tmp_path: Path, fmu_dir) -> dict:
-    """max |gyrobot(algorithm) - libcosim| over 0.5 s of fl_circle, sampled every 0.05 s."""
-    ov = {"simulation.stop": 0.5, "simulation.step": h, "record.interval": 0.05}
+    """max |gyrobot(algorithm) - libcosim| over 0.5 s of fl_circle started 5 cm and 0.05 rad
+    off the reference (a transient, so the commands vary; poles -10 so that h = 1e-3 is in
+    the asymptotic range, |p| h << 1), sampled every 0.05 s."""
+    ov = {"simulation.stop": 0.5, "simulation.step": h, "record.interval": 0.05,
+          "robot.x_start": 1.05, "robot.theta_start": 1.6207963267948966,
+          "controller.pole1": -10.0, "controller.pole2": -10.0}
     exp = load_experiment(TABLE1, fmu_dir=fmu_dir,
                           overrides={**ov, "simulation.algorithm": "jacobi-libcosim"})
     theirs = libcosim(export_ssp(exp.cases[0].system, tmp_path / f"c{h}.ssp"))
@@ -188,16 +193,16 @@ def _difference(algorithm: str, h: float, tmp_path: Path, fmu_dir) -> dict:
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 def test_other_schemes_differ_by_order_h(algorithm, tmp_path, fmu_dir):
-    # fl_circle: both masters initialise the controller alike there (v_r(t0) = 1 m/s is
-    # also the fallback xi(t0) that libcosim's controller gets, see docs/interop.md), so
-    # the difference is the coupling alone: gyrobot's robot holds v_cmd(t_k) computed
+    # fl_circle with an initial error: both masters initialise the controller alike (the
+    # FMUs' outputs are available in Initialization Mode), so the difference is the
+    # coupling alone: gyrobot's robot holds v_cmd(t_k) computed
     # from the inputs at t_k, libcosim's the controller's output read after its step
     # k-1, computed from the inputs at t_{k-1}: an O(h) difference in every command.
     coarse = _difference(algorithm, 1.0e-3, tmp_path, fmu_dir)
     fine = _difference(algorithm, 5.0e-4, tmp_path, fmu_dir)
-    # measured: theta 2.20e-5 -> 1.22e-5 rad, x 2.93e-7 -> 1.56e-7 m (both schemes; y
-    # differs by < 1e-9 m only)
-    assert 1e-5 < coarse["robot.theta"] < 5e-5
-    assert 1e-7 < coarse["robot.x"] < 1e-6
+    # measured: theta 1.69e-3 -> 8.33e-4 rad, x 1.54e-4 -> 7.65e-5 m (gauss-seidel),
+    # theta 1.67e-3 -> 8.22e-4 rad, x 1.55e-4 -> 7.73e-5 m (jacobi): ratio 2.0
+    assert 1e-3 < coarse["robot.theta"] < 3e-3
+    assert 1e-4 < coarse["robot.x"] < 3e-4
     for s in coarse:
         assert 1.6 < coarse[s] / fine[s] < 2.4, (s, coarse[s], fine[s])
