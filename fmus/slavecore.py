@@ -192,7 +192,7 @@ class SlaveCore:
 
     def set_real(self, vrs, values):
         names = self._writable["Real"]
-        for vr, value in zip(vrs, values):
+        for vr, value in zip(vrs, values):  # noqa: B905 (FMU code: no 3.10-only keyword)
             setattr(self, names[vr], value)
         self._provisional_due = self._in_init
 
@@ -204,7 +204,7 @@ class SlaveCore:
 
     def set_integer(self, vrs, values):
         names = self._writable["Integer"]
-        for vr, value in zip(vrs, values):
+        for vr, value in zip(vrs, values):  # noqa: B905
             setattr(self, names[vr], value)
         self._provisional_due = self._in_init
 
