@@ -19,9 +19,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import re
 import sys
-import time as _time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
@@ -37,12 +38,13 @@ from pydantic import (
     ValidationError,
 )
 
+from . import interrupt as _interrupt
 from . import metrics as _metrics
+from . import montecarlo as _mc
 from . import summary as _summary
 from .config import ConfigError, Value, _pydantic_problems, apply_overrides, parse_config, read_yaml
-from .execution import RunResult, run_system
+from .execution import RunResult
 from .validate import ResolvedSystem, resolve
-from .writers import write_result
 
 #: case and experiment names: used in file names
 SafeName = Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$")]
@@ -80,6 +82,7 @@ class ExperimentConfig(_Strict):
     grid: dict[str, Annotated[list[Value], Field(min_length=1)]] | None = None
     metrics: _metrics.MetricSpec | None = None
     plots: list[str] = Field(default_factory=list)
+    montecarlo: _mc.MonteCarloConfig | None = None  # orchestrator.montecarlo
 
 
 @dataclass
@@ -97,6 +100,7 @@ class Case:
     paper: dict
     system: ResolvedSystem
     description: str | None = None
+    sample: int | None = None  # Monte Carlo: the sample's index (its values: in overrides)
 
 
 @dataclass
@@ -116,14 +120,20 @@ class ExperimentResult:
     """``summary``: one row per case (case id, name, the overridden parameters, every
     metric of :data:`orchestrator.metrics.METRICS`, status, message, wall_time_s);
     ``runs``: case id -> RunResult; ``comparison``: case, metric, paper, gyrobot, ratio;
-    ``paths``: the files written; ``plot_errors``: plots that raised."""
+    ``paths``: the files written; ``plot_errors``: plots that raised; ``ran``: the ids of
+    the cases run now, ``resumed``: those found finished in the output folder (``resume``);
+    ``executor``: where the cases ran (:meth:`orchestrator.executors.Executor.describe`).
+    With an output folder, ``runs`` reads each run back from it on access."""
 
     experiment: Experiment
     summary: pd.DataFrame
-    runs: dict[str, RunResult]
+    runs: Mapping[str, RunResult]
     comparison: pd.DataFrame
     paths: list[Path] = field(default_factory=list)
     plot_errors: list[str] = field(default_factory=list)
+    ran: list[str] = field(default_factory=list)
+    resumed: list[str] = field(default_factory=list)
+    executor: str = "serial"
 
     @property
     def ok(self) -> bool:
@@ -160,6 +170,17 @@ def grid_points(grid: dict | None) -> list[dict]:
     for key, values in (grid or {}).items():
         points = [{**p, key: v} for p in points for v in values]
     return points
+
+
+def _case_points(grid: dict | None, samples: list[dict] | None):
+    """``(grid point, sample index or None, sample values)`` of one case: every grid point
+    times every Monte Carlo sample (the same samples for every case and grid point)."""
+    for point in grid_points(grid):
+        if samples is None:
+            yield point, None, {}
+        else:
+            for i, drawn in enumerate(samples):
+                yield point, i, drawn
 
 
 # -- loading -------------------------------------------------------------------------------
@@ -222,6 +243,12 @@ def _check_config(cfg: ExperimentConfig) -> list:
         for key in c.overrides:
             if key in (cfg.grid or {}):
                 problems.append((f"cases[{i}].set.{key}", f"{key!r} is also a grid key"))
+            if cfg.montecarlo and key in cfg.montecarlo.parameters:
+                problems.append((f"cases[{i}].set.{key}",
+                                 f"{key!r} is also a Monte Carlo parameter"))
+    for key in cfg.montecarlo.parameters if cfg.montecarlo else ():
+        if key in (cfg.grid or {}):
+            problems.append((f"montecarlo.parameters.{key}", f"{key!r} is also a grid key"))
     if cfg.plots:
         try:
             from .plots import PLOTS
@@ -247,7 +274,7 @@ def _parse(data, source: str) -> ExperimentConfig:
         cfg = ExperimentConfig.model_validate(data)
     except ValidationError as exc:
         problems = []
-        for loc, msg in _pydantic_problems(exc):
+        for loc, msg in _pydantic_problems(exc, model=ExperimentConfig):
             loc = loc.removesuffix(".str").removesuffix(".dict[str,any]")
             if loc == "system" and "required" not in msg:
                 msg = (f"expected the path of a system file or an inline system mapping "
@@ -291,13 +318,17 @@ def load_experiment(source, overrides: dict | None = None, validate_fmus: bool |
     problems, cases, ids = [], [], {}
     unplaced: dict[tuple, list] = {}  # system problems not due to one override -> case ids
     checked = validate_fmus
+    samples = _mc.draw(cfg.montecarlo) if cfg.montecarlo else None
     for i, cc in enumerate(case_cfgs):
         cloc = f"cases[{i}]" if cfg.cases else "system"
-        for point in grid_points(cfg.grid):
+        for point, sample, drawn in _case_points(cfg.grid, samples):
             cid = case_id(cc.name, point)
+            if sample is not None:
+                cid += "__" + _mc.sample_suffix(sample, drawn)
             label = f"case {cid!r}: "
             layers = [("set", "", cfg.overrides), (f"{cloc}.set", label, cc.overrides),
-                      ("grid", label, point), ("overrides", "", overrides)]
+                      ("grid", label, point), ("montecarlo.parameters", label, drawn),
+                      ("overrides", "", overrides)]
             raw, found = _apply_layers(raw_base, layers)
             try:
                 system = resolve(parse_config(raw, sys_src), raw=raw, source=sys_src,
@@ -319,11 +350,12 @@ def load_experiment(source, overrides: dict | None = None, validate_fmus: bool |
                 found.append((f"{cloc}", f"two cases have the id {cid!r} ({ids[cid]})"))
             ids.setdefault(cid, cloc)
             problems += [p for p in found if p not in problems]
-            cases.append(Case(id=cid, name=cc.name, overrides={**cc.overrides, **point},
+            cases.append(Case(id=cid, name=cc.name,
+                              overrides={**cc.overrides, **point, **drawn},
                               grid=point, applied={k: v for _, _, d in layers
                                                    for k, v in d.items()},
                               paper=dict(cc.paper), system=system,
-                              description=cc.description))
+                              description=cc.description, sample=sample))
     for (loc, msg), where in unplaced.items():  # named by case unless every case has it
         label = "" if len(where) == len(cases) else \
             "case(s) " + ", ".join(map(repr, where)) + ": "
@@ -337,21 +369,12 @@ def load_experiment(source, overrides: dict | None = None, validate_fmus: bool |
 
 # -- running -------------------------------------------------------------------------------
 
-def _run_case(case: Case) -> tuple[RunResult, str]:
-    try:
-        res = run_system(case.system)
-    except Exception as exc:  # run_system reports run failures; anything else lands here
-        empty = pd.DataFrame({"time": pd.Series(dtype=float)})
-        return RunResult(status="failed", dataframe=empty, failure=None), \
-            f"{type(exc).__name__}: {exc}"
-    return res, res.message
-
-
 def summary_row(case: Case, res: RunResult, message: str, spec, wall: float) -> dict:
     s = case.system
     values = _metrics.compute(res.dataframe, spec, record_interval=s.h * s.record_every,
                               horizon=s.stop - s.t0)
-    return {"case": case.id, "name": case.name, **case.overrides, **values,
+    sample = {} if case.sample is None else {"sample": case.sample}
+    return {"case": case.id, "name": case.name, **sample, **case.overrides, **values,
             "status": res.status, "message": message, "wall_time_s": wall}
 
 
@@ -364,31 +387,79 @@ def _summary_frame(rows: list[dict]) -> pd.DataFrame:
     return pd.DataFrame([{c: r.get(c) for c in columns} for r in rows], columns=columns)
 
 
+def _failed_run() -> RunResult:
+    return RunResult(status="failed", dataframe=pd.DataFrame({"time": pd.Series(dtype=float)}),
+                     failure=None)
+
+
 def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
-                   fmt: str = "parquet", plots: bool = True) -> ExperimentResult:
-    """Run every case (a failed case is recorded and the others still run). With
-    ``out_dir``: each case's time series as ``cases/<id>.parquet`` (fmt csv|parquet|both),
-    then summary.csv/.parquet/.md, comparison.md/.csv (when cases carry ``paper:``
-    values) and, if ``plots``, the experiment's plots in ``plots/``. ``progress``: a tqdm
-    bar over the cases on stderr."""
+                   fmt: str = "parquet", plots: bool = True, executor="serial",
+                   workers: int | None = None, scheduler: str | None = None,
+                   resume: bool = False) -> ExperimentResult:
+    """Run every case (a failed case is recorded and the others still run) on
+    ``executor`` ("serial", "processes", "dask" or an
+    :class:`orchestrator.executors.Executor`, which the caller then closes) with
+    ``workers`` workers (default: the CPUs available) and, for dask, the cluster at
+    ``scheduler`` (default: a local cluster). With ``out_dir`` (layout:
+    :mod:`orchestrator.store`): each case's time series, ``cases/<id>.parquet`` (fmt
+    csv|parquet|both) and its summary part, written as soon as the case finishes; then
+    summary.csv/.parquet/.md, comparison.md/.csv (when cases carry ``paper:`` values)
+    and, if ``plots``, the experiment's plots in ``plots/``. ``resume``: the cases already
+    finished in ``out_dir`` (same id, same configuration) are not run again; their rows
+    are read back. ``progress``: a tqdm bar (cases done, failed, time left) on stderr."""
     from tqdm import tqdm
 
+    from .executors import Executor, make_executor, run_case
+    from .store import ResultStore, StoredRuns, fingerprint, plain_row
+
     out = Path(out_dir) if out_dir is not None else None
-    rows, runs, paths = [], {}, []
-    bar = tqdm(exp.cases, unit="case", file=sys.stderr, disable=not progress,
-               dynamic_ncols=True, leave=False)
-    for case in bar:
-        bar.set_postfix_str(case.id)
-        t = _time.perf_counter()
-        res, message = _run_case(case)
-        runs[case.id] = res
-        rows.append(summary_row(case, res, message, exp.metrics, _time.perf_counter() - t))
-        if out is not None:
-            paths += write_result(res, out / "cases", case.id, fmt)
-    bar.close()
-    summary = _summary_frame(rows)
+    if resume and out is None:
+        raise ValueError("resume needs the output folder of the interrupted run (out_dir)")
+    store = ResultStore(out, fmt) if out is not None else None
+    prints = {c.id: fingerprint(c, exp.metrics) for c in exp.cases} if store else {}
+    rows = store.prepare(prints, resume) if store else {}
+    resumed = [c.id for c in exp.cases if c.id in rows]
+    pending = [c for c in exp.cases if c.id not in rows]
+    memory, paths, ran = {}, [], []
+    failed = sum(r.get("status") != "ok" for r in rows.values())
+    own = not isinstance(executor, Executor)
+    ex = make_executor(executor, workers, scheduler) if own and pending else executor
+    bar = tqdm(total=len(exp.cases), initial=len(resumed), unit="case", file=sys.stderr,
+               disable=not progress, dynamic_ncols=True, leave=False, desc=exp.name)
+    try:
+        bar.set_postfix(failed=failed)
+        for i, outcome in (ex.map_unordered(run_case, [(c, exp.metrics) for c in pending])
+                           if pending else ()):
+            case = pending[i]
+            if isinstance(outcome, BaseException):
+                # the executor failed (a worker died), not the case: nothing is stored, so
+                # --resume runs it again
+                row = summary_row(case, _failed_run(), f"executor error: "
+                                  f"{type(outcome).__name__}: {outcome}", exp.metrics, math.nan)
+                memory[case.id] = _failed_run()
+            else:
+                row = plain_row(outcome.row)
+                if store is not None:
+                    paths += store.write(case.id, outcome.result, row, prints[case.id])
+                else:
+                    memory[case.id] = outcome.result
+            rows[case.id] = row
+            ran.append(case.id)
+            failed += row["status"] != "ok"
+            bar.set_postfix(failed=failed, refresh=False)
+            bar.update(1)
+            if _interrupt.requested() is not None:  # SIGINT/SIGTERM: no further case
+                break
+    finally:
+        bar.close()
+        described = ex.describe() if isinstance(ex, Executor) else f"{ex} (nothing to run)"
+        if own and isinstance(ex, Executor):
+            ex.close()
+    summary = _summary_frame([rows[c.id] for c in exp.cases if c.id in rows])
     table = _summary.comparison(exp.cases, summary)
-    result = ExperimentResult(exp, summary, runs, table, paths)
+    runs = StoredRuns([c.id for c in exp.cases if c.id in rows], out, memory)
+    result = ExperimentResult(exp, summary, runs, table, paths, ran=ran, resumed=resumed,
+                              executor=described)
     if out is not None:
         paths += _summary.write_summary(out, summary, table, exp.name, exp.description)
         if plots and exp.plots:

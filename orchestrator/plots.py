@@ -21,7 +21,10 @@
   parameter, one line per law (per case name for a grid): the swept parameter is the
   experiment's single grid key, otherwise the numeric override that varies between
   cases, or (when only the robot's start pose varies) the recorded initial heading
-  error |e_theta(t0)| [rad].
+  error |e_theta(t0)| [rad];
+- ``montecarlo``: per law (case name), the distribution of the tracking error and energy
+  metrics over the Monte Carlo samples (box plots), and each against the sampled
+  parameter (from the summary alone: no time series is read).
 
 Long time series are reduced to at most ``MAX_POINTS`` points per line by a min/max
 envelope (every peak is kept) so that the SVG files stay small.
@@ -330,6 +333,50 @@ def plot_sweep(result, folder) -> list[Path]:
     return _save(fig, folder, "sweep")
 
 
+#: metrics of the ``montecarlo`` plot (those not all NaN are drawn)
+MC_METRICS = ("rms_position_error", "max_position_error", "torque_energy_integral",
+              "energy_integral")
+
+
+def plot_montecarlo(result, folder) -> list[Path]:
+    """Monte Carlo: per metric of :data:`MC_METRICS`, a box plot per case name (law) of
+    the ok runs (top) and the metric against the first Monte Carlo parameter (bottom);
+    log y. Drawn from the summary alone."""
+    s = result.summary[result.summary["status"] == "ok"]
+    cfg = getattr(result.experiment, "config", None)
+    mc = getattr(cfg, "montecarlo", None)
+    key = next(iter(mc.parameters)) if mc is not None else None
+    metrics = [m for m in MC_METRICS if m in s and (s[m] > 0).any()]
+    if not len(s) or not metrics:
+        return []
+    names = list(dict.fromkeys(s["name"]))
+    fig = Figure(figsize=(3.6 * len(metrics), 6.4), layout="constrained")
+    for j, metric in enumerate(metrics):
+        top = fig.add_subplot(2, len(metrics), j + 1)
+        data = [s.loc[s["name"] == n, metric].to_numpy(float) for n in names]
+        top.boxplot([d[d > 0] for d in data], whis=(5, 95), showfliers=True)
+        top.set_xticks(range(1, len(names) + 1), names, fontsize=7)
+        top.set_yscale("log")
+        top.set_title(f"{metric} (whiskers 5-95 %)", fontsize=9)
+        top.grid(alpha=0.3, which="both", axis="y")
+        bottom = fig.add_subplot(2, len(metrics), len(metrics) + j + 1)
+        for n in names:
+            rows = s[s["name"] == n]
+            y = rows[metric].to_numpy(float)
+            if key is not None and key in rows:
+                bottom.plot(rows[key].to_numpy(float), np.where(y > 0, y, np.nan), ".",
+                            ms=3, label=n)
+        bottom.set_yscale("log")
+        bottom.set_xlabel(key or "")
+        bottom.set_ylabel(metric, fontsize=8)
+        bottom.grid(alpha=0.3, which="both")
+        if j == 0:
+            bottom.legend(fontsize=7)
+    failed = int((result.summary["status"] != "ok").sum())
+    fig.suptitle(f"{result.experiment.name}: {len(s)} ok runs, {failed} failed")
+    return _save(fig, folder, "montecarlo")
+
+
 PLOTS: dict[str, Callable[[object, Path], list[Path]]] = {
     "path": plot_path,
     "controls": plot_controls,
@@ -337,8 +384,9 @@ PLOTS: dict[str, Callable[[object, Path], list[Path]]] = {
     "sync": plot_sync,
     "table1": plot_table1,
     "sweep": plot_sweep,
+    "montecarlo": plot_montecarlo,
 }
 
-__all__ = ["MAX_POINTS", "PLOTS", "decimate", "plot_controls", "plot_gyroscope", "plot_path",
-           "plot_sweep", "plot_sync", "plot_table1"]
+__all__ = ["MAX_POINTS", "PLOTS", "decimate", "plot_controls", "plot_gyroscope", "plot_montecarlo",
+           "plot_path", "plot_sweep", "plot_sync", "plot_table1"]
 

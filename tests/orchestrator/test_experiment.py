@@ -310,7 +310,13 @@ def test_cli_writes_every_output_and_exits_1_on_a_failed_case(exp_dir, tmp_path,
     names = sorted(p.relative_to(out).as_posix() for p in out.rglob("*"))
     assert names == ["cases", "cases/bad_mass.parquet", "cases/fl_fast.parquet",
                      "cases/fl_slow.parquet", "comparison.csv", "comparison.md",
-                     "summary.csv", "summary.md", "summary.parquet"]  # no temporary files
+                     "summary.csv", "summary.md", "summary.parquet",
+                     "summary_parts", "summary_parts/bad_mass.parquet",
+                     "summary_parts/fl_fast.parquet", "summary_parts/fl_slow.parquet",
+                     "timeseries", "timeseries/case=fl_fast",
+                     "timeseries/case=fl_fast/part-0.parquet", "timeseries/case=fl_slow",
+                     "timeseries/case=fl_slow/part-0.parquet"]  # no temporary files;
+    # bad_mass recorded no row: no partition in the time series dataset (orchestrator.store)
     summary = pd.read_csv(out / "summary.csv")
     assert list(summary["status"]) == ["ok", "failed", "ok"]
     assert len(pd.read_parquet(out / "cases" / "bad_mass.parquet")) == 0

@@ -1,0 +1,319 @@
+"""Where an experiment's cases run: ``serial``, ``processes`` (the command line's
+default) or ``dask``, behind one interface.
+
+>>> from orchestrator.executors import make_executor, run_case
+>>> with make_executor("processes", workers=2) as ex:
+...     for index, outcome in ex.map_unordered(run_case, [(case, spec) for case in cases]):
+...         ...  # outcome: a CaseOutcome, or the exception the executor raised for it
+
+:meth:`Executor.map_unordered` yields ``(index into tasks, result)`` as each task
+finishes, in completion order; ``result`` is what ``fn(*task)`` returned, or the
+exception the *executor* raised for it (a worker process that died, a lost Dask
+worker): :func:`run_case` itself never raises, it returns a failed outcome.
+
+- ``serial``: in this process, one case after the other.
+- ``processes``: a :class:`concurrent.futures.ProcessPoolExecutor` of ``workers``
+  processes (default: the CPUs this process may use), started with the ``forkserver``
+  context where the platform has it (``spawn`` elsewhere): never ``fork``, which would
+  copy a parent that may hold loaded FMUs and an embedded interpreter's state. pythonfmu
+  FMUs run inside the one Python interpreter of their process, so threads would not step
+  two of them at once: processes do.
+- ``dask``: a :class:`distributed.Client` of the cluster at ``scheduler``
+  (``tcp://host:8786``), or of a :class:`distributed.LocalCluster` started here
+  (``processes=True``, ``n_workers=workers``, ``threads_per_worker=1``) when none is
+  given. Workers of a remote cluster need gyrobot installed and the FMU files at the same
+  paths (a shared file system); the results come back to this process, which writes them.
+
+FMUs are extracted once per worker process, not once per case: :func:`cached_unzip_dir`
+keeps one extracted copy per (FMU path, SHA-256 of its bytes) in a temporary folder of
+the process, removed when the process exits (or by :func:`clear_fmu_cache`). A case
+still instantiates, initialises and frees its own FMU instances.
+"""
+
+from __future__ import annotations
+
+import atexit
+import contextlib
+import hashlib
+import os
+import shutil
+import socket
+import tempfile
+import time as _time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+#: the executor names of ``gyrobot run --executor``
+EXECUTORS = ("serial", "processes", "dask")
+
+
+# -- per-process FMU cache ---------------------------------------------------------------------
+_CACHE: dict[tuple[str, str], str] = {}  # (path, sha256) -> unzip dir
+_DIGESTS: dict[tuple[str, int, int], str] = {}  # (path, size, mtime_ns) -> sha256
+_ROOT: str | None = None
+
+
+def _digest(path: str) -> str:
+    st = os.stat(path)
+    key = (path, st.st_size, st.st_mtime_ns)
+    if key not in _DIGESTS:
+        h = hashlib.sha256()
+        with open(path, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                h.update(block)
+        _DIGESTS[key] = h.hexdigest()
+    return _DIGESTS[key]
+
+
+def clear_fmu_cache() -> None:
+    """Remove this process's extracted FMUs."""
+    global _ROOT
+    if _ROOT is not None:
+        shutil.rmtree(_ROOT, ignore_errors=True)
+    _ROOT = None
+    _CACHE.clear()
+
+
+def cached_unzip_dir(path) -> str:
+    """The folder where this process extracted the FMU ``path`` (extracted on first use,
+    again when the file's content changes)."""
+    global _ROOT
+    from .fmufile import safe_extract
+
+    path = str(Path(path).resolve())
+    key = (path, _digest(path))
+    if key not in _CACHE:
+        if _ROOT is None:
+            _ROOT = tempfile.mkdtemp(prefix=f"gyrobot_worker_{os.getpid()}_")
+            atexit.register(clear_fmu_cache)
+            with contextlib.suppress(Exception):  # multiprocessing children skip atexit
+                from multiprocessing import util
+
+                util.Finalize(None, clear_fmu_cache, exitpriority=10)
+        _CACHE[key] = safe_extract(path, tempfile.mkdtemp(prefix="fmu_", dir=_ROOT))
+    return _CACHE[key]
+
+
+def cached_slaves(system) -> dict:
+    """One slave per component, as :func:`orchestrator.execution.make_slaves` makes them
+    (FMI 2.0 or 3.0 by the model description), on the cached folders."""
+    from .slave import FMUSlave
+
+    slaves = {}
+    for name, comp in system.components.items():
+        cls = FMUSlave
+        if str(comp.model.fmi_version).startswith("3."):
+            from .slave3 import FMU3Slave
+
+            cls = FMU3Slave
+        slaves[name] = cls(name, str(comp.fmu), comp.model, unzip_dir=cached_unzip_dir(comp.fmu))
+    return slaves
+
+
+# -- the task ----------------------------------------------------------------------------------
+@dataclass
+class CaseOutcome:
+    """A finished case: its summary row (see :func:`orchestrator.experiment.summary_row`)
+    and its :class:`~orchestrator.execution.RunResult`; ``worker``: host:pid that ran it."""
+
+    case_id: str
+    row: dict
+    result: object
+    worker: str
+
+
+def run_case(case, spec) -> CaseOutcome:
+    """Run one :class:`~orchestrator.experiment.Case` (on the cached FMUs) and compute its
+    summary row with the metric spec ``spec``. Never raises: whatever goes wrong is the
+    case's ``failed`` status and message; ``wall_time_s`` covers instantiation to free."""
+    import pandas as pd
+
+    from .execution import RunResult, _cleanup, run_system
+    from .experiment import summary_row
+
+    t = _time.perf_counter()
+    slaves = {}
+    try:
+        slaves = cached_slaves(case.system)
+        res = run_system(case.system, slaves=slaves)
+        _cleanup(slaves, res.failure.instance if res.failure else None)
+        message = res.message
+    except Exception as exc:  # run_system reports run failures; anything else lands here
+        with contextlib.suppress(Exception):
+            _cleanup(slaves, None)
+        res = RunResult(status="failed", dataframe=pd.DataFrame({"time": pd.Series(dtype=float)}),
+                        failure=None)
+        message = f"{type(exc).__name__}: {exc}"
+    wall = _time.perf_counter() - t
+    row = summary_row(case, res, message, spec, wall)
+    return CaseOutcome(case.id, row, res, f"{socket.gethostname()}:{os.getpid()}")
+
+
+# -- executors ---------------------------------------------------------------------------------
+def default_workers() -> int:
+    """The CPUs this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return os.cpu_count() or 1
+
+
+class Executor:
+    """Runs tasks ``fn(*task)``; see the module docstring. A context manager: leaving it
+    calls :meth:`close`."""
+
+    name = "executor"
+    workers = 1
+
+    def map_unordered(self, fn: Callable, tasks: Iterable[tuple]) -> Iterator[tuple[int, object]]:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release the workers (pending tasks are cancelled)."""
+
+    def describe(self) -> str:
+        return f"{self.name}, {self.workers} worker(s)"
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class SerialExecutor(Executor):
+    name = "serial"
+
+    def map_unordered(self, fn, tasks):
+        for i, task in enumerate(tasks):
+            try:
+                yield i, fn(*task)
+            except Exception as exc:
+                yield i, exc
+
+    def close(self):
+        clear_fmu_cache()
+
+
+def _mp_context():
+    import multiprocessing
+
+    methods = multiprocessing.get_all_start_methods()
+    if "forkserver" in methods:
+        ctx = multiprocessing.get_context("forkserver")
+        # the server imports these once; each worker forked from it starts ready
+        ctx.set_forkserver_preload(["orchestrator.executors", "orchestrator.experiment"])
+        return ctx
+    return multiprocessing.get_context("spawn")
+
+
+def _ignore_sigint() -> None:
+    """Workers ignore Ctrl-C (sent to the whole process group): a KeyboardInterrupt must
+    not be raised inside an FMU's Python code; the parent stops the sweep instead."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class ProcessExecutor(Executor):
+    name = "processes"
+
+    def __init__(self, workers: int | None = None):
+        self.workers = int(workers or default_workers())
+        if self.workers < 1:
+            raise ValueError(f"workers must be at least 1 (got {workers})")
+        self._pool = None
+
+    def map_unordered(self, fn, tasks):
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        tasks = list(tasks)
+        if not tasks:
+            return
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(max_workers=min(self.workers, len(tasks)),
+                                             mp_context=_mp_context(),
+                                             initializer=_ignore_sigint)
+        futures = {self._pool.submit(fn, *task): i for i, task in enumerate(tasks)}
+        try:
+            for fut in as_completed(futures):
+                exc = fut.exception()
+                yield futures[fut], (fut.result() if exc is None else exc)
+        finally:
+            for fut in futures:
+                fut.cancel()
+
+    def close(self):
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+class DaskExecutor(Executor):
+    name = "dask"
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None):
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError as exc:  # pragma: no cover - the extra is not installed
+            raise RuntimeError("the dask executor needs dask.distributed: "
+                               "pip install 'gyrobot[dask]'") from exc
+        self.scheduler = scheduler
+        self._cluster = None
+        if scheduler:
+            self._client = Client(scheduler)
+        else:
+            import logging
+
+            n = int(workers or default_workers())
+            self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                         dashboard_address=None, silence_logs=logging.ERROR)
+            self._client = Client(self._cluster)
+        self.workers = len(self._client.scheduler_info(n_workers=-1)["workers"]) \
+            if scheduler else n
+
+    def describe(self) -> str:
+        where = self.scheduler or "a local cluster"
+        return f"dask ({where}), {self.workers} worker(s)"
+
+    def map_unordered(self, fn, tasks):
+        from distributed import as_completed
+
+        tasks = list(tasks)
+        if not tasks:
+            return
+        futures = [self._client.submit(fn, *task, pure=False) for task in tasks]
+        index = {f.key: i for i, f in enumerate(futures)}
+        try:
+            for fut, result in as_completed(futures, with_results=True, raise_errors=False):
+                yield index[fut.key], result
+        finally:
+            self._client.cancel([f for f in futures if not f.done()])
+
+    def close(self):
+        with contextlib.suppress(Exception):
+            self._client.close()
+        if self._cluster is not None:
+            with contextlib.suppress(Exception):
+                self._cluster.close()
+
+
+def make_executor(name: str = "processes", workers: int | None = None,
+                  scheduler: str | None = None) -> Executor:
+    """An executor by name (:data:`EXECUTORS`); ``workers``: processes / Dask workers
+    (default: the CPUs available); ``scheduler``: a Dask scheduler address."""
+    if scheduler and name != "dask":
+        raise ValueError(f"--scheduler is for the dask executor (got executor {name!r})")
+    if name == "serial":
+        return SerialExecutor()
+    if name == "processes":
+        return ProcessExecutor(workers)
+    if name == "dask":
+        return DaskExecutor(workers, scheduler)
+    raise ValueError(f"unknown executor {name!r} (executors: {', '.join(EXECUTORS)})")
+
+
+__all__ = ["EXECUTORS", "CaseOutcome", "DaskExecutor", "Executor", "ProcessExecutor",
+           "SerialExecutor", "cached_slaves", "cached_unzip_dir", "clear_fmu_cache",
+           "default_workers", "make_executor", "run_case"]

@@ -1,0 +1,223 @@
+"""An experiment's results on disk, written case by case as the cases finish.
+
+Layout of the output folder ``DIR`` (every file written atomically,
+:func:`orchestrator.writers.atomic_file`):
+
+- ``DIR/timeseries/case=<case id>/part-0.parquet``: each case's time series (the columns
+  of :class:`~orchestrator.execution.RunResult.dataframe`, the run's metadata under the
+  schema key ``gyrobot``). The folder is a Hive-partitioned Parquet dataset: read it
+  whole, with the ``case`` column taken from the folder names, by
+  ``pandas.read_parquet("DIR/timeseries")``, ``pyarrow.dataset.dataset("DIR/timeseries",
+  partitioning="hive")``, ``dask.dataframe.read_parquet("DIR/timeseries")`` or DuckDB's
+  ``read_parquet('DIR/timeseries/*/*.parquet', hive_partitioning = true)``. A case that
+  recorded no row (it failed before its first sample) has no partition: an empty file
+  would give the dataset a schema of ``time`` alone.
+- ``DIR/cases/<case id>.parquet``: the same file under its old name (a hard link: no
+  second copy; a copy where the file system has no links), and ``<case id>.csv`` plus
+  ``.meta.json`` with ``fmt`` csv|both; a case without rows gets an empty file here.
+- ``DIR/summary_parts/<case id>.parquet``: the case's summary row, written LAST, after
+  its time series. Its schema metadata ``gyrobot_fingerprint`` is the SHA-1 of the
+  case's resolved configuration and metric spec. A case is *finished* when its part
+  exists with the fingerprint of the case as now configured: ``--resume`` skips exactly
+  those (a failed case is finished too: it is recorded, not retried).
+
+:class:`ResultStore` writes them; :class:`StoredRuns` reads the runs back on demand
+(a sweep of thousands of cases does not keep every time series in memory).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import math
+import os
+import shutil
+from collections import OrderedDict
+from collections.abc import Mapping
+from pathlib import Path
+
+from .writers import atomic_file, write_csv, write_parquet
+
+FINGERPRINT_KEY = b"gyrobot_fingerprint"
+TIMESERIES, PARTS, CASES = "timeseries", "summary_parts", "cases"
+PART_FILE = "part-0.parquet"
+
+
+def fingerprint(case, spec) -> str:
+    """SHA-1 of the case's resolved configuration (defaults filled in, paths resolved)
+    and of the metric spec."""
+    payload = {"system": case.system.resolved_dict() if case.system is not None else None,
+               "metrics": spec.model_dump(mode="json") if spec is not None else None}
+    text = json.dumps(payload, sort_keys=True, default=str)
+    return hashlib.sha1(text.encode("utf-8")).hexdigest()
+
+
+def plain(value):
+    """A summary value as a plain Python scalar (numpy scalars unwrapped)."""
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
+        value = value.item()
+    return value
+
+
+def plain_row(row: dict) -> dict:
+    return {k: plain(v) for k, v in row.items()}
+
+
+class ResultStore:
+    """Writes and finds the cases of one output folder (see the module docstring)."""
+
+    def __init__(self, out_dir, fmt: str = "parquet"):
+        self.out = Path(out_dir)
+        self.fmt = fmt
+
+    def timeseries_path(self, case_id: str) -> Path:
+        return self.out / TIMESERIES / f"case={case_id}" / PART_FILE
+
+    def part_path(self, case_id: str) -> Path:
+        return self.out / PARTS / f"{case_id}.parquet"
+
+    # -- before the run ----------------------------------------------------------------------
+    def prepare(self, fingerprints: dict[str, str], resume: bool) -> dict[str, dict]:
+        """Drop what does not belong to this run (every stored case when not ``resume``;
+        cases not in ``fingerprints`` and cases whose fingerprint changed otherwise) and
+        return the finished cases' rows, ``case id -> row``."""
+        finished = {}
+        for path in sorted((self.out / PARTS).glob("*.parquet")):
+            cid = path.stem
+            row = self._read_part(path, fingerprints.get(cid)) if resume else None
+            if row is None:
+                self._drop(cid)
+            else:
+                finished[cid] = row
+        ts = self.out / TIMESERIES
+        for folder in sorted(ts.glob("case=*")) if ts.is_dir() else ():
+            cid = folder.name.removeprefix("case=")
+            if cid not in finished:
+                shutil.rmtree(folder, ignore_errors=True)
+        leftovers = [*self.out.glob(".*.tmp")]  # temporary files of a killed run
+        for sub in (TIMESERIES, PARTS, CASES):
+            leftovers += (self.out / sub).rglob(".*")
+        for tmp in leftovers:
+            if tmp.is_file() and tmp.suffix in (".tmp", ".link"):
+                tmp.unlink(missing_ok=True)
+        return finished
+
+    def _read_part(self, path: Path, expected: str | None) -> dict | None:
+        import pyarrow.parquet as pq
+
+        if expected is None:
+            return None
+        try:
+            table = pq.read_table(path)
+        except Exception:  # an unreadable part: run the case again
+            return None
+        found = (table.schema.metadata or {}).get(FINGERPRINT_KEY, b"").decode()
+        if found != expected or table.num_rows != 1:
+            return None
+        row = table.to_pylist()[0]
+        if row.get("status") == "interrupted":  # stopped by Ctrl-C/SIGTERM: not finished
+            return None
+        return row
+
+    def _drop(self, cid: str) -> None:
+        with contextlib.suppress(FileNotFoundError):
+            self.part_path(cid).unlink()
+        shutil.rmtree(self.timeseries_path(cid).parent, ignore_errors=True)
+
+    # -- one finished case -------------------------------------------------------------------
+    def write(self, case_id: str, result, row: dict, fp: str) -> list[Path]:
+        """The case's time series, its ``cases/`` files, then its summary part."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        paths = []
+        ts = self.timeseries_path(case_id)
+        legacy = self.out / CASES / f"{case_id}.parquet"
+        if len(result.dataframe):
+            paths.append(write_parquet(result, ts))
+            if self.fmt in ("parquet", "both"):
+                paths.append(_link_or_copy(ts, legacy))
+        else:
+            shutil.rmtree(ts.parent, ignore_errors=True)
+            if self.fmt in ("parquet", "both"):
+                paths.append(write_parquet(result, legacy))
+        if self.fmt in ("csv", "both"):
+            paths.append(write_csv(result, self.out / CASES / f"{case_id}.csv"))
+        table = pa.Table.from_pylist([plain_row(row)])
+        table = table.replace_schema_metadata({**(table.schema.metadata or {}),
+                                               FINGERPRINT_KEY: fp.encode()})
+        part = self.part_path(case_id)
+        with atomic_file(part, "wb") as f:
+            pq.write_table(table, f)
+        return paths + [part]
+
+
+def _link_or_copy(src: Path, dst: Path) -> Path:
+    """``dst`` becomes the same file as ``src`` (hard link, else a copy), atomically."""
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dst.with_name(f".{dst.name}.{os.getpid()}.link")
+    with contextlib.suppress(FileNotFoundError):
+        tmp.unlink()
+    try:
+        os.link(src, tmp)
+    except OSError:
+        shutil.copyfile(src, tmp)
+    os.replace(tmp, dst)
+    return dst
+
+
+class StoredRuns(Mapping):
+    """``case id -> RunResult``, read from the output folder on access (a few kept in
+    memory); ``memory`` holds runs that were never written (no output folder)."""
+
+    CACHE = 16
+
+    def __init__(self, ids, out_dir=None, memory: dict | None = None):
+        self._ids = list(ids)
+        self._out = Path(out_dir) if out_dir is not None else None
+        self._memory = dict(memory or {})
+        self._cache: OrderedDict = OrderedDict()
+
+    def __iter__(self):
+        return iter(self._ids)
+
+    def __len__(self):
+        return len(self._ids)
+
+    def __contains__(self, key):
+        return key in self._ids
+
+    def __getitem__(self, case_id):
+        if case_id in self._memory:
+            return self._memory[case_id]
+        if case_id not in self._ids or self._out is None:
+            raise KeyError(case_id)
+        if case_id not in self._cache:
+            self._cache[case_id] = self._load(case_id)
+            while len(self._cache) > self.CACHE:
+                self._cache.popitem(last=False)
+        return self._cache[case_id]
+
+    def _load(self, case_id):
+        import pandas as pd
+
+        from .algorithm import Failure
+        from .execution import RunResult
+        from .writers import read_parquet_metadata
+
+        for path in (self._out / CASES / f"{case_id}.parquet",
+                     self._out / TIMESERIES / f"case={case_id}" / PART_FILE):
+            if path.is_file():
+                meta = read_parquet_metadata(path)
+                df = pd.read_parquet(path)
+                break
+        else:
+            meta, df = {}, pd.DataFrame({"time": pd.Series(dtype=float)})
+        failure = meta.get("failure")
+        return RunResult(status=meta.get("status", "failed" if failure else "ok"),
+                         dataframe=df, failure=Failure(**failure) if failure else None,
+                         metadata=meta, wall_time=meta.get("wall_time_s", math.nan))
+
+
+__all__ = ["FINGERPRINT_KEY", "ResultStore", "StoredRuns", "fingerprint", "plain_row"]
