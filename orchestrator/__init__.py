@@ -1,4 +1,4 @@
-"""gyrobot's co-simulation master: FMI 2.0 Co-Simulation FMUs wired and stepped from a
+"""gyrobot's co-simulation master: FMI 2.0 and 3.0 Co-Simulation FMUs wired and stepped from a
 YAML system description (see ``docs/system.md``).
 
 Python API::
@@ -14,16 +14,20 @@ Python API::
 
 Modules: :mod:`~orchestrator.config` (schema, YAML), :mod:`~orchestrator.validate`
 (checks against the FMUs, the resolved system), :mod:`~orchestrator.slave` (one FMU
-instance, or a mock), :mod:`~orchestrator.algorithm` (initialisation, Gauss-Seidel and
-Jacobi loops), :mod:`~orchestrator.recorder`, :mod:`~orchestrator.writers`,
+instance, or a mock), :mod:`~orchestrator.slave3` (one FMI 3.0 FMU instance),
+:mod:`~orchestrator.algorithm` (initialisation, Gauss-Seidel and Jacobi loops),
+:mod:`~orchestrator.recorder`, :mod:`~orchestrator.writers`,
 :mod:`~orchestrator.execution` (one run), :mod:`~orchestrator.experiment` (cases,
-grids, running them), :mod:`~orchestrator.metrics` (per-run metrics),
+grids, running them), :mod:`~orchestrator.montecarlo` (Monte Carlo samples),
+:mod:`~orchestrator.executors` (serial, processes, dask), :mod:`~orchestrator.store`
+(incremental results, resume), :mod:`~orchestrator.metrics` (per-run metrics),
 :mod:`~orchestrator.summary` (summary and comparison tables), :mod:`~orchestrator.cli`
 (``gyrobot``).
 """
 
 from .algorithm import Failure
 from .config import ConfigError, parse_config
+from .errors import GyrobotError
 from .execution import RunResult, run_system
 from .experiment import Experiment, ExperimentResult, load_experiment, run_experiment
 from .metrics import MetricSpec
@@ -32,7 +36,8 @@ from .validate import ResolvedSystem, load_system, resolve
 from .writers import read_parquet_metadata, write_csv, write_parquet, write_result
 
 __all__ = [
-    "ConfigError", "Experiment", "ExperimentResult", "Failure", "FMUSlave", "MetricSpec",
+    "ConfigError", "Experiment", "ExperimentResult", "Failure", "FMUSlave", "GyrobotError",
+    "MetricSpec",
     "MockSlave", "ResolvedSystem", "RunResult", "Slave",
     "load_experiment", "load_system", "parse_config", "read_parquet_metadata", "resolve",
     "run_experiment", "run_system", "write_csv", "write_parquet", "write_result",

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import GyrobotError
 from .slave import FATAL, WARNING, Slave, SlaveError, status_name
 
 
@@ -48,11 +49,16 @@ class Failure:
     message: str
 
     def __str__(self):
+        if self.status == "interrupted":  # orchestrator.interrupt: call = the signal's name
+            return (f"interrupted by {self.call} at t={self.time:.9g} s"
+                    + (f": {self.message}" if self.message else ""))
         return (f"{self.instance}: {self.call} at t={self.time:.9g} s returned {self.status}"
                 + (f": {self.message}" if self.message else ""))
 
 
-class RunFailedError(Exception):
+class RunFailedError(GyrobotError):
+    """The run stopped (an FMU failed, a non-finite value, or an interrupt); ``failure``."""
+
     def __init__(self, failure: Failure):
         super().__init__(str(failure))
         self.failure = failure
@@ -229,6 +235,8 @@ def _fail(p: Plan, i: int, call: str, status: int, t: float) -> RunFailedError:
     s = p.slaves[i]
     if status == FATAL and hasattr(s, "mark_fatal"):
         s.mark_fatal()
+    if call.startswith("fmi2") and str(s.model.fmi_version).startswith("3."):
+        call = "fmi3" + call[4:]  # the loop's call names are FMI 2.0's (fmi2DoStep ...)
     return RunFailedError(Failure(p.names[i], call, t, status_name(status), s.last_error()))
 
 

@@ -1,7 +1,10 @@
 """The ``gyrobot`` command line (click).
 
     gyrobot run FILE.yaml [--out DIR] [--format csv|parquet|both] [--quiet] [--set K=V ...]
-                (FILE: a system, or an experiment: a file with a `system:` key)
+                [--executor serial|processes|dask] [--workers N] [--scheduler ADDRESS]
+                [--resume]
+                (FILE: a system, or an experiment: a file with a `system:` key; the
+                executor options are for experiments, docs/experiments.md)
     gyrobot validate FILE.yaml
     gyrobot info FMU            (a path, or a built-in component name)
     gyrobot build [--only NAME] [--out DIR] [--force]
@@ -17,11 +20,9 @@ import sys
 from pathlib import Path
 
 import click
-import yaml
 
-from .config import ConfigError
-
-EXIT_OK, EXIT_RUN_FAILED, EXIT_INVALID = 0, 1, 2
+from .config import ConfigError, load_yaml_text
+from .errors import EXIT_INVALID, EXIT_OK, EXIT_RUN_FAILED, GyrobotError, exit_code_for_signal
 
 
 def _err(text: str) -> None:
@@ -35,7 +36,11 @@ def _parse_set(values) -> dict:
         if not eq or not key:
             raise click.BadParameter(f"{item!r}: expected KEY=VALUE, e.g. robot.m=12.0",
                                      param_hint="--set")
-        out[key.strip()] = yaml.safe_load(value)
+        try:  # the same strict YAML as the files (no object-constructing tags)
+            out[key.strip()] = load_yaml_text(value, f"--set {item}")
+        except ConfigError as exc:
+            raise click.BadParameter(f"{item!r}: {exc.problems[0][1]}",
+                                     param_hint="--set") from None
     return out
 
 
@@ -80,19 +85,39 @@ def cli():
               help="override a value, e.g. robot.m=12 or simulation.stop=2 (repeatable)")
 @click.option("--no-validate", is_flag=True,
               help="skip fmpy's validation of every FMU (third-party FMUs that fail it)")
-def run(file, out_dir, fmt, quiet, sets, no_validate):
+@click.option("--executor", type=click.Choice(["serial", "processes", "dask"]),
+              default="processes", show_default=True,
+              help="where an experiment's cases run (orchestrator.executors)")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="worker processes / Dask workers [default: one per CPU]")
+@click.option("--scheduler", metavar="ADDRESS", default=None,
+              help="Dask scheduler of an existing cluster, e.g. tcp://10.0.0.1:8786 "
+                   "[default: a local cluster] (--executor dask)")
+@click.option("--resume", is_flag=True,
+              help="run only the cases not finished in DIR by an interrupted run")
+@click.option("--overwrite", is_flag=True,
+              help="replace the results already in DIR (refused otherwise; docs/errors.md)")
+def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, scheduler, resume,
+        overwrite):
     """Run the system FILE.yaml and write its result to DIR/<name>.{csv,parquet}; or run
     the experiment FILE.yaml (it has a `system:` key, see docs/experiments.md): every case
-    to DIR/cases/, the summary to DIR/summary.{csv,parquet,md}."""
+    to DIR/cases/, the summary to DIR/summary.{csv,parquet,md}. Results already in DIR
+    are refused unless --overwrite (or --resume). Ctrl-C or SIGTERM stops the run at the
+    next check (at most 1000 steps; between cases): what was recorded is written, exit
+    code 130 / 143 (docs/errors.md)."""
     from .config import read_yaml
     from .execution import run_system
     from .experiment import is_experiment
+    from .interrupt import handle_signals, requested
+    from .output import check_writable, refuse_existing, system_targets
     from .validate import load_system
     from .writers import write_result
 
     try:
         if is_experiment(read_yaml(file)):
-            _run_experiment(file, out_dir, fmt, quiet, _parse_set(sets), no_validate)
+            _run_experiment(file, out_dir, fmt, quiet, _parse_set(sets), no_validate,
+                            executor=executor, workers=workers, scheduler=scheduler,
+                            resume=resume, overwrite=overwrite)
     except ConfigError as exc:
         _err(f"error: {exc}")
         sys.exit(EXIT_INVALID)
@@ -100,17 +125,28 @@ def run(file, out_dir, fmt, quiet, sets, no_validate):
     try:
         system = load_system(file, overrides=_parse_set(sets),
                              validate_fmus=False if no_validate else None)
-    except ConfigError as exc:
+        stem = system.config.name or file.stem
+        if not overwrite:
+            refuse_existing(system_targets(out_dir, stem, fmt))
+        check_writable(out_dir)
+    except GyrobotError as exc:  # ConfigError, OutputError: nothing run, nothing written
         _err(f"error: {exc}")
-        sys.exit(EXIT_INVALID)
+        sys.exit(exc.exit_code)
     progress = None if quiet else _Progress()
-    result = run_system(system, progress=progress)
-    stem = system.config.name or file.stem
-    try:
-        paths = write_result(result, out_dir, stem, fmt)
-    except OSError as exc:
-        _err(f"error: cannot write the result to {out_dir}: {exc}")
-        sys.exit(EXIT_RUN_FAILED)
+    with handle_signals():  # SIGINT/SIGTERM stop the loop cleanly (orchestrator.interrupt)
+        result = run_system(system, progress=progress)
+        try:
+            paths = write_result(result, out_dir, stem, fmt)
+        except OSError as exc:
+            _err(f"error: cannot write the result to {out_dir}: {exc} (the run's "
+                 f"{len(result.dataframe)} rows are lost; no half-written file is left)")
+            sys.exit(EXIT_RUN_FAILED)
+    if result.status == "interrupted":
+        _err(f"error: {file}: {result.message}")
+        _err(f"partial result ({len(result.dataframe)} rows, up to t="
+             f"{result.dataframe['time'].iloc[-1] if len(result.dataframe) else system.t0:.9g}"
+             f" s) written to: " + ", ".join(map(str, paths)))
+        sys.exit(exit_code_for_signal(requested()))
     if not result.ok:
         _err(f"error: {file}: the run failed: {result.message}")
         _err(f"partial result ({len(result.dataframe)} rows, up to "
@@ -123,26 +159,63 @@ def run(file, out_dir, fmt, quiet, sets, no_validate):
                    f"{len(result.dataframe)} rows -> " + ", ".join(map(str, paths)))
 
 
-def _run_experiment(file, out_dir, fmt, quiet, overrides, no_validate):
-    """``gyrobot run EXPERIMENT.yaml``: exits 0, or 1 when a case (or a plot) failed."""
+#: an experiment with more cases prints its counts, not its summary table
+MAX_PRINTED_CASES = 40
+
+
+def _run_experiment(file, out_dir, fmt, quiet, overrides, no_validate, executor="processes",
+                    workers=None, scheduler=None, resume=False, overwrite=False):
+    """``gyrobot run EXPERIMENT.yaml``: exits 0, or 1 when a case (or a plot) failed, or
+    130 / 143 when interrupted (the cases recorded and their summary are written)."""
     from .experiment import load_experiment, run_experiment
+    from .interrupt import handle_signals, requested
+    from .output import check_writable, experiment_targets, refuse_existing
     from .summary import compact, markdown_table
 
+    if scheduler and executor != "dask":
+        raise click.BadParameter("needs --executor dask", param_hint="--scheduler")
     exp = load_experiment(file, overrides=overrides, validate_fmus=False if no_validate else None)
     out_dir = Path("results") / exp.name if out_dir is None else out_dir
     try:
-        res = run_experiment(exp, out_dir=out_dir, progress=not quiet, fmt=fmt)
-    except OSError as exc:
-        _err(f"error: cannot write the results to {out_dir}: {exc}")
-        sys.exit(EXIT_RUN_FAILED)
+        if not (overwrite or resume):
+            refuse_existing(experiment_targets(out_dir), "--overwrite (or --resume)")
+        check_writable(out_dir)
+    except GyrobotError as exc:  # nothing run, nothing written
+        _err(f"error: {exc}")
+        sys.exit(exc.exit_code)
+    with handle_signals():  # SIGINT/SIGTERM: stop between cases (orchestrator.interrupt)
+        try:
+            res = run_experiment(exp, out_dir=out_dir, progress=not quiet, fmt=fmt,
+                                 executor=executor, workers=workers, scheduler=scheduler,
+                                 resume=resume)
+        except OSError as exc:
+            _err(f"error: cannot write the results to {out_dir}: {exc}")
+            sys.exit(EXIT_RUN_FAILED)
+    signum = requested()
+    if signum is not None:
+        stopped = res.summary[res.summary["status"] == "interrupted"]
+        where = "; ".join(f"case {r.case}: {r.message}" for r in stopped.itertuples())
+        _err(f"error: {file}: interrupted: {len(res.summary)} of {len(exp.cases)} case(s) "
+             f"recorded" + (f" ({where})" if where else "") + f", "
+             f"{len(exp.cases) - len(res.summary)} not run; their summary and "
+             f"{len(res.paths)} files are in {out_dir} (--resume runs the rest)")
+        sys.exit(exit_code_for_signal(signum))
+    failed = res.summary[res.summary["status"] != "ok"]
     if not quiet:
-        click.echo(f"{file}: {len(exp.cases)} case(s)\n{markdown_table(compact(res.summary))}")
+        counts = (f"{len(exp.cases)} case(s): ran {len(res.ran)} on {res.executor}"
+                  + (f", {len(res.resumed)} already finished (--resume)" if resume else "")
+                  + f"; {len(exp.cases) - len(failed)} ok, {len(failed)} failed")
+        table = markdown_table(compact(res.summary)) if len(exp.cases) <= MAX_PRINTED_CASES \
+            else f"(the summary table: {out_dir / 'summary.md'})"
+        click.echo(f"{file}: {counts}\n{table}")
         if len(res.comparison):
             click.echo(f"\ncomparison with the paper (ratio = gyrobot / paper):\n"
                        f"{markdown_table(res.comparison)}")
-    failed = res.summary[res.summary["status"] != "ok"]
-    for row in failed.itertuples(index=False):
+    for row in failed.head(MAX_PRINTED_CASES).itertuples(index=False):
         _err(f"error: case {row.case} failed: {row.message}")
+    if len(failed) > MAX_PRINTED_CASES:
+        _err(f"error: ... and {len(failed) - MAX_PRINTED_CASES} more failed case(s) "
+             f"(summary.md)")
     for text in res.plot_errors:
         _err(f"error: plot {text}")
     if not quiet or len(failed):
@@ -176,13 +249,19 @@ def info(fmu):
     from fmus import COMPONENTS
 
     from .slave import read_model_info
+    from .validate import builtin_spec
 
     path = Path(fmu)
-    if fmu in COMPONENTS and not path.exists():
+    try:
+        spec = None if path.exists() else builtin_spec(fmu)  # gyroscope, gyroscope@fmi3
+    except ValueError as exc:
+        _err(f"error: {exc}")
+        sys.exit(EXIT_INVALID)
+    if spec is not None:
         from fmus.build import fmu_path
 
         try:
-            path = fmu_path(fmu)
+            path = fmu_path(spec[0], fmi=spec[1])
         except Exception as exc:
             _err(f"error: cannot build the built-in component {fmu!r}: {exc}")
             sys.exit(EXIT_RUN_FAILED)
@@ -294,6 +373,17 @@ def main(argv=None) -> int:
         return EXIT_INVALID
     except SystemExit as exc:
         return int(exc.code or 0)
+    except GyrobotError as exc:  # one of gyrobot's errors that no command caught
+        _err(f"error: {exc}")
+        return exc.exit_code
+    except Exception as exc:  # a bug: still one message, no traceback (GYROBOT_DEBUG=1)
+        import os
+
+        if os.environ.get("GYROBOT_DEBUG"):
+            raise
+        _err(f"error: internal error: {type(exc).__name__}: {exc} (a bug in gyrobot; "
+             f"GYROBOT_DEBUG=1 shows the traceback)")
+        return EXIT_RUN_FAILED
     return EXIT_OK
 
 

@@ -26,23 +26,13 @@ from pydantic import (
     field_validator,
 )
 
+from .errors import ConfigError  # a GyrobotError (orchestrator.errors); re-exported
+
 Value = StrictBool | StrictInt | StrictFloat | StrictStr
 Name = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")]
 
 #: ``source.variable -> target.variable`` (variable names may be FMI structured names)
 CONNECTION = re.compile(r"^\s*([A-Za-z_]\w*)\.(\S+)\s*->\s*([A-Za-z_]\w*)\.(\S+)\s*$")
-
-
-class ConfigError(ValueError):
-    """Every problem found in a system description; ``problems`` is a list of
-    ``(location, message)`` pairs, ``source`` the file (or ``"<dict>"``)."""
-
-    def __init__(self, problems, source: str = "<dict>"):
-        self.problems = list(problems)
-        self.source = source
-        lines = [f"{source}: {len(self.problems)} problem(s) in the system description:"]
-        lines += [f"  {loc or '<top>'}: {msg}" for loc, msg in self.problems]
-        super().__init__("\n".join(lines))
 
 
 class _Strict(BaseModel):
@@ -53,7 +43,8 @@ class ComponentConfig(_Strict):
     """One instance: an FMU and the values set on it before initialisation."""
 
     fmu: str = Field(description="path of an .fmu (relative to the YAML file) or a built-in "
-                                 "gyrobot component: gyroscope, reference, robot, controller")
+                                 "gyrobot component: gyroscope, reference, robot, controller "
+                                 "(FMI 2.0; 'robot@fmi3' for the FMI 3.0 build)")
     parameters: dict[str, Value] = Field(default_factory=dict,
                                          description="parameter name -> value")
     start: dict[str, Value] = Field(default_factory=dict,
@@ -112,7 +103,56 @@ def _loc(loc) -> str:
     return out
 
 
-def _pydantic_problems(exc: ValidationError, prefix: str = "") -> list[tuple[str, str]]:
+def _step_type(tp, part):
+    """The type found at ``part`` (a key or an index) inside ``tp``, or None."""
+    import typing
+
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin is typing.Annotated:
+        return _step_type(args[0], part)
+    if args and origin not in (dict, list, tuple):  # a union: the first member that fits
+        for member in args:
+            found = _step_type(member, part)
+            if found is not None:
+                return found
+        return None
+    if isinstance(tp, type) and issubclass(tp, BaseModel) and isinstance(part, str):
+        for name, f in tp.model_fields.items():
+            if part in (name, f.alias):
+                return f.annotation
+        return None
+    if origin is dict and isinstance(part, str):
+        return args[1] if len(args) == 2 else None
+    if origin is list and isinstance(part, int):
+        return args[0] if args else None
+    return None
+
+
+def allowed_keys(model, loc) -> list[str]:
+    """The keys the schema ``model`` allows in the mapping that holds ``loc`` (a pydantic
+    location tuple); [] when unknown. Aliases are given as written in YAML (``set``)."""
+    import typing
+
+    tp = model
+    for part in loc[:-1]:
+        tp = _step_type(tp, part)
+        if tp is None:
+            return []
+    candidates = [tp, *typing.get_args(tp)]
+    for c in candidates:
+        if typing.get_origin(c) is typing.Annotated:
+            c = typing.get_args(c)[0]
+        if isinstance(c, type) and issubclass(c, BaseModel):
+            return [f.alias or name for name, f in c.model_fields.items()]
+    return []
+
+
+def _pydantic_problems(exc: ValidationError, prefix: str = "",
+                       model=None) -> list[tuple[str, str]]:
+    """One ``(location, message)`` per problem; ``model`` (the schema class validated)
+    lets an unknown key name its near matches (difflib)."""
+    import difflib
+
     problems = []
     for err in exc.errors():
         loc = _loc(err["loc"])
@@ -123,6 +163,12 @@ def _pydantic_problems(exc: ValidationError, prefix: str = "") -> list[tuple[str
         msg = err["msg"]
         if err["type"] == "extra_forbidden":
             msg = "unknown key (a typo?)"
+            keys = allowed_keys(model, err["loc"]) if model is not None else []
+            close = difflib.get_close_matches(str(err["loc"][-1]), keys, n=3)
+            if close:
+                msg += f"; did you mean {' or '.join(map(repr, close))}?"
+            elif keys:
+                msg += f"; allowed: {', '.join(keys)}"
         elif err["type"] == "missing":
             msg = "required key is missing"
         if "input" in err and err["type"] not in ("missing", "extra_forbidden"):
@@ -145,11 +191,67 @@ def parse_config(data, source: str = "<dict>") -> SystemConfig:
     try:
         return SystemConfig.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError(_pydantic_problems(exc), source) from None
+        raise ConfigError(_pydantic_problems(exc, model=SystemConfig), source) from None
+
+
+class _DuplicateKey(yaml.YAMLError):
+    def __init__(self, key, mark, first):
+        super().__init__(f"duplicate key {key!r} (first at line {first.line + 1}); YAML "
+                         f"would keep only the last one")
+        self.problem, self.problem_mark = str(self), mark
+
+
+class StrictLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses a key given twice in one mapping (e.g. two
+    instances of the same name: plain YAML silently keeps the last). Like SafeLoader it
+    constructs no Python objects: a tag such as ``!!python/object`` is an error."""
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            self.flatten_mapping(node)  # resolve merge keys (<<) first, as SafeLoader does
+            seen = {}
+            for key_node, _value in node.value:
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    first = seen.get(key)
+                except TypeError:  # an unhashable key: SafeLoader reports it
+                    break
+                if first is not None:
+                    raise _DuplicateKey(key, key_node.start_mark, first)
+                seen[key] = key_node.start_mark
+        return super().construct_mapping(node, deep=deep)
+
+
+def _yaml_problem(exc: yaml.YAMLError) -> tuple[str, str]:
+    """(location, message) of a YAML error: the line and column, and what is wrong."""
+    mark = getattr(exc, "problem_mark", None)
+    where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+    problem = str(getattr(exc, "problem", None) or exc)
+    if isinstance(exc, _DuplicateKey):
+        return where, problem
+    if "could not determine a constructor for the tag" in problem:
+        found = re.search(r"for the tag '(.*)'", problem)
+        tag = (found.group(1) if found else "?").replace("tag:yaml.org,2002:", "!!")
+        return where, (f"the YAML tag {tag!r} is refused: gyrobot reads plain YAML data "
+                       f"only (mappings, lists, strings, numbers, booleans), no tags that "
+                       f"construct objects")
+    return where, f"not valid YAML: {problem}"
+
+
+def load_yaml_text(text: str, source: str = "<string>"):
+    """Parse YAML ``text`` with :class:`StrictLoader`; a ConfigError names ``source``, the
+    line and the problem (a duplicate key, a refused tag, a syntax error)."""
+    try:
+        return yaml.load(text, Loader=StrictLoader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as exc:
+        raise ConfigError([_yaml_problem(exc)], source) from None
+    except RecursionError:
+        raise ConfigError([("", "not valid YAML: nested too deeply")], source) from None
 
 
 def read_yaml(path) -> dict:
-    """``yaml.safe_load`` of ``path``; a ConfigError names the file and the YAML problem.
+    """The YAML file ``path`` (:func:`load_yaml_text`); a ConfigError names the file and
+    the problem: unreadable, not UTF-8 text, empty, not YAML, a key given twice, a tag.
     An SSP 1.0 ``.ssp`` / ``.ssd`` path gives its system's mapping (orchestrator.ssp)."""
     path = Path(path)
     if path.suffix.lower() in (".ssp", ".ssd"):
@@ -161,14 +263,14 @@ def read_yaml(path) -> dict:
     except OSError as exc:
         raise ConfigError([("", f"cannot read the file: {exc.strerror or exc}")],
                           str(path)) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ConfigError([(where, f"not valid YAML: {getattr(exc, 'problem', exc)}")],
+    except UnicodeDecodeError as exc:
+        raise ConfigError([("", f"not a YAML text file (not UTF-8: byte {exc.start})")],
                           str(path)) from None
-    return {} if data is None else data
+    data = load_yaml_text(text, str(path))
+    if data is None:
+        raise ConfigError([("", "the file is empty (a system needs at least 'components' "
+                                "and 'simulation'; docs/system.md)")], str(path))
+    return data
 
 
 def apply_overrides(data: dict, overrides: dict | None) -> dict:
@@ -177,6 +279,8 @@ def apply_overrides(data: dict, overrides: dict | None) -> dict:
     ``simulation.step`` / ``record.interval`` a setting, e.g.
     ``{"robot.m": 12.0, "simulation.stop": 2.0}``."""
     data = copy.deepcopy(data)
+    if not isinstance(data, dict):
+        return data  # not a mapping: parse_config reports it
     problems = []
     for key, value in (overrides or {}).items():
         head, _, rest = str(key).partition(".")
@@ -185,15 +289,21 @@ def apply_overrides(data: dict, overrides: dict | None) -> dict:
                                                  "'simulation.key' / 'record.key'"))
             continue
         comps = data.get("components") or {}
-        if isinstance(comps, dict) and head in comps:
+        comps = comps if isinstance(comps, dict) else {}  # not a mapping: the schema says so
+        if head in comps:
             comp = comps[head]
-            section = "start" if rest in (comp.get("start") or {}) else "parameters"
-            comp.setdefault(section, {})
+            if not isinstance(comp, dict):
+                continue  # the schema reports the component's own type problem
+            starts = comp.get("start")
+            section = "start" if isinstance(starts, dict) and rest in starts else "parameters"
+            if not isinstance(comp.setdefault(section, {}), dict):
+                continue
             comp[section][rest] = value
         elif head in ("simulation", "record"):
-            data.setdefault(head, {})[rest] = value
+            if isinstance(data.setdefault(head, {}), dict):
+                data[head][rest] = value
         else:
-            allowed = ", ".join(list(comps) + ["simulation", "record"])
+            allowed = ", ".join([str(c) for c in comps] + ["simulation", "record"])
             problems.append((f"overrides.{key}", f"unknown component or section {head!r} "
                                                  f"(allowed: {allowed})"))
     if problems:

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import pandas as pd
 
 from . import algorithm
+from . import interrupt as _interrupt
 from .algorithm import Failure, RunFailedError
 from .recorder import to_dataframe
 from .slave import FMUSlave, Slave, SlaveError
@@ -37,7 +38,8 @@ def gyrobot_version() -> str:
 
 @dataclass
 class RunResult:
-    """A run's outcome: ``status`` is "ok" or "failed"; ``dataframe`` holds the rows
+    """A run's outcome: ``status`` is "ok", "failed" or "interrupted" (SIGINT/SIGTERM within
+    :func:`orchestrator.interrupt.handle_signals`); ``dataframe`` holds the rows
     recorded (all of them, or those before the failure); ``metadata`` what the Parquet
     writer stores."""
 
@@ -59,17 +61,20 @@ class RunResult:
 
 
 def make_slaves(system) -> dict[str, Slave]:
-    """One :class:`FMUSlave` per component (each FMU file extracted once)."""
+    """One :class:`FMUSlave` (FMI 2.0) or :class:`~orchestrator.slave3.FMU3Slave` (FMI 3.0)
+    per component (each FMU file extracted once)."""
     import tempfile
 
-    from fmpy import extract
+    from .fmufile import safe_extract  # path traversal refused before anything is written
+    from .slave3 import FMU3Slave
 
     slaves, dirs = {}, {}
     for name, comp in system.components.items():
         key = str(comp.fmu)
         if key not in dirs:
-            dirs[key] = extract(key, tempfile.mkdtemp(prefix="gyrobot_"))
-        slaves[name] = FMUSlave(name, key, comp.model, unzip_dir=dirs[key])
+            dirs[key] = safe_extract(key, tempfile.mkdtemp(prefix="gyrobot_"))
+        cls = FMU3Slave if str(comp.model.fmi_version).startswith("3.") else FMUSlave
+        slaves[name] = cls(name, key, comp.model, unzip_dir=dirs[key])
     slaves_dirs = list(dirs.values())
     for s in slaves.values():
         s._shared_dirs = slaves_dirs
@@ -105,15 +110,26 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None) ->
     failure = None
     t_start = _time.perf_counter()
     t_loop = t_start
+
+    def tick(k):  # between chunks of steps: progress, and SIGINT/SIGTERM (interrupt)
+        if progress is not None:
+            progress.update(k)
+        signum = _interrupt.requested()
+        if signum is not None and k < p.n_steps:  # a finished run is kept as finished
+            t = p.t0 + k * p.h
+            raise RunFailedError(Failure(
+                "master", _interrupt.signal_name(signum), t, "interrupted",
+                f"stopped after {k} of {p.n_steps} steps; the rows recorded up to then "
+                f"are kept"))
+
     try:
         algorithm.initialise(p, params, starts)
         t_loop = _time.perf_counter()
         if progress is not None:
             progress.start(p.n_steps)
-            chunk = max(1, p.n_steps // 200)
-            algorithm.run_loop(p, progress=progress.update, chunk=chunk)
-        else:
-            algorithm.run_loop(p)
+        tick(0)
+        chunk = max(1, min(p.n_steps // 200, _interrupt.CHECK_EVERY))
+        algorithm.run_loop(p, progress=tick, chunk=chunk)
     except RunFailedError as exc:
         failure = exc.failure
     finally:
@@ -124,7 +140,8 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None) ->
         if own:
             _cleanup(slaves, failure.instance if failure else None)
     df = to_dataframe(p, system.record)
-    status = "ok" if failure is None else "failed"
+    status = "ok" if failure is None else \
+        "interrupted" if failure.status == "interrupted" else "failed"
     meta = metadata(system, slaves, status, failure, wall)
     return RunResult(status=status, dataframe=df, failure=failure, metadata=meta,
                      wall_time=wall, loop_time=loop,

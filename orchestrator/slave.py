@@ -1,4 +1,5 @@
-"""One co-simulation slave: an FMI 2.0 CS FMU instance, or a mock behind the same interface.
+"""One co-simulation slave: an FMI 2.0 CS FMU instance, or a mock behind the same interface
+(FMI 3.0 CS FMUs: :class:`orchestrator.slave3.FMU3Slave`).
 
 A :class:`Slave` has a slow set-up side (life cycle calls, values set by name, metadata)
 and a fast stepping side used by the master's loop. :meth:`Slave.bind` hands the slave
@@ -25,12 +26,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import GyrobotError
+
 #: FMI 2.0 status codes
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
 STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 #: variable types whose values the master transfers and records, with their numpy dtype
 NUMERIC_TYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
+#: FMI 3.0 variable types -> the master's channels (orchestrator.slave3)
+FMI3_CHANNELS = {"Float64": "Real", "Int32": "Integer"}
 
 
 def status_name(status: int) -> str:
@@ -51,6 +56,18 @@ class Variable:
     start: object = None
     unit: str | None = None
     description: str | None = None
+    min: float | None = None  # the modelDescription's inclusive bounds (Real / Integer)
+    max: float | None = None
+
+
+def _bound(value) -> float | None:
+    """A modelDescription ``min``/``max`` attribute as a number (None when absent)."""
+    if value is None:
+        return None
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return None
 
 
 @dataclass
@@ -76,7 +93,7 @@ class ModelInfo:
         return deps
 
 
-class SlaveError(RuntimeError):
+class SlaveError(GyrobotError, RuntimeError):
     """An FMI call of a set-up phase (instantiate ... exit initialisation) failed."""
 
     def __init__(self, instance: str, call: str, status: int, message: str = ""):
@@ -174,12 +191,16 @@ def read_model_info(path: str) -> ModelInfo:
 
     md = read_model_description(str(path), validate=False)
     variables = {}
+    # the master's channels: FMI 3.0 Float64 -> Real, Int32 -> Integer (FMI 3.0 Enumerations
+    # are Int64 and other FMI 3.0 types keep their name: neither is transferred)
+    types = FMI3_CHANNELS if str(md.fmiVersion).startswith("3.") else {"Enumeration": "Integer"}
     for v in md.modelVariables:
-        vtype = "Integer" if v.type == "Enumeration" else v.type
+        vtype = types.get(v.type, v.type)
         variables[v.name] = Variable(
             name=v.name, vr=int(v.valueReference), type=vtype, causality=v.causality,
             variability=v.variability, initial=v.initial, start=v.start, unit=v.unit,
-            description=v.description)
+            description=v.description, min=_bound(getattr(v, "min", None)),
+            max=_bound(getattr(v, "max", None)))
     deps = {}
     for u in md.outputs:
         if u.dependencies is None:
@@ -214,7 +235,7 @@ class FMUSlave(Slave):
     """One instance of an FMI 2.0 Co-Simulation FMU, loaded with fmpy."""
 
     def __init__(self, name: str, path: str, model: ModelInfo, unzip_dir: str | None = None):
-        from fmpy import extract
+        from .fmufile import safe_extract as extract  # refuses path traversal first
 
         if model.fmi_version != "2.0":
             raise SlaveError(name, "load", ERROR, f"FMI version {model.fmi_version} is not 2.0")
@@ -243,9 +264,13 @@ class FMUSlave(Slave):
     def instantiate(self) -> None:
         from fmpy.fmi2 import FMU2Slave
 
-        self._fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=self.unzip_dir,
-                              modelIdentifier=self.model.capabilities["modelIdentifier"],
-                              instanceName=self.name)
+        try:  # loads the shared library: a missing or foreign binary fails here
+            self._fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=self.unzip_dir,
+                                  modelIdentifier=self.model.capabilities["modelIdentifier"],
+                                  instanceName=self.name)
+        except Exception as exc:
+            raise SlaveError(self.name, "load the FMU's shared library", FATAL,
+                             f"{type(exc).__name__}: {exc}") from None
         self._callbacks = _callbacks(self._key)
         # fmpy's instantiate() raises a bare Exception on NULL; call it ourselves for a message
         try:

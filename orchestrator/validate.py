@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import difflib
 import fnmatch
+import math
+import re
 import zipfile
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -25,6 +27,8 @@ from .slave import NUMERIC_TYPES, ModelInfo, read_model_info
 #: relative tolerance of the "whole number of steps" test for values that are not short
 #: decimals (e.g. computed in Python: 0.1 + 0.2)
 STEP_RTOL = 1e-9
+#: the largest record buffer (rows x variables x 8 bytes) a run may allocate
+MAX_RECORD_BYTES = 4 * 2**30
 
 
 @dataclass(frozen=True)
@@ -95,6 +99,14 @@ def _suggest(name, options) -> str:
     return f" (did you mean {', '.join(close)}?)" if close else ""
 
 
+def _finite(value) -> float:
+    """``float(value)``, inf for a number too large for a float."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf
+
+
 def whole_steps(span: float, h: float) -> tuple[int | None, float]:
     """``(n, ratio)``: n = span/h when it is a whole number (exactly as decimals, e.g.
     Fraction('10') / Fraction('0.001'), or within STEP_RTOL), else ``None``."""
@@ -119,19 +131,69 @@ def _check_value(var, value) -> str | None:
     if not ok:
         return (f"{value!r} ({type(value).__name__}) is not a valid {var.type} value for "
                 f"{var.name}")
+    if var.type == "Real":
+        try:
+            finite = math.isfinite(float(value))
+        except OverflowError:
+            finite = False
+        if not finite:
+            return f"{var.name}={value!r} is not a finite Real value"
+    if var.type == "Integer" and not -2**31 <= value < 2**31:
+        return f"{var.name}={value!r} does not fit an FMI Integer (32 bits)"
+    lo, hi = getattr(var, "min", None), getattr(var, "max", None)
+    if var.type in ("Real", "Integer") and ((lo is not None and value < lo)
+                                            or (hi is not None and value > hi)):
+        allowed = (f"[{lo:g}, {hi:g}]" if lo is not None and hi is not None else
+                   f">= {lo:g}" if lo is not None else f"<= {hi:g}")
+        return (f"{var.name}={value!r} is outside its allowed range {allowed} (the FMU's "
+                f"min/max{f', unit {var.unit}' if var.unit else ''})")
     return None
 
 
+#: a built-in component in a given FMI version: ``gyroscope@fmi3`` (``@fmi2`` is the default)
+BUILTIN_VERSION = re.compile(r"^([A-Za-z_]\w*)@fmi(\d+)$")
+
+
+def builtin_spec(fmu: str) -> tuple[str, int] | None:
+    """``(component, fmi)`` when ``fmu`` names a built-in component: ``"gyroscope"`` ->
+    ``("gyroscope", 2)``, ``"gyroscope@fmi3"`` -> ``("gyroscope", 3)``; ``None`` for a
+    path. Raises ValueError for an unknown component or FMI version before ``@fmi``."""
+    from fmus import COMPONENTS
+
+    if fmu in COMPONENTS:
+        return fmu, 2
+    m = BUILTIN_VERSION.match(fmu)
+    if m is None:
+        return None
+    comp, fmi = m.group(1), int(m.group(2))
+    if comp not in COMPONENTS:
+        raise ValueError(f"{fmu!r}: unknown built-in component {comp!r} (built-in: "
+                         f"{', '.join(COMPONENTS)}){_suggest(comp, COMPONENTS)}")
+    if fmi not in (2, 3):
+        raise ValueError(f"{fmu!r}: FMI {fmi} is not built (allowed: {comp}@fmi2, "
+                         f"{comp}@fmi3)")
+    return comp, fmi
+
+
 def _resolve_fmu(name: str, fmu: str, base_dir: Path, problems, fmu_dir=None):
-    """(path, builtin name) of the component's FMU, or (None, None) after a problem."""
+    """(path, builtin name) of the component's FMU, or (None, None) after a problem. A
+    built-in FMI 3.0 FMU (``name@fmi3``) goes to ``fmu_dir/fmi3`` when ``fmu_dir`` is given
+    (FMI 2.0 and 3.0 FMUs have the same file names), else to ``default_out_dir(3)``."""
     from fmus import COMPONENTS
 
     loc = f"components.{name}.fmu"
-    if fmu in COMPONENTS:
+    try:
+        spec = builtin_spec(fmu)
+    except ValueError as exc:
+        problems.append((loc, str(exc)))
+        return None, None
+    if spec is not None:
+        comp, fmi = spec
+        out = fmu_dir if fmu_dir is None or fmi == 2 else Path(fmu_dir) / "fmi3"
         try:
             from fmus.build import fmu_path
 
-            return Path(fmu_path(fmu, fmu_dir)), fmu
+            return Path(fmu_path(comp, out, fmi=fmi)), comp
         except Exception as exc:  # BuildError, or a component still missing its sources
             problems.append((loc, f"cannot build the built-in component {fmu!r}: {exc}"))
             return None, None
@@ -140,7 +202,8 @@ def _resolve_fmu(name: str, fmu: str, base_dir: Path, problems, fmu_dir=None):
         path = (base_dir / path).resolve()
     if not path.is_file():
         problems.append((loc, f"FMU file not found: {path} (a path relative to the system "
-                              f"file, or a built-in component: {', '.join(COMPONENTS)})"))
+                              f"file, or a built-in component: {', '.join(COMPONENTS)}; "
+                              f"'<component>@fmi3' for its FMI 3.0 build)"))
         return None, None
     if not zipfile.is_zipfile(path):
         problems.append((loc, f"cannot read FMU {path}: not a zip archive (an .fmu is a zip "
@@ -150,22 +213,39 @@ def _resolve_fmu(name: str, fmu: str, base_dir: Path, problems, fmu_dir=None):
 
 
 def _read_model(name, path, problems, cache):
+    from .errors import FMUArchiveError
+    from .fmufile import check_archive, fmi_version, platform_problem
+
     if path in cache:
         return cache[path]
     try:
+        check_archive(path)  # path traversal: refused before anything is read or extracted
+        version = fmi_version(path)
+        if version not in ("2.0", "3.0"):  # before fmpy parses it as FMI 1.0 or else
+            raise FMUArchiveError(f"{path} is an FMI {version} FMU; FMI 2.0 and 3.0 are "
+                                  f"supported")
         info = read_model_info(path)
+    except FMUArchiveError as exc:
+        problems.append((f"components.{name}.fmu", str(exc)))
+        info = None
     except Exception as exc:
         problems.append((f"components.{name}.fmu", f"cannot read FMU {path}: {exc}"))
         info = None
     else:
-        if info.fmi_version != "2.0":
+        if info.fmi_version not in ("2.0", "3.0"):
             problems.append((f"components.{name}.fmu", f"{path} is an FMI {info.fmi_version} "
-                                                      f"FMU; only FMI 2.0 is supported"))
+                                                      f"FMU; FMI 2.0 and 3.0 are supported"))
             info = None
         elif "modelIdentifier" not in info.capabilities:
             problems.append((f"components.{name}.fmu", f"{path} has no Co-Simulation "
-                                                      f"interface"))
+                                                      f"interface (a Model Exchange-only FMU?"
+                                                      f" gyrobot runs Co-Simulation FMUs)"))
             info = None
+        else:
+            msg = platform_problem(path, info.fmi_version, info.capabilities["modelIdentifier"])
+            if msg:
+                problems.append((f"components.{name}.fmu", msg))
+                info = None
     cache[path] = info
     return info
 
@@ -338,11 +418,23 @@ def resolve(config: SystemConfig, raw: dict | None = None, source: str = "<dict>
 
     # -- time grid ----------------------------------------------------------------------------
     sim = config.simulation
-    t0, stop, h = float(sim.start), float(sim.stop), float(sim.step)
+    t0, stop, h = (_finite(v) for v in (sim.start, sim.stop, sim.step))
     n_steps = 0
+    bad_times = [(k, v) for k, v in (("start", sim.start), ("stop", sim.stop), ("step", sim.step),
+                                     ("interval", config.record.interval))
+                 if v is not None and not math.isfinite(_finite(v))]
+    for key, value in bad_times:
+        problems.append((f"{'record' if key == 'interval' else 'simulation'}.{key}",
+                         f"{key}={value!r} is not a finite number of seconds"))
+    if bad_times:
+        stop = t0  # no time grid to check further
     if not stop > t0:
-        problems.append(("simulation.stop", f"stop={stop!r} must be greater than "
-                                            f"start={t0!r}"))
+        if not bad_times:
+            problems.append(("simulation.stop", f"stop={stop!r} must be greater than "
+                                                f"start={t0!r}"))
+    elif h > stop - t0:
+        problems.append(("simulation.step", f"the step {h!r} is larger than the horizon "
+                                            f"stop - start = {stop - t0!r} s"))
     else:
         n, ratio = whole_steps(stop - t0, h)
         if n is None:
@@ -395,6 +487,13 @@ def resolve(config: SystemConfig, raw: dict | None = None, source: str = "<dict>
                                                                    f"only Real, Integer and "
                                                                    f"Boolean are recorded"))
                     continue
+                if v.causality == "independent":  # FMI 3.0 time: the result's time column
+                    if not wild and v.name == var_pat:
+                        problems.append((f"record.variables[{i}]", f"{pat!r} is the FMU's "
+                                                                   f"independent variable; "
+                                                                   f"the time column holds "
+                                                                   f"it"))
+                    continue
                 if wild and v.causality != "output":
                     continue
                 if fnmatch.fnmatchcase(v.name, var_pat):
@@ -402,11 +501,20 @@ def resolve(config: SystemConfig, raw: dict | None = None, source: str = "<dict>
         if not hits and not any(loc == f"record.variables[{i}]" for loc, _ in problems):
             if inst_pat in config.components and inst_pat not in comps:
                 continue  # its FMU failed already
+            if wild and len(comps) < len(config.components):
+                continue  # a pattern that may match the outputs of an FMU that failed
             problems.append((f"record.variables[{i}]", f"{pat!r} matches no variable "
                                                        f"(wildcards match outputs only)"))
         for hit in hits:
             if hit not in record:
                 record.append(hit)
+    n_bytes = (n_steps // record_every + 1) * max(1, len(record)) * 8 if n_steps else 0
+    if n_bytes > MAX_RECORD_BYTES:
+        problems.append(("record.interval", f"the record would hold {n_steps // record_every + 1}"
+                                            f" rows x {len(record)} variables "
+                                            f"({n_bytes / 2**30:.3g} GiB, more than "
+                                            f"{MAX_RECORD_BYTES / 2**30:g} GiB): set a longer "
+                                            f"record.interval or fewer record.variables"))
 
     # -- direct feedthrough, ordering, algebraic loops ---------------------------------------
     names = list(config.components)

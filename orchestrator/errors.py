@@ -1,0 +1,85 @@
+"""gyrobot's error types: one hierarchy under :class:`GyrobotError` (docs/errors.md).
+
+::
+
+    GyrobotError                      every error gyrobot raises on purpose
+    +-- ConfigError (ValueError)      a system / experiment / FMU file is invalid; every
+    |   |                             problem at once, ``problems`` = [(location, message)]
+    |   +-- ExperimentError           (orchestrator.experiment) the same, for experiments
+    +-- FMUArchiveError               an FMU archive that is unsafe or unusable to extract
+    +-- SlaveError (RuntimeError)     (orchestrator.slave) an FMI call of the set-up phase
+    +-- RunFailedError                (orchestrator.algorithm) the run stopped; ``failure``
+    +-- OutputError (OSError)         the output folder cannot be used, or a result exists
+
+Outside the hierarchy, on purpose: ``fmus.build.BuildError`` (the FMU builder does not
+depend on the orchestrator; the orchestrator turns it into a ConfigError when it builds a
+built-in component) and ``orchestrator.host_env.HostEnvironmentError``.
+
+A run that fails, or is interrupted by SIGINT/SIGTERM, does not raise: ``run_system``
+returns a result with ``status`` "failed" or "interrupted" (see
+:mod:`orchestrator.interrupt`). The command line maps every error to an exit code
+(:data:`EXIT_CODES`) and one message, never a traceback.
+"""
+
+from __future__ import annotations
+
+import signal
+
+#: exit codes of the ``gyrobot`` command line
+EXIT_OK, EXIT_RUN_FAILED, EXIT_INVALID = 0, 1, 2
+
+
+def exit_code_for_signal(signum: int) -> int:
+    """The shell convention: 128 + the signal's number (SIGINT 130, SIGTERM 143)."""
+    return 128 + int(signum)
+
+
+#: documentation of the exit codes (docs/errors.md has the whole matrix)
+EXIT_CODES = {
+    EXIT_OK: "success",
+    EXIT_RUN_FAILED: "the run failed (the partial result is written), or a result could "
+                     "not be written, or a build failed",
+    EXIT_INVALID: "an invalid description, FMU, argument or output folder (nothing run, "
+                  "nothing written)",
+    exit_code_for_signal(signal.SIGINT): "interrupted by SIGINT (Ctrl-C); the partial "
+                                         "result is written",
+    exit_code_for_signal(signal.SIGTERM): "interrupted by SIGTERM; the partial result is "
+                                          "written",
+}
+
+
+class GyrobotError(Exception):
+    """Base class of every error gyrobot raises on purpose; ``exit_code`` is the command
+    line's exit code for it."""
+
+    exit_code = EXIT_RUN_FAILED
+
+
+class ConfigError(GyrobotError, ValueError):
+    """Every problem found in a system description; ``problems`` is a list of
+    ``(location, message)`` pairs, ``source`` the file (or ``"<dict>"``)."""
+
+    exit_code = EXIT_INVALID
+
+    def __init__(self, problems, source: str = "<dict>"):
+        self.problems = list(problems)
+        self.source = source
+        lines = [f"{source}: {len(self.problems)} problem(s) in the system description:"]
+        lines += [f"  {loc or '<top>'}: {msg}" for loc, msg in self.problems]
+        super().__init__("\n".join(lines))
+
+
+class FMUArchiveError(GyrobotError):
+    """An FMU archive that cannot be extracted safely (an entry outside its folder)."""
+
+    exit_code = EXIT_INVALID
+
+
+class OutputError(GyrobotError, OSError):
+    """The output folder cannot be written, or a result in it would be overwritten."""
+
+    exit_code = EXIT_INVALID
+
+
+__all__ = ["EXIT_CODES", "EXIT_INVALID", "EXIT_OK", "EXIT_RUN_FAILED", "ConfigError",
+           "FMUArchiveError", "GyrobotError", "OutputError", "exit_code_for_signal"]

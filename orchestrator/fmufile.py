@@ -1,0 +1,103 @@
+"""Checks of an FMU archive before anything is extracted or loaded (docs/errors.md).
+
+- :func:`unsafe_entries`: archive entries that would land outside the extraction folder
+  (``../x``, ``a/../../x``, ``/abs``, ``C:\\x``, backslashes, symbolic links). fmpy's
+  ``extract`` refuses some of them (backslashes, drives, a leading ``/``) and Python's
+  ``zipfile`` silently rewrites ``..`` components; gyrobot refuses all of them, before
+  anything is written.
+- :func:`platform_problem`: the FMU has no binary for this platform (e.g. only ``win64``).
+- :func:`safe_extract`: :func:`unsafe_entries` checked, then ``fmpy.extract``.
+"""
+
+from __future__ import annotations
+
+import stat
+import zipfile
+from pathlib import Path, PurePosixPath
+
+from .errors import FMUArchiveError
+
+
+def unsafe_entries(path) -> list[str]:
+    """Names of the entries of the zip archive ``path`` that are not plain relative paths
+    inside it (absolute, with a drive, a backslash or a ``..`` component, or symlinks)."""
+    bad = []
+    with zipfile.ZipFile(path) as z:
+        for info in z.infolist():
+            name = info.filename
+            parts = PurePosixPath(name).parts
+            mode = info.external_attr >> 16
+            if (name.startswith("/") or "\\" in name or ":" in name or ".." in parts
+                    or stat.S_ISLNK(mode)):
+                bad.append(name)
+    return bad
+
+
+def check_archive(path) -> None:
+    """Raise :class:`FMUArchiveError` when the archive has an entry outside its folder."""
+    bad = unsafe_entries(path)
+    if bad:
+        shown = ", ".join(map(repr, bad[:5])) + (" ..." if len(bad) > 5 else "")
+        raise FMUArchiveError(f"{path}: refused, {len(bad)} archive entr"
+                              f"{'y' if len(bad) == 1 else 'ies'} would be extracted "
+                              f"outside the FMU's folder (path traversal): {shown}")
+
+
+def fmi_version(path) -> str:
+    """The ``fmiVersion`` attribute of the archive's modelDescription.xml, read without
+    extracting; FMUArchiveError when there is none or it is not XML."""
+    from xml.etree import ElementTree as ET
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            if "modelDescription.xml" not in z.namelist():
+                raise FMUArchiveError(f"cannot read FMU {path}: not an FMU, the archive has "
+                                      f"no modelDescription.xml at its top level")
+            data = z.read("modelDescription.xml")
+    except zipfile.BadZipFile as exc:
+        raise FMUArchiveError(f"cannot read FMU {path}: not a zip archive ({exc})") from None
+    try:
+        root = ET.fromstring(data)
+    except ET.ParseError as exc:
+        raise FMUArchiveError(f"cannot read FMU {path}: modelDescription.xml is not valid "
+                              f"XML ({exc})") from None
+    return str(root.get("fmiVersion", "?"))
+
+
+def safe_extract(path, unzip_dir) -> str:
+    """``fmpy.extract(path, unzip_dir)`` after :func:`check_archive` (nothing is written
+    when it raises)."""
+    from fmpy import extract
+
+    check_archive(path)
+    return extract(str(path), unzip_dir)
+
+
+def _binary_platforms(path, fmi_version: str) -> set[str]:
+    with zipfile.ZipFile(path) as z:
+        names = z.namelist()
+    found = set()
+    for n in names:
+        parts = n.split("/")
+        if len(parts) >= 3 and parts[0] == "binaries" and parts[2]:
+            found.add(parts[1])
+    return found
+
+
+def platform_problem(path, fmi_version: str, model_identifier: str | None) -> str | None:
+    """A message when the FMU has no binary for this platform, else None."""
+    import fmpy
+
+    here = fmpy.platform_tuple if str(fmi_version).startswith("3.") else fmpy.platform
+    platforms = _binary_platforms(path, fmi_version)
+    with zipfile.ZipFile(path) as z:
+        names = set(z.namelist())
+    lib = f"binaries/{here}/{model_identifier}{fmpy.sharedLibraryExtension}"
+    if model_identifier and lib in names:
+        return None
+    has = ", ".join(sorted(platforms)) or "none"
+    what = f"no {lib}" if here in platforms else f"no binary for this platform ({here})"
+    return (f"{Path(path).name} cannot run here: {what} (binaries in the FMU: {has})")
+
+
+__all__ = ["check_archive", "platform_problem", "safe_extract", "unsafe_entries"]

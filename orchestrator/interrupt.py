@@ -1,0 +1,76 @@
+"""SIGINT (Ctrl-C) and SIGTERM during a run or a sweep: stop cleanly, keep the rows.
+
+A Python exception must never be raised inside an FMU's own Python code (pythonfmu turns
+it into fmi2Fatal without releasing the GIL state; see docs/fmu-conventions.md), and the
+default SIGINT handler raises KeyboardInterrupt wherever the main thread happens to be,
+often inside an FMU's ``do_step``. So within :func:`handle_signals` the handlers only
+*record* the signal; the master polls :func:`requested` between chunks of at most
+:data:`CHECK_EVERY` steps (``run_system``) and between the cases of a sweep, stops there,
+and the result is kept with ``status == "interrupted"`` and the time reached. The
+command line (``gyrobot run``) installs the handlers, writes what was recorded and exits
+with 128 + the signal's number (130 for SIGINT, 143 for SIGTERM).
+
+From Python::
+
+    from orchestrator.interrupt import handle_signals
+    with handle_signals():
+        result = run_system(system)      # Ctrl-C: result.status == "interrupted"
+
+Without :func:`handle_signals` Python's own handling applies (KeyboardInterrupt).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+
+#: the master polls for a signal at least every this many steps
+CHECK_EVERY = 1000
+
+_pending: int | None = None
+
+
+def requested() -> int | None:
+    """The number of the signal received within :func:`handle_signals`, or None."""
+    return _pending
+
+
+def signal_name(signum: int) -> str:
+    try:
+        return signal.Signals(signum).name
+    except ValueError:  # pragma: no cover - not a known signal number
+        return f"signal {signum}"
+
+
+def _record(signum, _frame):
+    global _pending
+    if _pending is None:
+        _pending = signum
+
+
+@contextlib.contextmanager
+def handle_signals(signals=(signal.SIGINT, signal.SIGTERM)):
+    """Record SIGINT / SIGTERM instead of acting on them, for the ``with`` block (main
+    thread only; elsewhere this does nothing). The pending signal is cleared on entry and
+    kept on exit, so the caller can read :func:`requested` after the block."""
+    global _pending
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    _pending = None
+    previous = {s: signal.signal(s, _record) for s in signals}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def clear() -> None:
+    """Forget a recorded signal."""
+    global _pending
+    _pending = None
+
+
+__all__ = ["CHECK_EVERY", "clear", "handle_signals", "requested", "signal_name"]

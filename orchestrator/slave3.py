@@ -1,0 +1,311 @@
+"""One FMI 3.0 Co-Simulation FMU instance behind the master's :class:`~orchestrator.slave.Slave`
+interface (the FMI 2.0 one is :class:`~orchestrator.slave.FMUSlave`).
+
+fmpy's :class:`fmpy.fmi3.FMU3Slave` loads the shared library and declares the function
+prototypes; this class calls the raw ``fmi3*`` functions itself, as ``FMUSlave`` does for
+FMI 2.0:
+
+- ``fmi3InstantiateCoSimulation`` with ``eventModeUsed = earlyReturnAllowed = false``, no
+  intermediate-update callback and a log-message callback that keeps each instance's
+  messages in :attr:`messages` (``instanceEnvironment`` is the instance's key);
+- ``setup_experiment(start, stop)`` only stores the times: FMI 3.0 passes them to
+  ``fmi3EnterInitializationMode`` (no tolerance, stop time defined);
+- ``exit_initialization_mode`` treats an error-level message logged during
+  ``fmi3ExitInitializationMode`` as ``fmi3Error`` (gyrobot's pythonfmu3 FMUs reject an
+  initialisation that way while returning fmi3OK; see docs/fmu-conventions.md);
+- :meth:`bind` fixes ``fmi3GetFloat64``/``fmi3SetFloat64`` (Real), ``fmi3GetInt32``/
+  ``fmi3SetInt32`` (Integer) and ``fmi3GetBoolean``/``fmi3SetBoolean`` (Boolean) calls on
+  ctypes arrays that share memory with the master's numpy buffers, allocated once. A
+  Boolean is one byte (``fmi3Boolean`` = C ``bool``) while the master's integer buffers
+  are int32, so Booleans go through one extra preallocated ``bool`` array each way (one
+  numpy copy per call);
+- ``do_step(t, h, 1)`` calls ``fmi3DoStep`` with preallocated output flags. The FMI 3.0
+  status codes are the master's (0 ok ... 4 fatal). ``terminateSimulation = true`` ends
+  the run at that step whatever the status (gyrobot's FMUs return it with fmi3Discard and
+  an error-level message that names what happened); an ``earlyReturn`` (not allowed here)
+  is reported as an error;
+- after ``fmi3Fatal`` no further call is made, ``fmi3FreeInstance`` included (pythonfmu3
+  0.3.4 releases objects twice there after a Python exception, which is always Fatal).
+
+Model descriptions of both versions are read by :func:`orchestrator.slave.read_model_info`:
+``Float64`` is the master's ``Real`` channel and ``Int32`` its ``Integer`` one; the
+independent variable ``time`` keeps causality ``independent`` and is never connected.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import functools
+import itertools
+import os
+import shutil
+import tempfile
+
+import numpy as np
+
+from .slave import DISCARD, ERROR, FATAL, WARNING, ModelInfo, Slave, SlaveError, _combine
+
+#: FMI 3.0 functions of each master type: (getter/setter suffix, ctypes element type)
+FMI3_TYPES = {"Real": ("Float64", ctypes.c_double), "Integer": ("Int32", ctypes.c_int32),
+              "Boolean": ("Boolean", ctypes.c_bool)}
+
+# -- the FMU logger: one C callback for all FMI 3.0 instances, dispatched by instanceEnvironment
+_SINKS: dict[int, list] = {}
+_KEYS = itertools.count(1)
+_LOGGER = None
+
+
+def _log_message(env, status, category, message):
+    sink = _SINKS.get(env or 0)
+    text = message.decode("utf-8", "replace") if message else ""
+    if sink is None:  # pragma: no cover - an instance already freed
+        return
+    cat = category.decode("utf-8", "replace") if category else ""
+    sink.append((int(status), cat, text))
+
+
+def _logger():
+    global _LOGGER
+    if _LOGGER is None:
+        from fmpy.fmi3 import fmi3LogMessageCallback
+
+        _LOGGER = fmi3LogMessageCallback(_log_message)
+    return _LOGGER
+
+
+class FMU3Slave(Slave):
+    """One instance of an FMI 3.0 Co-Simulation FMU, loaded with fmpy."""
+
+    def __init__(self, name: str, path: str, model: ModelInfo, unzip_dir: str | None = None):
+        from .fmufile import safe_extract as extract  # refuses path traversal first (FMUSlave)
+
+        if not str(model.fmi_version).startswith("3."):
+            raise SlaveError(name, "load", ERROR, f"FMI version {model.fmi_version} is not 3.0")
+        if "modelIdentifier" not in model.capabilities:
+            raise SlaveError(name, "load", ERROR, "the FMU has no Co-Simulation interface")
+        self.name = name
+        self.path = str(path)
+        self.model = model
+        self.messages = []
+        self._own_dir = unzip_dir is None
+        self.unzip_dir = extract(self.path, tempfile.mkdtemp(prefix="gyrobot_")) \
+            if unzip_dir is None else unzip_dir
+        self._fmu = None
+        self._inst = None
+        self._key = next(_KEYS)
+        _SINKS[self._key] = self.messages
+        self._start, self._stop = 0.0, None
+        self._state = "loaded"
+
+    # -- life cycle ----------------------------------------------------------------------------
+    def _check(self, call: str, status) -> None:
+        if status is not None and status > WARNING:
+            if status == FATAL:
+                self._state = "fatal"
+            raise SlaveError(self.name, call, status, self.last_error())
+
+    def _raw(self, fname: str):
+        return self._fmu._functions[fname]
+
+    def instantiate(self) -> None:
+        from fmpy.fmi3 import FMU3Slave as _FMU3Slave
+        from fmpy.fmi3 import fmi3IntermediateUpdateCallback, fmi3ValueReference
+
+        self._fmu = _FMU3Slave(guid=self.model.guid, unzipDirectory=self.unzip_dir,
+                               modelIdentifier=self.model.capabilities["modelIdentifier"],
+                               instanceName=self.name)
+        self._no_update = fmi3IntermediateUpdateCallback()  # NULL: no intermediate updates
+        self._no_vrs = (fmi3ValueReference * 0)()
+        resources = os.path.join(self.unzip_dir, "resources") + os.path.sep
+        inst = self._raw("fmi3InstantiateCoSimulation")(
+            self.name.encode("utf-8"), self.model.guid.encode("utf-8"),
+            resources.encode("utf-8"), False, True, False, False, self._no_vrs, 0,
+            self._key, _logger(), self._no_update)
+        if not inst:
+            self._state = "fatal"  # no instance to free
+            raise SlaveError(self.name, "fmi3InstantiateCoSimulation", FATAL,
+                             self.last_error() or "returned NULL")
+        self._inst = ctypes.c_void_p(inst)
+        self._state = "instantiated"
+        # fmi3DoStep's output arguments, allocated once
+        self._event, self._terminate, self._early = (ctypes.c_bool(), ctypes.c_bool(),
+                                                     ctypes.c_bool())
+        self._last_time = ctypes.c_double()
+        self.bind([], None, [], None, [], None, [], None)
+
+    def setup_experiment(self, start: float, stop: float) -> None:
+        """FMI 3.0 has no fmi2SetupExperiment: the times go to enterInitializationMode."""
+        self._start, self._stop = float(start), None if stop is None else float(stop)
+
+    def enter_initialization_mode(self) -> None:
+        f = self._raw("fmi3EnterInitializationMode")
+        stop = self._stop
+        self._check("fmi3EnterInitializationMode",
+                    f(self._inst, False, 0.0, self._start, stop is not None,
+                      0.0 if stop is None else stop))
+        self._state = "initialization"
+
+    def exit_initialization_mode(self) -> None:
+        seen = len(self.messages)
+        self._check("fmi3ExitInitializationMode",
+                    self._raw("fmi3ExitInitializationMode")(self._inst))
+        # as FMUSlave: an error-level message is the error status it stands for (gyrobot's
+        # pythonfmu3 FMUs log a rejected initialisation and return fmi3OK)
+        if any(status >= ERROR for status, _c, _t in self.messages[seen:]):
+            raise SlaveError(self.name, "fmi3ExitInitializationMode", ERROR, self.last_error())
+        self._state = "stepping"
+
+    def set_value(self, name: str, value) -> None:
+        var = self.model.variables[name]
+        vr = (ctypes.c_uint * 1)(var.vr)
+        if var.type in FMI3_TYPES:
+            suffix, ctype = FMI3_TYPES[var.type]
+            cast = float if var.type == "Real" else int if var.type == "Integer" else bool
+            arr = (ctype * 1)(cast(value))
+        elif var.type == "String":
+            suffix, arr = "String", (ctypes.c_char_p * 1)(str(value).encode("utf-8"))
+        else:
+            raise SlaveError(self.name, f"set {name}", ERROR,
+                             f"{var.type} variables cannot be set by the master")
+        st = self._raw(f"fmi3Set{suffix}")(self._inst, vr, 1, arr, 1)
+        self._check(f"fmi3Set{suffix} ({name}={value!r})", st)
+
+    def get_value(self, name: str):
+        var = self.model.variables[name]
+        vr = (ctypes.c_uint * 1)(var.vr)
+        if var.type in FMI3_TYPES:
+            suffix, ctype = FMI3_TYPES[var.type]
+            out = (ctype * 1)()
+        elif var.type == "String":
+            suffix, out = "String", (ctypes.c_char_p * 1)()
+        else:
+            raise SlaveError(self.name, f"get {name}", ERROR,
+                             f"{var.type} variables cannot be read by the master")
+        self._check(f"fmi3Get{suffix} ({name})",
+                    self._raw(f"fmi3Get{suffix}")(self._inst, vr, 1, out, 1))
+        if var.type == "String":
+            return (out[0] or b"").decode("utf-8")
+        return {"Real": float, "Integer": int, "Boolean": bool}[var.type](out[0])
+
+    def terminate(self) -> None:
+        if self._state in ("stepping", "initialization"):
+            self._state = "terminated"
+            self._check("fmi3Terminate", self._raw("fmi3Terminate")(self._inst))
+
+    def free(self) -> None:
+        if self._fmu is not None and self._state != "fatal":
+            if self._inst is not None:
+                with contextlib.suppress(Exception):
+                    self._raw("fmi3FreeInstance")(self._inst)
+            with contextlib.suppress(Exception):
+                self._fmu.freeLibrary()
+        self._fmu = None
+        self._state = "freed"
+        _SINKS.pop(self._key, None)
+        if self._own_dir:
+            shutil.rmtree(self.unzip_dir, ignore_errors=True)
+
+    def mark_fatal(self) -> None:
+        """After fmi3Fatal no further call may be made to this instance."""
+        self._state = "fatal"
+
+    # -- the stepping side ---------------------------------------------------------------------
+    def bind(self, pull_real, pull_real_buf, pull_int, pull_int_buf,
+             push_real, push_real_buf, push_int, push_int_buf) -> None:
+        v = self.model.variables
+        self._bound = []  # keeps every ctypes array alive as long as the bound calls
+        calls = {"push": [], "pull": []}
+        groups = (("pull", "Get", pull_real, pull_real_buf, pull_int, pull_int_buf),
+                  ("push", "Set", push_real, push_real_buf, push_int, push_int_buf))
+        for side, verb, reals, rbuf, ints, ibuf in groups:
+            if reals:
+                vrs = (ctypes.c_uint * len(reals))(*[v[n].vr for n in reals])
+                vals = np.ctypeslib.as_ctypes(rbuf)
+                self._bound += [vrs, vals]
+                calls[side].append(functools.partial(self._raw(f"fmi3{verb}Float64"),
+                                                     self._inst, vrs, len(reals), vals,
+                                                     len(reals)))
+            for typ in ("Integer", "Boolean"):
+                pos = [i for i, n in enumerate(ints or ()) if v[n].type == typ]
+                if not pos:
+                    continue
+                if pos != list(range(pos[0], pos[0] + len(pos))):
+                    raise ValueError(f"{self.name}: bind() needs the Integer variables before "
+                                     f"the Boolean ones")
+                n = len(pos)
+                vrs = (ctypes.c_uint * n)(*[v[ints[i]].vr for i in pos])
+                view = ibuf[pos[0]:pos[-1] + 1]
+                fn = self._raw(f"fmi3{verb}{FMI3_TYPES[typ][0]}")
+                if typ == "Integer":  # int32 both sides: the buffer itself
+                    vals = np.ctypeslib.as_ctypes(view)
+                    self._bound += [vrs, vals]
+                    calls[side].append(functools.partial(fn, self._inst, vrs, n, vals, n))
+                    continue
+                bools = (ctypes.c_bool * n)()
+                bview = np.ctypeslib.as_array(bools)
+                self._bound += [vrs, bools, bview, view]
+                call = functools.partial(fn, self._inst, vrs, n, bools, n)
+                calls[side].append(_bool_pull(call, bview, view) if side == "pull"
+                                   else _bool_push(call, bview, view))
+        self.push = _combine(calls["push"])
+        self.pull = _combine(calls["pull"])
+        self.do_step = self._make_do_step()
+
+    def _make_do_step(self):
+        raw = self._raw("fmi3DoStep")
+        inst = self._inst
+        event, terminate, early, last = (self._event, self._terminate, self._early,
+                                         self._last_time)
+        refs = tuple(ctypes.byref(x) for x in (event, terminate, early, last))
+        step = functools.partial(raw, inst)
+        messages = self.messages
+
+        def do_step(t, h, no_set_prior=1):
+            seen = len(messages)
+            st = step(t, h, no_set_prior, *refs)
+            if terminate.value or early.value:
+                return self._flags(st, t, h, seen)
+            if st == FATAL:
+                self._state = "fatal"
+            return st
+
+        return do_step
+
+    def _flags(self, st: int, t: float, h: float, seen: int) -> int:
+        """fmi3DoStep set terminateSimulation or earlyReturn: the run ends at this step
+        (``seen``: the number of messages before the step)."""
+        if st == FATAL:
+            self._state = "fatal"
+            return st
+        if self._terminate.value:
+            if not any(s >= WARNING for s, _c, _t in self.messages[seen:]):
+                self.messages.append((DISCARD, "gyrobot", f"fmi3DoStep at t={t!r} s set "
+                                                          f"terminateSimulation"))
+            return max(st, DISCARD)
+        self.messages.append((ERROR, "gyrobot", f"fmi3DoStep at t={t!r} s returned early "
+                                                f"(lastSuccessfulTime="
+                                                f"{self._last_time.value!r} s, step to "
+                                                f"{t + h!r} s) although earlyReturnAllowed "
+                                                f"is false"))
+        return max(st, ERROR)
+
+
+def _bool_pull(call, bools, out):
+    def pull():
+        st = call()
+        np.copyto(out, bools, casting="unsafe")
+        return st
+
+    return pull
+
+
+def _bool_push(call, bools, src):
+    def push():
+        np.not_equal(src, 0, out=bools)
+        return call()
+
+    return push
+
+
+__all__ = ["FMI3_TYPES", "FMU3Slave"]
