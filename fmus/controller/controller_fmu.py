@@ -10,29 +10,15 @@ is refused (DomainError -> fmi2Discard).
 import math
 
 try:  # part of the gyrobot package
-    from ..slavebase import (
-        DefaultExperiment,
-        DomainError,
-        GyrobotSlave,
-        choice,
-        integer_output,
-        parameter,
-        real_input,
-        real_output,
-    )
+    from .. import slavebase as base
     from . import controller_model as model
 except ImportError:  # inside the FMU
     import controller_model as model
-    from controller_slavebase import (
-        DefaultExperiment,
-        DomainError,
-        GyrobotSlave,
-        choice,
-        integer_output,
-        parameter,
-        real_input,
-        real_output,
-    )
+    import controller_slavebase as base
+
+DefaultExperiment, DomainError = base.DefaultExperiment, base.DomainError
+GyrobotSlave, choice, integer_output = base.GyrobotSlave, base.choice, base.integer_output
+parameter, real_input, real_output = base.parameter, base.real_input, base.real_output
 
 D = model.DEFAULTS
 

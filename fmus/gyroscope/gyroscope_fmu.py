@@ -7,17 +7,14 @@ along the flow). The physics and the integrator live in ``gyroscope_model``.
 import math
 
 try:  # part of the gyrobot package
-    from ..slavebase import DefaultExperiment, DomainError, GyrobotSlave, parameter, real_output
+    from .. import slavebase as base
     from . import gyroscope_model as model
 except ImportError:  # inside the FMU
     import gyroscope_model as model
-    from gyroscope_slavebase import (
-        DefaultExperiment,
-        DomainError,
-        GyrobotSlave,
-        parameter,
-        real_output,
-    )
+    import gyroscope_slavebase as base
+
+DefaultExperiment, DomainError = base.DefaultExperiment, base.DomainError
+GyrobotSlave, parameter, real_output = base.GyrobotSlave, base.parameter, base.real_output
 
 D = model.DEFAULTS
 

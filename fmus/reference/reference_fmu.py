@@ -1,25 +1,15 @@
 """pythonfmu slave of the reference trajectory generator (see reference_model.py)."""
 
 try:  # part of the gyrobot package
-    from ..slavebase import (
-        DefaultExperiment,
-        DomainError,
-        GyrobotSlave,
-        choice,
-        parameter,
-        real_output,
-    )
+    from .. import slavebase as base
     from . import reference_model as model
 except ImportError:  # inside the FMU
     import reference_model as model
-    from reference_slavebase import (
-        DefaultExperiment,
-        DomainError,
-        GyrobotSlave,
-        choice,
-        parameter,
-        real_output,
-    )
+    import reference_slavebase as base
+
+DefaultExperiment, DomainError = base.DefaultExperiment, base.DomainError
+GyrobotSlave, choice, parameter = base.GyrobotSlave, base.choice, base.parameter
+real_output = base.real_output
 
 D = model.DEFAULTS
 

@@ -4,27 +4,15 @@ Declares the variables and steps by calling :mod:`robot_model`; see the README.
 """
 
 try:  # part of the gyrobot package
-    from ..slavebase import (
-        DefaultExperiment,
-        DomainError,
-        GyrobotSlave,
-        choice,
-        parameter,
-        real_input,
-        real_output,
-    )
+    from .. import slavebase as base
     from . import robot_model as model
 except ImportError:  # inside the FMU
     import robot_model as model
-    from robot_slavebase import (
-        DefaultExperiment,
-        DomainError,
-        GyrobotSlave,
-        choice,
-        parameter,
-        real_input,
-        real_output,
-    )
+    import robot_slavebase as base
+
+DefaultExperiment, DomainError = base.DefaultExperiment, base.DomainError
+GyrobotSlave, choice, parameter = base.GyrobotSlave, base.choice, base.parameter
+real_input, real_output = base.real_input, base.real_output
 
 D = model.DEFAULTS
 
