@@ -420,12 +420,13 @@ def test_control_law_at_its_singularity(built_fmu, tmp_path, capsys, params, cod
 
 # -- SIGINT / SIGTERM during a run and during a sweep (subprocesses) --------------------------
 
-def _gyrobot_until(args, ready: str, cwd, delay=0.3, signum=signal.SIGINT):
+def _gyrobot_until(args, ready: str, cwd, delay=0.3, signum=signal.SIGINT, group=False):
     """Start ``gyrobot ARGS``, wait until ``ready`` shows on its stderr (the progress bar),
-    then ``delay`` s, send ``signum``; returns (exit code, stderr, seconds to exit)."""
+    then ``delay`` s, send ``signum`` (to its whole process group if ``group``, as a
+    terminal's Ctrl-C does); returns (exit code, stderr, seconds to exit)."""
     exe = os.path.join(os.path.dirname(sys.executable), "gyrobot")
     proc = subprocess.Popen([exe, *map(str, args)], cwd=cwd, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE)
+                            stderr=subprocess.PIPE, start_new_session=group)
     chunks, seen = [], threading.Event()
 
     def reader():
@@ -440,7 +441,10 @@ def _gyrobot_until(args, ready: str, cwd, delay=0.3, signum=signal.SIGINT):
         assert seen.wait(90), b"".join(chunks).decode()
         time.sleep(delay)
         sent = time.perf_counter()
-        proc.send_signal(signum)
+        if group:
+            os.killpg(proc.pid, signum)
+        else:
+            proc.send_signal(signum)
         code = proc.wait(60)
     finally:
         if proc.poll() is None:
@@ -508,6 +512,44 @@ def test_signal_during_a_sweep(fixture_fmu, tmp_path, signum, expected):
     assert meta["status"] == "interrupted" and 0 < meta["failure"]["time"] < 2000
     assert len(long) == round(meta["failure"]["time"] / 0.1) + 1
     assert not (out / "cases" / "third.parquet").exists()
+    assert_no_temp_files(out)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signum, expected", [(signal.SIGINT, 130)])  # SIGTERM: serial test
+def test_signal_during_a_parallel_sweep_then_resume(fixture_fmu, tmp_path, signum, expected):
+    """The default executor (processes, 2 workers), Ctrl-C as a terminal sends it (to the
+    whole process group, workers included) once a case of 8 is done: gyrobot exits with
+    130 leaving only complete files; --resume then runs only the
+    cases not finished, and the finished ones' files are not touched."""
+    system = loop(fixture_fmu, stop=60.0, step=1e-3, record={"interval": 0.5})
+    doc = {"name": "psweep", "system": system,
+           "cases": [{"name": f"c{i}", "set": {"g.k": -1.0 - 0.01 * i}} for i in range(8)],
+           "metrics": {"velocity": ["a.y", "g.y"]}}
+    path = dump(tmp_path, doc, "psweep.yaml")
+    out = tmp_path / "out"
+    code, err, latency = _gyrobot_until(
+        ["run", path, "--out", out, "--executor", "processes", "--workers", "2"], "1/8",
+        tmp_path, delay=0.2, signum=signum, group=True)
+    assert code == expected, err
+    assert latency < 30 and "Traceback" not in err
+    assert_no_temp_files(out)
+    parts = sorted((out / "summary_parts").glob("*.parquet"))
+    done = {p.stem: p.stat().st_mtime_ns for p in parts
+            if pd.read_parquet(p)["status"].iloc[0] == "ok"}
+    assert 1 <= len(done) < 8, (sorted(done), err)
+    for cid in done:  # a finished case's time series is complete: 60 s every 0.5 s
+        assert len(pd.read_parquet(out / "cases" / f"{cid}.parquet")) == 121
+    exe = os.path.join(os.path.dirname(sys.executable), "gyrobot")
+    again = subprocess.run([exe, "run", str(path), "--out", str(out), "--executor",
+                            "processes", "--workers", "2", "--resume", "--quiet"],
+                           cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    summary = pd.read_parquet(out / "summary.parquet")
+    assert sorted(summary["case"]) == [f"c{i}" for i in range(8)]
+    assert (summary["status"] == "ok").all()
+    for cid, mtime in done.items():  # not run again
+        assert (out / "summary_parts" / f"{cid}.parquet").stat().st_mtime_ns == mtime
     assert_no_temp_files(out)
 
 
