@@ -19,6 +19,12 @@ computed, never accumulated, and the last grid point is ``stop`` exactly. Inputs
 - **Decimation**: an FMU with ``step_multiple = m`` steps at the k with ``k % m == 0``
   from ``t_k`` with step ``m h`` (its inputs set then, as above); its outputs are read
   when the base time reaches ``t_{k+m}`` and hold their previous values in between.
+- **Recorded-only outputs** (recorded, connected to nothing) are read (``pull_recorded``)
+  only at the end of a step whose row is recorded, after every other read of that step,
+  i.e. when ``(k + 1) % record_every == 0``; an FMU with ``step_multiple = m`` has them
+  read at the end of its own step if a recorded step falls before its next one. The rows
+  hold the same values as if they were read every step; the NaN check sees them only
+  when they are read (at most ``record_every - 1`` steps late, docs/system.md).
 
 Before the loop every buffer is allocated and every value reference resolved
 (:func:`plan`); the loop (:func:`run_loop`) only moves numbers between numpy arrays
@@ -74,6 +80,7 @@ class _SlavePlan:
     in_int_idx: np.ndarray | None = None
     in_int_buf: np.ndarray | None = None
     bind_args: tuple = ()
+    has_recorded: bool = False  # recorded-only outputs, read by slave.pull_recorded()
 
 
 @dataclass
@@ -122,6 +129,7 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
 
     for c in system.connections:
         need(c.src, c.src_var)
+    connected = [set(pulled[i]) for i in range(len(names))]  # read after every step
     for inst, var in system.record:
         need(inst, var)
     real_owner, int_owner = [], []
@@ -129,17 +137,21 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
     per_slave = []
     for i, n in enumerate(names):
         variables = slaves[n].model.variables
-        reals = [v for v in pulled[i] if variables[v].type == "Real"]
-        ints = [v for v in pulled[i] if variables[v].type == "Integer"] + \
-               [v for v in pulled[i] if variables[v].type == "Boolean"]
-        r0, i0 = len(real_owner), len(int_owner)
-        for v in reals:
-            real_pos[(n, v)] = len(real_owner)
-            real_owner.append((i, v))
-        for v in ints:
-            int_pos[(n, v)] = len(int_owner)
-            int_owner.append((i, v))
-        per_slave.append((reals, r0, ints, i0))
+        groups = []  # (connected, recorded-only): each Real then Integer+Boolean, contiguous
+        for group in ([v for v in pulled[i] if v in connected[i]],
+                      [v for v in pulled[i] if v not in connected[i]]):
+            reals = [v for v in group if variables[v].type == "Real"]
+            ints = [v for v in group if variables[v].type == "Integer"] + \
+                   [v for v in group if variables[v].type == "Boolean"]
+            r0, i0 = len(real_owner), len(int_owner)
+            for v in reals:
+                real_pos[(n, v)] = len(real_owner)
+                real_owner.append((i, v))
+            for v in ints:
+                int_pos[(n, v)] = len(int_owner)
+                int_owner.append((i, v))
+            groups.append((reals, r0, ints, i0))
+        per_slave.append(groups)
     real_store = np.zeros(len(real_owner), dtype=np.float64)
     int_store = np.zeros(len(int_owner), dtype=np.int32)
 
@@ -147,7 +159,7 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
          and n in system.components else 1 for n in names}
     slave_plans = []
     for i, n in enumerate(names):
-        reals, r0, ints, i0 = per_slave[i]
+        (reals, r0, ints, i0), (rec_reals, q0, rec_ints, j0) = per_slave[i]
         ins = [c for c in system.connections if c.dst == n]
         in_reals = [c for c in ins if c.type == "Real"]
         in_ints = [c for c in ins if c.type == "Integer"] + \
@@ -164,7 +176,10 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
         sp.bind_args = (reals, real_store[r0:r0 + len(reals)] if reals else None,
                         ints, int_store[i0:i0 + len(ints)] if ints else None,
                         [c.dst_var for c in in_reals], sp.in_real_buf,
-                        [c.dst_var for c in in_ints], sp.in_int_buf)
+                        [c.dst_var for c in in_ints], sp.in_int_buf,
+                        rec_reals, real_store[q0:q0 + len(rec_reals)] if rec_reals else None,
+                        rec_ints, int_store[j0:j0 + len(rec_ints)] if rec_ints else None)
+        sp.has_recorded = bool(rec_reals or rec_ints)
         slave_plans.append(sp)
 
     order = [index[n] for n in system.order]
@@ -231,6 +246,13 @@ def _transfer(sp: _SlavePlan, p: Plan) -> int:
     return sp.slave.push()
 
 
+def _pull_all(s: Slave) -> int:
+    """Read every pulled output of ``s``: connected and recorded-only (initialisation)."""
+    st = s.pull()
+    st2 = s.pull_recorded()
+    return st if st > st2 else st2
+
+
 def _fail(p: Plan, i: int, call: str, status: int, t: float) -> RunFailedError:
     s = p.slaves[i]
     if status == FATAL and hasattr(s, "mark_fatal"):
@@ -292,7 +314,7 @@ def initialise(p: Plan, parameters: dict[str, dict], start: dict[str, dict]) -> 
             st = _transfer(sp, p)
             if st > WARNING:
                 raise _fail(p, i, f"fmi2Set* ({mode})", st, t0)
-            st = sp.slave.pull()
+            st = _pull_all(sp.slave)
             if st > WARNING:
                 raise _fail(p, i, f"fmi2Get* ({mode})", st, t0)
 
@@ -311,7 +333,7 @@ def initialise(p: Plan, parameters: dict[str, dict], start: dict[str, dict]) -> 
         if st > WARNING:
             raise _fail(p, i, "fmi2Set* (before exitInitializationMode)", st, t0)
         guarded(i, "fmi2ExitInitializationMode", sp.slave.exit_initialization_mode)
-        st = sp.slave.pull()
+        st = _pull_all(sp.slave)
         if st > WARNING:
             raise _fail(p, i, "fmi2Get* (after exitInitializationMode)", st, t0)
     propagate("after initialisation")
@@ -331,7 +353,7 @@ def _initialise_libcosim(p: Plan, guarded) -> None:
 
     def pull_all(mode):
         for i in p.dep_order:
-            st = p.slave_plans[i].slave.pull()
+            st = _pull_all(p.slave_plans[i].slave)
             if st > WARNING:
                 raise _fail(p, i, f"fmi2Get* ({mode})", st, t0)
 
@@ -384,8 +406,11 @@ def run_loop(p: Plan, progress=None, chunk: int = 0) -> None:
     seq = tuple(entry(i) for i in p.order)
     refresh = tuple(entry(i) for i in p.refresh)
     pre = {i: tuple(entry(j) for j in p.pre.get(i, ())) for i in p.order}
+    # recorded-only outputs: (slave index, m, pull_recorded), read at the end of a step
+    recs = tuple((sp.index, sp.m, sp.slave.pull_recorded) for sp in
+                 (p.slave_plans[i] for i in p.order) if sp.has_recorded)
     if any(pre.values()):  # GS with refreshes before some slots: a slower, general path
-        return _run_loop_general(p, seq, refresh, pre, progress, chunk)
+        return _run_loop_general(p, seq, refresh, pre, recs, progress, chunk)
     jacobi = p.algorithm in ("jacobi", "jacobi-libcosim")
     uniform = all(e[1] == 1 for e in seq)
     chunk = chunk or N
@@ -443,6 +468,13 @@ def run_loop(p: Plan, progress=None, chunk: int = 0) -> None:
                     st = pull()
                     if st > 1:
                         raise _fail(p, i, "fmi2Get* (feedthrough refresh)", st, t + h)
+            if recs:
+                q = k + 1
+                for (i, m, pull_rec) in recs:
+                    if (q % every == 0) if uniform else (q % m == 0 and -q % every < m):
+                        st = pull_rec()
+                        if st > 1:
+                            raise _fail(p, i, "fmi2Get* (recorded outputs)", st, t + h)
             if not isfinite(rs_sum()):
                 _check_finite(p, t0 + (k + 1) * h if k + 1 < N else p.stop)
             if (k + 1) % every == 0:
@@ -471,10 +503,11 @@ def _refresh(p, entries, t):
             raise _fail(p, i, "fmi2Get* (feedthrough refresh)", st, t)
 
 
-def _run_loop_general(p, seq, refresh, pre, progress, chunk):
+def _run_loop_general(p, seq, refresh, pre, recs, progress, chunk):
     """Gauss-Seidel with feedthrough FMUs placed before one of their sources: like the
     fast loop, plus the refreshes of ``pre`` before each slot."""
     N, t0, h = p.n_steps, p.t0, p.h
+    every = p.record_every
     chunk = chunk or N
     for k in range(N):
         t = t0 + k * h
@@ -498,9 +531,15 @@ def _run_loop_general(p, seq, refresh, pre, progress, chunk):
                     raise _fail(p, i, "fmi2Get* (outputs)", st, t + h)
         t1 = t0 + (k + 1) * h if k + 1 < N else p.stop
         _refresh(p, [e for e in refresh if (k + 1) % e[1] == 0], t1)
+        q = k + 1
+        for (i, m, pull_rec) in recs:  # a recorded step before this FMU's next step
+            if q % m == 0 and -q % every < m:
+                st = pull_rec()
+                if st > 1:
+                    raise _fail(p, i, "fmi2Get* (recorded outputs)", st, t + h)
         if not math.isfinite(p.real_store.sum()):
             _check_finite(p, t1)
-        if (k + 1) % p.record_every == 0:
+        if (k + 1) % every == 0:
             _record(p)
         if progress is not None and ((k + 1) % chunk == 0 or k + 1 == N):
             progress(k + 1)

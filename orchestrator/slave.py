@@ -4,8 +4,10 @@
 A :class:`Slave` has a slow set-up side (life cycle calls, values set by name, metadata)
 and a fast stepping side used by the master's loop. :meth:`Slave.bind` hands the slave
 numpy buffers, once, before the loop: the values it must *push* (its connected inputs)
-and the buffers it must *pull* into (its outputs that are connected or recorded). After
-that, ``push()``, ``do_step(t, h, 1)`` and ``pull()`` take no names and build nothing:
+and the buffers it must *pull* into: its connected outputs, read by ``pull()`` after
+every step, and its recorded-only outputs (recorded, connected to nothing), read by
+``pull_recorded()`` only when the master records a row. After that, ``push()``,
+``do_step(t, h, 1)``, ``pull()`` and ``pull_recorded()`` take no names and build nothing:
 for an FMU they are the raw ``fmi2SetReal``/``fmi2DoStep``/``fmi2GetReal`` ctypes
 functions bound to ctypes arrays that share memory with those numpy buffers. Each
 returns the FMI status (0 ok, 1 warning, 2 discard, 3 error, 4 fatal).
@@ -120,14 +122,17 @@ class Slave:
     def free(self) -> None: ...
 
     def bind(self, pull_real, pull_real_buf, pull_int, pull_int_buf,
-             push_real, push_real_buf, push_int, push_int_buf) -> None:
+             push_real, push_real_buf, push_int, push_int_buf,
+             rec_real=(), rec_real_buf=None, rec_int=(), rec_int_buf=None) -> None:
         """Fix the variables moved each step: ``pull_*`` names are read into the numpy
         ``pull_*_buf`` (float64 / int32) by :meth:`pull`; ``push_*`` names are written
-        from ``push_*_buf`` by :meth:`push`."""
+        from ``push_*_buf`` by :meth:`push`; ``rec_*`` names (recorded-only outputs) are
+        read into ``rec_*_buf`` by :meth:`pull_recorded`."""
 
     # -- stepping side: set by bind(); each returns an FMI status --------------------------
     def push(self) -> int: ...
     def pull(self) -> int: ...
+    def pull_recorded(self) -> int: ...
     def do_step(self, t: float, h: float, no_set_prior: int = 1) -> int: ...
 
     def last_error(self) -> str:
@@ -354,12 +359,14 @@ class FMUSlave(Slave):
 
     # -- the stepping side ---------------------------------------------------------------------
     def bind(self, pull_real, pull_real_buf, pull_int, pull_int_buf,
-             push_real, push_real_buf, push_int, push_int_buf) -> None:
+             push_real, push_real_buf, push_int, push_int_buf,
+             rec_real=(), rec_real_buf=None, rec_int=(), rec_int_buf=None) -> None:
         v = self.model.variables
         self._bound = []  # keeps every ctypes array alive as long as the bound calls
-        calls = {"push": [], "pull": []}
+        calls = {"push": [], "pull": [], "pull_recorded": []}
         groups = (("pull", "Get", pull_real, pull_real_buf, pull_int, pull_int_buf),
-                  ("push", "Set", push_real, push_real_buf, push_int, push_int_buf))
+                  ("push", "Set", push_real, push_real_buf, push_int, push_int_buf),
+                  ("pull_recorded", "Get", rec_real, rec_real_buf, rec_int, rec_int_buf))
         for side, verb, reals, rbuf, ints, ibuf in groups:
             if reals:
                 vrs = (ctypes.c_uint * len(reals))(*[v[n].vr for n in reals])
@@ -381,6 +388,7 @@ class FMUSlave(Slave):
                                                      vrs, len(pos), vals))
         self.push = _combine(calls["push"])
         self.pull = _combine(calls["pull"])
+        self.pull_recorded = _combine(calls["pull_recorded"])
         self.do_step = functools.partial(self._raw("fmi2DoStep"), self._comp)
 
 
@@ -478,26 +486,34 @@ class MockSlave(Slave):
         raise NotImplementedError
 
     def bind(self, pull_real, pull_real_buf, pull_int, pull_int_buf,
-             push_real, push_real_buf, push_int, push_int_buf):
-        pull = list(pull_real or ()) + list(pull_int or ())
-        pull_bufs = [(pull_real_buf, i) for i in range(len(pull_real or ()))] + \
-                    [(pull_int_buf, i) for i in range(len(pull_int or ()))]
-        push = list(push_real or ()) + list(push_int or ())
-        push_bufs = [(push_real_buf, i) for i in range(len(push_real or ()))] + \
-                    [(push_int_buf, i) for i in range(len(push_int or ()))]
+             push_real, push_real_buf, push_int, push_int_buf,
+             rec_real=(), rec_real_buf=None, rec_int=(), rec_int_buf=None):
+        def pairs(reals, rbuf, ints, ibuf):
+            names = list(reals or ()) + list(ints or ())
+            bufs = [(rbuf, i) for i in range(len(reals or ()))] + \
+                   [(ibuf, i) for i in range(len(ints or ()))]
+            return names, bufs
 
-        def do_pull():
-            self.compute()
-            for n, (buf, i) in zip(pull, pull_bufs, strict=True):
-                buf[i] = getattr(self, n)
-            return OK
+        pull, pull_bufs = pairs(pull_real, pull_real_buf, pull_int, pull_int_buf)
+        rec, rec_bufs = pairs(rec_real, rec_real_buf, rec_int, rec_int_buf)
+        push, push_bufs = pairs(push_real, push_real_buf, push_int, push_int_buf)
+
+        def reader(names, bufs):
+            def do_pull():
+                self.compute()
+                for n, (buf, i) in zip(names, bufs, strict=True):
+                    buf[i] = getattr(self, n)
+                return OK
+
+            return do_pull
 
         def do_push():
             for n, (buf, i) in zip(push, push_bufs, strict=True):
                 setattr(self, n, buf[i].item())
             return OK
 
-        self.pull, self.push = do_pull, do_push
+        self.pull, self.push = reader(pull, pull_bufs), do_push
+        self.pull_recorded = reader(rec, rec_bufs) if rec else _ok
 
     def do_step(self, t, h, no_set_prior=1):
         try:

@@ -212,12 +212,14 @@ class FMU3Slave(Slave):
 
     # -- the stepping side ---------------------------------------------------------------------
     def bind(self, pull_real, pull_real_buf, pull_int, pull_int_buf,
-             push_real, push_real_buf, push_int, push_int_buf) -> None:
+             push_real, push_real_buf, push_int, push_int_buf,
+             rec_real=(), rec_real_buf=None, rec_int=(), rec_int_buf=None) -> None:
         v = self.model.variables
         self._bound = []  # keeps every ctypes array alive as long as the bound calls
-        calls = {"push": [], "pull": []}
+        calls = {"push": [], "pull": [], "pull_recorded": []}
         groups = (("pull", "Get", pull_real, pull_real_buf, pull_int, pull_int_buf),
-                  ("push", "Set", push_real, push_real_buf, push_int, push_int_buf))
+                  ("push", "Set", push_real, push_real_buf, push_int, push_int_buf),
+                  ("pull_recorded", "Get", rec_real, rec_real_buf, rec_int, rec_int_buf))
         for side, verb, reals, rbuf, ints, ibuf in groups:
             if reals:
                 vrs = (ctypes.c_uint * len(reals))(*[v[n].vr for n in reals])
@@ -246,10 +248,11 @@ class FMU3Slave(Slave):
                 bview = np.ctypeslib.as_array(bools)
                 self._bound += [vrs, bools, bview, view]
                 call = functools.partial(fn, self._inst, vrs, n, bools, n)
-                calls[side].append(_bool_pull(call, bview, view) if side == "pull"
-                                   else _bool_push(call, bview, view))
+                calls[side].append(_bool_push(call, bview, view) if side == "push"
+                                   else _bool_pull(call, bview, view))
         self.push = _combine(calls["push"])
         self.pull = _combine(calls["pull"])
+        self.pull_recorded = _combine(calls["pull_recorded"])
         self.do_step = self._make_do_step()
 
     def _make_do_step(self):
