@@ -67,8 +67,8 @@ def bench_master_timed(stop):
 
     system = load(stop)
     slaves = make_slaves(system)
-    acc = {"do_step": 0.0, "push": 0.0, "pull": 0.0}
-    calls = {"do_step": 0, "push": 0, "pull": 0}
+    acc = {"do_step": 0.0, "push": 0.0, "pull": 0.0, "pull_recorded": 0.0}
+    calls = {"do_step": 0, "push": 0, "pull": 0, "pull_recorded": 0}
     perf = time.perf_counter
 
     def wrap(fn, key):
@@ -97,7 +97,9 @@ def bench_master_timed(stop):
     cost = _timer_cost()
     n = system.n_steps
     out = {k: max(0.0, acc[k] - calls[k] * cost) / n * 1e6 for k in acc}
-    return out["do_step"], out["push"] + out["pull"], (calls["push"] + calls["pull"]) / n
+    get_set = ("push", "pull", "pull_recorded")
+    return (out["do_step"], sum(out[k] for k in get_set),
+            sum(calls[k] for k in get_set) / n)
 
 
 def bench_plain_fmpy(stop, system):
@@ -181,7 +183,7 @@ def main(argv=None):
     print(f"  master, outside doStep           : {out_m:8.2f} us/step = "
           f"{100 * out_m / m:5.1f} % of the step (issue target <= 15 %)")
     print(f"    of which in the FMUs' get/set  : {g:8.2f} us/step "
-          f"({per_step_calls:.0f} raw fmi2Get*/fmi2Set* calls per step)")
+          f"({per_step_calls:.1f} slave get/set calls per step)")
     print(f"    of which the master's Python   : {out_m - g:8.2f} us/step = "
           f"{100 * (out_m - g) / m:5.1f} % of the step")
     print(f"  plain fmpy, outside doStep       : {out_p:8.2f} us/step = "
