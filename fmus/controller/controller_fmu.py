@@ -136,9 +136,12 @@ class Controller(GyrobotSlave):
         # the commands held over [t, t+h]: those the host read (the cache is valid for the
         # current state and inputs), else evaluated now -- a DomainError refuses the step
         now = self._cache if self._cache is not None else self._law(self._ext, self._par)
-        self._ext = model.advance_extension(self._ext, now["ext_dot"], self._par["k_d"], h)
-        self._t = t + h
-        self._cache = None  # the outputs at t+h are evaluated when read (or at next step)
+        ext = model.advance_extension(self._ext, now["ext_dot"], self._par["k_d"], h)
+        # the outputs at t+h for the inputs held; refused before anything is committed. A
+        # host that sets new inputs before reading them gets them re-evaluated (set_real).
+        after = self._law(ext, self._par)
+        self._ext, self._t = ext, t + h
+        self._cache = self._good = after
         self.singular_steps += int(now["regularised"])
 
     # -- helpers -----------------------------------------------------------------------------
