@@ -81,10 +81,11 @@ class GyrobotSlave(_core.SlaveCore, Fmi3Slave):
         for attr in _CLASS_METADATA:  # Fmi3SlaveBase.__init__ resets them to None
             setattr(self, attr, getattr(cls, attr, None))
         self.time = 0.0
-        self.register_variable(Float64("time", causality=Fmi3Causality.independent,
-                                       variability=Fmi3Variability.continuous,
-                                       description="simulation time"))
+        time = Float64("time", causality=Fmi3Causality.independent,
+                       variability=Fmi3Variability.continuous, description="simulation time")
+        self.register_variable(time)
         self._declare_interface(_TYPES, Fmi3Causality, Fmi3Variability)
+        self._readable["Real"][time.value_reference] = "time"  # readable, never set
         self._stepped = False
 
     # -- FMI life cycle ---------------------------------------------------------------

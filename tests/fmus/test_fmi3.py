@@ -417,3 +417,15 @@ def test_rejection_at_the_re_initialisation_of_the_first_step_in_fmi3(built_fmu3
     assert "x_r" in rejected, rejected
     assert inst.log[2][1] == rejected + " (no further step possible)"
     inst.close()
+
+
+def test_fmu3_time_variable_reads_the_communication_point(built_fmu3):
+    """FMI 3.0's independent `time` is readable (getFloat64) and follows t_k = k h."""
+    inst = Instance(built_fmu3("robot"), 0.0, strings=[("model", "kinematic")])
+    inst.fmu.exitInitializationMode()
+    seen = [inst.fmu.getFloat64([inst.vr["time"]])[0]]
+    for k in range(3):
+        inst.step(k * 0.25, 0.25)
+        seen.append(inst.fmu.getFloat64([inst.vr["time"]])[0])
+    inst.close()
+    assert seen == [0.0, 0.25, 0.5, 0.75]
