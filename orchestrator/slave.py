@@ -358,38 +358,52 @@ class FMUSlave(Slave):
         self._state = "fatal"
 
     # -- the stepping side ---------------------------------------------------------------------
-    def bind(self, pull_real, pull_real_buf, pull_int, pull_int_buf,
-             push_real, push_real_buf, push_int, push_int_buf,
-             rec_real=(), rec_real_buf=None, rec_int=(), rec_int_buf=None) -> None:
-        v = self.model.variables
-        self._bound = []  # keeps every ctypes array alive as long as the bound calls
-        calls = {"push": [], "pull": [], "pull_recorded": []}
-        groups = (("pull", "Get", pull_real, pull_real_buf, pull_int, pull_int_buf),
-                  ("push", "Set", push_real, push_real_buf, push_int, push_int_buf),
-                  ("pull_recorded", "Get", rec_real, rec_real_buf, rec_int, rec_int_buf))
-        for side, verb, reals, rbuf, ints, ibuf in groups:
-            if reals:
-                vrs = (ctypes.c_uint * len(reals))(*[v[n].vr for n in reals])
-                vals = np.ctypeslib.as_ctypes(rbuf)
-                self._bound += [vrs, vals]
-                calls[side].append(functools.partial(self._raw(f"fmi2{verb}Real"), self._comp,
-                                                     vrs, len(reals), vals))
-            for typ in ("Integer", "Boolean"):
-                pos = [i for i, n in enumerate(ints or ()) if v[n].type == typ]
-                if not pos:
-                    continue
-                if pos != list(range(pos[0], pos[0] + len(pos))):
-                    raise ValueError(f"{self.name}: bind() needs the Integer variables before "
-                                     f"the Boolean ones")
-                vrs = (ctypes.c_uint * len(pos))(*[v[ints[i]].vr for i in pos])
-                vals = np.ctypeslib.as_ctypes(ibuf[pos[0]:pos[-1] + 1])
-                self._bound += [vrs, vals]
-                calls[side].append(functools.partial(self._raw(f"fmi2{verb}{typ}"), self._comp,
-                                                     vrs, len(pos), vals))
-        self.push = _combine(calls["push"])
-        self.pull = _combine(calls["pull"])
-        self.pull_recorded = _combine(calls["pull_recorded"])
+    def bind(self, *args) -> None:
+        bind_calls(self, self._call, *args)
         self.do_step = functools.partial(self._raw("fmi2DoStep"), self._comp)
+
+    def _call(self, side, verb, typ, vrs, buf, keep):
+        """One bound fmi2Get*/fmi2Set* call of ``vrs`` on the numpy ``buf`` (int32 for
+        Integer and Boolean: fmi2Boolean is an int)."""
+        vals = np.ctypeslib.as_ctypes(buf)
+        keep.append(vals)
+        return functools.partial(self._raw(f"fmi2{verb}{typ}"), self._comp, vrs, len(vrs), vals)
+
+
+def bind_calls(slave, make_call, pull_real, pull_real_buf, pull_int, pull_int_buf,
+               push_real, push_real_buf, push_int, push_int_buf,
+               rec_real=(), rec_real_buf=None, rec_int=(), rec_int_buf=None) -> None:
+    """The part of :meth:`Slave.bind` shared by the FMI 2.0 and 3.0 slaves: group the
+    variables by side (``pull``, ``push``, ``pull_recorded``) and type, resolve their value
+    references once, and set ``slave.push``/``pull``/``pull_recorded`` to callables
+    returning the worst status. ``make_call(side, verb, type, vrs, buf, keep)`` builds one
+    raw call (``verb`` "Get"/"Set", ``type`` "Real"/"Integer"/"Boolean", ``buf`` the
+    numpy view it reads or writes) and appends to ``keep`` what must stay alive."""
+    v = slave.model.variables
+    slave._bound = keep = []  # every ctypes array lives as long as the bound calls
+    calls = {"push": [], "pull": [], "pull_recorded": []}
+    groups = (("pull", "Get", pull_real, pull_real_buf, pull_int, pull_int_buf),
+              ("push", "Set", push_real, push_real_buf, push_int, push_int_buf),
+              ("pull_recorded", "Get", rec_real, rec_real_buf, rec_int, rec_int_buf))
+    for side, verb, reals, rbuf, ints, ibuf in groups:
+        if reals:
+            vrs = (ctypes.c_uint * len(reals))(*[v[n].vr for n in reals])
+            keep.append(vrs)
+            calls[side].append(make_call(side, verb, "Real", vrs, rbuf, keep))
+        for typ in ("Integer", "Boolean"):
+            pos = [i for i, n in enumerate(ints or ()) if v[n].type == typ]
+            if not pos:
+                continue
+            if pos != list(range(pos[0], pos[0] + len(pos))):
+                raise ValueError(f"{slave.name}: bind() needs the Integer variables before "
+                                 f"the Boolean ones")
+            vrs = (ctypes.c_uint * len(pos))(*[v[ints[i]].vr for i in pos])
+            keep.append(vrs)
+            calls[side].append(make_call(side, verb, typ, vrs, ibuf[pos[0]:pos[-1] + 1],
+                                         keep))
+    slave.push = _combine(calls["push"])
+    slave.pull = _combine(calls["pull"])
+    slave.pull_recorded = _combine(calls["pull_recorded"])
 
 
 def _ok() -> int:

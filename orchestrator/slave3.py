@@ -44,7 +44,7 @@ import tempfile
 
 import numpy as np
 
-from .slave import DISCARD, ERROR, FATAL, WARNING, ModelInfo, Slave, SlaveError, _combine
+from .slave import DISCARD, ERROR, FATAL, WARNING, ModelInfo, Slave, SlaveError, bind_calls
 
 #: FMI 3.0 functions of each master type: (getter/setter suffix, ctypes element type)
 FMI3_TYPES = {"Real": ("Float64", ctypes.c_double), "Integer": ("Int32", ctypes.c_int32),
@@ -211,49 +211,24 @@ class FMU3Slave(Slave):
         self._state = "fatal"
 
     # -- the stepping side ---------------------------------------------------------------------
-    def bind(self, pull_real, pull_real_buf, pull_int, pull_int_buf,
-             push_real, push_real_buf, push_int, push_int_buf,
-             rec_real=(), rec_real_buf=None, rec_int=(), rec_int_buf=None) -> None:
-        v = self.model.variables
-        self._bound = []  # keeps every ctypes array alive as long as the bound calls
-        calls = {"push": [], "pull": [], "pull_recorded": []}
-        groups = (("pull", "Get", pull_real, pull_real_buf, pull_int, pull_int_buf),
-                  ("push", "Set", push_real, push_real_buf, push_int, push_int_buf),
-                  ("pull_recorded", "Get", rec_real, rec_real_buf, rec_int, rec_int_buf))
-        for side, verb, reals, rbuf, ints, ibuf in groups:
-            if reals:
-                vrs = (ctypes.c_uint * len(reals))(*[v[n].vr for n in reals])
-                vals = np.ctypeslib.as_ctypes(rbuf)
-                self._bound += [vrs, vals]
-                calls[side].append(functools.partial(self._raw(f"fmi3{verb}Float64"),
-                                                     self._inst, vrs, len(reals), vals,
-                                                     len(reals)))
-            for typ in ("Integer", "Boolean"):
-                pos = [i for i, n in enumerate(ints or ()) if v[n].type == typ]
-                if not pos:
-                    continue
-                if pos != list(range(pos[0], pos[0] + len(pos))):
-                    raise ValueError(f"{self.name}: bind() needs the Integer variables before "
-                                     f"the Boolean ones")
-                n = len(pos)
-                vrs = (ctypes.c_uint * n)(*[v[ints[i]].vr for i in pos])
-                view = ibuf[pos[0]:pos[-1] + 1]
-                fn = self._raw(f"fmi3{verb}{FMI3_TYPES[typ][0]}")
-                if typ == "Integer":  # int32 both sides: the buffer itself
-                    vals = np.ctypeslib.as_ctypes(view)
-                    self._bound += [vrs, vals]
-                    calls[side].append(functools.partial(fn, self._inst, vrs, n, vals, n))
-                    continue
-                bools = (ctypes.c_bool * n)()
-                bview = np.ctypeslib.as_array(bools)
-                self._bound += [vrs, bools, bview, view]
-                call = functools.partial(fn, self._inst, vrs, n, bools, n)
-                calls[side].append(_bool_push(call, bview, view) if side == "push"
-                                   else _bool_pull(call, bview, view))
-        self.push = _combine(calls["push"])
-        self.pull = _combine(calls["pull"])
-        self.pull_recorded = _combine(calls["pull_recorded"])
+    def bind(self, *args) -> None:
+        bind_calls(self, self._call, *args)
         self.do_step = self._make_do_step()
+
+    def _call(self, side, verb, typ, vrs, buf, keep):
+        """One bound fmi3Get*/fmi3Set* call of ``vrs`` on the numpy ``buf`` (float64 or
+        int32); fmi3Boolean is a C bool, copied through a bool array of its own."""
+        n = len(vrs)
+        fn = self._raw(f"fmi3{verb}{FMI3_TYPES[typ][0]}")
+        if typ != "Boolean":  # float64 / int32 on both sides: the buffer itself
+            vals = np.ctypeslib.as_ctypes(buf)
+            keep.append(vals)
+            return functools.partial(fn, self._inst, vrs, n, vals, n)
+        bools = (ctypes.c_bool * n)()
+        bview = np.ctypeslib.as_array(bools)
+        keep += [bools, bview, buf]
+        call = functools.partial(fn, self._inst, vrs, n, bools, n)
+        return _bool_push(call, bview, buf) if side == "push" else _bool_pull(call, bview, buf)
 
     def _make_do_step(self):
         raw = self._raw("fmi3DoStep")
