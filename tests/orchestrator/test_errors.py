@@ -35,25 +35,9 @@ from orchestrator import ConfigError, load_experiment, load_system, read_parquet
 from orchestrator.cli import main
 from orchestrator.errors import FMUArchiveError, GyrobotError, OutputError
 from orchestrator.fmufile import safe_extract
+from tests.orchestrator.systems import loop_system as loop
 
 # -- helpers -----------------------------------------------------------------------------------
-
-
-def loop(fixture_fmu, stop=1.0, step=0.05, a=None, g=None, **extra) -> dict:
-    """x' = -x by the Euler-integrator fixture FMU a and the feedthrough gain g (k = -1):
-    a.y(t_k) = 0.95^k for h = 0.05 (tests/orchestrator/test_fmus_cli.py)."""
-    return {
-        "name": "loop",
-        "components": {
-            "a": {"fmu": str(fixture_fmu("ramp_integrator.py")), "validate": False,
-                  "parameters": {"y0": 1.0, **(a or {})}},
-            "g": {"fmu": str(fixture_fmu("gain.py")), "validate": False,
-                  "parameters": {"k": -1.0, **(g or {})}},
-        },
-        "connections": ["a.y -> g.u", "g.y -> a.u"],
-        "simulation": {"start": 0.0, "stop": stop, "step": step},
-        **extra,
-    }
 
 
 def cli(capsys, *args):

@@ -24,6 +24,7 @@ from fmus import COMPONENTS
 from orchestrator import ConfigError, load_experiment, run_experiment
 from orchestrator.cli import main
 from orchestrator.experiment import case_id
+from tests.orchestrator.systems import loop_system
 
 FIXTURES = Path(__file__).parent / "fixtures" / "experiments"
 
@@ -56,21 +57,6 @@ def exp_dir(tmp_path, gyro_fmus):
             path.write_text(yaml.safe_dump(data, sort_keys=False))
     return out
 
-
-def loop_system(fixture_fmu, **a_params) -> dict:
-    """x' = -x by the Euler-integrator fixture and a gain of -1 (Gauss-Seidel, h = 0.05):
-    a.y_k = 0.95^k, g.y_k = -0.95^k exactly (the closed form of test_fmus_cli)."""
-    return {
-        "name": "loop",
-        "components": {
-            "a": {"fmu": str(fixture_fmu("ramp_integrator.py")), "validate": False,
-                  "parameters": {"y0": 1.0, **a_params}},
-            "g": {"fmu": str(fixture_fmu("gain.py")), "validate": False,
-                  "parameters": {"k": -1.0}},
-        },
-        "connections": ["a.y -> g.u", "g.y -> a.u"],
-        "simulation": {"start": 0.0, "stop": 1.0, "step": 0.05},
-    }
 
 
 # -- the schema ---------------------------------------------------------------------------

@@ -15,20 +15,11 @@ import yaml
 from orchestrator import load_system, read_parquet_metadata, run_system
 from orchestrator.cli import main
 from orchestrator.writers import atomic_file
+from tests.orchestrator.systems import loop_system
 
 
 def system_dict(fixture_fmu, algorithm="gauss-seidel", **a_params):
-    return {
-        "name": "loop",
-        "components": {
-            "a": {"fmu": str(fixture_fmu("ramp_integrator.py")), "validate": False,
-                  "parameters": {"y0": 1.0, **a_params}},
-            "g": {"fmu": str(fixture_fmu("gain.py")), "validate": False,
-                  "parameters": {"k": -1.0}},
-        },
-        "connections": ["a.y -> g.u", "g.y -> a.u"],
-        "simulation": {"start": 0.0, "stop": 1.0, "step": 0.05, "algorithm": algorithm},
-    }
+    return loop_system(fixture_fmu, algorithm=algorithm, a=a_params)
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
