@@ -111,6 +111,7 @@ class Plan:
     rec_real: np.ndarray = field(default=None)
     rec_int: np.ndarray = field(default=None)
     rows: int = 0  # rows recorded so far
+    loop: str | None = None  # the loop that steps it: "native" or "python" (run_loop)
 
 
 def plan(slaves: dict[str, Slave], system) -> Plan:
@@ -384,9 +385,59 @@ def _initialise_libcosim(p: Plan, guarded) -> None:
     _record(p)
 
 
-def run_loop(p: Plan, progress=None, chunk: int = 0) -> None:
+def run_loop(p: Plan, progress=None, chunk: int = 0, native: bool | None = None) -> str:
     """Steps 0 .. n_steps-1 (see the module docstring); ``progress(k)`` is called every
-    ``chunk`` steps. Raises RunFailedError at the first failure; rows recorded so far stay."""
+    ``chunk`` steps. Raises RunFailedError at the first failure; rows recorded so far stay.
+
+    ``native``: run the compiled loop (:mod:`orchestrator.native`, the same steps
+    bit for bit) -- None: whenever it can (built, not switched off by ``GYROBOT_NATIVE=0``,
+    every slave an FMI 2.0 FMU); False: the Python loop. Returns which loop ran,
+    ``"native"`` or ``"python"``."""
+    if native is None or native:
+        from . import native as _native
+
+        loop = _native.compile_plan(p) if (native or _native.enabled()) else None
+        if loop is not None:
+            p.loop = "native"
+            run_native(p, loop, progress, chunk)
+            return "native"
+        if native:
+            raise ValueError("the native loop cannot run this plan: "
+                             + (_native.unavailable_reason() or "not every slave is an "
+                                "FMI 2.0 FMU, or the coupling needs a refresh before a slot"))
+    p.loop = "python"
+    _run_loop_python(p, progress, chunk)
+    return "python"
+
+
+def run_native(p: Plan, loop, progress=None, chunk: int = 0) -> None:
+    """The steps of :func:`run_loop` by the compiled ``loop``
+    (:func:`orchestrator.native.compile_plan`), ``chunk`` steps per call."""
+    from .native import WHERE
+
+    N = p.n_steps
+    chunk = chunk or N
+    k = 0
+    while k < N:
+        end = min(N, k + chunk)
+        reached = loop.run(k, end)
+        p.rows = loop.c.rows
+        if reached < 0:
+            c = loop.c
+            call, later = WHERE[c.fail_where]
+            kf = c.fail_k
+            t = p.t0 + kf * p.h
+            if c.fail_where == 7:  # the same time and message as the Python loop's check
+                _check_finite(p, p.t0 + (kf + 1) * p.h if kf + 1 < N else p.stop)
+                raise RuntimeError("native loop: a non-finite value the Python check does not find")
+            raise _fail(p, int(c.fail_slot), call, int(c.fail_status), t + p.h if later else t)
+        k = end
+        if progress is not None:
+            progress(k)
+
+
+def _run_loop_python(p: Plan, progress=None, chunk: int = 0) -> None:
+    """The Python loop of :func:`run_loop`."""
     N, t0, h = p.n_steps, p.t0, p.h
     rs, is_ = p.real_store, p.int_store
     take = np.take

@@ -143,6 +143,7 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None) ->
     status = "ok" if failure is None else \
         "interrupted" if failure.status == "interrupted" else "failed"
     meta = metadata(system, slaves, status, failure, wall)
+    meta["loop"] = p.loop  # "native" (compiled) or "python"; None if it never started
     return RunResult(status=status, dataframe=df, failure=failure, metadata=meta,
                      wall_time=wall, loop_time=loop,
                      messages={n: list(s.messages) for n, s in slaves.items()})

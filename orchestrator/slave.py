@@ -359,15 +359,39 @@ class FMUSlave(Slave):
 
     # -- the stepping side ---------------------------------------------------------------------
     def bind(self, *args) -> None:
+        self._native = {"push": [], "pull": [], "pull_recorded": []}
         bind_calls(self, self._call, *args)
         self.do_step = functools.partial(self._raw("fmi2DoStep"), self._comp)
+        self._bound_fns = (self.push, self.pull, self.pull_recorded, self.do_step)
 
     def _call(self, side, verb, typ, vrs, buf, keep):
         """One bound fmi2Get*/fmi2Set* call of ``vrs`` on the numpy ``buf`` (int32 for
         Integer and Boolean: fmi2Boolean is an int)."""
         vals = np.ctypeslib.as_ctypes(buf)
         keep.append(vals)
-        return functools.partial(self._raw(f"fmi2{verb}{typ}"), self._comp, vrs, len(vrs), vals)
+        fn = self._raw(f"fmi2{verb}{typ}")
+        self._native[side].append((_address(fn), ctypes.addressof(vrs), len(vrs),
+                                   ctypes.addressof(vals)))
+        return functools.partial(fn, self._comp, vrs, len(vrs), vals)
+
+    def native_calls(self) -> dict | None:
+        """The bound calls as addresses, for :mod:`orchestrator.native`: ``comp`` (the
+        fmi2Component), ``do_step`` (fmi2DoStep) and, per side (``push``, ``pull``,
+        ``pull_recorded``), ``(function, value references, count, values)`` tuples. None
+        if the instance is not stepping or its bound calls were replaced after
+        :meth:`bind` (e.g. wrapped by a profiler): then the Python loop makes them."""
+        if self._state != "stepping" or not hasattr(self, "_bound_fns"):
+            return None
+        now = (self.push, self.pull, self.pull_recorded, self.do_step)
+        if any(a is not b for a, b in zip(now, self._bound_fns, strict=True)):
+            return None
+        return {"comp": self._comp, "do_step": _address(self._raw("fmi2DoStep")),
+                **{side: list(specs) for side, specs in self._native.items()}}
+
+
+def _address(fn) -> int:
+    """The C address of a ctypes foreign function."""
+    return ctypes.cast(fn, ctypes.c_void_p).value
 
 
 def bind_calls(slave, make_call, pull_real, pull_real_buf, pull_int, pull_int_buf,

@@ -1,0 +1,257 @@
+/* gyrobot's native stepping loop: the hot loop of orchestrator.algorithm.run_loop in C.
+ *
+ * The plan (which FMU steps when, which buffers each fmi2Set and fmi2Get call reads or
+ * writes, the record buffers) is built once in Python by orchestrator/native.py from the
+ * same Plan the Python loop uses; gyro_run() then executes steps k0 .. k1-1 exactly as
+ * the Python loop does (same order of calls, same floating-point expressions for the
+ * times, same conditions for decimation, refreshes, recorded-only reads and recording)
+ * and returns to Python at the first failure, with what failed, where and when. No
+ * Python API is used: the module is loaded with ctypes.PyDLL (the GIL stays held, so an
+ * FMU that calls into Python -- pythonfmu -- re-enters it without a GIL hand-over).
+ *
+ * The FMI 2.0 fmi2GetReal, fmi2SetReal, Integer and Boolean functions share one ABI
+ * (component, const fmi2ValueReference*, size_t, pointer to the values): one call type
+ * serves them all. The Python module object (PyInit__stepper) only makes the file an
+ * importable extension module, so that setuptools builds and installs it.
+ */
+#include <Python.h>
+#include <math.h>
+#include <stddef.h>
+
+#ifdef _WIN32
+#include <windows.h>
+#define GYRO_EXPORT __declspec(dllexport)
+static double gyro_now(void)
+{
+    LARGE_INTEGER f, c;
+    QueryPerformanceFrequency(&f);
+    QueryPerformanceCounter(&c);
+    return (double)c.QuadPart / (double)f.QuadPart;
+}
+#else
+#include <time.h>
+#define GYRO_EXPORT __attribute__((visibility("default")))
+static double gyro_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+#endif
+
+typedef int (*gyro_xfer_fn)(void *, const unsigned int *, size_t, void *);
+typedef int (*gyro_step_fn)(void *, double, double, int);
+
+/* one bound fmi2Get* / fmi2Set* call */
+typedef struct {
+    gyro_xfer_fn fn;
+    const unsigned int *vrs;
+    size_t n;
+    void *buf;
+} gyro_call;
+
+/* one FMU instance in a sequence (the stepping order, or the refresh list) */
+typedef struct {
+    long long index; /* the slave's index in the Plan (reported on failure) */
+    long long m;     /* step multiple (decimation) */
+    double hm;       /* m * h */
+    void *comp;
+    gyro_step_fn step;
+    long long n_real_in;
+    const long long *real_in_idx; /* store index of each Real input's source */
+    double *real_in_buf;          /* what the push call reads */
+    long long n_int_in;
+    const long long *int_in_idx;
+    int *int_in_buf;
+    long long n_push;
+    const gyro_call *push;
+    long long n_pull;
+    const gyro_call *pull;
+    long long n_rec; /* recorded-only outputs */
+    const gyro_call *rec;
+} gyro_slot;
+
+/* where a run stopped (gyro_plan.fail_where); orchestrator/native.py names them */
+enum {
+    GYRO_OK = 0,
+    GYRO_PUSH = 1,         /* fmi2Set* (inputs), at t_k */
+    GYRO_STEP = 2,         /* fmi2DoStep, at t_k */
+    GYRO_PULL = 3,         /* fmi2Get* (outputs), at t_k + h */
+    GYRO_REFRESH_SET = 4,  /* fmi2Set* (feedthrough refresh), at t_k + h */
+    GYRO_REFRESH_GET = 5,  /* fmi2Get* (feedthrough refresh), at t_k + h */
+    GYRO_RECORDED = 6,     /* fmi2Get* (recorded outputs), at t_k + h */
+    GYRO_NONFINITE = 7     /* a non-finite value in the store after step k */
+};
+
+typedef struct {
+    long long n_seq;
+    const gyro_slot *seq;
+    long long n_refresh;
+    const gyro_slot *refresh;
+    int jacobi;  /* 0 Gauss-Seidel, 1 Jacobi (both Jacobi variants) */
+    int uniform; /* every m == 1 */
+    double t0, h;
+    double *rs; /* the Real store */
+    long long n_rs;
+    int *is;    /* the Integer/Boolean store */
+    long long every; /* record every this many steps */
+    long long n_rec_real;
+    const long long *rec_real_idx;
+    double *rec_real; /* rows x n_rec_real, C order */
+    long long n_rec_int;
+    const long long *rec_int_idx;
+    int *rec_int;
+    long long rows; /* rows recorded so far (in and out) */
+    /* timing (benchmarks): off unless timing != 0 */
+    int timing;
+    double t_step;    /* seconds inside fmi2DoStep */
+    double t_xfer;    /* seconds inside fmi2Get* / fmi2Set* */
+    long long n_xfer; /* number of fmi2Get* / fmi2Set* calls */
+    /* failure report (out) */
+    int fail_where;
+    int fail_status;
+    long long fail_slot; /* index of the slave */
+    long long fail_k;    /* the step */
+} gyro_plan;
+
+static int calls(gyro_plan *p, const gyro_slot *s, const gyro_call *c, long long n)
+{
+    int worst = 0;
+    for (long long j = 0; j < n; j++) {
+        int st;
+        if (p->timing) {
+            double a = gyro_now();
+            st = c[j].fn(s->comp, c[j].vrs, c[j].n, c[j].buf);
+            p->t_xfer += gyro_now() - a;
+            p->n_xfer++;
+        } else {
+            st = c[j].fn(s->comp, c[j].vrs, c[j].n, c[j].buf);
+        }
+        if (st > worst)
+            worst = st;
+    }
+    return worst;
+}
+
+static void gather(const gyro_plan *p, const gyro_slot *s)
+{
+    for (long long j = 0; j < s->n_real_in; j++)
+        s->real_in_buf[j] = p->rs[s->real_in_idx[j]];
+    for (long long j = 0; j < s->n_int_in; j++)
+        s->int_in_buf[j] = p->is[s->int_in_idx[j]];
+}
+
+static int step(gyro_plan *p, const gyro_slot *s, double t)
+{
+    if (p->timing) {
+        double a = gyro_now();
+        int st = s->step(s->comp, t, s->hm, 1);
+        p->t_step += gyro_now() - a;
+        return st;
+    }
+    return s->step(s->comp, t, s->hm, 1);
+}
+
+static long long fail(gyro_plan *p, int where, int status, long long slot, long long k)
+{
+    p->fail_where = where;
+    p->fail_status = status;
+    p->fail_slot = slot;
+    p->fail_k = k;
+    return -1;
+}
+
+/* the layout this file was compiled with: orchestrator/native.py refuses a stale build */
+#define GYRO_ABI 1
+GYRO_EXPORT long long gyro_abi(void) { return GYRO_ABI; }
+GYRO_EXPORT long long gyro_sizeof_plan(void) { return (long long)sizeof(gyro_plan); }
+GYRO_EXPORT long long gyro_sizeof_slot(void) { return (long long)sizeof(gyro_slot); }
+GYRO_EXPORT long long gyro_sizeof_call(void) { return (long long)sizeof(gyro_call); }
+
+/* Steps k0 .. k1-1. Returns k1, or -1 with the fail_* fields set. */
+GYRO_EXPORT long long gyro_run(gyro_plan *p, long long k0, long long k1)
+{
+    const int uniform = p->uniform;
+    p->fail_where = GYRO_OK;
+    for (long long k = k0; k < k1; k++) {
+        const double t = p->t0 + (double)k * p->h;
+        const long long q = k + 1;
+        int st;
+        if (p->jacobi) {
+            for (long long i = 0; i < p->n_seq; i++) {
+                const gyro_slot *s = &p->seq[i];
+                if (uniform || k % s->m == 0) {
+                    gather(p, s);
+                    if ((st = calls(p, s, s->push, s->n_push)) > 1)
+                        return fail(p, GYRO_PUSH, st, s->index, k);
+                }
+            }
+            for (long long i = 0; i < p->n_seq; i++) {
+                const gyro_slot *s = &p->seq[i];
+                if ((uniform || k % s->m == 0) && (st = step(p, s, t)) > 1)
+                    return fail(p, GYRO_STEP, st, s->index, k);
+            }
+            for (long long i = 0; i < p->n_seq; i++) {
+                const gyro_slot *s = &p->seq[i];
+                if ((uniform || q % s->m == 0) &&
+                    (st = calls(p, s, s->pull, s->n_pull)) > 1)
+                    return fail(p, GYRO_PULL, st, s->index, k);
+            }
+        } else {
+            for (long long i = 0; i < p->n_seq; i++) {
+                const gyro_slot *s = &p->seq[i];
+                if (uniform || k % s->m == 0) {
+                    gather(p, s);
+                    if ((st = calls(p, s, s->push, s->n_push)) > 1)
+                        return fail(p, GYRO_PUSH, st, s->index, k);
+                    if ((st = step(p, s, t)) > 1)
+                        return fail(p, GYRO_STEP, st, s->index, k);
+                }
+                if ((uniform || q % s->m == 0) &&
+                    (st = calls(p, s, s->pull, s->n_pull)) > 1)
+                    return fail(p, GYRO_PULL, st, s->index, k);
+            }
+        }
+        for (long long i = 0; i < p->n_refresh; i++) {
+            const gyro_slot *s = &p->refresh[i];
+            if (uniform || q % s->m == 0) {
+                gather(p, s);
+                if ((st = calls(p, s, s->push, s->n_push)) > 1)
+                    return fail(p, GYRO_REFRESH_SET, st, s->index, k);
+                if ((st = calls(p, s, s->pull, s->n_pull)) > 1)
+                    return fail(p, GYRO_REFRESH_GET, st, s->index, k);
+            }
+        }
+        for (long long i = 0; i < p->n_seq; i++) { /* recorded-only outputs */
+            const gyro_slot *s = &p->seq[i];
+            if (s->n_rec == 0)
+                continue;
+            const int due = uniform ? (q % p->every == 0)
+                                    : (q % s->m == 0 && (p->every - q % p->every) % p->every < s->m);
+            if (due && (st = calls(p, s, s->rec, s->n_rec)) > 1)
+                return fail(p, GYRO_RECORDED, st, s->index, k);
+        }
+        for (long long j = 0; j < p->n_rs; j++) {
+            if (!isfinite(p->rs[j]))
+                return fail(p, GYRO_NONFINITE, 0, -1, k);
+        }
+        if (q % p->every == 0) {
+            double *rr = p->rec_real + p->rows * p->n_rec_real;
+            int *ri = p->rec_int + p->rows * p->n_rec_int;
+            for (long long j = 0; j < p->n_rec_real; j++)
+                rr[j] = p->rs[p->rec_real_idx[j]];
+            for (long long j = 0; j < p->n_rec_int; j++)
+                ri[j] = p->is[p->rec_int_idx[j]];
+            p->rows++;
+        }
+    }
+    return k1;
+}
+
+/* an importable (empty) extension module, so that setuptools builds and ships the file */
+static struct PyModuleDef stepper_module = {
+    PyModuleDef_HEAD_INIT, "_stepper",
+    "gyrobot's native stepping loop (C); used through ctypes by orchestrator.native.",
+    -1, NULL, NULL, NULL, NULL, NULL};
+
+PyMODINIT_FUNC PyInit__stepper(void) { return PyModule_Create(&stepper_module); }

@@ -1,0 +1,193 @@
+"""The native stepping loop: :func:`orchestrator.algorithm.run_loop`'s hot loop in C.
+
+``orchestrator/_stepper.c`` is compiled when gyrobot is installed (an optional setuptools
+extension: without a C compiler the install still succeeds and the master uses its
+Python loop). It executes exactly the steps of the Python loop -- the same calls in the
+same order, the same times, the same decimation, feedthrough refreshes, recorded-only
+reads and recording -- without the interpreter between the calls: no ctypes argument
+conversion, no GIL hand-over (it is loaded with :class:`ctypes.PyDLL`), no Python per
+connection. The results are bit-identical to the Python loop's
+(``tests/orchestrator/test_native.py``); a failure is reported with the same instance,
+call, time and message.
+
+It is used when every slave is an FMI 2.0 FMU (:class:`~orchestrator.slave.FMUSlave`)
+whose bound calls were not replaced after ``bind()``, and the coupling needs no
+Gauss-Seidel refresh before a slot (:func:`compile_plan` returns None otherwise, and the
+Python loop runs). Set the environment variable ``GYROBOT_NATIVE=0`` to always use the
+Python loop.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.util
+import os
+
+import numpy as np
+
+_c_ll = ctypes.c_longlong
+#: GYRO_ABI of orchestrator/_stepper.c this module is written for
+ABI = 1
+
+
+class _Call(ctypes.Structure):
+    _fields_ = [("fn", ctypes.c_void_p), ("vrs", ctypes.c_void_p), ("n", ctypes.c_size_t),
+                ("buf", ctypes.c_void_p)]
+
+
+class _Slot(ctypes.Structure):
+    _fields_ = [("index", _c_ll), ("m", _c_ll), ("hm", ctypes.c_double),
+                ("comp", ctypes.c_void_p), ("step", ctypes.c_void_p),
+                ("n_real_in", _c_ll), ("real_in_idx", ctypes.c_void_p),
+                ("real_in_buf", ctypes.c_void_p),
+                ("n_int_in", _c_ll), ("int_in_idx", ctypes.c_void_p),
+                ("int_in_buf", ctypes.c_void_p),
+                ("n_push", _c_ll), ("push", ctypes.POINTER(_Call)),
+                ("n_pull", _c_ll), ("pull", ctypes.POINTER(_Call)),
+                ("n_rec", _c_ll), ("rec", ctypes.POINTER(_Call))]
+
+
+class _Plan(ctypes.Structure):
+    _fields_ = [("n_seq", _c_ll), ("seq", ctypes.POINTER(_Slot)),
+                ("n_refresh", _c_ll), ("refresh", ctypes.POINTER(_Slot)),
+                ("jacobi", ctypes.c_int), ("uniform", ctypes.c_int),
+                ("t0", ctypes.c_double), ("h", ctypes.c_double),
+                ("rs", ctypes.c_void_p), ("n_rs", _c_ll), ("is_", ctypes.c_void_p),
+                ("every", _c_ll),
+                ("n_rec_real", _c_ll), ("rec_real_idx", ctypes.c_void_p),
+                ("rec_real", ctypes.c_void_p),
+                ("n_rec_int", _c_ll), ("rec_int_idx", ctypes.c_void_p),
+                ("rec_int", ctypes.c_void_p),
+                ("rows", _c_ll),
+                ("timing", ctypes.c_int), ("t_step", ctypes.c_double),
+                ("t_xfer", ctypes.c_double), ("n_xfer", _c_ll),
+                ("fail_where", ctypes.c_int), ("fail_status", ctypes.c_int),
+                ("fail_slot", _c_ll), ("fail_k", _c_ll)]
+
+
+#: gyro_plan.fail_where -> (the call as the Python loop names it, time is t_k or t_{k+1})
+WHERE = {1: ("fmi2Set* (inputs)", 0), 2: ("fmi2DoStep", 0), 3: ("fmi2Get* (outputs)", 1),
+         4: ("fmi2Set* (feedthrough refresh)", 1), 5: ("fmi2Get* (feedthrough refresh)", 1),
+         6: ("fmi2Get* (recorded outputs)", 1), 7: ("NaN check", 1)}
+
+_LIB = None
+_WHY_NOT = None
+
+
+def _load():
+    """The compiled kernel's ``gyro_run`` (None, with the reason kept, if not built)."""
+    global _LIB, _WHY_NOT
+    if _LIB is None and _WHY_NOT is None:
+        spec = importlib.util.find_spec("orchestrator._stepper")
+        if spec is None or not spec.origin or not os.path.exists(spec.origin):
+            _WHY_NOT = ("orchestrator._stepper is not built (gyrobot was installed without a "
+                        "C compiler)")
+            return None
+        try:
+            lib = ctypes.PyDLL(spec.origin)
+            fn = lib.gyro_run
+            layout = tuple(getattr(lib, f"gyro_{n}")() for n in
+                           ("abi", "sizeof_plan", "sizeof_slot", "sizeof_call"))
+        except (OSError, AttributeError) as exc:  # pragma: no cover - a broken build
+            _WHY_NOT = f"cannot load {spec.origin}: {exc}"
+            return None
+        expected = (ABI, ctypes.sizeof(_Plan), ctypes.sizeof(_Slot), ctypes.sizeof(_Call))
+        if layout != expected:  # a build older than this source: reinstall gyrobot
+            _WHY_NOT = (f"{spec.origin} is a stale build (abi, sizes {layout}, expected "
+                        f"{expected}): reinstall gyrobot (pip install -e .)")
+            return None
+        fn.restype = _c_ll
+        fn.argtypes = [ctypes.POINTER(_Plan), _c_ll, _c_ll]
+        _LIB = fn
+    return _LIB
+
+
+def available() -> bool:
+    """True if the native loop is built and loadable."""
+    return _load() is not None
+
+
+def unavailable_reason() -> str | None:
+    """Why :func:`available` is False (None when it is True)."""
+    _load()
+    return _WHY_NOT
+
+
+def enabled() -> bool:
+    """Available and not switched off with ``GYROBOT_NATIVE=0``."""
+    return os.environ.get("GYROBOT_NATIVE", "1").strip() not in ("0", "false", "no", "off") \
+        and available()
+
+
+class NativeLoop:
+    """A compiled plan: ``run(k0, k1)`` executes steps k0 .. k1-1 (see the module
+    docstring); it keeps alive every array the C structures point to."""
+
+    def __init__(self, plan_struct, keep, fn):
+        self.c = plan_struct
+        self._keep = keep
+        self._fn = fn
+
+    def run(self, k0: int, k1: int) -> int:
+        """Returns k1, or -1 after a failure (``self.c.fail_*``)."""
+        return self._fn(ctypes.byref(self.c), k0, k1)
+
+
+def _ptr(a) -> int | None:
+    return None if a is None else a.ctypes.data
+
+
+def compile_plan(p, timing: bool = False) -> NativeLoop | None:
+    """The C plan of the :class:`~orchestrator.algorithm.Plan` ``p`` (after
+    ``initialise``), or None if the native loop cannot run it (see the module docstring)."""
+    fn = _load()
+    if fn is None or any(p.pre.get(i) for i in p.order):
+        return None
+    natives = [getattr(s, "native_calls", lambda: None)() for s in p.slaves]
+    if any(n is None for n in natives):
+        return None
+    keep = []
+
+    def idx(a):
+        if a is None:
+            return 0, None
+        a = np.ascontiguousarray(a, dtype=np.int64)
+        keep.append(a)
+        return len(a), a.ctypes.data
+
+    def call_array(specs):
+        arr = (_Call * max(1, len(specs)))(*[_Call(*spec) for spec in specs])
+        keep.append(arr)
+        return len(specs), arr
+
+    def slot(i):
+        sp = p.slave_plans[i]
+        nat = natives[i]
+        s = _Slot(index=i, m=sp.m, hm=sp.m * p.h, comp=nat["comp"], step=nat["do_step"])
+        s.n_real_in, s.real_in_idx = idx(sp.in_real_idx)
+        s.real_in_buf = _ptr(sp.in_real_buf)
+        s.n_int_in, s.int_in_idx = idx(sp.in_int_idx)
+        s.int_in_buf = _ptr(sp.in_int_buf)
+        s.n_push, s.push = call_array(nat["push"])
+        s.n_pull, s.pull = call_array(nat["pull"])
+        s.n_rec, s.rec = call_array(nat["pull_recorded"])
+        return s
+
+    seq = (_Slot * max(1, len(p.order)))(*[slot(i) for i in p.order])
+    refresh = (_Slot * max(1, len(p.refresh)))(*[slot(i) for i in p.refresh])
+    keep += [seq, refresh]
+    for a in (p.real_store, p.int_store, p.rec_real, p.rec_int):
+        if not (a.flags.c_contiguous and a.flags.writeable):  # pragma: no cover - by plan()
+            return None
+    n_rr, rr_idx = idx(p.rec_real_idx)
+    n_ri, ri_idx = idx(p.rec_int_idx)
+    c = _Plan(n_seq=len(p.order), seq=seq, n_refresh=len(p.refresh), refresh=refresh,
+              jacobi=int(p.algorithm in ("jacobi", "jacobi-libcosim")),
+              uniform=int(all(p.slave_plans[i].m == 1 for i in p.order)),
+              t0=p.t0, h=p.h, rs=_ptr(p.real_store), n_rs=p.real_store.size,
+              is_=_ptr(p.int_store), every=p.record_every,
+              n_rec_real=n_rr, rec_real_idx=rr_idx, rec_real=_ptr(p.rec_real),
+              n_rec_int=n_ri, rec_int_idx=ri_idx, rec_int=_ptr(p.rec_int),
+              rows=p.rows, timing=int(timing))
+    keep.append(p)  # the numpy buffers the structure points into
+    return NativeLoop(c, keep, fn)
