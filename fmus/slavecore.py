@@ -41,6 +41,7 @@ FMI 3.0 FMU of one component in one interpreter.
 from __future__ import annotations
 
 import math
+import operator
 from collections import namedtuple
 
 #: One declared FMU variable. ``type`` is "Real", "Integer", "Boolean" or "String";
@@ -53,6 +54,9 @@ Var = namedtuple(
     "name type causality variability unit start description min max choices",
     defaults=(None, None, None),
 )
+
+#: value-reference sequences whose names an instance keeps resolved (get_real / set_real)
+_ACCESS_CACHE = 64
 
 _ZERO = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
 
@@ -136,6 +140,9 @@ class SlaveCore:
                 if var.causality != "output":
                     writable[var.type][registered.value_reference] = var.name
         self._readable, self._writable = readable, writable
+        self._real_getters, self._real_setters = {}, {}  # see get_real / set_real
+        self._plain_inputs = not any(isinstance(getattr(cls, n, None), property)
+                                     for n in writable["Real"].values())
         self._in_init = False          # between enter_ and exit_initialization_mode
         self._provisional_due = False  # outputs to recompute before the next get
         self._real_outputs = tuple(
@@ -184,16 +191,38 @@ class SlaveCore:
         return True
 
     # -- value access (pythonfmu calls these; a plain attribute per value reference) -----
+    # A host moves the same value references every step: the names of each sequence of
+    # value references are resolved once (up to _ACCESS_CACHE sequences per instance) into
+    # an attrgetter (reads) or a tuple of names (writes); an unknown value reference is a
+    # KeyError, as before the cache.
     def get_real(self, vrs):
         if self._provisional_due:
             self._provisional_outputs()
-        names = self._readable["Real"]
-        return [float(getattr(self, names[vr])) for vr in vrs]
+        key = tuple(vrs)
+        if not key:
+            return []
+        try:
+            get, one = self._real_getters[key]
+        except KeyError:
+            names = self._readable["Real"]
+            get, one = operator.attrgetter(*[names[vr] for vr in key]), len(key) == 1
+            if len(self._real_getters) < _ACCESS_CACHE:
+                self._real_getters[key] = get, one
+        return [get(self)] if one else list(get(self))
 
     def set_real(self, vrs, values):
-        names = self._writable["Real"]
-        for vr, value in zip(vrs, values):  # noqa: B905 (FMU code: no 3.10-only keyword)
-            setattr(self, names[vr], value)
+        key = tuple(vrs)
+        names = self._real_setters.get(key)
+        if names is None:
+            writable = self._writable["Real"]
+            names = tuple(writable[vr] for vr in key)
+            if len(self._real_setters) < _ACCESS_CACHE:
+                self._real_setters[key] = names
+        if self._plain_inputs:  # no Real input/parameter is a property: set the attributes
+            self.__dict__.update(zip(names, values))  # noqa: B905 (FMU code, 3.10-only kw)
+        else:
+            for name, value in zip(names, values):  # noqa: B905
+                setattr(self, name, value)
         self._provisional_due = self._in_init
 
     def get_integer(self, vrs):

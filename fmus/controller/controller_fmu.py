@@ -48,7 +48,7 @@ INPUT_SPEC = {
 
 
 def _output(name):
-    return property(lambda self: self._outputs()[name],
+    return property(lambda self: (self._cache or self._outputs())[name],
                     doc=f"{name}: evaluated from (state, inputs), cached until a set")
 
 
