@@ -98,10 +98,13 @@ def _cleanup(slaves: dict[str, Slave], failed: str | None) -> None:
         shutil.rmtree(d, ignore_errors=True)
 
 
-def run_system(system, slaves: dict[str, Slave] | None = None, progress=None) -> RunResult:
+def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
+               native: bool | None = None) -> RunResult:
     """Run ``system`` (a :class:`~orchestrator.validate.ResolvedSystem`). ``progress`` is an
     object with ``start(total)``, ``update(k)``, ``close()`` (see :mod:`orchestrator.cli`),
-    or None."""
+    or None. ``native``: the stepping loop, as :func:`orchestrator.algorithm.run_loop`
+    (None: the compiled loop whenever it can run the system, False: the Python loop);
+    ``result.metadata["loop"]`` says which one ran."""
     own = slaves is None
     slaves = make_slaves(system) if own else slaves
     p = algorithm.plan(slaves, system)
@@ -129,7 +132,7 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None) ->
             progress.start(p.n_steps)
         tick(0)
         chunk = max(1, min(p.n_steps // 200, _interrupt.CHECK_EVERY))
-        algorithm.run_loop(p, progress=tick, chunk=chunk)
+        algorithm.run_loop(p, progress=tick, chunk=chunk, native=native)
     except RunFailedError as exc:
         failure = exc.failure
     finally:
