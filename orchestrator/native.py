@@ -13,8 +13,8 @@ call, time and message.
 It is used when every slave is an FMI 2.0 FMU (:class:`~orchestrator.slave.FMUSlave`)
 whose bound calls were not replaced after ``bind()``, and the coupling needs no
 Gauss-Seidel refresh before a slot (:func:`compile_plan` returns None otherwise, and the
-Python loop runs). Set the environment variable ``GYROBOT_NATIVE=0`` to always use the
-Python loop.
+Python loop runs). Set the environment variable ``GYROBOT_NATIVE=0`` (or ``off``,
+``false``, ``no``, any case) to always use the Python loop.
 """
 
 from __future__ import annotations
@@ -115,8 +115,8 @@ def unavailable_reason() -> str | None:
 
 def enabled() -> bool:
     """Available and not switched off with ``GYROBOT_NATIVE=0``."""
-    return os.environ.get("GYROBOT_NATIVE", "1").strip() not in ("0", "false", "no", "off") \
-        and available()
+    off = os.environ.get("GYROBOT_NATIVE", "1").strip().lower() in ("0", "false", "no", "off")
+    return not off and available()
 
 
 class NativeLoop:

@@ -1,0 +1,681 @@
+"""The native stepping loop (orchestrator/_stepper.c through orchestrator/native.py).
+
+It must run exactly the steps of the Python loop (orchestrator/algorithm.py): the
+reference here is always the Python loop on the same system, and the comparison is
+bit for bit (every recorded column's bytes, not a tolerance). Failures must come back
+as the same Failure (instance, call, time, status, message) with the same rows kept.
+Where the native loop cannot run a plan (mock or FMI 3.0 slaves, bound calls replaced
+after bind(), Gauss-Seidel refreshes before a slot, GYROBOT_NATIVE=0, a stale build) the
+Python loop runs and ``metadata["loop"]`` says so.
+"""
+
+import contextlib
+import copy
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from orchestrator import load_experiment, load_system, native, run_system
+from orchestrator.algorithm import (
+    RunFailedError,
+    initialise,
+    plan,
+    run_loop,
+    run_native,
+)
+from orchestrator.execution import _cleanup, make_slaves
+from orchestrator.slave import FMUSlave
+
+from . import mocks
+from .systems import loop_system
+
+REPO = Path(__file__).resolve().parents[2]
+CIRCLE = yaml.safe_load((REPO / "experiments" / "closed_loop_circle.yaml").read_text())
+TABLE1 = REPO / "experiments" / "paper_table1.yaml"
+
+
+@pytest.fixture(autouse=True)
+def _native_not_switched_off(monkeypatch):
+    """Every test starts with the native loop allowed (whatever the developer's shell)."""
+    monkeypatch.delenv("GYROBOT_NATIVE", raising=False)
+
+
+def circle(stop=0.24, algorithm="gauss-seidel", params=None, multiples=None, order=None,
+           record=None) -> dict:
+    """experiments/closed_loop_circle.yaml (h = 1e-3 s, recorded every 10 steps), shortened;
+    ``params``: {instance: {parameter: value}}, ``multiples``: {instance: step_multiple}."""
+    cfg = copy.deepcopy(CIRCLE)
+    cfg["simulation"].update(stop=stop, algorithm=algorithm)
+    if order is not None:
+        cfg["simulation"]["order"] = list(order)
+    for name, values in (params or {}).items():
+        cfg["components"][name].setdefault("parameters", {}).update(values)
+    for name, m in (multiples or {}).items():
+        cfg["components"][name]["step_multiple"] = m
+    if record is not None:
+        cfg["record"]["variables"] = list(record)
+    return cfg
+
+
+def failure_fields(res):
+    f = res.failure
+    return None if f is None else (f.instance, f.call, f.time, f.status, f.message)
+
+
+def assert_bit_identical(a: pd.DataFrame, b: pd.DataFrame) -> None:
+    """Same columns, dtypes and values, and the same bytes in every column (so -0.0 vs
+    0.0 or two NaN payloads would differ too)."""
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+    for col in a.columns:
+        x, y = np.ascontiguousarray(a[col].to_numpy()), np.ascontiguousarray(b[col].to_numpy())
+        assert x.tobytes() == y.tobytes(), col
+
+
+def run_both(system):
+    """Run ``system`` by the native loop (auto) and by the Python loop: the loops that ran
+    are the ones asked for, and the results are the same (status, failure, rows, the
+    FMUs' log messages). Returns (native result, python result)."""
+    nat = run_system(system)
+    py = run_system(system, native=False)
+    assert nat.metadata["loop"] == "native", nat.message
+    assert py.metadata["loop"] == "python", py.message
+    assert nat.status == py.status, (nat.message, py.message)
+    assert failure_fields(nat) == failure_fields(py)
+    assert nat.metadata["failure"] == py.metadata["failure"]
+    assert_bit_identical(nat.dataframe, py.dataframe)
+    assert nat.messages == py.messages
+    return nat, py
+
+
+@contextlib.contextmanager
+def initialised(system, slaves=None):
+    """The Plan of ``system`` after initialise() (its own FMU instances, freed after)."""
+    own = slaves is None
+    slaves = make_slaves(system) if own else slaves
+    p = plan(slaves, system)
+    try:
+        initialise(p, {n: c.parameters for n, c in system.components.items()},
+                   {n: c.start for n, c in system.components.items()})
+        yield p
+    finally:
+        if own:  # no call to an instance after its fmi2Fatal
+            fatal = [n for n, s in slaves.items() if getattr(s, "_state", "") == "fatal"]
+            _cleanup(slaves, fatal[0] if fatal else None)
+
+
+def recorded(p):
+    return p.rec_real[:p.rows].copy(), p.rec_int[:p.rows].copy()
+
+
+def assert_same_records(a, b):
+    assert a[0].shape == b[0].shape and a[1].shape == b[1].shape
+    assert a[0].tobytes() == b[0].tobytes()
+    assert a[1].tobytes() == b[1].tobytes()
+
+
+# -- 1. the build ---------------------------------------------------------------------------------
+
+def test_native_loop_is_built_and_loadable():
+    """CI has a C compiler: a missing or stale build fails here, it is not skipped."""
+    assert native.available(), native.unavailable_reason()
+    assert native.unavailable_reason() is None
+    assert native.enabled()
+
+
+# -- 2. bit-identical results ------------------------------------------------------------------
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi", "jacobi-libcosim"])
+def test_circle_bit_identical(fmu_dir, algorithm):
+    system = load_system(circle(algorithm=algorithm), fmu_dir=fmu_dir)
+    assert system.n_steps == 240 and system.record_every == 10
+    nat, py = run_both(system)
+    assert nat.ok, nat.message
+    df = nat.dataframe
+    assert len(df) == 25 and df["time"].iloc[-1] == 0.24
+    assert df["robot.x"].nunique() > 20  # a trajectory, not constants
+    assert np.isfinite(df.drop(columns="controller.singular_steps").to_numpy()).all()
+
+
+def test_algorithms_differ(fmu_dir):
+    """The comparison above can fail: the three schemes give different bits."""
+    frames = {a: run_system(load_system(circle(algorithm=a), fmu_dir=fmu_dir)).dataframe
+              for a in ("gauss-seidel", "jacobi", "jacobi-libcosim")}
+    gs, jac, lib = (frames[a]["robot.x"].to_numpy() for a in frames)
+    assert not np.array_equal(gs, jac) and not np.array_equal(jac, lib)
+
+
+def test_recorded_only_outputs_with_the_integer_singular_steps(fmu_dir):
+    """controller.* is recorded and mostly connected to nothing: e_x ... and the Integer
+    singular_steps are read by pull_recorded only on recorded steps."""
+    system = load_system(circle(), fmu_dir=fmu_dir)
+    with initialised(system) as p:
+        c = p.names.index("controller")
+        assert p.slave_plans[c].has_recorded
+        assert "controller.singular_steps" in p.rec_int_names
+        nat_calls = p.slaves[c].native_calls()
+        assert nat_calls is not None and len(nat_calls["pull_recorded"]) == 2  # Real, Integer
+    nat, _ = run_both(system)
+    assert nat.dataframe["controller.singular_steps"].dtype == np.int32
+
+
+DECIMATED = {"gyroscope": 4, "robot": 2, "controller": 3}  # 240 steps; a row every 10
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi", "jacobi-libcosim"])
+def test_decimation_bit_identical(fmu_dir, algorithm):
+    system = load_system(circle(algorithm=algorithm, multiples=DECIMATED), fmu_dir=fmu_dir)
+    assert {n: c.step_multiple for n, c in system.components.items()} == \
+        {"reference": 1, **DECIMATED}
+    assert system.record_every == 10 and 10 % DECIMATED["controller"]
+    with initialised(system) as p:
+        loop = native.compile_plan(p)
+        assert loop is not None and loop.c.uniform == 0
+        assert {p.names[loop.c.seq[j].index]: loop.c.seq[j].m for j in range(4)} == \
+            {"reference": 1, **DECIMATED}
+    nat, _ = run_both(system)
+    assert nat.ok, nat.message
+    # the decimation took effect: it changes the trajectory
+    plain = run_system(load_system(circle(algorithm=algorithm), fmu_dir=fmu_dir))
+    assert not np.array_equal(plain.dataframe["robot.x"], nat.dataframe["robot.x"])
+
+
+def _table1(fmu_dir, case):
+    exp = load_experiment(TABLE1, overrides={"simulation.stop": 1.0}, fmu_dir=fmu_dir)
+    return next(c.system for c in exp.cases if c.id == case)
+
+
+@pytest.mark.parametrize("make, singular_at_least", [
+    # the paper's fl_chaos on the sine wave (Table 1): a regularised step within 1 s
+    (lambda d: _table1(d, "fl_chaos_sine"), 1),
+    # fl with the floor eps raised above |xi| ~ v_r = 1 m/s: most steps regularised
+    (lambda d: load_system(circle(stop=1.0, algorithm="jacobi",
+                                  params={"controller": {"eps": 1.5}}), fmu_dir=d), 500),
+], ids=["fl_chaos_sine", "fl_circle_eps_1.5_jacobi"])
+def test_regularised_control_law_bit_identical(fmu_dir, make, singular_at_least):
+    system = make(fmu_dir)
+    assert system.n_steps == 1000
+    nat, _ = run_both(system)
+    assert nat.ok, nat.message
+    steps = nat.dataframe["controller.singular_steps"].to_numpy()
+    assert steps[-1] >= singular_at_least and (np.diff(steps) >= 0).all()
+
+
+#: an FMI 2.0 fixture with Integer and Boolean inputs and outputs (no gyrobot FMU has
+#: integer-like inputs); written and built by the test file itself
+PARITY2 = """
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer
+
+
+class Parity2(Fmi2Slave):
+    description = "Integer and Boolean channels (test fixture of test_native.py)"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.n_in = 0
+        self.b_in = False
+        self.flips = 0
+        out, disc = Fmi2Causality.output, Fmi2Variability.discrete
+        self.register_variable(Integer("n_in", causality=Fmi2Causality.input,
+                                       variability=disc))
+        self.register_variable(Boolean("b_in", causality=Fmi2Causality.input,
+                                       variability=disc))
+        self.register_variable(Integer("n_out", causality=out, variability=disc,
+                                       getter=lambda: 3 * self.n_in + self.flips))
+        self.register_variable(Boolean("odd", causality=out, variability=disc,
+                                       getter=lambda: self.n_in % 2 == 1))
+        self.register_variable(Integer("flips", causality=out, variability=disc))
+
+    def do_step(self, current_time, step_size):
+        self.flips += 1 if self.b_in else 0
+        return True
+"""
+
+
+@pytest.fixture(scope="module")
+def parity2_fmu(tmp_path_factory):
+    from pythonfmu.builder import FmuBuilder
+
+    folder = tmp_path_factory.mktemp("parity2")
+    script = folder / "parity2.py"
+    script.write_text(PARITY2)
+    return Path(FmuBuilder.build_FMU(script, dest=folder / "out"))
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_integer_and_boolean_channels_bit_identical(fixture_fmu, parity2_fmu, algorithm):
+    """Integer and Boolean connections (the Integer store, fmi2SetInteger/Boolean from the
+    gathered int32 buffer): a.count -> p.n_in -> q.n_in, p.odd -> q.b_in."""
+    doc = loop_system(fixture_fmu, algorithm=algorithm, stop=1.2,
+                      record={"variables": ["a.y", "a.count", "p.*", "q.*"]})
+    for n in ("p", "q"):
+        doc["components"][n] = {"fmu": str(parity2_fmu), "validate": False}
+    doc["components"]["q"]["step_multiple"] = 3
+    doc["connections"] += ["a.count -> p.n_in", "p.n_out -> q.n_in", "p.odd -> q.b_in"]
+    system = load_system(doc)
+    with initialised(system) as p:
+        q = p.names.index("q")
+        assert p.slave_plans[q].in_int_idx.size == 2  # one Integer, one Boolean input
+        assert [len(p.slaves[q].native_calls()[side]) for side in ("push", "pull")] == [2, 0]
+    nat, _ = run_both(system)
+    assert nat.ok, nat.message
+    df = nat.dataframe
+    assert df["a.count"].tolist() == list(range(25))
+    assert df["p.odd"].nunique() == 2 and df["q.flips"].iloc[-1] > 0
+    assert df["q.n_out"].nunique() > 5
+
+
+def test_jacobi_feedthrough_refresh(fmu_dir):
+    """Jacobi refreshes the feedthrough controller at the end of every step (p.refresh):
+    the compiled plan carries it; jacobi-libcosim has no refresh."""
+    system = load_system(circle(algorithm="jacobi"), fmu_dir=fmu_dir)
+    with initialised(system) as p:
+        assert [p.names[i] for i in p.refresh] == ["controller"]
+        assert not any(p.pre.values())
+        loop = native.compile_plan(p)
+        assert loop is not None and loop.c.jacobi == 1 and loop.c.n_refresh == 1
+        assert loop.c.refresh[0].index == p.names.index("controller")
+    with initialised(load_system(circle(algorithm="jacobi-libcosim"), fmu_dir=fmu_dir)) as p:
+        assert p.refresh == []
+    run_both(system)
+
+
+# -- 3. failures ---------------------------------------------------------------------------------
+
+def _loop(fixture_fmu, m=1, **kw):
+    """The fixture loop a <-> g (tests/orchestrator/systems.py); ``m``: a's step_multiple."""
+    doc = loop_system(fixture_fmu, **kw)
+    doc["components"]["a"]["step_multiple"] = m
+    return load_system(doc)
+
+
+def _alone(fixture_fmu, a, interval, m=1):
+    """a and g unconnected: every output recorded only (read on recorded steps)."""
+    return _loop(fixture_fmu, m=m, a=a, connections=[],
+                 record={"variables": ["a.y", "a.count", "g.y", "g.echo"],
+                         "interval": interval})
+
+
+DISCARD = {"fail_at": 0.5, "fail_mode": 1}
+FATAL = {"fail_at": 0.5, "fail_mode": 2}
+NAN = {"fail_at": 0.5, "fail_mode": 3}
+
+FAILURES = [  # (case, system maker, m of a, instance, call, status, time, rows)
+    ("discard", lambda fx: _loop(fx, a=DISCARD), 1, "a", "fmi2DoStep", "discard", 0.5, 11),
+    ("exception (fatal)", lambda fx: _loop(fx, a=FATAL), 1, "a", "fmi2DoStep", "fatal", 0.5,
+     11),
+    ("NaN", lambda fx: _loop(fx, a=NAN), 1, "a", "NaN check", "non-finite output", 0.55, 11),
+    # g.y = 1e308 a.y, a.y += h * 1e308 * g.y: inf after the first step
+    ("inf", lambda fx: _loop(fx, a={"gain": 1e308}, g={"k": 1e308}), 1, None, "NaN check",
+     "non-finite output", 0.05, 1),
+    ("discard, jacobi", lambda fx: _loop(fx, a=DISCARD, algorithm="jacobi"), 1, "a",
+     "fmi2DoStep", "discard", 0.5, 11),
+    ("NaN, jacobi", lambda fx: _loop(fx, a=NAN, algorithm="jacobi"), 1, None, "NaN check",
+     "non-finite output", 0.55, 11),
+    ("discard, jacobi-libcosim", lambda fx: _loop(fx, a=DISCARD, algorithm="jacobi-libcosim"),
+     1, "a", "fmi2DoStep", "discard", 0.5, 11),
+    # a steps at even k (k = 10 starts at t = 0.5); a row every 3 steps: q = 0, 3, 6, 9
+    ("discard, decimated", lambda fx: _loop(fx, m=2, a=DISCARD, stop=1.2,
+                                            record={"interval": 0.15}),
+     2, "a", "fmi2DoStep", "discard", 0.5, 4),
+    # a's NaN from its step k = 10 is read when that step ends, at q = 12 (t = 0.6)
+    ("NaN, decimated", lambda fx: _loop(fx, m=2, a=NAN), 2, "a", "NaN check",
+     "non-finite output", 0.6, 12),
+    ("NaN, decimated, jacobi", lambda fx: _loop(fx, m=2, a=NAN, algorithm="jacobi"), 2, "a",
+     "NaN check", "non-finite output", 0.6, 12),
+    # at the last step: the time is stop exactly (0.3, not 3 * 0.1 = 0.30000000000000004)
+    ("NaN, last step", lambda fx: _loop(fx, a={**NAN, "fail_at": 0.2}, stop=0.3, step=0.1), 1,
+     "a", "NaN check", "non-finite output", 0.3, 3),
+    # recorded-only output: found at the next recorded step (a row every 4: q = 12, t = 0.6)
+    ("NaN, recorded only", lambda fx: _alone(fx, NAN, 0.2), 1, "a", "NaN check",
+     "non-finite output", 0.6, 3),
+    # ... a with step_multiple 2 and a row every 5 steps: read at q = 4, 10, 14 (t = 0.7)
+    ("NaN, recorded only, decimated", lambda fx: _alone(fx, NAN, 0.25, m=2), 2, "a",
+     "NaN check", "non-finite output", 0.7, 3),
+]
+
+
+@pytest.mark.parametrize("case, make, m, instance, call, status, t_fail, rows", FAILURES,
+                         ids=[c[0] for c in FAILURES])
+def test_run_failure_same_in_both_loops(fixture_fmu, case, make, m, instance, call, status,
+                                        t_fail, rows):
+    system = make(fixture_fmu)
+    assert system.components["a"].step_multiple == m
+    nat, _ = run_both(system)
+    assert nat.status == "failed"
+    f = nat.failure
+    assert (f.call, f.status) == (call, status), str(f)
+    assert instance is None or f.instance == instance
+    assert f.time == pytest.approx(t_fail, abs=1e-12)
+    if case == "NaN, last step":
+        assert f.time == system.stop == 0.3
+    assert len(nat.dataframe) == rows
+    assert np.isfinite(nat.dataframe.select_dtypes("number").to_numpy()).all()
+
+
+def test_gyroscope_wall_same_in_both_loops(built_fmu):
+    """A discard of the real Gyroscope FMU in its first step (tests/fmus: the wall)."""
+    doc = {"name": "wall", "components": {"gyroscope": {
+        "fmu": str(built_fmu("gyroscope")),
+        "parameters": {"theta_start": 3.14, "theta_dot_start": 3.0e4}}},
+        "simulation": {"stop": 0.1, "step": 0.001}}
+    nat, _ = run_both(load_system(doc))
+    f = nat.failure
+    assert (f.instance, f.call, f.status, f.time) == ("gyroscope", "fmi2DoStep", "discard",
+                                                      0.0)
+    assert "reached the wall" in f.message and len(nat.dataframe) == 1
+
+
+def test_failure_in_the_closed_loop_same_in_both_loops(fmu_dir):
+    """The 4-FMU loop, Jacobi with the controller refreshed, the robot decimated: the
+    gyroscope (almost no wall potential, no damping, no forcing) coasts into its wall at
+    theta = pi - 1e-3 after (3.1406 - 3.0) / 5 = 28 ms."""
+    gyro = {"theta_start": 3.0, "theta_dot_start": 5.0, "alpha1_sq": 1e-8, "c1": 0.0,
+            "c2": 0.0, "f": 0.0}
+    system = load_system(circle(algorithm="jacobi", multiples={"robot": 2},
+                                params={"gyroscope": gyro}), fmu_dir=fmu_dir)
+    nat, _ = run_both(system)
+    f = nat.failure
+    assert nat.status == "failed"
+    assert (f.instance, f.call, f.status) == ("gyroscope", "fmi2DoStep", "discard")
+    assert f.time == pytest.approx(0.028, abs=1e-12) and "reached the wall" in f.message
+    assert len(nat.dataframe) == 3  # t = 0, 0.01, 0.02
+
+
+def test_interrupt_same_in_both_loops(fmu_dir, monkeypatch):
+    """A SIGINT recorded (orchestrator.interrupt) after 100 of 240 steps: both loops stop
+    at the same chunk boundary with the same failure and rows."""
+    import signal
+
+    from orchestrator import interrupt
+
+    class Progress:
+        def start(self, total):
+            self.total = total
+
+        def update(self, k):
+            if k >= 100:
+                monkeypatch.setattr(interrupt, "_pending", signal.SIGINT)
+
+        def close(self):
+            pass
+
+    system = load_system(circle(algorithm="jacobi"), fmu_dir=fmu_dir)
+    out = {}
+    for use_native in (None, False):
+        monkeypatch.setattr(interrupt, "_pending", None)
+        out[use_native] = run_system(system, progress=Progress(), native=use_native)
+    nat, py = out[None], out[False]
+    assert (nat.metadata["loop"], py.metadata["loop"]) == ("native", "python")
+    assert nat.status == py.status == "interrupted"
+    assert failure_fields(nat) == failure_fields(py)
+    assert (nat.failure.call, nat.failure.time) == ("SIGINT", pytest.approx(0.1))
+    assert len(nat.dataframe) == 11
+    assert_bit_identical(nat.dataframe, py.dataframe)
+
+
+# -- 4. fallbacks to the Python loop -------------------------------------------------------
+
+def _mock_system():
+    comps = {"ramp": mocks.Ramp("ramp"), "delay": mocks.Delay("delay")}
+    cfg = {"components": {n: {"fmu": "mock"} for n in comps},
+           "connections": ["ramp.y -> delay.u"],
+           "simulation": {"start": 0.0, "stop": 1.0, "step": 0.1}}
+    return load_system(cfg, models={n: s.model for n, s in comps.items()}), comps
+
+
+def test_mock_slaves_run_the_python_loop():
+    system, comps = _mock_system()
+    res = run_system(system, slaves=comps)
+    assert res.ok and res.metadata["loop"] == "python"
+    np.testing.assert_allclose(res.dataframe["ramp.y"], res.dataframe["time"], atol=1e-12)
+
+
+def test_native_true_on_a_mock_plan_raises():
+    system, comps = _mock_system()
+    with initialised(system, comps) as p:
+        assert native.compile_plan(p) is None
+        with pytest.raises(ValueError, match="not every slave is an FMI 2.0 FMU"):
+            run_loop(p, native=True)
+        assert p.rows == 1  # nothing stepped
+        assert run_loop(p) == "python" and p.loop == "python" and p.rows == 11
+
+
+@pytest.mark.parametrize("value, loop", [("0", "python"), ("off", "python"), ("Off", "python"),
+                                         ("FALSE", "python"),
+                                         ("false", "python"), ("1", "native")])
+def test_gyrobot_native_env(fixture_fmu, monkeypatch, value, loop):
+    system = load_system(loop_system(fixture_fmu))
+    reference = run_system(system, native=False)
+    monkeypatch.setenv("GYROBOT_NATIVE", value)
+    assert native.enabled() is (loop == "native")
+    res = run_system(system)
+    assert res.ok and res.metadata["loop"] == loop
+    assert_bit_identical(res.dataframe, reference.dataframe)
+    # asking for it explicitly still runs it: native=True means native or ValueError
+    assert run_system(system, native=True).metadata["loop"] == "native"
+
+
+def test_wrapped_do_step_runs_the_python_loop(fmu_dir, monkeypatch):
+    """A do_step replaced after bind() (a profiler, fault injection) must be called: the
+    native loop would bypass it, so the Python loop runs (and calls it every step)."""
+    system = load_system(circle(), fmu_dir=fmu_dir)
+    reference = run_system(system)
+    assert reference.metadata["loop"] == "native"
+    calls = []
+    original = FMUSlave.bind
+
+    def bind(self, *args):
+        original(self, *args)
+        if self.name == "controller":
+            step = self.do_step
+
+            def do_step(t, h, no_set_prior=1):
+                calls.append(t)
+                return step(t, h, no_set_prior)
+
+            self.do_step = do_step
+
+    monkeypatch.setattr(FMUSlave, "bind", bind)
+    res = run_system(system)
+    assert res.metadata["loop"] == "python"
+    assert len(calls) == system.n_steps
+    assert_bit_identical(res.dataframe, reference.dataframe)
+    with initialised(system) as p:
+        c = p.names.index("controller")
+        assert p.slaves[c].native_calls() is None
+        assert all(p.slaves[i].native_calls() is not None for i in range(4) if i != c)
+        assert native.compile_plan(p) is None
+
+
+@pytest.mark.parametrize("attr", ["push", "pull", "pull_recorded"])
+def test_replaced_transfer_calls_are_seen(fmu_dir, attr):
+    system = load_system(circle(), fmu_dir=fmu_dir)
+    with initialised(system) as p:
+        s = p.slaves[p.names.index("controller")]
+        assert s.native_calls() is not None
+        fn = getattr(s, attr)
+        setattr(s, attr, lambda: fn())
+        assert s.native_calls() is None and native.compile_plan(p) is None
+
+
+def test_gauss_seidel_refresh_before_a_slot_runs_the_python_loop(fmu_dir):
+    """The controller (feedthrough) stepped before its sources: the robot's inputs need a
+    refresh of the controller first (p.pre), which only the Python loop does."""
+    order = ["controller", "reference", "gyroscope", "robot"]
+    system = load_system(circle(order=order), fmu_dir=fmu_dir)
+    assert system.order == order
+    with initialised(system) as p:
+        assert p.pre[p.names.index("robot")] == [p.names.index("controller")]
+        assert native.compile_plan(p) is None
+        with pytest.raises(ValueError, match="refresh before a slot"):
+            run_loop(p, native=True)
+    res = run_system(system)
+    assert res.ok and res.metadata["loop"] == "python"
+
+
+def test_fmi3_slave_runs_the_python_loop(fmu_dir):
+    cfg = circle(stop=0.05)
+    cfg["components"]["reference"]["fmu"] = "reference@fmi3"
+    system = load_system(cfg, fmu_dir=fmu_dir)
+    assert system.components["reference"].model.fmi_version.startswith("3.")
+    res = run_system(system)
+    assert res.ok, res.message
+    assert res.metadata["loop"] == "python"
+
+
+# -- 5. a stale build ---------------------------------------------------------------------------
+
+def test_stale_build_is_refused(fixture_fmu, monkeypatch):
+    monkeypatch.setattr(native, "ABI", native.ABI + 1)
+    monkeypatch.setattr(native, "_LIB", None)
+    monkeypatch.setattr(native, "_WHY_NOT", None)
+    assert not native.available()
+    reason = native.unavailable_reason()
+    assert reason is not None and "stale" in reason and "pip install -e ." in reason
+    assert not native.enabled()
+    system = load_system(loop_system(fixture_fmu))
+    res = run_system(system)
+    assert res.ok and res.metadata["loop"] == "python"
+    with initialised(system) as p:
+        assert native.compile_plan(p) is None
+        with pytest.raises(ValueError, match="stale"):
+            run_loop(p, native=True)
+    monkeypatch.undo()  # ABI, _LIB and _WHY_NOT restored: the build is usable again
+    assert native.ABI == 1 and native.available(), native.unavailable_reason()
+    assert run_system(system).metadata["loop"] == "native"
+
+
+# -- 6. chunks and progress -----------------------------------------------------------------
+
+def test_chunks_give_the_same_rows_and_progress(fmu_dir):
+    system = load_system(circle(algorithm="jacobi", multiples=DECIMATED), fmu_dir=fmu_dir)
+    N = system.n_steps
+    runs = {}
+    for chunk in (0, 7, 1):
+        seen = []
+        with initialised(system) as p:
+            loop = native.compile_plan(p)
+            assert loop is not None
+            run_native(p, loop, progress=seen.append, chunk=chunk)
+            runs[chunk] = recorded(p)
+            assert p.rows == N // system.record_every + 1
+        expected = list(range(chunk, N, chunk)) + [N] if chunk else [N]
+        assert seen == expected, chunk
+    with initialised(system) as p:
+        seen_py = []
+        assert run_loop(p, progress=seen_py.append, chunk=7, native=False) == "python"
+        runs["python"] = recorded(p)
+    assert seen_py == list(range(7, N, 7)) + [N]
+    for key in (7, 1, "python"):
+        assert_same_records(runs[0], runs[key])
+
+
+def test_chunked_failure_stops_progress_like_the_python_loop(fixture_fmu):
+    system = load_system(loop_system(fixture_fmu, a=DISCARD))
+    out = {}
+    for use_native in (True, False):
+        seen = []
+        with initialised(system) as p, pytest.raises(RunFailedError) as exc:
+            run_loop(p, progress=seen.append, chunk=3, native=use_native)
+        f = exc.value.failure
+        out[use_native] = (seen, p.rows, (f.instance, f.call, f.time, f.status, f.message),
+                           p.loop)
+    assert out[True][:3] == out[False][:3]
+    assert out[True][0] == [3, 6, 9] and out[True][1] == 11  # step 10 (t = 0.5) fails
+    assert (out[True][3], out[False][3]) == ("native", "python")
+
+
+# -- 7. timing mode -------------------------------------------------------------------------------
+
+def _expected_xfer(p) -> int:
+    """fmi2Get*/fmi2Set* calls of steps 0 .. N-1 by the documented semantics
+    (orchestrator/algorithm.py's module docstring): inputs set when an FMU steps,
+    outputs read when its step ends, feedthrough refreshes at the end of its step,
+    recorded-only outputs at the end of its last step before a recorded step."""
+    nat = {i: p.slaves[i].native_calls() for i in p.order}
+    every = p.record_every
+    n = 0
+    for k in range(p.n_steps):
+        q = k + 1
+        for i in p.order:
+            m = p.slave_plans[i].m
+            n += len(nat[i]["push"]) * (k % m == 0) + len(nat[i]["pull"]) * (q % m == 0)
+        for i in p.refresh:
+            m = p.slave_plans[i].m
+            n += (len(nat[i]["push"]) + len(nat[i]["pull"])) * (q % m == 0)
+        for i in p.order:
+            m = p.slave_plans[i].m
+            if q % m == 0 and any(r % every == 0 for r in range(q, q + m)):
+                n += len(nat[i]["pull_recorded"])
+    return n
+
+
+def _counted_python_run(system):
+    """Rows and the number of raw get/set calls the Python loop makes (its bound calls
+    wrapped, after initialisation)."""
+    with initialised(system) as p:
+        count = [0]
+        for s in p.slaves:
+            specs = s.native_calls()
+            for side in ("push", "pull", "pull_recorded"):
+                fn, n = getattr(s, side), len(specs[side])
+
+                def counted(fn=fn, n=n):
+                    count[0] += n
+                    return fn()
+
+                setattr(s, side, counted)
+        assert native.compile_plan(p) is None  # the wrapped calls: the Python loop
+        assert run_loop(p) == "python"
+        return recorded(p), count[0]
+
+
+def test_timing_uniform_gauss_seidel(fmu_dir):
+    """No recorded-only outputs, no refresh, every FMU every step: N * (sets + gets)."""
+    system = load_system(circle(record=["robot.x", "robot.y", "controller.v_cmd",
+                                        "reference.x_r", "gyroscope.theta"]), fmu_dir=fmu_dir)
+    with initialised(system) as p:
+        assert p.refresh == [] and not any(sp.has_recorded for sp in p.slave_plans)
+        per_step = sum(len(s.native_calls()["push"]) + len(s.native_calls()["pull"])
+                       for s in p.slaves)
+        # one Real call each: the robot's and the controller's inputs, the four FMUs' outputs
+        assert per_step == 6
+        loop = native.compile_plan(p, timing=True)
+        assert loop.c.timing == 1 and loop.c.n_xfer == 0
+        run_native(p, loop)
+        rows = recorded(p)
+        assert loop.c.n_xfer == system.n_steps * per_step
+        assert loop.c.t_step > 0 and loop.c.t_xfer > 0
+    with initialised(system) as p:
+        run_native(p, native.compile_plan(p))
+        assert_same_records(rows, recorded(p))
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_timing_counts_every_call(fmu_dir, algorithm):
+    """Decimation, Jacobi refreshes and recorded-only reads: n_xfer is the number of calls
+    the semantics prescribe, and the number the Python loop makes."""
+    system = load_system(circle(algorithm=algorithm, multiples=DECIMATED), fmu_dir=fmu_dir)
+    with initialised(system) as p:
+        assert any(sp.has_recorded for sp in p.slave_plans)
+        assert (p.refresh != []) is (algorithm == "jacobi")
+        expected = _expected_xfer(p)
+        loop = native.compile_plan(p, timing=True)
+        run_native(p, loop, chunk=13)
+        rows = recorded(p)
+        assert loop.c.n_xfer == expected
+        assert loop.c.t_step > 0 and loop.c.t_xfer > 0
+    py_rows, py_calls = _counted_python_run(system)
+    assert py_calls == expected
+    assert_same_records(rows, py_rows)
+
+
+def test_timing_off_by_default(fmu_dir):
+    system = load_system(circle(stop=0.05), fmu_dir=fmu_dir)
+    with initialised(system) as p:
+        loop = native.compile_plan(p)
+        run_native(p, loop)
+        assert (loop.c.timing, loop.c.n_xfer, loop.c.t_step, loop.c.t_xfer) == (0, 0, 0.0, 0.0)
