@@ -5,7 +5,7 @@ experiments/closed_loop_circle.yaml (fl law, circle, kinematic robot), 10 s at
 h = 1e-3 (10 000 steps), in one process, best of N repeats, initialisation excluded:
 
 (a) gyrobot's master on the four FMUs (``run_system``'s stepping loop, as in
-    ``benchmarks/bench_master.py``);
+    ``benchmarks/bench_master.py``): its compiled loop (the default) and its Python loop;
 (b) the plain monolithic loop of ``benchmarks/monolithic_loop.py``: the FMUs' own model
     functions called directly, with the co-simulation's exact semantics (bit for bit the
     same trajectory: tests/orchestrator/test_monolithic_equivalence.py);
@@ -18,15 +18,19 @@ more runs without a profiler, each removing one layer:
     with the calls pythonfmu's C++ layer makes per FMI call (``set_real(vrs, values)``,
     ``do_step(t, h)``, ``get_real(vrs)``, ``get_integer(vrs)``, then ``_get_log_queue()``),
     in the master's order; the same loop on empty stand-in slaves gives its own glue;
-(d) the master's loop on the real, initialised FMUs with every raw fmi2* ctypes function
-    replaced by an empty Python function (the cost of calling that, measured alone, is
-    subtracted): the master's own Python.
+(d) the master's own code: for the compiled loop, its C-timed step minus the time inside
+    the FMUs' doStep and get/set calls (``bench_master.bench_native_timed``); for the
+    Python loop, the loop on the real, initialised FMUs with every raw fmi2* ctypes
+    function replaced by an empty Python function (the cost of calling that, measured
+    alone, is subtracted).
 
 Attribution per step: model functions = (b); slave base (pythonfmu's Python side and
 gyrobot's slave classes: get/set, the do_step wrapper, output checks, the controller's
-input dict) = (c) - its glue; master's Python = (d); pythonfmu's C++ boundary + ctypes
-(not visible to cProfile) = (a) - (b) - slave base - master, the remainder. Then cProfile
-tables (sorted by tottime) of the co-simulation's loop and of the plain loop, and the
+input dict) = (c) - its glue - (b) (the slave classes run the model functions); master =
+(d); pythonfmu's C++ boundary + ctypes (not
+visible to cProfile) = (a) - (b) - slave base - master, the remainder, for each loop.
+Then cProfile tables (sorted by tottime) of the co-simulation's Python loop (the
+profiler does not see inside the compiled one) and of the plain loop, and the
 profiled co-simulation's tottime grouped by layer (built-ins counted with their callers).
 Usage::
 
@@ -57,9 +61,17 @@ RAW_CALLS = ("fmi2SetReal", "fmi2GetReal", "fmi2GetInteger", "fmi2DoStep")
 
 
 # -- (a) and (b) ---------------------------------------------------------------------------
-def bench_cosim(stop):
-    """us/step of the master's stepping loop on the FMUs (bench_master's helper)."""
-    return bench_master.bench_master(stop)[0]
+def bench_cosim(stop, native=None):
+    """us/step of the master's stepping loop on the FMUs (bench_master's helper): the
+    compiled loop (default) or the Python loop (``native=False``)."""
+    return bench_master.bench_master(stop, native=native)[0]
+
+
+def bench_native_own(stop):
+    """us/step of the compiled loop's own code: its step minus the time inside the FMUs'
+    doStep and get/set calls (bench_master's C-timed run)."""
+    step, inside, getset, _calls = bench_master.bench_native_timed(stop)
+    return step - inside - getset
 
 
 def bench_mono(stop):
@@ -236,7 +248,7 @@ def bench_master_python(system):
             s.bind(*p.slave_plans[i].bind_args)
         n = system.n_steps
         t = time.perf_counter()
-        algorithm.run_loop(p)
+        assert algorithm.run_loop(p) == "python"  # the stand-ins are Python functions
         wall = time.perf_counter() - t
     finally:
         _cleanup(slaves, None)
@@ -304,7 +316,7 @@ def profile_cosim(stop):
                              {n: c.start for n, c in system.components.items()})
         t = time.perf_counter()
         prof.enable()
-        algorithm.run_loop(p)
+        algorithm.run_loop(p, native=False)  # the profiler sees Python frames only
         prof.disable()
         wall = time.perf_counter() - t
     finally:
@@ -338,10 +350,12 @@ def main(argv=None):
     args = ap.parse_args(argv)
     load0 = os.getloadavg()
     system = bench_master.load(args.stop)
-    cosim, mono, direct, glue, master_py = [], [], [], [], []
+    cosim, cosim_py, own_native, mono, direct, glue, master_py = [], [], [], [], [], [], []
     x_mono = x_direct = None
     for _ in range(args.repeat):
         cosim.append(bench_cosim(args.stop))
+        cosim_py.append(bench_cosim(args.stop, native=False))
+        own_native.append(bench_native_own(args.stop))
         us, cols = bench_mono(args.stop)
         mono.append(us)
         x_mono = cols["robot.x"][-1]
@@ -351,26 +365,33 @@ def main(argv=None):
         mp, raw_per_step = bench_master_python(system)
         master_py.append(mp)
     a, b, c, g, d = min(cosim), min(mono), min(direct), min(glue), min(master_py)
-    slave = c - g
-    boundary = a - b - slave - d
+    a_py, d_nat = min(cosim_py), min(own_native)
+    slave = c - g - b  # (c) runs the model functions too: they are (b)
     print(f"closed loop {EXAMPLE.name}: {system.n_steps} steps of {system.h:g} s, "
           f"{len(system.components)} FMUs, {len(system.connections)} connections, best of "
           f"{args.repeat}; load average before {load0[0]:.2f}")
-    print(f"  (a) co-simulation, gyrobot's master on 4 FMUs : {a:8.2f} us/step")
+    print(f"  (a) co-simulation, gyrobot's master on 4 FMUs : {a:8.2f} us/step "
+          f"(compiled loop; Python loop {a_py:.2f})")
     print(f"  (b) plain monolithic loop, same model functions: {b:8.2f} us/step")
-    print(f"  ratio co-simulation / monolithic               : {a / b:8.2f} x")
+    print(f"  ratio co-simulation / monolithic               : {a / b:8.2f} x "
+          f"(Python loop {a_py / b:.2f} x)")
     print(f"  (c) slave classes driven without FMI          : {c:8.2f} us/step "
           f"(driver glue {g:.2f}; final robot.x equal to (b): {x_direct == x_mono})")
-    print(f"  (d) master with empty fmi2* calls             : {d:8.2f} us/step "
+    print(f"  (d) master's own code                         : {d_nat:8.2f} us/step "
+          f"(compiled loop, C-timed); Python loop with empty fmi2* calls {d:.2f} "
           f"({raw_per_step:.0f} raw fmi2* calls per step)")
-    print("  where a co-simulation step goes (no profiler):")
-    for label, us in (("model functions (b)", b), ("slave base: pythonfmu Python + slave "
-                                                     "classes (c - glue)", slave),
-                      ("pythonfmu C++ boundary + ctypes (remainder)", boundary),
-                      ("master's own Python (d)", d)):
-        print(f"    {label:<56}: {us:7.2f} us/step = {100 * us / a:5.1f} %")
+    for title, total, own in (("compiled loop", a, d_nat), ("Python loop", a_py, d)):
+        print(f"  where a co-simulation step goes, {title} (no profiler):")
+        for label, us in (("model functions (b)", b),
+                          ("slave base: pythonfmu Python + slave classes (c-glue-b)",
+                           slave),
+                          ("pythonfmu C++ boundary + ctypes (remainder)",
+                           total - b - slave - own),
+                          ("master's own code (d)", own)):
+            print(f"    {label:<56}: {us:7.2f} us/step = {100 * us / total:5.1f} %")
     st, wall, n = profile_cosim(args.stop)
-    print(f"\ncProfile, co-simulation loop ({wall / n * 1e6:.1f} us/step under the profiler),"
+    print(f"\ncProfile, co-simulation, Python loop ({wall / n * 1e6:.1f} us/step under the "
+          f"profiler),"
           f" top {args.top} by tottime:")
     print(table(st, args.top))
     shares = layers(st)

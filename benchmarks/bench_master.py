@@ -1,17 +1,28 @@
 #!/usr/bin/env python3
 """Master overhead on the 4-FMU closed loop (experiments/closed_loop_circle.yaml).
 
-Runs, in one process, 10 s at h = 1e-3 (10 000 communication steps):
+Runs, in one process, 10 s at h = 1e-3 (10 000 communication steps), best of N:
 
-1. this master (``orchestrator.run_system``), us per step;
-2. the plain fmpy loop a user would write: ``FMU2Slave.getReal``/``setReal`` per
-   connection per step, ``doStep`` each, in the same Gauss-Seidel order;
-3. the time spent inside the FMUs' ``fmi2DoStep`` alone, measured by a run of the
-   master in which each slave's ``do_step`` is wrapped by a timer (the timer's own cost,
-   measured on an empty call, is subtracted);
+1. this master with its compiled stepping loop (``orchestrator.native``, the default),
+   us per step; then the same loop again with its C timers on (``timing=True``): the time
+   inside the FMUs' ``fmi2DoStep`` and inside their ``fmi2Get*``/``fmi2Set*`` calls;
+2. this master with its Python loop (``run_system(..., native=False)``), us per step;
+   then a run whose slaves' ``do_step``, ``push`` (fmi2Set*) and ``pull`` (fmi2Get*)
+   are wrapped by Python timers (the timer's own cost, measured on an empty call, is
+   subtracted);
+3. the plain fmpy loop a user would write: ``FMU2Slave.getReal``/``setReal`` per
+   connection per step, ``doStep`` each, in the same Gauss-Seidel order (its doStep time
+   is the Python-timed one of 2: the same calls, made from Python);
 
-and prints the master's overhead per step (step time minus doStep time), its share of
-the step, and the ratio of the plain loop's overhead to the master's. Usage::
+4. the floor of the FMUs' get/set time: the same calls (same number of values per call,
+   same order) made by the compiled loop on do-nothing pythonfmu FMUs
+   (``benchmarks/null_fmu``: ``get_real`` returns zeros, ``set_real`` ignores its values),
+   i.e. what pythonfmu's C++ layer and one trivial Python call cost whatever the FMU;
+
+and prints for each the time outside ``fmi2DoStep`` (step minus doStep), its share of
+the step (issue 4's target: <= 15 %), how much of it is inside the FMUs' get/set calls,
+and the ratio of the plain loop's outside-doStep time to the master's (target >= 5x).
+Usage::
 
     python benchmarks/bench_master.py [--stop 10] [--repeat 3]
 """
@@ -34,14 +45,111 @@ def load(stop):
     return load_system(EXAMPLE, overrides={"simulation.stop": stop})
 
 
-def bench_master(stop):
+def bench_master(stop, native=None):
     """us per step of the master's stepping loop (initialisation excluded)."""
     from orchestrator import run_system
 
     system = load(stop)
-    res = run_system(system)
+    res = run_system(system, native=native)
     assert res.ok, res.message
+    assert res.metadata["loop"] == ("python" if native is False else "native")
     return res.loop_time / system.n_steps * 1e6, system
+
+
+def bench_native_timed(stop):
+    """The compiled loop with its C timers on: (us/step in the loop, inside doStep, inside
+    get/set, get/set calls per step)."""
+    from orchestrator import algorithm, native
+    from orchestrator.execution import _cleanup, make_slaves
+
+    system = load(stop)
+    slaves = make_slaves(system)
+    try:
+        p = algorithm.plan(slaves, system)
+        algorithm.initialise(p, {n: c.parameters for n, c in system.components.items()},
+                             {n: c.start for n, c in system.components.items()})
+        loop = native.compile_plan(p, timing=True)
+        assert loop is not None, native.unavailable_reason()
+        t0 = time.perf_counter()
+        algorithm.run_native(p, loop)
+        wall = time.perf_counter() - t0
+    finally:
+        _cleanup(slaves, None)
+    n = system.n_steps
+    c = loop.c
+    return wall / n * 1e6, c.t_step / n * 1e6, c.t_xfer / n * 1e6, c.n_xfer / n
+
+
+def bench_accessor_floor(stop):
+    """us/step of the closed loop's fmi2Get*/fmi2Set* calls (as many calls, as many values
+    each, in the same order) on do-nothing pythonfmu FMUs, made by the compiled loop."""
+    import ctypes
+    import tempfile
+
+    import numpy as np
+    from pythonfmu import FmuBuilder
+
+    from orchestrator import algorithm, native
+    from orchestrator.execution import _cleanup, make_slaves
+    from orchestrator.slave import FMUSlave, read_model_info
+
+    system = load(stop)
+    slaves = make_slaves(system)
+    try:  # the pattern: per slot in stepping order, values per push and per pull call
+        p = algorithm.plan(slaves, system)
+        algorithm.initialise(p, {n: c.parameters for n, c in system.components.items()},
+                             {n: c.start for n, c in system.components.items()})
+        pattern = [([c[2] for c in slaves[p.names[i]].native_calls()["push"]],
+                    [c[2] for c in slaves[p.names[i]].native_calls()["pull"]])
+                   for i in p.order]
+    finally:
+        _cleanup(slaves, None)
+    keep, nulls, slots = [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        fmu = FmuBuilder.build_FMU(str(ROOT / "benchmarks" / "null_fmu" / "nullslave.py"),
+                                   dest=tmp)
+        model = read_model_info(fmu)
+        try:
+            for j, (pushes, pulls) in enumerate(pattern):
+                s = FMUSlave(f"null{j}", fmu, model)
+                nulls.append(s)
+                s.instantiate()
+                s.setup_experiment(0.0, stop)
+                s.enter_initialization_mode()
+                s.exit_initialization_mode()
+
+                def calls(verb, counts, s=s):
+                    out = []
+                    for n in counts:
+                        vrs, vals = (ctypes.c_uint * n)(), (ctypes.c_double * n)()
+                        keep.extend([vrs, vals])
+                        out.append(native._Call(
+                            ctypes.cast(s._raw(f"fmi2{verb}Real"), ctypes.c_void_p).value,
+                            ctypes.addressof(vrs), n, ctypes.addressof(vals)))
+                    arr = (native._Call * max(1, len(out)))(*out)
+                    keep.append(arr)
+                    return len(out), arr
+
+                n_push, push = calls("Set", pushes)
+                n_pull, pull = calls("Get", pulls)
+                slots.append(native._Slot(
+                    index=j, m=1, hm=system.h, comp=s._comp,
+                    step=ctypes.cast(s._raw("fmi2DoStep"), ctypes.c_void_p).value,
+                    n_push=n_push, push=push, n_pull=n_pull, pull=pull))
+            seq = (native._Slot * len(slots))(*slots)
+            store = np.zeros(1)
+            c = native._Plan(n_seq=len(slots), seq=seq, refresh=(native._Slot * 1)(),
+                             t0=0.0, h=system.h, uniform=1, rs=store.ctypes.data,
+                             is_=store.ctypes.data, every=system.n_steps + 1,
+                             rec_real=store.ctypes.data, rec_int=store.ctypes.data,
+                             timing=1)
+            n = system.n_steps
+            assert native._load()(ctypes.byref(c), 0, n) == n
+        finally:
+            for s in nulls:
+                s.terminate()
+                s.free()
+    return c.t_xfer / n * 1e6, c.n_xfer / n
 
 
 def _timer_cost(n=200000):
@@ -60,10 +168,12 @@ def _timer_cost(n=200000):
 
 
 def bench_master_timed(stop):
-    """The master with every slave's do_step, push (fmi2Set*) and pull (fmi2Get*) timed:
-    returns us/step inside doStep, us/step inside the get/set calls, calls per step."""
+    """The Python loop with every slave's do_step, push (fmi2Set*) and pull (fmi2Get*)
+    timed: returns us/step of the loop (the timers' own cost subtracted), inside doStep,
+    inside the get/set calls, and get/set calls per step."""
     from orchestrator import run_system
     from orchestrator.execution import _cleanup, make_slaves
+    from orchestrator.slave import _ok
 
     system = load(stop)
     slaves = make_slaves(system)
@@ -86,11 +196,13 @@ def bench_master_timed(stop):
         def bind(*args, _s=s, _orig=orig_bind):
             _orig(*args)
             for key in acc:
-                setattr(_s, key, wrap(getattr(_s, key), key))
+                fn = getattr(_s, key)
+                if fn is not _ok:  # a slave without such calls: no FMI call is made
+                    setattr(_s, key, wrap(fn, key))
 
         s.bind = bind
     try:
-        res = run_system(system, slaves=slaves)
+        res = run_system(system, slaves=slaves, native=False)
     finally:
         _cleanup(slaves, None)
     assert res.ok, res.message
@@ -98,8 +210,9 @@ def bench_master_timed(stop):
     n = system.n_steps
     out = {k: max(0.0, acc[k] - calls[k] * cost) / n * 1e6 for k in acc}
     get_set = ("push", "pull", "pull_recorded")
-    return (out["do_step"], sum(out[k] for k in get_set),
-            sum(calls[k] for k in get_set) / n)
+    n_timed = sum(calls.values())
+    return (max(0.0, res.loop_time - n_timed * cost) / n * 1e6, out["do_step"],
+            sum(out[k] for k in get_set), sum(calls[k] for k in get_set) / n)
 
 
 def bench_plain_fmpy(stop, system):
@@ -156,6 +269,26 @@ def bench_plain_fmpy(stop, system):
     return wall / steps * 1e6, x
 
 
+def _report(label, step, timed_step, inside, getset, calls, plain_outside):
+    """``step``: the untimed run; ``timed_step``, ``inside``, ``getset``: the timed run,
+    from which the shares are computed (the timers' cost in the native loop is about
+    2 x 20 ns per timed call, split between inside and outside)."""
+    out = timed_step - inside
+    own = out - getset
+    print(f"  {label}")
+    print(f"    step                           : {step:8.2f} us/step "
+          f"(with the timers on: {timed_step:.2f})")
+    print(f"    inside the FMUs' fmi2DoStep    : {inside:8.2f} us/step")
+    print(f"    outside doStep                 : {out:8.2f} us/step = "
+          f"{100 * out / timed_step:5.1f} % of the step (issue target <= 15 %)")
+    print(f"      in the FMUs' get/set calls   : {getset:8.2f} us/step "
+          f"({calls:.1f} calls per step)")
+    print(f"      the master's own code        : {own:8.2f} us/step = "
+          f"{100 * own / timed_step:5.1f} % of the step")
+    print(f"    outside-doStep ratio plain/this: {plain_outside / out:8.1f} x "
+          f"(issue target >= 5 x)")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop", type=float, default=10.0)
@@ -163,33 +296,39 @@ def main(argv=None):
     args = ap.parse_args(argv)
     cfg = yaml.safe_load(EXAMPLE.read_text())
     assert cfg["simulation"]["step"] == 1e-3
-    master, plain, inside, getset = [], [], [], []
-    system, per_step_calls = None, 0
+    runs = {k: [] for k in ("native", "native_timed", "python", "python_timed", "plain",
+                            "floor")}
+    system = None
     for _ in range(args.repeat):
-        us, system = bench_master(args.stop)
-        master.append(us)
-        d, gs, per_step_calls = bench_master_timed(args.stop)
-        inside.append(d)
-        getset.append(gs)
-        plain.append(bench_plain_fmpy(args.stop, system)[0])
-    m, p, d, g = min(master), min(plain), min(inside), min(getset)
-    out_m, out_p = m - d, p - d
+        runs["native"].append(bench_master(args.stop)[0])
+        runs["native_timed"].append(bench_native_timed(args.stop))
+        us, system = bench_master(args.stop, native=False)
+        runs["python"].append(us)
+        runs["python_timed"].append(bench_master_timed(args.stop))
+        runs["plain"].append(bench_plain_fmpy(args.stop, system)[0])
+        runs["floor"].append(bench_accessor_floor(args.stop))
+    nat = min(runs["native"])
+    nat_t, nat_in, nat_gs, nat_calls = min(runs["native_timed"], key=lambda r: r[0])
+    py = min(runs["python"])
+    py_t, py_in, py_gs, py_calls = min(runs["python_timed"], key=lambda r: r[0])
+    plain = min(runs["plain"])
+    plain_out = plain - py_in  # the plain loop makes the Python loop's calls
     print(f"closed loop {EXAMPLE.name}: {system.n_steps} steps of {system.h:g} s, "
           f"{len(system.components)} FMUs, {len(system.connections)} connections, "
           f"best of {args.repeat}")
-    print(f"  master (orchestrator) loop       : {m:8.2f} us/step")
-    print(f"  plain fmpy loop                  : {p:8.2f} us/step")
-    print(f"  inside the FMUs' fmi2DoStep      : {d:8.2f} us/step")
-    print(f"  master, outside doStep           : {out_m:8.2f} us/step = "
-          f"{100 * out_m / m:5.1f} % of the step (issue target <= 15 %)")
-    print(f"    of which in the FMUs' get/set  : {g:8.2f} us/step "
-          f"({per_step_calls:.1f} slave get/set calls per step)")
-    print(f"    of which the master's Python   : {out_m - g:8.2f} us/step = "
-          f"{100 * (out_m - g) / m:5.1f} % of the step")
-    print(f"  plain fmpy, outside doStep       : {out_p:8.2f} us/step = "
-          f"{100 * out_p / p:5.1f} % of the step")
-    print(f"  outside-doStep ratio plain/master: {out_p / out_m:8.1f} x (issue target >= 5 x)")
-    print(f"  whole-step speed-up plain/master : {p / m:8.2f} x")
+    _report("master, compiled loop (default)", nat, nat_t, nat_in, nat_gs, nat_calls,
+            plain_out)
+    _report("master, Python loop (native=False)", py, py_t, py_in, py_gs, py_calls, plain_out)
+    print("  plain fmpy loop")
+    print(f"    step                           : {plain:8.2f} us/step")
+    print(f"    outside doStep                 : {plain_out:8.2f} us/step = "
+          f"{100 * plain_out / plain:5.1f} % of the step")
+    floor, floor_calls = min(runs["floor"])
+    print(f"  floor of the get/set time (the same {floor_calls:.1f} calls per step on "
+          f"do-nothing pythonfmu FMUs): {floor:.2f} us/step = {100 * floor / nat:.1f} % of "
+          f"the compiled loop's step")
+    print(f"  whole-step speed-up plain/compiled : {plain / nat:8.2f} x")
+    print(f"  whole-step speed-up Python/compiled: {py / nat:8.2f} x")
 
 
 if __name__ == "__main__":

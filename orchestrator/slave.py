@@ -370,8 +370,11 @@ class FMUSlave(Slave):
         vals = np.ctypeslib.as_ctypes(buf)
         keep.append(vals)
         fn = self._raw(f"fmi2{verb}{typ}")
-        self._native[side].append((_address(fn), ctypes.addressof(vrs), len(vrs),
-                                   ctypes.addressof(vals)))
+        if self._native is not None and isinstance(fn, ctypes._CFuncPtr):
+            self._native[side].append((_address(fn), ctypes.addressof(vrs), len(vrs),
+                                       ctypes.addressof(vals)))
+        else:  # not a C function (a benchmark's stand-in): only the Python loop can call it
+            self._native = None
         return functools.partial(fn, self._comp, vrs, len(vrs), vals)
 
     def native_calls(self) -> dict | None:
@@ -380,12 +383,16 @@ class FMUSlave(Slave):
         ``pull_recorded``), ``(function, value references, count, values)`` tuples. None
         if the instance is not stepping or its bound calls were replaced after
         :meth:`bind` (e.g. wrapped by a profiler): then the Python loop makes them."""
-        if self._state != "stepping" or not hasattr(self, "_bound_fns"):
+        if self._state != "stepping" or self._native is None or \
+                not hasattr(self, "_bound_fns"):
+            return None
+        step = self._raw("fmi2DoStep")
+        if not isinstance(step, ctypes._CFuncPtr):
             return None
         now = (self.push, self.pull, self.pull_recorded, self.do_step)
         if any(a is not b for a, b in zip(now, self._bound_fns, strict=True)):
             return None
-        return {"comp": self._comp, "do_step": _address(self._raw("fmi2DoStep")),
+        return {"comp": self._comp, "do_step": _address(step),
                 **{side: list(specs) for side, specs in self._native.items()}}
 
 
