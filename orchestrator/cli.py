@@ -155,8 +155,14 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
         sys.exit(EXIT_RUN_FAILED)
     if not quiet:
         click.echo(f"{file}: ok, {system.n_steps} steps of {system.h:g} s "
-                   f"({system.algorithm}) in {result.wall_time:.2f} s; "
-                   f"{len(result.dataframe)} rows -> " + ", ".join(map(str, paths)))
+                   f"({system.algorithm}, {result.metadata.get('loop')} loop) in "
+                   f"{result.wall_time:.2f} s; {len(result.dataframe)} rows -> "
+                   + ", ".join(map(str, paths)))
+        from . import native
+
+        if result.metadata.get("loop") == "python" and not native.available():
+            _err(f"note: the compiled stepping loop is not available "
+                 f"({native.unavailable_reason()}); the Python loop ran (same results)")
 
 
 #: an experiment with more cases prints its counts, not its summary table

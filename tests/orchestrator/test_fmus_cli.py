@@ -138,3 +138,27 @@ def test_console_script_exit_code(fixture_fmu, tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 1, proc.stderr
     assert "a: fmi2DoStep at t=0.2 s returned discard" in proc.stderr
+
+
+def test_cli_run_names_the_loop_and_says_when_the_compiled_one_is_missing(
+        fixture_fmu, tmp_path, capsys, monkeypatch):
+    from orchestrator import native
+
+    monkeypatch.delenv("GYROBOT_NATIVE", raising=False)
+    path = write_yaml(tmp_path, system_dict(fixture_fmu))
+    assert main(["run", str(path), "--out", str(tmp_path / "a")]) == 0
+    out = capsys.readouterr()
+    assert "(gauss-seidel, native loop)" in out.out and "note:" not in out.err
+    (a_file,) = (tmp_path / "a").glob("*.parquet")
+    assert read_parquet_metadata(a_file)["loop"] == "native"
+    monkeypatch.setattr(native, "_LIB", None)  # as if built without a compiler
+    monkeypatch.setattr(native, "_WHY_NOT", "orchestrator._stepper is not built (test)")
+    assert main(["run", str(path), "--out", str(tmp_path / "b")]) == 0
+    out = capsys.readouterr()
+    assert "(gauss-seidel, python loop)" in out.out
+    assert "note: the compiled stepping loop is not available (orchestrator._stepper is " \
+           "not built (test)); the Python loop ran (same results)" in out.err
+    (b_file,) = (tmp_path / "b").glob("*.parquet")
+    assert read_parquet_metadata(b_file)["loop"] == "python"
+    pd.testing.assert_frame_equal(pd.read_parquet(a_file), pd.read_parquet(b_file),
+                                  check_exact=True)
