@@ -210,10 +210,29 @@ def _mp_context():
 
 def _ignore_sigint() -> None:
     """Workers ignore Ctrl-C (sent to the whole process group): a KeyboardInterrupt must
-    not be raised inside an FMU's Python code; the parent stops the sweep instead."""
+    not be raised inside an FMU's Python code; the parent stops the sweep instead. (Only
+    the main thread may set a handler; elsewhere this does nothing.)"""
     import signal
+    import threading
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _dask_ignore_sigint_plugin():
+    """A Dask worker plugin that makes every worker process of a local cluster -- also
+    one restarted by its nanny -- ignore SIGINT, as the ``processes`` workers do: without
+    it a terminal's Ctrl-C kills the workers mid-case (inside an FMU's Python) and the
+    sweep waits for results that never come."""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class IgnoreSigint(WorkerPlugin):
+        name = "gyrobot-ignore-sigint"
+
+        def setup(self, worker):
+            _ignore_sigint()
+
+    return IgnoreSigint()
 
 
 class ProcessExecutor(Executor):
@@ -270,6 +289,7 @@ class DaskExecutor(Executor):
             self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                          dashboard_address=None, silence_logs=logging.ERROR)
             self._client = Client(self._cluster)
+            self._client.register_plugin(_dask_ignore_sigint_plugin())
         self.workers = len(self._client.scheduler_info(n_workers=-1)["workers"]) \
             if scheduler else n
 

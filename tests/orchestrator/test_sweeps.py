@@ -375,3 +375,22 @@ def test_resume_reruns_a_case_stopped_by_a_signal(tmp_path, status, finished):
     kept = store.prepare({"c1": "fp"}, resume=True)
     assert ("c1" in kept) is finished
     assert part.exists() is finished
+
+
+def test_workers_of_both_parallel_executors_ignore_sigint():
+    """A terminal's Ctrl-C goes to the whole process group: the workers of `processes`
+    and of dask's local cluster must ignore it (the parent stops the sweep; a
+    KeyboardInterrupt inside an FMU's Python would be fatal). The end-to-end check, Ctrl-C
+    then --resume: tests/orchestrator/test_errors.py."""
+    import signal
+
+    from orchestrator.executors import DaskExecutor, ProcessExecutor
+
+    with ProcessExecutor(workers=1) as ex:
+        (_, handler), = ex.map_unordered(signal.getsignal, [(signal.SIGINT,)])
+    assert handler == signal.SIG_IGN
+    with DaskExecutor(workers=1) as ex:
+        handlers = ex._client.run(signal.getsignal, signal.SIGINT)
+        (_, in_task), = ex.map_unordered(signal.getsignal, [(signal.SIGINT,)])
+    assert list(handlers.values()) == [signal.SIG_IGN]
+    assert in_task == signal.SIG_IGN
