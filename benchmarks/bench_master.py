@@ -71,7 +71,7 @@ def bench_native_timed(stop):
         loop = native.compile_plan(p, timing=True)
         assert loop is not None, native.unavailable_reason()
         t0 = time.perf_counter()
-        algorithm.run_native(p, loop)
+        native.run_native(p, loop)
         wall = time.perf_counter() - t0
     finally:
         _cleanup(slaves, None)

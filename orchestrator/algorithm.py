@@ -399,7 +399,7 @@ def run_loop(p: Plan, progress=None, chunk: int = 0, native: bool | None = None)
         loop = _native.compile_plan(p) if (native or _native.enabled()) else None
         if loop is not None:
             p.loop = "native"
-            run_native(p, loop, progress, chunk)
+            _native.run_native(p, loop, progress, chunk)
             return "native"
         if native:
             raise ValueError("the native loop cannot run this plan: "
@@ -408,32 +408,6 @@ def run_loop(p: Plan, progress=None, chunk: int = 0, native: bool | None = None)
     p.loop = "python"
     _run_loop_python(p, progress, chunk)
     return "python"
-
-
-def run_native(p: Plan, loop, progress=None, chunk: int = 0) -> None:
-    """The steps of :func:`run_loop` by the compiled ``loop``
-    (:func:`orchestrator.native.compile_plan`), ``chunk`` steps per call."""
-    from .native import WHERE
-
-    N = p.n_steps
-    chunk = chunk or N
-    k = 0
-    while k < N:
-        end = min(N, k + chunk)
-        reached = loop.run(k, end)
-        p.rows = loop.c.rows
-        if reached < 0:
-            c = loop.c
-            call, later = WHERE[c.fail_where]
-            kf = c.fail_k
-            t = p.t0 + kf * p.h
-            if c.fail_where == 7:  # the same time and message as the Python loop's check
-                _check_finite(p, p.t0 + (kf + 1) * p.h if kf + 1 < N else p.stop)
-                raise RuntimeError("native loop: a non-finite value the Python check does not find")
-            raise _fail(p, int(c.fail_slot), call, int(c.fail_status), t + p.h if later else t)
-        k = end
-        if progress is not None:
-            progress(k)
 
 
 def _run_loop_python(p: Plan, progress=None, chunk: int = 0) -> None:

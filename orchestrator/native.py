@@ -65,10 +65,13 @@ class _Plan(ctypes.Structure):
                 ("fail_slot", _c_ll), ("fail_k", _c_ll)]
 
 
-#: gyro_plan.fail_where -> (the call as the Python loop names it, time is t_k or t_{k+1})
+#: gyro_plan.fail_where -> (the call as the Python loop names it, time is t_k or t_{k+1});
+#: NONFINITE (a non-finite value in the store after the step) is reported by the Python
+#: loop's own check, at the time that check gives
 WHERE = {1: ("fmi2Set* (inputs)", 0), 2: ("fmi2DoStep", 0), 3: ("fmi2Get* (outputs)", 1),
          4: ("fmi2Set* (feedthrough refresh)", 1), 5: ("fmi2Get* (feedthrough refresh)", 1),
-         6: ("fmi2Get* (recorded outputs)", 1), 7: ("NaN check", 1)}
+         6: ("fmi2Get* (recorded outputs)", 1)}
+NONFINITE = 7
 
 _LIB = None
 _WHY_NOT = None
@@ -191,3 +194,32 @@ def compile_plan(p, timing: bool = False) -> NativeLoop | None:
               rows=p.rows, timing=int(timing))
     keep.append(p)  # the numpy buffers the structure points into
     return NativeLoop(c, keep, fn)
+
+
+def run_native(p, loop: NativeLoop, progress=None, chunk: int = 0) -> None:
+    """The steps of :func:`orchestrator.algorithm.run_loop` on the
+    :class:`~orchestrator.algorithm.Plan` ``p`` by its compiled ``loop``
+    (:func:`compile_plan`), ``chunk`` steps per call, ``progress(k)`` after each; a failure
+    raises the :class:`~orchestrator.algorithm.RunFailedError` the Python loop raises."""
+    from .algorithm import _check_finite, _fail
+
+    N = p.n_steps
+    chunk = chunk or N
+    k = 0
+    while k < N:
+        end = min(N, k + chunk)
+        reached = loop.run(k, end)
+        p.rows = loop.c.rows
+        if reached < 0:
+            c = loop.c
+            kf = c.fail_k
+            if c.fail_where == NONFINITE:  # the Python loop's check: same time and message
+                _check_finite(p, p.t0 + (kf + 1) * p.h if kf + 1 < N else p.stop)
+                raise RuntimeError("native loop: a non-finite value that the Python check "
+                                   "does not find")
+            call, later = WHERE[c.fail_where]
+            t = p.t0 + kf * p.h
+            raise _fail(p, int(c.fail_slot), call, int(c.fail_status), t + p.h if later else t)
+        k = end
+        if progress is not None:
+            progress(k)

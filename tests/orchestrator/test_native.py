@@ -24,7 +24,6 @@ from orchestrator.algorithm import (
     initialise,
     plan,
     run_loop,
-    run_native,
 )
 from orchestrator.execution import _cleanup, make_slaves
 from orchestrator.slave import FMUSlave
@@ -559,7 +558,7 @@ def test_chunks_give_the_same_rows_and_progress(fmu_dir):
         with initialised(system) as p:
             loop = native.compile_plan(p)
             assert loop is not None
-            run_native(p, loop, progress=seen.append, chunk=chunk)
+            native.run_native(p, loop, progress=seen.append, chunk=chunk)
             runs[chunk] = recorded(p)
             assert p.rows == N // system.record_every + 1
         expected = list(range(chunk, N, chunk)) + [N] if chunk else [N]
@@ -645,12 +644,12 @@ def test_timing_uniform_gauss_seidel(fmu_dir):
         assert per_step == 6
         loop = native.compile_plan(p, timing=True)
         assert loop.c.timing == 1 and loop.c.n_xfer == 0
-        run_native(p, loop)
+        native.run_native(p, loop)
         rows = recorded(p)
         assert loop.c.n_xfer == system.n_steps * per_step
         assert loop.c.t_step > 0 and loop.c.t_xfer > 0
     with initialised(system) as p:
-        run_native(p, native.compile_plan(p))
+        native.run_native(p, native.compile_plan(p))
         assert_same_records(rows, recorded(p))
 
 
@@ -664,7 +663,7 @@ def test_timing_counts_every_call(fmu_dir, algorithm):
         assert (p.refresh != []) is (algorithm == "jacobi")
         expected = _expected_xfer(p)
         loop = native.compile_plan(p, timing=True)
-        run_native(p, loop, chunk=13)
+        native.run_native(p, loop, chunk=13)
         rows = recorded(p)
         assert loop.c.n_xfer == expected
         assert loop.c.t_step > 0 and loop.c.t_xfer > 0
@@ -677,5 +676,5 @@ def test_timing_off_by_default(fmu_dir):
     system = load_system(circle(stop=0.05), fmu_dir=fmu_dir)
     with initialised(system) as p:
         loop = native.compile_plan(p)
-        run_native(p, loop)
+        native.run_native(p, loop)
         assert (loop.c.timing, loop.c.n_xfer, loop.c.t_step, loop.c.t_xfer) == (0, 0, 0.0, 0.0)
