@@ -29,7 +29,9 @@ computed, never accumulated, and the last grid point is ``stop`` exactly. Inputs
 Before the loop every buffer is allocated and every value reference resolved
 (:func:`plan`); the loop (:func:`run_loop`) only moves numbers between numpy arrays
 (``np.take`` into each slave's input buffer, which its raw ``fmi2Set*`` reads) and makes
-the slaves' bound FMI calls.
+the slaves' bound FMI calls. It exists twice with the same steps: compiled
+(:mod:`orchestrator.native`, used whenever every slave is an FMI 2.0 FMU) and in Python
+(here: mock and FMI 3.0 slaves, and Gauss-Seidel refreshes before a slot); docs/system.md.
 """
 
 from __future__ import annotations
