@@ -11,11 +11,16 @@
  *
  * The FMI 2.0 fmi2GetReal, fmi2SetReal, Integer and Boolean functions share one ABI
  * (component, const fmi2ValueReference*, size_t, pointer to the values): one call type
- * serves them all. The Python module object (PyInit__stepper) only makes the file an
+ * serves them all; FMI 3.0's fmi3Get/SetFloat64 and Int32 add nValues (= the count for
+ * scalars), and fmi3Get/SetBoolean move one-byte bools, converted here from and to the
+ * master's int32 store. An FMI 3.0 slot steps with fmi3DoStep and its output flags: a
+ * set terminateSimulation or earlyReturn stops the loop (GYRO_STEP_FLAGS) and Python
+ * decides the status, as orchestrator/slave3.py does. The Python module object (PyInit__stepper) only makes the file an
  * importable extension module, so that setuptools builds and installs it.
  */
 #include <Python.h>
 #include <math.h>
+#include <stdbool.h>
 #include <stddef.h>
 
 #ifdef _WIN32
@@ -40,14 +45,26 @@ static double gyro_now(void)
 #endif
 
 typedef int (*gyro_xfer_fn)(void *, const unsigned int *, size_t, void *);
+typedef int (*gyro_xfer3_fn)(void *, const unsigned int *, size_t, void *, size_t);
 typedef int (*gyro_step_fn)(void *, double, double, int);
+typedef int (*gyro_step3_fn)(void *, double, double, bool, bool *, bool *, bool *, double *);
 
-/* one bound fmi2Get* / fmi2Set* call */
+/* how a call passes its values (gyro_call.kind) */
+enum {
+    GYRO_FMI2 = 0,      /* fn(comp, vrs, n, buf) */
+    GYRO_FMI3 = 1,      /* fn(inst, vrs, n, buf, n) */
+    GYRO_FMI3_SETB = 2, /* buf (int32) -> conv (bool), then fn(inst, vrs, n, conv, n) */
+    GYRO_FMI3_GETB = 3  /* fn(inst, vrs, n, conv, n), then conv -> buf (int32) */
+};
+
+/* one bound fmi2Get* / fmi2Set* (fmi3Get* / fmi3Set*) call */
 typedef struct {
-    gyro_xfer_fn fn;
+    void *fn;
     const unsigned int *vrs;
     size_t n;
     void *buf;
+    int kind;
+    bool *conv; /* the bool values of an FMI 3.0 Boolean call */
 } gyro_call;
 
 /* one FMU instance in a sequence (the stepping order, or the refresh list) */
@@ -56,7 +73,11 @@ typedef struct {
     long long m;     /* step multiple (decimation) */
     double hm;       /* m * h */
     void *comp;
-    gyro_step_fn step;
+    void *step;      /* fmi2DoStep, or fmi3DoStep when fmi3 */
+    int fmi3;
+    bool *event, *terminate, *early; /* fmi3DoStep's output flags */
+    double *last;                    /* and lastSuccessfulTime */
+    PyObject *messages; /* FMI 3.0: the slave's message list (its length before a step) */
     long long n_real_in;
     const long long *real_in_idx; /* store index of each Real input's source */
     double *real_in_buf;          /* what the push call reads */
@@ -80,7 +101,8 @@ enum {
     GYRO_REFRESH_SET = 4,  /* fmi2Set* (feedthrough refresh), at t_k + h */
     GYRO_REFRESH_GET = 5,  /* fmi2Get* (feedthrough refresh), at t_k + h */
     GYRO_RECORDED = 6,     /* fmi2Get* (recorded outputs), at t_k + h */
-    GYRO_NONFINITE = 7     /* a non-finite value in the store after step k */
+    GYRO_NONFINITE = 7,    /* a non-finite value in the store after step k */
+    GYRO_STEP_FLAGS = 8    /* fmi3DoStep set terminateSimulation or earlyReturn, at t_k */
 };
 
 typedef struct {
@@ -112,7 +134,29 @@ typedef struct {
     int fail_status;
     long long fail_slot; /* index of the slave */
     long long fail_k;    /* the step */
+    long long fail_seen; /* GYRO_STEP_FLAGS: the slave's messages before that step */
 } gyro_plan;
+
+static int call(const gyro_slot *s, const gyro_call *c)
+{
+    size_t i;
+    int st;
+    switch (c->kind) {
+    case GYRO_FMI2:
+        return ((gyro_xfer_fn)c->fn)(s->comp, c->vrs, c->n, c->buf);
+    case GYRO_FMI3:
+        return ((gyro_xfer3_fn)c->fn)(s->comp, c->vrs, c->n, c->buf, c->n);
+    case GYRO_FMI3_SETB:
+        for (i = 0; i < c->n; i++)
+            c->conv[i] = ((const int *)c->buf)[i] != 0;
+        return ((gyro_xfer3_fn)c->fn)(s->comp, c->vrs, c->n, c->conv, c->n);
+    default: /* GYRO_FMI3_GETB */
+        st = ((gyro_xfer3_fn)c->fn)(s->comp, c->vrs, c->n, c->conv, c->n);
+        for (i = 0; i < c->n; i++)
+            ((int *)c->buf)[i] = c->conv[i];
+        return st;
+    }
+}
 
 static int calls(gyro_plan *p, const gyro_slot *s, const gyro_call *c, long long n)
 {
@@ -121,11 +165,11 @@ static int calls(gyro_plan *p, const gyro_slot *s, const gyro_call *c, long long
         int st;
         if (p->timing) {
             double a = gyro_now();
-            st = c[j].fn(s->comp, c[j].vrs, c[j].n, c[j].buf);
+            st = call(s, &c[j]);
             p->t_xfer += gyro_now() - a;
             p->n_xfer++;
         } else {
-            st = c[j].fn(s->comp, c[j].vrs, c[j].n, c[j].buf);
+            st = call(s, &c[j]);
         }
         if (st > worst)
             worst = st;
@@ -141,16 +185,38 @@ static void gather(const gyro_plan *p, const gyro_slot *s)
         s->int_in_buf[j] = p->is[s->int_in_idx[j]];
 }
 
-static int step(gyro_plan *p, const gyro_slot *s, double t)
+static int step_call(const gyro_slot *s, double t)
 {
+    if (s->fmi3)
+        return ((gyro_step3_fn)s->step)(s->comp, t, s->hm, true, s->event, s->terminate,
+                                         s->early, s->last);
+    return ((gyro_step_fn)s->step)(s->comp, t, s->hm, 1);
+}
+
+/* the slot's doStep at t: its status, or GYRO_FLAGGED (> any status) when an FMI 3.0
+ * step set terminateSimulation or earlyReturn (its status then in *status) */
+#define GYRO_FLAGGED 100
+static int step(gyro_plan *p, const gyro_slot *s, double t, int *status)
+{
+    int st;
+    long long seen = s->messages ? (long long)PyList_GET_SIZE(s->messages) : 0;
     if (p->timing) {
         double a = gyro_now();
-        int st = s->step(s->comp, t, s->hm, 1);
+        st = step_call(s, t);
         p->t_step += gyro_now() - a;
-        return st;
+    } else {
+        st = step_call(s, t);
     }
-    return s->step(s->comp, t, s->hm, 1);
+    *status = st;
+    if (s->fmi3 && (*s->terminate || *s->early)) {
+        p->fail_seen = seen;
+        return GYRO_FLAGGED;
+    }
+    return st;
 }
+
+static long long step_failed(gyro_plan *p, int st, int status, const gyro_slot *s,
+                             long long k);
 
 static long long fail(gyro_plan *p, int where, int status, long long slot, long long k)
 {
@@ -161,8 +227,14 @@ static long long fail(gyro_plan *p, int where, int status, long long slot, long 
     return -1;
 }
 
+static long long step_failed(gyro_plan *p, int st, int status, const gyro_slot *s,
+                             long long k)
+{
+    return fail(p, st == GYRO_FLAGGED ? GYRO_STEP_FLAGS : GYRO_STEP, status, s->index, k);
+}
+
 /* the layout this file was compiled with: orchestrator/native.py refuses a stale build */
-#define GYRO_ABI 1
+#define GYRO_ABI 2
 GYRO_EXPORT long long gyro_abi(void) { return GYRO_ABI; }
 GYRO_EXPORT long long gyro_sizeof_plan(void) { return (long long)sizeof(gyro_plan); }
 GYRO_EXPORT long long gyro_sizeof_slot(void) { return (long long)sizeof(gyro_slot); }
@@ -176,7 +248,7 @@ GYRO_EXPORT long long gyro_run(gyro_plan *p, long long k0, long long k1)
     for (long long k = k0; k < k1; k++) {
         const double t = p->t0 + (double)k * p->h;
         const long long q = k + 1;
-        int st;
+        int st, status;
         if (p->jacobi) {
             for (long long i = 0; i < p->n_seq; i++) {
                 const gyro_slot *s = &p->seq[i];
@@ -188,8 +260,8 @@ GYRO_EXPORT long long gyro_run(gyro_plan *p, long long k0, long long k1)
             }
             for (long long i = 0; i < p->n_seq; i++) {
                 const gyro_slot *s = &p->seq[i];
-                if ((uniform || k % s->m == 0) && (st = step(p, s, t)) > 1)
-                    return fail(p, GYRO_STEP, st, s->index, k);
+                if ((uniform || k % s->m == 0) && (st = step(p, s, t, &status)) > 1)
+                    return step_failed(p, st, status, s, k);
             }
             for (long long i = 0; i < p->n_seq; i++) {
                 const gyro_slot *s = &p->seq[i];
@@ -204,8 +276,8 @@ GYRO_EXPORT long long gyro_run(gyro_plan *p, long long k0, long long k1)
                     gather(p, s);
                     if ((st = calls(p, s, s->push, s->n_push)) > 1)
                         return fail(p, GYRO_PUSH, st, s->index, k);
-                    if ((st = step(p, s, t)) > 1)
-                        return fail(p, GYRO_STEP, st, s->index, k);
+                    if ((st = step(p, s, t, &status)) > 1)
+                        return step_failed(p, st, status, s, k);
                 }
                 if ((uniform || q % s->m == 0) &&
                     (st = calls(p, s, s->pull, s->n_pull)) > 1)

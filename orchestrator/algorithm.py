@@ -30,8 +30,8 @@ Before the loop every buffer is allocated and every value reference resolved
 (:func:`plan`); the loop (:func:`run_loop`) only moves numbers between numpy arrays
 (``np.take`` into each slave's input buffer, which its raw ``fmi2Set*`` reads) and makes
 the slaves' bound FMI calls. It exists twice with the same steps: compiled
-(:mod:`orchestrator.native`, used whenever every slave is an FMI 2.0 FMU) and in Python
-(here: mock and FMI 3.0 slaves, and Gauss-Seidel refreshes before a slot); docs/system.md.
+(:mod:`orchestrator.native`, used whenever every slave is an FMU, FMI 2.0 or 3.0) and in
+Python (here: mock slaves, and Gauss-Seidel refreshes before a slot); docs/system.md.
 """
 
 from __future__ import annotations
@@ -393,7 +393,7 @@ def run_loop(p: Plan, progress=None, chunk: int = 0, native: bool | None = None)
 
     ``native``: run the compiled loop (:mod:`orchestrator.native`, the same steps
     bit for bit) -- None: whenever it can (built, not switched off by ``GYROBOT_NATIVE=0``,
-    every slave an FMI 2.0 FMU); False: the Python loop. Returns which loop ran,
+    every slave an FMI 2.0 or 3.0 FMU); False: the Python loop. Returns which loop ran,
     ``"native"`` or ``"python"``."""
     if native is None or native:
         from . import native as _native
@@ -406,7 +406,7 @@ def run_loop(p: Plan, progress=None, chunk: int = 0, native: bool | None = None)
         if native:
             raise ValueError("the native loop cannot run this plan: "
                              + (_native.unavailable_reason() or "not every slave is an "
-                                "FMI 2.0 FMU, or the coupling needs a refresh before a slot"))
+                                "FMU, or the coupling needs a refresh before a slot"))
     p.loop = "python"
     _run_loop_python(p, progress, chunk)
     return "python"

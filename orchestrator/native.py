@@ -10,11 +10,12 @@ connection. The results are bit-identical to the Python loop's
 (``tests/orchestrator/test_native.py``); a failure is reported with the same instance,
 call, time and message.
 
-It is used when every slave is an FMI 2.0 FMU (:class:`~orchestrator.slave.FMUSlave`)
-whose bound calls were not replaced after ``bind()``, and the coupling needs no
-Gauss-Seidel refresh before a slot (:func:`compile_plan` returns None otherwise, and the
-Python loop runs). Set the environment variable ``GYROBOT_NATIVE=0`` (or ``off``,
-``false``, ``no``, any case) to always use the Python loop.
+It is used when every slave is an FMU -- FMI 2.0 (:class:`~orchestrator.slave.FMUSlave`)
+or FMI 3.0 (:class:`~orchestrator.slave3.FMU3Slave`), mixed as they come -- whose bound
+calls were not replaced after ``bind()``, and the coupling needs no Gauss-Seidel refresh
+before a slot (:func:`compile_plan` returns None otherwise, and the Python loop runs).
+Set the environment variable ``GYROBOT_NATIVE=0`` (or ``off``, ``false``, ``no``, any
+case) to always use the Python loop.
 """
 
 from __future__ import annotations
@@ -27,17 +28,24 @@ import numpy as np
 
 _c_ll = ctypes.c_longlong
 #: GYRO_ABI of orchestrator/_stepper.c this module is written for
-ABI = 1
+ABI = 2
 
 
 class _Call(ctypes.Structure):
     _fields_ = [("fn", ctypes.c_void_p), ("vrs", ctypes.c_void_p), ("n", ctypes.c_size_t),
-                ("buf", ctypes.c_void_p)]
+                ("buf", ctypes.c_void_p), ("kind", ctypes.c_int), ("conv", ctypes.c_void_p)]
+
+
+#: gyro_call.kind: how a bound call passes its values (orchestrator/_stepper.c)
+FMI2, FMI3, FMI3_SET_BOOLEAN, FMI3_GET_BOOLEAN = range(4)
 
 
 class _Slot(ctypes.Structure):
     _fields_ = [("index", _c_ll), ("m", _c_ll), ("hm", ctypes.c_double),
                 ("comp", ctypes.c_void_p), ("step", ctypes.c_void_p),
+                ("fmi3", ctypes.c_int), ("event", ctypes.c_void_p),
+                ("terminate", ctypes.c_void_p), ("early", ctypes.c_void_p),
+                ("last", ctypes.c_void_p), ("messages", ctypes.py_object),
                 ("n_real_in", _c_ll), ("real_in_idx", ctypes.c_void_p),
                 ("real_in_buf", ctypes.c_void_p),
                 ("n_int_in", _c_ll), ("int_in_idx", ctypes.c_void_p),
@@ -62,7 +70,7 @@ class _Plan(ctypes.Structure):
                 ("timing", ctypes.c_int), ("t_step", ctypes.c_double),
                 ("t_xfer", ctypes.c_double), ("n_xfer", _c_ll),
                 ("fail_where", ctypes.c_int), ("fail_status", ctypes.c_int),
-                ("fail_slot", _c_ll), ("fail_k", _c_ll)]
+                ("fail_slot", _c_ll), ("fail_k", _c_ll), ("fail_seen", _c_ll)]
 
 
 #: gyro_plan.fail_where -> (the call as the Python loop names it, time is t_k or t_{k+1});
@@ -72,6 +80,7 @@ WHERE = {1: ("fmi2Set* (inputs)", 0), 2: ("fmi2DoStep", 0), 3: ("fmi2Get* (outpu
          4: ("fmi2Set* (feedthrough refresh)", 1), 5: ("fmi2Get* (feedthrough refresh)", 1),
          6: ("fmi2Get* (recorded outputs)", 1)}
 NONFINITE = 7
+STEP_FLAGS = 8  # fmi3DoStep set terminateSimulation or earlyReturn: the slave decides
 
 _LIB = None
 _WHY_NOT = None
@@ -167,6 +176,10 @@ def compile_plan(p, timing: bool = False) -> NativeLoop | None:
         sp = p.slave_plans[i]
         nat = natives[i]
         s = _Slot(index=i, m=sp.m, hm=sp.m * p.h, comp=nat["comp"], step=nat["do_step"])
+        if nat.get("fmi3"):  # fmi3DoStep's output flags and the slave's messages
+            s.fmi3 = 1
+            s.event, s.terminate, s.early, s.last = nat["flags"]
+            s.messages = nat["messages"]
         s.n_real_in, s.real_in_idx = idx(sp.in_real_idx)
         s.real_in_buf = _ptr(sp.in_real_buf)
         s.n_int_in, s.int_in_idx = idx(sp.in_int_idx)
@@ -217,8 +230,12 @@ def run_native(p, loop: NativeLoop, progress=None, chunk: int = 0) -> None:
                 _check_finite(p, p.t0 + (kf + 1) * p.h if kf + 1 < N else p.stop)
                 raise RuntimeError("native loop: a non-finite value that the Python check "
                                    "does not find")
-            call, later = WHERE[c.fail_where]
             t = p.t0 + kf * p.h
+            if c.fail_where == STEP_FLAGS:  # the status the slave's do_step would return
+                sp = p.slave_plans[int(c.fail_slot)]
+                st = sp.slave._flags(int(c.fail_status), t, sp.m * p.h, int(c.fail_seen))
+                raise _fail(p, sp.index, "fmi2DoStep", st, t)
+            call, later = WHERE[c.fail_where]
             raise _fail(p, int(c.fail_slot), call, int(c.fail_status), t + p.h if later else t)
         k = end
         if progress is not None:

@@ -370,35 +370,49 @@ class FMUSlave(Slave):
         vals = np.ctypeslib.as_ctypes(buf)
         keep.append(vals)
         fn = self._raw(f"fmi2{verb}{typ}")
-        if self._native is not None and isinstance(fn, ctypes._CFuncPtr):
-            self._native[side].append((_address(fn), ctypes.addressof(vrs), len(vrs),
-                                       ctypes.addressof(vals)))
-        else:  # not a C function (a benchmark's stand-in): only the Python loop can call it
-            self._native = None
+        native_spec(self, side, fn, vrs, ctypes.addressof(vals), 0)
         return functools.partial(fn, self._comp, vrs, len(vrs), vals)
 
     def native_calls(self) -> dict | None:
-        """The bound calls as addresses, for :mod:`orchestrator.native`: ``comp`` (the
-        fmi2Component), ``do_step`` (fmi2DoStep) and, per side (``push``, ``pull``,
-        ``pull_recorded``), ``(function, value references, count, values)`` tuples. None
-        if the instance is not stepping or its bound calls were replaced after
-        :meth:`bind` (e.g. wrapped by a profiler): then the Python loop makes them."""
-        if self._state != "stepping" or self._native is None or \
-                not hasattr(self, "_bound_fns"):
-            return None
-        step = self._raw("fmi2DoStep")
-        if not isinstance(step, ctypes._CFuncPtr):
-            return None
-        now = (self.push, self.pull, self.pull_recorded, self.do_step)
-        if any(a is not b for a, b in zip(now, self._bound_fns, strict=True)):
-            return None
-        return {"comp": self._comp, "do_step": _address(step),
-                **{side: list(specs) for side, specs in self._native.items()}}
+        """The bound calls as addresses, for :mod:`orchestrator.native` (see
+        :func:`native_calls_of`)."""
+        return native_calls_of(self, self._comp, self._raw("fmi2DoStep"))
 
 
 def _address(fn) -> int:
     """The C address of a ctypes foreign function."""
     return ctypes.cast(fn, ctypes.c_void_p).value
+
+
+def native_spec(slave, side: str, fn, vrs, values: int, kind: int, conv: int = 0) -> None:
+    """Record one bound call of ``slave`` for the compiled loop: ``fn`` the ctypes
+    function, ``vrs`` its value-reference array, ``values`` the address of the values it
+    reads or writes, ``kind``/``conv`` how (orchestrator.native: FMI2, FMI3, FMI 3.0
+    Booleans through the bool array at ``conv``). A function that is not a C function (a
+    benchmark's stand-in) makes the slave Python-loop only (``slave._native = None``)."""
+    if slave._native is None:
+        return
+    if not isinstance(fn, ctypes._CFuncPtr):
+        slave._native = None
+        return
+    slave._native[side].append((_address(fn), ctypes.addressof(vrs), len(vrs), values, kind,
+                                conv))
+
+
+def native_calls_of(slave, comp: int, step) -> dict | None:
+    """What the compiled loop needs of a bound FMU slave: ``comp`` (the instance),
+    ``do_step`` (the address of ``step``, its fmi2DoStep / fmi3DoStep) and, per side
+    (``push``, ``pull``, ``pull_recorded``), the :func:`native_spec` tuples. None if the
+    instance is not stepping or its bound calls were replaced after ``bind()`` (e.g.
+    wrapped by a profiler): then the Python loop makes them."""
+    if slave._state != "stepping" or getattr(slave, "_native", None) is None or \
+            not hasattr(slave, "_bound_fns") or not isinstance(step, ctypes._CFuncPtr):
+        return None
+    now = (slave.push, slave.pull, slave.pull_recorded, slave.do_step)
+    if any(a is not b for a, b in zip(now, slave._bound_fns, strict=True)):
+        return None
+    return {"comp": comp, "do_step": _address(step),
+            **{side: list(specs) for side, specs in slave._native.items()}}
 
 
 def bind_calls(slave, make_call, pull_real, pull_real_buf, pull_int, pull_int_buf,

@@ -44,7 +44,18 @@ import tempfile
 
 import numpy as np
 
-from .slave import DISCARD, ERROR, FATAL, WARNING, ModelInfo, Slave, SlaveError, bind_calls
+from .slave import (
+    DISCARD,
+    ERROR,
+    FATAL,
+    WARNING,
+    ModelInfo,
+    Slave,
+    SlaveError,
+    bind_calls,
+    native_calls_of,
+    native_spec,
+)
 
 #: FMI 3.0 functions of each master type: (getter/setter suffix, ctypes element type)
 FMI3_TYPES = {"Real": ("Float64", ctypes.c_double), "Integer": ("Int32", ctypes.c_int32),
@@ -212,23 +223,44 @@ class FMU3Slave(Slave):
 
     # -- the stepping side ---------------------------------------------------------------------
     def bind(self, *args) -> None:
+        self._native = {"push": [], "pull": [], "pull_recorded": []}
         bind_calls(self, self._call, *args)
         self.do_step = self._make_do_step()
+        self._bound_fns = (self.push, self.pull, self.pull_recorded, self.do_step)
 
     def _call(self, side, verb, typ, vrs, buf, keep):
         """One bound fmi3Get*/fmi3Set* call of ``vrs`` on the numpy ``buf`` (float64 or
         int32); fmi3Boolean is a C bool, copied through a bool array of its own."""
+        from .native import FMI3, FMI3_GET_BOOLEAN, FMI3_SET_BOOLEAN
+
         n = len(vrs)
         fn = self._raw(f"fmi3{verb}{FMI3_TYPES[typ][0]}")
         if typ != "Boolean":  # float64 / int32 on both sides: the buffer itself
             vals = np.ctypeslib.as_ctypes(buf)
             keep.append(vals)
+            native_spec(self, side, fn, vrs, ctypes.addressof(vals), FMI3)
             return functools.partial(fn, self._inst, vrs, n, vals, n)
         bools = (ctypes.c_bool * n)()
         bview = np.ctypeslib.as_array(bools)
         keep += [bools, bview, buf]
+        native_spec(self, side, fn, vrs, buf.ctypes.data,
+                    FMI3_SET_BOOLEAN if side == "push" else FMI3_GET_BOOLEAN,
+                    ctypes.addressof(bools))
         call = functools.partial(fn, self._inst, vrs, n, bools, n)
         return _bool_push(call, bview, buf) if side == "push" else _bool_pull(call, bview, buf)
+
+    def native_calls(self) -> dict | None:
+        """The bound calls as addresses, for :mod:`orchestrator.native`
+        (:func:`orchestrator.slave.native_calls_of`), with fmi3DoStep's output flags and
+        this instance's message list (a set terminateSimulation or earlyReturn ends the
+        compiled loop's chunk, and :meth:`_flags` gives the status)."""
+        out = native_calls_of(self, self._inst.value, self._raw("fmi3DoStep"))
+        if out is not None:
+            out.update(fmi3=True, messages=self.messages,
+                       flags=tuple(ctypes.addressof(x) for x in
+                                   (self._event, self._terminate, self._early,
+                                    self._last_time)))
+        return out
 
     def _make_do_step(self):
         raw = self._raw("fmi3DoStep")

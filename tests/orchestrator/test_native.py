@@ -4,9 +4,11 @@ It must run exactly the steps of the Python loop (orchestrator/algorithm.py): th
 reference here is always the Python loop on the same system, and the comparison is
 bit for bit (every recorded column's bytes, not a tolerance). Failures must come back
 as the same Failure (instance, call, time, status, message) with the same rows kept.
-Where the native loop cannot run a plan (mock or FMI 3.0 slaves, bound calls replaced
-after bind(), Gauss-Seidel refreshes before a slot, GYROBOT_NATIVE=0, a stale build) the
-Python loop runs and ``metadata["loop"]`` says so.
+FMI 3.0 FMUs, alone and mixed with FMI 2.0 ones, take the same test (Float64, Int32 and
+one-byte Boolean channels, terminateSimulation, Fatal). Where the native loop cannot run
+a plan (mock slaves, bound calls replaced after bind(), Gauss-Seidel refreshes before a
+slot, GYROBOT_NATIVE=0, a stale build) the Python loop runs and ``metadata["loop"]`` says
+so.
 """
 
 import contextlib
@@ -436,7 +438,7 @@ def test_native_true_on_a_mock_plan_raises():
     system, comps = _mock_system()
     with initialised(system, comps) as p:
         assert native.compile_plan(p) is None
-        with pytest.raises(ValueError, match="not every slave is an FMI 2.0 FMU"):
+        with pytest.raises(ValueError, match="not every slave is an FMU"):
             run_loop(p, native=True)
         assert p.rows == 1  # nothing stepped
         assert run_loop(p) == "python" and p.loop == "python" and p.rows == 11
@@ -515,19 +517,94 @@ def test_gauss_seidel_refresh_before_a_slot_runs_the_python_loop(fmu_dir):
     assert res.ok and res.metadata["loop"] == "python"
 
 
-def test_fmi3_slave_runs_the_python_loop(fmu_dir):
-    cfg = circle(stop=0.05)
-    cfg["components"]["reference"]["fmu"] = "reference@fmi3"
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi", "jacobi-libcosim"])
+@pytest.mark.parametrize("fmi3", [("reference",), ("robot", "controller"),
+                                  ("reference", "gyroscope", "robot", "controller")],
+                         ids=lambda m: "+".join(m))
+def test_fmi3_and_mixed_bit_identical(fmu_dir, fmi3, algorithm):
+    """FMI 3.0 FMUs (fmi3Get/SetFloat64 with nValues, fmi3DoStep with its flags), alone
+    and mixed with FMI 2.0 ones: the compiled loop runs them, bit for bit as the Python
+    loop."""
+    cfg = circle(stop=0.1, algorithm=algorithm)
+    for name in fmi3:
+        cfg["components"][name]["fmu"] = f"{name}@fmi3"
     system = load_system(cfg, fmu_dir=fmu_dir)
-    assert system.components["reference"].model.fmi_version.startswith("3.")
-    res = run_system(system)
-    assert res.ok, res.message
-    assert res.metadata["loop"] == "python"
+    assert {n for n, c in system.components.items()
+            if c.model.fmi_version.startswith("3.")} == set(fmi3)
+    nat, _ = run_both(system)
+    assert nat.ok, nat.message
+
+
+@pytest.fixture(scope="module")
+def parity3_fmu(tmp_path_factory):
+    from pythonfmu3.builder import FmuBuilder
+
+    out = tmp_path_factory.mktemp("parity3")
+    return Path(FmuBuilder.build_FMU(REPO / "tests" / "orchestrator" / "fixtures" /
+                                     "parity3.py", dest=out))
+
+
+def parity3_system(fixture_fmu, parity3_fmu, stop=0.021, algorithm="gauss-seidel", **p_params):
+    """ramp (FMI 2.0, Integer count) -> p (FMI 3.0 Int32/Boolean) -> q, q decimated x3."""
+    return {"components": {
+        "ramp": {"fmu": str(fixture_fmu("ramp_integrator.py")), "validate": False},
+        "p": {"fmu": str(parity3_fmu), "parameters": p_params},
+        "q": {"fmu": str(parity3_fmu), "step_multiple": 3}},
+        "connections": ["ramp.count -> p.n_in", "p.n_out -> q.n_in", "p.odd -> q.b_in"],
+        "simulation": {"stop": stop, "step": 0.001, "algorithm": algorithm},
+        "record": {"variables": ["ramp.count", "p.*", "q.*"]}}
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_fmi3_int32_and_boolean_channels_bit_identical(fixture_fmu, parity3_fmu, algorithm):
+    """FMI 3.0 Booleans are one-byte bools: the compiled loop converts them from and to the
+    master's int32 store (fmi3SetBoolean from q's gathered inputs, fmi3GetBoolean into
+    p's outputs), as the Python loop's numpy copies do."""
+    system = load_system(parity3_system(fixture_fmu, parity3_fmu, algorithm=algorithm))
+    with initialised(system) as p:
+        kinds = {side: [c[4] for c in p.slaves[p.names.index(n)].native_calls()[side]]
+                 for n, side in (("p", "pull"), ("q", "push"))}
+    assert kinds == {"pull": [native.FMI3, native.FMI3_GET_BOOLEAN],
+                     "push": [native.FMI3, native.FMI3_SET_BOOLEAN]}
+    nat, _ = run_both(system)
+    assert nat.ok, nat.message
+    df = nat.dataframe
+    # p.n_in = ramp.count = k at row k (Gauss-Seidel), k - 1 (Jacobi): 22 rows
+    assert df["p.odd"].sum() == (11 if algorithm == "gauss-seidel" else 10)
+    assert df["q.not_b"].nunique() == 2 and df["q.n_out"].max() > 0
+
+
+def test_fmi3_terminate_flag_same_in_both_loops(fixture_fmu, parity3_fmu):
+    """fmi3DoStep returns fmi3OK with terminateSimulation set and logs nothing: the
+    compiled loop stops at that step and the slave decides the status and message
+    (FMU3Slave._flags, from the messages logged during the step, counted in the slave's
+    own list), as in the Python loop. (pythonfmu3 cannot set earlyReturn; that flag takes
+    the same path in the compiled loop.)"""
+    for warn_at in (-1.0, 0.003):  # a warning of an earlier step is not this step's reason
+        system = load_system(parity3_system(fixture_fmu, parity3_fmu, terminate_at=0.007,
+                                            warn_at=warn_at))
+        nat, _ = run_both(system)
+        f = nat.failure
+        assert (f.instance, f.call, f.time, f.status) == ("p", "fmi3DoStep", 0.007, "discard")
+        assert f.message == "fmi3DoStep at t=0.007 s set terminateSimulation"
+        assert len(nat.dataframe) == 8
+        assert any("fixture warning" in m[2] for m in nat.messages["p"]) == (warn_at > 0)
+
+
+def test_fmi3_fatal_same_in_both_loops(fixture_fmu, parity3_fmu):
+    """The fixture raises in its step at t = 0.005 (pythonfmu3: fmi3Fatal): same failure,
+    same rows; the instance is marked fatal (never freed) in both."""
+    system = load_system(parity3_system(fixture_fmu, parity3_fmu, raise_at=0.005))
+    nat, _ = run_both(system)
+    f = nat.failure
+    assert (f.instance, f.call, f.time, f.status) == ("p", "fmi3DoStep", 0.005, "fatal")
+    assert len(nat.dataframe) == 6
 
 
 # -- 5. a stale build ---------------------------------------------------------------------------
 
 def test_stale_build_is_refused(fixture_fmu, monkeypatch):
+    abi = native.ABI
     monkeypatch.setattr(native, "ABI", native.ABI + 1)
     monkeypatch.setattr(native, "_LIB", None)
     monkeypatch.setattr(native, "_WHY_NOT", None)
@@ -543,7 +620,7 @@ def test_stale_build_is_refused(fixture_fmu, monkeypatch):
         with pytest.raises(ValueError, match="stale"):
             run_loop(p, native=True)
     monkeypatch.undo()  # ABI, _LIB and _WHY_NOT restored: the build is usable again
-    assert native.ABI == 1 and native.available(), native.unavailable_reason()
+    assert abi == native.ABI and native.available(), native.unavailable_reason()
     assert run_system(system).metadata["loop"] == "native"
 
 
