@@ -1,4 +1,6 @@
-"""Build of gyrobot's one compiled part, the native stepping loop (orchestrator/_stepper.c).
+"""Build of gyrobot's one compiled part, the extension module ``orchestrator._native``: the
+stepping loop (orchestrator/_stepper.c) and the FMI 2.0 logger proxy
+(orchestrator/_logproxy.c); orchestrator/native.py binds them.
 
 Everything else is configured in pyproject.toml. The extension is optional: without a C
 compiler (or Python's headers) the install succeeds and the master uses its Python loop
@@ -7,5 +9,7 @@ compiler (or Python's headers) the install succeeds and the master uses its Pyth
 
 from setuptools import Extension, setup
 
-setup(ext_modules=[Extension("orchestrator._stepper", ["orchestrator/_stepper.c"],
-                             optional=True)])
+setup(ext_modules=[Extension(
+    "orchestrator._native",
+    ["orchestrator/_native.c", "orchestrator/_stepper.c", "orchestrator/_logproxy.c"],
+    depends=["orchestrator/_native.h"], optional=True)])

@@ -71,5 +71,13 @@ class GyrobotSlave(_core.SlaveCore, Fmi2Slave):
         super().__init__(**kwargs)
         self._declare_interface(_TYPES, Fmi2Causality, Fmi2Variability)
 
+    def log(self, msg, status=Fmi2Status.ok, category=None, debug=None):
+        """Log ``msg`` with '%' escaped: an FMI 2.0 host formats the message it receives as
+        a printf format (fmi2CallbackLogger is variadic, and pythonfmu passes the text as
+        the format with no arguments), so a '%' in the text -- e.g. a user's String
+        parameter value quoted in a rejection -- would be read as a conversion: garbled
+        text, or a crash for '%s' / '%n'."""
+        super().log(str(msg).replace("%", "%%"), status, category, debug)
+
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self.start_time = float(start_time)

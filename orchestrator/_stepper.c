@@ -5,9 +5,10 @@
  * same Plan the Python loop uses; gyro_run() then executes steps k0 .. k1-1 exactly as
  * the Python loop does (same order of calls, same floating-point expressions for the
  * times, same conditions for decimation, refreshes, recorded-only reads and recording)
- * and returns to Python at the first failure, with what failed, where and when. No
- * Python API is used: the module is loaded with ctypes.PyDLL (the GIL stays held, so an
- * FMU that calls into Python -- pythonfmu -- re-enters it without a GIL hand-over).
+ * and returns to Python at the first failure, with what failed, where and when. The
+ * library is loaded with ctypes.PyDLL (the GIL stays held, so an FMU that calls into
+ * Python -- pythonfmu -- re-enters it without a GIL hand-over); the only Python API used
+ * is the length of an FMI 3.0 slave's message list.
  *
  * The FMI 2.0 fmi2GetReal, fmi2SetReal, Integer and Boolean functions share one ABI
  * (component, const fmi2ValueReference*, size_t, pointer to the values): one call type
@@ -18,14 +19,14 @@
  * decides the status, as orchestrator/slave3.py does. The Python module object (PyInit__stepper) only makes the file an
  * importable extension module, so that setuptools builds and installs it.
  */
-#include <Python.h>
+#include "_native.h"
+
 #include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
 
 #ifdef _WIN32
 #include <windows.h>
-#define GYRO_EXPORT __declspec(dllexport)
 static double gyro_now(void)
 {
     LARGE_INTEGER f, c;
@@ -35,7 +36,6 @@ static double gyro_now(void)
 }
 #else
 #include <time.h>
-#define GYRO_EXPORT __attribute__((visibility("default")))
 static double gyro_now(void)
 {
     struct timespec ts;
@@ -233,9 +233,8 @@ static long long step_failed(gyro_plan *p, int st, int status, const gyro_slot *
     return fail(p, st == GYRO_FLAGGED ? GYRO_STEP_FLAGS : GYRO_STEP, status, s->index, k);
 }
 
-/* the layout this file was compiled with: orchestrator/native.py refuses a stale build */
-#define GYRO_ABI 2
-GYRO_EXPORT long long gyro_abi(void) { return GYRO_ABI; }
+/* the layouts this file was compiled with: orchestrator/native.py refuses a stale build
+ * (gyro_abi() is in _native.c) */
 GYRO_EXPORT long long gyro_sizeof_plan(void) { return (long long)sizeof(gyro_plan); }
 GYRO_EXPORT long long gyro_sizeof_slot(void) { return (long long)sizeof(gyro_slot); }
 GYRO_EXPORT long long gyro_sizeof_call(void) { return (long long)sizeof(gyro_call); }
@@ -319,11 +318,3 @@ GYRO_EXPORT long long gyro_run(gyro_plan *p, long long k0, long long k1)
     }
     return k1;
 }
-
-/* an importable (empty) extension module, so that setuptools builds and ships the file */
-static struct PyModuleDef stepper_module = {
-    PyModuleDef_HEAD_INIT, "_stepper",
-    "gyrobot's native stepping loop (C); used through ctypes by orchestrator.native.",
-    -1, NULL, NULL, NULL, NULL, NULL};
-
-PyMODINIT_FUNC PyInit__stepper(void) { return PyModule_Create(&stepper_module); }

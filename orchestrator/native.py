@@ -1,8 +1,11 @@
-"""The native stepping loop: :func:`orchestrator.algorithm.run_loop`'s hot loop in C.
+"""gyrobot's compiled part (the extension module ``orchestrator._native``), bound with
+ctypes: the native stepping loop -- :func:`orchestrator.algorithm.run_loop`'s hot loop
+in C (``orchestrator/_stepper.c``) -- and gyrobot's own FMI 2.0 logger proxy
+(``orchestrator/_logproxy.c``, :func:`log_proxy`).
 
-``orchestrator/_stepper.c`` is compiled when gyrobot is installed (an optional setuptools
-extension: without a C compiler the install still succeeds and the master uses its
-Python loop). It executes exactly the steps of the Python loop -- the same calls in the
+The module is compiled when gyrobot is installed (an optional setuptools extension:
+without a C compiler the install still succeeds, the master uses its Python loop and
+fmpy's logger proxy). It executes exactly the steps of the Python loop -- the same calls in the
 same order, the same times, the same decimation, feedthrough refreshes, recorded-only
 reads and recording -- without the interpreter between the calls: no ctypes argument
 conversion, no GIL hand-over (it is loaded with :class:`ctypes.PyDLL`), no Python per
@@ -28,7 +31,7 @@ import numpy as np
 
 _c_ll = ctypes.c_longlong
 #: GYRO_ABI of orchestrator/_stepper.c this module is written for
-ABI = 2
+ABI = 3
 
 
 class _Call(ctypes.Structure):
@@ -90,9 +93,9 @@ def _load():
     """The compiled kernel's ``gyro_run`` (None, with the reason kept, if not built)."""
     global _LIB, _WHY_NOT
     if _LIB is None and _WHY_NOT is None:
-        spec = importlib.util.find_spec("orchestrator._stepper")
+        spec = importlib.util.find_spec("orchestrator._native")
         if spec is None or not spec.origin or not os.path.exists(spec.origin):
-            _WHY_NOT = ("orchestrator._stepper is not built (gyrobot was installed without a "
+            _WHY_NOT = ("orchestrator._native is not built (gyrobot was installed without a "
                         "C compiler)")
             return None
         try:
@@ -111,7 +114,35 @@ def _load():
         fn.restype = _c_ll
         fn.argtypes = [ctypes.POINTER(_Plan), _c_ll, _c_ll]
         _LIB = fn
+        global _DLL
+        _DLL = lib
     return _LIB
+
+
+_DLL = None
+_PROXY = None  # (the proxy as an fmi2CallbackLoggerTYPE, the target it forwards to)
+
+
+def log_proxy(target):
+    """gyrobot's FMI 2.0 logger proxy, as an ``fmi2CallbackLoggerTYPE`` to put in an
+    ``fmi2CallbackFunctions.logger``: it formats the variadic message and calls
+    ``target`` (an ``fmi2CallbackLoggerTYPE`` over a Python function, which must live as
+    long as the process), and nobody else re-targets it (unlike fmpy's process-wide
+    proxy; orchestrator/_logproxy.c). The target is set at the first call; later calls
+    must pass the same one. None when the extension is not built."""
+    global _PROXY
+    if _load() is None:
+        return None
+    if _PROXY is None:
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+
+        _DLL.gyro_set_log_target.argtypes = [fmi2CallbackLoggerTYPE]
+        _DLL.gyro_set_log_target.restype = None
+        _DLL.gyro_set_log_target(target)
+        _PROXY = (ctypes.cast(_DLL.gyro_log_proxy, fmi2CallbackLoggerTYPE), target)
+    elif _PROXY[1] is not target:
+        raise ValueError("gyrobot's logger proxy forwards to one target for the process")
+    return _PROXY[0]
 
 
 def available() -> bool:

@@ -179,7 +179,16 @@ def _callbacks(key: int):
     cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     cb.componentEnvironment = key
-    try:  # fmpy's C proxy formats the variadic message before it reaches Python
+    # the variadic message is formatted in C before it reaches Python: by gyrobot's own
+    # proxy (orchestrator.native.log_proxy), which no other fmpy user in the process can
+    # re-target; without the extension by fmpy's process-wide one
+    from .native import log_proxy
+
+    proxy = log_proxy(_LOGGER)
+    if proxy is not None:
+        cb.logger = proxy
+        return cb
+    try:
         from fmpy.logging import addLoggerProxy
 
         addLoggerProxy(ctypes.byref(cb))

@@ -152,11 +152,11 @@ def test_cli_run_names_the_loop_and_says_when_the_compiled_one_is_missing(
     (a_file,) = (tmp_path / "a").glob("*.parquet")
     assert read_parquet_metadata(a_file)["loop"] == "native"
     monkeypatch.setattr(native, "_LIB", None)  # as if built without a compiler
-    monkeypatch.setattr(native, "_WHY_NOT", "orchestrator._stepper is not built (test)")
+    monkeypatch.setattr(native, "_WHY_NOT", "orchestrator._native is not built (test)")
     assert main(["run", str(path), "--out", str(tmp_path / "b")]) == 0
     out = capsys.readouterr()
     assert "(gauss-seidel, python loop)" in out.out
-    assert "note: the compiled stepping loop is not available (orchestrator._stepper is " \
+    assert "note: the compiled stepping loop is not available (orchestrator._native is " \
            "not built (test)); the Python loop ran (same results)" in out.err
     (b_file,) = (tmp_path / "b").glob("*.parquet")
     assert read_parquet_metadata(b_file)["loop"] == "python"

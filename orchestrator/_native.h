@@ -1,0 +1,20 @@
+/* gyrobot's compiled part, the extension module orchestrator._native: shared definitions.
+ *   _stepper.c   the stepping loop (orchestrator/native.py binds it)
+ *   _logproxy.c  gyrobot's own FMI 2.0 logger proxy (formats the variadic message)
+ *   _native.c    the module object and the layout version
+ */
+#ifndef GYROBOT_NATIVE_H
+#define GYROBOT_NATIVE_H
+
+#include <Python.h>
+
+#ifdef _WIN32
+#define GYRO_EXPORT __declspec(dllexport)
+#else
+#define GYRO_EXPORT __attribute__((visibility("default")))
+#endif
+
+/* the layout of the structures and entry points (orchestrator/native.py: ABI) */
+#define GYRO_ABI 3
+
+#endif
