@@ -239,6 +239,27 @@ GYRO_EXPORT long long gyro_sizeof_plan(void) { return (long long)sizeof(gyro_pla
 GYRO_EXPORT long long gyro_sizeof_slot(void) { return (long long)sizeof(gyro_slot); }
 GYRO_EXPORT long long gyro_sizeof_call(void) { return (long long)sizeof(gyro_call); }
 
+/* The three phases of a slot's step; each returns 0, or -1 with the fail_* fields set. */
+static long long push(gyro_plan *p, const gyro_slot *s, long long k)
+{
+    int st;
+    gather(p, s);
+    return (st = calls(p, s, s->push, s->n_push)) > 1 ? fail(p, GYRO_PUSH, st, s->index, k)
+                                                      : 0;
+}
+
+static long long advance(gyro_plan *p, const gyro_slot *s, double t, long long k)
+{
+    int status, st = step(p, s, t, &status);
+    return st > 1 ? step_failed(p, st, status, s, k) : 0;
+}
+
+static long long pull(gyro_plan *p, const gyro_slot *s, long long k)
+{
+    int st = calls(p, s, s->pull, s->n_pull);
+    return st > 1 ? fail(p, GYRO_PULL, st, s->index, k) : 0;
+}
+
 /* Steps k0 .. k1-1. Returns k1, or -1 with the fail_* fields set. */
 GYRO_EXPORT long long gyro_run(gyro_plan *p, long long k0, long long k1)
 {
@@ -247,45 +268,31 @@ GYRO_EXPORT long long gyro_run(gyro_plan *p, long long k0, long long k1)
     for (long long k = k0; k < k1; k++) {
         const double t = p->t0 + (double)k * p->h;
         const long long q = k + 1;
-        int st, status;
-        if (p->jacobi) {
+        int st;
+#define STARTS(s) (uniform || k % (s)->m == 0) /* the slot steps from t_k */
+#define ENDS(s) (uniform || q % (s)->m == 0)   /* its step ends at t_{k+1} */
+        if (p->jacobi) { /* every input from t_k: all set, all step, all read */
+            for (long long i = 0; i < p->n_seq; i++)
+                if (STARTS(&p->seq[i]) && push(p, &p->seq[i], k) < 0)
+                    return -1;
+            for (long long i = 0; i < p->n_seq; i++)
+                if (STARTS(&p->seq[i]) && advance(p, &p->seq[i], t, k) < 0)
+                    return -1;
+            for (long long i = 0; i < p->n_seq; i++)
+                if (ENDS(&p->seq[i]) && pull(p, &p->seq[i], k) < 0)
+                    return -1;
+        } else { /* Gauss-Seidel: one slot after the other */
             for (long long i = 0; i < p->n_seq; i++) {
                 const gyro_slot *s = &p->seq[i];
-                if (uniform || k % s->m == 0) {
-                    gather(p, s);
-                    if ((st = calls(p, s, s->push, s->n_push)) > 1)
-                        return fail(p, GYRO_PUSH, st, s->index, k);
-                }
-            }
-            for (long long i = 0; i < p->n_seq; i++) {
-                const gyro_slot *s = &p->seq[i];
-                if ((uniform || k % s->m == 0) && (st = step(p, s, t, &status)) > 1)
-                    return step_failed(p, st, status, s, k);
-            }
-            for (long long i = 0; i < p->n_seq; i++) {
-                const gyro_slot *s = &p->seq[i];
-                if ((uniform || q % s->m == 0) &&
-                    (st = calls(p, s, s->pull, s->n_pull)) > 1)
-                    return fail(p, GYRO_PULL, st, s->index, k);
-            }
-        } else {
-            for (long long i = 0; i < p->n_seq; i++) {
-                const gyro_slot *s = &p->seq[i];
-                if (uniform || k % s->m == 0) {
-                    gather(p, s);
-                    if ((st = calls(p, s, s->push, s->n_push)) > 1)
-                        return fail(p, GYRO_PUSH, st, s->index, k);
-                    if ((st = step(p, s, t, &status)) > 1)
-                        return step_failed(p, st, status, s, k);
-                }
-                if ((uniform || q % s->m == 0) &&
-                    (st = calls(p, s, s->pull, s->n_pull)) > 1)
-                    return fail(p, GYRO_PULL, st, s->index, k);
+                if (STARTS(s) && (push(p, s, k) < 0 || advance(p, s, t, k) < 0))
+                    return -1;
+                if (ENDS(s) && pull(p, s, k) < 0)
+                    return -1;
             }
         }
         for (long long i = 0; i < p->n_refresh; i++) {
             const gyro_slot *s = &p->refresh[i];
-            if (uniform || q % s->m == 0) {
+            if (ENDS(s)) {
                 gather(p, s);
                 if ((st = calls(p, s, s->push, s->n_push)) > 1)
                     return fail(p, GYRO_REFRESH_SET, st, s->index, k);
@@ -317,4 +324,6 @@ GYRO_EXPORT long long gyro_run(gyro_plan *p, long long k0, long long k1)
         }
     }
     return k1;
+#undef STARTS
+#undef ENDS
 }
