@@ -18,6 +18,8 @@ Runs, in one process, 10 s at h = 1e-3 (10 000 communication steps), best of N:
    same order) made by the compiled loop on do-nothing pythonfmu FMUs
    (``benchmarks/null_fmu``: ``get_real`` returns zeros, ``set_real`` ignores its values),
    i.e. what pythonfmu's C++ layer and one trivial Python call cost whatever the FMU;
+   once with empty doSteps, once with doSteps that take about as long as the real ones
+   (``NULL_WORK``): the floor inside a real loop, caches disturbed by the steps;
 
 and prints for each the time outside ``fmi2DoStep`` (step minus doStep), its share of
 the step (issue 4's target: <= 15 %), how much of it is inside the FMUs' get/set calls,
@@ -80,9 +82,16 @@ def bench_native_timed(stop):
     return wall / n * 1e6, c.t_step / n * 1e6, c.t_xfer / n * 1e6, c.n_xfer / n
 
 
-def bench_accessor_floor(stop):
-    """us/step of the closed loop's fmi2Get*/fmi2Set* calls (as many calls, as many values
-    each, in the same order) on do-nothing pythonfmu FMUs, made by the compiled loop."""
+#: sine evaluations per doStep of the null FMUs for the floor "between real-length steps"
+#: (their four doSteps then take about as long as the closed loop's: printed alongside)
+NULL_WORK = 45
+
+
+def bench_accessor_floor(stop, work=0):
+    """(get/set us/step, doStep us/step, calls per step) of the closed loop's
+    fmi2Get*/fmi2Set* calls (as many calls, as many values each, in the same order) on
+    do-nothing pythonfmu FMUs, made by the compiled loop; ``work``: the null FMUs'
+    doStep work (NullSlave.work)."""
     import ctypes
     import tempfile
 
@@ -116,6 +125,7 @@ def bench_accessor_floor(stop):
                 s.instantiate()
                 s.setup_experiment(0.0, stop)
                 s.enter_initialization_mode()
+                s.set_value("work", float(work))
                 s.exit_initialization_mode()
 
                 def calls(verb, counts, s=s):
@@ -149,7 +159,7 @@ def bench_accessor_floor(stop):
             for s in nulls:
                 s.terminate()
                 s.free()
-    return c.t_xfer / n * 1e6, c.n_xfer / n
+    return c.t_xfer / n * 1e6, c.t_step / n * 1e6, c.n_xfer / n
 
 
 def _timer_cost(n=200000):
@@ -297,7 +307,7 @@ def main(argv=None):
     cfg = yaml.safe_load(EXAMPLE.read_text())
     assert cfg["simulation"]["step"] == 1e-3
     runs = {k: [] for k in ("native", "native_timed", "python", "python_timed", "plain",
-                            "floor")}
+                            "floor", "floor_work")}
     system = None
     for _ in range(args.repeat):
         runs["native"].append(bench_master(args.stop)[0])
@@ -307,6 +317,7 @@ def main(argv=None):
         runs["python_timed"].append(bench_master_timed(args.stop))
         runs["plain"].append(bench_plain_fmpy(args.stop, system)[0])
         runs["floor"].append(bench_accessor_floor(args.stop))
+        runs["floor_work"].append(bench_accessor_floor(args.stop, NULL_WORK))
     nat = min(runs["native"])
     nat_t, nat_in, nat_gs, nat_calls = min(runs["native_timed"], key=lambda r: r[0])
     py = min(runs["python"])
@@ -323,10 +334,15 @@ def main(argv=None):
     print(f"    step                           : {plain:8.2f} us/step")
     print(f"    outside doStep                 : {plain_out:8.2f} us/step = "
           f"{100 * plain_out / plain:5.1f} % of the step")
-    floor, floor_calls = min(runs["floor"])
+    floor, _, floor_calls = min(runs["floor"])
+    wfloor, wstep, _ = min(runs["floor_work"])
+    own = nat_t - nat_in - nat_gs
     print(f"  floor of the get/set time (the same {floor_calls:.1f} calls per step on "
           f"do-nothing pythonfmu FMUs): {floor:.2f} us/step = {100 * floor / nat:.1f} % of "
           f"the compiled loop's step")
+    print(f"    between null doSteps of {wstep:.2f} us/step (the closed loop's: "
+          f"{nat_in:.2f}): {wfloor:.2f} us/step; with the master's own code that is "
+          f"{100 * (wfloor + own) / (wstep + wfloor + own):.1f} % of such a step")
     print(f"  whole-step speed-up plain/compiled : {plain / nat:8.2f} x")
     print(f"  whole-step speed-up Python/compiled: {py / nat:8.2f} x")
 
