@@ -8,10 +8,11 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 class NullSlave(Fmi2Slave):
     """After its initialisation its fmi2GetReal/fmi2SetReal cost only pythonfmu's C++
     dispatch and a trivial Python method (any value reference is accepted: get_real
-    returns zeros, set_real ignores its values). benchmarks/bench_master.py uses it to measure the floor of the accessor time
-    of a pythonfmu FMU. ``work`` (a parameter, default 0): the number of sine evaluations
-    of each doStep, so that the steps between the calls can be made to take about as long
-    as real ones (the floor then includes what they do to the caches)."""
+    returns zeros, set_real ignores its values). benchmarks/bench_master.py uses it to
+    measure the floor of the accessor time of a pythonfmu FMU. ``work`` (a parameter,
+    default 0): the number of sine evaluations of each doStep, so that the steps between
+    the calls can be made to take about as long as real ones (the floor then includes
+    what they do to the caches)."""
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -1,0 +1,39 @@
+"""The benchmark scripts still run (short horizons, one repeat) and print every figure
+they document. No timing is asserted here: the figures are read from their output by
+people (docs/benchmarks.md), never checked against thresholds in tests."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _run(script, *args):
+    proc = subprocess.run([sys.executable, str(REPO / "benchmarks" / script), *args],
+                          capture_output=True, text=True, timeout=600, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc.stdout
+
+
+def test_bench_master_prints_every_figure():
+    out = _run("bench_master.py", "--stop", "0.2", "--repeat", "1")
+    for line in ("master, compiled loop (default)", "master, Python loop (native=False)",
+                 "plain fmpy loop", "inside the FMUs' fmi2DoStep", "outside doStep",
+                 "in the FMUs' get/set calls", "the master's own code",
+                 "outside-doStep ratio plain/this", "floor of the get/set time",
+                 "between null doSteps of", "whole-step speed-up plain/compiled"):
+        assert line in out, (line, out)
+    assert "200 steps of 0.001 s" in out
+
+
+@pytest.mark.slow
+def test_bench_fmi_cost_prints_every_figure():
+    out = _run("bench_fmi_cost.py", "--stop", "0.2", "--repeat", "1", "--top", "3")
+    for line in ("(a) co-simulation", "(b) plain monolithic loop", "(c) slave classes",
+                 "(d) master's own code", "where a co-simulation step goes, compiled loop",
+                 "where a co-simulation step goes, Python loop",
+                 "final robot.x equal to (b): True", "cProfile, monolithic loop"):
+        assert line in out, (line, out)
