@@ -143,7 +143,7 @@ def bench_accessor_floor(stop, work=0):
                 n_push, push = calls("Set", pushes)
                 n_pull, pull = calls("Get", pulls)
                 slots.append(native._Slot(
-                    index=j, m=1, hm=system.h, comp=s._comp,
+                    index=j, m=1, hm=system.h, comp=s._handle,
                     step=ctypes.cast(s._raw("fmi2DoStep"), ctypes.c_void_p).value,
                     n_push=n_push, push=push, n_pull=n_pull, pull=pull))
             seq = (native._Slot * len(slots))(*slots)

@@ -245,14 +245,27 @@ def read_model_info(path: str) -> ModelInfo:
                      capabilities=caps, default_experiment=default_experiment)
 
 
-class FMUSlave(Slave):
-    """One instance of an FMI 2.0 Co-Simulation FMU, loaded with fmpy."""
+class FMUInstance(Slave):
+    """What the FMI 2.0 and FMI 3.0 slaves (:class:`FMUSlave`,
+    :class:`~orchestrator.slave3.FMU3Slave`) share: loading (version check, extraction,
+    the message sink), the raw functions, ``exitInitializationMode``, ``terminate``,
+    ``free``, ``mark_fatal`` and the stepping side's :meth:`bind`. A subclass sets ``FMI``
+    (the function-name prefix), ``VERSION``/``VERSION_PREFIX`` (the model descriptions it
+    loads), ``SINKS``/``KEYS`` (its logger's per-instance message lists), and provides
+    ``instantiate`` (which sets ``_handle``, the instance handle every raw call takes),
+    ``_check``, ``_call`` (one bound get/set call) and ``_make_do_step``."""
+
+    FMI = "fmi2"
+    VERSION = VERSION_PREFIX = "2.0"
+    SINKS: dict[int, list]
+    KEYS: itertools.count
 
     def __init__(self, name: str, path: str, model: ModelInfo, unzip_dir: str | None = None):
         from .fmufile import safe_extract as extract  # refuses path traversal first
 
-        if model.fmi_version != "2.0":
-            raise SlaveError(name, "load", ERROR, f"FMI version {model.fmi_version} is not 2.0")
+        if not str(model.fmi_version).startswith(self.VERSION_PREFIX):
+            raise SlaveError(name, "load", ERROR,
+                             f"FMI version {model.fmi_version} is not {self.VERSION}")
         if "modelIdentifier" not in model.capabilities:
             raise SlaveError(name, "load", ERROR, "the FMU has no Co-Simulation interface")
         self.name = name
@@ -263,17 +276,98 @@ class FMUSlave(Slave):
         self.unzip_dir = extract(self.path, tempfile.mkdtemp(prefix="gyrobot_")) \
             if unzip_dir is None else unzip_dir
         self._fmu = None
-        self._key = next(_KEYS)
-        _SINKS[self._key] = self.messages
+        self._handle = None
+        self._key = next(self.KEYS)
+        self.SINKS[self._key] = self.messages
         self._state = "loaded"
+
+    def _raw(self, fname: str):
+        return self._fmu._functions[fname]
+
+    def exit_initialization_mode(self) -> None:
+        call = f"{self.FMI}ExitInitializationMode"
+        seen = len(self.messages)
+        self._check(call, self._raw(call)(self._handle))
+        # An FMU may reject its initialisation by logging an error while still returning
+        # OK (gyrobot's pythonfmu FMUs do: pythonfmu cannot return an error there safely);
+        # treat an error-level message as the error status it stands for.
+        if any(status >= ERROR for status, _c, _t in self.messages[seen:]):
+            raise SlaveError(self.name, call, ERROR, self.last_error())
+        self._state = "stepping"
+
+    def terminate(self) -> None:
+        if self._state in ("stepping", "initialization"):
+            self._state = "terminated"
+            call = f"{self.FMI}Terminate"
+            self._check(call, self._raw(call)(self._handle))
+
+    def free(self) -> None:
+        if self._fmu is not None and self._state != "fatal":
+            if self._handle is not None:
+                with contextlib.suppress(Exception):
+                    self._raw(f"{self.FMI}FreeInstance")(self._handle)
+            with contextlib.suppress(Exception):
+                self._fmu.freeLibrary()
+        self._fmu = None
+        self._state = "freed"
+        self.SINKS.pop(self._key, None)
+        if self._own_dir:
+            shutil.rmtree(self.unzip_dir, ignore_errors=True)
+
+    def mark_fatal(self) -> None:
+        """After a Fatal status no further call may be made to this instance."""
+        self._state = "fatal"
+
+    # -- the stepping side ---------------------------------------------------------------------
+    def bind(self, *args) -> None:
+        """The shared skeleton :func:`bind_calls` with this slave's ``_call``; then its
+        ``do_step``; the bound calls are recorded for the compiled loop
+        (:meth:`native_calls`)."""
+        self._native = {"push": [], "pull": [], "pull_recorded": []}
+        bind_calls(self, self._call, *args)
+        self.do_step = self._make_do_step()
+        self._bound_fns = (self.push, self.pull, self.pull_recorded, self.do_step)
+
+    def _native_spec(self, side: str, fn, vrs, values: int, kind: int, conv: int = 0) -> None:
+        """Record one bound call for the compiled loop (from ``_call``): ``fn`` the ctypes
+        function, ``vrs`` its value-reference array, ``values`` the address of the values it
+        reads or writes, ``kind``/``conv`` how (orchestrator.native: FMI2, FMI3, FMI 3.0
+        Booleans through the bool array at ``conv``). A function that is not a C function
+        (a benchmark's stand-in) leaves this instance to the Python loop."""
+        if self._native is None:
+            return
+        if not isinstance(fn, ctypes._CFuncPtr):
+            self._native = None
+            return
+        self._native[side].append((_address(fn), ctypes.addressof(vrs), len(vrs), values,
+                                   kind, conv))
+
+    def native_calls(self) -> dict | None:
+        """What the compiled loop (:mod:`orchestrator.native`) needs of this instance:
+        ``comp`` (the instance handle), ``do_step`` (the address of its DoStep) and, per
+        side (``push``, ``pull``, ``pull_recorded``), the :meth:`_native_spec` tuples.
+        None if the instance is not stepping or its bound calls were replaced after
+        :meth:`bind` (e.g. wrapped by a profiler): then the Python loop makes them."""
+        step = self._raw(f"{self.FMI}DoStep") if self._fmu is not None else None
+        if self._state != "stepping" or getattr(self, "_native", None) is None or \
+                not hasattr(self, "_bound_fns") or not isinstance(step, ctypes._CFuncPtr):
+            return None
+        now = (self.push, self.pull, self.pull_recorded, self.do_step)
+        if any(a is not b for a, b in zip(now, self._bound_fns, strict=True)):
+            return None
+        return {"comp": getattr(self._handle, "value", self._handle), "do_step": _address(step),
+                **{side: list(specs) for side, specs in self._native.items()}}
+
+
+class FMUSlave(FMUInstance):
+    """One instance of an FMI 2.0 Co-Simulation FMU, loaded with fmpy."""
+
+    SINKS, KEYS = _SINKS, _KEYS
 
     # -- life cycle ----------------------------------------------------------------------------
     def _check(self, call: str, status) -> None:
         if status is not None and status > WARNING:
             raise SlaveError(self.name, call, status, self.last_error())
-
-    def _raw(self, fname: str):
-        return self._fmu._functions[fname]
 
     def instantiate(self) -> None:
         from fmpy.fmi2 import FMU2Slave
@@ -292,41 +386,30 @@ class FMUSlave(Slave):
         except Exception as exc:
             raise SlaveError(self.name, "fmi2Instantiate", FATAL,
                              self.last_error() or str(exc)) from None
-        self._comp = self._fmu.component
+        self._handle = self._fmu.component
         self._state = "instantiated"
         self.bind([], None, [], None, [], None, [], None)
 
     def setup_experiment(self, start: float, stop: float) -> None:
         f = self._raw("fmi2SetupExperiment")
-        self._check("fmi2SetupExperiment", f(self._comp, 0, 0.0, float(start), 1, float(stop)))
+        self._check("fmi2SetupExperiment", f(self._handle, 0, 0.0, float(start), 1, float(stop)))
 
     def enter_initialization_mode(self) -> None:
         self._check("fmi2EnterInitializationMode",
-                    self._raw("fmi2EnterInitializationMode")(self._comp))
+                    self._raw("fmi2EnterInitializationMode")(self._handle))
         self._state = "initialization"
-
-    def exit_initialization_mode(self) -> None:
-        seen = len(self.messages)
-        self._check("fmi2ExitInitializationMode",
-                    self._raw("fmi2ExitInitializationMode")(self._comp))
-        # An FMU may reject its initialisation by logging an error while still returning
-        # fmi2OK (gyrobot's pythonfmu FMUs do: pythonfmu cannot return fmi2Error there
-        # safely); treat an error-level message as the error status it stands for.
-        if any(status >= ERROR for status, _c, _t in self.messages[seen:]):
-            raise SlaveError(self.name, "fmi2ExitInitializationMode", ERROR, self.last_error())
-        self._state = "stepping"
 
     def set_value(self, name: str, value) -> None:
         var = self.model.variables[name]
         vr = (ctypes.c_uint * 1)(var.vr)
         if var.type == "Real":
-            st = self._raw("fmi2SetReal")(self._comp, vr, 1, (ctypes.c_double * 1)(float(value)))
+            st = self._raw("fmi2SetReal")(self._handle, vr, 1, (ctypes.c_double * 1)(float(value)))
         elif var.type in ("Integer", "Boolean"):
             fn = "fmi2SetInteger" if var.type == "Integer" else "fmi2SetBoolean"
-            st = self._raw(fn)(self._comp, vr, 1, (ctypes.c_int * 1)(int(value)))
+            st = self._raw(fn)(self._handle, vr, 1, (ctypes.c_int * 1)(int(value)))
         else:
             arr = (ctypes.c_char_p * 1)(str(value).encode("utf-8"))
-            st = self._raw("fmi2SetString")(self._comp, vr, 1, arr)
+            st = self._raw("fmi2SetString")(self._handle, vr, 1, arr)
         self._check(f"fmi2Set{var.type} ({name}={value!r})", st)
 
     def get_value(self, name: str):
@@ -334,94 +417,36 @@ class FMUSlave(Slave):
         vr = (ctypes.c_uint * 1)(var.vr)
         if var.type == "Real":
             out = (ctypes.c_double * 1)()
-            self._check(f"fmi2GetReal ({name})", self._raw("fmi2GetReal")(self._comp, vr, 1, out))
+            self._check(f"fmi2GetReal ({name})", self._raw("fmi2GetReal")(self._handle, vr, 1, out))
             return float(out[0])
         if var.type in ("Integer", "Boolean"):
             out = (ctypes.c_int * 1)()
             fn = "fmi2GetInteger" if var.type == "Integer" else "fmi2GetBoolean"
-            self._check(f"{fn} ({name})", self._raw(fn)(self._comp, vr, 1, out))
+            self._check(f"{fn} ({name})", self._raw(fn)(self._handle, vr, 1, out))
             return int(out[0]) if var.type == "Integer" else bool(out[0])
         out = (ctypes.c_char_p * 1)()
-        self._check(f"fmi2GetString ({name})", self._raw("fmi2GetString")(self._comp, vr, 1, out))
+        self._check(f"fmi2GetString ({name})", self._raw("fmi2GetString")(self._handle, vr, 1, out))
         return (out[0] or b"").decode("utf-8")
 
-    def terminate(self) -> None:
-        if self._state in ("stepping", "initialization"):
-            self._state = "terminated"
-            self._check("fmi2Terminate", self._raw("fmi2Terminate")(self._comp))
-
-    def free(self) -> None:
-        if self._fmu is not None and self._state != "fatal":
-            with contextlib.suppress(Exception):
-                self._raw("fmi2FreeInstance")(self._comp)
-            with contextlib.suppress(Exception):
-                self._fmu.freeLibrary()
-        self._fmu = None
-        self._state = "freed"
-        _SINKS.pop(self._key, None)
-        if self._own_dir:
-            shutil.rmtree(self.unzip_dir, ignore_errors=True)
-
-    def mark_fatal(self) -> None:
-        """After fmi2Fatal no further call may be made to this instance."""
-        self._state = "fatal"
-
     # -- the stepping side ---------------------------------------------------------------------
-    def bind(self, *args) -> None:
-        self._native = {"push": [], "pull": [], "pull_recorded": []}
-        bind_calls(self, self._call, *args)
-        self.do_step = functools.partial(self._raw("fmi2DoStep"), self._comp)
-        self._bound_fns = (self.push, self.pull, self.pull_recorded, self.do_step)
+    def _make_do_step(self):
+        return functools.partial(self._raw("fmi2DoStep"), self._handle)
 
     def _call(self, side, verb, typ, vrs, buf, keep):
         """One bound fmi2Get*/fmi2Set* call of ``vrs`` on the numpy ``buf`` (int32 for
         Integer and Boolean: fmi2Boolean is an int)."""
+        from .native import FMI2
+
         vals = np.ctypeslib.as_ctypes(buf)
         keep.append(vals)
         fn = self._raw(f"fmi2{verb}{typ}")
-        native_spec(self, side, fn, vrs, ctypes.addressof(vals), 0)
-        return functools.partial(fn, self._comp, vrs, len(vrs), vals)
-
-    def native_calls(self) -> dict | None:
-        """The bound calls as addresses, for :mod:`orchestrator.native` (see
-        :func:`native_calls_of`)."""
-        return native_calls_of(self, self._comp, self._raw("fmi2DoStep"))
+        self._native_spec(side, fn, vrs, ctypes.addressof(vals), FMI2)
+        return functools.partial(fn, self._handle, vrs, len(vrs), vals)
 
 
 def _address(fn) -> int:
     """The C address of a ctypes foreign function."""
     return ctypes.cast(fn, ctypes.c_void_p).value
-
-
-def native_spec(slave, side: str, fn, vrs, values: int, kind: int, conv: int = 0) -> None:
-    """Record one bound call of ``slave`` for the compiled loop: ``fn`` the ctypes
-    function, ``vrs`` its value-reference array, ``values`` the address of the values it
-    reads or writes, ``kind``/``conv`` how (orchestrator.native: FMI2, FMI3, FMI 3.0
-    Booleans through the bool array at ``conv``). A function that is not a C function (a
-    benchmark's stand-in) makes the slave Python-loop only (``slave._native = None``)."""
-    if slave._native is None:
-        return
-    if not isinstance(fn, ctypes._CFuncPtr):
-        slave._native = None
-        return
-    slave._native[side].append((_address(fn), ctypes.addressof(vrs), len(vrs), values, kind,
-                                conv))
-
-
-def native_calls_of(slave, comp: int, step) -> dict | None:
-    """What the compiled loop needs of a bound FMU slave: ``comp`` (the instance),
-    ``do_step`` (the address of ``step``, its fmi2DoStep / fmi3DoStep) and, per side
-    (``push``, ``pull``, ``pull_recorded``), the :func:`native_spec` tuples. None if the
-    instance is not stepping or its bound calls were replaced after ``bind()`` (e.g.
-    wrapped by a profiler): then the Python loop makes them."""
-    if slave._state != "stepping" or getattr(slave, "_native", None) is None or \
-            not hasattr(slave, "_bound_fns") or not isinstance(step, ctypes._CFuncPtr):
-        return None
-    now = (slave.push, slave.pull, slave.pull_recorded, slave.do_step)
-    if any(a is not b for a, b in zip(now, slave._bound_fns, strict=True)):
-        return None
-    return {"comp": comp, "do_step": _address(step),
-            **{side: list(specs) for side, specs in slave._native.items()}}
 
 
 def bind_calls(slave, make_call, pull_real, pull_real_buf, pull_int, pull_int_buf,

@@ -34,13 +34,10 @@ independent variable ``time`` keeps causality ``independent`` and is never conne
 
 from __future__ import annotations
 
-import contextlib
 import ctypes
 import functools
 import itertools
 import os
-import shutil
-import tempfile
 
 import numpy as np
 
@@ -49,12 +46,9 @@ from .slave import (
     ERROR,
     FATAL,
     WARNING,
+    FMUInstance,
     ModelInfo,
-    Slave,
     SlaveError,
-    bind_calls,
-    native_calls_of,
-    native_spec,
 )
 
 #: FMI 3.0 functions of each master type: (getter/setter suffix, ctypes element type)
@@ -85,29 +79,15 @@ def _logger():
     return _LOGGER
 
 
-class FMU3Slave(Slave):
+class FMU3Slave(FMUInstance):
     """One instance of an FMI 3.0 Co-Simulation FMU, loaded with fmpy."""
 
-    def __init__(self, name: str, path: str, model: ModelInfo, unzip_dir: str | None = None):
-        from .fmufile import safe_extract as extract  # refuses path traversal first (FMUSlave)
+    FMI, VERSION, VERSION_PREFIX = "fmi3", "3.0", "3."
+    SINKS, KEYS = _SINKS, _KEYS
 
-        if not str(model.fmi_version).startswith("3."):
-            raise SlaveError(name, "load", ERROR, f"FMI version {model.fmi_version} is not 3.0")
-        if "modelIdentifier" not in model.capabilities:
-            raise SlaveError(name, "load", ERROR, "the FMU has no Co-Simulation interface")
-        self.name = name
-        self.path = str(path)
-        self.model = model
-        self.messages = []
-        self._own_dir = unzip_dir is None
-        self.unzip_dir = extract(self.path, tempfile.mkdtemp(prefix="gyrobot_")) \
-            if unzip_dir is None else unzip_dir
-        self._fmu = None
-        self._inst = None
-        self._key = next(_KEYS)
-        _SINKS[self._key] = self.messages
+    def __init__(self, name: str, path: str, model: ModelInfo, unzip_dir: str | None = None):
+        super().__init__(name, path, model, unzip_dir)
         self._start, self._stop = 0.0, None
-        self._state = "loaded"
 
     # -- life cycle ----------------------------------------------------------------------------
     def _check(self, call: str, status) -> None:
@@ -115,9 +95,6 @@ class FMU3Slave(Slave):
             if status == FATAL:
                 self._state = "fatal"
             raise SlaveError(self.name, call, status, self.last_error())
-
-    def _raw(self, fname: str):
-        return self._fmu._functions[fname]
 
     def instantiate(self) -> None:
         from fmpy.fmi3 import FMU3Slave as _FMU3Slave
@@ -137,7 +114,7 @@ class FMU3Slave(Slave):
             self._state = "fatal"  # no instance to free
             raise SlaveError(self.name, "fmi3InstantiateCoSimulation", FATAL,
                              self.last_error() or "returned NULL")
-        self._inst = ctypes.c_void_p(inst)
+        self._handle = ctypes.c_void_p(inst)
         self._state = "instantiated"
         # fmi3DoStep's output arguments, allocated once
         self._event, self._terminate, self._early = (ctypes.c_bool(), ctypes.c_bool(),
@@ -153,19 +130,9 @@ class FMU3Slave(Slave):
         f = self._raw("fmi3EnterInitializationMode")
         stop = self._stop
         self._check("fmi3EnterInitializationMode",
-                    f(self._inst, False, 0.0, self._start, stop is not None,
+                    f(self._handle, False, 0.0, self._start, stop is not None,
                       0.0 if stop is None else stop))
         self._state = "initialization"
-
-    def exit_initialization_mode(self) -> None:
-        seen = len(self.messages)
-        self._check("fmi3ExitInitializationMode",
-                    self._raw("fmi3ExitInitializationMode")(self._inst))
-        # as FMUSlave: an error-level message is the error status it stands for (gyrobot's
-        # pythonfmu3 FMUs log a rejected initialisation and return fmi3OK)
-        if any(status >= ERROR for status, _c, _t in self.messages[seen:]):
-            raise SlaveError(self.name, "fmi3ExitInitializationMode", ERROR, self.last_error())
-        self._state = "stepping"
 
     def set_value(self, name: str, value) -> None:
         var = self.model.variables[name]
@@ -179,7 +146,7 @@ class FMU3Slave(Slave):
         else:
             raise SlaveError(self.name, f"set {name}", ERROR,
                              f"{var.type} variables cannot be set by the master")
-        st = self._raw(f"fmi3Set{suffix}")(self._inst, vr, 1, arr, 1)
+        st = self._raw(f"fmi3Set{suffix}")(self._handle, vr, 1, arr, 1)
         self._check(f"fmi3Set{suffix} ({name}={value!r})", st)
 
     def get_value(self, name: str):
@@ -194,40 +161,12 @@ class FMU3Slave(Slave):
             raise SlaveError(self.name, f"get {name}", ERROR,
                              f"{var.type} variables cannot be read by the master")
         self._check(f"fmi3Get{suffix} ({name})",
-                    self._raw(f"fmi3Get{suffix}")(self._inst, vr, 1, out, 1))
+                    self._raw(f"fmi3Get{suffix}")(self._handle, vr, 1, out, 1))
         if var.type == "String":
             return (out[0] or b"").decode("utf-8")
         return {"Real": float, "Integer": int, "Boolean": bool}[var.type](out[0])
 
-    def terminate(self) -> None:
-        if self._state in ("stepping", "initialization"):
-            self._state = "terminated"
-            self._check("fmi3Terminate", self._raw("fmi3Terminate")(self._inst))
-
-    def free(self) -> None:
-        if self._fmu is not None and self._state != "fatal":
-            if self._inst is not None:
-                with contextlib.suppress(Exception):
-                    self._raw("fmi3FreeInstance")(self._inst)
-            with contextlib.suppress(Exception):
-                self._fmu.freeLibrary()
-        self._fmu = None
-        self._state = "freed"
-        _SINKS.pop(self._key, None)
-        if self._own_dir:
-            shutil.rmtree(self.unzip_dir, ignore_errors=True)
-
-    def mark_fatal(self) -> None:
-        """After fmi3Fatal no further call may be made to this instance."""
-        self._state = "fatal"
-
     # -- the stepping side ---------------------------------------------------------------------
-    def bind(self, *args) -> None:
-        self._native = {"push": [], "pull": [], "pull_recorded": []}
-        bind_calls(self, self._call, *args)
-        self.do_step = self._make_do_step()
-        self._bound_fns = (self.push, self.pull, self.pull_recorded, self.do_step)
-
     def _call(self, side, verb, typ, vrs, buf, keep):
         """One bound fmi3Get*/fmi3Set* call of ``vrs`` on the numpy ``buf`` (float64 or
         int32); fmi3Boolean is a C bool, copied through a bool array of its own."""
@@ -238,23 +177,22 @@ class FMU3Slave(Slave):
         if typ != "Boolean":  # float64 / int32 on both sides: the buffer itself
             vals = np.ctypeslib.as_ctypes(buf)
             keep.append(vals)
-            native_spec(self, side, fn, vrs, ctypes.addressof(vals), FMI3)
-            return functools.partial(fn, self._inst, vrs, n, vals, n)
+            self._native_spec(side, fn, vrs, ctypes.addressof(vals), FMI3)
+            return functools.partial(fn, self._handle, vrs, n, vals, n)
         bools = (ctypes.c_bool * n)()
         bview = np.ctypeslib.as_array(bools)
         keep += [bools, bview, buf]
-        native_spec(self, side, fn, vrs, buf.ctypes.data,
+        self._native_spec(side, fn, vrs, buf.ctypes.data,
                     FMI3_SET_BOOLEAN if side == "push" else FMI3_GET_BOOLEAN,
                     ctypes.addressof(bools))
-        call = functools.partial(fn, self._inst, vrs, n, bools, n)
+        call = functools.partial(fn, self._handle, vrs, n, bools, n)
         return _bool_push(call, bview, buf) if side == "push" else _bool_pull(call, bview, buf)
 
     def native_calls(self) -> dict | None:
-        """The bound calls as addresses, for :mod:`orchestrator.native`
-        (:func:`orchestrator.slave.native_calls_of`), with fmi3DoStep's output flags and
+        """As :meth:`FMUInstance.native_calls`, with fmi3DoStep's output flags and
         this instance's message list (a set terminateSimulation or earlyReturn ends the
         compiled loop's chunk, and :meth:`_flags` gives the status)."""
-        out = native_calls_of(self, self._inst.value, self._raw("fmi3DoStep"))
+        out = super().native_calls()
         if out is not None:
             out.update(fmi3=True, messages=self.messages,
                        flags=tuple(ctypes.addressof(x) for x in
@@ -264,7 +202,7 @@ class FMU3Slave(Slave):
 
     def _make_do_step(self):
         raw = self._raw("fmi3DoStep")
-        inst = self._inst
+        inst = self._handle
         event, terminate, early, last = (self._event, self._terminate, self._early,
                                          self._last_time)
         refs = tuple(ctypes.byref(x) for x in (event, terminate, early, last))
