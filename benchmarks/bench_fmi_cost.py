@@ -228,14 +228,9 @@ def bench_master_python(system):
     """us/step of the master's loop with every raw fmi2* call an empty Python function,
     that function's call cost subtracted; and the raw calls per step."""
     from orchestrator import algorithm
-    from orchestrator.execution import _cleanup, make_slaves
+    from orchestrator.execution import initialised
 
-    slaves = make_slaves(system)
-    try:
-        p = algorithm.plan(slaves, system)
-        params = {n: c.parameters for n, c in system.components.items()}
-        starts = {n: c.start for n, c in system.components.items()}
-        algorithm.initialise(p, params, starts)
+    with initialised(system) as p:
         calls = [0]
 
         def counted(*args):
@@ -250,8 +245,6 @@ def bench_master_python(system):
         t = time.perf_counter()
         assert algorithm.run_loop(p) == "python"  # the stand-ins are Python functions
         wall = time.perf_counter() - t
-    finally:
-        _cleanup(slaves, None)
     per_step = calls[0] / n
     return max(0.0, wall / n - per_step * _call_cost()) * 1e6, per_step
 
@@ -305,22 +298,16 @@ def by_function(stats, layer):
 def profile_cosim(stop):
     """cProfile of the master's stepping loop on the FMUs (initialisation outside)."""
     from orchestrator import algorithm
-    from orchestrator.execution import _cleanup, make_slaves
+    from orchestrator.execution import initialised
 
     system = bench_master.load(stop)
-    slaves = make_slaves(system)
     prof = cProfile.Profile()
-    try:
-        p = algorithm.plan(slaves, system)
-        algorithm.initialise(p, {n: c.parameters for n, c in system.components.items()},
-                             {n: c.start for n, c in system.components.items()})
+    with initialised(system) as p:
         t = time.perf_counter()
         prof.enable()
         algorithm.run_loop(p, native=False)  # the profiler sees Python frames only
         prof.disable()
         wall = time.perf_counter() - t
-    finally:
-        _cleanup(slaves, None)
     return pstats.Stats(prof), wall, system.n_steps
 
 

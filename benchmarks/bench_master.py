@@ -61,22 +61,16 @@ def bench_master(stop, native=None):
 def bench_native_timed(stop):
     """The compiled loop with its C timers on: (us/step in the loop, inside doStep, inside
     get/set, get/set calls per step)."""
-    from orchestrator import algorithm, native
-    from orchestrator.execution import _cleanup, make_slaves
+    from orchestrator import native
+    from orchestrator.execution import initialised
 
     system = load(stop)
-    slaves = make_slaves(system)
-    try:
-        p = algorithm.plan(slaves, system)
-        algorithm.initialise(p, {n: c.parameters for n, c in system.components.items()},
-                             {n: c.start for n, c in system.components.items()})
+    with initialised(system) as p:
         loop = native.compile_plan(p, timing=True)
         assert loop is not None, native.unavailable_reason()
         t0 = time.perf_counter()
         native.run_native(p, loop)
         wall = time.perf_counter() - t0
-    finally:
-        _cleanup(slaves, None)
     n = system.n_steps
     c = loop.c
     return wall / n * 1e6, c.t_step / n * 1e6, c.t_xfer / n * 1e6, c.n_xfer / n
@@ -98,21 +92,14 @@ def bench_accessor_floor(stop, work=0):
     import numpy as np
     from pythonfmu import FmuBuilder
 
-    from orchestrator import algorithm, native
-    from orchestrator.execution import _cleanup, make_slaves
+    from orchestrator import native
+    from orchestrator.execution import initialised
     from orchestrator.slave import FMUSlave, read_model_info
 
     system = load(stop)
-    slaves = make_slaves(system)
-    try:  # the pattern: per slot in stepping order, values per push and per pull call
-        p = algorithm.plan(slaves, system)
-        algorithm.initialise(p, {n: c.parameters for n, c in system.components.items()},
-                             {n: c.start for n, c in system.components.items()})
-        pattern = [([c[2] for c in slaves[p.names[i]].native_calls()["push"]],
-                    [c[2] for c in slaves[p.names[i]].native_calls()["pull"]])
-                   for i in p.order]
-    finally:
-        _cleanup(slaves, None)
+    with initialised(system) as p:  # per slot in stepping order: values per push, per pull
+        calls = [p.slaves[i].native_calls() for i in p.order]
+        pattern = [([c[2] for c in nat["push"]], [c[2] for c in nat["pull"]]) for nat in calls]
     keep, nulls, slots = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         fmu = FmuBuilder.build_FMU(str(ROOT / "benchmarks" / "null_fmu" / "nullslave.py"),
@@ -154,7 +141,7 @@ def bench_accessor_floor(stop, work=0):
                              rec_real=store.ctypes.data, rec_int=store.ctypes.data,
                              timing=1)
             n = system.n_steps
-            assert native._load()(ctypes.byref(c), 0, n) == n
+            assert native._load().gyro_run(ctypes.byref(c), 0, n) == n
         finally:
             for s in nulls:
                 s.terminate()

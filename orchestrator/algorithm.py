@@ -44,6 +44,13 @@ import numpy as np
 from .errors import GyrobotError
 from .slave import FATAL, WARNING, Slave, SlaveError, status_name
 
+#: the stepping loop's FMI calls as a failure names them (FMI 2.0 names: _fail renames them
+#: for an FMI 3.0 FMU); the compiled loop reports the same (orchestrator.native.WHERE)
+SET_INPUTS, DO_STEP, GET_OUTPUTS = "fmi2Set* (inputs)", "fmi2DoStep", "fmi2Get* (outputs)"
+SET_REFRESH = "fmi2Set* (feedthrough refresh)"
+GET_REFRESH = "fmi2Get* (feedthrough refresh)"
+GET_RECORDED = "fmi2Get* (recorded outputs)"
+
 
 @dataclass
 class Failure:
@@ -395,10 +402,10 @@ def run_loop(p: Plan, progress=None, chunk: int = 0, native: bool | None = None)
     bit for bit) -- None: whenever it can (built, not switched off by ``GYROBOT_NATIVE=0``,
     every slave an FMI 2.0 or 3.0 FMU); False: the Python loop. Returns which loop ran,
     ``"native"`` or ``"python"``."""
-    if native is None or native:
+    if native is not False:
         from . import native as _native
 
-        loop = _native.compile_plan(p) if (native or _native.enabled()) else None
+        loop = _native.compile_plan(p) if native or _native.enabled() else None
         if loop is not None:
             p.loop = "native"
             _native.run_native(p, loop, progress, chunk)
@@ -455,17 +462,17 @@ def _run_loop_python(p: Plan, progress=None, chunk: int = 0) -> None:
                             take(is_, ii, out=ib)
                         st = push()
                         if st > 1:
-                            raise _fail(p, i, "fmi2Set* (inputs)", st, t)
+                            raise _fail(p, i, SET_INPUTS, st, t)
                 for (i, m, hm, ri, rb, ii, ib, push, step, pull) in seq:  # noqa: B007
                     if uniform or k % m == 0:
                         st = step(t, hm, 1)
                         if st > 1:
-                            raise _fail(p, i, "fmi2DoStep", st, t)
+                            raise _fail(p, i, DO_STEP, st, t)
                 for (i, m, hm, ri, rb, ii, ib, push, step, pull) in seq:  # noqa: B007
                     if uniform or (k + 1) % m == 0:
                         st = pull()
                         if st > 1:
-                            raise _fail(p, i, "fmi2Get* (outputs)", st, t + h)
+                            raise _fail(p, i, GET_OUTPUTS, st, t + h)
             else:
                 for (i, m, hm, ri, rb, ii, ib, push, step, pull) in seq:  # noqa: B007
                     if uniform or k % m == 0:
@@ -475,14 +482,14 @@ def _run_loop_python(p: Plan, progress=None, chunk: int = 0) -> None:
                             take(is_, ii, out=ib)
                         st = push()
                         if st > 1:
-                            raise _fail(p, i, "fmi2Set* (inputs)", st, t)
+                            raise _fail(p, i, SET_INPUTS, st, t)
                         st = step(t, hm, 1)
                         if st > 1:
-                            raise _fail(p, i, "fmi2DoStep", st, t)
+                            raise _fail(p, i, DO_STEP, st, t)
                     if uniform or (k + 1) % m == 0:
                         st = pull()
                         if st > 1:
-                            raise _fail(p, i, "fmi2Get* (outputs)", st, t + h)
+                            raise _fail(p, i, GET_OUTPUTS, st, t + h)
             for (i, m, hm, ri, rb, ii, ib, push, step, pull) in refresh:  # noqa: B007
                 if uniform or (k + 1) % m == 0:
                     if ri is not None:
@@ -491,17 +498,17 @@ def _run_loop_python(p: Plan, progress=None, chunk: int = 0) -> None:
                         take(is_, ii, out=ib)
                     st = push()
                     if st > 1:
-                        raise _fail(p, i, "fmi2Set* (feedthrough refresh)", st, t + h)
+                        raise _fail(p, i, SET_REFRESH, st, t + h)
                     st = pull()
                     if st > 1:
-                        raise _fail(p, i, "fmi2Get* (feedthrough refresh)", st, t + h)
+                        raise _fail(p, i, GET_REFRESH, st, t + h)
             if recs:
                 q = k + 1
                 for (i, m, pull_rec) in recs:
                     if (q % every == 0) if uniform else (q % m == 0 and -q % every < m):
                         st = pull_rec()
                         if st > 1:
-                            raise _fail(p, i, "fmi2Get* (recorded outputs)", st, t + h)
+                            raise _fail(p, i, GET_RECORDED, st, t + h)
             if not isfinite(rs_sum()):
                 _check_finite(p, t0 + (k + 1) * h if k + 1 < N else p.stop)
             if (k + 1) % every == 0:
@@ -524,10 +531,10 @@ def _refresh(p, entries, t):
             np.take(is_, ii, out=ib)
         st = push()
         if st > 1:
-            raise _fail(p, i, "fmi2Set* (feedthrough refresh)", st, t)
+            raise _fail(p, i, SET_REFRESH, st, t)
         st = pull()
         if st > 1:
-            raise _fail(p, i, "fmi2Get* (feedthrough refresh)", st, t)
+            raise _fail(p, i, GET_REFRESH, st, t)
 
 
 def _run_loop_general(p, seq, refresh, pre, recs, progress, chunk):
@@ -548,14 +555,14 @@ def _run_loop_general(p, seq, refresh, pre, recs, progress, chunk):
                     np.take(p.int_store, ii, out=ib)
                 st = push()
                 if st > 1:
-                    raise _fail(p, i, "fmi2Set* (inputs)", st, t)
+                    raise _fail(p, i, SET_INPUTS, st, t)
                 st = step(t, hm, 1)
                 if st > 1:
-                    raise _fail(p, i, "fmi2DoStep", st, t)
+                    raise _fail(p, i, DO_STEP, st, t)
             if (k + 1) % m == 0:
                 st = pull()
                 if st > 1:
-                    raise _fail(p, i, "fmi2Get* (outputs)", st, t + h)
+                    raise _fail(p, i, GET_OUTPUTS, st, t + h)
         t1 = t0 + (k + 1) * h if k + 1 < N else p.stop
         _refresh(p, [e for e in refresh if (k + 1) % e[1] == 0], t1)
         q = k + 1
@@ -563,7 +570,7 @@ def _run_loop_general(p, seq, refresh, pre, recs, progress, chunk):
             if q % m == 0 and -q % every < m:
                 st = pull_rec()
                 if st > 1:
-                    raise _fail(p, i, "fmi2Get* (recorded outputs)", st, t + h)
+                    raise _fail(p, i, GET_RECORDED, st, t + h)
         if not math.isfinite(p.real_store.sum()):
             _check_finite(p, t1)
         if (k + 1) % every == 0:

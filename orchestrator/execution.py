@@ -98,6 +98,31 @@ def _cleanup(slaves: dict[str, Slave], failed: str | None) -> None:
         shutil.rmtree(d, ignore_errors=True)
 
 
+def _values(system) -> tuple[dict, dict]:
+    """Each component's parameters and start values, by instance (for initialise)."""
+    return ({n: c.parameters for n, c in system.components.items()},
+            {n: c.start for n, c in system.components.items()})
+
+
+@contextlib.contextmanager
+def initialised(system, slaves: dict[str, Slave] | None = None):
+    """The :class:`~orchestrator.algorithm.Plan` of ``system`` after its FMI initialisation,
+    for code that steps it itself (``algorithm.run_loop``, ``native.run_native``:
+    benchmarks, tests). Instances made here (``slaves`` None) are terminated and freed on
+    exit, except one that returned Fatal; a failure raises
+    :class:`~orchestrator.algorithm.RunFailedError` (``run_system`` reports it instead)."""
+    own = slaves is None
+    slaves = make_slaves(system) if own else slaves
+    try:
+        p = algorithm.plan(slaves, system)
+        algorithm.initialise(p, *_values(system))
+        yield p
+    finally:
+        if own:
+            fatal = [n for n, s in slaves.items() if getattr(s, "_state", "") == "fatal"]
+            _cleanup(slaves, fatal[0] if fatal else None)
+
+
 def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
                native: bool | None = None) -> RunResult:
     """Run ``system`` (a :class:`~orchestrator.validate.ResolvedSystem`). ``progress`` is an
@@ -108,8 +133,6 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
     own = slaves is None
     slaves = make_slaves(system) if own else slaves
     p = algorithm.plan(slaves, system)
-    params = {n: c.parameters for n, c in system.components.items()}
-    starts = {n: c.start for n, c in system.components.items()}
     failure = None
     t_start = _time.perf_counter()
     t_loop = t_start
@@ -126,7 +149,7 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
                 f"are kept"))
 
     try:
-        algorithm.initialise(p, params, starts)
+        algorithm.initialise(p, *_values(system))
         t_loop = _time.perf_counter()
         if progress is not None:
             progress.start(p.n_steps)
@@ -145,15 +168,15 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
     df = to_dataframe(p, system.record)
     status = "ok" if failure is None else \
         "interrupted" if failure.status == "interrupted" else "failed"
-    meta = metadata(system, slaves, status, failure, wall)
-    meta["loop"] = p.loop  # "native" (compiled) or "python"; None if it never started
+    meta = metadata(system, slaves, status, failure, wall, loop=p.loop)
     return RunResult(status=status, dataframe=df, failure=failure, metadata=meta,
                      wall_time=wall, loop_time=loop,
                      messages={n: list(s.messages) for n, s in slaves.items()})
 
 
-def metadata(system, slaves, status, failure, wall) -> dict:
-    """The run's metadata (the Parquet file's ``gyrobot`` key)."""
+def metadata(system, slaves, status, failure, wall, loop=None) -> dict:
+    """The run's metadata (the Parquet file's ``gyrobot`` key); ``loop``: the stepping loop
+    that ran, "native" (compiled) or "python" (None if the run never got to it)."""
     fmus = {}
     for name, s in slaves.items():
         comp = system.components.get(name) if hasattr(system, "components") else None
@@ -175,4 +198,5 @@ def metadata(system, slaves, status, failure, wall) -> dict:
             "instance": failure.instance, "call": failure.call, "time": failure.time,
             "status": failure.status, "message": failure.message},
         "wall_time_s": wall,
+        "loop": loop,
     }

@@ -29,6 +29,8 @@ import os
 
 import numpy as np
 
+from . import algorithm as _algorithm
+
 _c_ll = ctypes.c_longlong
 #: GYRO_ABI of orchestrator/_stepper.c this module is written for
 ABI = 3
@@ -79,9 +81,9 @@ class _Plan(ctypes.Structure):
 #: gyro_plan.fail_where -> (the call as the Python loop names it, time is t_k or t_{k+1});
 #: NONFINITE (a non-finite value in the store after the step) is reported by the Python
 #: loop's own check, at the time that check gives
-WHERE = {1: ("fmi2Set* (inputs)", 0), 2: ("fmi2DoStep", 0), 3: ("fmi2Get* (outputs)", 1),
-         4: ("fmi2Set* (feedthrough refresh)", 1), 5: ("fmi2Get* (feedthrough refresh)", 1),
-         6: ("fmi2Get* (recorded outputs)", 1)}
+WHERE = {1: (_algorithm.SET_INPUTS, 0), 2: (_algorithm.DO_STEP, 0),
+         3: (_algorithm.GET_OUTPUTS, 1), 4: (_algorithm.SET_REFRESH, 1),
+         5: (_algorithm.GET_REFRESH, 1), 6: (_algorithm.GET_RECORDED, 1)}
 NONFINITE = 7
 STEP_FLAGS = 8  # fmi3DoStep set terminateSimulation or earlyReturn: the slave decides
 
@@ -90,7 +92,8 @@ _WHY_NOT = None
 
 
 def _load():
-    """The compiled kernel's ``gyro_run`` (None, with the reason kept, if not built)."""
+    """The compiled library, its entry points typed (None, with the reason kept in
+    ``_WHY_NOT``, if it is not built or not usable)."""
     global _LIB, _WHY_NOT
     if _LIB is None and _WHY_NOT is None:
         spec = importlib.util.find_spec("orchestrator._native")
@@ -100,7 +103,6 @@ def _load():
             return None
         try:
             lib = ctypes.PyDLL(spec.origin)
-            fn = lib.gyro_run
             layout = tuple(getattr(lib, f"gyro_{n}")() for n in
                            ("abi", "sizeof_plan", "sizeof_slot", "sizeof_call"))
         except (OSError, AttributeError) as exc:  # pragma: no cover - a broken build
@@ -111,15 +113,13 @@ def _load():
             _WHY_NOT = (f"{spec.origin} is a stale build (abi, sizes {layout}, expected "
                         f"{expected}): reinstall gyrobot (pip install -e .)")
             return None
-        fn.restype = _c_ll
-        fn.argtypes = [ctypes.POINTER(_Plan), _c_ll, _c_ll]
-        _LIB = fn
-        global _DLL
-        _DLL = lib
+        lib.gyro_run.restype = _c_ll
+        lib.gyro_run.argtypes = [ctypes.POINTER(_Plan), _c_ll, _c_ll]
+        lib.gyro_set_log_target.restype = None  # argtypes: log_proxy (imports fmpy)
+        _LIB = lib
     return _LIB
 
 
-_DLL = None
 _PROXY = None  # (the proxy as an fmi2CallbackLoggerTYPE, the target it forwards to)
 
 
@@ -131,15 +131,15 @@ def log_proxy(target):
     proxy; orchestrator/_logproxy.c). The target is set at the first call; later calls
     must pass the same one. None when the extension is not built."""
     global _PROXY
-    if _load() is None:
+    lib = _load()
+    if lib is None:
         return None
     if _PROXY is None:
         from fmpy.fmi2 import fmi2CallbackLoggerTYPE
 
-        _DLL.gyro_set_log_target.argtypes = [fmi2CallbackLoggerTYPE]
-        _DLL.gyro_set_log_target.restype = None
-        _DLL.gyro_set_log_target(target)
-        _PROXY = (ctypes.cast(_DLL.gyro_log_proxy, fmi2CallbackLoggerTYPE), target)
+        lib.gyro_set_log_target.argtypes = [fmi2CallbackLoggerTYPE]
+        lib.gyro_set_log_target(target)
+        _PROXY = (ctypes.cast(lib.gyro_log_proxy, fmi2CallbackLoggerTYPE), target)
     elif _PROXY[1] is not target:
         raise ValueError("gyrobot's logger proxy forwards to one target for the process")
     return _PROXY[0]
@@ -183,8 +183,8 @@ def _ptr(a) -> int | None:
 def compile_plan(p, timing: bool = False) -> NativeLoop | None:
     """The C plan of the :class:`~orchestrator.algorithm.Plan` ``p`` (after
     ``initialise``), or None if the native loop cannot run it (see the module docstring)."""
-    fn = _load()
-    if fn is None or any(p.pre.get(i) for i in p.order):
+    lib = _load()
+    if lib is None or any(p.pre.get(i) for i in p.order):
         return None
     natives = [getattr(s, "native_calls", lambda: None)() for s in p.slaves]
     if any(n is None for n in natives):
@@ -237,7 +237,7 @@ def compile_plan(p, timing: bool = False) -> NativeLoop | None:
               n_rec_int=n_ri, rec_int_idx=ri_idx, rec_int=_ptr(p.rec_int),
               rows=p.rows, timing=int(timing))
     keep.append(p)  # the numpy buffers the structure points into
-    return NativeLoop(c, keep, fn)
+    return NativeLoop(c, keep, lib.gyro_run)
 
 
 def run_native(p, loop: NativeLoop, progress=None, chunk: int = 0) -> None:
@@ -245,8 +245,6 @@ def run_native(p, loop: NativeLoop, progress=None, chunk: int = 0) -> None:
     :class:`~orchestrator.algorithm.Plan` ``p`` by its compiled ``loop``
     (:func:`compile_plan`), ``chunk`` steps per call, ``progress(k)`` after each; a failure
     raises the :class:`~orchestrator.algorithm.RunFailedError` the Python loop raises."""
-    from .algorithm import _check_finite, _fail
-
     N = p.n_steps
     chunk = chunk or N
     k = 0
@@ -258,16 +256,17 @@ def run_native(p, loop: NativeLoop, progress=None, chunk: int = 0) -> None:
             c = loop.c
             kf = c.fail_k
             if c.fail_where == NONFINITE:  # the Python loop's check: same time and message
-                _check_finite(p, p.t0 + (kf + 1) * p.h if kf + 1 < N else p.stop)
+                _algorithm._check_finite(p, p.t0 + (kf + 1) * p.h if kf + 1 < N else p.stop)
                 raise RuntimeError("native loop: a non-finite value that the Python check "
                                    "does not find")
             t = p.t0 + kf * p.h
             if c.fail_where == STEP_FLAGS:  # the status the slave's do_step would return
                 sp = p.slave_plans[int(c.fail_slot)]
                 st = sp.slave._flags(int(c.fail_status), t, sp.m * p.h, int(c.fail_seen))
-                raise _fail(p, sp.index, "fmi2DoStep", st, t)
+                raise _algorithm._fail(p, sp.index, _algorithm.DO_STEP, st, t)
             call, later = WHERE[c.fail_where]
-            raise _fail(p, int(c.fail_slot), call, int(c.fail_status), t + p.h if later else t)
+            raise _algorithm._fail(p, int(c.fail_slot), call, int(c.fail_status),
+                                   t + p.h if later else t)
         k = end
         if progress is not None:
             progress(k)

@@ -38,7 +38,7 @@ def test_gyrobot_fmus_log_through_gyrobots_proxy(built_fmu):
     s = _failing_gyroscope(path)
     try:
         proxy = ctypes.cast(s._callbacks.logger, ctypes.c_void_p).value
-        assert proxy == ctypes.cast(native._DLL.gyro_log_proxy, ctypes.c_void_p).value
+        assert proxy == ctypes.cast(native._LIB.gyro_log_proxy, ctypes.c_void_p).value
     finally:
         s.terminate()
         s.free()
@@ -119,7 +119,7 @@ class LongLog(Fmi2Slave):
         self.register_variable(Real("y", causality=Fmi2Causality.output))
 
     def do_step(self, current_time, step_size):
-        self.log("A" * 5000 + " end %d %% done", status=Fmi2Status.warning)
+        self.log("A" * 5000 + " end: 100 %% done", status=Fmi2Status.warning)
         return True
 """
 
@@ -140,9 +140,7 @@ def test_long_messages_arrive_whole(tmp_path):
         s.exit_initialization_mode()
         s.bind([], None, [], None, [], None, [], None)
         assert s.do_step(0.0, 0.1, 1) == 0
-        text = s.messages[-1][2]
-        assert len(text) == 5000 + len(" end ") + len(" % done") + len(text.split()[-3])
-        assert text.startswith("A" * 5000) and text.endswith(" % done")
+        assert s.messages[-1] == (1, "logStatusWarning", "A" * 5000 + " end: 100 % done")
     finally:
         s.terminate()
         s.free()

@@ -11,7 +11,6 @@ slot, GYROBOT_NATIVE=0, a stale build) the Python loop runs and ``metadata["loop
 so.
 """
 
-import contextlib
 import copy
 from pathlib import Path
 
@@ -23,11 +22,9 @@ import yaml
 from orchestrator import load_experiment, load_system, native, run_system
 from orchestrator.algorithm import (
     RunFailedError,
-    initialise,
-    plan,
     run_loop,
 )
-from orchestrator.execution import _cleanup, make_slaves
+from orchestrator.execution import initialised
 from orchestrator.slave import FMUSlave
 
 from . import mocks
@@ -89,22 +86,6 @@ def run_both(system):
     assert_bit_identical(nat.dataframe, py.dataframe)
     assert nat.messages == py.messages
     return nat, py
-
-
-@contextlib.contextmanager
-def initialised(system, slaves=None):
-    """The Plan of ``system`` after initialise() (its own FMU instances, freed after)."""
-    own = slaves is None
-    slaves = make_slaves(system) if own else slaves
-    p = plan(slaves, system)
-    try:
-        initialise(p, {n: c.parameters for n, c in system.components.items()},
-                   {n: c.start for n, c in system.components.items()})
-        yield p
-    finally:
-        if own:  # no call to an instance after its fmi2Fatal
-            fatal = [n for n, s in slaves.items() if getattr(s, "_state", "") == "fatal"]
-            _cleanup(slaves, fatal[0] if fatal else None)
 
 
 def recorded(p):
