@@ -85,7 +85,7 @@ class GyrobotSlave(_core.SlaveCore, Fmi3Slave):
                        variability=Fmi3Variability.continuous, description="simulation time")
         self.register_variable(time)
         self._declare_interface(_TYPES, Fmi3Causality, Fmi3Variability)
-        self._readable["Real"][time.value_reference] = "time"  # readable, never set
+        self._real_at[time.value_reference] = (_core._ATTR, "time")  # readable, never set
         self._stepped = False
 
     # -- FMI life cycle ---------------------------------------------------------------

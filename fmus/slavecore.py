@@ -9,8 +9,19 @@ statuses, the FMI 3.0 step result). Everything else is here, once:
   :func:`real_input`, :func:`real_output`, :func:`integer_output`), and
   :class:`DomainError`;
 - the registration of ``INTERFACE`` with pythonfmu (:meth:`SlaveCore._declare_interface`);
+- the storage of the Real inputs and outputs and the value accessors (below);
 - the checks of ``exit_initialization_mode`` and the ``do_step`` wrapper, under the
   safety contract below.
+
+Storage: the Real inputs of a slave live in one list, ``self._in``, and its Real outputs
+in another, ``self._out``, each in ``INTERFACE`` order and only ever updated in place.
+Every one of them is also an attribute of the slave by its name (a property over its
+list slot, made for each subclass by ``__init_subclass__``), so model glue and tests read
+and write ``self.x`` as before, while a step may write all its outputs at once
+(``self._out[:] = ...``) and a host's fmi2GetReal/fmi2SetReal of a run of consecutive
+outputs or inputs is one list slice. Parameters, Integer/Boolean/String variables, and a
+Real input or output that a subclass defines as its own property, stay plain
+attributes.
 
 Safety contract: no exception ever leaves a slave callback into pythonfmu/pythonfmu3.
 pythonfmu 0.7's C++ layer turns one into fmi2Fatal without releasing the GIL state (a
@@ -41,7 +52,6 @@ FMI 3.0 FMU of one component in one interpreter.
 from __future__ import annotations
 
 import math
-import operator
 from collections import namedtuple
 
 #: One declared FMU variable. ``type`` is "Real", "Integer", "Boolean" or "String";
@@ -59,6 +69,10 @@ Var = namedtuple(
 _ACCESS_CACHE = 64
 
 _ZERO = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
+
+
+#: where a Real variable lives: (_IN, slot), (_OUT, slot), or (_ATTR, name)
+_ATTR, _IN, _OUT = 0, 1, 2
 
 
 def _finite(value):
@@ -96,6 +110,47 @@ def integer_output(name, description):
     return Var(name, "Integer", "output", "discrete", None, None, description)
 
 
+def _all_finite(values):
+    """True if every value is a finite float (one sum: inf and NaN propagate through it;
+    an overflow to inf only sends the caller to the exact, per-value check)."""
+    try:
+        return math.isfinite(sum(values))
+    except TypeError:
+        return False
+
+
+class _Stored(property):
+    """A Real input or output kept in a list slot (see the module docstring)."""
+
+
+def _stored_input(slot, name):
+    def get(self):
+        return self._in[slot]
+
+    def put(self, value):
+        self._in[slot] = value
+        self._due = self._in_init or self._feedthrough
+
+    return _Stored(get, put, doc=f"Real input {name} (self._in[{slot}])")
+
+
+def _stored_output(slot, name):
+    def get(self):
+        if self._due:
+            self._refresh()
+        return self._out[slot]
+
+    def put(self, value):
+        self._out[slot] = value
+
+    return _Stored(get, put, doc=f"Real output {name} (self._out[{slot}])")
+
+
+def _plain_or_stored(cls, name):
+    """True if ``name`` may be a list slot: not defined on ``cls`` as anything but one."""
+    return isinstance(getattr(cls, name, None), (_Stored, type(None)))
+
+
 class DomainError(ArithmeticError):
     """The model left its valid domain; the step is refused with FMI Discard."""
 
@@ -116,6 +171,22 @@ class SlaveCore:
     ERROR = WARNING = None  # log statuses, set by the base
     author = "gyrobot developers"
     license = "MIT"
+    #: names of the Real inputs / outputs, in INTERFACE order: the slots of _in / _out
+    IN_NAMES: tuple = ()
+    OUT_NAMES: tuple = ()
+
+    def __init_subclass__(cls, **kwargs):
+        """Give every Real input and output of ``INTERFACE`` its list slot and a property
+        by its name, unless the subclass defines that name itself (then it stays that)."""
+        super().__init_subclass__(**kwargs)
+        cls.IN_NAMES = tuple(v.name for v in cls.INTERFACE
+                             if v.type == "Real" and v.causality == "input")
+        cls.OUT_NAMES = tuple(v.name for v in cls.INTERFACE
+                              if v.type == "Real" and v.causality == "output")
+        for names, make in ((cls.IN_NAMES, _stored_input), (cls.OUT_NAMES, _stored_output)):
+            for slot, name in enumerate(names):
+                if _plain_or_stored(cls, name):
+                    setattr(cls, name, make(slot, name))
 
     # -- set-up (called by the base's __init__) ------------------------------------------
     def _declare_interface(self, types, causalities, variabilities):
@@ -123,10 +194,23 @@ class SlaveCore:
         ``types`` maps "Real"... to pythonfmu's variable classes, ``causalities`` and
         ``variabilities`` are pythonfmu's enums (looked up by name)."""
         cls = type(self)
-        readable = {"Real": {}, "Integer": {}}   # value reference -> attribute name
-        writable = {"Real": {}, "Integer": {}}
+        self._in_init = False          # between enter_ and exit_initialization_mode
+        self._due = False              # outputs to recompute before the next read
+        #: outputs depend directly on inputs (a set makes them due; see _refresh)
+        self._feedthrough = any(self.OUTPUT_DEPENDENCIES.values())
+        self._in = [0.0] * len(self.IN_NAMES)
+        self._out = [0.0] * len(self.OUT_NAMES)
+        slots = {**{n: (_IN, i) for i, n in enumerate(self.IN_NAMES)},
+                 **{n: (_OUT, i) for i, n in enumerate(self.OUT_NAMES)}}
+        self._real_at = {}       # value reference -> (_IN or _OUT, slot) or (_ATTR, name)
+        self._int_names = {}     # value reference -> name (Integer)
+        self._writable = set()   # value references of the inputs and parameters
         for var in self.INTERFACE:
-            if not isinstance(getattr(cls, var.name, None), property):
+            stored = var.name in slots and isinstance(getattr(cls, var.name), _Stored)
+            if stored:
+                if var.causality == "input":
+                    self._in[slots[var.name][1]] = var.start
+            elif not isinstance(getattr(cls, var.name, None), property):
                 setattr(self, var.name, _ZERO[var.type] if var.start is None else var.start)
             registered = types[var.type](
                 var.name,
@@ -135,22 +219,15 @@ class SlaveCore:
                 description=var.description,
             )
             self.register_variable(registered)
-            if var.type in readable:
-                readable[var.type][registered.value_reference] = var.name
-                if var.causality != "output":
-                    writable[var.type][registered.value_reference] = var.name
-        self._readable, self._writable = readable, writable
+            vr = registered.value_reference
+            if var.type == "Real":
+                self._real_at[vr] = slots[var.name] if stored else (_ATTR, var.name)
+            elif var.type == "Integer":
+                self._int_names[vr] = var.name
+            if var.causality != "output":
+                self._writable.add(vr)
         self._real_getters, self._real_setters = {}, {}  # see get_real / set_real
-        self._plain_inputs = not any(isinstance(getattr(cls, n, None), property)
-                                     for n in writable["Real"].values())
-        self._in_init = False          # between enter_ and exit_initialization_mode
-        self._provisional_due = False  # outputs to recompute before the next get
-        self._real_outputs = tuple(
-            v.name for v in self.INTERFACE if v.causality == "output" and v.type == "Real"
-        )
-        self._stored_outputs = tuple(
-            n for n in self._real_outputs if not isinstance(getattr(cls, n, None), property)
-        )
+        self._last_get = self._last_set = (None, None)  # (value references, resolved)
         self.start_time = 0.0
         self.failure = None  # message of the rejected initialisation or refused step
 
@@ -159,12 +236,12 @@ class SlaveCore:
         """Outputs are available in Initialization Mode (FMI 2.0 initial="calculated"): they
         are computed provisionally, by ``initialise()``, when the host reads them after
         setting parameters or inputs; the checks and errors come at exit."""
-        self._in_init = self._provisional_due = True
+        self._in_init = self._due = True
 
     def exit_initialization_mode(self):
         """Check the declared choices and ranges, then run ``initialise()``; never raises
         (see the module docstring): a rejection is logged and refuses every doStep."""
-        self._in_init = self._provisional_due = False
+        self._in_init = self._due = False
         try:
             problems = self._declared_value_problems() or self._initialise_problems()
         except Exception as exc:  # a bug (e.g. a value of the wrong type): never raise
@@ -177,10 +254,10 @@ class SlaveCore:
         if self.failure is not None:
             self.log(f"{self.failure} (no further step possible)", status=self.ERROR)
             return False
-        saved = [(n, getattr(self, n)) for n in self._stored_outputs]
+        saved = self._out[:]
         try:
             self.step(current_time, step_size)
-            bad = self._non_finite_outputs(self._stored_outputs)
+            bad = None if _all_finite(self._out) else self._non_finite_outputs(stored=True)
         except DomainError as exc:
             return self._refuse(current_time, str(exc), saved)
         except Exception as exc:  # a bug: never raise into pythonfmu (see above)
@@ -190,70 +267,100 @@ class SlaveCore:
             return self._refuse(current_time, f"non-finite outputs after the step: {bad}", saved)
         return True
 
-    # -- value access (pythonfmu calls these; a plain attribute per value reference) -----
-    # A host moves the same value references every step: the names of each sequence of
-    # value references are resolved once (up to _ACCESS_CACHE sequences per instance) into
-    # an attrgetter (reads) or a tuple of names (writes); an unknown value reference is a
-    # KeyError, as before the cache.
+    # -- value access (pythonfmu calls these) ------------------------------------------
+    # A host moves the same value references every step: each sequence of value references
+    # is resolved once (up to _ACCESS_CACHE sequences per instance, see _resolve) into one
+    # slice of _in or _out when it names consecutive slots of one list in order, else into
+    # the names to get or set one by one. An unknown value reference, or a write to an
+    # output, is a KeyError, as before the cache.
     def get_real(self, vrs):
-        if self._provisional_due:
-            self._provisional_outputs()
-        key = tuple(vrs)
-        if not key:
-            return []
-        try:
-            get, one = self._real_getters[key]
-        except KeyError:
-            names = self._readable["Real"]
-            get, one = operator.attrgetter(*[names[vr] for vr in key]), len(key) == 1
-            if len(self._real_getters) < _ACCESS_CACHE:
-                self._real_getters[key] = get, one
-        return [get(self)] if one else list(get(self))
+        if self._due:
+            self._refresh()
+        last = self._last_get
+        if vrs == last[0]:  # the sequence of the previous call (a list compare)
+            where, part = last[1]
+        else:
+            where, part = self._resolved(vrs, self._real_getters, False)
+            self._last_get = list(vrs), (where, part)
+        if where == _OUT:
+            return self._out[part]
+        if where == _IN:
+            return self._in[part]
+        return [getattr(self, name) for name in part]
 
     def set_real(self, vrs, values):
-        key = tuple(vrs)
-        names = self._real_setters.get(key)
-        if names is None:
-            writable = self._writable["Real"]
-            names = tuple(writable[vr] for vr in key)
-            if len(self._real_setters) < _ACCESS_CACHE:
-                self._real_setters[key] = names
-        if self._plain_inputs:  # no Real input/parameter is a property: set the attributes
-            self.__dict__.update(zip(names, values))  # noqa: B905 (FMU code, 3.10-only kw)
+        last = self._last_set
+        if vrs == last[0]:
+            where, part = last[1]
         else:
-            for name, value in zip(names, values):  # noqa: B905
+            where, part = self._resolved(vrs, self._real_setters, True)
+            self._last_set = list(vrs), (where, part)
+        if len(values) != len(vrs):  # a slice assignment would resize the list
+            raise ValueError(f"set_real: {len(vrs)} value references, {len(values)} values")
+        if where == _IN:
+            self._in[part] = values
+        else:
+            for name, value in zip(part, values):  # noqa: B905 (FMU code, 3.10-only kw)
                 setattr(self, name, value)
-        self._provisional_due = self._in_init
+        self._due = self._in_init or self._feedthrough
 
     def get_integer(self, vrs):
-        if self._provisional_due:
-            self._provisional_outputs()
-        names = self._readable["Integer"]
+        if self._due:
+            self._refresh()
+        names = self._int_names
         return [int(getattr(self, names[vr])) for vr in vrs]
 
     def set_integer(self, vrs, values):
-        names = self._writable["Integer"]
         for vr, value in zip(vrs, values):  # noqa: B905
-            setattr(self, names[vr], value)
-        self._provisional_due = self._in_init
+            setattr(self, self._int_names[self._writable_vr(vr)], value)
+        self._due = self._in_init or self._feedthrough
 
     def set_string(self, vrs, values):
         super().set_string(vrs, values)
-        self._provisional_due = self._in_init
+        self._due = self._in_init or self._feedthrough
+
+    def _writable_vr(self, vr):
+        if vr not in self._writable:
+            raise KeyError(vr)
+        return vr
+
+    def _resolved(self, vrs, cache, writing):
+        """(_IN or _OUT, a slice) if ``vrs`` names consecutive slots of one list in order,
+        else (_ATTR, the names); kept in ``cache`` while it holds < _ACCESS_CACHE."""
+        key = tuple(vrs)
+        if key in cache:
+            return cache[key]
+        at = [self._real_at[self._writable_vr(vr) if writing else vr] for vr in key]
+        first = at[0] if at else (_ATTR, None)
+        if first[0] != _ATTR and at == [(first[0], first[1] + i) for i in range(len(at))]:
+            resolved = first[0], slice(first[1], first[1] + len(at))
+        else:
+            lists = {_IN: self.IN_NAMES, _OUT: self.OUT_NAMES}
+            resolved = _ATTR, tuple(part if where == _ATTR else lists[where][part]
+                                    for where, part in at)
+        if len(cache) < _ACCESS_CACHE:
+            cache[key] = resolved
+        return resolved
+
+    def _refresh(self):
+        """Bring the outputs up to date before a read: in Initialization Mode the
+        provisional ones, afterwards (feedthrough slaves) :meth:`update_outputs`."""
+        self._due = False
+        if self._in_init:
+            self._provisional_outputs()
+        else:
+            self.update_outputs()
 
     def _provisional_outputs(self):
         """Initialization Mode: outputs from the current parameters and inputs. Problems
         are not reported here (exit_initialization_mode reports them); outputs that could
         not be computed stay finite placeholders."""
-        self._provisional_due = False
         try:
             if not self._declared_value_problems():
                 self.initialise()
         except Exception:  # reported, with its message, at exit_initialization_mode
             pass
-        for name in self._stored_outputs:
-            if not _finite(getattr(self, name)):
-                setattr(self, name, 0.0)
+        self._finite_placeholders()
 
     # -- subclass hooks -----------------------------------------------------------------
     def initialise(self):
@@ -261,6 +368,11 @@ class SlaveCore:
 
     def step(self, t, h):  # pragma: no cover - always overridden
         raise NotImplementedError
+
+    def update_outputs(self):
+        """Feedthrough slaves (``OUTPUT_DEPENDENCIES`` not empty): recompute the outputs
+        for the inputs just set, before the host reads them (outside Initialization
+        Mode). Must not raise; the default keeps the outputs as they are."""
 
     # -- helpers ------------------------------------------------------------------------
     def warn(self, message):
@@ -298,24 +410,27 @@ class SlaveCore:
         self.failure = (self._where(self.start_time) + "initialisation rejected: "
                         + "; ".join(problems))
         self.log(self.failure, status=self.ERROR)
-        for name in self._stored_outputs:  # finite placeholders, never NaN
-            if not _finite(getattr(self, name)):
-                setattr(self, name, 0.0)
+        self._finite_placeholders()
 
     def _where(self, t):
         return f"{type(self).__name__} '{self.instance_name}' at t={t:.9g} s: "
 
-    def _non_finite_outputs(self, names=None):
-        """Non-finite Real outputs among ``names`` (default: all). After a step only the
-        plain attributes are checked: an output computed on demand (a property) keeps
-        itself finite (see the Controller)."""
-        return {n: getattr(self, n) for n in (self._real_outputs if names is None else names)
-                if not _finite(getattr(self, n))}
+    def _finite_placeholders(self):
+        """Replace every non-finite value in the output list by 0.0 (never NaN)."""
+        self._out[:] = [v if _finite(v) else 0.0 for v in self._out]
+
+    def _non_finite_outputs(self, stored=False):
+        """Non-finite Real outputs, {name: value}: all of them, or (``stored``, after a
+        step) those in the output list only -- an output that a subclass computes on
+        demand (its own property) keeps itself finite."""
+        if stored:
+            return {n: v for n, v in zip(self.OUT_NAMES, self._out)  # noqa: B905
+                    if not _finite(v)}
+        return {n: getattr(self, n) for n in self.OUT_NAMES if not _finite(getattr(self, n))}
 
     def _refuse(self, t, message, saved):
         """Log the failure, keep the last good outputs, and make doStep return Discard."""
-        for name, value in saved:
-            setattr(self, name, value)
+        self._out[:] = saved
         self.failure = self._where(t) + message
         self.log(self.failure, status=self.ERROR)
         return False

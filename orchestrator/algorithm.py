@@ -27,7 +27,9 @@ computed, never accumulated, and the last grid point is ``stop`` exactly. Inputs
   when they are read (at most ``record_every - 1`` steps late, docs/system.md).
 
 Before the loop every buffer is allocated and every value reference resolved
-(:func:`plan`); the loop (:func:`run_loop`) only moves numbers between numpy arrays
+(:func:`plan`; each fmi2Get*/fmi2Set* names its variables in value-reference order,
+which lets an FMU that keeps consecutive variables together -- gyrobot's do -- serve
+the call as one block); the loop (:func:`run_loop`) only moves numbers between numpy arrays
 (``np.take`` into each slave's input buffer, which its raw ``fmi2Set*`` reads) and makes
 the slaves' bound FMI calls. It exists twice with the same steps: compiled
 (:mod:`orchestrator.native`, used whenever every slave is an FMU, FMI 2.0 or 3.0) and in
@@ -148,11 +150,15 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
     for i, n in enumerate(names):
         variables = slaves[n].model.variables
         groups = []  # (connected, recorded-only): each Real then Integer+Boolean, contiguous
+
+        def of_type(names, vtype, variables=variables):  # in value-reference order
+            return sorted((v for v in names if variables[v].type == vtype),
+                          key=lambda v: variables[v].vr)
+
         for group in ([v for v in pulled[i] if v in connected[i]],
                       [v for v in pulled[i] if v not in connected[i]]):
-            reals = [v for v in group if variables[v].type == "Real"]
-            ints = [v for v in group if variables[v].type == "Integer"] + \
-                   [v for v in group if variables[v].type == "Boolean"]
+            reals = of_type(group, "Real")
+            ints = of_type(group, "Integer") + of_type(group, "Boolean")
             r0, i0 = len(real_owner), len(int_owner)
             for v in reals:
                 real_pos[(n, v)] = len(real_owner)
@@ -170,7 +176,9 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
     slave_plans = []
     for i, n in enumerate(names):
         (reals, r0, ints, i0), (rec_reals, q0, rec_ints, j0) = per_slave[i]
-        ins = [c for c in system.connections if c.dst == n]
+        dst_vr = slaves[n].model.variables
+        ins = sorted((c for c in system.connections if c.dst == n),
+                     key=lambda c, dst_vr=dst_vr: dst_vr[c.dst_var].vr)
         in_reals = [c for c in ins if c.type == "Real"]
         in_ints = [c for c in ins if c.type == "Integer"] + \
                   [c for c in ins if c.type == "Boolean"]

@@ -1,10 +1,10 @@
 """pythonfmu slave of the tracking controller (the laws are in controller_model.py).
 
-The outputs are direct-feedthrough functions of (extension state, current inputs): they are
-read-only properties evaluated lazily from a cache that every fmi2SetReal/SetString
-invalidates, so getReal reflects newly set inputs without a step. A cached evaluation
-that is not finite is never shown: the last good outputs stay visible and the next doStep
-is refused (DomainError -> fmi2Discard).
+The outputs are direct-feedthrough functions of (extension state, current inputs): every
+fmi2SetReal/SetString makes them due (the slave core's ``_due``), and the next read
+evaluates the law for the new inputs (``update_outputs``), so getReal reflects newly set
+inputs without a step. An evaluation that is not finite is never shown: the last good
+outputs stay visible and the next doStep is refused (DomainError -> fmi2Discard).
 """
 
 import math
@@ -45,11 +45,6 @@ INPUT_SPEC = {
     "theta_g_ddot": ("rad/s2", "gyroscope acceleration (gyroscope.theta_ddot)"),
     "theta_g_dddot": ("rad/s3", "gyroscope jerk (gyroscope.theta_dddot)"),
 }
-
-
-def _output(name):
-    return property(lambda self: (self._cache or self._outputs())[name],
-                    doc=f"{name}: evaluated from (state, inputs), cached until a set")
 
 
 class Controller(GyrobotSlave):
@@ -99,30 +94,12 @@ class Controller(GyrobotSlave):
         for o in model.OUTPUTS
     }
 
-    v_cmd = _output("v_cmd")
-    omega_cmd = _output("omega_cmd")
-    tau1 = _output("tau1")
-    tau2 = _output("tau2")
-    e_x = _output("e_x")
-    e_y = _output("e_y")
-    e_theta = _output("e_theta")
-
     def __init__(self, **kwargs):
         self._par = None        # validated law parameters (set at initialisation)
         self._ext = 0.0         # extension state xi [m/s] or eta [rad/s]
         self._t = 0.0           # time of the current communication point [s]
-        self._cache = None      # outputs for (state, inputs), None = to be evaluated
-        self._good = dict.fromkeys(model.OUTPUTS, 0.0)   # last finite outputs
+        self._cache = None      # the law's outputs shown, None = to be evaluated at the step
         super().__init__(**kwargs)
-
-    # -- inputs invalidate the cached outputs ------------------------------------------------
-    def set_real(self, vrs, values):
-        super().set_real(vrs, values)
-        self._cache = None
-
-    def set_string(self, vrs, values):
-        super().set_string(vrs, values)
-        self._cache = None
 
     # -- life cycle --------------------------------------------------------------------------
     def initialise(self):
@@ -130,19 +107,33 @@ class Controller(GyrobotSlave):
         self._ext = self._initial_extension(self._par)
         self._t = self.start_time
         self.singular_steps = 0
-        self._cache = self._good = self._law(self._ext, self._par)
+        self._show(self._law(self._ext, self._par))
 
     def step(self, t, h):
-        # the commands held over [t, t+h]: those the host read (the cache is valid for the
-        # current state and inputs), else evaluated now -- a DomainError refuses the step
-        now = self._cache if self._cache is not None else self._law(self._ext, self._par)
+        # the commands held over [t, t+h]: those the host read (shown for the current state
+        # and inputs), else evaluated now -- a DomainError refuses the step
+        fresh = self._cache is not None and not self._due
+        now = self._cache if fresh else self._law(self._ext, self._par)
         ext = model.advance_extension(self._ext, now["ext_dot"], self._par["k_d"], h)
         # the outputs at t+h for the inputs held; refused before anything is committed. A
-        # host that sets new inputs before reading them gets them re-evaluated (set_real).
+        # host that sets new inputs before reading them gets them re-evaluated.
         after = self._law(ext, self._par)
         self._ext, self._t = ext, t + h
-        self._cache = self._good = after
+        self._show(after)
         self.singular_steps += int(now["regularised"])
+
+    def update_outputs(self):
+        """New inputs outside Initialization Mode: the law for them (never raises). If it
+        is not finite, the last good outputs stay shown, a warning is logged, and the next
+        step (which evaluates it again) is refused."""
+        if self._par is None:  # initialisation rejected: the placeholders stay
+            return
+        try:
+            self._show(self._law(self._ext, self._par))
+        except Exception as exc:  # DomainError, or a bug: never raise into the host
+            self._cache = None
+            self.warn(f"{self._where(self._t)}{exc}; the outputs keep their last finite "
+                      f"values and the next step is refused")
 
     # -- helpers -----------------------------------------------------------------------------
     def _parameters(self):
@@ -154,7 +145,7 @@ class Controller(GyrobotSlave):
                                        self.eta_start, par["eps"])
 
     def _inputs(self):
-        return {n: getattr(self, n) for n in model.INPUTS}
+        return dict(zip(self.IN_NAMES, self._in))  # noqa: B905 (FMU code, 3.10-only kw)
 
     def _law(self, ext, par):
         """The law's outputs for (ext, current inputs); DomainError if not all finite."""
@@ -168,19 +159,8 @@ class Controller(GyrobotSlave):
                               f"state {ext!r}, inputs {self._inputs()})")
         return out
 
-    def _outputs(self):
-        """The cached outputs; before initialisation provisional ones (from the current
-        parameters and inputs); the last finite ones if the current ones are not finite
-        (then a warning is logged and the next step is refused)."""
-        if self._cache is None:
-            try:
-                par = self._par if self._par is not None else self._parameters()
-                ext = self._ext if self._par is not None else self._initial_extension(par)
-                self._cache = self._good = self._law(ext, par)
-            except (DomainError, ValueError) as exc:
-                # not cached: the next step evaluates again and is refused
-                if self._par is not None:
-                    self.warn(f"{self._where(self._t)}{exc}; the outputs keep their last "
-                              f"finite values and the next step is refused")
-                return self._good
-        return self._cache
+    def _show(self, out):
+        """Make the law's outputs ``out`` (a dict) the shown ones, for the current inputs."""
+        self._cache = out
+        self._out[:] = [out[name] for name in self.OUT_NAMES]
+        self._due = False

@@ -79,5 +79,4 @@ class Gyroscope(GyrobotSlave):
         self._set_outputs(t + h)
 
     def _set_outputs(self, t):
-        self.theta, self.theta_dot, self.theta_ddot, self.theta_dddot = model.outputs(
-            t, *self._state, self._p)
+        self._out[:] = model.outputs(t, *self._state, self._p)  # OUT_NAMES order

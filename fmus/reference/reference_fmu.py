@@ -70,5 +70,4 @@ class Reference(GyrobotSlave):
             values = model.reference(t, **{p: getattr(self, p) for p in PARAMETERS})
         except model.ReferenceDomainError as exc:
             raise DomainError(str(exc)) from None
-        for name in self._real_outputs:
-            setattr(self, name, values[name])
+        self._out[:] = [values[name] for name in self.OUT_NAMES]

@@ -73,13 +73,12 @@ class Robot(GyrobotSlave):
         self.constraint_residual = 0.0
 
     def step(self, t, h):
-        if self.model == "kinematic":
-            u1, u2 = self.v_cmd, self.omega_cmd
-        else:
-            u1, u2 = self.tau1, self.tau2
+        v_cmd, omega_cmd, tau1, tau2 = self._in                  # IN_NAMES order
+        x, y, theta, v, omega, _ = self._out                     # OUT_NAMES order
+        u1, u2 = (v_cmd, omega_cmd) if self.model == "kinematic" else (tau1, tau2)
         try:
-            out = model.step(self.model, self.x, self.y, self.theta, self.v, self.omega,
-                             u1, u2, h, self.m, self.I, self.b, self.r)
+            out = model.step(self.model, x, y, theta, v, omega, u1, u2, h, self.m, self.I,
+                             self.b, self.r)
         except ArithmeticError as exc:
             raise DomainError(f"{self.model} step of {h!r} s: {exc}") from None
-        self.x, self.y, self.theta, self.v, self.omega, self.constraint_residual = out
+        self._out[:] = out  # x, y, theta, v, omega, constraint_residual

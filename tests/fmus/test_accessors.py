@@ -1,7 +1,9 @@
-"""The slaves' value accessors (fmus/slavecore.py get_real / set_real): the names of each
-value-reference sequence are resolved once and cached; what a host reads and writes must
-be exactly what the attributes hold, for any sequence, order, repetition, beyond the
-cache's size, for properties (the Controller's outputs) and through a built FMU."""
+"""The slaves' storage and value accessors (fmus/slavecore.py): Real inputs and outputs
+live in two lists (``_in``, ``_out``) behind a property per name; each value-reference
+sequence is resolved once into a list slice (consecutive slots in order) or names. What a
+host reads and writes must be exactly what the named attributes hold, for any sequence,
+order, repetition, alternation, beyond the cache's size, for a subclass's own property,
+for the Controller's lazily evaluated outputs, and through a built FMU."""
 
 import math
 
@@ -11,8 +13,12 @@ from fmpy.fmi2 import FMU2Slave
 
 from fmus import slavecore
 from fmus.controller.controller_fmu import Controller
+from fmus.gyroscope import gyroscope_model
+from fmus.gyroscope.gyroscope_fmu import Gyroscope
 from fmus.reference.reference_fmu import Reference
+from fmus.robot import robot_model
 from fmus.robot.robot_fmu import Robot
+from fmus.slavebase import GyrobotSlave, real_input, real_output
 
 
 def _vr(slave):
@@ -73,7 +79,7 @@ def test_set_real_sets_the_inputs_named():
     assert (s.v_cmd, s.omega_cmd) == (2.0, 0.5)
     s.set_real([vr["omega_cmd"], vr["v_cmd"]], [-1.0, 3.0])  # cached sequence, new values
     assert (s.v_cmd, s.omega_cmd) == (3.0, -1.0)
-    assert s._plain_inputs
+    assert s._in == [3.0, -1.0, 0.0, 0.0]  # IN_NAMES order: v_cmd, omega_cmd, tau1, tau2
 
 
 def test_set_real_goes_through_a_property_input():
@@ -90,8 +96,9 @@ def test_set_real_goes_through_a_property_input():
             self.__dict__["_v"] = value
 
     s = _started(WithPropertyInput)
-    assert not s._plain_inputs
     vr = _vr(s)
+    assert s._real_at[vr["v_cmd"]] == (slavecore._ATTR, "v_cmd")   # its own property
+    assert s._real_at[vr["omega_cmd"]] == (slavecore._IN, 1)        # still a list slot
     s.set_real([vr["v_cmd"], vr["omega_cmd"]], [1.25, 0.5])
     assert s.v_cmd == 1.25 and s.omega_cmd == 0.5
     assert WithPropertyInput.seen[-1] == 1.25
@@ -140,3 +147,100 @@ def test_through_fmpy_repeated_reads_and_writes(built_fmu, tmp_path):
     assert together[2] == pytest.approx(sum(0.5 + 0.01 * k for k in range(50)) * h, rel=1e-12)
     fmu.terminate()
     fmu.freeInstance()
+
+
+def test_consecutive_slots_resolve_to_one_slice_others_to_names():
+    s = _started(Reference, shape="circle")
+    vr = _vr(s)
+    outs = list(Reference.OUT_NAMES)
+    run = [vr[n] for n in outs[2:9]]
+    assert s._resolved(run, {}, False) == (slavecore._OUT, slice(2, 9))
+    assert s._resolved([vr[n] for n in outs[3:1:-1]], {}, False) == \
+        (slavecore._ATTR, (outs[3], outs[2]))                       # reversed: names
+    assert s._resolved([vr["x_r"], vr["amplitude"]], {}, False) == \
+        (slavecore._ATTR, ("x_r", "amplitude"))                     # output + parameter
+    r = _started(Robot)
+    rv = _vr(r)
+    assert r._resolved([rv["tau1"], rv["tau2"]], {}, True) == (slavecore._IN, slice(2, 4))
+    assert r._resolved([rv["tau2"], rv["x"]], {}, False) == (slavecore._ATTR, ("tau2", "x"))
+
+
+def test_the_glue_unpacks_the_lists_in_their_declared_order():
+    """Robot.step and Gyroscope._set_outputs move whole lists: their slot order must be
+    the order the model functions take and return."""
+    assert Robot.IN_NAMES == ("v_cmd", "omega_cmd", "tau1", "tau2")
+    assert Robot.OUT_NAMES == ("x", "y", "theta", "v", "omega", "constraint_residual")
+    assert Gyroscope.OUT_NAMES == ("theta", "theta_dot", "theta_ddot", "theta_dddot")
+    r = _started(Robot, x_start=0.5, y_start=-0.25, theta_start=0.3)
+    r.v_cmd, r.omega_cmd = 1.5, 0.5
+    r.do_step(0.0, 0.2)
+    expected = robot_model.step("kinematic", 0.5, -0.25, 0.3, r.v_start, r.omega_start,
+                                1.5, 0.5, 0.2, r.m, r.I, r.b, r.r)
+    assert [getattr(r, n) for n in Robot.OUT_NAMES] == list(expected)
+    g = _started(Gyroscope)
+    p = gyroscope_model.params(**{k: getattr(g, k) for k in gyroscope_model.Params._fields})
+    want = gyroscope_model.outputs(0.0, g.theta_start, g.theta_dot_start, p)
+    assert (g.theta, g.theta_dot, g.theta_ddot, g.theta_dddot) == want
+
+
+def test_alternating_sequences_and_a_caller_that_reuses_its_list():
+    s = _started(Reference, shape="sine")
+    s.do_step(0.0, 0.3)
+    vr = _vr(s)
+    a = [vr["x_r"], vr["y_r"], vr["theta_r"]]
+    b = [vr["v_r"], vr["x_r"]]
+    for _ in range(3):  # the memo of the previous sequence must not serve the other one
+        assert s.get_real(a) == [s.x_r, s.y_r, s.theta_r]
+        assert s.get_real(b) == [s.v_r, s.x_r]
+    seq = [vr["x_r"], vr["y_r"]]
+    assert s.get_real(seq) == [s.x_r, s.y_r]
+    seq[1] = vr["omega_r"]  # the same list object, changed by its caller
+    assert s.get_real(seq) == [s.x_r, s.omega_r]
+    r = _started(Robot)
+    rv = _vr(r)
+    ins = [rv["v_cmd"], rv["omega_cmd"]]
+    r.set_real(ins, [1.0, 2.0])
+    ins[0] = rv["tau1"]
+    r.set_real(ins, [3.0, 4.0])
+    assert (r.v_cmd, r.omega_cmd, r.tau1) == (1.0, 4.0, 3.0)
+
+
+def test_a_set_with_a_wrong_count_of_values_changes_nothing():
+    r = _started(Robot)
+    rv = _vr(r)
+    for values in ([1.0], [1.0, 2.0, 3.0]):
+        with pytest.raises(ValueError, match="2 value references, .* values"):
+            r.set_real([rv["v_cmd"], rv["omega_cmd"]], values)
+    assert r._in == [0.0, 0.0, 0.0, 0.0]
+
+
+def test_the_lists_are_updated_in_place_and_a_refused_step_restores_them():
+    r = _started(Robot, x_start=1.0)
+    ins, outs = r._in, r._out
+    r.set_real([_vr(r)["v_cmd"]], [2.0])
+    assert r.do_step(0.0, 0.1)
+    good = list(outs)
+    assert good[0] == pytest.approx(1.2, abs=1e-15)   # x = 1 + v h, heading 0
+    r.v_cmd = math.inf
+    assert not r.do_step(0.1, 0.1)                    # refused (Discard)
+    assert r._in is ins and r._out is outs and outs == good
+
+
+class _Huge(GyrobotSlave):
+    """Two finite outputs whose sum overflows: not a reason to refuse a step."""
+
+    INTERFACE = (real_input("u", "1", 1.0, "scale"), real_output("a", "1", "a"),
+                 real_output("b", "1", "b"))
+
+    def step(self, t, h):
+        self._out[:] = [1e308 * self._in[0], 1e308 * self._in[0]]
+
+
+def test_the_finite_check_after_a_step_is_exact():
+    s = _started(_Huge)
+    assert s.do_step(0.0, 1.0)  # 1e308 + 1e308 = inf, but each output is finite
+    assert (s.a, s.b) == (1e308, 1e308)
+    s.u = 10.0                  # now the outputs themselves are inf
+    assert not s.do_step(1.0, 1.0)
+    assert "non-finite outputs after the step: {'a': inf, 'b': inf}" in s.failure
+    assert (s.a, s.b) == (1e308, 1e308)

@@ -47,3 +47,30 @@ def test_circle_end_to_end(circle_config, algorithm):
     assert err.max() < 1e-6
     assert (df["controller.singular_steps"] == 0).all()
     assert np.isfinite(df.drop(columns="controller.singular_steps").to_numpy()).all()
+
+
+def test_calls_name_their_variables_in_value_reference_order(circle_config):
+    """The plan sorts each fmi2Get/fmi2Set by value reference (gyrobot's FMUs then serve
+    it as one slice); the connections' order in the file changes neither the calls nor
+    the result."""
+    from orchestrator.algorithm import plan
+    from orchestrator.execution import make_slaves
+
+    forward = load_system(circle_config, overrides={"simulation.stop": 0.5})
+    shuffled_cfg = {**circle_config, "connections": circle_config["connections"][::-1]}
+    shuffled = load_system(shuffled_cfg, overrides={"simulation.stop": 0.5})
+    slaves = make_slaves(shuffled)
+    try:
+        p = plan(slaves, shuffled)
+        for name, sp in zip(p.names, p.slave_plans, strict=True):
+            vr = {n: v.vr for n, v in slaves[name].model.variables.items()}
+            pulled, pushed = sp.bind_args[0], sp.bind_args[4]
+            assert [vr[n] for n in pulled] == sorted(vr[n] for n in pulled), name
+            assert [vr[n] for n in pushed] == sorted(vr[n] for n in pushed), name
+        assert len(p.slave_plans[p.names.index("controller")].bind_args[4]) == 20
+    finally:
+        for s in slaves.values():
+            s.free()
+    a, b = run_system(forward), run_system(shuffled)
+    assert a.ok and b.ok
+    assert a.dataframe.equals(b.dataframe)
