@@ -59,8 +59,11 @@ def bench_master(stop, native=None):
 
 
 def bench_native_timed(stop):
-    """The compiled loop with its C timers on: (us/step in the loop, inside doStep, inside
-    get/set, get/set calls per step)."""
+    """The compiled loop with its C timers on, each reading corrected by the timers' bias
+    (:func:`orchestrator.native.timer_bias`: what an empty timed interval reads; each
+    timed call costs two clock reads, one bias of which falls inside its interval).
+    Returns per step, in us: (the step without the timers' cost, inside doStep, inside
+    the get/set calls, get/set calls per step)."""
     from orchestrator import native
     from orchestrator.execution import initialised
 
@@ -68,12 +71,16 @@ def bench_native_timed(stop):
     with initialised(system) as p:
         loop = native.compile_plan(p, timing=True)
         assert loop is not None, native.unavailable_reason()
+        n_do = sum(len(range(0, system.n_steps, sp.m)) for sp in p.slave_plans)
         t0 = time.perf_counter()
         native.run_native(p, loop)
         wall = time.perf_counter() - t0
+    bias = native.timer_bias()
     n = system.n_steps
     c = loop.c
-    return wall / n * 1e6, c.t_step / n * 1e6, c.t_xfer / n * 1e6, c.n_xfer / n
+    return ((wall - 2 * bias * (n_do + c.n_xfer)) / n * 1e6,
+            (c.t_step - bias * n_do) / n * 1e6, (c.t_xfer - bias * c.n_xfer) / n * 1e6,
+            c.n_xfer / n)
 
 
 #: sine evaluations per doStep of the null FMUs for the floor "between real-length steps"
@@ -146,7 +153,9 @@ def bench_accessor_floor(stop, work=0):
             for s in nulls:
                 s.terminate()
                 s.free()
-    return c.t_xfer / n * 1e6, c.t_step / n * 1e6, c.n_xfer / n
+    bias = native.timer_bias()
+    return ((c.t_xfer - bias * c.n_xfer) / n * 1e6, (c.t_step - bias * n * len(slots)) / n
+            * 1e6, c.n_xfer / n)
 
 
 def _timer_cost(n=200000):
@@ -267,14 +276,14 @@ def bench_plain_fmpy(stop, system):
 
 
 def _report(label, step, timed_step, inside, getset, calls, plain_outside):
-    """``step``: the untimed run; ``timed_step``, ``inside``, ``getset``: the timed run,
-    from which the shares are computed (the timers' cost in the native loop is about
-    2 x 20 ns per timed call, split between inside and outside)."""
+    """``step``: the untimed run; ``timed_step``, ``inside``, ``getset``: the timed run
+    with the timers' own cost taken out (bench_native_timed, bench_master_timed), from
+    which the shares are computed, so that both come from one run."""
     out = timed_step - inside
     own = out - getset
     print(f"  {label}")
     print(f"    step                           : {step:8.2f} us/step "
-          f"(with the timers on: {timed_step:.2f})")
+          f"(timed run, the timers' cost taken out: {timed_step:.2f})")
     print(f"    inside the FMUs' fmi2DoStep    : {inside:8.2f} us/step")
     print(f"    outside doStep                 : {out:8.2f} us/step = "
           f"{100 * out / timed_step:5.1f} % of the step (issue target <= 15 %)")

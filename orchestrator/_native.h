@@ -15,6 +15,6 @@
 #endif
 
 /* the layout of the structures and entry points (orchestrator/native.py: ABI) */
-#define GYRO_ABI 3
+#define GYRO_ABI 4
 
 #endif

@@ -239,6 +239,19 @@ GYRO_EXPORT long long gyro_sizeof_plan(void) { return (long long)sizeof(gyro_pla
 GYRO_EXPORT long long gyro_sizeof_slot(void) { return (long long)sizeof(gyro_slot); }
 GYRO_EXPORT long long gyro_sizeof_call(void) { return (long long)sizeof(gyro_call); }
 
+/* The bias of one timed interval (benchmarks): the mean, over n back-to-back pairs of
+ * gyro_now() with nothing between them, of the time they measure -- what each timed
+ * call's reading (t_step, t_xfer) holds beyond the call itself, in seconds. */
+GYRO_EXPORT double gyro_timer_bias(long long n)
+{
+    double sum = 0.0;
+    for (long long i = 0; i < n; i++) {
+        double a = gyro_now();
+        sum += gyro_now() - a;
+    }
+    return n > 0 ? sum / (double)n : 0.0;
+}
+
 /* The three phases of a slot's step; each returns 0, or -1 with the fail_* fields set. */
 static long long push(gyro_plan *p, const gyro_slot *s, long long k)
 {

@@ -33,7 +33,7 @@ from . import algorithm as _algorithm
 
 _c_ll = ctypes.c_longlong
 #: GYRO_ABI of orchestrator/_stepper.c this module is written for
-ABI = 3
+ABI = 4
 
 
 class _Call(ctypes.Structure):
@@ -116,6 +116,8 @@ def _load():
         lib.gyro_run.restype = _c_ll
         lib.gyro_run.argtypes = [ctypes.POINTER(_Plan), _c_ll, _c_ll]
         lib.gyro_set_log_target.restype = None  # argtypes: log_proxy (imports fmpy)
+        lib.gyro_timer_bias.restype = ctypes.c_double
+        lib.gyro_timer_bias.argtypes = [_c_ll]
         _LIB = lib
     return _LIB
 
@@ -143,6 +145,16 @@ def log_proxy(target):
     elif _PROXY[1] is not target:
         raise ValueError("gyrobot's logger proxy forwards to one target for the process")
     return _PROXY[0]
+
+
+def timer_bias(n: int = 200_000) -> float:
+    """Seconds that each reading of the compiled loop's timers (``timing=True``: t_step,
+    t_xfer) holds beyond the timed call: the mean of ``n`` empty timed intervals. Raises
+    RuntimeError if the extension is not usable."""
+    lib = _load()
+    if lib is None:
+        raise RuntimeError(unavailable_reason())
+    return lib.gyro_timer_bias(n)
 
 
 def available() -> bool:

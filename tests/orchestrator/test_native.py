@@ -730,6 +730,25 @@ def test_timing_counts_every_call(fmu_dir, algorithm):
     assert_same_records(rows, py_rows)
 
 
+def test_timer_bias_is_the_reading_of_an_empty_interval(fmu_dir, monkeypatch):
+    """The bias the benchmark subtracts per timed call: positive, far below a call to an
+    FMU (the timed doSteps of a run average at least as much as one empty interval), and
+    an error naming the reason when the extension is not usable."""
+    bias = native.timer_bias()
+    assert 0.0 < bias < 2e-6
+    system = load_system(circle(stop=0.05), fmu_dir=fmu_dir)
+    with initialised(system) as p:
+        loop = native.compile_plan(p, timing=True)
+        native.run_native(p, loop)
+        n_do = system.n_steps * len(p.slaves)
+        assert loop.c.t_step / n_do > bias
+        assert loop.c.t_xfer / loop.c.n_xfer > bias
+    monkeypatch.setattr(native, "_LIB", None)
+    monkeypatch.setattr(native, "_WHY_NOT", "not built (test)")
+    with pytest.raises(RuntimeError, match=r"not built \(test\)"):
+        native.timer_bias()
+
+
 def test_timing_off_by_default(fmu_dir):
     system = load_system(circle(stop=0.05), fmu_dir=fmu_dir)
     with initialised(system) as p:
