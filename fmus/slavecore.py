@@ -52,6 +52,7 @@ FMI 3.0 FMU of one component in one interpreter.
 from __future__ import annotations
 
 import math
+import types
 from collections import namedtuple
 
 #: One declared FMU variable. ``type`` is "Real", "Integer", "Boolean" or "String";
@@ -129,7 +130,7 @@ def _stored_input(slot, name):
 
     def put(self, value):
         self._in[slot] = value
-        self._due = self._in_init or self._feedthrough
+        self._due = self._due_on_set
 
     return _Stored(get, put, doc=f"Real input {name} (self._in[{slot}])")
 
@@ -149,6 +150,24 @@ def _stored_output(slot, name):
 def _plain_or_stored(cls, name):
     """True if ``name`` may be a list slot: not defined on ``cls`` as anything but one."""
     return isinstance(getattr(cls, name, None), (_Stored, type(None)))
+
+
+#: the accessors every subclass gets its own copy of. CPython (3.11+) specialises each
+#: attribute access of a function's code for the one class it sees there; the four
+#: slaves calling one shared get_real in turn would keep undoing that (measured: the
+#: closed loop's get/set time ~0.3 us/step lower with a copy per class).
+_OWN_COPIES = ("get_real", "set_real")
+
+
+def _own_copy(function, cls):
+    """``function`` with a code object of its own (so its own specialisation), for ``cls``."""
+    code = function.__code__.replace(co_name=function.__name__)
+    copy = types.FunctionType(code, function.__globals__, function.__name__,
+                              function.__defaults__, function.__closure__)
+    copy.__qualname__ = f"{cls.__qualname__}.{function.__name__}"
+    copy.__doc__ = function.__doc__
+    copy.__wrapped_core__ = function.__code__
+    return copy
 
 
 class DomainError(ArithmeticError):
@@ -187,6 +206,11 @@ class SlaveCore:
             for slot, name in enumerate(names):
                 if _plain_or_stored(cls, name):
                     setattr(cls, name, make(slot, name))
+        for name in _OWN_COPIES:  # unless cls or a base between overrides it
+            original, inherited = SlaveCore.__dict__[name], getattr(cls, name)
+            if name not in cls.__dict__ and (inherited is original or getattr(
+                    inherited, "__wrapped_core__", None) is original.__code__):
+                setattr(cls, name, _own_copy(original, cls))
 
     # -- set-up (called by the base's __init__) ------------------------------------------
     def _declare_interface(self, types, causalities, variabilities):
@@ -198,6 +222,7 @@ class SlaveCore:
         self._due = False              # outputs to recompute before the next read
         #: outputs depend directly on inputs (a set makes them due; see _refresh)
         self._feedthrough = any(self.OUTPUT_DEPENDENCIES.values())
+        self._due_on_set = self._feedthrough  # what a set makes _due (True in init mode)
         self._in = [0.0] * len(self.IN_NAMES)
         self._out = [0.0] * len(self.OUT_NAMES)
         slots = {**{n: (_IN, i) for i, n in enumerate(self.IN_NAMES)},
@@ -227,7 +252,8 @@ class SlaveCore:
             if var.causality != "output":
                 self._writable.add(vr)
         self._real_getters, self._real_setters = {}, {}  # see get_real / set_real
-        self._last_get = self._last_set = (None, None)  # (value references, resolved)
+        self._get_memo = self._get_memo2 = (None, None)  # (value references, slice)
+        self._set_memo = (None, None, 0)                    # (value references, slice, n)
         self.start_time = 0.0
         self.failure = None  # message of the rejected initialisation or refused step
 
@@ -236,12 +262,13 @@ class SlaveCore:
         """Outputs are available in Initialization Mode (FMI 2.0 initial="calculated"): they
         are computed provisionally, by ``initialise()``, when the host reads them after
         setting parameters or inputs; the checks and errors come at exit."""
-        self._in_init = self._due = True
+        self._in_init = self._due = self._due_on_set = True
 
     def exit_initialization_mode(self):
         """Check the declared choices and ranges, then run ``initialise()``; never raises
         (see the module docstring): a rejection is logged and refuses every doStep."""
         self._in_init = self._due = False
+        self._due_on_set = self._feedthrough
         try:
             problems = self._declared_value_problems() or self._initialise_problems()
         except Exception as exc:  # a bug (e.g. a value of the wrong type): never raise
@@ -269,40 +296,52 @@ class SlaveCore:
 
     # -- value access (pythonfmu calls these) ------------------------------------------
     # A host moves the same value references every step: each sequence of value references
-    # is resolved once (up to _ACCESS_CACHE sequences per instance, see _resolve) into one
+    # is resolved once (up to _ACCESS_CACHE sequences per instance, see _resolved) into one
     # slice of _in or _out when it names consecutive slots of one list in order, else into
-    # the names to get or set one by one. An unknown value reference, or a write to an
-    # output, is a KeyError, as before the cache.
+    # the names to get or set one by one. The last two runs read from _out (a host that
+    # reads some outputs every step and more at recording steps alternates two) and the
+    # last one written to _in are also kept as they came: a list compare serves them.
+    # An unknown value reference, or a write to an output, is a KeyError, as before the
+    # cache. Every subclass runs its own copy of these two (see __init_subclass__).
     def get_real(self, vrs):
         if self._due:
             self._refresh()
-        last = self._last_get
-        if vrs == last[0]:  # the sequence of the previous call (a list compare)
-            where, part = last[1]
+        key, part = self._get_memo
+        if vrs == key:
+            return self._out[part]
+        return self._get_real(vrs)
+
+    def set_real(self, vrs, values):
+        key, part, n = self._set_memo
+        if vrs == key and len(values) == n:
+            self._in[part] = values
+            self._due = self._due_on_set
         else:
-            where, part = self._resolved(vrs, self._real_getters, False)
-            self._last_get = list(vrs), (where, part)
+            self._set_real(vrs, values)
+
+    def _get_real(self, vrs):
+        if vrs == self._get_memo2[0]:  # the run read before the previous: swap them
+            self._get_memo, self._get_memo2 = self._get_memo2, self._get_memo
+            return self._out[self._get_memo[1]]
+        where, part = self._resolved(vrs, self._real_getters, False)
         if where == _OUT:
+            self._get_memo, self._get_memo2 = (list(vrs), part), self._get_memo
             return self._out[part]
         if where == _IN:
             return self._in[part]
         return [getattr(self, name) for name in part]
 
-    def set_real(self, vrs, values):
-        last = self._last_set
-        if vrs == last[0]:
-            where, part = last[1]
-        else:
-            where, part = self._resolved(vrs, self._real_setters, True)
-            self._last_set = list(vrs), (where, part)
+    def _set_real(self, vrs, values):
+        where, part = self._resolved(vrs, self._real_setters, True)
         if len(values) != len(vrs):  # a slice assignment would resize the list
             raise ValueError(f"set_real: {len(vrs)} value references, {len(values)} values")
         if where == _IN:
+            self._set_memo = list(vrs), part, len(vrs)
             self._in[part] = values
         else:
             for name, value in zip(part, values):  # noqa: B905 (FMU code, 3.10-only kw)
                 setattr(self, name, value)
-        self._due = self._in_init or self._feedthrough
+        self._due = self._due_on_set
 
     def get_integer(self, vrs):
         if self._due:
@@ -313,11 +352,11 @@ class SlaveCore:
     def set_integer(self, vrs, values):
         for vr, value in zip(vrs, values):  # noqa: B905
             setattr(self, self._int_names[self._writable_vr(vr)], value)
-        self._due = self._in_init or self._feedthrough
+        self._due = self._due_on_set
 
     def set_string(self, vrs, values):
         super().set_string(vrs, values)
-        self._due = self._in_init or self._feedthrough
+        self._due = self._due_on_set
 
     def _writable_vr(self, vr):
         if vr not in self._writable:

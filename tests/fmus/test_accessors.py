@@ -212,6 +212,46 @@ def test_a_set_with_a_wrong_count_of_values_changes_nothing():
         with pytest.raises(ValueError, match="2 value references, .* values"):
             r.set_real([rv["v_cmd"], rv["omega_cmd"]], values)
     assert r._in == [0.0, 0.0, 0.0, 0.0]
+    r.set_real([rv["v_cmd"], rv["omega_cmd"]], [1.0, 2.0])  # now the memo holds them
+    with pytest.raises(ValueError, match="2 value references, 3 values"):
+        r.set_real([rv["v_cmd"], rv["omega_cmd"]], [5.0, 6.0, 7.0])
+    assert r._in == [1.0, 2.0, 0.0, 0.0]
+
+
+def test_two_runs_read_in_turn_and_a_third():
+    """Reads alternating between two runs of outputs (a host's every-step read and its
+    recording-step read) and a third one now and then: always the current values."""
+    s = _started(Reference, shape="lemniscate")
+    vr = _vr(s)
+    runs = [[vr[n] for n in Reference.OUT_NAMES[a:b]] for a, b in ((0, 11), (11, 13), (2, 5))]
+    t = 0.0
+    for k in range(12):
+        s.do_step(t, 0.05)
+        t += 0.05
+        for run in ([runs[0], runs[1]] if k % 4 else [runs[0], runs[2], runs[1], runs[0]]):
+            names = [n for n in Reference.OUT_NAMES if vr[n] in run]
+            assert s.get_real(run) == [getattr(s, n) for n in names]
+
+
+def test_each_slave_class_runs_its_own_copy_of_the_accessors():
+    """(CPython specialises a code object for the classes it sees: one copy per class.)
+    A class that defines its own accessor keeps it, and so do its subclasses."""
+    codes = {cls: cls.get_real.__code__ for cls in (Robot, Reference, Controller, Gyroscope)}
+    assert len(set(map(id, codes.values()))) == 4
+    assert all(c is not slavecore.SlaveCore.get_real.__code__ for c in codes.values())
+    assert Robot.set_real.__code__ is not Reference.set_real.__code__
+    assert Robot.get_real.__qualname__ == "Robot.get_real"
+
+    class Own(Robot):
+        def get_real(self, vrs):
+            return ["own"] * len(vrs)
+
+    class Below(Own):
+        pass
+
+    assert Below.get_real is Own.__dict__["get_real"]
+    assert Below(instance_name="b").get_real([0, 1]) == ["own", "own"]
+    assert Below.set_real.__code__ is not Robot.set_real.__code__  # still its own copy
 
 
 def test_the_lists_are_updated_in_place_and_a_refused_step_restores_them():
