@@ -159,6 +159,12 @@ def _plain_or_stored(cls, name):
 _OWN_COPIES = ("get_real", "set_real")
 
 
+#: the callbacks a host calls every step, bound once per instance (_declare_interface):
+#: pythonfmu looks each one up by name at every call, which otherwise makes a new bound
+#: method each time. (The instance then refers to itself; the garbage collector frees it.)
+_BOUND_ONCE = ("get_real", "set_real", "get_integer", "do_step")
+
+
 def _own_copy(function, cls):
     """``function`` with a code object of its own (so its own specialisation), for ``cls``."""
     code = function.__code__.replace(co_name=function.__name__)
@@ -256,6 +262,8 @@ class SlaveCore:
         self._set_memo = (None, None, 0)                    # (value references, slice, n)
         self.start_time = 0.0
         self.failure = None  # message of the rejected initialisation or refused step
+        for name in _BOUND_ONCE:  # found in the instance first: no bound method per call
+            setattr(self, name, getattr(self, name))
 
     # -- FMI life cycle -----------------------------------------------------------------
     def enter_initialization_mode(self):

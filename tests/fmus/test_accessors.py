@@ -284,3 +284,19 @@ def test_the_finite_check_after_a_step_is_exact():
     assert not s.do_step(1.0, 1.0)
     assert "non-finite outputs after the step: {'a': inf, 'b': inf}" in s.failure
     assert (s.a, s.b) == (1e308, 1e308)
+
+
+def test_callbacks_bound_once_per_instance_and_the_instance_still_freed():
+    """get_real, set_real, get_integer and do_step sit in the instance (pythonfmu looks
+    them up by name at every call); the instance refers to itself through them, and the
+    garbage collector frees it once the host lets go of it."""
+    import gc
+    import weakref
+
+    s = _started(Robot)
+    assert all(name in vars(s) for name in slavecore._BOUND_ONCE)
+    assert s.do_step(0.0, 0.1) and s.get_real([_vr(s)["x"]]) == [s.x]
+    ref = weakref.ref(s)
+    del s
+    gc.collect()
+    assert ref() is None
