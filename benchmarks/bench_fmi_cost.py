@@ -240,7 +240,7 @@ def bench_master_python(system):
         for i, s in enumerate(p.slaves):  # rebind: the same partials, on a Python no-op
             raw = s._raw
             s._raw = lambda fname, _raw=raw: counted if fname in RAW_CALLS else _raw(fname)
-            s.bind(*p.slave_plans[i].bind_args)
+            s.bind(*p.slave_plans[i].bind_args, **p.slave_plans[i].bind_kwargs)
         n = system.n_steps
         t = time.perf_counter()
         assert algorithm.run_loop(p) == "python"  # the stand-ins are Python functions

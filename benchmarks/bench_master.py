@@ -179,12 +179,12 @@ def bench_master_timed(stop):
     inside the get/set calls, and get/set calls per step."""
     from orchestrator import run_system
     from orchestrator.execution import _cleanup, make_slaves
-    from orchestrator.slave import _ok
+    from orchestrator.slave import SIDES, _ok
 
     system = load(stop)
     slaves = make_slaves(system)
-    acc = {"do_step": 0.0, "push": 0.0, "pull": 0.0, "pull_recorded": 0.0}
-    calls = {"do_step": 0, "push": 0, "pull": 0, "pull_recorded": 0}
+    acc = dict.fromkeys(("do_step", *SIDES), 0.0)
+    calls = dict.fromkeys(("do_step", *SIDES), 0)
     perf = time.perf_counter
 
     def wrap(fn, key):
@@ -199,8 +199,8 @@ def bench_master_timed(stop):
     for s in slaves.values():
         orig_bind = s.bind
 
-        def bind(*args, _s=s, _orig=orig_bind):
-            _orig(*args)
+        def bind(*args, _s=s, _orig=orig_bind, **kwargs):
+            _orig(*args, **kwargs)
             for key in acc:
                 fn = getattr(_s, key)
                 if fn is not _ok:  # a slave without such calls: no FMI call is made
@@ -215,7 +215,7 @@ def bench_master_timed(stop):
     cost = _timer_cost()
     n = system.n_steps
     out = {k: max(0.0, acc[k] - calls[k] * cost) / n * 1e6 for k in acc}
-    get_set = ("push", "pull", "pull_recorded")
+    get_set = SIDES
     n_timed = sum(calls.values())
     return (max(0.0, res.loop_time - n_timed * cost) / n * 1e6, out["do_step"],
             sum(out[k] for k in get_set), sum(calls[k] for k in get_set) / n)

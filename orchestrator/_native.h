@@ -15,6 +15,6 @@
 #endif
 
 /* the layout of the structures and entry points (orchestrator/native.py: ABI) */
-#define GYRO_ABI 4
+#define GYRO_ABI 5
 
 #endif

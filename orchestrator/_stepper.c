@@ -88,7 +88,9 @@ typedef struct {
     const gyro_call *push;
     long long n_pull;
     const gyro_call *pull;
-    long long n_rec; /* recorded-only outputs */
+    long long n_pullm; /* a recorded step's pull: with the recorded-only Reals if merged */
+    const gyro_call *pullm;
+    long long n_rec; /* a recorded step's reads of recorded-only outputs (not merged) */
     const gyro_call *rec;
 } gyro_slot;
 
@@ -267,9 +269,9 @@ static long long advance(gyro_plan *p, const gyro_slot *s, double t, long long k
     return st > 1 ? step_failed(p, st, status, s, k) : 0;
 }
 
-static long long pull(gyro_plan *p, const gyro_slot *s, long long k)
+static long long pull(gyro_plan *p, const gyro_slot *s, long long k, int recorded)
 {
-    int st = calls(p, s, s->pull, s->n_pull);
+    int st = recorded ? calls(p, s, s->pullm, s->n_pullm) : calls(p, s, s->pull, s->n_pull);
     return st > 1 ? fail(p, GYRO_PULL, st, s->index, k) : 0;
 }
 
@@ -281,6 +283,7 @@ GYRO_EXPORT long long gyro_run(gyro_plan *p, long long k0, long long k1)
     for (long long k = k0; k < k1; k++) {
         const double t = p->t0 + (double)k * p->h;
         const long long q = k + 1;
+        const int recorded = q % p->every == 0; /* this step's row is recorded */
         int st;
 #define STARTS(s) (uniform || k % (s)->m == 0) /* the slot steps from t_k */
 #define ENDS(s) (uniform || q % (s)->m == 0)   /* its step ends at t_{k+1} */
@@ -292,14 +295,14 @@ GYRO_EXPORT long long gyro_run(gyro_plan *p, long long k0, long long k1)
                 if (STARTS(&p->seq[i]) && advance(p, &p->seq[i], t, k) < 0)
                     return -1;
             for (long long i = 0; i < p->n_seq; i++)
-                if (ENDS(&p->seq[i]) && pull(p, &p->seq[i], k) < 0)
+                if (ENDS(&p->seq[i]) && pull(p, &p->seq[i], k, recorded) < 0)
                     return -1;
         } else { /* Gauss-Seidel: one slot after the other */
             for (long long i = 0; i < p->n_seq; i++) {
                 const gyro_slot *s = &p->seq[i];
                 if (STARTS(s) && (push(p, s, k) < 0 || advance(p, s, t, k) < 0))
                     return -1;
-                if (ENDS(s) && pull(p, s, k) < 0)
+                if (ENDS(s) && pull(p, s, k, recorded) < 0)
                     return -1;
             }
         }
@@ -317,7 +320,7 @@ GYRO_EXPORT long long gyro_run(gyro_plan *p, long long k0, long long k1)
             const gyro_slot *s = &p->seq[i];
             if (s->n_rec == 0)
                 continue;
-            const int due = uniform ? (q % p->every == 0)
+            const int due = uniform ? recorded
                                     : (q % s->m == 0 && (p->every - q % p->every) % p->every < s->m);
             if (due && (st = calls(p, s, s->rec, s->n_rec)) > 1)
                 return fail(p, GYRO_RECORDED, st, s->index, k);

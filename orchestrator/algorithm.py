@@ -24,7 +24,11 @@ computed, never accumulated, and the last grid point is ``stop`` exactly. Inputs
   i.e. when ``(k + 1) % record_every == 0``; an FMU with ``step_multiple = m`` has them
   read at the end of its own step if a recorded step falls before its next one. The rows
   hold the same values as if they were read every step; the NaN check sees them only
-  when they are read (at most ``record_every - 1`` steps late, docs/system.md).
+  when they are read (at most ``record_every - 1`` steps late, docs/system.md). The
+  recorded-only Reals of an FMU with ``m = 1`` that is not refreshed within the step
+  are read with its connected outputs, in one call (``pull_merged``): same values, as
+  nothing changes them before the end of the step; the rest at the end of the step
+  (``pull_recorded_rest``).
 
 Before the loop every buffer is allocated and every value reference resolved
 (:func:`plan`; each fmi2Get*/fmi2Set* names its variables in value-reference order,
@@ -91,6 +95,7 @@ class _SlavePlan:
     in_int_idx: np.ndarray | None = None
     in_int_buf: np.ndarray | None = None
     bind_args: tuple = ()
+    bind_kwargs: dict = field(default_factory=dict)
     has_recorded: bool = False  # recorded-only outputs, read by slave.pull_recorded()
 
 
@@ -198,6 +203,10 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
                         rec_reals, real_store[q0:q0 + len(rec_reals)] if rec_reals else None,
                         rec_ints, int_store[j0:j0 + len(rec_ints)] if rec_ints else None)
         sp.has_recorded = bool(rec_reals or rec_ints)
+        if reals and rec_reals:  # if merged (below): a recorded step's Reals in one read
+            assert q0 == r0 + len(reals)  # adjacent in the store
+            sp.bind_kwargs = {"merged_real": reals + rec_reals,
+                              "merged_real_buf": real_store[r0:q0 + len(rec_reals)]}
         slave_plans.append(sp)
 
     order = [index[n] for n in system.order]
@@ -237,6 +246,14 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
             pre[index[c_dst]] = [i for i in dep_order if names[i] in up and m[names[i]] == 1
                                  and i != index[c_dst]]
 
+    # A recorded step reads an FMU's recorded-only Reals with its connected ones, right
+    # after its step, where nothing can change them before the end of the step: it steps
+    # every step (m = 1) and is not set again (refreshed) in the step. (The store holds
+    # each FMU's connected Reals, then its recorded-only ones: merged_real_buf spans both.)
+    for sp in slave_plans:
+        if sp.bind_kwargs and not (sp.m == 1 and sp.index not in refresh
+                                   and not any(pre.values())):
+            sp.bind_kwargs = {}
     rec_real = [real_pos[r] for r in system.record if r in real_pos]
     rec_int = [int_pos[r] for r in system.record if r in int_pos]
     p = Plan(slaves=[slaves[n] for n in names], names=names, algorithm=system.algorithm,
@@ -316,7 +333,7 @@ def initialise(p: Plan, parameters: dict[str, dict], start: dict[str, dict]) -> 
     for i, s in enumerate(p.slaves):
         guarded(i, "fmi2Instantiate", s.instantiate)
     for i, s in enumerate(p.slaves):  # the buffers of the loop, bound once
-        s.bind(*p.slave_plans[i].bind_args)
+        s.bind(*p.slave_plans[i].bind_args, **p.slave_plans[i].bind_kwargs)
     for i, s in enumerate(p.slaves):
         guarded(i, "fmi2SetupExperiment", s.setup_experiment, t0, p.stop)
     for i, s in enumerate(p.slaves):
@@ -439,17 +456,19 @@ def _run_loop_python(p: Plan, progress=None, chunk: int = 0) -> None:
     isfinite = math.isfinite
     rs_sum = rs.sum
 
-    def entry(i):
+    def entry(i, recorded=False):
         sp = p.slave_plans[i]
         s = sp.slave
         return (i, sp.m, sp.m * h, sp.in_real_idx, sp.in_real_buf, sp.in_int_idx,
-                sp.in_int_buf, s.push, s.do_step, s.pull)
+                sp.in_int_buf, s.push, s.do_step, s.pull_merged if recorded else s.pull)
 
     seq = tuple(entry(i) for i in p.order)
+    seq_rec = tuple(entry(i, True) for i in p.order)  # a recorded step's (merged reads)
     refresh = tuple(entry(i) for i in p.refresh)
     pre = {i: tuple(entry(j) for j in p.pre.get(i, ())) for i in p.order}
-    # recorded-only outputs: (slave index, m, pull_recorded), read at the end of a step
-    recs = tuple((sp.index, sp.m, sp.slave.pull_recorded) for sp in
+    # recorded-only outputs: (slave index, m, the read of those not merged), read at the
+    # end of a step
+    recs = tuple((sp.index, sp.m, sp.slave.pull_recorded_rest) for sp in
                  (p.slave_plans[i] for i in p.order) if sp.has_recorded)
     if any(pre.values()):  # GS with refreshes before some slots: a slower, general path
         return _run_loop_general(p, seq, refresh, pre, recs, progress, chunk)
@@ -461,8 +480,9 @@ def _run_loop_python(p: Plan, progress=None, chunk: int = 0) -> None:
         end = min(N, k + chunk)
         for k in range(k, end):  # noqa: B020 - k is carried to the next chunk on purpose
             t = t0 + k * h
+            slots = seq_rec if (k + 1) % every == 0 else seq
             if jacobi:
-                for (i, m, hm, ri, rb, ii, ib, push, step, pull) in seq:  # noqa: B007
+                for (i, m, hm, ri, rb, ii, ib, push, step, pull) in slots:  # noqa: B007
                     if uniform or k % m == 0:
                         if ri is not None:
                             take(rs, ri, out=rb)
@@ -471,18 +491,18 @@ def _run_loop_python(p: Plan, progress=None, chunk: int = 0) -> None:
                         st = push()
                         if st > 1:
                             raise _fail(p, i, SET_INPUTS, st, t)
-                for (i, m, hm, ri, rb, ii, ib, push, step, pull) in seq:  # noqa: B007
+                for (i, m, hm, ri, rb, ii, ib, push, step, pull) in slots:  # noqa: B007
                     if uniform or k % m == 0:
                         st = step(t, hm, 1)
                         if st > 1:
                             raise _fail(p, i, DO_STEP, st, t)
-                for (i, m, hm, ri, rb, ii, ib, push, step, pull) in seq:  # noqa: B007
+                for (i, m, hm, ri, rb, ii, ib, push, step, pull) in slots:  # noqa: B007
                     if uniform or (k + 1) % m == 0:
                         st = pull()
                         if st > 1:
                             raise _fail(p, i, GET_OUTPUTS, st, t + h)
             else:
-                for (i, m, hm, ri, rb, ii, ib, push, step, pull) in seq:  # noqa: B007
+                for (i, m, hm, ri, rb, ii, ib, push, step, pull) in slots:  # noqa: B007
                     if uniform or k % m == 0:
                         if ri is not None:
                             take(rs, ri, out=rb)

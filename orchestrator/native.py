@@ -33,7 +33,7 @@ from . import algorithm as _algorithm
 
 _c_ll = ctypes.c_longlong
 #: GYRO_ABI of orchestrator/_stepper.c this module is written for
-ABI = 4
+ABI = 5
 
 
 class _Call(ctypes.Structure):
@@ -57,6 +57,7 @@ class _Slot(ctypes.Structure):
                 ("int_in_buf", ctypes.c_void_p),
                 ("n_push", _c_ll), ("push", ctypes.POINTER(_Call)),
                 ("n_pull", _c_ll), ("pull", ctypes.POINTER(_Call)),
+                ("n_pullm", _c_ll), ("pullm", ctypes.POINTER(_Call)),
                 ("n_rec", _c_ll), ("rec", ctypes.POINTER(_Call))]
 
 
@@ -229,7 +230,8 @@ def compile_plan(p, timing: bool = False) -> NativeLoop | None:
         s.int_in_buf = _ptr(sp.in_int_buf)
         s.n_push, s.push = call_array(nat["push"])
         s.n_pull, s.pull = call_array(nat["pull"])
-        s.n_rec, s.rec = call_array(nat["pull_recorded"])
+        s.n_pullm, s.pullm = call_array(nat["pull_merged"])
+        s.n_rec, s.rec = call_array(nat["pull_recorded_rest"])
         return s
 
     seq = (_Slot * max(1, len(p.order)))(*[slot(i) for i in p.order])

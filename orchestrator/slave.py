@@ -123,16 +123,23 @@ class Slave:
 
     def bind(self, pull_real, pull_real_buf, pull_int, pull_int_buf,
              push_real, push_real_buf, push_int, push_int_buf,
-             rec_real=(), rec_real_buf=None, rec_int=(), rec_int_buf=None) -> None:
+             rec_real=(), rec_real_buf=None, rec_int=(), rec_int_buf=None,
+             merged_real=(), merged_real_buf=None) -> None:
         """Fix the variables moved each step: ``pull_*`` names are read into the numpy
         ``pull_*_buf`` (float64 / int32) by :meth:`pull`; ``push_*`` names are written
         from ``push_*_buf`` by :meth:`push`; ``rec_*`` names (recorded-only outputs) are
-        read into ``rec_*_buf`` by :meth:`pull_recorded`."""
+        read into ``rec_*_buf`` by :meth:`pull_recorded`. The reads of a recorded step:
+        with ``merged_real`` (``pull_real`` then ``rec_real``, read into
+        ``merged_real_buf``, which spans both buffers), :meth:`pull_merged` reads those
+        Reals in one call with the ``pull_int`` ones, and :meth:`pull_recorded_rest` the
+        ``rec_int`` ones; without it they are :meth:`pull` and :meth:`pull_recorded`."""
 
     # -- stepping side: set by bind(); each returns an FMI status --------------------------
     def push(self) -> int: ...
     def pull(self) -> int: ...
     def pull_recorded(self) -> int: ...
+    def pull_merged(self) -> int: ...
+    def pull_recorded_rest(self) -> int: ...
     def do_step(self, t: float, h: float, no_set_prior: int = 1) -> int: ...
 
     def last_error(self) -> str:
@@ -319,14 +326,20 @@ class FMUInstance(Slave):
         self._state = "fatal"
 
     # -- the stepping side ---------------------------------------------------------------------
-    def bind(self, *args) -> None:
+    def bind(self, *args, **kwargs) -> None:
         """The shared skeleton :func:`bind_calls` with this slave's ``_call``; then its
         ``do_step``; the bound calls are recorded for the compiled loop
         (:meth:`native_calls`)."""
-        self._native = {"push": [], "pull": [], "pull_recorded": []}
-        bind_calls(self, self._call, *args)
+        self._native = {side: [] for side in SIDES}
+        same = bind_calls(self, self._call, *args, **kwargs)
+        for side, source in same.items():
+            if source != side and self._native is not None:  # None: not for the C loop
+                self._native[side] = list(self._native[source])
         self.do_step = self._make_do_step()
-        self._bound_fns = (self.push, self.pull, self.pull_recorded, self.do_step)
+        self._bound_fns = self._stepping_fns()
+
+    def _stepping_fns(self) -> tuple:
+        return (*(getattr(self, side) for side in SIDES), self.do_step)
 
     def _native_spec(self, side: str, fn, vrs, values: int, kind: int, conv: int = 0) -> None:
         """Record one bound call for the compiled loop (from ``_call``): ``fn`` the ctypes
@@ -345,15 +358,15 @@ class FMUInstance(Slave):
     def native_calls(self) -> dict | None:
         """What the compiled loop (:mod:`orchestrator.native`) needs of this instance:
         ``comp`` (the instance handle), ``do_step`` (the address of its DoStep) and, per
-        side (``push``, ``pull``, ``pull_recorded``), the :meth:`_native_spec` tuples.
+        side (:data:`SIDES`), the :meth:`_native_spec` tuples.
         None if the instance is not stepping or its bound calls were replaced after
         :meth:`bind` (e.g. wrapped by a profiler): then the Python loop makes them."""
         step = self._raw(f"{self.FMI}DoStep") if self._fmu is not None else None
         if self._state != "stepping" or getattr(self, "_native", None) is None or \
                 not hasattr(self, "_bound_fns") or not isinstance(step, ctypes._CFuncPtr):
             return None
-        now = (self.push, self.pull, self.pull_recorded, self.do_step)
-        if any(a is not b for a, b in zip(now, self._bound_fns, strict=True)):
+        if any(a is not b for a, b in zip(self._stepping_fns(), self._bound_fns,
+                                           strict=True)):
             return None
         return {"comp": getattr(self._handle, "value", self._handle), "do_step": _address(step),
                 **{side: list(specs) for side, specs in self._native.items()}}
@@ -449,21 +462,34 @@ def _address(fn) -> int:
     return ctypes.cast(fn, ctypes.c_void_p).value
 
 
+#: the bound calls of a slave, by side (Slave.bind)
+SIDES = ("push", "pull", "pull_recorded", "pull_merged", "pull_recorded_rest")
+
+
 def bind_calls(slave, make_call, pull_real, pull_real_buf, pull_int, pull_int_buf,
                push_real, push_real_buf, push_int, push_int_buf,
-               rec_real=(), rec_real_buf=None, rec_int=(), rec_int_buf=None) -> None:
+               rec_real=(), rec_real_buf=None, rec_int=(), rec_int_buf=None,
+               merged_real=(), merged_real_buf=None) -> dict:
     """The part of :meth:`Slave.bind` shared by the FMI 2.0 and 3.0 slaves: group the
-    variables by side (``pull``, ``push``, ``pull_recorded``) and type, resolve their value
-    references once, and set ``slave.push``/``pull``/``pull_recorded`` to callables
-    returning the worst status. ``make_call(side, verb, type, vrs, buf, keep)`` builds one
-    raw call (``verb`` "Get"/"Set", ``type`` "Real"/"Integer"/"Boolean", ``buf`` the
-    numpy view it reads or writes) and appends to ``keep`` what must stay alive."""
+    variables by side (:data:`SIDES`) and type, resolve their value references once, and
+    set ``slave.push``/``pull``/... to callables returning the worst status.
+    ``make_call(side, verb, type, vrs, buf, keep)`` builds one raw call (``verb``
+    "Get"/"Set", ``type`` "Real"/"Integer"/"Boolean", ``buf`` the numpy view it reads or
+    writes) and appends to ``keep`` what must stay alive. Returns {side: the side whose
+    calls it makes} (a side without merging makes those of pull / pull_recorded)."""
     v = slave.model.variables
     slave._bound = keep = []  # every ctypes array lives as long as the bound calls
-    calls = {"push": [], "pull": [], "pull_recorded": []}
-    groups = (("pull", "Get", pull_real, pull_real_buf, pull_int, pull_int_buf),
+    calls = {side: [] for side in SIDES}
+    groups = [("pull", "Get", pull_real, pull_real_buf, pull_int, pull_int_buf),
               ("push", "Set", push_real, push_real_buf, push_int, push_int_buf),
-              ("pull_recorded", "Get", rec_real, rec_real_buf, rec_int, rec_int_buf))
+              ("pull_recorded", "Get", rec_real, rec_real_buf, rec_int, rec_int_buf)]
+    same = {side: side for side in SIDES}
+    if merged_real:
+        groups += [("pull_merged", "Get", merged_real, merged_real_buf, pull_int,
+                    pull_int_buf),
+                   ("pull_recorded_rest", "Get", (), None, rec_int, rec_int_buf)]
+    else:
+        same.update(pull_merged="pull", pull_recorded_rest="pull_recorded")
     for side, verb, reals, rbuf, ints, ibuf in groups:
         if reals:
             vrs = (ctypes.c_uint * len(reals))(*[v[n].vr for n in reals])
@@ -480,9 +506,10 @@ def bind_calls(slave, make_call, pull_real, pull_real_buf, pull_int, pull_int_bu
             keep.append(vrs)
             calls[side].append(make_call(side, verb, typ, vrs, ibuf[pos[0]:pos[-1] + 1],
                                          keep))
-    slave.push = _combine(calls["push"])
-    slave.pull = _combine(calls["pull"])
-    slave.pull_recorded = _combine(calls["pull_recorded"])
+    for side in SIDES:
+        setattr(slave, side, getattr(slave, same[side]) if same[side] != side
+                else _combine(calls[side]))
+    return same
 
 
 def _ok() -> int:
@@ -580,7 +607,8 @@ class MockSlave(Slave):
 
     def bind(self, pull_real, pull_real_buf, pull_int, pull_int_buf,
              push_real, push_real_buf, push_int, push_int_buf,
-             rec_real=(), rec_real_buf=None, rec_int=(), rec_int_buf=None):
+             rec_real=(), rec_real_buf=None, rec_int=(), rec_int_buf=None,
+             merged_real=(), merged_real_buf=None):
         def pairs(reals, rbuf, ints, ibuf):
             names = list(reals or ()) + list(ints or ())
             bufs = [(rbuf, i) for i in range(len(reals or ()))] + \
@@ -607,6 +635,13 @@ class MockSlave(Slave):
 
         self.pull, self.push = reader(pull, pull_bufs), do_push
         self.pull_recorded = reader(rec, rec_bufs) if rec else _ok
+        if merged_real:
+            self.pull_merged = reader(*pairs(merged_real, merged_real_buf, pull_int,
+                                             pull_int_buf))
+            rest = pairs((), None, rec_int, rec_int_buf)
+            self.pull_recorded_rest = reader(*rest) if rest[0] else _ok
+        else:
+            self.pull_merged, self.pull_recorded_rest = self.pull, self.pull_recorded
 
     def do_step(self, t, h, no_set_prior=1):
         try:

@@ -300,8 +300,8 @@ def _inject_error_status(monkeypatch, instance, at):
 
     original = FMUSlave.bind
 
-    def bind(self, *args):
-        original(self, *args)
+    def bind(self, *args, **kwargs):
+        original(self, *args, **kwargs)
         if self.name == instance:
             step = self.do_step
 

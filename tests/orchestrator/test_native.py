@@ -19,13 +19,14 @@ import pandas as pd
 import pytest
 import yaml
 
+from orchestrator import algorithm as algorithm_module
 from orchestrator import load_experiment, load_system, native, run_system
 from orchestrator.algorithm import (
     RunFailedError,
     run_loop,
 )
 from orchestrator.execution import initialised
-from orchestrator.slave import FMUSlave
+from orchestrator.slave import SIDES, FMUSlave
 
 from . import mocks
 from .systems import loop_system
@@ -449,8 +450,8 @@ def test_wrapped_do_step_runs_the_python_loop(fmu_dir, monkeypatch):
     calls = []
     original = FMUSlave.bind
 
-    def bind(self, *args):
-        original(self, *args)
+    def bind(self, *args, **kwargs):
+        original(self, *args, **kwargs)
         if self.name == "controller":
             step = self.do_step
 
@@ -472,7 +473,8 @@ def test_wrapped_do_step_runs_the_python_loop(fmu_dir, monkeypatch):
         assert native.compile_plan(p) is None
 
 
-@pytest.mark.parametrize("attr", ["push", "pull", "pull_recorded"])
+@pytest.mark.parametrize("attr", ["push", "pull", "pull_recorded", "pull_merged",
+                                  "pull_recorded_rest"])
 def test_replaced_transfer_calls_are_seen(fmu_dir, attr):
     system = load_system(circle(), fmu_dir=fmu_dir)
     with initialised(system) as p:
@@ -651,7 +653,8 @@ def _expected_xfer(p) -> int:
     """fmi2Get*/fmi2Set* calls of steps 0 .. N-1 by the documented semantics
     (orchestrator/algorithm.py's module docstring): inputs set when an FMU steps,
     outputs read when its step ends, feedthrough refreshes at the end of its step,
-    recorded-only outputs at the end of its last step before a recorded step."""
+    recorded-only outputs at the end of its last step before a recorded step -- their
+    Reals in the same read as the connected ones when merged (pull_merged)."""
     nat = {i: p.slaves[i].native_calls() for i in p.order}
     every = p.record_every
     n = 0
@@ -659,14 +662,15 @@ def _expected_xfer(p) -> int:
         q = k + 1
         for i in p.order:
             m = p.slave_plans[i].m
-            n += len(nat[i]["push"]) * (k % m == 0) + len(nat[i]["pull"]) * (q % m == 0)
+            pull = "pull_merged" if q % every == 0 else "pull"  # a recorded step's reads
+            n += len(nat[i]["push"]) * (k % m == 0) + len(nat[i][pull]) * (q % m == 0)
         for i in p.refresh:
             m = p.slave_plans[i].m
             n += (len(nat[i]["push"]) + len(nat[i]["pull"])) * (q % m == 0)
         for i in p.order:
             m = p.slave_plans[i].m
             if q % m == 0 and any(r % every == 0 for r in range(q, q + m)):
-                n += len(nat[i]["pull_recorded"])
+                n += len(nat[i]["pull_recorded_rest"])
     return n
 
 
@@ -677,7 +681,7 @@ def _counted_python_run(system):
         count = [0]
         for s in p.slaves:
             specs = s.native_calls()
-            for side in ("push", "pull", "pull_recorded"):
+            for side in SIDES:
                 fn, n = getattr(s, side), len(specs[side])
 
                 def counted(fn=fn, n=n):
@@ -755,3 +759,49 @@ def test_timing_off_by_default(fmu_dir):
         loop = native.compile_plan(p)
         native.run_native(p, loop)
         assert (loop.c.timing, loop.c.n_xfer, loop.c.t_step, loop.c.t_xfer) == (0, 0, 0.0, 0.0)
+
+
+# -- 8. a recorded step's reads merged --------------------------------------------------------
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_recorded_only_reals_read_with_the_connected_ones(fmu_dir, algorithm, monkeypatch):
+    """On a recorded step an FMU that steps every step and is not refreshed has its
+    recorded-only Reals read in the same fmi2GetReal as its connected ones (one call fewer
+    per such FMU and row); the rows are bit for bit those of separate reads, in both
+    loops."""
+    system = load_system(circle(algorithm=algorithm), fmu_dir=fmu_dir)
+    with initialised(system) as p:
+        merged = {p.names[sp.index] for sp in p.slave_plans if sp.bind_kwargs}
+        # the controller is refreshed under Jacobi (its inputs come from the same t_k)
+        assert merged == ({"robot", "controller"} if algorithm == "gauss-seidel"
+                          else {"robot"})
+        robot = p.slave_plans[p.names.index("robot")]
+        assert robot.bind_kwargs["merged_real"] == ["x", "y", "theta", "v", "omega",
+                                                    "constraint_residual"]
+        loop = native.compile_plan(p, timing=True)
+        native.run_native(p, loop)
+        rows = recorded(p)
+        N, rows_n = system.n_steps, system.n_steps // system.record_every
+        per_step = 6 + 2 * (algorithm == "jacobi")  # + the controller's refresh
+        # a recorded step: the controller's Integer (singular_steps) and, unmerged, its
+        # recorded-only Reals (Jacobi)
+        extra = 1 + (algorithm == "jacobi")
+        assert loop.c.n_xfer == N * per_step + rows_n * extra
+        assert loop.c.n_xfer == _expected_xfer(p)
+    py_rows, _ = _counted_python_run(system)
+    assert_same_records(rows, py_rows)
+    original = algorithm_module.plan
+
+    def unmerged(*args, **kwargs):
+        p = original(*args, **kwargs)
+        for sp in p.slave_plans:
+            sp.bind_kwargs = {}
+        return p
+
+    monkeypatch.setattr(algorithm_module, "plan", unmerged)
+    with initialised(system) as p:
+        assert not any(sp.bind_kwargs for sp in p.slave_plans)
+        loop = native.compile_plan(p, timing=True)
+        native.run_native(p, loop)
+        assert loop.c.n_xfer == N * per_step + rows_n * (extra + len(merged))
+        assert_same_records(rows, recorded(p))
