@@ -315,17 +315,23 @@ class SlaveCore:
         if self._due:
             self._refresh()
         key, part = self._get_memo
-        if vrs == key:
-            return self._out[part]
+        try:
+            if vrs == key:
+                return self._out[part]
+        except ValueError:  # not a sequence of ints (a numpy array): compared as a list
+            vrs = list(vrs)
         return self._get_real(vrs)
 
     def set_real(self, vrs, values):
         key, part, n = self._set_memo
-        if vrs == key and len(values) == n:
-            self._in[part] = values
-            self._due = self._due_on_set
-        else:
-            self._set_real(vrs, values)
+        try:
+            if vrs == key and len(values) == n:
+                self._in[part] = values
+                self._due = self._due_on_set
+                return
+        except ValueError:  # a numpy array of value references: compared as a list
+            vrs = list(vrs)
+        self._set_real(vrs, values)
 
     def _get_real(self, vrs):
         if vrs == self._get_memo2[0]:  # the run read before the previous: swap them

@@ -300,3 +300,23 @@ def test_callbacks_bound_once_per_instance_and_the_instance_still_freed():
     del s
     gc.collect()
     assert ref() is None
+
+
+def test_value_references_as_a_numpy_array_or_a_tuple():
+    """pythonfmu passes lists; a Python caller may pass a tuple or a numpy array."""
+    import numpy as np
+
+    s = _started(Reference, shape="circle")
+    s.do_step(0.0, 0.5)
+    vr = _vr(s)
+    seq = [vr["x_r"], vr["y_r"]]
+    want = [s.x_r, s.y_r]
+    for form in (np.array(seq), tuple(seq), seq, np.array(seq)):
+        assert s.get_real(form) == want
+    r = _started(Robot)
+    rv = _vr(r)
+    ins = [rv["v_cmd"], rv["omega_cmd"]]
+    r.set_real(ins, [1.0, 2.0])
+    r.set_real(np.array(ins), np.array([3.0, 4.0]))
+    r.set_real(tuple(ins), (5.0, 6.0))
+    assert (r.v_cmd, r.omega_cmd) == (5.0, 6.0)
