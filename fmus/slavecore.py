@@ -52,8 +52,8 @@ FMI 3.0 FMU of one component in one interpreter.
 from __future__ import annotations
 
 import math
-import types
 from collections import namedtuple
+from types import FunctionType
 
 #: One declared FMU variable. ``type`` is "Real", "Integer", "Boolean" or "String";
 #: ``causality`` "parameter", "input", "output" or "local"; ``variability`` "fixed",
@@ -154,8 +154,8 @@ def _plain_or_stored(cls, name):
 
 #: the accessors every subclass gets its own copy of. CPython (3.11+) specialises each
 #: attribute access of a function's code for the one class it sees there; the four
-#: slaves calling one shared get_real in turn would keep undoing that (measured: the
-#: closed loop's get/set time ~0.3 us/step lower with a copy per class).
+#: slaves calling one shared get_real in turn would keep undoing that (measured
+#: in-process on the closed loop's calls in turn: 1.06 -> 0.92 us/step with a copy each).
 _OWN_COPIES = ("get_real", "set_real")
 
 
@@ -168,7 +168,7 @@ _BOUND_ONCE = ("get_real", "set_real", "get_integer", "do_step")
 def _own_copy(function, cls):
     """``function`` with a code object of its own (so its own specialisation), for ``cls``."""
     code = function.__code__.replace(co_name=function.__name__)
-    copy = types.FunctionType(code, function.__globals__, function.__name__,
+    copy = FunctionType(code, function.__globals__, function.__name__,
                               function.__defaults__, function.__closure__)
     copy.__qualname__ = f"{cls.__qualname__}.{function.__name__}"
     copy.__doc__ = function.__doc__
