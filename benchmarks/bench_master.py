@@ -5,7 +5,9 @@ Runs, in one process, 10 s at h = 1e-3 (10 000 communication steps), best of N:
 
 1. this master with its compiled stepping loop (``orchestrator.native``, the default),
    us per step; then the same loop again with its C timers on (``timing=True``): the time
-   inside the FMUs' ``fmi2DoStep`` and inside their ``fmi2Get*``/``fmi2Set*`` calls;
+   inside the FMUs' ``fmi2DoStep`` and inside their ``fmi2Get*``/``fmi2Set*`` calls, each
+   reading and the run's wall time corrected for the timers' own cost
+   (``orchestrator.native.timer_bias``, see bench_native_timed);
 2. this master with its Python loop (``run_system(..., native=False)``), us per step;
    then a run whose slaves' ``do_step``, ``push`` (fmi2Set*) and ``pull`` (fmi2Get*)
    are wrapped by Python timers (the timer's own cost, measured on an empty call, is
