@@ -28,7 +28,7 @@ the step (issue 4's target: <= 15 %), how much of it is inside the FMUs' get/set
 and the ratio of the plain loop's outside-doStep time to the master's (target >= 5x).
 Usage::
 
-    python benchmarks/bench_master.py [--stop 10] [--repeat 3]
+    python benchmarks/bench_master.py [--stop 10] [--repeat 5]
 """
 
 from __future__ import annotations
@@ -300,7 +300,7 @@ def _report(label, step, timed_step, inside, getset, calls, plain_outside):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop", type=float, default=10.0)
-    ap.add_argument("--repeat", type=int, default=3, help="best of N runs for each figure")
+    ap.add_argument("--repeat", type=int, default=5, help="best of N runs for each figure")
     args = ap.parse_args(argv)
     cfg = yaml.safe_load(EXAMPLE.read_text())
     assert cfg["simulation"]["step"] == 1e-3
