@@ -172,7 +172,7 @@ def _own_copy(function, cls):
                               function.__defaults__, function.__closure__)
     copy.__qualname__ = f"{cls.__qualname__}.{function.__name__}"
     copy.__doc__ = function.__doc__
-    copy.__wrapped_core__ = function.__code__
+    copy._slavecore_code = function.__code__
     return copy
 
 
@@ -215,7 +215,7 @@ class SlaveCore:
         for name in _OWN_COPIES:  # unless cls or a base between overrides it
             original, inherited = SlaveCore.__dict__[name], getattr(cls, name)
             if name not in cls.__dict__ and (inherited is original or getattr(
-                    inherited, "__wrapped_core__", None) is original.__code__):
+                    inherited, "_slavecore_code", None) is original.__code__):
                 setattr(cls, name, _own_copy(original, cls))
 
     # -- set-up (called by the base's __init__) ------------------------------------------

@@ -329,7 +329,7 @@ GYRO_EXPORT long long gyro_run(gyro_plan *p, long long k0, long long k1)
             if (!isfinite(p->rs[j]))
                 return fail(p, GYRO_NONFINITE, 0, -1, k);
         }
-        if (q % p->every == 0) {
+        if (recorded) {
             double *rr = p->rec_real + p->rows * p->n_rec_real;
             int *ri = p->rec_int + p->rows * p->n_rec_int;
             for (long long j = 0; j < p->n_rec_real; j++)

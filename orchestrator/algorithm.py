@@ -203,10 +203,6 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
                         rec_reals, real_store[q0:q0 + len(rec_reals)] if rec_reals else None,
                         rec_ints, int_store[j0:j0 + len(rec_ints)] if rec_ints else None)
         sp.has_recorded = bool(rec_reals or rec_ints)
-        if reals and rec_reals:  # if merged (below): a recorded step's Reals in one read
-            assert q0 == r0 + len(reals)  # adjacent in the store
-            sp.bind_kwargs = {"merged_real": reals + rec_reals,
-                              "merged_real_buf": real_store[r0:q0 + len(rec_reals)]}
         slave_plans.append(sp)
 
     order = [index[n] for n in system.order]
@@ -251,9 +247,12 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
     # every step (m = 1) and is not set again (refreshed) in the step. (The store holds
     # each FMU's connected Reals, then its recorded-only ones: merged_real_buf spans both.)
     for sp in slave_plans:
-        if sp.bind_kwargs and not (sp.m == 1 and sp.index not in refresh
-                                   and not any(pre.values())):
-            sp.bind_kwargs = {}
+        (reals, r0, _, _), (rec_reals, q0, _, _) = per_slave[sp.index]
+        if reals and rec_reals and sp.m == 1 and sp.index not in refresh \
+                and not any(pre.values()):
+            assert q0 == r0 + len(reals)  # adjacent in the store
+            sp.bind_kwargs = {"merged_real": reals + rec_reals,
+                              "merged_real_buf": real_store[r0:q0 + len(rec_reals)]}
     rec_real = [real_pos[r] for r in system.record if r in real_pos]
     rec_int = [int_pos[r] for r in system.record if r in int_pos]
     p = Plan(slaves=[slaves[n] for n in names], names=names, algorithm=system.algorithm,
@@ -480,7 +479,8 @@ def _run_loop_python(p: Plan, progress=None, chunk: int = 0) -> None:
         end = min(N, k + chunk)
         for k in range(k, end):  # noqa: B020 - k is carried to the next chunk on purpose
             t = t0 + k * h
-            slots = seq_rec if (k + 1) % every == 0 else seq
+            recorded = (k + 1) % every == 0  # this step's row is recorded
+            slots = seq_rec if recorded else seq
             if jacobi:
                 for (i, m, hm, ri, rb, ii, ib, push, step, pull) in slots:  # noqa: B007
                     if uniform or k % m == 0:
@@ -533,13 +533,13 @@ def _run_loop_python(p: Plan, progress=None, chunk: int = 0) -> None:
             if recs:
                 q = k + 1
                 for (i, m, pull_rec) in recs:
-                    if (q % every == 0) if uniform else (q % m == 0 and -q % every < m):
+                    if (recorded if uniform else (q % m == 0 and -q % every < m)):
                         st = pull_rec()
                         if st > 1:
                             raise _fail(p, i, GET_RECORDED, st, t + h)
             if not isfinite(rs_sum()):
                 _check_finite(p, t0 + (k + 1) * h if k + 1 < N else p.stop)
-            if (k + 1) % every == 0:
+            if recorded:
                 row = p.rows
                 take(rs, rec_ri, out=rec_r[row])
                 if has_int_rec:

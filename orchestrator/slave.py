@@ -331,10 +331,7 @@ class FMUInstance(Slave):
         ``do_step``; the bound calls are recorded for the compiled loop
         (:meth:`native_calls`)."""
         self._native = {side: [] for side in SIDES}
-        same = bind_calls(self, self._call, *args, **kwargs)
-        for side, source in same.items():
-            if source != side and self._native is not None:  # None: not for the C loop
-                self._native[side] = list(self._native[source])
+        bind_calls(self, self._call, *args, **kwargs)
         self.do_step = self._make_do_step()
         self._bound_fns = self._stepping_fns()
 
@@ -469,27 +466,24 @@ SIDES = ("push", "pull", "pull_recorded", "pull_merged", "pull_recorded_rest")
 def bind_calls(slave, make_call, pull_real, pull_real_buf, pull_int, pull_int_buf,
                push_real, push_real_buf, push_int, push_int_buf,
                rec_real=(), rec_real_buf=None, rec_int=(), rec_int_buf=None,
-               merged_real=(), merged_real_buf=None) -> dict:
+               merged_real=(), merged_real_buf=None) -> None:
     """The part of :meth:`Slave.bind` shared by the FMI 2.0 and 3.0 slaves: group the
     variables by side (:data:`SIDES`) and type, resolve their value references once, and
     set ``slave.push``/``pull``/... to callables returning the worst status.
     ``make_call(side, verb, type, vrs, buf, keep)`` builds one raw call (``verb``
     "Get"/"Set", ``type`` "Real"/"Integer"/"Boolean", ``buf`` the numpy view it reads or
-    writes) and appends to ``keep`` what must stay alive. Returns {side: the side whose
-    calls it makes} (a side without merging makes those of pull / pull_recorded)."""
+    writes) and appends to ``keep`` what must stay alive. Without ``merged_real`` the
+    reads of a recorded step make the same calls as ``pull`` and ``pull_recorded``."""
     v = slave.model.variables
     slave._bound = keep = []  # every ctypes array lives as long as the bound calls
     calls = {side: [] for side in SIDES}
-    groups = [("pull", "Get", pull_real, pull_real_buf, pull_int, pull_int_buf),
-              ("push", "Set", push_real, push_real_buf, push_int, push_int_buf),
-              ("pull_recorded", "Get", rec_real, rec_real_buf, rec_int, rec_int_buf)]
-    same = {side: side for side in SIDES}
-    if merged_real:
-        groups += [("pull_merged", "Get", merged_real, merged_real_buf, pull_int,
-                    pull_int_buf),
-                   ("pull_recorded_rest", "Get", (), None, rec_int, rec_int_buf)]
-    else:
-        same.update(pull_merged="pull", pull_recorded_rest="pull_recorded")
+    merged = (merged_real, merged_real_buf) if merged_real else (pull_real, pull_real_buf)
+    rest = ((), None) if merged_real else (rec_real, rec_real_buf)
+    groups = (("push", "Set", push_real, push_real_buf, push_int, push_int_buf),
+              ("pull", "Get", pull_real, pull_real_buf, pull_int, pull_int_buf),
+              ("pull_recorded", "Get", rec_real, rec_real_buf, rec_int, rec_int_buf),
+              ("pull_merged", "Get", *merged, pull_int, pull_int_buf),
+              ("pull_recorded_rest", "Get", *rest, rec_int, rec_int_buf))
     for side, verb, reals, rbuf, ints, ibuf in groups:
         if reals:
             vrs = (ctypes.c_uint * len(reals))(*[v[n].vr for n in reals])
@@ -507,9 +501,7 @@ def bind_calls(slave, make_call, pull_real, pull_real_buf, pull_int, pull_int_bu
             calls[side].append(make_call(side, verb, typ, vrs, ibuf[pos[0]:pos[-1] + 1],
                                          keep))
     for side in SIDES:
-        setattr(slave, side, getattr(slave, same[side]) if same[side] != side
-                else _combine(calls[side]))
-    return same
+        setattr(slave, side, _combine(calls[side]))
 
 
 def _ok() -> int:
@@ -633,15 +625,14 @@ class MockSlave(Slave):
                 setattr(self, n, buf[i].item())
             return OK
 
+        merged = pairs(*((merged_real, merged_real_buf) if merged_real else
+                         (pull_real, pull_real_buf)), pull_int, pull_int_buf)
+        rest = pairs(*(((), None) if merged_real else (rec_real, rec_real_buf)), rec_int,
+                     rec_int_buf)
         self.pull, self.push = reader(pull, pull_bufs), do_push
         self.pull_recorded = reader(rec, rec_bufs) if rec else _ok
-        if merged_real:
-            self.pull_merged = reader(*pairs(merged_real, merged_real_buf, pull_int,
-                                             pull_int_buf))
-            rest = pairs((), None, rec_int, rec_int_buf)
-            self.pull_recorded_rest = reader(*rest) if rest[0] else _ok
-        else:
-            self.pull_merged, self.pull_recorded_rest = self.pull, self.pull_recorded
+        self.pull_merged = reader(*merged)
+        self.pull_recorded_rest = reader(*rest) if rest[0] else _ok
 
     def do_step(self, t, h, no_set_prior=1):
         try:

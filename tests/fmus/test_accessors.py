@@ -15,6 +15,8 @@ from fmus import slavecore
 from fmus.controller.controller_fmu import Controller
 from fmus.gyroscope import gyroscope_model
 from fmus.gyroscope.gyroscope_fmu import Gyroscope
+from fmus.reference import reference_model
+from fmus.reference.reference_fmu import PARAMETERS as REFERENCE_PARAMETERS
 from fmus.reference.reference_fmu import Reference
 from fmus.robot import robot_model
 from fmus.robot.robot_fmu import Robot
@@ -183,19 +185,25 @@ def test_the_glue_unpacks_the_lists_in_their_declared_order():
     assert (g.theta, g.theta_dot, g.theta_ddot, g.theta_dddot) == want
 
 
+def _curve(s, t):
+    """The reference's outputs at ``t`` from its model function (not through the slave)."""
+    return reference_model.reference(t, **{n: getattr(s, n) for n in REFERENCE_PARAMETERS})
+
+
 def test_alternating_sequences_and_a_caller_that_reuses_its_list():
     s = _started(Reference, shape="sine")
     s.do_step(0.0, 0.3)
+    want = _curve(s, 0.3)
     vr = _vr(s)
     a = [vr["x_r"], vr["y_r"], vr["theta_r"]]
     b = [vr["v_r"], vr["x_r"]]
     for _ in range(3):  # the memo of the previous sequence must not serve the other one
-        assert s.get_real(a) == [s.x_r, s.y_r, s.theta_r]
-        assert s.get_real(b) == [s.v_r, s.x_r]
+        assert s.get_real(a) == [want["x_r"], want["y_r"], want["theta_r"]]
+        assert s.get_real(b) == [want["v_r"], want["x_r"]]
     seq = [vr["x_r"], vr["y_r"]]
-    assert s.get_real(seq) == [s.x_r, s.y_r]
+    assert s.get_real(seq) == [want["x_r"], want["y_r"]]
     seq[1] = vr["omega_r"]  # the same list object, changed by its caller
-    assert s.get_real(seq) == [s.x_r, s.omega_r]
+    assert s.get_real(seq) == [want["x_r"], want["omega_r"]]
     r = _started(Robot)
     rv = _vr(r)
     ins = [rv["v_cmd"], rv["omega_cmd"]]
@@ -230,7 +238,8 @@ def test_two_runs_read_in_turn_and_a_third():
         t += 0.05
         for run in ([runs[0], runs[1]] if k % 4 else [runs[0], runs[2], runs[1], runs[0]]):
             names = [n for n in Reference.OUT_NAMES if vr[n] in run]
-            assert s.get_real(run) == [getattr(s, n) for n in names]
+            want = _curve(s, t)
+            assert s.get_real(run) == [want[n] for n in names]
 
 
 def test_each_slave_class_runs_its_own_copy_of_the_accessors():
