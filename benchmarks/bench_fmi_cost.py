@@ -227,8 +227,8 @@ def _call_cost(n=200_000):
 def bench_master_python(system):
     """us/step of the master's loop with every raw fmi2* call an empty Python function,
     that function's call cost subtracted; and the raw calls per step."""
-    from orchestrator import algorithm
-    from orchestrator.execution import initialised
+    from orchestrator.cosim import algorithm
+    from orchestrator.cosim.execution import initialised
 
     with initialised(system) as p:
         calls = [0]
@@ -297,8 +297,8 @@ def by_function(stats, layer):
 
 def profile_cosim(stop):
     """cProfile of the master's stepping loop on the FMUs (initialisation outside)."""
-    from orchestrator import algorithm
-    from orchestrator.execution import initialised
+    from orchestrator.cosim import algorithm
+    from orchestrator.cosim.execution import initialised
 
     system = bench_master.load(stop)
     prof = cProfile.Profile()

@@ -3,11 +3,11 @@
 
 Runs, in one process, 10 s at h = 1e-3 (10 000 communication steps), best of N:
 
-1. this master with its compiled stepping loop (``orchestrator.native``, the default),
+1. this master with its compiled stepping loop (``orchestrator.cosim.native``, the default),
    us per step; then the same loop again with its C timers on (``timing=True``): the time
    inside the FMUs' ``fmi2DoStep`` and inside their ``fmi2Get*``/``fmi2Set*`` calls, each
    reading and the run's wall time corrected for the timers' own cost
-   (``orchestrator.native.timer_bias``, see bench_native_timed);
+   (``orchestrator.cosim.native.timer_bias``, see bench_native_timed);
 2. this master with its Python loop (``run_system(..., native=False)``), us per step;
    then a run whose slaves' ``do_step``, ``push`` (fmi2Set*) and ``pull`` (fmi2Get*)
    are wrapped by Python timers (the timer's own cost, measured on an empty call, is
@@ -62,12 +62,12 @@ def bench_master(stop, native=None):
 
 def bench_native_timed(stop):
     """The compiled loop with its C timers on, each reading corrected by the timers' bias
-    (:func:`orchestrator.native.timer_bias`: what an empty timed interval reads; each
+    (:func:`orchestrator.cosim.native.timer_bias`: what an empty timed interval reads; each
     timed call costs two clock reads, one bias of which falls inside its interval).
     Returns per step, in us: (the step without the timers' cost, inside doStep, inside
     the get/set calls, get/set calls per step)."""
-    from orchestrator import native
-    from orchestrator.execution import initialised
+    from orchestrator.cosim import native
+    from orchestrator.cosim.execution import initialised
 
     system = load(stop)
     with initialised(system) as p:
@@ -101,9 +101,10 @@ def bench_accessor_floor(stop, work=0):
     import numpy as np
     from pythonfmu import FmuBuilder
 
-    from orchestrator import native
-    from orchestrator.execution import initialised
-    from orchestrator.slave import FMUSlave, read_model_info
+    from orchestrator.cosim import native
+    from orchestrator.cosim.execution import initialised
+    from orchestrator.cosim.slave import FMUSlave
+    from orchestrator.system.modelinfo import read_model_info
 
     system = load(stop)
     with initialised(system) as p:  # per slot in stepping order: values per push, per pull
@@ -180,8 +181,8 @@ def bench_master_timed(stop):
     timed: returns us/step of the loop (the timers' own cost subtracted), inside doStep,
     inside the get/set calls, and get/set calls per step."""
     from orchestrator import run_system
-    from orchestrator.execution import _cleanup, make_slaves
-    from orchestrator.slave import SIDES, _ok
+    from orchestrator.cosim.execution import _cleanup, make_slaves
+    from orchestrator.cosim.slave import SIDES, _ok
 
     system = load(stop)
     slaves = make_slaves(system)

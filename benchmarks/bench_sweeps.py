@@ -31,7 +31,7 @@ from pathlib import Path
 
 import yaml
 
-from orchestrator.executors import Executor
+from orchestrator.sweep.executors import Executor
 
 ROOT = Path(__file__).resolve().parents[1]
 MC = ROOT / "experiments" / "mass_montecarlo.yaml"
@@ -69,7 +69,7 @@ class Timed(Executor):
 
 def throughput(exp, name: str, workers: int) -> dict:
     from orchestrator import run_experiment
-    from orchestrator.executors import make_executor
+    from orchestrator.sweep.executors import make_executor
 
     with tempfile.TemporaryDirectory(prefix="bench_sweeps_") as out:
         t0 = time.perf_counter()
@@ -144,7 +144,7 @@ def _libcosim_loop(ssp: Path, tmp: Path, observe: bool) -> tuple[float, int]:
 
 def bench_libcosim(repeat: int) -> None:
     from orchestrator import load_system, run_system
-    from orchestrator.ssp import export_ssp
+    from orchestrator.ssp.write import export_ssp
 
     results = {}
     with tempfile.TemporaryDirectory(prefix="bench_ssp_") as tmp:

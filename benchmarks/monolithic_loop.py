@@ -9,7 +9,7 @@ like-for-like baseline of ``benchmarks/bench_fmi_cost.py`` (the cost of FMI itse
 4-FMU co-simulation bit for bit.
 
 Semantics copied from the slave classes (``fmus/*/*_fmu.py``) and the master
-(``orchestrator/algorithm.py``, Gauss-Seidel in the order reference, gyroscope, robot,
+(``orchestrator/cosim/algorithm.py``, Gauss-Seidel in the order reference, gyroscope, robot,
 controller; step k from t = t0 + k h, inputs held over the step):
 
 - initialisation (the master's fixed point, then exitInitializationMode in dependency

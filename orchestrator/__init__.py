@@ -12,33 +12,60 @@ Python API::
     exp = load_experiment("experiments/paper_table1.yaml", overrides={"simulation.stop": 1.0})
     res = run_experiment(exp, out_dir="results/paper_table1")  # .summary, .runs, .ok
 
-Modules: :mod:`~orchestrator.config` (schema, YAML), :mod:`~orchestrator.validate`
-(checks against the FMUs, the resolved system), :mod:`~orchestrator.slave` (one FMU
-instance, or a mock), :mod:`~orchestrator.slave3` (one FMI 3.0 FMU instance),
-:mod:`~orchestrator.algorithm` (initialisation, Gauss-Seidel and Jacobi loops),
-:mod:`~orchestrator.recorder`, :mod:`~orchestrator.writers`,
-:mod:`~orchestrator.execution` (one run), :mod:`~orchestrator.experiment` (cases,
-grids, running them), :mod:`~orchestrator.montecarlo` (Monte Carlo samples),
-:mod:`~orchestrator.executors` (serial, processes, dask), :mod:`~orchestrator.store`
-(incremental results, resume), :mod:`~orchestrator.metrics` (per-run metrics),
-:mod:`~orchestrator.summary` (summary and comparison tables), :mod:`~orchestrator.cli`
+Modules: :mod:`~orchestrator.system.config` (schema, YAML), :mod:`~orchestrator.system.resolve`
+(checks against the FMUs, the resolved system), :mod:`~orchestrator.cosim.slave` (one FMU
+instance, or a mock), :mod:`~orchestrator.cosim.fmi3` (one FMI 3.0 FMU instance),
+:mod:`~orchestrator.cosim.algorithm` (initialisation, Gauss-Seidel and Jacobi loops),
+:mod:`~orchestrator.cosim.recorder`, :mod:`~orchestrator.results.writers`,
+:mod:`~orchestrator.cosim.execution` (one run), :mod:`~orchestrator.sweep.experiment` (cases,
+grids, running them), :mod:`~orchestrator.sweep.montecarlo` (Monte Carlo samples),
+:mod:`~orchestrator.sweep.executors` (serial, processes, dask), :mod:`~orchestrator.sweep.store`
+(incremental results, resume), :mod:`~orchestrator.results.metrics` (per-run metrics),
+:mod:`~orchestrator.results.summary` (summary and comparison tables), :mod:`~orchestrator.cli`
 (``gyrobot``).
 """
 
-from .algorithm import Failure
-from .config import ConfigError, parse_config
-from .errors import GyrobotError
-from .execution import RunResult, run_system
-from .experiment import Experiment, ExperimentResult, load_experiment, run_experiment
-from .metrics import MetricSpec
-from .slave import FMUSlave, MockSlave, Slave
-from .validate import ResolvedSystem, load_system, resolve
-from .writers import read_parquet_metadata, write_csv, write_parquet, write_result
+from __future__ import annotations
 
-__all__ = [
-    "ConfigError", "Experiment", "ExperimentResult", "Failure", "FMUSlave", "GyrobotError",
-    "MetricSpec",
-    "MockSlave", "ResolvedSystem", "RunResult", "Slave",
-    "load_experiment", "load_system", "parse_config", "read_parquet_metadata", "resolve",
-    "run_experiment", "run_system", "write_csv", "write_parquet", "write_result",
-]
+import importlib
+
+#: public name -> the module that defines it. Resolved on first use (PEP 562), so that
+#: ``import orchestrator.errors`` (or any one layer) does not import every other layer.
+_PUBLIC = {
+    "ConfigError": "orchestrator.errors",
+    "Experiment": "orchestrator.sweep.experiment",
+    "ExperimentResult": "orchestrator.sweep.experiment",
+    "FMUSlave": "orchestrator.cosim.slave",
+    "Failure": "orchestrator.cosim.algorithm",
+    "GyrobotError": "orchestrator.errors",
+    "MetricSpec": "orchestrator.results.metrics",
+    "MockSlave": "orchestrator.cosim.slave",
+    "ResolvedSystem": "orchestrator.system.resolve",
+    "RunResult": "orchestrator.cosim.execution",
+    "Slave": "orchestrator.cosim.slave",
+    "load_experiment": "orchestrator.sweep.experiment",
+    "load_system": "orchestrator.system.resolve",
+    "parse_config": "orchestrator.system.config",
+    "read_parquet_metadata": "orchestrator.results.writers",
+    "resolve": "orchestrator.system.resolve",
+    "run_experiment": "orchestrator.sweep.experiment",
+    "run_system": "orchestrator.cosim.execution",
+    "write_csv": "orchestrator.results.writers",
+    "write_parquet": "orchestrator.results.writers",
+    "write_result": "orchestrator.results.writers",
+}
+
+__all__ = sorted(_PUBLIC)
+
+
+def __getattr__(name: str):
+    module = _PUBLIC.get(name)
+    if module is None:
+        raise AttributeError(f"module 'orchestrator' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # the next lookup finds it directly
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_PUBLIC})

@@ -21,8 +21,14 @@ from pathlib import Path
 
 import click
 
-from .config import ConfigError, load_yaml_text
-from .errors import EXIT_INVALID, EXIT_OK, EXIT_RUN_FAILED, GyrobotError, exit_code_for_signal
+from orchestrator.errors import (
+    EXIT_INVALID,
+    EXIT_OK,
+    EXIT_RUN_FAILED,
+    GyrobotError,
+    exit_code_for_signal,
+)
+from orchestrator.system.config import ConfigError, load_yaml_text
 
 
 def _err(text: str) -> None:
@@ -87,7 +93,7 @@ def cli():
               help="skip fmpy's validation of every FMU (third-party FMUs that fail it)")
 @click.option("--executor", type=click.Choice(["serial", "processes", "dask"]),
               default="processes", show_default=True,
-              help="where an experiment's cases run (orchestrator.executors)")
+              help="where an experiment's cases run (orchestrator.sweep.executors)")
 @click.option("--workers", type=click.IntRange(min=1), default=None,
               help="worker processes / Dask workers [default: one per CPU]")
 @click.option("--scheduler", metavar="ADDRESS", default=None,
@@ -105,13 +111,13 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
     are refused unless --overwrite (or --resume). Ctrl-C or SIGTERM stops the run at the
     next check (at most 1000 steps; between cases): what was recorded is written, exit
     code 130 / 143 (docs/errors.md)."""
-    from .config import read_yaml
-    from .execution import run_system
-    from .experiment import is_experiment
-    from .interrupt import handle_signals, requested
-    from .output import check_writable, refuse_existing, system_targets
-    from .validate import load_system
-    from .writers import write_result
+    from orchestrator.cosim.execution import run_system
+    from orchestrator.interrupt import handle_signals, requested
+    from orchestrator.results.output import check_writable, refuse_existing, system_targets
+    from orchestrator.results.writers import write_result
+    from orchestrator.sweep.experiment import is_experiment
+    from orchestrator.system.config import read_yaml
+    from orchestrator.system.resolve import load_system
 
     try:
         if is_experiment(read_yaml(file)):
@@ -158,7 +164,7 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
                    f"({system.algorithm}, {result.metadata.get('loop')} loop) in "
                    f"{result.wall_time:.2f} s; {len(result.dataframe)} rows -> "
                    + ", ".join(map(str, paths)))
-        from . import native
+        from orchestrator.cosim import native
 
         if result.metadata.get("loop") == "python" and not native.available():
             _err(f"note: the compiled stepping loop is not available "
@@ -173,10 +179,10 @@ def _run_experiment(file, out_dir, fmt, quiet, overrides, no_validate, executor=
                     workers=None, scheduler=None, resume=False, overwrite=False):
     """``gyrobot run EXPERIMENT.yaml``: exits 0, or 1 when a case (or a plot) failed, or
     130 / 143 when interrupted (the cases recorded and their summary are written)."""
-    from .experiment import load_experiment, run_experiment
-    from .interrupt import handle_signals, requested
-    from .output import check_writable, experiment_targets, refuse_existing
-    from .summary import compact, markdown_table
+    from orchestrator.interrupt import handle_signals, requested
+    from orchestrator.results.output import check_writable, experiment_targets, refuse_existing
+    from orchestrator.results.summary import compact, markdown_table
+    from orchestrator.sweep.experiment import load_experiment, run_experiment
 
     if scheduler and executor != "dask":
         raise click.BadParameter("needs --executor dask", param_hint="--scheduler")
@@ -235,7 +241,7 @@ def _run_experiment(file, out_dir, fmt, quiet, overrides, no_validate, executor=
 @click.option("--no-validate", is_flag=True, help="skip fmpy's validation of every FMU")
 def validate(file, no_validate):
     """Check FILE.yaml (schema, FMUs, connections, time grid) without running it."""
-    from .validate import load_system
+    from orchestrator.system.resolve import load_system
 
     try:
         system = load_system(file, validate_fmus=False if no_validate else None)
@@ -253,9 +259,8 @@ def validate(file, no_validate):
 def info(fmu):
     """Variables (causality, variability, unit, start) and capabilities of an FMU."""
     from fmus import COMPONENTS
-
-    from .slave import read_model_info
-    from .validate import builtin_spec
+    from orchestrator.system.modelinfo import read_model_info
+    from orchestrator.system.resolve import builtin_spec
 
     path = Path(fmu)
     try:
@@ -328,7 +333,7 @@ def build(only, out_dir, force):
 def host_env(shell):
     """Print the environment a non-Python FMI host needs to run gyrobot's FMUs
     (libpython preloaded, PYTHONHOME) for this interpreter."""
-    from .host_env import HostEnvironmentError, host_env_command
+    from orchestrator.host_env import HostEnvironmentError, host_env_command
 
     try:
         click.echo(host_env_command(shell))
@@ -349,7 +354,8 @@ def host_env(shell):
 def export_ssp_command(file, case, out, sets, no_validate):
     """Write the system FILE.yaml (or a case of an experiment file) as an SSP 1.0
     archive: SystemStructure.ssd plus the FMUs under resources/ (docs/interop.md)."""
-    from .ssp import export_ssp, load_for_export
+    from orchestrator.load import load_for_export
+    from orchestrator.ssp.write import export_ssp
 
     try:
         system, name = load_for_export(file, case, overrides=_parse_set(sets),

@@ -5,10 +5,10 @@
     GyrobotError                      every error gyrobot raises on purpose
     +-- ConfigError (ValueError)      a system / experiment / FMU file is invalid; every
     |   |                             problem at once, ``problems`` = [(location, message)]
-    |   +-- ExperimentError           (orchestrator.experiment) the same, for experiments
+    |   +-- ExperimentError           (orchestrator.sweep.experiment) the same, for experiments
     +-- FMUArchiveError               an FMU archive that is unsafe or unusable to extract
-    +-- SlaveError (RuntimeError)     (orchestrator.slave) an FMI call of the set-up phase
-    +-- RunFailedError                (orchestrator.algorithm) the run stopped; ``failure``
+    +-- SlaveError (RuntimeError)     (orchestrator.cosim.slave) an FMI call of the set-up phase
+    +-- RunFailedError                (orchestrator.cosim.algorithm) the run stopped; ``failure``
     +-- OutputError (OSError)         the output folder cannot be used, or a result exists
 
 Outside the hierarchy, on purpose: ``fmus.build.BuildError`` (the FMU builder does not

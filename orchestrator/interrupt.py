@@ -12,7 +12,7 @@ with 128 + the signal's number (130 for SIGINT, 143 for SIGTERM).
 
 From Python::
 
-    from orchestrator.interrupt import handle_signals
+
     with handle_signals():
         result = run_system(system)      # Ctrl-C: result.status == "interrupted"
 

@@ -36,7 +36,7 @@ import numpy as np
 import pandas as pd
 
 from fmus.controller import controller_model as cm
-from orchestrator.writers import read_parquet_metadata
+from orchestrator.results.writers import read_parquet_metadata
 
 READINGS = ("sum_vw", "sum_vw_1e-2", "int_vw", "sum_vw_2pi", "sum_vw_t>2", "sum_fb",
             "sum_u", "sum_V")

@@ -13,8 +13,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from orchestrator.experiment import load_experiment, run_experiment
-from orchestrator.plots import PLOTS, decimate
+from orchestrator.results.plots import PLOTS, decimate
+from orchestrator.sweep.experiment import load_experiment, run_experiment
 
 EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"
 HORIZON = 2.0  # s: every paper experiment is run over 2 s here (10 s in the files)

@@ -29,8 +29,8 @@ import pytest
 import yaml
 
 from orchestrator import load_system, run_system
-from orchestrator.experiment import load_experiment
-from orchestrator.ssp import export_ssp
+from orchestrator.ssp.write import export_ssp
+from orchestrator.sweep.experiment import load_experiment
 
 ROOT = Path(__file__).resolve().parents[2]
 RUNNER = ROOT / "experiments" / "analysis" / "run_in_libcosim.py"
@@ -104,7 +104,7 @@ def chain(tmp_path_factory):
     feedthrough) -> integ (RampIntegrator, y(t_{k+1}) = y(t_k) + h u)."""
     from pythonfmu.builder import FmuBuilder
 
-    from tests.orchestrator.conftest import DEPENDENCIES, FIXTURES, _declare_dependencies
+    from tests.conftest import DEPENDENCIES, FIXTURES, _declare_dependencies
 
     out = tmp_path_factory.mktemp("chain")
     fmus = {}

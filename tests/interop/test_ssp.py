@@ -7,7 +7,7 @@ References, independent of the exporter:
   inline ssv:ParameterSet (an xs:any with processContents="lax" in SSD 1.0) is validated
   too; mutated documents must fail;
 - the YAML files read with yaml.safe_load and the FMUs' modelDescription.xml read with
-  fmpy.read_model_description (not with orchestrator.slave);
+  fmpy.read_model_description (not with orchestrator.cosim.slave);
 - the unit exponents of fmus.build.UNITS.
 """
 
@@ -27,7 +27,8 @@ from lxml import etree
 from fmus.build import UNITS
 from orchestrator import ConfigError, load_system, run_system
 from orchestrator.cli import main
-from orchestrator.ssp import export_ssp, read_ssd
+from orchestrator.ssp.read import read_ssd
+from orchestrator.ssp.write import export_ssp
 
 ROOT = Path(__file__).resolve().parents[2]
 CIRCLE = ROOT / "experiments" / "closed_loop_circle.yaml"

@@ -12,8 +12,7 @@ import numpy as np
 import pytest
 
 from orchestrator import load_system, run_system
-
-from . import mocks
+from tests import mocks
 
 
 def run(components: dict, connections, algorithm="gauss-seidel", order=None, stop=1.0,

@@ -34,8 +34,8 @@ from hypothesis import strategies as st
 from orchestrator import ConfigError, load_experiment, load_system, read_parquet_metadata
 from orchestrator.cli import main
 from orchestrator.errors import FMUArchiveError, GyrobotError, OutputError
-from orchestrator.fmufile import safe_extract
-from tests.orchestrator.systems import loop_system as loop
+from orchestrator.system.fmufile import safe_extract
+from tests.systems import loop_system as loop
 
 # -- helpers -----------------------------------------------------------------------------------
 
@@ -281,7 +281,7 @@ def test_bad_fmu_file(gyroscope_fmu, tmp_path, capsys, monkeypatch, case, how, f
 
 
 def test_path_traversal_refused_before_extraction(gyroscope_fmu, tmp_path):
-    """The run-time guard too (orchestrator.fmufile.safe_extract, used by the master):
+    """The run-time guard too (orchestrator.system.fmufile.safe_extract, used by the master):
     nothing is written into the target folder, nothing beside it."""
     fmu = rewrite_fmu(gyroscope_fmu, tmp_path / "G.fmu", extra=[("../../evil.txt", b"x")])
     target = tmp_path / "a" / "b"
@@ -296,7 +296,7 @@ def test_path_traversal_refused_before_extraction(gyroscope_fmu, tmp_path):
 def _inject_error_status(monkeypatch, instance, at):
     """Make the real FMU instance's fmi2DoStep return fmi2Error from t >= ``at`` (pythonfmu
     0.7 cannot return fmi2Error from doStep itself)."""
-    from orchestrator.slave import ERROR, FMUSlave
+    from orchestrator.cosim.slave import ERROR, FMUSlave
 
     original = FMUSlave.bind
 
@@ -555,7 +555,7 @@ def test_output_folder_not_writable(fixture_fmu, tmp_path, capsys):
 
 def test_permission_denied_when_writing(fixture_fmu, tmp_path, capsys, monkeypatch):
     """os.replace refused (a folder whose permissions changed during the run)."""
-    import orchestrator.writers as writers
+    import orchestrator.results.writers as writers
 
     def deny(src, dst):
         raise PermissionError(errno.EACCES, "Permission denied", str(dst))
@@ -570,7 +570,7 @@ def test_permission_denied_when_writing(fixture_fmu, tmp_path, capsys, monkeypat
 
 
 def test_disk_full(fixture_fmu, tmp_path, capsys, monkeypatch):
-    import orchestrator.writers as writers
+    import orchestrator.results.writers as writers
 
     def full(fd):
         raise OSError(errno.ENOSPC, "No space left on device")
@@ -619,9 +619,9 @@ def test_existing_experiment_results_need_overwrite(fixture_fmu, tmp_path, capsy
 # -- the error hierarchy and the property-based loader test -----------------------------------
 
 def test_error_hierarchy():
-    from orchestrator.algorithm import RunFailedError
-    from orchestrator.experiment import ExperimentError
-    from orchestrator.slave import SlaveError
+    from orchestrator.cosim.algorithm import RunFailedError
+    from orchestrator.cosim.slave import SlaveError
+    from orchestrator.sweep.experiment import ExperimentError
 
     for cls in (ConfigError, ExperimentError, FMUArchiveError, OutputError, SlaveError,
                 RunFailedError):

@@ -1,4 +1,4 @@
-"""Experiments (orchestrator.experiment, .metrics, .summary) on real FMUs: the schema's
+"""Experiments (orchestrator.sweep.experiment, .metrics, .summary) on real FMUs: the schema's
 errors, grid case ids, metrics recomputed independently from the saved case files,
 closed forms, failed cases, the ``gyrobot run EXPERIMENT.yaml`` outputs and exit codes.
 
@@ -23,10 +23,10 @@ from scipy.integrate import trapezoid
 from fmus import COMPONENTS
 from orchestrator import ConfigError, load_experiment, run_experiment
 from orchestrator.cli import main
-from orchestrator.experiment import case_id
-from tests.orchestrator.systems import loop_system
+from orchestrator.sweep.experiment import case_id
+from tests.systems import loop_system
 
-FIXTURES = Path(__file__).parent / "fixtures" / "experiments"
+FIXTURES = Path(__file__).parents[1] / "fixtures" / "experiments"
 
 
 @pytest.fixture(scope="module")
@@ -302,7 +302,7 @@ def test_cli_writes_every_output_and_exits_1_on_a_failed_case(exp_dir, tmp_path,
                      "timeseries", "timeseries/case=fl_fast",
                      "timeseries/case=fl_fast/part-0.parquet", "timeseries/case=fl_slow",
                      "timeseries/case=fl_slow/part-0.parquet"]  # no temporary files;
-    # bad_mass recorded no row: no partition in the time series dataset (orchestrator.store)
+    # bad_mass recorded no row: no partition in the time series dataset (orchestrator.sweep.store)
     summary = pd.read_csv(out / "summary.csv")
     assert list(summary["status"]) == ["ok", "failed", "ok"]
     assert len(pd.read_parquet(out / "cases" / "bad_mass.parquet")) == 0
@@ -357,9 +357,12 @@ def test_plots_are_called_and_a_broken_plot_is_reported(fixture_fmu, tmp_path, m
     def broken(res, folder):
         raise RuntimeError("no such column")
 
-    fake = types.ModuleType("orchestrator.plots")
+    fake = types.ModuleType("orchestrator.results.plots")
     fake.PLOTS = {"good": good, "broken": broken}
-    monkeypatch.setitem(sys.modules, "orchestrator.plots", fake)
+    monkeypatch.setitem(sys.modules, "orchestrator.results.plots", fake)
+    from orchestrator.results import plot_names
+
+    monkeypatch.setattr(plot_names, "PLOT_NAMES", ("good", "broken"))
     data = {"system": loop_system(fixture_fmu), "metrics": {"velocity": ["a.y", "g.y"]},
             "plots": ["good", "broken"]}
     res = run_experiment(load_experiment(data), out_dir=tmp_path)
@@ -370,3 +373,11 @@ def test_plots_are_called_and_a_broken_plot_is_reported(fixture_fmu, tmp_path, m
     with pytest.raises(ConfigError) as info:
         load_experiment({**data, "plots": ["good", "pth"]})
     assert info.value.problems == [("plots[1]", "unknown plot 'pth' (plots: good, broken)")]
+
+
+def test_plot_names_are_the_plots_drawn():
+    """The names checked at load time (no matplotlib) are exactly the plots there are."""
+    from orchestrator.results.plot_names import PLOT_NAMES
+    from orchestrator.results.plots import PLOTS
+
+    assert tuple(PLOTS) == PLOT_NAMES

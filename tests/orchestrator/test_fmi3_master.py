@@ -1,4 +1,4 @@
-"""The master runs FMI 3.0 Co-Simulation FMUs (orchestrator/slave3.py), alone and mixed with
+"""The master runs FMI 3.0 Co-Simulation FMUs (orchestrator/cosim/fmi3.py), alone and mixed with
 FMI 2.0 ones in one system.
 
 References: the all-FMI-2.0 run of the same system (the FMI 2.0 FMUs are checked against
@@ -20,7 +20,7 @@ from orchestrator import ConfigError, load_system, run_system
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLE = REPO / "experiments" / "closed_loop_circle.yaml"
-FIXTURES = Path(__file__).parent / "fixtures"
+FIXTURES = Path(__file__).parents[1] / "fixtures"
 ALL = ("reference", "gyroscope", "robot", "controller")
 
 
@@ -270,7 +270,7 @@ def test_fatal_fmi3_fmu_is_not_freed(parity_fmu):
 def test_mixed_system_round_trips_through_ssp(fmu_dir, tmp_path):
     """export-ssp packs each FMU as it is (here FMI 3.0 robot, FMI 2.0 others); the
     archive loads with the same FMI versions and runs to the same numbers."""
-    from orchestrator.ssp import export_ssp
+    from orchestrator.ssp.write import export_ssp
 
     system = load_system(circle(("robot",), stop=0.2), fmu_dir=fmu_dir)
     archive = export_ssp(system, tmp_path / "mixed.ssp")

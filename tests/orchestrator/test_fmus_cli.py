@@ -14,8 +14,8 @@ import yaml
 
 from orchestrator import load_system, read_parquet_metadata, run_system
 from orchestrator.cli import main
-from orchestrator.writers import atomic_file
-from tests.orchestrator.systems import loop_system
+from orchestrator.results.writers import atomic_file
+from tests.systems import loop_system
 
 
 def system_dict(fixture_fmu, algorithm="gauss-seidel", **a_params):
@@ -142,7 +142,7 @@ def test_console_script_exit_code(fixture_fmu, tmp_path):
 
 def test_cli_run_names_the_loop_and_says_when_the_compiled_one_is_missing(
         fixture_fmu, tmp_path, capsys, monkeypatch):
-    from orchestrator import native
+    from orchestrator.cosim import native
 
     monkeypatch.delenv("GYROBOT_NATIVE", raising=False)
     path = write_yaml(tmp_path, system_dict(fixture_fmu))
@@ -152,12 +152,12 @@ def test_cli_run_names_the_loop_and_says_when_the_compiled_one_is_missing(
     (a_file,) = (tmp_path / "a").glob("*.parquet")
     assert read_parquet_metadata(a_file)["loop"] == "native"
     monkeypatch.setattr(native, "_LIB", None)  # as if built without a compiler
-    monkeypatch.setattr(native, "_WHY_NOT", "orchestrator._native is not built (test)")
+    monkeypatch.setattr(native, "_WHY_NOT", "orchestrator.cosim.native._native is not built (test)")
     assert main(["run", str(path), "--out", str(tmp_path / "b")]) == 0
     out = capsys.readouterr()
     assert "(gauss-seidel, python loop)" in out.out
-    assert "note: the compiled stepping loop is not available (orchestrator._native is " \
-           "not built (test)); the Python loop ran (same results)" in out.err
+    assert "note: the compiled stepping loop is not available (orchestrator.cosim.native." \
+           "_native is not built (test)); the Python loop ran (same results)" in out.err
     (b_file,) = (tmp_path / "b").glob("*.parquet")
     assert read_parquet_metadata(b_file)["loop"] == "python"
     pd.testing.assert_frame_equal(pd.read_parquet(a_file), pd.read_parquet(b_file),

@@ -1,5 +1,5 @@
-"""gyrobot's FMI 2.0 logger proxy (orchestrator/_logproxy.c via orchestrator.native) and
-the FMUs' escaping of '%' in their messages (fmus/slavebase.py).
+"""gyrobot's FMI 2.0 logger proxy (orchestrator/cosim/native/_logproxy.c via
+orchestrator.cosim.native) and the FMUs' escaping of '%' in their messages (fmus/slavebase.py).
 
 fmpy's proxy (fmpy.logging.addLoggerProxy) has one process-wide target, the logger
 registered last by anyone: another fmpy user in the process re-targets gyrobot's FMU
@@ -14,8 +14,10 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator import load_system, native, run_system
-from orchestrator.slave import FMUSlave, read_model_info
+from orchestrator import load_system, run_system
+from orchestrator.cosim import native
+from orchestrator.cosim.slave import FMUSlave
+from orchestrator.system.modelinfo import read_model_info
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -175,7 +177,7 @@ def test_percent_in_a_message_is_text_not_a_format(fmu, value, tmp_path):
 def test_gyrobot_proxy_has_one_target():
     from fmpy.fmi2 import fmi2CallbackLoggerTYPE
 
-    from orchestrator import slave
+    from orchestrator.cosim import slave
 
     assert native.log_proxy(slave._LOGGER) is not None  # the one gyrobot registered
     with pytest.raises(ValueError, match="one target"):

@@ -1,6 +1,7 @@
-"""The native stepping loop (orchestrator/_stepper.c through orchestrator/native.py).
+"""The native stepping loop (orchestrator/cosim/native/_stepper.c through
+orchestrator/cosim/native/__init__.py).
 
-It must run exactly the steps of the Python loop (orchestrator/algorithm.py): the
+It must run exactly the steps of the Python loop (orchestrator/cosim/algorithm.py): the
 reference here is always the Python loop on the same system, and the comparison is
 bit for bit (every recorded column's bytes, not a tolerance). Failures must come back
 as the same Failure (instance, call, time, status, message) with the same rows kept.
@@ -19,17 +20,14 @@ import pandas as pd
 import pytest
 import yaml
 
-from orchestrator import algorithm as algorithm_module
-from orchestrator import load_experiment, load_system, native, run_system
-from orchestrator.algorithm import (
-    RunFailedError,
-    run_loop,
-)
-from orchestrator.execution import initialised
-from orchestrator.slave import SIDES, FMUSlave
-
-from . import mocks
-from .systems import loop_system
+from orchestrator import load_experiment, load_system, run_system
+from orchestrator.cosim import algorithm as algorithm_module
+from orchestrator.cosim import native
+from orchestrator.cosim.algorithm import RunFailedError, run_loop
+from orchestrator.cosim.execution import initialised
+from orchestrator.cosim.slave import SIDES, FMUSlave
+from tests import mocks
+from tests.systems import loop_system
 
 REPO = Path(__file__).resolve().parents[2]
 CIRCLE = yaml.safe_load((REPO / "experiments" / "closed_loop_circle.yaml").read_text())
@@ -268,7 +266,7 @@ def test_jacobi_feedthrough_refresh(fmu_dir):
 # -- 3. failures ---------------------------------------------------------------------------------
 
 def _loop(fixture_fmu, m=1, **kw):
-    """The fixture loop a <-> g (tests/orchestrator/systems.py); ``m``: a's step_multiple."""
+    """The fixture loop a <-> g (tests/systems.py); ``m``: a's step_multiple."""
     doc = loop_system(fixture_fmu, **kw)
     doc["components"]["a"]["step_multiple"] = m
     return load_system(doc)
@@ -523,7 +521,7 @@ def parity3_fmu(tmp_path_factory):
     from pythonfmu3.builder import FmuBuilder
 
     out = tmp_path_factory.mktemp("parity3")
-    return Path(FmuBuilder.build_FMU(REPO / "tests" / "orchestrator" / "fixtures" /
+    return Path(FmuBuilder.build_FMU(REPO / "tests" / "fixtures" /
                                      "parity3.py", dest=out))
 
 
@@ -651,7 +649,7 @@ def test_chunked_failure_stops_progress_like_the_python_loop(fixture_fmu):
 
 def _expected_xfer(p) -> int:
     """fmi2Get*/fmi2Set* calls of steps 0 .. N-1 by the documented semantics
-    (orchestrator/algorithm.py's module docstring): inputs set when an FMU steps,
+    (orchestrator/cosim/algorithm.py's module docstring): inputs set when an FMU steps,
     outputs read when its step ends, feedthrough refreshes at the end of its step,
     recorded-only outputs at the end of its last step before a recorded step -- their
     Reals in the same read as the connected ones when merged (pull_merged)."""

@@ -35,8 +35,8 @@ from scipy import stats
 from fmus import COMPONENTS
 from orchestrator import ConfigError, load_experiment, load_system, run_experiment, run_system
 from orchestrator.cli import main
-from orchestrator.executors import Executor, SerialExecutor, clear_fmu_cache
-from orchestrator.montecarlo import MonteCarloConfig, draw
+from orchestrator.sweep.executors import Executor, SerialExecutor, clear_fmu_cache
+from orchestrator.sweep.montecarlo import MonteCarloConfig, draw
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER_LOOP = ROOT / "experiments" / "systems" / "paper_loop.yaml"
@@ -365,7 +365,7 @@ def test_resume_reruns_a_case_stopped_by_a_signal(tmp_path, status, finished):
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from orchestrator.store import FINGERPRINT_KEY, ResultStore
+    from orchestrator.sweep.store import FINGERPRINT_KEY, ResultStore
 
     store = ResultStore(tmp_path)
     part = store.part_path("c1")
@@ -384,7 +384,7 @@ def test_workers_of_both_parallel_executors_ignore_sigint():
     then --resume: tests/orchestrator/test_errors.py."""
     import signal
 
-    from orchestrator.executors import DaskExecutor, ProcessExecutor
+    from orchestrator.sweep.executors import DaskExecutor, ProcessExecutor
 
     with ProcessExecutor(workers=1) as ex:
         (_, handler), = ex.map_unordered(signal.getsignal, [(signal.SIGINT,)])

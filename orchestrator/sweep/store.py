@@ -1,10 +1,10 @@
 """An experiment's results on disk, written case by case as the cases finish.
 
 Layout of the output folder ``DIR`` (every file written atomically,
-:func:`orchestrator.writers.atomic_file`):
+:func:`orchestrator.results.writers.atomic_file`):
 
 - ``DIR/timeseries/case=<case id>/part-0.parquet``: each case's time series (the columns
-  of :class:`~orchestrator.execution.RunResult.dataframe`, the run's metadata under the
+  of :class:`~orchestrator.cosim.execution.RunResult.dataframe`, the run's metadata under the
   schema key ``gyrobot``). The folder is a Hive-partitioned Parquet dataset: read it
   whole, with the ``case`` column taken from the folder names, by
   ``pandas.read_parquet("DIR/timeseries")``, ``pyarrow.dataset.dataset("DIR/timeseries",
@@ -37,7 +37,7 @@ from collections import OrderedDict
 from collections.abc import Mapping
 from pathlib import Path
 
-from .writers import atomic_file, write_csv, write_parquet
+from orchestrator.results.writers import atomic_file, write_csv, write_parquet
 
 FINGERPRINT_KEY = b"gyrobot_fingerprint"
 TIMESERIES, PARTS, CASES = "timeseries", "summary_parts", "cases"
@@ -202,9 +202,9 @@ class StoredRuns(Mapping):
     def _load(self, case_id):
         import pandas as pd
 
-        from .algorithm import Failure
-        from .execution import RunResult
-        from .writers import read_parquet_metadata
+        from orchestrator.cosim.algorithm import Failure
+        from orchestrator.cosim.execution import RunResult
+        from orchestrator.results.writers import read_parquet_metadata
 
         for path in (self._out / CASES / f"{case_id}.parquet",
                      self._out / TIMESERIES / f"case={case_id}" / PART_FILE):

@@ -1,13 +1,13 @@
 """Checks that need the FMUs, and the resolved system the master runs.
 
-:func:`resolve` takes a schema-valid :class:`~orchestrator.config.SystemConfig`, finds
+:func:`resolve` takes a schema-valid :class:`~orchestrator.system.config.SystemConfig`, finds
 and reads every FMU (building gyrobot's built-in components on demand), and checks
 what the schema cannot: unknown components and variables, a connection whose source
 is not an output or whose target is not an input, type mismatches, a target connected
 twice, parameters of the wrong type, a step that does not divide the horizon (a
 rational test), record patterns that match nothing, the stepping order, algebraic
 loops of direct feedthrough. Every problem is collected; one
-:class:`~orchestrator.config.ConfigError` lists them all.
+:class:`~orchestrator.system.config.ConfigError` lists them all.
 """
 
 from __future__ import annotations
@@ -21,8 +21,14 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
 
-from .config import CONNECTION, ConfigError, SystemConfig, parse_config, read_yaml
-from .slave import NUMERIC_TYPES, ModelInfo, read_model_info
+from orchestrator.system.config import (
+    CONNECTION,
+    ConfigError,
+    SystemConfig,
+    parse_config,
+    read_yaml,
+)
+from orchestrator.system.modelinfo import NUMERIC_TYPES, ModelInfo, read_model_info
 
 #: relative tolerance of the "whole number of steps" test for values that are not short
 #: decimals (e.g. computed in Python: 0.1 + 0.2)
@@ -213,8 +219,8 @@ def _resolve_fmu(name: str, fmu: str, base_dir: Path, problems, fmu_dir=None):
 
 
 def _read_model(name, path, problems, cache):
-    from .errors import FMUArchiveError
-    from .fmufile import check_archive, fmi_version, platform_problem
+    from orchestrator.errors import FMUArchiveError
+    from orchestrator.system.fmufile import check_archive, fmi_version, platform_problem
 
     if path in cache:
         return cache[path]
@@ -580,13 +586,13 @@ def load_system(source, overrides: dict | None = None, validate_fmus: bool | Non
     """Load and check a system: ``source`` is a YAML file path, an SSP 1.0 ``.ssp`` archive
     or ``.ssd`` file (:mod:`orchestrator.ssp`), or an already-loaded mapping (relative FMU
     paths then resolve against the current folder). ``overrides`` as in
-    :func:`orchestrator.config.apply_overrides`. Raises ConfigError with every problem."""
-    from .config import apply_overrides
+    :func:`orchestrator.system.config.apply_overrides`. Raises ConfigError with every problem."""
+    from orchestrator.system.config import apply_overrides
 
     if isinstance(source, dict):
         raw, name, base = source, "<dict>", Path.cwd()
     elif Path(source).suffix.lower() in (".ssp", ".ssd"):  # SSP 1.0 (orchestrator.ssp)
-        from .ssp import read_ssd
+        from orchestrator.ssp.read import read_ssd
 
         raw, base = read_ssd(source)
         name = str(source)

@@ -1,7 +1,7 @@
-/* gyrobot's native stepping loop: the hot loop of orchestrator.algorithm.run_loop in C.
+/* gyrobot's native stepping loop: the hot loop of orchestrator.cosim.algorithm.run_loop in C.
  *
  * The plan (which FMU steps when, which buffers each fmi2Set and fmi2Get call reads or
- * writes, the record buffers) is built once in Python by orchestrator/native.py from the
+ * writes, the record buffers) is built once in Python by orchestrator/cosim/native/__init__.py from the
  * same Plan the Python loop uses; gyro_run() then executes steps k0 .. k1-1 exactly as
  * the Python loop does (same order of calls, same floating-point expressions for the
  * times, same conditions for decimation, refreshes, recorded-only reads and recording)
@@ -16,7 +16,7 @@
  * scalars), and fmi3Get/SetBoolean move one-byte bools, converted here from and to the
  * master's int32 store. An FMI 3.0 slot steps with fmi3DoStep and its output flags: a
  * set terminateSimulation or earlyReturn stops the loop (GYRO_STEP_FLAGS) and Python
- * decides the status, as orchestrator/slave3.py does. The Python module object (PyInit__stepper) only makes the file an
+ * decides the status, as orchestrator/cosim/fmi3.py does. The Python module object (PyInit__stepper) only makes the file an
  * importable extension module, so that setuptools builds and installs it.
  */
 #include "_native.h"
@@ -94,7 +94,7 @@ typedef struct {
     const gyro_call *rec;
 } gyro_slot;
 
-/* where a run stopped (gyro_plan.fail_where); orchestrator/native.py names them */
+/* where a run stopped (gyro_plan.fail_where); orchestrator/cosim/native/__init__.py names them */
 enum {
     GYRO_OK = 0,
     GYRO_PUSH = 1,         /* fmi2Set* (inputs), at t_k */
@@ -235,7 +235,7 @@ static long long step_failed(gyro_plan *p, int st, int status, const gyro_slot *
     return fail(p, st == GYRO_FLAGGED ? GYRO_STEP_FLAGS : GYRO_STEP, status, s->index, k);
 }
 
-/* the layouts this file was compiled with: orchestrator/native.py refuses a stale build
+/* the layouts this file was compiled with: orchestrator/cosim/native/__init__.py refuses a stale build
  * (gyro_abi() is in _native.c) */
 GYRO_EXPORT long long gyro_sizeof_plan(void) { return (long long)sizeof(gyro_plan); }
 GYRO_EXPORT long long gyro_sizeof_slot(void) { return (long long)sizeof(gyro_slot); }

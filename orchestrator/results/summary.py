@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from .metrics import METRICS
-from .writers import atomic_file
+from orchestrator.results.metrics import METRICS
+from orchestrator.results.writers import atomic_file
 
 #: the metrics of the compact table (printed, and in summary.md); all-NaN columns dropped
 KEY_METRICS = ("energy_sum", "energy_integral", "torque_energy_sum", "torque_energy_integral",

@@ -15,7 +15,7 @@ import stat
 import zipfile
 from pathlib import Path, PurePosixPath
 
-from .errors import FMUArchiveError
+from orchestrator.errors import FMUArchiveError
 
 
 def unsafe_entries(path) -> list[str]:

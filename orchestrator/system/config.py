@@ -1,7 +1,7 @@
 """The system description: its schema (pydantic v2), YAML loading and overrides.
 
 The schema is documented, with an annotated example, in ``docs/system.md``. Checks that
-need the FMUs (variables, causalities, types) are in :mod:`orchestrator.validate`; both
+need the FMUs (variables, causalities, types) are in :mod:`orchestrator.system.resolve`; both
 collect every problem and raise one :class:`ConfigError` listing them all, each with its
 location (``components.robot.parameters.m``, ``connections[3]``, ...).
 """
@@ -26,7 +26,7 @@ from pydantic import (
     field_validator,
 )
 
-from .errors import ConfigError  # a GyrobotError (orchestrator.errors); re-exported
+from orchestrator.errors import ConfigError  # a GyrobotError (orchestrator.errors); re-exported
 
 Value = StrictBool | StrictInt | StrictFloat | StrictStr
 Name = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")]
@@ -255,7 +255,7 @@ def read_yaml(path) -> dict:
     An SSP 1.0 ``.ssp`` / ``.ssd`` path gives its system's mapping (orchestrator.ssp)."""
     path = Path(path)
     if path.suffix.lower() in (".ssp", ".ssd"):
-        from .ssp import read_ssd
+        from orchestrator.ssp.read import read_ssd
 
         return read_ssd(path)[0]
     try:

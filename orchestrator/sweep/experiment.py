@@ -2,7 +2,7 @@
 
 The file format is documented, with an annotated example, in ``docs/experiments.md``.
 
->>> from orchestrator.experiment import load_experiment, run_experiment
+>>> from orchestrator.sweep.experiment import load_experiment, run_experiment
 >>> exp = load_experiment("experiments/paper_table1.yaml", overrides={"simulation.stop": 1.0})
 >>> [c.id for c in exp.cases]
 >>> res = run_experiment(exp, out_dir="results/paper_table1")
@@ -11,7 +11,7 @@ The file format is documented, with an annotated example, in ``docs/experiments.
 Overrides are applied to the base system in this order, a later one winning: the
 experiment's ``set``, the case's ``set``, the grid point, the caller's ``overrides``
 (``gyrobot run --set``). Every problem of the file and of every case is reported at once
-in one :class:`~orchestrator.config.ConfigError`, each with its location in the
+in one :class:`~orchestrator.system.config.ConfigError`, each with its location in the
 experiment file (``cases[1].set.robot.mass``, ``grid.controller.alpha``, ...).
 """
 
@@ -38,13 +38,20 @@ from pydantic import (
     ValidationError,
 )
 
-from . import interrupt as _interrupt
-from . import metrics as _metrics
-from . import montecarlo as _mc
-from . import summary as _summary
-from .config import ConfigError, Value, _pydantic_problems, apply_overrides, parse_config, read_yaml
-from .execution import RunResult
-from .validate import ResolvedSystem, resolve
+from orchestrator import interrupt as _interrupt
+from orchestrator.cosim.execution import RunResult
+from orchestrator.results import metrics as _metrics
+from orchestrator.results import summary as _summary
+from orchestrator.sweep import montecarlo as _mc
+from orchestrator.system.config import (
+    ConfigError,
+    Value,
+    _pydantic_problems,
+    apply_overrides,
+    parse_config,
+    read_yaml,
+)
+from orchestrator.system.resolve import ResolvedSystem, resolve
 
 #: case and experiment names: used in file names
 SafeName = Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$")]
@@ -82,7 +89,7 @@ class ExperimentConfig(_Strict):
     grid: dict[str, Annotated[list[Value], Field(min_length=1)]] | None = None
     metrics: _metrics.MetricSpec | None = None
     plots: list[str] = Field(default_factory=list)
-    montecarlo: _mc.MonteCarloConfig | None = None  # orchestrator.montecarlo
+    montecarlo: _mc.MonteCarloConfig | None = None  # orchestrator.sweep.montecarlo
 
 
 @dataclass
@@ -118,11 +125,11 @@ class Experiment:
 @dataclass
 class ExperimentResult:
     """``summary``: one row per case (case id, name, the overridden parameters, every
-    metric of :data:`orchestrator.metrics.METRICS`, status, message, wall_time_s);
+    metric of :data:`orchestrator.results.metrics.METRICS`, status, message, wall_time_s);
     ``runs``: case id -> RunResult; ``comparison``: case, metric, paper, gyrobot, ratio;
     ``paths``: the files written; ``plot_errors``: plots that raised; ``ran``: the ids of
     the cases run now, ``resumed``: those found finished in the output folder (``resume``);
-    ``executor``: where the cases ran (:meth:`orchestrator.executors.Executor.describe`).
+    ``executor``: where the cases ran (:meth:`orchestrator.sweep.executors.Executor.describe`).
     With an output folder, ``runs`` reads each run back from it on access."""
 
     experiment: Experiment
@@ -250,14 +257,12 @@ def _check_config(cfg: ExperimentConfig) -> list:
         if key in (cfg.grid or {}):
             problems.append((f"montecarlo.parameters.{key}", f"{key!r} is also a grid key"))
     if cfg.plots:
-        try:
-            from .plots import PLOTS
-        except ImportError:  # the plots module is optional
-            PLOTS = None
+        from orchestrator.results.plot_names import PLOT_NAMES
+
         for i, name in enumerate(cfg.plots):
-            if PLOTS is not None and name not in PLOTS:
+            if name not in PLOT_NAMES:
                 problems.append((f"plots[{i}]", f"unknown plot {name!r} (plots: "
-                                                f"{', '.join(PLOTS)})"))
+                                                f"{', '.join(PLOT_NAMES)})"))
     return problems
 
 
@@ -398,10 +403,10 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
                    resume: bool = False) -> ExperimentResult:
     """Run every case (a failed case is recorded and the others still run) on
     ``executor`` ("serial", "processes", "dask" or an
-    :class:`orchestrator.executors.Executor`, which the caller then closes) with
+    :class:`orchestrator.sweep.executors.Executor`, which the caller then closes) with
     ``workers`` workers (default: the CPUs available) and, for dask, the cluster at
     ``scheduler`` (default: a local cluster). With ``out_dir`` (layout:
-    :mod:`orchestrator.store`): each case's time series, ``cases/<id>.parquet`` (fmt
+    :mod:`orchestrator.sweep.store`): each case's time series, ``cases/<id>.parquet`` (fmt
     csv|parquet|both) and its summary part, written as soon as the case finishes; then
     summary.csv/.parquet/.md, comparison.md/.csv (when cases carry ``paper:`` values)
     and, if ``plots``, the experiment's plots in ``plots/``. ``resume``: the cases already
@@ -409,8 +414,8 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
     are read back. ``progress``: a tqdm bar (cases done, failed, time left) on stderr."""
     from tqdm import tqdm
 
-    from .executors import Executor, make_executor, run_case
-    from .store import ResultStore, StoredRuns, fingerprint, plain_row
+    from orchestrator.sweep.executors import Executor, make_executor, run_case
+    from orchestrator.sweep.store import ResultStore, StoredRuns, fingerprint, plain_row
 
     out = Path(out_dir) if out_dir is not None else None
     if resume and out is None:
@@ -468,7 +473,7 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
 
 
 def _plot(result: ExperimentResult, folder: Path) -> None:
-    from .plots import PLOTS
+    from orchestrator.results.plots import PLOTS
 
     folder.mkdir(parents=True, exist_ok=True)
     for name in result.experiment.plots:

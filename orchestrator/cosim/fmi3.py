@@ -1,5 +1,6 @@
-"""One FMI 3.0 Co-Simulation FMU instance behind the master's :class:`~orchestrator.slave.Slave`
-interface (the FMI 2.0 one is :class:`~orchestrator.slave.FMUSlave`).
+"""One FMI 3.0 Co-Simulation FMU instance behind the master's
+:class:`~orchestrator.cosim.slave.Slave` interface
+(the FMI 2.0 one is :class:`~orchestrator.cosim.slave.FMUSlave`).
 
 fmpy's :class:`fmpy.fmi3.FMU3Slave` loads the shared library and declares the function
 prototypes; this class calls the raw ``fmi3*`` functions itself, as ``FMUSlave`` does for
@@ -27,7 +28,7 @@ FMI 2.0:
 - after ``fmi3Fatal`` no further call is made, ``fmi3FreeInstance`` included (pythonfmu3
   0.3.4 releases objects twice there after a Python exception, which is always Fatal).
 
-Model descriptions of both versions are read by :func:`orchestrator.slave.read_model_info`:
+Model descriptions of both versions are read by :func:`orchestrator.cosim.slave.read_model_info`:
 ``Float64`` is the master's ``Real`` channel and ``Int32`` its ``Integer`` one; the
 independent variable ``time`` keeps causality ``independent`` and is never connected.
 """
@@ -41,15 +42,8 @@ import os
 
 import numpy as np
 
-from .slave import (
-    DISCARD,
-    ERROR,
-    FATAL,
-    WARNING,
-    FMUInstance,
-    ModelInfo,
-    SlaveError,
-)
+from orchestrator.cosim.slave import DISCARD, ERROR, FATAL, WARNING, FMUInstance, SlaveError
+from orchestrator.system.modelinfo import ModelInfo
 
 #: FMI 3.0 functions of each master type: (getter/setter suffix, ctypes element type)
 FMI3_TYPES = {"Real": ("Float64", ctypes.c_double), "Integer": ("Int32", ctypes.c_int32),
@@ -170,7 +164,7 @@ class FMU3Slave(FMUInstance):
     def _call(self, side, verb, typ, vrs, buf, keep):
         """One bound fmi3Get*/fmi3Set* call of ``vrs`` on the numpy ``buf`` (float64 or
         int32); fmi3Boolean is a C bool, copied through a bool array of its own."""
-        from .native import FMI3, FMI3_GET_BOOLEAN, FMI3_SET_BOOLEAN
+        from orchestrator.cosim.native import FMI3, FMI3_GET_BOOLEAN, FMI3_SET_BOOLEAN
 
         n = len(vrs)
         fn = self._raw(f"fmi3{verb}{FMI3_TYPES[typ][0]}")

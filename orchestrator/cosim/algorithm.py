@@ -36,7 +36,7 @@ which lets an FMU that keeps consecutive variables together -- gyrobot's do -- s
 the call as one block); the loop (:func:`run_loop`) only moves numbers between numpy arrays
 (``np.take`` into each slave's input buffer, which its raw ``fmi2Set*`` reads) and makes
 the slaves' bound FMI calls. It exists twice with the same steps: compiled
-(:mod:`orchestrator.native`, used whenever every slave is an FMU, FMI 2.0 or 3.0) and in
+(:mod:`orchestrator.cosim.native`, used whenever every slave is an FMU, FMI 2.0 or 3.0) and in
 Python (here: mock slaves, and Gauss-Seidel refreshes before a slot); docs/system.md.
 """
 
@@ -47,11 +47,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import GyrobotError
-from .slave import FATAL, WARNING, Slave, SlaveError, status_name
+from orchestrator.cosim.slave import FATAL, WARNING, Slave, SlaveError, status_name
+from orchestrator.errors import GyrobotError
 
 #: the stepping loop's FMI calls as a failure names them (FMI 2.0 names: _fail renames them
-#: for an FMI 3.0 FMU); the compiled loop reports the same (orchestrator.native.WHERE)
+#: for an FMI 3.0 FMU); the compiled loop reports the same (orchestrator.cosim.native.WHERE)
 SET_INPUTS, DO_STEP, GET_OUTPUTS = "fmi2Set* (inputs)", "fmi2DoStep", "fmi2Get* (outputs)"
 SET_REFRESH = "fmi2Set* (feedthrough refresh)"
 GET_REFRESH = "fmi2Get* (feedthrough refresh)"
@@ -132,7 +132,7 @@ class Plan:
 
 def plan(slaves: dict[str, Slave], system) -> Plan:
     """Resolve the store layout, bind every slave's buffers, allocate the record buffer.
-    ``system`` is a :class:`~orchestrator.validate.ResolvedSystem` (or any object with
+    ``system`` is a :class:`~orchestrator.system.resolve.ResolvedSystem` (or any object with
     its attributes: connections, record, record_every, order, dependency_order,
     algorithm, t0, stop, h, n_steps, components[..].step_multiple, feedthrough)."""
     names = list(slaves)
@@ -422,12 +422,12 @@ def run_loop(p: Plan, progress=None, chunk: int = 0, native: bool | None = None)
     """Steps 0 .. n_steps-1 (see the module docstring); ``progress(k)`` is called every
     ``chunk`` steps. Raises RunFailedError at the first failure; rows recorded so far stay.
 
-    ``native``: run the compiled loop (:mod:`orchestrator.native`, the same steps
+    ``native``: run the compiled loop (:mod:`orchestrator.cosim.native`, the same steps
     bit for bit) -- None: whenever it can (built, not switched off by ``GYROBOT_NATIVE=0``,
     every slave an FMI 2.0 or 3.0 FMU); False: the Python loop. Returns which loop ran,
     ``"native"`` or ``"python"``."""
     if native is not False:
-        from . import native as _native
+        from orchestrator.cosim import native as _native
 
         loop = _native.compile_plan(p) if native or _native.enabled() else None
         if loop is not None:

@@ -1,5 +1,5 @@
-/* gyrobot's compiled part, the extension module orchestrator._native: shared definitions.
- *   _stepper.c   the stepping loop (orchestrator/native.py binds it)
+/* gyrobot's compiled part, the extension module orchestrator.cosim.native._native: shared definitions.
+ *   _stepper.c   the stepping loop (orchestrator/cosim/native/__init__.py binds it)
  *   _logproxy.c  gyrobot's own FMI 2.0 logger proxy (formats the variadic message)
  *   _native.c    the module object and the layout version
  */
@@ -14,7 +14,7 @@
 #define GYRO_EXPORT __attribute__((visibility("default")))
 #endif
 
-/* the layout of the structures and entry points (orchestrator/native.py: ABI) */
+/* the layout of the structures and entry points (orchestrator/cosim/native/__init__.py: ABI) */
 #define GYRO_ABI 5
 
 #endif

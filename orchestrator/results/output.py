@@ -14,7 +14,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from .errors import OutputError
+from orchestrator.errors import OutputError
 
 
 def check_writable(out_dir) -> Path:

@@ -1,7 +1,7 @@
 """Where an experiment's cases run: ``serial``, ``processes`` (the command line's
 default) or ``dask``, behind one interface.
 
->>> from orchestrator.executors import make_executor, run_case
+>>> from orchestrator.sweep.executors import make_executor, run_case
 >>> with make_executor("processes", workers=2) as ex:
 ...     for index, outcome in ex.map_unordered(run_case, [(case, spec) for case in cases]):
 ...         ...  # outcome: a CaseOutcome, or the exception the executor raised for it
@@ -79,7 +79,7 @@ def cached_unzip_dir(path) -> str:
     """The folder where this process extracted the FMU ``path`` (extracted on first use,
     again when the file's content changes)."""
     global _ROOT
-    from .fmufile import safe_extract
+    from orchestrator.system.fmufile import safe_extract
 
     path = str(Path(path).resolve())
     key = (path, _digest(path))
@@ -96,15 +96,15 @@ def cached_unzip_dir(path) -> str:
 
 
 def cached_slaves(system) -> dict:
-    """One slave per component, as :func:`orchestrator.execution.make_slaves` makes them
+    """One slave per component, as :func:`orchestrator.cosim.execution.make_slaves` makes them
     (FMI 2.0 or 3.0 by the model description), on the cached folders."""
-    from .slave import FMUSlave
+    from orchestrator.cosim.slave import FMUSlave
 
     slaves = {}
     for name, comp in system.components.items():
         cls = FMUSlave
         if str(comp.model.fmi_version).startswith("3."):
-            from .slave3 import FMU3Slave
+            from orchestrator.cosim.fmi3 import FMU3Slave
 
             cls = FMU3Slave
         slaves[name] = cls(name, str(comp.fmu), comp.model, unzip_dir=cached_unzip_dir(comp.fmu))
@@ -114,8 +114,8 @@ def cached_slaves(system) -> dict:
 # -- the task ----------------------------------------------------------------------------------
 @dataclass
 class CaseOutcome:
-    """A finished case: its summary row (see :func:`orchestrator.experiment.summary_row`)
-    and its :class:`~orchestrator.execution.RunResult`; ``worker``: host:pid that ran it."""
+    """A finished case: its summary row (see :func:`orchestrator.sweep.experiment.summary_row`)
+    and its :class:`~orchestrator.cosim.execution.RunResult`; ``worker``: host:pid that ran it."""
 
     case_id: str
     row: dict
@@ -124,13 +124,13 @@ class CaseOutcome:
 
 
 def run_case(case, spec) -> CaseOutcome:
-    """Run one :class:`~orchestrator.experiment.Case` (on the cached FMUs) and compute its
+    """Run one :class:`~orchestrator.sweep.experiment.Case` (on the cached FMUs) and compute its
     summary row with the metric spec ``spec``. Never raises: whatever goes wrong is the
     case's ``failed`` status and message; ``wall_time_s`` covers instantiation to free."""
     import pandas as pd
 
-    from .execution import RunResult, _cleanup, run_system
-    from .experiment import summary_row
+    from orchestrator.cosim.execution import RunResult, _cleanup, run_system
+    from orchestrator.sweep.experiment import summary_row
 
     t = _time.perf_counter()
     slaves = {}
@@ -203,7 +203,8 @@ def _mp_context():
     if "forkserver" in methods:
         ctx = multiprocessing.get_context("forkserver")
         # the server imports these once; each worker forked from it starts ready
-        ctx.set_forkserver_preload(["orchestrator.executors", "orchestrator.experiment"])
+        ctx.set_forkserver_preload(["orchestrator.sweep.executors",
+                                    "orchestrator.sweep.experiment"])
         return ctx
     return multiprocessing.get_context("spawn")
 

@@ -1,7 +1,7 @@
-"""gyrobot's compiled part (the extension module ``orchestrator._native``), bound with
-ctypes: the native stepping loop -- :func:`orchestrator.algorithm.run_loop`'s hot loop
-in C (``orchestrator/_stepper.c``) -- and gyrobot's own FMI 2.0 logger proxy
-(``orchestrator/_logproxy.c``, :func:`log_proxy`).
+"""gyrobot's compiled part (the extension module ``orchestrator.cosim.native._native``), bound with
+ctypes: the native stepping loop -- :func:`orchestrator.cosim.algorithm.run_loop`'s hot loop
+in C (``orchestrator/cosim/native/_stepper.c``) -- and gyrobot's own FMI 2.0 logger proxy
+(``orchestrator/cosim/native/_logproxy.c``, :func:`log_proxy`).
 
 The module is compiled when gyrobot is installed (an optional setuptools extension:
 without a C compiler the install still succeeds, the master uses its Python loop and
@@ -13,8 +13,8 @@ connection. The results are bit-identical to the Python loop's
 (``tests/orchestrator/test_native.py``); a failure is reported with the same instance,
 call, time and message.
 
-It is used when every slave is an FMU -- FMI 2.0 (:class:`~orchestrator.slave.FMUSlave`)
-or FMI 3.0 (:class:`~orchestrator.slave3.FMU3Slave`), mixed as they come -- whose bound
+It is used when every slave is an FMU -- FMI 2.0 (:class:`~orchestrator.cosim.slave.FMUSlave`)
+or FMI 3.0 (:class:`~orchestrator.cosim.fmi3.FMU3Slave`), mixed as they come -- whose bound
 calls were not replaced after ``bind()``, and the coupling needs no Gauss-Seidel refresh
 before a slot (:func:`compile_plan` returns None otherwise, and the Python loop runs).
 Set the environment variable ``GYROBOT_NATIVE=0`` (or ``off``, ``false``, ``no``, any
@@ -29,10 +29,10 @@ import os
 
 import numpy as np
 
-from . import algorithm as _algorithm
+from orchestrator.cosim import algorithm as _algorithm
 
 _c_ll = ctypes.c_longlong
-#: GYRO_ABI of orchestrator/_stepper.c this module is written for
+#: GYRO_ABI of orchestrator/cosim/native/_stepper.c this module is written for
 ABI = 5
 
 
@@ -41,7 +41,7 @@ class _Call(ctypes.Structure):
                 ("buf", ctypes.c_void_p), ("kind", ctypes.c_int), ("conv", ctypes.c_void_p)]
 
 
-#: gyro_call.kind: how a bound call passes its values (orchestrator/_stepper.c)
+#: gyro_call.kind: how a bound call passes its values (orchestrator/cosim/native/_stepper.c)
 FMI2, FMI3, FMI3_SET_BOOLEAN, FMI3_GET_BOOLEAN = range(4)
 
 
@@ -97,10 +97,10 @@ def _load():
     ``_WHY_NOT``, if it is not built or not usable)."""
     global _LIB, _WHY_NOT
     if _LIB is None and _WHY_NOT is None:
-        spec = importlib.util.find_spec("orchestrator._native")
+        spec = importlib.util.find_spec("orchestrator.cosim.native._native")
         if spec is None or not spec.origin or not os.path.exists(spec.origin):
-            _WHY_NOT = ("orchestrator._native is not built (gyrobot was installed without a "
-                        "C compiler)")
+            _WHY_NOT = ("orchestrator.cosim.native._native is not built (gyrobot was installed "
+                        "without a C compiler)")
             return None
         try:
             lib = ctypes.PyDLL(spec.origin)
@@ -131,7 +131,7 @@ def log_proxy(target):
     ``fmi2CallbackFunctions.logger``: it formats the variadic message and calls
     ``target`` (an ``fmi2CallbackLoggerTYPE`` over a Python function, which must live as
     long as the process), and nobody else re-targets it (unlike fmpy's process-wide
-    proxy; orchestrator/_logproxy.c). The target is set at the first call; later calls
+    proxy; orchestrator/cosim/native/_logproxy.c). The target is set at the first call; later calls
     must pass the same one. None when the extension is not built."""
     global _PROXY
     lib = _load()
@@ -194,7 +194,7 @@ def _ptr(a) -> int | None:
 
 
 def compile_plan(p, timing: bool = False) -> NativeLoop | None:
-    """The C plan of the :class:`~orchestrator.algorithm.Plan` ``p`` (after
+    """The C plan of the :class:`~orchestrator.cosim.algorithm.Plan` ``p`` (after
     ``initialise``), or None if the native loop cannot run it (see the module docstring)."""
     lib = _load()
     if lib is None or any(p.pre.get(i) for i in p.order):
@@ -255,10 +255,10 @@ def compile_plan(p, timing: bool = False) -> NativeLoop | None:
 
 
 def run_native(p, loop: NativeLoop, progress=None, chunk: int = 0) -> None:
-    """The steps of :func:`orchestrator.algorithm.run_loop` on the
-    :class:`~orchestrator.algorithm.Plan` ``p`` by its compiled ``loop``
+    """The steps of :func:`orchestrator.cosim.algorithm.run_loop` on the
+    :class:`~orchestrator.cosim.algorithm.Plan` ``p`` by its compiled ``loop``
     (:func:`compile_plan`), ``chunk`` steps per call, ``progress(k)`` after each; a failure
-    raises the :class:`~orchestrator.algorithm.RunFailedError` the Python loop raises."""
+    raises the :class:`~orchestrator.cosim.algorithm.RunFailedError` the Python loop raises."""
     N = p.n_steps
     chunk = chunk or N
     k = 0

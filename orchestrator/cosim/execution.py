@@ -20,11 +20,11 @@ from dataclasses import dataclass, field
 
 import pandas as pd
 
-from . import algorithm
-from . import interrupt as _interrupt
-from .algorithm import Failure, RunFailedError
-from .recorder import to_dataframe
-from .slave import FMUSlave, Slave, SlaveError
+from orchestrator import interrupt as _interrupt
+from orchestrator.cosim import algorithm
+from orchestrator.cosim.algorithm import Failure, RunFailedError
+from orchestrator.cosim.recorder import to_dataframe
+from orchestrator.cosim.slave import FMUSlave, Slave, SlaveError
 
 
 def gyrobot_version() -> str:
@@ -61,12 +61,14 @@ class RunResult:
 
 
 def make_slaves(system) -> dict[str, Slave]:
-    """One :class:`FMUSlave` (FMI 2.0) or :class:`~orchestrator.slave3.FMU3Slave` (FMI 3.0)
+    """One :class:`FMUSlave` (FMI 2.0) or :class:`~orchestrator.cosim.fmi3.FMU3Slave` (FMI 3.0)
     per component (each FMU file extracted once)."""
     import tempfile
 
-    from .fmufile import safe_extract  # path traversal refused before anything is written
-    from .slave3 import FMU3Slave
+    from orchestrator.cosim.fmi3 import FMU3Slave
+    from orchestrator.system.fmufile import (
+        safe_extract,  # path traversal refused before anything is written
+    )
 
     slaves, dirs = {}, {}
     for name, comp in system.components.items():
@@ -106,11 +108,11 @@ def _values(system) -> tuple[dict, dict]:
 
 @contextlib.contextmanager
 def initialised(system, slaves: dict[str, Slave] | None = None):
-    """The :class:`~orchestrator.algorithm.Plan` of ``system`` after its FMI initialisation,
+    """The :class:`~orchestrator.cosim.algorithm.Plan` of ``system`` after its FMI initialisation,
     for code that steps it itself (``algorithm.run_loop``, ``native.run_native``:
     benchmarks, tests). Instances made here (``slaves`` None) are terminated and freed on
     exit, except one that returned Fatal; a failure raises
-    :class:`~orchestrator.algorithm.RunFailedError` (``run_system`` reports it instead)."""
+    :class:`~orchestrator.cosim.algorithm.RunFailedError` (``run_system`` reports it instead)."""
     own = slaves is None
     slaves = make_slaves(system) if own else slaves
     try:
@@ -125,9 +127,9 @@ def initialised(system, slaves: dict[str, Slave] | None = None):
 
 def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
                native: bool | None = None) -> RunResult:
-    """Run ``system`` (a :class:`~orchestrator.validate.ResolvedSystem`). ``progress`` is an
+    """Run ``system`` (a :class:`~orchestrator.system.resolve.ResolvedSystem`). ``progress`` is an
     object with ``start(total)``, ``update(k)``, ``close()`` (see :mod:`orchestrator.cli`),
-    or None. ``native``: the stepping loop, as :func:`orchestrator.algorithm.run_loop`
+    or None. ``native``: the stepping loop, as :func:`orchestrator.cosim.algorithm.run_loop`
     (None: the compiled loop whenever it can run the system, False: the Python loop);
     ``result.metadata["loop"]`` says which one ran."""
     own = slaves is None

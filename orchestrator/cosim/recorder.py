@@ -1,7 +1,7 @@
 """The recorded result as a pandas DataFrame (built once, after the loop).
 
 During the run the master writes rows into the preallocated numpy buffers of the
-:class:`~orchestrator.algorithm.Plan` (one row per recorded grid point, known in
+:class:`~orchestrator.cosim.algorithm.Plan` (one row per recorded grid point, known in
 advance); :func:`to_dataframe` turns the rows recorded so far into a DataFrame with a
 ``time`` column and one ``instance.variable`` column per recorded variable, in the order
 of the system's ``record`` list (Integer and Boolean columns keep their types).
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from .algorithm import Plan, times
+from orchestrator.cosim.algorithm import Plan, times
 
 
 def to_dataframe(p: Plan, record: list[tuple[str, str]]) -> pd.DataFrame:

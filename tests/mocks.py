@@ -1,8 +1,8 @@
-"""Mock slaves (plain Python behind orchestrator.slave.Slave) with known closed forms."""
+"""Mock slaves (plain Python behind orchestrator.cosim.slave.Slave) with known closed forms."""
 
 import math
 
-from orchestrator.slave import DISCARD, ERROR, MockSlave
+from orchestrator.cosim.slave import DISCARD, ERROR, MockSlave
 
 
 class Ramp(MockSlave):

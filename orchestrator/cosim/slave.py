@@ -1,5 +1,5 @@
 """One co-simulation slave: an FMI 2.0 CS FMU instance, or a mock behind the same interface
-(FMI 3.0 CS FMUs: :class:`orchestrator.slave3.FMU3Slave`).
+(FMI 3.0 CS FMUs: :class:`orchestrator.cosim.fmi3.FMU3Slave`).
 
 A :class:`Slave` has a slow set-up side (life cycle calls, values set by name, metadata)
 and a fast stepping side used by the master's loop. :meth:`Slave.bind` hands the slave
@@ -24,75 +24,19 @@ import functools
 import itertools
 import shutil
 import tempfile
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import GyrobotError
+from orchestrator.errors import GyrobotError
+from orchestrator.system.modelinfo import ModelInfo, Variable
 
 #: FMI 2.0 status codes
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
 STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
 
-#: variable types whose values the master transfers and records, with their numpy dtype
-NUMERIC_TYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
-#: FMI 3.0 variable types -> the master's channels (orchestrator.slave3)
-FMI3_CHANNELS = {"Float64": "Real", "Int32": "Integer"}
-
-
 def status_name(status: int) -> str:
     """``fmi2Status`` as a word (``"illegal status 7"`` outside 0..5)."""
     return STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else f"illegal status {status}"
-
-
-@dataclass(frozen=True)
-class Variable:
-    """One scalar variable of a model description (only what the master uses)."""
-
-    name: str
-    vr: int
-    type: str  # Real, Integer, Boolean, String (Enumeration is mapped to Integer)
-    causality: str  # parameter, calculatedParameter, input, output, local, independent
-    variability: str  # constant, fixed, tunable, discrete, continuous
-    initial: str | None = None
-    start: object = None
-    unit: str | None = None
-    description: str | None = None
-    min: float | None = None  # the modelDescription's inclusive bounds (Real / Integer)
-    max: float | None = None
-
-
-def _bound(value) -> float | None:
-    """A modelDescription ``min``/``max`` attribute as a number (None when absent)."""
-    if value is None:
-        return None
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        return None
-
-
-@dataclass
-class ModelInfo:
-    """What the master needs from a modelDescription.xml."""
-
-    model_name: str
-    guid: str
-    generation_tool: str | None
-    fmi_version: str
-    variables: dict[str, Variable]
-    #: output name -> names of the inputs it depends on directly; ``None`` when the FMU does
-    #: not say (FMI 2.0: then the output may depend on every input)
-    dependencies: dict[str, tuple[str, ...] | None]
-    capabilities: dict[str, object] = field(default_factory=dict)
-    default_experiment: dict[str, float | None] = field(default_factory=dict)
-
-    def feedthrough_inputs(self, output: str) -> tuple[str, ...]:
-        """Inputs that ``output`` depends on directly (all inputs when undeclared)."""
-        deps = self.dependencies.get(output, ())
-        if deps is None:
-            return tuple(v.name for v in self.variables.values() if v.causality == "input")
-        return deps
 
 
 class SlaveError(GyrobotError, RuntimeError):
@@ -187,9 +131,9 @@ def _callbacks(key: int):
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     cb.componentEnvironment = key
     # the variadic message is formatted in C before it reaches Python: by gyrobot's own
-    # proxy (orchestrator.native.log_proxy), which no other fmpy user in the process can
+    # proxy (orchestrator.cosim.native.log_proxy), which no other fmpy user in the process can
     # re-target; without the extension by fmpy's process-wide one
-    from .native import log_proxy
+    from orchestrator.cosim.native import log_proxy
 
     proxy = log_proxy(_LOGGER)
     if proxy is not None:
@@ -204,57 +148,9 @@ def _callbacks(key: int):
     return cb
 
 
-# -- reading a model description ---------------------------------------------------------------
-def read_model_info(path: str) -> ModelInfo:
-    """Read an FMU's modelDescription.xml (fmpy) into a :class:`ModelInfo`. Raises whatever
-    fmpy raises for a missing, unreadable or malformed FMU."""
-    from fmpy import read_model_description
-
-    md = read_model_description(str(path), validate=False)
-    variables = {}
-    # the master's channels: FMI 3.0 Float64 -> Real, Int32 -> Integer (FMI 3.0 Enumerations
-    # are Int64 and other FMI 3.0 types keep their name: neither is transferred)
-    types = FMI3_CHANNELS if str(md.fmiVersion).startswith("3.") else {"Enumeration": "Integer"}
-    for v in md.modelVariables:
-        vtype = types.get(v.type, v.type)
-        variables[v.name] = Variable(
-            name=v.name, vr=int(v.valueReference), type=vtype, causality=v.causality,
-            variability=v.variability, initial=v.initial, start=v.start, unit=v.unit,
-            description=v.description, min=_bound(getattr(v, "min", None)),
-            max=_bound(getattr(v, "max", None)))
-    deps = {}
-    for u in md.outputs:
-        if u.dependencies is None:
-            deps[u.variable.name] = None
-        else:
-            deps[u.variable.name] = tuple(d.name for d in u.dependencies
-                                          if d.causality == "input")
-    for v in variables.values():  # outputs missing from ModelStructure: unknown dependencies
-        if v.causality == "output" and v.name not in deps:
-            deps[v.name] = None
-    cs = md.coSimulation
-    caps = {}
-    if cs is not None:
-        for key in ("modelIdentifier", "needsExecutionTool",
-                    "canHandleVariableCommunicationStepSize",
-                    "canInterpolateInputs", "maxOutputDerivativeOrder", "canRunAsynchronuously",
-                    "canBeInstantiatedOnlyOncePerProcess", "canNotUseMemoryManagementFunctions",
-                    "canGetAndSetFMUstate", "canSerializeFMUstate",
-                    "providesDirectionalDerivative"):
-            if hasattr(cs, key):
-                caps[key] = getattr(cs, key)
-    de = md.defaultExperiment
-    default_experiment = {} if de is None else {
-        "startTime": de.startTime, "stopTime": de.stopTime, "tolerance": de.tolerance,
-        "stepSize": de.stepSize}
-    return ModelInfo(model_name=md.modelName, guid=md.guid, generation_tool=md.generationTool,
-                     fmi_version=md.fmiVersion, variables=variables, dependencies=deps,
-                     capabilities=caps, default_experiment=default_experiment)
-
-
 class FMUInstance(Slave):
     """What the FMI 2.0 and FMI 3.0 slaves (:class:`FMUSlave`,
-    :class:`~orchestrator.slave3.FMU3Slave`) share: loading (version check, extraction,
+    :class:`~orchestrator.cosim.fmi3.FMU3Slave`) share: loading (version check, extraction,
     the message sink), the raw functions, ``exitInitializationMode``, ``terminate``,
     ``free``, ``mark_fatal`` and the stepping side's :meth:`bind`. A subclass sets ``FMI``
     (the function-name prefix), ``VERSION``/``VERSION_PREFIX`` (the model descriptions it
@@ -268,7 +164,9 @@ class FMUInstance(Slave):
     KEYS: itertools.count
 
     def __init__(self, name: str, path: str, model: ModelInfo, unzip_dir: str | None = None):
-        from .fmufile import safe_extract as extract  # refuses path traversal first
+        from orchestrator.system.fmufile import (
+            safe_extract as extract,  # refuses path traversal first
+        )
 
         if not str(model.fmi_version).startswith(self.VERSION_PREFIX):
             raise SlaveError(name, "load", ERROR,
@@ -341,7 +239,7 @@ class FMUInstance(Slave):
     def _native_spec(self, side: str, fn, vrs, values: int, kind: int, conv: int = 0) -> None:
         """Record one bound call for the compiled loop (from ``_call``): ``fn`` the ctypes
         function, ``vrs`` its value-reference array, ``values`` the address of the values it
-        reads or writes, ``kind``/``conv`` how (orchestrator.native: FMI2, FMI3, FMI 3.0
+        reads or writes, ``kind``/``conv`` how (orchestrator.cosim.native: FMI2, FMI3, FMI 3.0
         Booleans through the bool array at ``conv``). A function that is not a C function
         (a benchmark's stand-in) leaves this instance to the Python loop."""
         if self._native is None:
@@ -353,7 +251,7 @@ class FMUInstance(Slave):
                                    kind, conv))
 
     def native_calls(self) -> dict | None:
-        """What the compiled loop (:mod:`orchestrator.native`) needs of this instance:
+        """What the compiled loop (:mod:`orchestrator.cosim.native`) needs of this instance:
         ``comp`` (the instance handle), ``do_step`` (the address of its DoStep) and, per
         side (:data:`SIDES`), the :meth:`_native_spec` tuples.
         None if the instance is not stepping or its bound calls were replaced after
@@ -445,7 +343,7 @@ class FMUSlave(FMUInstance):
     def _call(self, side, verb, typ, vrs, buf, keep):
         """One bound fmi2Get*/fmi2Set* call of ``vrs`` on the numpy ``buf`` (int32 for
         Integer and Boolean: fmi2Boolean is an int)."""
-        from .native import FMI2
+        from orchestrator.cosim.native import FMI2
 
         vals = np.ctypeslib.as_ctypes(buf)
         keep.append(vals)

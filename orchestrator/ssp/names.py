@@ -1,0 +1,25 @@
+"""The XML namespaces, prefixes and fixed names of SSP 1.0 that reading and writing
+share."""
+
+from xml.etree import ElementTree as ET
+
+SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+#: the namespace of libcosim's SSP annotations (libcosim matches the prefix ``osp:``)
+OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+#: gyrobot's own annotations (coupling scheme, order, record); ignored by other tools
+GYROBOT_NS = "urn:gyrobot:ssp:1"
+OSP_TYPE = "com.opensimulationplatform"
+GYROBOT_TYPE = "org.gyrobot"
+FMU_TYPE = "application/x-fmu-sharedlibrary"
+SSD_NAME = "SystemStructure.ssd"
+
+PREFIXES = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "osp": OSP_NS, "gyrobot": GYROBOT_NS}
+for _prefix, _uri in PREFIXES.items():
+    ET.register_namespace(_prefix, _uri)
+
+def _q(prefix: str, tag: str) -> str:
+    return f"{{{PREFIXES[prefix]}}}{tag}"
+
+

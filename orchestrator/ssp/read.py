@@ -1,0 +1,212 @@
+"""Read an SSP 1.0 system structure (an ``.ssp`` archive or a ``.ssd`` file) into the
+mapping of a YAML system description (docs/interop.md)."""
+
+from __future__ import annotations
+
+import atexit
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from orchestrator.errors import ConfigError
+from orchestrator.ssp.names import (
+    FMU_TYPE,
+    GYROBOT_TYPE,
+    OSP_TYPE,
+    SSD_NAME,
+    SSV_NS,
+    _q,
+)
+
+# -- import -------------------------------------------------------------------------------------
+_EXTRACTED: list[str] = []
+
+
+@atexit.register
+def _remove_extracted() -> None:  # pragma: no cover - runs at interpreter exit
+    for d in _EXTRACTED:
+        shutil.rmtree(d, ignore_errors=True)
+
+
+def extract_ssp(path) -> Path:
+    """Extract the archive ``path`` into a temporary folder (removed at exit); returns
+    the path of its ``SystemStructure.ssd``."""
+    path = Path(path)
+    if not zipfile.is_zipfile(path):
+        raise ConfigError([("", "not an SSP archive (a zip file with a "
+                                f"{SSD_NAME})")], str(path))
+    tmp = tempfile.mkdtemp(prefix="gyrobot_ssp_")
+    _EXTRACTED.append(tmp)
+    with zipfile.ZipFile(path) as z:
+        if SSD_NAME not in z.namelist():
+            raise ConfigError([("", f"the archive has no {SSD_NAME} at its root")], str(path))
+        z.extractall(tmp)  # zipfile drops absolute paths and '..' components
+    return Path(tmp) / SSD_NAME
+
+
+def _value(el: ET.Element, loc: str, problems):
+    """The Python value of an ssv:Real/Integer/Boolean/String element."""
+    kind = el.tag.rpartition("}")[2]
+    text = el.get("value")
+    if text is None:
+        problems.append((loc, f"ssv:{kind} without a value attribute"))
+        return None
+    try:
+        if kind == "Real":
+            return float(text)
+        if kind == "Integer":
+            return int(text)
+        if kind == "Boolean":
+            if text.strip() not in ("true", "false", "1", "0"):
+                raise ValueError(text)
+            return text.strip() in ("true", "1")
+        if kind == "String":
+            return text
+    except ValueError:
+        problems.append((loc, f"{text!r} is not a valid ssv:{kind} value"))
+        return None
+    problems.append((loc, f"ssv:{kind} parameters are not supported (Real, Integer, "
+                          f"Boolean, String are)"))
+    return None
+
+
+def _parameter_sets(comp: ET.Element, ssd_dir: Path, loc: str, problems):
+    path = f"{_q('ssd', 'ParameterBindings')}/{_q('ssd', 'ParameterBinding')}"
+    for binding in comp.iterfind(path):
+        if binding.find(_q("ssd", "ParameterMapping")) is not None:
+            problems.append((loc, "parameter mappings (ssd:ParameterMapping) are not "
+                                  "supported"))
+        prefix = binding.get("prefix", "")
+        source = binding.get("source")
+        if source:
+            try:
+                pset = ET.parse(ssd_dir / source).getroot()
+            except (OSError, ET.ParseError) as exc:
+                problems.append((loc, f"cannot read the parameter set {source}: {exc}"))
+                continue
+        else:
+            pset = binding.find(f"{_q('ssd', 'ParameterValues')}/{_q('ssv', 'ParameterSet')}")
+            if pset is None:
+                continue
+        yield prefix, pset
+
+
+def read_ssd(path) -> tuple[dict, Path]:
+    """The system-description mapping (as from YAML) of the SSD (or ``.ssp`` archive)
+    ``path``, and the folder its FMU paths are relative to. Raises ConfigError."""
+    path = Path(path)
+    ssd_path = extract_ssp(path) if path.suffix.lower() == ".ssp" else path
+    src = str(path)
+    try:
+        root = ET.parse(ssd_path).getroot()
+    except OSError as exc:
+        raise ConfigError([("", f"cannot read the file: {exc.strerror or exc}")], src) from None
+    except ET.ParseError as exc:
+        raise ConfigError([("", f"not valid XML: {exc}")], src) from None
+    if root.tag != _q("ssd", "SystemStructureDescription"):
+        raise ConfigError([("", f"not an SSP 1.0 system structure description (root "
+                                f"element {root.tag})")], src)
+    problems: list[tuple[str, str]] = []
+    system = root.find(_q("ssd", "System"))
+    if system is None:
+        raise ConfigError([("ssd:System", "missing")], src)
+    data: dict = {"name": root.get("name") or path.stem}
+    if system.get("description"):
+        data["description"] = system.get("description")
+    components: dict = {}
+    kinds: dict[str, dict[str, str]] = {}
+    elements = system.find(_q("ssd", "Elements"))
+    for el in (list(elements) if elements is not None else []):
+        tag = el.tag.rpartition("}")[2]
+        name = el.get("name", "?")
+        loc = f"ssd:Elements.{name}"
+        if tag != "Component":
+            problems.append((loc, f"ssd:{tag} elements are not supported (only FMU "
+                                  f"components, no nested systems)"))
+            continue
+        ctype = el.get("type", FMU_TYPE)
+        if ctype != FMU_TYPE:
+            problems.append((loc, f"component type {ctype!r} is not supported ({FMU_TYPE})"))
+            continue
+        comp: dict = {"fmu": el.get("source", "")}
+        kinds[name] = {c.get("name"): c.get("kind") for c in
+                       el.iterfind(f"{_q('ssd', 'Connectors')}/{_q('ssd', 'Connector')}")}
+        for prefix, pset in _parameter_sets(el, ssd_path.parent, loc, problems):
+            for p in pset.iterfind(f"{_q('ssv', 'Parameters')}/{_q('ssv', 'Parameter')}"):
+                pname = p.get("name", "")
+                if prefix and pname.startswith(prefix):
+                    pname = pname[len(prefix):]
+                typed = [c for c in p if c.tag.startswith(f"{{{SSV_NS}}}")
+                         and not c.tag.endswith("}Annotations")]
+                if not typed:
+                    problems.append((f"{loc}.{pname}", "parameter without a value"))
+                    continue
+                value = _value(typed[0], f"{loc}.{pname}", problems)
+                section = "start" if kinds[name].get(pname) == "input" else "parameters"
+                comp.setdefault(section, {})[pname] = value
+        for ann in el.iterfind(f"{_q('ssd', 'Annotations')}/{_q('ssc', 'Annotation')}"):
+            if ann.get("type") == OSP_TYPE:
+                hint = ann.find(_q("osp", "StepSizeHint"))
+                if hint is not None:
+                    comp["_step_hint"] = float(hint.get("value"))
+            elif ann.get("type") == GYROBOT_TYPE:
+                g = ann.find(_q("gyrobot", "Component"))
+                if g is not None and g.get("validate") == "false":
+                    comp["validate"] = False
+        components[name] = comp
+    data["components"] = components
+    connections = []
+    for i, c in enumerate(system.iterfind(f"{_q('ssd', 'Connections')}/{_q('ssd', 'Connection')}")):
+        start, end = c.get("startElement"), c.get("endElement")
+        if not start or not end:
+            problems.append((f"ssd:Connections[{i}]", "connections to the system's own "
+                                                      "connectors are not supported"))
+            continue
+        if len(c) and any(not ch.tag.endswith(("}Annotations", "}ConnectionGeometry"))
+                          for ch in c):
+            problems.append((f"ssd:Connections[{i}]", "connection transformations are not "
+                                                      "supported"))
+        connections.append(f"{start}.{c.get('startConnector')} -> "
+                           f"{end}.{c.get('endConnector')}")
+    data["connections"] = connections
+
+    sim: dict = {}
+    exp = root.find(_q("ssd", "DefaultExperiment"))
+    if exp is not None:
+        if exp.get("startTime") is not None:
+            sim["start"] = float(exp.get("startTime"))
+        if exp.get("stopTime") is not None:
+            sim["stop"] = float(exp.get("stopTime"))
+        for ann in exp.iterfind(f"{_q('ssd', 'Annotations')}/{_q('ssc', 'Annotation')}"):
+            fixed = ann.find(f"{_q('osp', 'Algorithm')}/{_q('osp', 'FixedStepAlgorithm')}")
+            if ann.get("type") == OSP_TYPE and fixed is not None:
+                sim["step"] = float(fixed.get("baseStepSize"))
+                sim["algorithm"] = "jacobi-libcosim"  # libcosim's scheme, unless gyrobot's says
+    record: dict = {}
+    for ann in root.iterfind(f"{_q('ssd', 'Annotations')}/{_q('ssc', 'Annotation')}"):
+        g = ann.find(_q("gyrobot", "Simulation"))
+        if ann.get("type") != GYROBOT_TYPE or g is None:
+            continue
+        if g.get("algorithm"):
+            sim["algorithm"] = g.get("algorithm")
+        if g.get("order"):
+            sim["order"] = g.get("order").split()
+        r = g.find(_q("gyrobot", "Record"))
+        if r is not None:
+            if r.get("interval") is not None:
+                record["interval"] = float(r.get("interval"))
+            names = [v.get("name") for v in r.iterfind(_q("gyrobot", "Variable"))]
+            if names:
+                record["variables"] = names
+    for comp in components.values():  # libcosim's step-size hint -> gyrobot's decimation
+        hint = comp.pop("_step_hint", None)
+        if hint is not None and sim.get("step"):
+            comp["step_multiple"] = max(1, round(hint / sim["step"]))
+    data["simulation"] = sim
+    if record:
+        data["record"] = record
+    if problems:
+        raise ConfigError(problems, src)
+    return data, ssd_path.parent

@@ -1,0 +1,1 @@
+"""Experiments: cases, Monte Carlo draws, the runner, executors and the result store."""

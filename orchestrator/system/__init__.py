@@ -1,0 +1,1 @@
+"""A system description to a checked, resolved system; never runs an FMU."""

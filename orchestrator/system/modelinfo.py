@@ -1,0 +1,113 @@
+"""What the master reads from an FMU's modelDescription.xml: :class:`Variable`,
+:class:`ModelInfo` and :func:`read_model_info` (fmpy's reader; nothing is run)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: variable types whose values the master transfers and records, with their numpy dtype
+NUMERIC_TYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
+#: FMI 3.0 variable types -> the master's channels (orchestrator.cosim.fmi3)
+FMI3_CHANNELS = {"Float64": "Real", "Int32": "Integer"}
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One scalar variable of a model description (only what the master uses)."""
+
+    name: str
+    vr: int
+    type: str  # Real, Integer, Boolean, String (Enumeration is mapped to Integer)
+    causality: str  # parameter, calculatedParameter, input, output, local, independent
+    variability: str  # constant, fixed, tunable, discrete, continuous
+    initial: str | None = None
+    start: object = None
+    unit: str | None = None
+    description: str | None = None
+    min: float | None = None  # the modelDescription's inclusive bounds (Real / Integer)
+    max: float | None = None
+
+
+def _bound(value) -> float | None:
+    """A modelDescription ``min``/``max`` attribute as a number (None when absent)."""
+    if value is None:
+        return None
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return None
+
+
+@dataclass
+class ModelInfo:
+    """What the master needs from a modelDescription.xml."""
+
+    model_name: str
+    guid: str
+    generation_tool: str | None
+    fmi_version: str
+    variables: dict[str, Variable]
+    #: output name -> names of the inputs it depends on directly; ``None`` when the FMU does
+    #: not say (FMI 2.0: then the output may depend on every input)
+    dependencies: dict[str, tuple[str, ...] | None]
+    capabilities: dict[str, object] = field(default_factory=dict)
+    default_experiment: dict[str, float | None] = field(default_factory=dict)
+
+    def feedthrough_inputs(self, output: str) -> tuple[str, ...]:
+        """Inputs that ``output`` depends on directly (all inputs when undeclared)."""
+        deps = self.dependencies.get(output, ())
+        if deps is None:
+            return tuple(v.name for v in self.variables.values() if v.causality == "input")
+        return deps
+
+
+# -- reading a model description ---------------------------------------------------------------
+def read_model_info(path: str) -> ModelInfo:
+    """Read an FMU's modelDescription.xml (fmpy) into a :class:`ModelInfo`. Raises whatever
+    fmpy raises for a missing, unreadable or malformed FMU."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(path), validate=False)
+    variables = {}
+    # the master's channels: FMI 3.0 Float64 -> Real, Int32 -> Integer (FMI 3.0 Enumerations
+    # are Int64 and other FMI 3.0 types keep their name: neither is transferred)
+    types = FMI3_CHANNELS if str(md.fmiVersion).startswith("3.") else {"Enumeration": "Integer"}
+    for v in md.modelVariables:
+        vtype = types.get(v.type, v.type)
+        variables[v.name] = Variable(
+            name=v.name, vr=int(v.valueReference), type=vtype, causality=v.causality,
+            variability=v.variability, initial=v.initial, start=v.start, unit=v.unit,
+            description=v.description, min=_bound(getattr(v, "min", None)),
+            max=_bound(getattr(v, "max", None)))
+    deps = {}
+    for u in md.outputs:
+        if u.dependencies is None:
+            deps[u.variable.name] = None
+        else:
+            deps[u.variable.name] = tuple(d.name for d in u.dependencies
+                                          if d.causality == "input")
+    for v in variables.values():  # outputs missing from ModelStructure: unknown dependencies
+        if v.causality == "output" and v.name not in deps:
+            deps[v.name] = None
+    cs = md.coSimulation
+    caps = {}
+    if cs is not None:
+        for key in ("modelIdentifier", "needsExecutionTool",
+                    "canHandleVariableCommunicationStepSize",
+                    "canInterpolateInputs", "maxOutputDerivativeOrder", "canRunAsynchronuously",
+                    "canBeInstantiatedOnlyOncePerProcess", "canNotUseMemoryManagementFunctions",
+                    "canGetAndSetFMUstate", "canSerializeFMUstate",
+                    "providesDirectionalDerivative"):
+            if hasattr(cs, key):
+                caps[key] = getattr(cs, key)
+    de = md.defaultExperiment
+    default_experiment = {} if de is None else {
+        "startTime": de.startTime, "stopTime": de.stopTime, "tolerance": de.tolerance,
+        "stepSize": de.stepSize}
+    return ModelInfo(model_name=md.modelName, guid=md.guid, generation_tool=md.generationTool,
+                     fmi_version=md.fmiVersion, variables=variables, dependencies=deps,
+                     capabilities=caps, default_experiment=default_experiment)
+
+
