@@ -5,7 +5,7 @@
                 [--resume]
                 (FILE: a system, or an experiment: a file with a `system:` key; the
                 executor options are for experiments, docs/experiments.md)
-    gyrobot validate FILE.yaml
+    gyrobot validate FILE.yaml  (a system or an experiment, as `run` takes it)
     gyrobot info FMU            (a path, or a built-in component name)
     gyrobot build [--only NAME] [--out DIR] [--force]
 
@@ -25,10 +25,11 @@ from orchestrator.errors import (
     EXIT_INVALID,
     EXIT_OK,
     EXIT_RUN_FAILED,
+    ConfigError,
     GyrobotError,
     exit_code_for_signal,
 )
-from orchestrator.system.config import ConfigError, load_yaml_text
+from orchestrator.system.yamlio import load_yaml_text
 
 
 def _err(text: str) -> None:
@@ -113,29 +114,27 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
     code 130 / 143 (docs/errors.md)."""
     from orchestrator.cosim.execution import run_system
     from orchestrator.interrupt import handle_signals, requested
+    from orchestrator.load import load
     from orchestrator.results.output import check_writable, refuse_existing, system_targets
     from orchestrator.results.writers import write_result
-    from orchestrator.sweep.experiment import is_experiment
-    from orchestrator.system.config import read_yaml
-    from orchestrator.system.resolve import load_system
 
     try:
-        if is_experiment(read_yaml(file)):
-            _run_experiment(file, out_dir, fmt, quiet, _parse_set(sets), no_validate,
-                            executor=executor, workers=workers, scheduler=scheduler,
-                            resume=resume, overwrite=overwrite)
+        loaded = load(file, overrides=_parse_set(sets),
+                      validate_fmus=False if no_validate else None)
     except ConfigError as exc:
         _err(f"error: {exc}")
         sys.exit(EXIT_INVALID)
+    if hasattr(loaded, "cases"):
+        _run_experiment(file, loaded, out_dir, fmt, quiet, executor=executor, workers=workers,
+                        scheduler=scheduler, resume=resume, overwrite=overwrite)
     out_dir = Path("results") if out_dir is None else out_dir
+    system = loaded
     try:
-        system = load_system(file, overrides=_parse_set(sets),
-                             validate_fmus=False if no_validate else None)
         stem = system.config.name or file.stem
         if not overwrite:
             refuse_existing(system_targets(out_dir, stem, fmt))
         check_writable(out_dir)
-    except GyrobotError as exc:  # ConfigError, OutputError: nothing run, nothing written
+    except GyrobotError as exc:  # OutputError: nothing run, nothing written
         _err(f"error: {exc}")
         sys.exit(exc.exit_code)
     progress = None if quiet else _Progress()
@@ -175,18 +174,18 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
 MAX_PRINTED_CASES = 40
 
 
-def _run_experiment(file, out_dir, fmt, quiet, overrides, no_validate, executor="processes",
-                    workers=None, scheduler=None, resume=False, overwrite=False):
-    """``gyrobot run EXPERIMENT.yaml``: exits 0, or 1 when a case (or a plot) failed, or
-    130 / 143 when interrupted (the cases recorded and their summary are written)."""
+def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", workers=None,
+                    scheduler=None, resume=False, overwrite=False):
+    """``gyrobot run EXPERIMENT.yaml`` of the loaded experiment ``exp``: exits 0, or 1 when
+    a case (or a plot) failed, or 130 / 143 when interrupted (the cases recorded and their
+    summary are written)."""
     from orchestrator.interrupt import handle_signals, requested
     from orchestrator.results.output import check_writable, experiment_targets, refuse_existing
     from orchestrator.results.summary import compact, markdown_table
-    from orchestrator.sweep.experiment import load_experiment, run_experiment
+    from orchestrator.sweep.runner import run_experiment
 
     if scheduler and executor != "dask":
         raise click.BadParameter("needs --executor dask", param_hint="--scheduler")
-    exp = load_experiment(file, overrides=overrides, validate_fmus=False if no_validate else None)
     out_dir = Path("results") / exp.name if out_dir is None else out_dir
     try:
         if not (overwrite or resume):
@@ -240,18 +239,29 @@ def _run_experiment(file, out_dir, fmt, quiet, overrides, no_validate, executor=
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--no-validate", is_flag=True, help="skip fmpy's validation of every FMU")
 def validate(file, no_validate):
-    """Check FILE.yaml (schema, FMUs, connections, time grid) without running it."""
-    from orchestrator.system.resolve import load_system
+    """Check FILE (a system or an experiment, as `gyrobot run` takes it: schema, FMUs,
+    values, connections, time grid, every case) without running it. Warnings (inputs
+    nothing is connected to) are printed; they do not fail."""
+    from orchestrator.load import load, load_warnings
 
     try:
-        system = load_system(file, validate_fmus=False if no_validate else None)
+        loaded = load(file, validate_fmus=False if no_validate else None)
     except ConfigError as exc:
         _err(f"error: {exc}")
         sys.exit(EXIT_INVALID)
-    click.echo(f"{file}: valid: {len(system.components)} components, "
-               f"{len(system.connections)} connections, {system.n_steps} steps of "
-               f"{system.h:g} s ({system.algorithm}, order {' -> '.join(system.order)}), "
-               f"{len(system.record)} recorded variables")
+    for loc, msg in load_warnings(loaded):
+        _err(f"warning: {file}: {loc}: {msg}")
+    if hasattr(loaded, "cases"):
+        click.echo(f"{file}: valid: experiment {loaded.name}: {len(loaded.cases)} case(s); "
+                   f"first case: {_describe(loaded.cases[0].system)}")
+    else:
+        click.echo(f"{file}: valid: {_describe(loaded)}")
+
+
+def _describe(system) -> str:
+    return (f"{len(system.components)} components, {len(system.connections)} connections, "
+            f"{system.n_steps} steps of {system.h:g} s ({system.algorithm}, order "
+            f"{' -> '.join(system.order)}), {len(system.record)} recorded variables")
 
 
 @cli.command()
@@ -259,8 +269,8 @@ def validate(file, no_validate):
 def info(fmu):
     """Variables (causality, variability, unit, start) and capabilities of an FMU."""
     from fmus import COMPONENTS
+    from orchestrator.system.builtin import builtin_spec
     from orchestrator.system.modelinfo import read_model_info
-    from orchestrator.system.resolve import builtin_spec
 
     path = Path(fmu)
     try:

@@ -1,4 +1,9 @@
-"""The one front door: a system or an experiment, from YAML or SSP."""
+"""The one front door: a system or an experiment, from YAML or SSP.
+
+:func:`load` is what ``gyrobot run`` and ``gyrobot validate`` call: a ``.yaml`` file is an
+experiment when it has a ``system:`` key (or ``metrics:``, a one-case experiment) and a
+system otherwise; an SSP 1.0 ``.ssp`` / ``.ssd`` file is a system.
+"""
 
 from __future__ import annotations
 
@@ -7,33 +12,118 @@ from pathlib import Path
 from orchestrator.errors import ConfigError
 
 
-def load_for_export(path, case: str | None = None, overrides: dict | None = None,
-                    validate_fmus: bool | None = None):
-    """``(resolved system, name)`` to export from ``path``: a system file (YAML, or an
-    SSP), or an experiment file (orchestrator.sweep.experiment), whose case ``case`` (its id or
-    name; default: the first case) is taken. Raises ConfigError."""
-    from orchestrator.system.config import read_yaml
+def _is_experiment_file(path: Path) -> bool:
+    from orchestrator.sweep.cases import is_experiment
+    from orchestrator.system.yamlio import read_yaml
+
+    return path.suffix.lower() not in (".ssp", ".ssd") and is_experiment(read_yaml(path))
+
+
+def load(path, overrides: dict | None = None, validate_fmus: bool | None = None,
+         fmu_dir=None):
+    """Load and check a system or an experiment file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A system (YAML, SSP 1.0 ``.ssp`` / ``.ssd``) or an experiment (YAML with a
+        ``system:`` key, docs/experiments.md).
+    overrides : dict, optional
+        Dotted key -> value (``gyrobot --set``), applied last.
+    validate_fmus : bool, optional
+        Overrides every component's ``validate`` flag when not None.
+    fmu_dir : str or pathlib.Path, optional
+        Where built-in components are built.
+
+    Returns
+    -------
+    ResolvedSystem or Experiment
+        :class:`~orchestrator.system.resolved.ResolvedSystem` for a system file,
+        :class:`~orchestrator.sweep.cases.Experiment` for an experiment file.
+
+    Raises
+    ------
+    ConfigError
+        Every problem of the file (an
+        :class:`~orchestrator.sweep.cases.ExperimentError` for an experiment).
+    """
+    path = Path(path)
+    if _is_experiment_file(path):
+        from orchestrator.sweep.cases import load_experiment
+
+        return load_experiment(path, overrides=overrides, validate_fmus=validate_fmus,
+                               fmu_dir=fmu_dir)
     from orchestrator.system.resolve import load_system
 
-    path = Path(path)
-    data = read_yaml(path) if path.suffix.lower() not in (".ssp", ".ssd") else None
-    from orchestrator.sweep.experiment import is_experiment, load_experiment
+    return load_system(path, overrides=overrides, validate_fmus=validate_fmus,
+                       fmu_dir=fmu_dir)
 
-    if data is None or not is_experiment(data):
+
+def load_warnings(loaded) -> list[tuple[str, str]]:
+    """What a loaded system or experiment may not mean, without being wrong.
+
+    Parameters
+    ----------
+    loaded : ResolvedSystem or Experiment
+        From :func:`load`.
+
+    Returns
+    -------
+    list of (str, str)
+        ``(location, message)``: the inputs nothing is connected to and no ``start``
+        sets (:func:`orchestrator.system.resolve.unconnected_inputs`), each once; for an
+        experiment, from every case.
+    """
+    from orchestrator.system.resolve import unconnected_inputs
+
+    systems = [c.system for c in loaded.cases] if hasattr(loaded, "cases") else [loaded]
+    out = []
+    for system in systems:
+        out += [w for w in unconnected_inputs(system) if w not in out]
+    return out
+
+
+def load_for_export(path, case: str | None = None, overrides: dict | None = None,
+                    validate_fmus: bool | None = None):
+    """The resolved system to export from a system or an experiment file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A system file (YAML, or an SSP) or an experiment file.
+    case : str, optional
+        For an experiment, the case's id or name (default: the first case).
+    overrides : dict, optional
+        Applied last, as in :func:`load`.
+    validate_fmus : bool, optional
+        Overrides every component's ``validate`` flag when not None.
+
+    Returns
+    -------
+    (ResolvedSystem, str)
+        The system and the name to export it under (``<experiment>_<case id>`` for a
+        case).
+
+    Raises
+    ------
+    ConfigError
+        The file's problems; a ``case`` for a system file; an unknown case.
+    """
+    path = Path(path)
+    loaded = load(path, overrides=overrides, validate_fmus=validate_fmus) \
+        if case is None or _is_experiment_file(path) else None
+    if loaded is None or not hasattr(loaded, "cases"):
         if case is not None:
             raise ConfigError([("--case", "a system file has no cases (an experiment file "
                                           "has)")], str(path))
-        system = load_system(path, overrides=overrides, validate_fmus=validate_fmus)
-        return system, system.config.name or path.stem
-    exp = load_experiment(path, overrides=overrides, validate_fmus=validate_fmus)
+        return loaded, loaded.config.name or path.stem
     if case is None:
-        chosen = exp.cases[0]
+        chosen = loaded.cases[0]
     else:
-        found = [c for c in exp.cases if case in (c.id, c.name)]
+        found = [c for c in loaded.cases if case in (c.id, c.name)]
         if not found:
             raise ConfigError([("--case", f"no case {case!r} (cases: "
-                                          f"{', '.join(c.id for c in exp.cases)})")], str(path))
+                                          f"{', '.join(c.id for c in loaded.cases)})")],
+                              str(path))
         chosen = found[0]
-    return chosen.system, f"{exp.name}_{chosen.id}"
-
-
+    return chosen.system, f"{loaded.name}_{chosen.id}"

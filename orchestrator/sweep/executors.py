@@ -1,7 +1,8 @@
 """Where an experiment's cases run: ``serial``, ``processes`` (the command line's
 default) or ``dask``, behind one interface.
 
->>> from orchestrator.sweep.executors import make_executor, run_case
+>>> from orchestrator.sweep.executors import make_executor
+>>> from orchestrator.sweep.runner import run_case
 >>> with make_executor("processes", workers=2) as ex:
 ...     for index, outcome in ex.map_unordered(run_case, [(case, spec) for case in cases]):
 ...         ...  # outcome: a CaseOutcome, or the exception the executor raised for it
@@ -9,7 +10,8 @@ default) or ``dask``, behind one interface.
 :meth:`Executor.map_unordered` yields ``(index into tasks, result)`` as each task
 finishes, in completion order; ``result`` is what ``fn(*task)`` returned, or the
 exception the *executor* raised for it (a worker process that died, a lost Dask
-worker): :func:`run_case` itself never raises, it returns a failed outcome.
+worker): :func:`orchestrator.sweep.runner.run_case` itself never raises, it returns a
+failed outcome.
 
 - ``serial``: in this process, one case after the other.
 - ``processes``: a :class:`concurrent.futures.ProcessPoolExecutor` of ``workers``
@@ -37,11 +39,8 @@ import contextlib
 import hashlib
 import os
 import shutil
-import socket
 import tempfile
-import time as _time
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
 from pathlib import Path
 
 #: the executor names of ``gyrobot run --executor``
@@ -93,61 +92,6 @@ def cached_unzip_dir(path) -> str:
                 util.Finalize(None, clear_fmu_cache, exitpriority=10)
         _CACHE[key] = safe_extract(path, tempfile.mkdtemp(prefix="fmu_", dir=_ROOT))
     return _CACHE[key]
-
-
-def cached_slaves(system) -> dict:
-    """One slave per component, as :func:`orchestrator.cosim.execution.make_slaves` makes them
-    (FMI 2.0 or 3.0 by the model description), on the cached folders."""
-    from orchestrator.cosim.slave import FMUSlave
-
-    slaves = {}
-    for name, comp in system.components.items():
-        cls = FMUSlave
-        if str(comp.model.fmi_version).startswith("3."):
-            from orchestrator.cosim.fmi3 import FMU3Slave
-
-            cls = FMU3Slave
-        slaves[name] = cls(name, str(comp.fmu), comp.model, unzip_dir=cached_unzip_dir(comp.fmu))
-    return slaves
-
-
-# -- the task ----------------------------------------------------------------------------------
-@dataclass
-class CaseOutcome:
-    """A finished case: its summary row (see :func:`orchestrator.sweep.experiment.summary_row`)
-    and its :class:`~orchestrator.cosim.execution.RunResult`; ``worker``: host:pid that ran it."""
-
-    case_id: str
-    row: dict
-    result: object
-    worker: str
-
-
-def run_case(case, spec) -> CaseOutcome:
-    """Run one :class:`~orchestrator.sweep.experiment.Case` (on the cached FMUs) and compute its
-    summary row with the metric spec ``spec``. Never raises: whatever goes wrong is the
-    case's ``failed`` status and message; ``wall_time_s`` covers instantiation to free."""
-    import pandas as pd
-
-    from orchestrator.cosim.execution import RunResult, _cleanup, run_system
-    from orchestrator.sweep.experiment import summary_row
-
-    t = _time.perf_counter()
-    slaves = {}
-    try:
-        slaves = cached_slaves(case.system)
-        res = run_system(case.system, slaves=slaves)
-        _cleanup(slaves, res.failure.instance if res.failure else None)
-        message = res.message
-    except Exception as exc:  # run_system reports run failures; anything else lands here
-        with contextlib.suppress(Exception):
-            _cleanup(slaves, None)
-        res = RunResult(status="failed", dataframe=pd.DataFrame({"time": pd.Series(dtype=float)}),
-                        failure=None)
-        message = f"{type(exc).__name__}: {exc}"
-    wall = _time.perf_counter() - t
-    row = summary_row(case, res, message, spec, wall)
-    return CaseOutcome(case.id, row, res, f"{socket.gethostname()}:{os.getpid()}")
 
 
 # -- executors ---------------------------------------------------------------------------------
@@ -204,7 +148,7 @@ def _mp_context():
         ctx = multiprocessing.get_context("forkserver")
         # the server imports these once; each worker forked from it starts ready
         ctx.set_forkserver_preload(["orchestrator.sweep.executors",
-                                    "orchestrator.sweep.experiment"])
+                                    "orchestrator.sweep.runner"])
         return ctx
     return multiprocessing.get_context("spawn")
 
@@ -335,6 +279,5 @@ def make_executor(name: str = "processes", workers: int | None = None,
     raise ValueError(f"unknown executor {name!r} (executors: {', '.join(EXECUTORS)})")
 
 
-__all__ = ["EXECUTORS", "CaseOutcome", "DaskExecutor", "Executor", "ProcessExecutor",
-           "SerialExecutor", "cached_slaves", "cached_unzip_dir", "clear_fmu_cache",
-           "default_workers", "make_executor", "run_case"]
+__all__ = ["EXECUTORS", "DaskExecutor", "Executor", "ProcessExecutor", "SerialExecutor",
+           "cached_unzip_dir", "clear_fmu_cache", "default_workers", "make_executor"]

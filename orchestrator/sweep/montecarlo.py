@@ -53,7 +53,7 @@ from pydantic import (
     model_validator,
 )
 
-from orchestrator.system.config import Value
+from orchestrator.system.schema import Value
 
 #: a truncated normal must keep at least this share of the normal's probability mass
 MIN_TRUNCATED_MASS = 1e-3

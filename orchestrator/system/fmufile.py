@@ -16,6 +16,7 @@ import zipfile
 from pathlib import Path, PurePosixPath
 
 from orchestrator.errors import FMUArchiveError
+from orchestrator.system.modelinfo import ModelInfo, read_model_info
 
 
 def unsafe_entries(path) -> list[str]:
@@ -100,4 +101,51 @@ def platform_problem(path, fmi_version: str, model_identifier: str | None) -> st
     return (f"{Path(path).name} cannot run here: {what} (binaries in the FMU: {has})")
 
 
-__all__ = ["check_archive", "platform_problem", "safe_extract", "unsafe_entries"]
+def _model_problem(path, info: ModelInfo) -> str | None:
+    if info.fmi_version not in ("2.0", "3.0"):
+        return f"{path} is an FMI {info.fmi_version} FMU; FMI 2.0 and 3.0 are supported"
+    if "modelIdentifier" not in info.capabilities:
+        return (f"{path} has no Co-Simulation interface (a Model Exchange-only FMU? gyrobot "
+                f"runs Co-Simulation FMUs)")
+    return platform_problem(path, info.fmi_version, info.capabilities["modelIdentifier"])
+
+
+def read_model(path) -> tuple[ModelInfo | None, str | None]:
+    """Read and check an FMU's model for running here.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        An FMU file (a zip archive).
+
+    Returns
+    -------
+    info : ModelInfo or None
+        Its model, or None when it cannot be used.
+    problem : str or None
+        Why not: an unsafe archive, an FMI version other than 2.0 / 3.0, no Co-Simulation
+        interface, no binary for this platform, an unreadable modelDescription.
+    """
+    try:
+        check_archive(path)  # path traversal: refused before anything is read or extracted
+        version = fmi_version(path)
+        if version not in ("2.0", "3.0"):  # before fmpy parses it as FMI 1.0 or else
+            raise FMUArchiveError(f"{path} is an FMI {version} FMU; FMI 2.0 and 3.0 are "
+                                  f"supported")
+        info = read_model_info(path)
+    except FMUArchiveError as exc:
+        return None, str(exc)
+    except Exception as exc:
+        return None, f"cannot read FMU {path}: {exc}"
+    problem = _model_problem(path, info)
+    return (None, problem) if problem else (info, None)
+
+
+def fmpy_problems(path) -> list[str]:
+    """``fmpy.validation.validate_fmu`` of an FMU, as strings (``[]``: valid)."""
+    from fmpy.validation import validate_fmu
+
+    try:
+        return [str(p) for p in validate_fmu(str(path))]
+    except Exception as exc:  # pragma: no cover - fmpy reports problems as a list
+        return [str(exc)]

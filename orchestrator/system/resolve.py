@@ -1,443 +1,152 @@
-"""Checks that need the FMUs, and the resolved system the master runs.
+"""Checks that need the FMUs, each a small named function returning its problems, and
+:func:`resolve`, which runs them all and builds the :class:`ResolvedSystem`.
 
-:func:`resolve` takes a schema-valid :class:`~orchestrator.system.config.SystemConfig`, finds
-and reads every FMU (building gyrobot's built-in components on demand), and checks
-what the schema cannot: unknown components and variables, a connection whose source
-is not an output or whose target is not an input, type mismatches, a target connected
-twice, parameters of the wrong type, a step that does not divide the horizon (a
-rational test), record patterns that match nothing, the stepping order, algebraic
-loops of direct feedthrough. Every problem is collected; one
-:class:`~orchestrator.system.config.ConfigError` lists them all.
+:func:`resolve` takes a schema-valid :class:`~orchestrator.system.schema.SystemConfig`,
+finds and reads every FMU (building gyrobot's built-in components on demand), and checks
+what the schema cannot: unknown components and variables, a connection whose source is not
+an output or whose target is not an input, type mismatches, a target connected twice,
+values of the wrong type, outside min/max or not among a String's choices, a step that does
+not divide the horizon (a rational test), record patterns that match nothing, the stepping
+order, algebraic loops of direct feedthrough. Every problem is collected; one
+:class:`~orchestrator.errors.ConfigError` lists them all.
+
+Resolve once: a :class:`ResolveCache` shared by several systems of one structure (the
+cases of an experiment) keeps what depends on the structure alone (the FMU files, their
+models and validation, the connections, the feedthrough graph, the recorded variables); each
+system then re-checks only its own values and time grid. The result is the same as a
+resolve without the cache.
 """
 
 from __future__ import annotations
 
-import difflib
-import fnmatch
 import math
-import re
-import zipfile
-from dataclasses import dataclass, field
-from fractions import Fraction
 from pathlib import Path
 
-from orchestrator.system.config import (
-    CONNECTION,
-    ConfigError,
-    SystemConfig,
-    parse_config,
-    read_yaml,
+from orchestrator.errors import ConfigError
+from orchestrator.system.builtin import suggest
+from orchestrator.system.components import ResolveCache, resolve_components
+from orchestrator.system.graph import (
+    feedthrough_inputs,
+    find_cycle,
+    fmu_edges,
+    topological,
+    variable_edges,
 )
-from orchestrator.system.modelinfo import NUMERIC_TYPES, ModelInfo, read_model_info
-
-#: relative tolerance of the "whole number of steps" test for values that are not short
-#: decimals (e.g. computed in Python: 0.1 + 0.2)
-STEP_RTOL = 1e-9
-#: the largest record buffer (rows x variables x 8 bytes) a run may allocate
-MAX_RECORD_BYTES = 4 * 2**30
-
-
-@dataclass(frozen=True)
-class Connection:
-    src: str
-    src_var: str
-    dst: str
-    dst_var: str
-    type: str
-
-    def __str__(self):
-        return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
+from orchestrator.system.modelinfo import NUMERIC_TYPES, ModelInfo
+from orchestrator.system.record import check_record, check_record_interval, record_size_problem
+from orchestrator.system.resolved import Connection, ResolvedSystem
+from orchestrator.system.schema import CONNECTION, SystemConfig, parse_config
+from orchestrator.system.values import a, finite, whole_steps
+from orchestrator.system.yamlio import read_yaml
 
 
-@dataclass
-class ResolvedComponent:
-    name: str
-    fmu: Path
-    builtin: str | None
-    model: ModelInfo
-    parameters: dict
-    start: dict
-    step_multiple: int
-    validated: bool
+# -- connections -------------------------------------------------------------------------------
+def _connection_end(config, comps, text, role, inst, var, want):
+    """``(variable or None, problems, ok)`` of one end of a connection."""
+    if inst not in config.components:
+        known = ", ".join(config.components)
+        return None, [(f"{text!r}: unknown component {inst!r} (components: {known})"
+                       f"{suggest(inst, config.components)}")], False
+    if inst not in comps:
+        return None, [], False  # its FMU already failed
+    info = comps[inst].model
+    v = info.variables.get(var)
+    if v is None:
+        return None, [(f"{text!r}: {inst} ({info.model_name}) has no variable {var!r}"
+                       f"{suggest(var, info.variables)}")], False
+    if v.causality != want:
+        return v, [f"{text!r}: the {role} {inst}.{var} is {a(v.causality)}, not {a(want)}"], \
+            False
+    return v, [], True
 
 
-@dataclass
-class ResolvedSystem:
-    """Everything the master needs, checked; ``config`` is the schema object, ``raw`` the
-    mapping it came from (written into the result's metadata)."""
-
-    config: SystemConfig
-    raw: dict
-    source: str
-    base_dir: Path
-    components: dict[str, ResolvedComponent]
-    connections: list[Connection]
-    t0: float
-    stop: float
-    h: float
-    n_steps: int
-    algorithm: str
-    order: list[str]  # Gauss-Seidel order (also the initialisation order)
-    dependency_order: list[str]  # topological order of the direct-feedthrough graph
-    record: list[tuple[str, str]]  # (instance, variable)
-    record_every: int
-    feedthrough: dict[str, set[str]] = field(default_factory=dict)  # instance -> inputs
-
-    def resolved_dict(self) -> dict:
-        """The configuration with defaults filled in and paths resolved (for metadata)."""
-        d = self.config.model_dump(mode="json", by_alias=True)
-        for name, comp in self.components.items():
-            d["components"][name]["fmu_path"] = str(comp.fmu)
-        d["simulation"]["order"] = self.order
-        d["simulation"]["n_steps"] = self.n_steps
-        d["record"]["variables"] = [f"{i}.{v}" for i, v in self.record]
-        d["record"]["every_steps"] = self.record_every
-        return d
-
-
-def _a(word: str) -> str:
-    """``word`` with its indefinite article ("an input", "a parameter")."""
-    return ("an " if word[:1] in "aeiou" else "a ") + word
-
-
-def _suggest(name, options) -> str:
-    close = difflib.get_close_matches(name, list(options), n=3)
-    return f" (did you mean {', '.join(close)}?)" if close else ""
-
-
-def _finite(value) -> float:
-    """``float(value)``, inf for a number too large for a float."""
-    try:
-        return float(value)
-    except OverflowError:
-        return math.inf
-
-
-def whole_steps(span: float, h: float) -> tuple[int | None, float]:
-    """``(n, ratio)``: n = span/h when it is a whole number (exactly as decimals, e.g.
-    Fraction('10') / Fraction('0.001'), or within STEP_RTOL), else ``None``."""
-    ratio = Fraction(repr(float(span))) / Fraction(repr(float(h))) if span >= 0 else Fraction(-1)
-    if ratio.denominator == 1:
-        return int(ratio), float(ratio)
-    r = float(span) / float(h)
-    n = round(r)
-    if n >= 1 and abs(r - n) <= STEP_RTOL * n:
-        return n, r
-    return None, r
-
-
-def _check_value(var, value) -> str | None:
-    """A message when ``value`` cannot be given to FMU variable ``var``."""
-    ok = {
-        "Real": isinstance(value, (int, float)) and not isinstance(value, bool),
-        "Integer": isinstance(value, int) and not isinstance(value, bool),
-        "Boolean": isinstance(value, bool),
-        "String": isinstance(value, str),
-    }.get(var.type, False)
-    if not ok:
-        return (f"{value!r} ({type(value).__name__}) is not a valid {var.type} value for "
-                f"{var.name}")
-    if var.type == "Real":
-        try:
-            finite = math.isfinite(float(value))
-        except OverflowError:
-            finite = False
-        if not finite:
-            return f"{var.name}={value!r} is not a finite Real value"
-    if var.type == "Integer" and not -2**31 <= value < 2**31:
-        return f"{var.name}={value!r} does not fit an FMI Integer (32 bits)"
-    lo, hi = getattr(var, "min", None), getattr(var, "max", None)
-    if var.type in ("Real", "Integer") and ((lo is not None and value < lo)
-                                            or (hi is not None and value > hi)):
-        allowed = (f"[{lo:g}, {hi:g}]" if lo is not None and hi is not None else
-                   f">= {lo:g}" if lo is not None else f"<= {hi:g}")
-        return (f"{var.name}={value!r} is outside its allowed range {allowed} (the FMU's "
-                f"min/max{f', unit {var.unit}' if var.unit else ''})")
+def _types_problem(text, src, sv, dst, dv, ends) -> str | None:
+    x, y = ends
+    if x.type != y.type:
+        return f"{text!r}: type mismatch: {src}.{sv} is {x.type}, {dst}.{dv} is {y.type}"
+    if x.type not in NUMERIC_TYPES:
+        return f"{text!r}: {x.type} variables cannot be connected (Real, Integer and " \
+               f"Boolean can)"
     return None
 
 
-#: a built-in component in a given FMI version: ``gyroscope@fmi3`` (``@fmi2`` is the default)
-BUILTIN_VERSION = re.compile(r"^([A-Za-z_]\w*)@fmi(\d+)$")
+def check_connections(config: SystemConfig, comps: dict) -> tuple[list, list]:
+    """The connections, checked against the components' models.
 
+    Parameters
+    ----------
+    config : SystemConfig
+    comps : dict
+        Instance -> ResolvedComponent (those whose FMU could be read).
 
-def builtin_spec(fmu: str) -> tuple[str, int] | None:
-    """``(component, fmi)`` when ``fmu`` names a built-in component: ``"gyroscope"`` ->
-    ``("gyroscope", 2)``, ``"gyroscope@fmi3"`` -> ``("gyroscope", 3)``; ``None`` for a
-    path. Raises ValueError for an unknown component or FMI version before ``@fmi``."""
-    from fmus import COMPONENTS
-
-    if fmu in COMPONENTS:
-        return fmu, 2
-    m = BUILTIN_VERSION.match(fmu)
-    if m is None:
-        return None
-    comp, fmi = m.group(1), int(m.group(2))
-    if comp not in COMPONENTS:
-        raise ValueError(f"{fmu!r}: unknown built-in component {comp!r} (built-in: "
-                         f"{', '.join(COMPONENTS)}){_suggest(comp, COMPONENTS)}")
-    if fmi not in (2, 3):
-        raise ValueError(f"{fmu!r}: FMI {fmi} is not built (allowed: {comp}@fmi2, "
-                         f"{comp}@fmi3)")
-    return comp, fmi
-
-
-def _resolve_fmu(name: str, fmu: str, base_dir: Path, problems, fmu_dir=None):
-    """(path, builtin name) of the component's FMU, or (None, None) after a problem. A
-    built-in FMI 3.0 FMU (``name@fmi3``) goes to ``fmu_dir/fmi3`` when ``fmu_dir`` is given
-    (FMI 2.0 and 3.0 FMUs have the same file names), else to ``default_out_dir(3)``."""
-    from fmus import COMPONENTS
-
-    loc = f"components.{name}.fmu"
-    try:
-        spec = builtin_spec(fmu)
-    except ValueError as exc:
-        problems.append((loc, str(exc)))
-        return None, None
-    if spec is not None:
-        comp, fmi = spec
-        out = fmu_dir if fmu_dir is None or fmi == 2 else Path(fmu_dir) / "fmi3"
-        try:
-            from fmus.build import fmu_path
-
-            return Path(fmu_path(comp, out, fmi=fmi)), comp
-        except Exception as exc:  # BuildError, or a component still missing its sources
-            problems.append((loc, f"cannot build the built-in component {fmu!r}: {exc}"))
-            return None, None
-    path = Path(fmu).expanduser()
-    if not path.is_absolute():
-        path = (base_dir / path).resolve()
-    if not path.is_file():
-        problems.append((loc, f"FMU file not found: {path} (a path relative to the system "
-                              f"file, or a built-in component: {', '.join(COMPONENTS)}; "
-                              f"'<component>@fmi3' for its FMI 3.0 build)"))
-        return None, None
-    if not zipfile.is_zipfile(path):
-        problems.append((loc, f"cannot read FMU {path}: not a zip archive (an .fmu is a zip "
-                              f"file with a modelDescription.xml)"))
-        return None, None
-    return path, None
-
-
-def _read_model(name, path, problems, cache):
-    from orchestrator.errors import FMUArchiveError
-    from orchestrator.system.fmufile import check_archive, fmi_version, platform_problem
-
-    if path in cache:
-        return cache[path]
-    try:
-        check_archive(path)  # path traversal: refused before anything is read or extracted
-        version = fmi_version(path)
-        if version not in ("2.0", "3.0"):  # before fmpy parses it as FMI 1.0 or else
-            raise FMUArchiveError(f"{path} is an FMI {version} FMU; FMI 2.0 and 3.0 are "
-                                  f"supported")
-        info = read_model_info(path)
-    except FMUArchiveError as exc:
-        problems.append((f"components.{name}.fmu", str(exc)))
-        info = None
-    except Exception as exc:
-        problems.append((f"components.{name}.fmu", f"cannot read FMU {path}: {exc}"))
-        info = None
-    else:
-        if info.fmi_version not in ("2.0", "3.0"):
-            problems.append((f"components.{name}.fmu", f"{path} is an FMI {info.fmi_version} "
-                                                      f"FMU; FMI 2.0 and 3.0 are supported"))
-            info = None
-        elif "modelIdentifier" not in info.capabilities:
-            problems.append((f"components.{name}.fmu", f"{path} has no Co-Simulation "
-                                                      f"interface (a Model Exchange-only FMU?"
-                                                      f" gyrobot runs Co-Simulation FMUs)"))
-            info = None
-        else:
-            msg = platform_problem(path, info.fmi_version, info.capabilities["modelIdentifier"])
-            if msg:
-                problems.append((f"components.{name}.fmu", msg))
-                info = None
-    cache[path] = info
-    return info
-
-
-def _fmpy_validation(name, path, problems, cache):
-    if ("valid", path) not in cache:
-        from fmpy.validation import validate_fmu
-
-        try:
-            cache[("valid", path)] = list(validate_fmu(str(path)))
-        except Exception as exc:  # pragma: no cover - fmpy reports problems as a list
-            cache[("valid", path)] = [str(exc)]
-    found = cache[("valid", path)]
-    if found:
-        shown = "; ".join(str(p) for p in found[:5]) + (" ..." if len(found) > 5 else "")
-        problems.append((f"components.{name}.fmu", f"{path} fails fmpy validation "
-                                                  f"({len(found)} problem(s)): {shown}; set "
-                                                  f"'validate: false' to use it anyway"))
-
-
-def _topological(nodes, edges, priority):
-    """Kahn's algorithm, ties broken by ``priority``; returns (order, leftover nodes)."""
-    indeg = {n: 0 for n in nodes}
-    for bs in edges.values():
-        for b in bs:
-            indeg[b] += 1
-    ready = sorted((n for n in nodes if indeg[n] == 0), key=priority)
-    order = []
-    while ready:
-        n = ready.pop(0)
-        order.append(n)
-        for b in sorted(edges.get(n, ()), key=priority):
-            indeg[b] -= 1
-            if indeg[b] == 0:
-                ready.append(b)
-                ready.sort(key=priority)
-    return order, [n for n in nodes if n not in order]
-
-
-def _find_cycle(edges, nodes):
-    """One cycle of the directed graph restricted to ``nodes`` (a list), or []."""
-    nodes = set(nodes)
-    colour = {}
-
-    def dfs(n, stack):
-        colour[n] = 1
-        stack.append(n)
-        for m in edges.get(n, ()):
-            if m not in nodes:
-                continue
-            if colour.get(m) == 1:
-                return stack[stack.index(m):] + [m]
-            if m not in colour:
-                found = dfs(m, stack)
-                if found:
-                    return found
-        stack.pop()
-        colour[n] = 2
-        return []
-
-    for n in sorted(nodes):
-        if n not in colour:
-            found = dfs(n, [])
-            if found:
-                return found
-    return []
-
-
-def resolve(config: SystemConfig, raw: dict | None = None, source: str = "<dict>",
-            base_dir: Path | str | None = None, validate_fmus: bool | None = None,
-            fmu_dir=None, models: dict[str, ModelInfo] | None = None) -> ResolvedSystem:
-    """Check ``config`` against its FMUs; ``validate_fmus`` (if not None) overrides every
-    component's ``validate`` flag; ``models`` (instance -> ModelInfo) stands in for the FMUs
-    of mock slaves. Raises one ConfigError with every problem."""
-    problems: list[tuple[str, str]] = []
-    base_dir = Path(base_dir) if base_dir is not None else Path.cwd()
-    cache: dict = {}
-    comps: dict[str, ResolvedComponent] = {}
-
-    for name, cc in config.components.items():
-        if models and name in models:
-            path, builtin, info, validated = Path(f"<mock {name}>"), None, models[name], False
-        else:
-            path, builtin = _resolve_fmu(name, cc.fmu, base_dir, problems, fmu_dir)
-            if path is None:
-                continue
-            info = _read_model(name, path, problems, cache)
-            if info is None:
-                continue
-            validated = cc.validate_fmu if validate_fmus is None else validate_fmus
-        if validated:
-            _fmpy_validation(name, path, problems, cache)
-        comps[name] = ResolvedComponent(name, path, builtin, info, dict(cc.parameters),
-                                        dict(cc.start), cc.step_multiple, validated)
-        for section, allowed in (("parameters", ("parameter",)), ("start", ("input",))):
-            for key, value in getattr(cc, section).items():
-                loc = f"components.{name}.{section}.{key}"
-                var = info.variables.get(key)
-                if var is None:
-                    problems.append((loc, f"{name} ({info.model_name}) has no variable "
-                                          f"{key!r}{_suggest(key, info.variables)}"))
-                    continue
-                if var.causality not in allowed:
-                    other = "start" if var.causality == "input" else "parameters"
-                    hint = f"; set it under '{other}'" if var.causality in ("input",
-                                                                             "parameter") else ""
-                    problems.append((loc, f"{name}.{key} is {_a(var.causality)}, not "
-                                          f"{_a(allowed[0])}{hint}"))
-                    continue
-                if var.variability == "constant":
-                    problems.append((loc, f"{name}.{key} is a constant and cannot be set"))
-                    continue
-                msg = _check_value(var, value)
-                if msg:
-                    problems.append((loc, msg))
-
-    # -- connections --------------------------------------------------------------------------
-    connections: list[Connection] = []
-    targets: dict[tuple[str, str], int] = {}
+    Returns
+    -------
+    connections : list of Connection
+        The valid ones.
+    problems : list of (str, str)
+        At ``connections[i]``: an unknown component or variable, a source that is not an
+        output, a target that is not an input, a type mismatch, a String connection, a
+        target connected twice.
+    """
+    connections, problems, targets = [], [], {}
     for i, text in enumerate(config.connections):
         loc = f"connections[{i}]"
-        m = CONNECTION.match(text)
-        src, sv, dst, dv = m.groups()
-        ok = True
-        ends = []
+        src, sv, dst, dv = CONNECTION.match(text).groups()
+        ok, ends = True, []
         for role, inst, var, want in (("source", src, sv, "output"),
                                       ("target", dst, dv, "input")):
-            if inst not in config.components:
-                known = ", ".join(config.components)
-                problems.append((loc, f"{text!r}: unknown component {inst!r} (components: "
-                                      f"{known}){_suggest(inst, config.components)}"))
-                ok = False
-                continue
-            if inst not in comps:
-                ok = False  # its FMU already failed
-                continue
-            info = comps[inst].model
-            v = info.variables.get(var)
-            if v is None:
-                problems.append((loc, f"{text!r}: {inst} ({info.model_name}) has no variable "
-                                      f"{var!r}{_suggest(var, info.variables)}"))
-                ok = False
-                continue
-            if v.causality != want:
-                problems.append((loc, f"{text!r}: the {role} {inst}.{var} is "
-                                      f"{_a(v.causality)}, not {_a(want)}"))
-                ok = False
-            ends.append(v)
+            v, found, fine = _connection_end(config, comps, text, role, inst, var, want)
+            problems += [(loc, m) for m in found]
+            ok = ok and fine
+            if v is not None:
+                ends.append(v)
         if ok and len(ends) == 2:
-            a, b = ends
-            if a.type != b.type:
-                problems.append((loc, f"{text!r}: type mismatch: {src}.{sv} is {a.type}, "
-                                      f"{dst}.{dv} is {b.type}"))
+            msg = _types_problem(text, src, sv, dst, dv, ends)
+            if msg:
+                problems.append((loc, msg))
                 ok = False
-            elif a.type not in NUMERIC_TYPES:
-                problems.append((loc, f"{text!r}: {a.type} variables cannot be connected "
-                                      f"(Real, Integer and Boolean can)"))
-                ok = False
-        key = (dst, dv)
-        if key in targets:
+        if (dst, dv) in targets:
+            j = targets[(dst, dv)]
             problems.append((loc, f"{text!r}: the target {dst}.{dv} is already connected by "
-                                  f"connections[{targets[key]}] "
-                                  f"({config.connections[targets[key]]!r}); an input takes "
-                                  f"one source"))
+                                  f"connections[{j}] ({config.connections[j]!r}); an input "
+                                  f"takes one source"))
             ok = False
         else:
-            targets[key] = i
+            targets[(dst, dv)] = i
         if ok:
             connections.append(Connection(src, sv, dst, dv, ends[0].type))
+    return connections, problems
 
-    # -- time grid ----------------------------------------------------------------------------
-    sim = config.simulation
-    t0, stop, h = (_finite(v) for v in (sim.start, sim.stop, sim.step))
-    n_steps = 0
-    bad_times = [(k, v) for k, v in (("start", sim.start), ("stop", sim.stop), ("step", sim.step),
-                                     ("interval", config.record.interval))
-                 if v is not None and not math.isfinite(_finite(v))]
-    for key, value in bad_times:
+
+# -- time grid ---------------------------------------------------------------------------------
+def check_horizon(config: SystemConfig) -> tuple[tuple[float, float, float, int], list]:
+    """The time grid: start, stop, step and the number of steps.
+
+    Parameters
+    ----------
+    config : SystemConfig
+
+    Returns
+    -------
+    (t0, stop, h, n_steps) : (float, float, float, int)
+        Seconds; ``n_steps`` is 0 when the grid is invalid.
+    problems : list of (str, str)
+        A time that is not finite, stop <= start, a step larger than or not dividing the
+        horizon, a ``step_multiple`` not dividing the steps.
+    """
+    sim, problems = config.simulation, []
+    t0, stop, h = (finite(v) for v in (sim.start, sim.stop, sim.step))
+    bad = [(k, v) for k, v in (("start", sim.start), ("stop", sim.stop), ("step", sim.step),
+                               ("interval", config.record.interval))
+           if v is not None and not math.isfinite(finite(v))]
+    for key, value in bad:
         problems.append((f"{'record' if key == 'interval' else 'simulation'}.{key}",
                          f"{key}={value!r} is not a finite number of seconds"))
-    if bad_times:
+    n_steps = 0
+    if bad:
         stop = t0  # no time grid to check further
-    if not stop > t0:
-        if not bad_times:
-            problems.append(("simulation.stop", f"stop={stop!r} must be greater than "
-                                                f"start={t0!r}"))
+    elif not stop > t0:
+        problems.append(("simulation.stop", f"stop={stop!r} must be greater than start={t0!r}"))
     elif h > stop - t0:
         problems.append(("simulation.step", f"the step {h!r} is larger than the horizon "
                                             f"stop - start = {stop - t0!r} s"))
@@ -450,144 +159,211 @@ def resolve(config: SystemConfig, raw: dict | None = None, source: str = "<dict>
                                                 f"number"))
         else:
             n_steps = n
-    if n_steps:
-        for name, cc in config.components.items():
-            if n_steps % cc.step_multiple:
-                problems.append((f"components.{name}.step_multiple",
-                                 f"step_multiple={cc.step_multiple} does not divide the "
-                                 f"{n_steps} steps of the horizon"))
-    record_every = 1
-    rec = config.record
-    if rec.interval is not None and n_steps:
-        n, ratio = whole_steps(float(rec.interval), h)
-        if n is None:
-            problems.append(("record.interval", f"interval={rec.interval!r} is not a whole "
-                                                f"number of steps h={h!r} ({ratio:.12g})"))
-        elif n_steps % n:
-            problems.append(("record.interval", f"interval={rec.interval!r} ({n} steps) does "
-                                                f"not divide the {n_steps} steps of the "
-                                                f"horizon"))
-        else:
-            record_every = n
+    for name, cc in config.components.items() if n_steps else ():
+        if n_steps % cc.step_multiple:
+            problems.append((f"components.{name}.step_multiple",
+                             f"step_multiple={cc.step_multiple} does not divide the "
+                             f"{n_steps} steps of the horizon"))
+    return (t0, stop, h, n_steps), problems
 
-    # -- recorded variables -------------------------------------------------------------------
-    record: list[tuple[str, str]] = []
-    patterns = rec.variables if rec.variables is not None else ["*"]
-    for i, pat in enumerate(patterns):
-        inst_pat, dot, var_pat = pat.partition(".")
-        if not dot and pat != "*":
-            problems.append((f"record.variables[{i}]", f"{pat!r}: expected "
-                                                       f"'instance.variable' (patterns allowed)"))
-            continue
-        if pat == "*":
-            var_pat = "*"
-        wild = any(c in pat for c in "*?[")
-        hits = []
-        for name, comp in comps.items():
-            if not fnmatch.fnmatchcase(name, inst_pat):
-                continue
-            for v in comp.model.variables.values():
-                if v.type not in NUMERIC_TYPES:
-                    if not wild and v.name == var_pat:
-                        problems.append((f"record.variables[{i}]", f"{pat!r} is a {v.type}; "
-                                                                   f"only Real, Integer and "
-                                                                   f"Boolean are recorded"))
-                    continue
-                if v.causality == "independent":  # FMI 3.0 time: the result's time column
-                    if not wild and v.name == var_pat:
-                        problems.append((f"record.variables[{i}]", f"{pat!r} is the FMU's "
-                                                                   f"independent variable; "
-                                                                   f"the time column holds "
-                                                                   f"it"))
-                    continue
-                if wild and v.causality != "output":
-                    continue
-                if fnmatch.fnmatchcase(v.name, var_pat):
-                    hits.append((name, v.name))
-        if not hits and not any(loc == f"record.variables[{i}]" for loc, _ in problems):
-            if inst_pat in config.components and inst_pat not in comps:
-                continue  # its FMU failed already
-            if wild and len(comps) < len(config.components):
-                continue  # a pattern that may match the outputs of an FMU that failed
-            problems.append((f"record.variables[{i}]", f"{pat!r} matches no variable "
-                                                       f"(wildcards match outputs only)"))
-        for hit in hits:
-            if hit not in record:
-                record.append(hit)
-    n_bytes = (n_steps // record_every + 1) * max(1, len(record)) * 8 if n_steps else 0
-    if n_bytes > MAX_RECORD_BYTES:
-        problems.append(("record.interval", f"the record would hold {n_steps // record_every + 1}"
-                                            f" rows x {len(record)} variables "
-                                            f"({n_bytes / 2**30:.3g} GiB, more than "
-                                            f"{MAX_RECORD_BYTES / 2**30:g} GiB): set a longer "
-                                            f"record.interval or fewer record.variables"))
 
-    # -- direct feedthrough, ordering, algebraic loops ---------------------------------------
-    names = list(config.components)
-    prio = {n: i for i, n in enumerate(names)}.get
-    feedthrough = {n: set() for n in comps}
-    for n, comp in comps.items():
-        for out in (v.name for v in comp.model.variables.values() if v.causality == "output"):
-            feedthrough[n].update(comp.model.feedthrough_inputs(out))
-    # variable graph: output -> input (connection), input -> output (feedthrough)
-    var_edges: dict[str, set[str]] = {}
-    for c in connections:
-        var_edges.setdefault(f"{c.src}.{c.src_var}", set()).add(f"{c.dst}.{c.dst_var}")
-    for n, comp in comps.items():
-        for out in (v.name for v in comp.model.variables.values() if v.causality == "output"):
-            for inp in comp.model.feedthrough_inputs(out):
-                var_edges.setdefault(f"{n}.{inp}", set()).add(f"{n}.{out}")
-    cycle = _find_cycle(var_edges, list(var_edges))
-    fmu_edges: dict[str, set[str]] = {n: set() for n in comps}
-    for c in connections:
-        if c.dst_var in feedthrough.get(c.dst, ()) and c.src != c.dst:
-            fmu_edges[c.src].add(c.dst)
-    dependency_order = list(comps)
+# -- graph and order ---------------------------------------------------------------------------
+def check_graph(config: SystemConfig, comps: dict, connections) -> tuple[tuple, list]:
+    """Direct feedthrough: algebraic loops and the FMUs' dependency order.
+
+    Parameters
+    ----------
+    config : SystemConfig
+    comps : dict
+        Instance -> ResolvedComponent.
+    connections : list of Connection
+
+    Returns
+    -------
+    (feedthrough, dependency_order) : (dict, list)
+        Instance -> the inputs fed through; a topological order of the FMU graph (ties in
+        the order of ``components``).
+    problems : list of (str, str)
+        At ``connections``: an algebraic loop of variables, or a loop at the FMU level.
+    """
+    models = {n: c.model for n, c in comps.items()}
+    prio = {n: i for i, n in enumerate(config.components)}.get
+    feedthrough = feedthrough_inputs(models)
+    cycle = find_cycle(var_edges := variable_edges(models, connections), list(var_edges))
     if cycle:
-        problems.append(("connections", "algebraic loop of direct feedthrough: "
-                                        + " -> ".join(cycle)
-                         + " (break it with an FMU without direct feedthrough)"))
-    elif comps:
-        order_, left = _topological(list(comps), fmu_edges, prio)
-        if left:
-            problems.append(("connections", "the FMUs " + ", ".join(left) + " form a loop of "
-                             "direct feedthrough at the FMU level (not between variables); "
-                             "give simulation.order explicitly"))
-        else:
-            dependency_order = order_
+        return (feedthrough, list(comps)), [
+            ("connections", "algebraic loop of direct feedthrough: " + " -> ".join(cycle)
+             + " (break it with an FMU without direct feedthrough)")]
+    if not comps:
+        return (feedthrough, []), []
+    order, left = topological(list(comps), fmu_edges(comps, connections, feedthrough), prio)
+    if left:
+        return (feedthrough, list(comps)), [
+            ("connections", "the FMUs " + ", ".join(left) + " form a loop of direct "
+             "feedthrough at the FMU level (not between variables); give simulation.order "
+             "explicitly")]
+    return (feedthrough, order), []
 
-    order = dependency_order
+
+def check_order(config: SystemConfig, dependency_order: list) -> tuple[list, list]:
+    """The stepping (and initialisation) order.
+
+    Parameters
+    ----------
+    config : SystemConfig
+    dependency_order : list of str
+        From :func:`check_graph`.
+
+    Returns
+    -------
+    order : list of str
+        ``simulation.order`` when given and valid, else ``dependency_order``.
+    problems : list of (str, str)
+        At ``simulation.order``: a name unknown, missing or repeated; an order given to an
+        algorithm other than gauss-seidel.
+    """
+    sim, problems, order = config.simulation, [], dependency_order
     if sim.order is not None:
         unknown = [n for n in sim.order if n not in config.components]
         missing = [n for n in config.components if n not in sim.order]
         dup = sorted({n for n in sim.order if sim.order.count(n) > 1})
-        if unknown or missing or dup:
-            parts = ([f"unknown {unknown}"] if unknown else []) + \
-                    ([f"missing {missing}"] if missing else []) + \
-                    ([f"repeated {dup}"] if dup else [])
+        parts = ([f"unknown {unknown}"] if unknown else []) + \
+                ([f"missing {missing}"] if missing else []) + \
+                ([f"repeated {dup}"] if dup else [])
+        if parts:
             problems.append(("simulation.order", "must name every component once: "
                              + "; ".join(parts)))
         else:
             order = list(sim.order)
-    if sim.order is not None and sim.algorithm != "gauss-seidel":
-        problems.append(("simulation.order", "an order is only used by gauss-seidel"))
+        if sim.algorithm != "gauss-seidel":
+            problems.append(("simulation.order", "an order is only used by gauss-seidel"))
+    return order, problems
 
+
+# -- the whole system --------------------------------------------------------------------------
+def resolve(config: SystemConfig, raw: dict | None = None, source: str = "<dict>",
+            base_dir: Path | str | None = None, validate_fmus: bool | None = None,
+            fmu_dir=None, models: dict[str, ModelInfo] | None = None,
+            cache: ResolveCache | None = None) -> ResolvedSystem:
+    """Check a schema-valid system against its FMUs.
+
+    Parameters
+    ----------
+    config : SystemConfig
+        From :func:`~orchestrator.system.schema.parse_config`.
+    raw : dict, optional
+        The mapping ``config`` came from (kept for the result's metadata).
+    source : str, optional
+        The file name problems are reported against.
+    base_dir : str or pathlib.Path, optional
+        The folder relative FMU paths resolve against (default: the current folder).
+    validate_fmus : bool, optional
+        Overrides every component's ``validate`` flag when not None.
+    fmu_dir : str or pathlib.Path, optional
+        Where built-in components are built.
+    models : dict, optional
+        Instance -> ModelInfo standing in for the FMUs of mock slaves.
+    cache : ResolveCache, optional
+        Shared by systems of one structure (an experiment's cases): the FMUs, models,
+        validation, connections, graph and record patterns are resolved once for all.
+
+    Returns
+    -------
+    ResolvedSystem
+
+    Raises
+    ------
+    ConfigError
+        One, listing every problem with its location.
+    """
+    base_dir = Path(base_dir) if base_dir is not None else Path.cwd()
+    cache = cache if cache is not None else ResolveCache()
+    comps, problems = resolve_components(config, base_dir, validate_fmus, fmu_dir,
+                                           models, cache)
+    shape = (tuple(config.components), tuple((n, str(c.fmu), id(c.model))
+                                             for n, c in comps.items()))
+    connections, found = cache.get(("wiring", shape, tuple(config.connections)),
+                                   lambda: check_connections(config, comps))
+    problems += found
+    (t0, stop, h, n_steps), found = check_horizon(config)
+    problems += found
+    record_every, found = check_record_interval(config, h, n_steps)
+    problems += found
+    patterns = config.record.variables
+    record, found = cache.get(("record", shape, None if patterns is None else tuple(patterns)),
+                              lambda: check_record(config, comps))
+    problems += found + record_size_problem(n_steps, record_every, record)
+    (feedthrough, dependency_order), found = cache.get(
+        ("graph", shape, tuple(config.connections)),
+        lambda: check_graph(config, comps, connections))
+    problems += found
+    order, found = check_order(config, dependency_order)
+    problems += found
     if problems:
         raise ConfigError(problems, source)
     return ResolvedSystem(config=config, raw=raw if raw is not None else {}, source=source,
-                          base_dir=base_dir, components=comps, connections=connections, t0=t0,
-                          stop=stop, h=h, n_steps=n_steps, algorithm=sim.algorithm, order=order,
-                          dependency_order=dependency_order, record=record,
-                          record_every=record_every, feedthrough=feedthrough)
+                          base_dir=base_dir, components=comps, connections=list(connections),
+                          t0=t0, stop=stop, h=h, n_steps=n_steps,
+                          algorithm=config.simulation.algorithm, order=order,
+                          dependency_order=list(dependency_order), record=list(record),
+                          record_every=record_every,
+                          feedthrough={n: set(s) for n, s in feedthrough.items()})
+
+
+def unconnected_inputs(system: ResolvedSystem) -> list[tuple[str, str]]:
+    """Warnings for the inputs that nothing is connected to and no ``start`` sets.
+
+    Parameters
+    ----------
+    system : ResolvedSystem
+
+    Returns
+    -------
+    list of (str, str)
+        ``(components.<name>.start.<input>, message)`` per such input: it keeps the
+        FMU's own start value for the whole run. A warning, not a problem.
+    """
+    targets = {(c.dst, c.dst_var) for c in system.connections}
+    out = []
+    for name, comp in system.components.items():
+        for v in comp.model.variables.values():
+            if v.causality == "input" and (name, v.name) not in targets \
+                    and v.name not in comp.start:
+                out.append((f"components.{name}.start.{v.name}",
+                            f"the input {name}.{v.name} is not connected and has no start "
+                            f"value set: it keeps the FMU's start value {v.start!r}"))
+    return out
 
 
 def load_system(source, overrides: dict | None = None, validate_fmus: bool | None = None,
                 fmu_dir=None, models: dict[str, ModelInfo] | None = None) -> ResolvedSystem:
-    """Load and check a system: ``source`` is a YAML file path, an SSP 1.0 ``.ssp`` archive
-    or ``.ssd`` file (:mod:`orchestrator.ssp`), or an already-loaded mapping (relative FMU
-    paths then resolve against the current folder). ``overrides`` as in
-    :func:`orchestrator.system.config.apply_overrides`. Raises ConfigError with every problem."""
-    from orchestrator.system.config import apply_overrides
+    """Load and check a system file or mapping.
+
+    Parameters
+    ----------
+    source : str, pathlib.Path or dict
+        A YAML file path, an SSP 1.0 ``.ssp`` archive or ``.ssd`` file
+        (:mod:`orchestrator.ssp.read`), or an already-loaded mapping (relative FMU paths
+        then resolve against the current folder).
+    overrides : dict, optional
+        As in :func:`orchestrator.system.overrides.apply_overrides`.
+    validate_fmus : bool, optional
+        Overrides every component's ``validate`` flag when not None.
+    fmu_dir : str or pathlib.Path, optional
+        Where built-in components are built.
+    models : dict, optional
+        Instance -> ModelInfo standing in for the FMUs of mock slaves.
+
+    Returns
+    -------
+    ResolvedSystem
+
+    Raises
+    ------
+    ConfigError
+        Every problem of the file, the overrides and the FMUs at once.
+    """
+    from orchestrator.system.overrides import apply_overrides
 
     if isinstance(source, dict):
         raw, name, base = source, "<dict>", Path.cwd()

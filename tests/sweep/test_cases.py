@@ -1,4 +1,4 @@
-"""Experiments (orchestrator.sweep.experiment, .metrics, .summary) on real FMUs: the schema's
+"""Experiments (orchestrator.sweep.cases, .runner, .metrics, .summary) on real FMUs: the schema's
 errors, grid case ids, metrics recomputed independently from the saved case files,
 closed forms, failed cases, the ``gyrobot run EXPERIMENT.yaml`` outputs and exit codes.
 
@@ -23,7 +23,7 @@ from scipy.integrate import trapezoid
 from fmus import COMPONENTS
 from orchestrator import ConfigError, load_experiment, run_experiment
 from orchestrator.cli import main
-from orchestrator.sweep.experiment import case_id
+from orchestrator.sweep.cases import case_id
 from tests.systems import loop_system
 
 FIXTURES = Path(__file__).parents[1] / "fixtures" / "experiments"

@@ -621,7 +621,7 @@ def test_existing_experiment_results_need_overwrite(fixture_fmu, tmp_path, capsy
 def test_error_hierarchy():
     from orchestrator.cosim.algorithm import RunFailedError
     from orchestrator.cosim.slave import SlaveError
-    from orchestrator.sweep.experiment import ExperimentError
+    from orchestrator.sweep.cases import ExperimentError
 
     for cls in (ConfigError, ExperimentError, FMUArchiveError, OutputError, SlaveError,
                 RunFailedError):

@@ -127,7 +127,7 @@ def test_algebraic_loop(base):
 
 
 def test_step_rational_test():
-    from orchestrator.system.resolve import whole_steps
+    from orchestrator.system.values import whole_steps
 
     assert whole_steps(10.0, 1e-3) == (10000, 10000.0)
     assert whole_steps(0.7 - 0.1, 0.1)[0] == 6  # 0.6 - 1e-16: within the 1e-9 tolerance

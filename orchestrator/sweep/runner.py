@@ -1,0 +1,297 @@
+"""Running an experiment's cases: :func:`run_case` (one case on this process's cached
+FMUs), :func:`summary_row`, and :func:`run_experiment`, which runs every case on an
+executor (:mod:`orchestrator.sweep.executors`), stores each as it finishes
+(:mod:`orchestrator.sweep.store`), then writes the summary and the plots.
+
+>>> from orchestrator.sweep.cases import load_experiment
+>>> from orchestrator.sweep.runner import run_experiment
+>>> exp = load_experiment("experiments/paper_table1.yaml", overrides={"simulation.stop": 1.0})
+>>> res = run_experiment(exp, out_dir="results/paper_table1")
+>>> res.ok, res.summary, res.comparison, res.runs[exp.cases[0].id].dataframe
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import socket
+import sys
+import time as _time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from orchestrator import interrupt as _interrupt
+from orchestrator.cosim.execution import RunResult
+from orchestrator.results import metrics as _metrics
+from orchestrator.results import summary as _summary
+from orchestrator.sweep.cases import Case, Experiment
+from orchestrator.sweep.executors import cached_unzip_dir
+
+
+@dataclass
+class ExperimentResult:
+    """``summary``: one row per case (case id, name, the overridden parameters, every
+    metric of :data:`orchestrator.results.metrics.METRICS`, status, message, wall_time_s);
+    ``runs``: case id -> RunResult; ``comparison``: case, metric, paper, gyrobot, ratio;
+    ``paths``: the files written; ``plot_errors``: plots that raised; ``ran``: the ids of
+    the cases run now, ``resumed``: those found finished in the output folder (``resume``);
+    ``executor``: where the cases ran (:meth:`orchestrator.sweep.executors.Executor.describe`).
+    With an output folder, ``runs`` reads each run back from it on access."""
+
+    experiment: Experiment
+    summary: pd.DataFrame
+    runs: Mapping[str, RunResult]
+    comparison: pd.DataFrame
+    paths: list[Path] = field(default_factory=list)
+    plot_errors: list[str] = field(default_factory=list)
+    ran: list[str] = field(default_factory=list)
+    resumed: list[str] = field(default_factory=list)
+    executor: str = "serial"
+
+    @property
+    def ok(self) -> bool:
+        return bool(len(self.summary)) and bool((self.summary["status"] == "ok").all())
+
+
+# -- one case ----------------------------------------------------------------------------------
+def cached_slaves(system) -> dict:
+    """One slave per component, on this process's extracted FMUs.
+
+    Parameters
+    ----------
+    system : ResolvedSystem
+
+    Returns
+    -------
+    dict
+        Instance -> slave, as :func:`orchestrator.cosim.execution.make_slaves` makes them
+        (FMI 2.0 or 3.0 by the model description), on the folders of
+        :func:`orchestrator.sweep.executors.cached_unzip_dir`.
+    """
+    from orchestrator.cosim.slave import FMUSlave
+
+    slaves = {}
+    for name, comp in system.components.items():
+        cls = FMUSlave
+        if str(comp.model.fmi_version).startswith("3."):
+            from orchestrator.cosim.fmi3 import FMU3Slave
+
+            cls = FMU3Slave
+        slaves[name] = cls(name, str(comp.fmu), comp.model, unzip_dir=cached_unzip_dir(comp.fmu))
+    return slaves
+
+
+@dataclass
+class CaseOutcome:
+    """A finished case: its summary row (see :func:`summary_row`) and its
+    :class:`~orchestrator.cosim.execution.RunResult`; ``worker``: host:pid that ran it."""
+
+    case_id: str
+    row: dict
+    result: object
+    worker: str
+
+
+def summary_row(case: Case, res: RunResult, message: str, spec, wall: float) -> dict:
+    """The summary row of a finished case.
+
+    Parameters
+    ----------
+    case : Case
+    res : RunResult
+        Its run.
+    message : str
+        The run's message (empty when it went well).
+    spec : MetricSpec or None
+        The experiment's metrics (:mod:`orchestrator.results.metrics`).
+    wall : float
+        The case's wall time [s].
+
+    Returns
+    -------
+    dict
+        case, name, sample (Monte Carlo), the case's overrides, every metric, status,
+        message, wall_time_s.
+    """
+    s = case.system
+    values = _metrics.compute(res.dataframe, spec, record_interval=s.h * s.record_every,
+                              horizon=s.stop - s.t0)
+    sample = {} if case.sample is None else {"sample": case.sample}
+    return {"case": case.id, "name": case.name, **sample, **case.overrides, **values,
+            "status": res.status, "message": message, "wall_time_s": wall}
+
+
+def _failed_run() -> RunResult:
+    return RunResult(status="failed", dataframe=pd.DataFrame({"time": pd.Series(dtype=float)}),
+                     failure=None)
+
+
+def run_case(case, spec) -> CaseOutcome:
+    """Run one case on the cached FMUs and compute its summary row.
+
+    Parameters
+    ----------
+    case : Case
+    spec : MetricSpec or None
+        The experiment's metrics.
+
+    Returns
+    -------
+    CaseOutcome
+        Never raises: whatever goes wrong is the case's ``failed`` status and message;
+        ``wall_time_s`` covers instantiation to free.
+    """
+    from orchestrator.cosim.execution import _cleanup, run_system
+
+    t = _time.perf_counter()
+    slaves = {}
+    try:
+        slaves = cached_slaves(case.system)
+        res = run_system(case.system, slaves=slaves)
+        _cleanup(slaves, res.failure.instance if res.failure else None)
+        message = res.message
+    except Exception as exc:  # run_system reports run failures; anything else lands here
+        with contextlib.suppress(Exception):
+            _cleanup(slaves, None)
+        res = _failed_run()
+        message = f"{type(exc).__name__}: {exc}"
+    wall = _time.perf_counter() - t
+    row = summary_row(case, res, message, spec, wall)
+    return CaseOutcome(case.id, row, res, f"{socket.gethostname()}:{os.getpid()}")
+
+
+# -- every case --------------------------------------------------------------------------------
+def _summary_frame(rows: list[dict]) -> pd.DataFrame:
+    params = []
+    for r in rows:
+        params += [k for k in r if k not in params]
+    fixed = ["case", "name", *_metrics.METRICS, "status", "message", "wall_time_s"]
+    columns = ["case", "name"] + [k for k in params if k not in fixed] + fixed[2:]
+    return pd.DataFrame([{c: r.get(c) for c in columns} for r in rows], columns=columns)
+
+
+def _run_pending(exp, pending, ex, store, prints, rows, bar):
+    """Run the pending cases on ``ex``, storing each; ``(memory runs, paths, ran ids)``."""
+    memory, paths, ran = {}, [], []
+    failed = sum(r.get("status") != "ok" for r in rows.values())
+    bar.set_postfix(failed=failed)
+    for i, outcome in (ex.map_unordered(run_case, [(c, exp.metrics) for c in pending])
+                       if pending else ()):
+        case = pending[i]
+        if isinstance(outcome, BaseException):
+            # the executor failed (a worker died), not the case: nothing is stored, so
+            # --resume runs it again
+            row = summary_row(case, _failed_run(), f"executor error: "
+                              f"{type(outcome).__name__}: {outcome}", exp.metrics, math.nan)
+            memory[case.id] = _failed_run()
+        else:
+            from orchestrator.sweep.store import plain_row
+
+            row = plain_row(outcome.row)
+            if store is not None:
+                paths += store.write(case.id, outcome.result, row, prints[case.id])
+            else:
+                memory[case.id] = outcome.result
+        rows[case.id] = row
+        ran.append(case.id)
+        failed += row["status"] != "ok"
+        bar.set_postfix(failed=failed, refresh=False)
+        bar.update(1)
+        if _interrupt.requested() is not None:  # SIGINT/SIGTERM: no further case
+            break
+    return memory, paths, ran
+
+
+def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
+                   fmt: str = "parquet", plots: bool = True, executor="serial",
+                   workers: int | None = None, scheduler: str | None = None,
+                   resume: bool = False) -> ExperimentResult:
+    """Run every case of an experiment; a failed case is recorded and the others still run.
+
+    Parameters
+    ----------
+    exp : Experiment
+        From :func:`orchestrator.sweep.cases.load_experiment`.
+    out_dir : str or pathlib.Path, optional
+        The output folder (layout: :mod:`orchestrator.sweep.store`): each case's time
+        series ``cases/<id>.parquet`` and its summary part, written as soon as the case
+        finishes; then summary.csv/.parquet/.md, comparison.md/.csv (when cases carry
+        ``paper:`` values) and, if ``plots``, the experiment's plots in ``plots/``.
+        Without it the runs stay in memory.
+    progress : bool, optional
+        A tqdm bar (cases done, failed, time left) on stderr.
+    fmt : {"parquet", "csv", "both"}, optional
+        The format of the cases' time series.
+    plots : bool, optional
+        Draw the experiment's plots (with ``out_dir``).
+    executor : str or Executor, optional
+        "serial", "processes", "dask" or an :class:`orchestrator.sweep.executors.Executor`
+        (which the caller then closes).
+    workers : int, optional
+        Workers (default: the CPUs available).
+    scheduler : str, optional
+        For dask, the cluster's address (default: a local cluster).
+    resume : bool, optional
+        The cases already finished in ``out_dir`` (same id, same configuration) are not
+        run again; their rows are read back.
+
+    Returns
+    -------
+    ExperimentResult
+
+    Raises
+    ------
+    ValueError
+        ``resume`` without ``out_dir``.
+    OSError
+        When the results cannot be written.
+    """
+    from tqdm import tqdm
+
+    from orchestrator.sweep.executors import Executor, make_executor
+    from orchestrator.sweep.store import ResultStore, StoredRuns, fingerprint
+
+    out = Path(out_dir) if out_dir is not None else None
+    if resume and out is None:
+        raise ValueError("resume needs the output folder of the interrupted run (out_dir)")
+    store = ResultStore(out, fmt) if out is not None else None
+    prints = {c.id: fingerprint(c, exp.metrics) for c in exp.cases} if store else {}
+    rows = store.prepare(prints, resume) if store else {}
+    resumed = [c.id for c in exp.cases if c.id in rows]
+    pending = [c for c in exp.cases if c.id not in rows]
+    own = not isinstance(executor, Executor)
+    ex = make_executor(executor, workers, scheduler) if own and pending else executor
+    bar = tqdm(total=len(exp.cases), initial=len(resumed), unit="case", file=sys.stderr,
+               disable=not progress, dynamic_ncols=True, leave=False, desc=exp.name)
+    try:
+        memory, paths, ran = _run_pending(exp, pending, ex, store, prints, rows, bar)
+    finally:
+        bar.close()
+        described = ex.describe() if isinstance(ex, Executor) else f"{ex} (nothing to run)"
+        if own and isinstance(ex, Executor):
+            ex.close()
+    summary = _summary_frame([rows[c.id] for c in exp.cases if c.id in rows])
+    table = _summary.comparison(exp.cases, summary)
+    runs = StoredRuns([c.id for c in exp.cases if c.id in rows], out, memory)
+    result = ExperimentResult(exp, summary, runs, table, paths, ran=ran, resumed=resumed,
+                              executor=described)
+    if out is not None:
+        paths += _summary.write_summary(out, summary, table, exp.name, exp.description)
+        if plots and exp.plots:
+            _plot(result, out / "plots")
+    return result
+
+
+def _plot(result: ExperimentResult, folder: Path) -> None:
+    from orchestrator.results.plots import PLOTS
+
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in result.experiment.plots:
+        try:
+            result.paths += [Path(p) for p in PLOTS[name](result, folder)]
+        except Exception as exc:  # a broken plot must not lose the results written
+            result.plot_errors.append(f"{name}: {type(exc).__name__}: {exc}")

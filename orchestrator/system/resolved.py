@@ -1,0 +1,69 @@
+"""The resolved system: every component with its FMU and model, the checked connections,
+the time grid, the stepping order and what is recorded (made by
+:func:`orchestrator.system.resolve.resolve`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from orchestrator.system.modelinfo import ModelInfo
+from orchestrator.system.schema import SystemConfig
+
+
+@dataclass(frozen=True)
+class Connection:
+    src: str
+    src_var: str
+    dst: str
+    dst_var: str
+    type: str
+
+    def __str__(self):
+        return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
+
+
+@dataclass
+class ResolvedComponent:
+    name: str
+    fmu: Path
+    builtin: str | None
+    model: ModelInfo
+    parameters: dict
+    start: dict
+    step_multiple: int
+    validated: bool
+
+
+@dataclass
+class ResolvedSystem:
+    """Everything the master needs, checked; ``config`` is the schema object, ``raw`` the
+    mapping it came from (written into the result's metadata)."""
+
+    config: SystemConfig
+    raw: dict
+    source: str
+    base_dir: Path
+    components: dict[str, ResolvedComponent]
+    connections: list[Connection]
+    t0: float
+    stop: float
+    h: float
+    n_steps: int
+    algorithm: str
+    order: list[str]  # Gauss-Seidel order (also the initialisation order)
+    dependency_order: list[str]  # topological order of the direct-feedthrough graph
+    record: list[tuple[str, str]]  # (instance, variable)
+    record_every: int
+    feedthrough: dict[str, set[str]] = field(default_factory=dict)  # instance -> inputs
+
+    def resolved_dict(self) -> dict:
+        """The configuration with defaults filled in and paths resolved (for metadata)."""
+        d = self.config.model_dump(mode="json", by_alias=True)
+        for name, comp in self.components.items():
+            d["components"][name]["fmu_path"] = str(comp.fmu)
+        d["simulation"]["order"] = self.order
+        d["simulation"]["n_steps"] = self.n_steps
+        d["record"]["variables"] = [f"{i}.{v}" for i, v in self.record]
+        d["record"]["every_steps"] = self.record_every
+        return d

@@ -1,0 +1,234 @@
+"""The system description's schema (pydantic v2) and its problems, located.
+
+The schema is documented, with an annotated example, in ``docs/system.md``.
+:func:`parse_config` validates a raw mapping (as read by :mod:`orchestrator.system.yamlio`)
+and raises one :class:`~orchestrator.errors.ConfigError` listing every problem, each with
+its location (``components.robot.parameters.m``, ``connections[3]``, ...). Checks that
+need the FMUs are in :mod:`orchestrator.system.resolve`.
+"""
+
+from __future__ import annotations
+
+import difflib
+import re
+import typing
+from typing import Annotated, Literal
+
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    StrictBool,
+    StrictFloat,
+    StrictInt,
+    StrictStr,
+    ValidationError,
+    field_validator,
+)
+
+from orchestrator.errors import ConfigError
+
+Value = StrictBool | StrictInt | StrictFloat | StrictStr
+Name = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")]
+
+#: ``source.variable -> target.variable`` (variable names may be FMI structured names)
+CONNECTION = re.compile(r"^\s*([A-Za-z_]\w*)\.(\S+)\s*->\s*([A-Za-z_]\w*)\.(\S+)\s*$")
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ComponentConfig(_Strict):
+    """One instance: an FMU and the values set on it before initialisation."""
+
+    fmu: str = Field(description="path of an .fmu (relative to the YAML file) or a built-in "
+                                 "gyrobot component: gyroscope, reference, robot, controller "
+                                 "(FMI 2.0; 'robot@fmi3' for the FMI 3.0 build)")
+    parameters: dict[str, Value] = Field(default_factory=dict,
+                                         description="parameter name -> value")
+    start: dict[str, Value] = Field(default_factory=dict,
+                                    description="input name -> start value")
+    step_multiple: int = Field(1, ge=1, description="the FMU steps every n base steps, "
+                                                    "with step n*h (decimation)")
+    validate_fmu: bool = Field(True, alias="validate",
+                               description="check the FMU with fmpy.validation first")
+
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+
+class SimulationConfig(_Strict):
+    start: StrictFloat | StrictInt = 0.0
+    stop: StrictFloat | StrictInt
+    step: StrictFloat | StrictInt = Field(gt=0)
+    algorithm: Literal["jacobi-libcosim", "gauss-seidel", "jacobi"] = "gauss-seidel"
+    order: list[str] | None = Field(None, description="Gauss-Seidel stepping order "
+                                                      "(default: from the connection graph)")
+
+
+class RecordConfig(_Strict):
+    variables: list[str] | None = Field(None, description="instance.variable names or "
+                                                          "patterns; default: every output")
+    interval: StrictFloat | StrictInt | None = Field(None, gt=0, description="seconds, a "
+                                                     "multiple of the step; default: the step")
+
+
+class SystemConfig(_Strict):
+    """A whole system: the schema's root."""
+
+    name: str | None = None
+    description: str | None = None
+    components: dict[Name, ComponentConfig] = Field(min_length=1)
+    connections: list[str] = Field(default_factory=list)
+    simulation: SimulationConfig
+    record: RecordConfig = Field(default_factory=RecordConfig)
+
+    @field_validator("connections")
+    @classmethod
+    def _syntax(cls, value):
+        bad = [f"connections[{i}]: {c!r}" for i, c in enumerate(value) if not CONNECTION.match(c)]
+        if bad:
+            raise ValueError("expected 'instance.variable -> instance.variable': "
+                             + "; ".join(bad))
+        return value
+
+
+def _loc(loc) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _step_type(tp, part):
+    """The type found at ``part`` (a key or an index) inside ``tp``, or None."""
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin is typing.Annotated:
+        return _step_type(args[0], part)
+    if args and origin not in (dict, list, tuple):  # a union: the first member that fits
+        for member in args:
+            found = _step_type(member, part)
+            if found is not None:
+                return found
+        return None
+    if isinstance(tp, type) and issubclass(tp, BaseModel) and isinstance(part, str):
+        for name, f in tp.model_fields.items():
+            if part in (name, f.alias):
+                return f.annotation
+        return None
+    if origin is dict and isinstance(part, str):
+        return args[1] if len(args) == 2 else None
+    if origin is list and isinstance(part, int):
+        return args[0] if args else None
+    return None
+
+
+def allowed_keys(model, loc) -> list[str]:
+    """The keys a schema allows in the mapping that holds a location.
+
+    Parameters
+    ----------
+    model : type
+        A pydantic model class (the schema's root, e.g. :class:`SystemConfig`).
+    loc : tuple
+        A pydantic error location (keys and list indices).
+
+    Returns
+    -------
+    list of str
+        The keys allowed beside ``loc[-1]``, aliases as written in YAML (``set``);
+        ``[]`` when unknown.
+    """
+    tp = model
+    for part in loc[:-1]:
+        tp = _step_type(tp, part)
+        if tp is None:
+            return []
+    candidates = [tp, *typing.get_args(tp)]
+    for c in candidates:
+        if typing.get_origin(c) is typing.Annotated:
+            c = typing.get_args(c)[0]
+        if isinstance(c, type) and issubclass(c, BaseModel):
+            return [f.alias or name for name, f in c.model_fields.items()]
+    return []
+
+
+def pydantic_problems(exc: ValidationError, prefix: str = "",
+                      model=None) -> list[tuple[str, str]]:
+    """The problems of a pydantic validation error, one per location.
+
+    Parameters
+    ----------
+    exc : pydantic.ValidationError
+        The error raised by ``model.model_validate``.
+    prefix : str, optional
+        Prepended to every location.
+    model : type, optional
+        The schema class validated: lets an unknown key name its near matches (difflib)
+        or the keys allowed.
+
+    Returns
+    -------
+    list of (str, str)
+        ``(location, message)`` pairs, one per location.
+    """
+    problems = []
+    for err in exc.errors():
+        loc = _loc(err["loc"])
+        # drop pydantic's union-member tags (e.g. "...m.str") from the location
+        for tag in (".bool", ".int", ".float", ".str"):
+            if loc.endswith(tag) and err["type"].endswith("_type"):
+                loc = loc[: -len(tag)]
+        msg = err["msg"]
+        if err["type"] == "extra_forbidden":
+            msg = "unknown key (a typo?)"
+            keys = allowed_keys(model, err["loc"]) if model is not None else []
+            close = difflib.get_close_matches(str(err["loc"][-1]), keys, n=3)
+            if close:
+                msg += f"; did you mean {' or '.join(map(repr, close))}?"
+            elif keys:
+                msg += f"; allowed: {', '.join(keys)}"
+        elif err["type"] == "missing":
+            msg = "required key is missing"
+        if "input" in err and err["type"] not in ("missing", "extra_forbidden"):
+            msg += f" (got {err['input']!r})"
+        problems.append((prefix + loc, msg))
+    # a union of strict types reports one line per member: keep one per location
+    seen, unique = set(), []
+    for loc, msg in problems:
+        if loc not in seen:
+            seen.add(loc)
+            unique.append((loc, msg))
+    return unique
+
+
+def parse_config(data, source: str = "<dict>") -> SystemConfig:
+    """Validate a raw system mapping against the schema.
+
+    Parameters
+    ----------
+    data : dict
+        The system description as read from YAML or SSP.
+    source : str, optional
+        The file name the problems are reported against.
+
+    Returns
+    -------
+    SystemConfig
+        The frozen schema object.
+
+    Raises
+    ------
+    ConfigError
+        Every problem at once, each with its location.
+    """
+    if not isinstance(data, dict):
+        raise ConfigError([("", f"the system description must be a mapping, "
+                                f"got {type(data).__name__}")], source)
+    try:
+        return SystemConfig.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(pydantic_problems(exc, model=SystemConfig), source) from None
