@@ -271,9 +271,47 @@ def _resolve_case(base: _Base, layers, spec):
     return system, found + _metric_problems(spec, system), []
 
 
+#: a problem shared by more cases than this names the first ones and counts the others
+MAX_NAMED_CASES = 3
+
+
+def _named(ids: list[str]) -> str:
+    """``'a', 'b'`` or ``'a', 'b', 'c' and 997 more``."""
+    shown = ", ".join(map(repr, ids[:MAX_NAMED_CASES]))
+    return shown + (f" and {len(ids) - MAX_NAMED_CASES} more" if len(ids) > MAX_NAMED_CASES
+                    else "")
+
+
+class _Problems:
+    """The problems of an experiment's cases, in the order found, each once: a problem of
+    one case's layer that other cases share (a Monte Carlo sample's) is listed once."""
+
+    def __init__(self):
+        self.found: dict[tuple, list | None] = {}  # (loc, msg) -> case ids, None: plain
+
+    def add(self, problems, cid: str) -> None:
+        label = f"case {cid!r}: "
+        for loc, msg in problems:
+            if msg.startswith(label):
+                self.found.setdefault((loc, msg[len(label):]), []).append(cid)
+            else:
+                self.found.setdefault((loc, msg), None)
+
+    def listed(self) -> list[tuple[str, str]]:
+        out = []
+        for (loc, msg), ids in self.found.items():
+            if ids is None:
+                out.append((loc, msg))
+            elif len(ids) <= MAX_NAMED_CASES:
+                out += [(loc, f"case {cid!r}: {msg}") for cid in ids]
+            else:
+                out.append((loc, f"cases {_named(ids)}: {msg}"))
+        return out
+
+
 def _cases(cfg: ExperimentConfig, base: _Base, name: str, overrides: dict):
     """``(cases, problems)``: every case of the experiment, resolved."""
-    problems, cases, ids = [], [], {}
+    problems, cases, ids = _Problems(), [], {}
     unplaced: dict[tuple, list] = {}  # system problems not due to one override -> case ids
     samples = _mc.draw(cfg.montecarlo) if cfg.montecarlo else None
     for i, cc in enumerate(cfg.cases or [CaseConfig(name=name)]):
@@ -292,17 +330,17 @@ def _cases(cfg: ExperimentConfig, base: _Base, name: str, overrides: dict):
             if cid in ids:
                 found.append((f"{cloc}", f"two cases have the id {cid!r} ({ids[cid]})"))
             ids.setdefault(cid, cloc)
-            problems += [p for p in found if p not in problems]
+            problems.add(found, cid)
             cases.append(Case(id=cid, name=cc.name, overrides={**cc.overrides, **point, **drawn},
                               grid=point, applied={k: v for _, _, d in layers
                                                    for k, v in d.items()},
                               paper=dict(cc.paper), system=system,
                               description=cc.description, sample=sample))
+    listed = problems.listed()
     for (loc, msg), where in unplaced.items():  # named by case unless every case has it
-        label = "" if len(where) == len(cases) else \
-            "case(s) " + ", ".join(map(repr, where)) + ": "
-        problems.append((loc, label + msg))
-    return cases, problems
+        label = "" if len(where) == len(cases) else f"case(s) {_named(where)}: "
+        listed.append((loc, label + msg))
+    return cases, listed
 
 
 def load_experiment(source, overrides: dict | None = None, validate_fmus: bool | None = None,

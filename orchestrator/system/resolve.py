@@ -329,9 +329,11 @@ def unconnected_inputs(system: ResolvedSystem) -> list[tuple[str, str]]:
         for v in comp.model.variables.values():
             if v.causality == "input" and (name, v.name) not in targets \
                     and v.name not in comp.start:
+                keeps = f"the FMU's start value {v.start}" if v.start is not None else \
+                    "whatever the FMU starts with (it declares no start value)"
                 out.append((f"components.{name}.start.{v.name}",
                             f"the input {name}.{v.name} is not connected and has no start "
-                            f"value set: it keeps the FMU's start value {v.start!r}"))
+                            f"value set: it keeps {keeps}"))
     return out
 
 

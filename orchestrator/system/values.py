@@ -40,8 +40,9 @@ def whole_steps(span: float, h: float) -> tuple[int | None, float]:
     n : int or None
         ``span / h`` when it is a whole number: exactly as decimals (e.g.
         ``Fraction('10') / Fraction('0.001')``) or within :data:`STEP_RTOL`; else None.
+        A negative span gives ``(-1, -1.0)``: callers check ``span > 0`` first.
     ratio : float
-        ``span / h`` (-1 for a negative span).
+        ``span / h``.
     """
     ratio = Fraction(repr(float(span))) / Fraction(repr(float(h))) if span >= 0 else Fraction(-1)
     if ratio.denominator == 1:

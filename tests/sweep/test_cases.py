@@ -1,6 +1,7 @@
-"""Experiments (orchestrator.sweep.cases, .runner, .metrics, .summary) on real FMUs: the schema's
-errors, grid case ids, metrics recomputed independently from the saved case files,
-closed forms, failed cases, the ``gyrobot run EXPERIMENT.yaml`` outputs and exit codes.
+"""Experiments (orchestrator.sweep.cases, .runner, .metrics, .summary) on real FMUs: the
+schema's errors, every case identical to a full resolve of it, grid case ids, metrics
+recomputed independently from the saved case files, closed forms, failed cases, the
+``gyrobot run EXPERIMENT.yaml`` outputs and exit codes.
 
 The gyrobot FMUs are built into the session's temporary folder (``built_fmu``); the
 fixture experiments under ``fixtures/experiments/`` name them by their built-in names,
@@ -381,3 +382,44 @@ def test_plot_names_are_the_plots_drawn():
     from orchestrator.results.plots import PLOTS
 
     assert tuple(PLOTS) == PLOT_NAMES
+
+
+ROOT = Path(__file__).resolve().parents[2]
+EXPERIMENTS = sorted((ROOT / "experiments").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", EXPERIMENTS, ids=[p.stem for p in EXPERIMENTS])
+def test_each_case_is_what_a_full_resolve_of_it_gives(path):
+    """The structure is resolved once per experiment: the first, middle and last cases
+    compared field by field with a resolve of their own mapping, sharing nothing."""
+    import dataclasses
+
+    from orchestrator import parse_config, resolve
+
+    exp = load_experiment(path)
+    for case in {id(c): c for c in (exp.cases[0], exp.cases[len(exp.cases) // 2],
+                                    exp.cases[-1])}.values():
+        s = case.system
+        alone = resolve(parse_config(s.raw, s.source), raw=s.raw, source=s.source,
+                        base_dir=s.base_dir)
+        for f in dataclasses.fields(s):
+            assert getattr(s, f.name) == getattr(alone, f.name), (case.id, f.name)
+        for key, value in case.applied.items():  # and the overrides did land
+            inst, _, var = key.partition(".")
+            if inst in s.components:
+                comp = s.components[inst]
+                assert {**comp.parameters, **comp.start}[var] == value, (case.id, key)
+
+
+def test_a_problem_every_sample_shares_is_listed_once(tmp_path):
+    doc = yaml.safe_load((ROOT / "experiments" / "mass_montecarlo.yaml").read_text())
+    doc["system"] = str(ROOT / "experiments" / doc["system"])
+    doc["montecarlo"]["samples"] = 5
+    doc["cases"][1]["set"]["controller.law"] = "torque_fll"
+    with pytest.raises(ConfigError) as info:
+        load_experiment(doc)
+    assert len(info.value.problems) == 1
+    loc, msg = info.value.problems[0]
+    assert loc == "cases[1].set.controller.law"
+    assert msg.startswith("cases 'torque_fl_chaos__mc0") and " and 2 more: law='torque_fll' " \
+        "is not one of its allowed values" in msg, msg

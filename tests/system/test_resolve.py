@@ -3,52 +3,12 @@ one description are reported at once in one ConfigError."""
 
 import pytest
 
-from orchestrator import ConfigError, load_system
+from orchestrator import load_system
 
 
-@pytest.fixture()
-def base(fixture_fmu):
-    """A valid system of two fixture FMUs."""
-    return {
-        "components": {
-            "a": {"fmu": str(fixture_fmu("ramp_integrator.py")), "validate": False,
-                  "parameters": {"y0": 1.0}},
-            "g": {"fmu": str(fixture_fmu("gain.py")), "validate": False,
-                  "parameters": {"k": -1.0}},
-        },
-        "connections": ["a.y -> g.u", "g.y -> a.u"],
-        "simulation": {"start": 0.0, "stop": 1.0, "step": 0.1},
-    }
-
-
-def problems_of(cfg, **kw):
-    with pytest.raises(ConfigError) as info:
-        load_system(cfg, **kw)
-    return info.value.problems, str(info.value)
-
-
-def test_base_is_valid(base):
+def test_base_is_valid(base, problems_of):
     system = load_system(base)
     assert system.n_steps == 10 and system.order == ["a", "g"]
-
-
-@pytest.mark.parametrize("edit, loc, words", [
-    (lambda c: c["simulation"].update(stpe=0.1), "simulation.stpe", "unknown key"),
-    (lambda c: c["components"]["a"].update(paramters={}), "components.a.paramters",
-     "unknown key"),
-    (lambda c: c.update(conections=[]), "conections", "unknown key"),
-    (lambda c: c["simulation"].pop("stop"), "simulation.stop", "required key is missing"),
-    (lambda c: c["simulation"].update(algorithm="newton"), "simulation.algorithm",
-     "'gauss-seidel' or 'jacobi'"),
-    (lambda c: c["connections"].append("a.y => g.u"), "connections",
-     "expected 'instance.variable -> instance.variable'"),
-    (lambda c: c["simulation"].update(step=-0.1), "simulation.step", "greater than 0"),
-])
-def test_schema_errors(base, edit, loc, words):
-    edit(base)
-    problems, text = problems_of(base)
-    assert any(p[0] == loc and words in p[1] for p in problems), problems
-    assert loc in text
 
 
 @pytest.mark.parametrize("edit, loc, words", [
@@ -84,14 +44,14 @@ def test_schema_errors(base, edit, loc, words):
     (lambda c: c.update(record={"interval": 0.25}), "record.interval",
      "not a whole number of steps"),
 ])
-def test_semantic_errors(base, edit, loc, words):
+def test_semantic_errors(base, problems_of, edit, loc, words):
     edit(base)
     problems, text = problems_of(base)
     assert any(p[0] == loc and words in p[1] for p in problems), problems
     assert words in text
 
 
-def test_unreadable_fmu(base, tmp_path):
+def test_unreadable_fmu(base, problems_of, tmp_path):
     bad = tmp_path / "bad.fmu"
     bad.write_text("this is not a zip archive")
     base["components"]["a"]["fmu"] = str(bad)
@@ -109,7 +69,7 @@ def test_unreadable_fmu(base, tmp_path):
     assert "cannot read FMU" in problems[0][1] and "modelDescription.xml" in problems[0][1]
 
 
-def test_validation_on_by_default(base):
+def test_validation_on_by_default(base, problems_of):
     """pythonfmu's raw modelDescription fails fmpy validation: refused unless opted out."""
     del base["components"]["g"]["validate"]
     problems, _ = problems_of(base)
@@ -117,7 +77,7 @@ def test_validation_on_by_default(base):
     assert "fails fmpy validation" in problems[0][1] and "validate: false" in problems[0][1]
 
 
-def test_algebraic_loop(base):
+def test_algebraic_loop(base, problems_of):
     # g.y depends directly on g.u: g.y -> g.u is a loop of direct feedthrough
     base["connections"] = ["g.y -> g.u"]
     problems, _ = problems_of(base)
@@ -126,16 +86,7 @@ def test_algebraic_loop(base):
                                         "feedthrough)")]
 
 
-def test_step_rational_test():
-    from orchestrator.system.values import whole_steps
-
-    assert whole_steps(10.0, 1e-3) == (10000, 10000.0)
-    assert whole_steps(0.7 - 0.1, 0.1)[0] == 6  # 0.6 - 1e-16: within the 1e-9 tolerance
-    assert whole_steps(1.0, 0.3)[0] is None
-    assert whole_steps(1.0, 1.0 / 3.0 + 1e-6)[0] is None
-
-
-def test_all_problems_at_once(base):
+def test_all_problems_at_once(base, problems_of):
     base["connections"] += ["b.y -> g.u", "a.z -> g.k", "a.y -> g.u"]
     base["simulation"]["step"] = 0.3
     base["components"]["a"]["parameters"]["y0"] = "one"
@@ -149,28 +100,63 @@ def test_all_problems_at_once(base):
     assert text.splitlines()[0] == "<dict>: 7 problem(s) in the system description:"
 
 
-def test_all_schema_problems_at_once(base):
-    base["simulation"]["stpe"] = 1
-    base["components"]["a"]["validat"] = False
-    base["record"] = {"interval": "often"}
-    problems, _ = problems_of(base)
-    assert {p[0] for p in problems} == {"simulation.stpe", "components.a.validat",
-                                        "record.interval"}
 
 
-def test_yaml_file_errors(tmp_path):
-    f = tmp_path / "broken.yaml"
-    f.write_text("components: [\n")
+def test_a_built_in_string_parameter_is_checked_against_its_choices(problems_of):
+    """fmus/controller/controller_fmu.py declares law among four values (choice()); the
+    FMI 2.0 modelDescription cannot say so: the built-in component's INTERFACE does."""
+    cfg = {"components": {"controller": {"fmu": "controller", "validate": False,
+                                         "parameters": {"law": "fll"}}},
+           "simulation": {"stop": 0.01, "step": 0.001}}
+    problems, _ = problems_of(cfg)
+    assert problems == [("components.controller.parameters.law",
+                         "law='fll' is not one of its allowed values 'fl', 'fl_chaos', "
+                         "'torque_fl', 'torque_fl_chaos'")]
+    cfg["components"]["controller"]["parameters"]["law"] = "torque_fl"
+    assert load_system(cfg).components["controller"].parameters["law"] == "torque_fl"
+
+
+def test_a_shared_cache_reads_each_fmu_once_and_changes_nothing(base, monkeypatch):
+    import dataclasses
+
+    import orchestrator.system.components as components
+    from orchestrator import parse_config, resolve
+    from orchestrator.system.components import ResolveCache
+
+    reads = []
+    real = components.read_model
+    monkeypatch.setattr(components, "read_model", lambda p: reads.append(p) or real(p))
+    cache = ResolveCache()
+    for y0 in (1.0, 2.0, 3.0):
+        base["components"]["a"]["parameters"]["y0"] = y0
+        shared = resolve(parse_config(base), raw=base, cache=cache)
+        alone = resolve(parse_config(base), raw=base)
+        for f in dataclasses.fields(shared):
+            assert getattr(shared, f.name) == getattr(alone, f.name), f.name
+        assert shared.components["a"].parameters["y0"] == y0
+    assert len(reads) == 2 + 3 * 2  # the cache's two FMUs once; each lone resolve again
+
+
+def test_a_shared_cache_still_finds_each_case_problems(base, problems_of):
+    from orchestrator import ConfigError, parse_config, resolve
+    from orchestrator.system.components import ResolveCache
+
+    cache = ResolveCache()
+    resolve(parse_config(base), cache=cache)
+    base["components"]["a"]["parameters"]["y0"] = "one"
+    base["simulation"]["step"] = 0.3
     with pytest.raises(ConfigError) as info:
-        load_system(f)
-    assert str(f) in str(info.value) and "not valid YAML" in str(info.value)
-    with pytest.raises(ConfigError) as info:
-        load_system(tmp_path / "absent.yaml")
-    assert "cannot read the file" in str(info.value)
+        resolve(parse_config(base), cache=cache)
+    assert [p[0] for p in info.value.problems] == ["components.a.parameters.y0",
+                                                   "simulation.step"]
 
 
-def test_overrides(base):
-    system = load_system(base, overrides={"a.y0": 3.0, "simulation.stop": 2.0})
-    assert system.components["a"].parameters["y0"] == 3.0 and system.n_steps == 20
-    with pytest.raises(ConfigError, match="unknown component or section 'zz'"):
-        load_system(base, overrides={"zz.k": 1.0})
+def test_unconnected_inputs_are_warned_about(base):
+    from orchestrator.system.resolve import unconnected_inputs
+
+    base["connections"] = ["a.y -> g.u"]  # a.u is now fed by nothing
+    assert unconnected_inputs(load_system(base)) == [
+        ("components.a.start.u", "the input a.u is not connected and has no start value "
+                                 "set: it keeps the FMU's start value 0")]
+    base["components"]["a"]["start"] = {"u": 0.5}
+    assert unconnected_inputs(load_system(base)) == []

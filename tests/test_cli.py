@@ -1,0 +1,53 @@
+"""``gyrobot validate`` accepts what ``gyrobot run`` accepts: every experiment file of
+experiments/, a broken copy of one refused with its problem named, warnings printed."""
+
+import shutil
+from pathlib import Path
+
+import pytest
+import yaml
+
+from orchestrator.cli import main
+from tests.systems import loop_system
+
+ROOT = Path(__file__).resolve().parents[1]
+EXPERIMENTS = sorted((ROOT / "experiments").glob("*.yaml"))
+
+
+def gyrobot(capsys, *args):
+    code = main([str(a) for a in args])
+    out = capsys.readouterr()
+    assert "Traceback" not in out.err
+    return code, out.out, out.err
+
+
+@pytest.mark.parametrize("path", EXPERIMENTS, ids=[p.stem for p in EXPERIMENTS])
+def test_every_experiment_file_validates(path, capsys):
+    code, out, err = gyrobot(capsys, "validate", path)
+    assert code == 0, err
+    assert out.startswith(f"{path}: valid: ")
+
+
+def test_a_broken_experiment_is_refused_with_its_problem(tmp_path, capsys):
+    shutil.copytree(ROOT / "experiments" / "systems", tmp_path / "systems")
+    text = (ROOT / "experiments" / "paper_table1.yaml").read_text()
+    doc = yaml.safe_load(text)
+    doc["cases"][0]["set"]["controller.law"] = "fll"
+    broken = tmp_path / "broken.yaml"
+    broken.write_text(yaml.safe_dump(doc, sort_keys=False))
+    code, out, err = gyrobot(capsys, "validate", broken)
+    assert code == 2 and out == ""
+    assert f"  cases[0].set.controller.law: case '{doc['cases'][0]['name']}': law='fll' is " \
+           f"not one of its allowed values 'fl', 'fl_chaos', 'torque_fl', " \
+           f"'torque_fl_chaos'" in err, err
+
+
+def test_unconnected_inputs_are_warnings(fixture_fmu, tmp_path, capsys):
+    doc = loop_system(fixture_fmu)
+    doc["connections"] = ["a.y -> g.u"]
+    path = tmp_path / "loop.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    code, out, err = gyrobot(capsys, "validate", path)
+    assert code == 0 and out.startswith(f"{path}: valid: 2 components, 1 connections")
+    assert err == (f"warning: {path}: components.a.start.u: the input a.u is not connected "
+                   f"and has no start value set: it keeps the FMU's start value 0\n")
