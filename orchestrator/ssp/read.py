@@ -93,11 +93,8 @@ def _parameter_sets(comp: ET.Element, ssd_dir: Path, loc: str, problems):
         yield prefix, pset
 
 
-def read_ssd(path) -> tuple[dict, Path]:
-    """The system-description mapping (as from YAML) of the SSD (or ``.ssp`` archive)
-    ``path``, and the folder its FMU paths are relative to. Raises ConfigError."""
-    path = Path(path)
-    ssd_path = extract_ssp(path) if path.suffix.lower() == ".ssp" else path
+def _root(path: Path, ssd_path: Path):
+    """The SSD's root element; a ConfigError for a file that is not one."""
     src = str(path)
     try:
         root = ET.parse(ssd_path).getroot()
@@ -108,55 +105,56 @@ def read_ssd(path) -> tuple[dict, Path]:
     if root.tag != _q("ssd", "SystemStructureDescription"):
         raise ConfigError([("", f"not an SSP 1.0 system structure description (root "
                                 f"element {root.tag})")], src)
-    problems: list[tuple[str, str]] = []
-    system = root.find(_q("ssd", "System"))
-    if system is None:
-        raise ConfigError([("ssd:System", "missing")], src)
-    data: dict = {"name": root.get("name") or path.stem}
-    if system.get("description"):
-        data["description"] = system.get("description")
-    components: dict = {}
-    kinds: dict[str, dict[str, str]] = {}
-    elements = system.find(_q("ssd", "Elements"))
-    for el in (list(elements) if elements is not None else []):
-        tag = el.tag.rpartition("}")[2]
-        name = el.get("name", "?")
-        loc = f"ssd:Elements.{name}"
-        if tag != "Component":
-            problems.append((loc, f"ssd:{tag} elements are not supported (only FMU "
-                                  f"components, no nested systems)"))
-            continue
-        ctype = el.get("type", FMU_TYPE)
-        if ctype != FMU_TYPE:
-            problems.append((loc, f"component type {ctype!r} is not supported ({FMU_TYPE})"))
-            continue
-        comp: dict = {"fmu": el.get("source", "")}
-        kinds[name] = {c.get("name"): c.get("kind") for c in
-                       el.iterfind(f"{_q('ssd', 'Connectors')}/{_q('ssd', 'Connector')}")}
-        for prefix, pset in _parameter_sets(el, ssd_path.parent, loc, problems):
-            for p in pset.iterfind(f"{_q('ssv', 'Parameters')}/{_q('ssv', 'Parameter')}"):
-                pname = p.get("name", "")
-                if prefix and pname.startswith(prefix):
-                    pname = pname[len(prefix):]
-                typed = [c for c in p if c.tag.startswith(f"{{{SSV_NS}}}")
-                         and not c.tag.endswith("}Annotations")]
-                if not typed:
-                    problems.append((f"{loc}.{pname}", "parameter without a value"))
-                    continue
-                value = _value(typed[0], f"{loc}.{pname}", problems)
-                section = "start" if kinds[name].get(pname) == "input" else "parameters"
-                comp.setdefault(section, {})[pname] = value
-        for ann in el.iterfind(f"{_q('ssd', 'Annotations')}/{_q('ssc', 'Annotation')}"):
-            if ann.get("type") == OSP_TYPE:
-                hint = ann.find(_q("osp", "StepSizeHint"))
-                if hint is not None:
-                    comp["_step_hint"] = float(hint.get("value"))
-            elif ann.get("type") == GYROBOT_TYPE:
-                g = ann.find(_q("gyrobot", "Component"))
-                if g is not None and g.get("validate") == "false":
-                    comp["validate"] = False
-        components[name] = comp
-    data["components"] = components
+    return root
+
+
+def _parameters(el, comp: dict, kinds: dict, ssd_dir: Path, loc: str, problems) -> None:
+    """The component's parameter values into ``comp`` (inputs under ``start``)."""
+    for prefix, pset in _parameter_sets(el, ssd_dir, loc, problems):
+        for p in pset.iterfind(f"{_q('ssv', 'Parameters')}/{_q('ssv', 'Parameter')}"):
+            pname = p.get("name", "")
+            if prefix and pname.startswith(prefix):
+                pname = pname[len(prefix):]
+            typed = [c for c in p if c.tag.startswith(f"{{{SSV_NS}}}")
+                     and not c.tag.endswith("}Annotations")]
+            if not typed:
+                problems.append((f"{loc}.{pname}", "parameter without a value"))
+                continue
+            value = _value(typed[0], f"{loc}.{pname}", problems)
+            section = "start" if kinds.get(pname) == "input" else "parameters"
+            comp.setdefault(section, {})[pname] = value
+
+
+def _component(el, ssd_dir: Path, problems) -> dict | None:
+    """One ssd:Component as a component mapping (None when not supported)."""
+    tag = el.tag.rpartition("}")[2]
+    name = el.get("name", "?")
+    loc = f"ssd:Elements.{name}"
+    if tag != "Component":
+        problems.append((loc, f"ssd:{tag} elements are not supported (only FMU "
+                              f"components, no nested systems)"))
+        return None
+    ctype = el.get("type", FMU_TYPE)
+    if ctype != FMU_TYPE:
+        problems.append((loc, f"component type {ctype!r} is not supported ({FMU_TYPE})"))
+        return None
+    comp: dict = {"fmu": el.get("source", "")}
+    kinds = {c.get("name"): c.get("kind") for c in
+             el.iterfind(f"{_q('ssd', 'Connectors')}/{_q('ssd', 'Connector')}")}
+    _parameters(el, comp, kinds, ssd_dir, loc, problems)
+    for ann in el.iterfind(f"{_q('ssd', 'Annotations')}/{_q('ssc', 'Annotation')}"):
+        if ann.get("type") == OSP_TYPE:
+            hint = ann.find(_q("osp", "StepSizeHint"))
+            if hint is not None:
+                comp["_step_hint"] = float(hint.get("value"))
+        elif ann.get("type") == GYROBOT_TYPE:
+            g = ann.find(_q("gyrobot", "Component"))
+            if g is not None and g.get("validate") == "false":
+                comp["validate"] = False
+    return comp
+
+
+def _connections(system, problems) -> list[str]:
     connections = []
     for i, c in enumerate(system.iterfind(f"{_q('ssd', 'Connections')}/{_q('ssd', 'Connection')}")):
         start, end = c.get("startElement"), c.get("endElement")
@@ -170,8 +168,12 @@ def read_ssd(path) -> tuple[dict, Path]:
                                                       "supported"))
         connections.append(f"{start}.{c.get('startConnector')} -> "
                            f"{end}.{c.get('endConnector')}")
-    data["connections"] = connections
+    return connections
 
+
+def _settings(root) -> tuple[dict, dict]:
+    """``(simulation, record)`` mappings from the DefaultExperiment and gyrobot's
+    annotation."""
     sim: dict = {}
     exp = root.find(_q("ssd", "DefaultExperiment"))
     if exp is not None:
@@ -200,6 +202,49 @@ def read_ssd(path) -> tuple[dict, Path]:
             names = [v.get("name") for v in r.iterfind(_q("gyrobot", "Variable"))]
             if names:
                 record["variables"] = names
+    return sim, record
+
+
+def read_ssd(path) -> tuple[dict, Path]:
+    """Read an SSP 1.0 system structure description as a system mapping.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        An ``.ssd`` file, or an ``.ssp`` archive (extracted to a temporary folder).
+
+    Returns
+    -------
+    data : dict
+        The system-description mapping, as read from YAML (docs/interop.md).
+    folder : pathlib.Path
+        The folder its FMU paths are relative to.
+
+    Raises
+    ------
+    ConfigError
+        For a file that is not an SSD, or elements gyrobot does not support (nested
+        systems, connection transformations), every problem at once.
+    """
+    path = Path(path)
+    ssd_path = extract_ssp(path) if path.suffix.lower() == ".ssp" else path
+    root = _root(path, ssd_path)
+    problems: list[tuple[str, str]] = []
+    system = root.find(_q("ssd", "System"))
+    if system is None:
+        raise ConfigError([("ssd:System", "missing")], str(path))
+    data: dict = {"name": root.get("name") or path.stem}
+    if system.get("description"):
+        data["description"] = system.get("description")
+    components: dict = {}
+    elements = system.find(_q("ssd", "Elements"))
+    for el in (list(elements) if elements is not None else []):
+        comp = _component(el, ssd_path.parent, problems)
+        if comp is not None:
+            components[el.get("name", "?")] = comp
+    data["components"] = components
+    data["connections"] = _connections(system, problems)
+    sim, record = _settings(root)
     for comp in components.values():  # libcosim's step-size hint -> gyrobot's decimation
         hint = comp.pop("_step_hint", None)
         if hint is not None and sim.get("step"):
@@ -208,5 +253,5 @@ def read_ssd(path) -> tuple[dict, Path]:
     if record:
         data["record"] = record
     if problems:
-        raise ConfigError(problems, src)
+        raise ConfigError(problems, str(path))
     return data, ssd_path.parent

@@ -110,56 +110,51 @@ def _annotation(parent: ET.Element, ann_type: str) -> ET.Element:
     return ET.SubElement(anns, _q("ssc", "Annotation"), {"type": ann_type})
 
 
-def build_ssd(system, resources: dict[str, str] | None = None,
-              name: str | None = None) -> ET.Element:
-    """The ``ssd:SystemStructureDescription`` element of a resolved system
-    (:class:`~orchestrator.system.resolve.ResolvedSystem`)."""
-    from orchestrator.cosim.execution import gyrobot_version
+def _connectors(el: ET.Element, comp, used_units: set) -> None:
+    connectors = ET.SubElement(el, _q("ssd", "Connectors"))
+    for v in comp.model.variables.values():
+        if v.causality not in ("parameter", "input", "output"):
+            continue
+        attrs = {"name": v.name, "kind": v.causality}
+        if v.description:
+            attrs["description"] = v.description
+        conn = ET.SubElement(connectors, _q("ssd", "Connector"), attrs)
+        tattrs = {}
+        if v.type == "Real" and v.unit:
+            tattrs["unit"] = v.unit
+            used_units.add(v.unit)
+        ET.SubElement(conn, _q("ssc", v.type), tattrs)
 
+
+def _parameter_values(el: ET.Element, inst: str, comp, values: dict) -> None:
+    bindings = ET.SubElement(el, _q("ssd", "ParameterBindings"))
+    binding = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
+    pvalues = ET.SubElement(binding, _q("ssd", "ParameterValues"))
+    pset = ET.SubElement(pvalues, _q("ssv", "ParameterSet"),
+                         {"version": "1.0", "name": f"{inst}_values"})
+    params = ET.SubElement(pset, _q("ssv", "Parameters"))
+    for key, value in values.items():
+        var = comp.model.variables[key]
+        p = ET.SubElement(params, _q("ssv", "Parameter"), {"name": key})
+        vattrs = {"value": _typed_value(var.type, value)}
+        if var.type == "Real" and var.unit:
+            vattrs["unit"] = var.unit
+        ET.SubElement(p, _q("ssv", var.type), vattrs)
+
+
+def _components(ssd_system: ET.Element, system, resources: dict) -> set[str]:
+    """The ssd:Elements of every component; the units their connectors use."""
     cfg = system.config
-    resources = resources or _resources(system)
-    name = name or cfg.name or Path(system.source).stem or "system"
-    root = ET.Element(_q("ssd", "SystemStructureDescription"), {
-        "version": "1.0", "name": name,
-        "generationTool": f"gyrobot {gyrobot_version()}"})
-    sys_attrs = {"name": name}
-    if cfg.description:
-        sys_attrs["description"] = cfg.description.strip()
-    ssd_system = ET.SubElement(root, _q("ssd", "System"), sys_attrs)
     elements = ET.SubElement(ssd_system, _q("ssd", "Elements"))
     used_units: set[str] = set()
     for inst, comp in system.components.items():
         cc = cfg.components[inst]
         el = ET.SubElement(elements, _q("ssd", "Component"), {
             "name": inst, "type": FMU_TYPE, "source": resources[inst]})
-        connectors = ET.SubElement(el, _q("ssd", "Connectors"))
-        for v in comp.model.variables.values():
-            if v.causality not in ("parameter", "input", "output"):
-                continue
-            attrs = {"name": v.name, "kind": v.causality}
-            if v.description:
-                attrs["description"] = v.description
-            conn = ET.SubElement(connectors, _q("ssd", "Connector"), attrs)
-            tattrs = {}
-            if v.type == "Real" and v.unit:
-                tattrs["unit"] = v.unit
-                used_units.add(v.unit)
-            ET.SubElement(conn, _q("ssc", v.type), tattrs)
+        _connectors(el, comp, used_units)
         values = {**cc.parameters, **cc.start}
         if values:
-            bindings = ET.SubElement(el, _q("ssd", "ParameterBindings"))
-            binding = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
-            pvalues = ET.SubElement(binding, _q("ssd", "ParameterValues"))
-            pset = ET.SubElement(pvalues, _q("ssv", "ParameterSet"),
-                                 {"version": "1.0", "name": f"{inst}_values"})
-            params = ET.SubElement(pset, _q("ssv", "Parameters"))
-            for key, value in values.items():
-                var = comp.model.variables[key]
-                p = ET.SubElement(params, _q("ssv", "Parameter"), {"name": key})
-                vattrs = {"value": _typed_value(var.type, value)}
-                if var.type == "Real" and var.unit:
-                    vattrs["unit"] = var.unit
-                ET.SubElement(p, _q("ssv", var.type), vattrs)
+            _parameter_values(el, inst, comp, values)
         if comp.step_multiple != 1:
             ann = _annotation(el, OSP_TYPE)
             ET.SubElement(ann, _q("osp", "StepSizeHint"),
@@ -167,35 +162,32 @@ def build_ssd(system, resources: dict[str, str] | None = None,
         if not cc.validate_fmu:
             ann = _annotation(el, GYROBOT_TYPE)
             ET.SubElement(ann, _q("gyrobot", "Component"), {"validate": "false"})
-    conns = ET.SubElement(ssd_system, _q("ssd", "Connections"))
-    for c in system.connections:
-        ET.SubElement(conns, _q("ssd", "Connection"), {
-            "startElement": c.src, "startConnector": c.src_var,
-            "endElement": c.dst, "endConnector": c.dst_var})
-    if not system.connections:
-        ssd_system.remove(conns)
+    return used_units
 
-    if used_units:
-        defs = _unit_definitions(system)
-        units = ET.SubElement(root, _q("ssd", "Units"))
-        for uname in sorted(used_units):
-            unit = ET.SubElement(units, _q("ssc", "Unit"), {"name": uname})
-            base = defs.get(uname)
-            battrs = {}
-            if base is not None:
-                battrs = {k: str(getattr(base, k)) for k in _BASE_UNITS if getattr(base, k)}
-                if base.factor != 1.0:
-                    battrs["factor"] = _real(base.factor)
-                if base.offset != 0.0:
-                    battrs["offset"] = _real(base.offset)
-            ET.SubElement(unit, _q("ssc", "BaseUnit"), battrs)
 
+def _units(root: ET.Element, system, used_units: set) -> None:
+    defs = _unit_definitions(system)
+    units = ET.SubElement(root, _q("ssd", "Units"))
+    for uname in sorted(used_units):
+        unit = ET.SubElement(units, _q("ssc", "Unit"), {"name": uname})
+        base = defs.get(uname)
+        battrs = {}
+        if base is not None:
+            battrs = {k: str(getattr(base, k)) for k in _BASE_UNITS if getattr(base, k)}
+            if base.factor != 1.0:
+                battrs["factor"] = _real(base.factor)
+            if base.offset != 0.0:
+                battrs["offset"] = _real(base.offset)
+        ET.SubElement(unit, _q("ssc", "BaseUnit"), battrs)
+
+
+def _settings(root: ET.Element, system) -> None:
+    cfg = system.config
     exp = ET.SubElement(root, _q("ssd", "DefaultExperiment"),
                         {"startTime": _real(system.t0), "stopTime": _real(system.stop)})
     ann = _annotation(exp, OSP_TYPE)
     alg = ET.SubElement(ann, _q("osp", "Algorithm"))
     ET.SubElement(alg, _q("osp", "FixedStepAlgorithm"), {"baseStepSize": _real(system.h)})
-
     ann = _annotation(root, GYROBOT_TYPE)
     settings = {"algorithm": system.algorithm}
     if cfg.simulation.order is not None:
@@ -207,6 +199,49 @@ def build_ssd(system, resources: dict[str, str] | None = None,
         r = ET.SubElement(sim, _q("gyrobot", "Record"), rattrs)
         for pattern in rec.variables or ():
             ET.SubElement(r, _q("gyrobot", "Variable"), {"name": pattern})
+
+
+def build_ssd(system, resources: dict[str, str] | None = None,
+              name: str | None = None) -> ET.Element:
+    """The SSP 1.0 system structure description of a resolved system.
+
+    Parameters
+    ----------
+    system : ResolvedSystem
+        :class:`~orchestrator.system.resolved.ResolvedSystem`.
+    resources : dict, optional
+        Instance -> the FMU's path inside the archive (default: ``resources/<file>``).
+    name : str, optional
+        The SSD's name (default: the system's name, or its file's stem).
+
+    Returns
+    -------
+    xml.etree.ElementTree.Element
+        The ``ssd:SystemStructureDescription`` element, indented.
+    """
+    from fmus.build import gyrobot_version
+
+    cfg = system.config
+    resources = resources or _resources(system)
+    name = name or cfg.name or Path(system.source).stem or "system"
+    root = ET.Element(_q("ssd", "SystemStructureDescription"), {
+        "version": "1.0", "name": name,
+        "generationTool": f"gyrobot {gyrobot_version()}"})
+    sys_attrs = {"name": name}
+    if cfg.description:
+        sys_attrs["description"] = cfg.description.strip()
+    ssd_system = ET.SubElement(root, _q("ssd", "System"), sys_attrs)
+    used_units = _components(ssd_system, system, resources)
+    conns = ET.SubElement(ssd_system, _q("ssd", "Connections"))
+    for c in system.connections:
+        ET.SubElement(conns, _q("ssd", "Connection"), {
+            "startElement": c.src, "startConnector": c.src_var,
+            "endElement": c.dst, "endConnector": c.dst_var})
+    if not system.connections:
+        ssd_system.remove(conns)
+    if used_units:
+        _units(root, system, used_units)
+    _settings(root, system)
     ET.indent(root)
     return root
 
