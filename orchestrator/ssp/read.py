@@ -31,8 +31,23 @@ def _remove_extracted() -> None:  # pragma: no cover - runs at interpreter exit
 
 
 def extract_ssp(path) -> Path:
-    """Extract the archive ``path`` into a temporary folder (removed at exit); returns
-    the path of its ``SystemStructure.ssd``."""
+    """Extract an SSP archive into a temporary folder (removed at exit).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        An ``.ssp`` file.
+
+    Returns
+    -------
+    pathlib.Path
+        The extracted ``SystemStructure.ssd``.
+
+    Raises
+    ------
+    ConfigError
+        Not a zip archive, or no ``SystemStructure.ssd`` at its root.
+    """
     path = Path(path)
     if not zipfile.is_zipfile(path):
         raise ConfigError([("", "not an SSP archive (a zip file with a "

@@ -247,8 +247,23 @@ def build_ssd(system, resources: dict[str, str] | None = None,
 
 
 def export_ssp(system, out, name: str | None = None) -> Path:
-    """Write ``system`` (a resolved system) as the SSP 1.0 archive ``out`` (atomically:
-    a temporary file in the target folder, then ``os.replace``). Returns the path."""
+    """Write a resolved system as an SSP 1.0 archive.
+
+    Parameters
+    ----------
+    system : ResolvedSystem
+        The system (its FMUs go into ``resources/``).
+    out : str or pathlib.Path
+        The archive to write, atomically (a temporary file in the target folder, then
+        ``os.replace``); its folder is created.
+    name : str, optional
+        The SSD's name (default: the system's name, or the archive's stem).
+
+    Returns
+    -------
+    pathlib.Path
+        ``out``.
+    """
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     resources = _resources(system)

@@ -126,9 +126,22 @@ def _id_value(value) -> str:
 
 
 def case_id(name: str, point: dict) -> str:
-    """``name`` plus ``__k=v`` per grid key (k the parameter's name, or the whole dotted
-    key when two grid keys share it); ``name__<sha1 of the sorted point>`` when longer
-    than :data:`MAX_ID`."""
+    """The stable, file-name safe id of a case at a grid point.
+
+    Parameters
+    ----------
+    name : str
+        The case's name.
+    point : dict
+        The grid point: dotted key -> value (``{}`` without a grid).
+
+    Returns
+    -------
+    str
+        ``name`` plus ``__k=v`` per grid key (k the parameter's name, or the whole dotted
+        key when two grid keys share it); ``name__<sha1 of the sorted point>`` when longer
+        than :data:`MAX_ID`.
+    """
     if not point:
         return name
     short = [k.split(".", 1)[-1] for k in point]
@@ -142,7 +155,18 @@ def case_id(name: str, point: dict) -> str:
 
 
 def grid_points(grid: dict | None) -> list[dict]:
-    """The cartesian product of the grid, the last key varying fastest; ``[{}]`` for none."""
+    """The points of a grid.
+
+    Parameters
+    ----------
+    grid : dict or None
+        Dotted key -> the list of its values.
+
+    Returns
+    -------
+    list of dict
+        The cartesian product, the last key varying fastest; ``[{}]`` for no grid.
+    """
     points = [{}]
     for key, values in (grid or {}).items():
         points = [{**p, key: v} for p in points for v in values]
@@ -163,8 +187,19 @@ def _case_points(grid: dict | None, samples: list[dict] | None):
 # -- loading -------------------------------------------------------------------------------
 
 def is_experiment(data) -> bool:
-    """An experiment file has a ``system:`` key (a system file with ``metrics:`` is run as
-    a one-case experiment too)."""
+    """Whether a file's data is an experiment.
+
+    Parameters
+    ----------
+    data : object
+        What :func:`orchestrator.system.yamlio.read_yaml` read.
+
+    Returns
+    -------
+    bool
+        True for a mapping with a ``system:`` key, or with ``metrics:`` (a system file run
+        as a one-case experiment).
+    """
     return isinstance(data, dict) and ("system" in data or "metrics" in data)
 
 

@@ -20,8 +20,19 @@ from orchestrator.system.modelinfo import ModelInfo, read_model_info
 
 
 def unsafe_entries(path) -> list[str]:
-    """Names of the entries of the zip archive ``path`` that are not plain relative paths
-    inside it (absolute, with a drive, a backslash or a ``..`` component, or symlinks)."""
+    """The entries of a zip archive that would land outside its folder.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A zip archive (an FMU).
+
+    Returns
+    -------
+    list of str
+        The names that are not plain relative paths inside it: absolute, with a drive, a
+        backslash or a ``..`` component, or symlinks.
+    """
     bad = []
     with zipfile.ZipFile(path) as z:
         for info in z.infolist():
@@ -35,7 +46,18 @@ def unsafe_entries(path) -> list[str]:
 
 
 def check_archive(path) -> None:
-    """Raise :class:`FMUArchiveError` when the archive has an entry outside its folder."""
+    """Refuse an archive with an entry outside its folder (path traversal).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A zip archive (an FMU).
+
+    Raises
+    ------
+    FMUArchiveError
+        Naming up to five of the entries (:func:`unsafe_entries`).
+    """
     bad = unsafe_entries(path)
     if bad:
         shown = ", ".join(map(repr, bad[:5])) + (" ..." if len(bad) > 5 else "")
@@ -45,8 +67,23 @@ def check_archive(path) -> None:
 
 
 def fmi_version(path) -> str:
-    """The ``fmiVersion`` attribute of the archive's modelDescription.xml, read without
-    extracting; FMUArchiveError when there is none or it is not XML."""
+    """The FMI version of an FMU, read without extracting it.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        An FMU file.
+
+    Returns
+    -------
+    str
+        The ``fmiVersion`` attribute of its modelDescription.xml (``"?"`` when absent).
+
+    Raises
+    ------
+    FMUArchiveError
+        Not a zip archive, no modelDescription.xml at its top level, or not XML.
+    """
     from xml.etree import ElementTree as ET
 
     try:
