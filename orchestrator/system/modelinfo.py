@@ -65,8 +65,25 @@ class ModelInfo:
 
 # -- reading a model description ---------------------------------------------------------------
 def read_model_info(path: str) -> ModelInfo:
-    """Read an FMU's modelDescription.xml (fmpy) into a :class:`ModelInfo`. Raises whatever
-    fmpy raises for a missing, unreadable or malformed FMU."""
+    """Read an FMU's modelDescription.xml (with fmpy; nothing is run).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        An FMU file (FMI 2.0 or 3.0).
+
+    Returns
+    -------
+    ModelInfo
+        Its variables (FMI 3.0 Float64 / Int32 as the master's Real / Integer channels),
+        the outputs' direct dependencies, the Co-Simulation capabilities and the default
+        experiment.
+
+    Raises
+    ------
+    Exception
+        Whatever fmpy raises for a missing, unreadable or malformed FMU.
+    """
     from fmpy import read_model_description
 
     md = read_model_description(str(path), validate=False)
