@@ -76,7 +76,8 @@ def component_model(name, cc, base_dir, fmu_dir, validate: bool, cache: ResolveC
     fmu_dir : str or pathlib.Path or None
         Where built-in components are built (:func:`~orchestrator.system.builtin.builtin_fmu`).
     validate : bool
-        Run fmpy's validation (once per FMU file and cache).
+        Run fmpy's validation (once per FMU file and cache; not for a built-in
+        component, which :func:`fmus.build.build_fmu` validates when it builds it).
     cache : ResolveCache
 
     Returns
@@ -95,7 +96,7 @@ def component_model(name, cc, base_dir, fmu_dir, validate: bool, cache: ResolveC
     if info is None:
         return None, [(loc, problem)]
     problems = []
-    if validate:
+    if validate and builtin is None:  # a built-in FMU: fmus.build validated it when built
         found = cache.get(("valid", path), lambda: fmpy_problems(path))
         if found:
             problems.append((loc, _validation_problem(path, found)))
