@@ -5,7 +5,7 @@
     GyrobotError                      every error gyrobot raises on purpose
     +-- ConfigError (ValueError)      a system / experiment / FMU file is invalid; every
     |   |                             problem at once, ``problems`` = [(location, message)]
-    |   +-- ExperimentError           (orchestrator.sweep.experiment) the same, for experiments
+    |   +-- ExperimentError           (orchestrator.sweep.cases) the same, for experiments
     +-- FMUArchiveError               an FMU archive that is unsafe or unusable to extract
     +-- SlaveError (RuntimeError)     (orchestrator.cosim.slave) an FMI call of the set-up phase
     +-- RunFailedError                (orchestrator.cosim.algorithm) the run stopped; ``failure``

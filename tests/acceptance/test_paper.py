@@ -14,7 +14,8 @@ import pandas as pd
 import pytest
 
 from orchestrator.results.plots import PLOTS, decimate
-from orchestrator.sweep.experiment import load_experiment, run_experiment
+from orchestrator.sweep.cases import load_experiment
+from orchestrator.sweep.runner import run_experiment
 
 EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"
 HORIZON = 2.0  # s: every paper experiment is run over 2 s here (10 s in the files)

@@ -30,7 +30,7 @@ import yaml
 
 from orchestrator import load_system, run_system
 from orchestrator.ssp.write import export_ssp
-from orchestrator.sweep.experiment import load_experiment
+from orchestrator.sweep.cases import load_experiment
 
 ROOT = Path(__file__).resolve().parents[2]
 RUNNER = ROOT / "experiments" / "analysis" / "run_in_libcosim.py"
