@@ -1,0 +1,1 @@
+"""What a run leaves: writers, output folders, metrics, summaries and plots."""
