@@ -1,0 +1,180 @@
+"""orchestrator.results.plots on a small synthetic result: every plot writes a PNG and an
+SVG; decimate keeps the extremes (against a brute-force reference)."""
+
+from __future__ import annotations
+
+import math
+import struct
+from types import SimpleNamespace
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from orchestrator.results.metrics import MetricSpec
+from orchestrator.results.plot_names import PLOT_NAMES
+from orchestrator.results.plots import MAX_POINTS, PLOTS, _sweep_axis, decimate
+from orchestrator.results.summary import COMPARISON_COLUMNS
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _frame(n=200, e_theta0=0.3):
+    t = np.linspace(0.0, 2.0, n)
+    return pd.DataFrame({
+        "time": t, "controller.v_cmd": 1 + np.sin(t), "controller.omega_cmd": np.cos(t),
+        "controller.tau1": 50 * np.exp(-t), "controller.tau2": -np.sin(3 * t),
+        "robot.x": np.cos(t) + 0.1, "robot.y": np.sin(t), "reference.x_r": np.cos(t),
+        "reference.y_r": np.sin(t), "gyroscope.theta": np.sin(5 * t),
+        "gyroscope.theta_dot": 5 * np.cos(5 * t), "controller.e_x": 0.01 * np.sin(5 * t),
+        "controller.e_y": 0.01 * np.sin(5 * t), "controller.e_theta": e_theta0 * np.cos(5 * t),
+    })
+
+
+def _meta(law, alpha):
+    return {"config": {"components": {"controller": {"parameters": {"law": law,
+                                                                    "alpha": alpha}},
+                                      "gyroscope": {"parameters": {"f": 35.5}}}}}
+
+
+def _result(montecarlo=True):
+    """Two cases (laws fl and fl_chaos) with an override that varies, their summary, a
+    comparison table, and a Monte Carlo parameter in the summary."""
+    cases, runs = [], {}
+    for i, (law, alpha) in enumerate((("fl", 0.01), ("fl_chaos", 0.02))):
+        cid = f"{law}__alpha={alpha}"
+        cases.append(SimpleNamespace(id=cid, name=law, overrides={"controller.alpha": alpha},
+                                     grid={}, applied={"controller.alpha": alpha}))
+        runs[cid] = SimpleNamespace(dataframe=_frame(e_theta0=0.1 * (i + 1)),
+                                    metadata=_meta(law, alpha), ok=i == 0)
+    summary = pd.DataFrame({
+        "case": [c.id for c in cases], "name": ["fl", "fl_chaos"],
+        "robot.mass": [4.0, 4.5], "energy_sum": [10.0, 20.0], "energy_integral": [1.0, 3.0],
+        "torque_energy_integral": [5.0, 6.0], "rms_position_error": [0.1, 0.2],
+        "max_position_error": [0.3, 0.4], "status": ["ok", "failed"],
+    })
+    comparison = pd.DataFrame([(cases[0].id, "energy_sum", 12.0, 10.0, 10 / 12)],
+                              columns=COMPARISON_COLUMNS)
+    mc = SimpleNamespace(parameters={"robot.mass": {"uniform": [4, 5]}}) if montecarlo else None
+    spec = MetricSpec(velocity=("controller.v_cmd", "controller.omega_cmd"),
+                      torque=("controller.tau1", "controller.tau2"),
+                      position=("robot.x", "robot.y"),
+                      reference=("reference.x_r", "reference.y_r"))
+    experiment = SimpleNamespace(name="demo", cases=cases, metrics=spec,
+                                 config=SimpleNamespace(grid=None, montecarlo=mc))
+    return SimpleNamespace(experiment=experiment, runs=runs, summary=summary,
+                           comparison=comparison)
+
+
+def _png_size(path) -> tuple[int, int]:
+    data = path.read_bytes()
+    assert data[:8] == PNG_MAGIC
+    return struct.unpack(">II", data[16:24])  # the IHDR chunk's width and height
+
+
+def test_the_plot_names_are_the_plots_drawn():
+    assert tuple(PLOTS) == PLOT_NAMES
+
+
+@pytest.mark.parametrize("name", PLOT_NAMES)
+def test_every_plot_writes_a_png_and_an_svg(name, tmp_path):
+    paths = PLOTS[name](_result(), tmp_path / "plots")
+    assert paths == [tmp_path / "plots" / f"{name}.png", tmp_path / "plots" / f"{name}.svg"]
+    assert paths[0].stat().st_size > 1000
+    w, h = _png_size(paths[0])
+    assert w > 100 and h > 100
+    assert paths[1].read_text().lstrip().startswith("<?xml")
+
+
+def test_the_path_plot_has_the_size_of_its_grid(tmp_path):
+    """Two cases: one row of two panels of 4.2 x 3.8 in at 110 dpi."""
+    png, _ = PLOTS["path"](_result(), tmp_path)
+    assert _png_size(png) == (round(2 * 4.2 * 110), round(3.8 * 110))
+
+
+@pytest.mark.parametrize("name", PLOT_NAMES)
+def test_nothing_to_draw_writes_nothing(name, tmp_path):
+    res = _result(montecarlo=False)
+    res.runs = {c.id: SimpleNamespace(dataframe=_frame().iloc[:0], metadata={}, ok=False)
+                for c in res.experiment.cases}
+    res.summary = res.summary.assign(status="failed")
+    res.comparison = res.comparison.iloc[:0]
+    assert PLOTS[name](res, tmp_path) == []
+    assert list(tmp_path.iterdir()) == []
+
+
+# -- the sweep plot's x axis ---------------------------------------------------------------
+def test_sweep_axis_is_the_varying_numeric_override():
+    label, xs = _sweep_axis(_result())
+    assert label == "controller.alpha"
+    assert xs == {"fl__alpha=0.01": 0.01, "fl_chaos__alpha=0.02": 0.02}
+
+
+def test_sweep_axis_of_a_single_grid_key():
+    res = _result()
+    res.experiment.config.grid = {"controller.k": [1, 2]}
+    for c, k in zip(res.experiment.cases, (1, 2), strict=True):
+        c.grid = {"controller.k": k}
+    assert _sweep_axis(res) == ("controller.k", {c.id: float(c.grid["controller.k"])
+                                                 for c in res.experiment.cases})
+
+
+def test_sweep_axis_of_start_poses_is_the_initial_heading_error():
+    res = _result()
+    for c, y0 in zip(res.experiment.cases, (0.5, -1.0), strict=True):
+        c.overrides = {"robot.y_start": y0}
+    label, xs = _sweep_axis(res)
+    assert label == "initial heading error |e_theta(0)| [rad]"
+    assert list(xs.values()) == pytest.approx([0.1, 0.2], rel=1e-15)  # |e_theta| at t0
+
+
+def test_sweep_axis_without_a_varying_number_is_the_case_index():
+    res = _result()
+    for c in res.experiment.cases:
+        c.overrides = {"controller.law": c.name}  # varies, but not a number
+    assert _sweep_axis(res) == ("case", {c.id: float(i)
+                                         for i, c in enumerate(res.experiment.cases)})
+
+
+# -- decimate ------------------------------------------------------------------------------
+def _brute_force(t, y, max_points):
+    """Bins of k = ceil(2 n / max_points) consecutive samples; per full bin, the samples
+    of its first minimum and first maximum in time order; the incomplete last bin whole."""
+    n = len(t)
+    k = math.ceil(2 * n / max_points)
+    tt, yy = [], []
+    full = (n // k) * k
+    for start in range(0, full, k):
+        seg = list(y[start:start + k])
+        i_lo, i_hi = seg.index(min(seg)), seg.index(max(seg))
+        for i in sorted((i_lo, i_hi)):
+            tt.append(t[start + i])
+            yy.append(y[start + i])
+    return np.array(tt + list(t[full:])), np.array(yy + list(y[full:]))
+
+
+@pytest.mark.parametrize(("n", "max_points"), [(1001, 100), (5000, 4000), (12345, 777),
+                                               (100001, MAX_POINTS)])
+def test_decimate_equals_the_brute_force_reference(n, max_points):
+    rng = np.random.default_rng(n)
+    t = np.sort(rng.uniform(0.0, 10.0, n))
+    y = np.cumsum(rng.normal(size=n))
+    y[rng.integers(n)] = 1e3  # a spike
+    y[rng.integers(n)] = -1e3
+    td, yd = decimate(t, y, max_points)
+    tb, yb = _brute_force(t, y, max_points)
+    np.testing.assert_array_equal(td, tb)
+    np.testing.assert_array_equal(yd, yb)
+    assert yd.max() == y.max() == 1e3 and yd.min() == y.min() == -1e3
+    assert np.all(np.diff(td) >= 0)
+    assert len(td) <= max_points + math.ceil(2 * n / max_points)
+
+
+def test_decimate_keeps_short_series_and_constant_bins():
+    t = np.arange(10.0)
+    td, yd = decimate(t, t * 2, 10)
+    np.testing.assert_array_equal(td, t)
+    np.testing.assert_array_equal(yd, t * 2)
+    td, yd = decimate(np.arange(8.0), np.zeros(8), 4)  # k = 4: two bins of equal values
+    np.testing.assert_array_equal(td, [0.0, 0.0, 4.0, 4.0])
+    np.testing.assert_array_equal(yd, np.zeros(4))
