@@ -167,6 +167,25 @@ def _link_or_copy(src: Path, dst: Path) -> Path:
     return dst
 
 
+def _read_stored(out: Path, case_id: str):
+    """``(metadata, dataframe)`` of a stored case: from its Parquet file (``cases/`` or
+    ``timeseries/``), else from ``cases/<id>.csv`` and ``.meta.json`` (fmt csv, a case
+    without rows), else ``({}, an empty frame of time alone)``."""
+    import pandas as pd
+
+    from orchestrator.results.writers import read_parquet_metadata
+
+    for path in (out / CASES / f"{case_id}.parquet",
+                 out / TIMESERIES / f"case={case_id}" / PART_FILE):
+        if path.is_file():
+            return read_parquet_metadata(path), pd.read_parquet(path)
+    csv = out / CASES / f"{case_id}.csv"
+    meta = csv.with_name(f"{case_id}.meta.json")
+    if csv.is_file() and meta.is_file():
+        return json.loads(meta.read_text(encoding="utf-8")), pd.read_csv(csv)
+    return {}, pd.DataFrame({"time": pd.Series(dtype=float)})
+
+
 class StoredRuns(Mapping):
     """``case id -> RunResult``, read from the output folder on access (a few kept in
     memory); ``memory`` holds runs that were never written (no output folder)."""
@@ -200,20 +219,10 @@ class StoredRuns(Mapping):
         return self._cache[case_id]
 
     def _load(self, case_id):
-        import pandas as pd
-
         from orchestrator.cosim.algorithm import Failure
         from orchestrator.cosim.execution import RunResult
-        from orchestrator.results.writers import read_parquet_metadata
 
-        for path in (self._out / CASES / f"{case_id}.parquet",
-                     self._out / TIMESERIES / f"case={case_id}" / PART_FILE):
-            if path.is_file():
-                meta = read_parquet_metadata(path)
-                df = pd.read_parquet(path)
-                break
-        else:
-            meta, df = {}, pd.DataFrame({"time": pd.Series(dtype=float)})
+        meta, df = _read_stored(self._out, case_id)
         failure = meta.get("failure")
         return RunResult(status=meta.get("status", "failed" if failure else "ok"),
                          dataframe=df, failure=Failure(**failure) if failure else None,

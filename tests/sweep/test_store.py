@@ -223,3 +223,21 @@ def test_the_cache_keeps_the_last_runs(tmp_path, monkeypatch):
     assert runs["a"] is not first
     assert runs["c"] is runs["c"]
     assert json.loads(json.dumps(runs["a"].metadata)) == {"status": "ok", "wall_time_s": 0.125}
+
+
+def test_a_failed_case_without_rows_stored_as_csv_reads_back_failed(tmp_path):
+    """fmt csv and a case that failed before its first sample: no Parquet file exists, only
+    cases/<id>.csv and its .meta.json; the run read back is the failed one, not an "ok"
+    run without metadata."""
+    failure = {"instance": "robot", "call": "exitInitializationMode", "time": 0.0,
+               "status": "error", "message": "mass must be > 0"}
+    run = _run(0, "failed", failure)
+    run.metadata["wall_time_s"] = 0.0625
+    ResultStore(tmp_path, fmt="csv").write("c1", run, {**ROW, "status": "failed"}, "fp")
+    back = StoredRuns(["c1"], tmp_path)["c1"]
+    assert back.status == "failed"
+    assert back.failure == Failure("robot", "exitInitializationMode", 0.0, "error",
+                                   "mass must be > 0")
+    assert back.metadata == run.metadata
+    assert back.wall_time == 0.0625
+    assert list(back.dataframe.columns) == ["time", "x", "i"] and len(back.dataframe) == 0
