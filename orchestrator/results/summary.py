@@ -91,8 +91,8 @@ def summary_markdown(summary: pd.DataFrame, title: str, description: str = "") -
         parts += ["Failed cases:", ""]
         parts += [f"- `{r.case}`: {r.message}" for r in failed.itertuples(index=False)]
         parts.append("")
-    parts.append("All columns (every metric, units in `orchestrator.metrics`): summary.csv, "
-                 "summary.parquet.")
+    parts.append("All columns (every metric, units in `orchestrator.results.metrics`): "
+                 "summary.csv, summary.parquet.")
     return "\n".join(parts) + "\n"
 
 

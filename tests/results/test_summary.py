@@ -91,7 +91,7 @@ def test_summary_markdown_exact_text():
         "",
         "- `chaos`: controller: doStep at t=1 s",
         "",
-        "All columns (every metric, units in `orchestrator.metrics`): summary.csv, "
+        "All columns (every metric, units in `orchestrator.results.metrics`): summary.csv, "
         "summary.parquet.",
         "",
     ])
