@@ -45,7 +45,15 @@ class MetricSpec(BaseModel):
                           "regularised (singular) steps; its last value is reported")
 
     def variables(self) -> dict[str, str]:
-        """``{"velocity[0]": "controller.v_cmd", ...}``: every column the spec names."""
+        """Every recorded column the spec names, keyed by its place in the spec.
+
+        Returns
+        -------
+        dict of str to str
+            ``{"velocity[0]": "controller.v_cmd", "velocity[1]": ..., "torque[0]": ...}``
+            for the pairs given (``velocity``, ``torque``, ``position``, ``reference``, in
+            that order); ``singular`` is not included.
+        """
         out = {}
         for key in ("velocity", "torque", "position", "reference"):
             for i, name in enumerate(getattr(self, key) or ()):
@@ -58,16 +66,44 @@ def _nan_if_empty(x: np.ndarray, value) -> float:
 
 
 def energy_sum(a: np.ndarray, b: np.ndarray) -> float:
-    """Eq 30: ``sum_k a_k^2 + b_k^2`` over the recorded samples. For (v [m/s], omega
-    [rad/s]) the unit is the paper's mixed m^2/s^2 + rad^2/s^2 (per sample, not per
-    second); for torques N^2 m^2. NaN for no sample."""
+    """The paper's energy (eq 30): the plain sum of ``a_k^2 + b_k^2`` over the samples.
+
+    Parameters
+    ----------
+    a, b : array_like
+        The pair at the recorded samples, of equal length: (v [m/s], omega [rad/s]) or
+        the torques (tau1, tau2) [N m].
+
+    Returns
+    -------
+    float
+        ``sum_k a_k^2 + b_k^2``, per sample and not per second (halve the record interval
+        and it doubles): m^2/s^2 + rad^2/s^2 for (v, omega), N^2 m^2 for torques. NaN when
+        there is no sample.
+    """
     a, b = np.asarray(a, float), np.asarray(b, float)
     return _nan_if_empty(a, np.sum(a * a + b * b))
 
 
 def energy_integral(t: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    """``int (a^2 + b^2) dt`` by the trapezoidal rule on the recorded samples ``t`` [s]:
-    m^2/s + rad^2/s for (v, omega), N^2 m^2 s for torques. NaN for fewer than 2 samples."""
+    """The integral of ``a^2 + b^2`` over time, by the trapezoidal rule.
+
+    Unlike :func:`energy_sum` it does not depend on the record interval, up to the
+    trapezoidal rule's error (``(t_end - t0) h^2 f'' / 12`` on a uniform grid of step h).
+
+    Parameters
+    ----------
+    t : array_like
+        Recorded times [s], increasing (not necessarily uniform).
+    a, b : array_like
+        The pair at those times: (v [m/s], omega [rad/s]) or (tau1, tau2) [N m].
+
+    Returns
+    -------
+    float
+        ``sum_k (t_{k+1} - t_k) (y_k + y_{k+1}) / 2`` with ``y = a^2 + b^2``: m^2/s +
+        rad^2/s for (v, omega), N^2 m^2 s for torques. NaN for fewer than 2 samples.
+    """
     t, a, b = np.asarray(t, float), np.asarray(a, float), np.asarray(b, float)
     if len(t) < 2:
         return math.nan
@@ -76,9 +112,28 @@ def energy_integral(t: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
 
 
 def position_errors(t, x, y, x_r, y_r, transient: float) -> tuple[float, float]:
-    """``(rms, max)`` [m] of the Euclidean distance ``hypot(x - x_r, y - y_r)`` over the
-    samples with ``t >= transient`` [s] (within 1e-9 s, so a transient on the record grid
-    includes its sample). NaN when no sample is left."""
+    """RMS and maximum distance between the robot and the reference after the transient.
+
+    Parameters
+    ----------
+    t : array_like
+        Recorded times [s].
+    x, y : array_like
+        The robot's position [m] at those times.
+    x_r, y_r : array_like
+        The reference's position [m] at those times.
+    transient : float
+        Start of the window [s]: the samples with ``t >= transient`` count, within a
+        relative 1e-9 (``1e-9 max(1, |transient|)``), so that a transient on the record
+        grid includes its sample despite rounding in the recorded times.
+
+    Returns
+    -------
+    rms, max : float
+        ``sqrt(mean(d^2))`` and ``max(d)`` [m] of ``d = hypot(x - x_r, y - y_r)`` over the
+        window. Both NaN when no sample is left (a horizon, or a failed run, shorter than
+        the transient).
+    """
     t = np.asarray(t, float)
     keep = t >= transient - 1e-9 * max(1.0, abs(transient))
     d = np.hypot(np.asarray(x, float)[keep] - np.asarray(x_r, float)[keep],
@@ -89,24 +144,57 @@ def position_errors(t, x, y, x_r, y_r, transient: float) -> tuple[float, float]:
 
 
 def peak_abs(a: np.ndarray) -> float:
-    """``max |a_k|`` over all recorded samples (the unit of ``a``); NaN for no sample."""
+    """The largest magnitude of a recorded signal.
+
+    Parameters
+    ----------
+    a : array_like
+        The signal at the recorded samples (any unit).
+
+    Returns
+    -------
+    float
+        ``max_k |a_k|`` over all samples (the transient included), in the unit of ``a``;
+        NaN when there is no sample.
+    """
     a = np.asarray(a, float)
     return float(np.max(np.abs(a))) if len(a) else math.nan
 
 
 def compute(df, spec: MetricSpec | None, record_interval: float = math.nan,
             horizon: float = math.nan) -> dict[str, float]:
-    """Every metric of :data:`METRICS` for the recorded DataFrame ``df``:
+    """Every metric of :data:`METRICS` for one run's recorded DataFrame.
 
-    - ``energy_sum`` / ``energy_integral``: :func:`energy_sum` / :func:`energy_integral` of
-      the ``velocity`` pair; ``torque_energy_*`` the same for ``torque``;
-    - ``rms_position_error`` / ``max_position_error`` [m]: :func:`position_errors` of
-      ``position`` against ``reference`` for t >= ``transient``;
-    - ``peak_v`` [m/s], ``peak_omega`` [rad/s]: :func:`peak_abs` of the velocity pair;
-    - ``singular_steps``: the last recorded value of ``spec.singular`` (an Integer count);
-    - ``n_samples``: recorded rows; ``record_interval`` [s] and ``horizon`` [s] as given
-      (the system's); ``t_end`` [s]: the last recorded time (< t0 + horizon for a failed
-      run).
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The run's record: a ``time`` column [s] and one ``instance.variable`` column per
+        recorded variable (may be empty: a run that failed before its first sample).
+    spec : MetricSpec or None
+        Which columns are the velocity and torque pairs, the position and the reference;
+        None: only the counts, times and ``singular_steps`` (default column) are given.
+    record_interval : float, optional
+        The system's record interval [s], reported as given.
+    horizon : float, optional
+        The system's simulated horizon ``stop - start`` [s], reported as given.
+
+    Returns
+    -------
+    dict of str to float
+        One value per name of :data:`METRICS`, in that order (``n_samples`` an int), NaN
+        where it cannot be computed (no spec, a column of the pair not recorded, no
+        sample):
+
+        - ``energy_sum`` / ``energy_integral``: :func:`energy_sum` /
+          :func:`energy_integral` of the ``velocity`` pair; ``torque_energy_*`` the same
+          for ``torque``;
+        - ``rms_position_error`` / ``max_position_error`` [m]: :func:`position_errors` of
+          ``position`` against ``reference`` for t >= ``transient``;
+        - ``peak_v`` [m/s], ``peak_omega`` [rad/s]: :func:`peak_abs` of the velocity pair;
+        - ``singular_steps``: the last recorded value of ``spec.singular`` (an Integer
+          count);
+        - ``n_samples``: recorded rows; ``record_interval`` [s] and ``horizon`` [s] as
+          given; ``t_end`` [s]: the last recorded time (< t0 + horizon for a failed run).
     """
     out = dict.fromkeys(METRICS, math.nan)
     cols = set(df.columns)

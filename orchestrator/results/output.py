@@ -18,8 +18,25 @@ from orchestrator.errors import OutputError
 
 
 def check_writable(out_dir) -> Path:
-    """Create ``out_dir`` if needed and check that a file can be created in it; raises
-    :class:`~orchestrator.errors.OutputError` naming the folder and the reason."""
+    """Create the output folder if needed and check that a file can be created in it.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The output folder.
+
+    Returns
+    -------
+    pathlib.Path
+        ``out_dir``, existing and writable (the test file is removed again).
+
+    Raises
+    ------
+    OutputError
+        The folder cannot be created or written (its parent is a file, no permission, a
+        read-only file system): "cannot write to the output folder <out_dir>: <reason>",
+        plus the file that failed when it is not the folder itself.
+    """
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -34,7 +51,23 @@ def check_writable(out_dir) -> Path:
 
 
 def system_targets(out_dir, stem: str, fmt: str) -> list[Path]:
-    """The files ``write_result(result, out_dir, stem, fmt)`` writes."""
+    """The files a run of one system writes.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The output folder.
+    stem : str
+        The files' name without suffix.
+    fmt : {"csv", "parquet", "both"}
+        The format, as for :func:`orchestrator.results.writers.write_result`.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files ``write_result(result, out_dir, stem, fmt)`` writes, the CSV's
+        ``.meta.json`` included.
+    """
     out = Path(out_dir)
     paths = []
     if fmt in ("csv", "both"):
@@ -51,8 +84,20 @@ EXPERIMENT_FOLDERS = ("cases", "timeseries", "summary_parts", "plots")
 
 
 def experiment_targets(out_dir) -> list[Path]:
-    """The results of an experiment already in ``out_dir`` (summary, comparison, and any
-    file under cases/, timeseries/, summary_parts/, plots/)."""
+    """The files an experiment writes into its output folder, where known.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The experiment's output folder.
+
+    Returns
+    -------
+    list of pathlib.Path
+        :data:`EXPERIMENT_FILES` in ``out_dir`` (whether they exist or not), then every
+        file now under its :data:`EXPERIMENT_FOLDERS` (sorted per folder); other files
+        of the folder are not listed.
+    """
     out = Path(out_dir)
     found = [out / n for n in EXPERIMENT_FILES]
     for folder in EXPERIMENT_FOLDERS:
@@ -62,11 +107,38 @@ def experiment_targets(out_dir) -> list[Path]:
 
 
 def existing(paths) -> list[Path]:
+    """The paths of ``paths`` that exist, in their order.
+
+    Parameters
+    ----------
+    paths : iterable of pathlib.Path
+        Candidate files.
+
+    Returns
+    -------
+    list of pathlib.Path
+        Those for which :meth:`pathlib.Path.exists` is true.
+    """
     return [p for p in paths if p.exists()]
 
 
 def refuse_existing(paths, flag: str = "--overwrite") -> None:
-    """Raise OutputError when any of ``paths`` exists."""
+    """Refuse to overwrite results: raise when any of the paths exists.
+
+    Parameters
+    ----------
+    paths : iterable of pathlib.Path
+        The files a run would write.
+    flag : str, optional
+        The command-line flag that allows replacing them, named in the message.
+
+    Raises
+    ------
+    OutputError
+        At least one of ``paths`` exists: the message gives their count, the first four
+        ("and N more" for the rest), and says to pass ``flag`` or choose another
+        ``--out``.
+    """
     found = existing(paths)
     if found:
         shown = ", ".join(map(str, found[:4])) + (f" and {len(found) - 4} more"

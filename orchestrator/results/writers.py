@@ -19,7 +19,28 @@ METADATA_KEY = b"gyrobot"
 
 @contextlib.contextmanager
 def atomic_file(path, mode="wb"):
-    """Open a temporary file beside ``path``; on success fsync it and replace ``path``."""
+    """Write ``path`` atomically: a temporary file beside it, moved over it on success.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to write; its folder is created if needed.
+    mode : str, optional
+        The mode the temporary file is opened in (``"wb"``, ``"w"``).
+
+    Yields
+    ------
+    file object
+        The open temporary file (``.<name>.<random>.tmp`` in the target's folder). When
+        the ``with`` block ends normally it is flushed, fsync'ed and moved over ``path``
+        with :func:`os.replace`.
+
+    Raises
+    ------
+    BaseException
+        Whatever the ``with`` block raises (KeyboardInterrupt included), after the
+        temporary file is removed: ``path`` keeps its old content, or stays absent.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -40,7 +61,21 @@ def _json(meta) -> str:
 
 
 def write_csv(result, path) -> Path:
-    """``result.dataframe`` as CSV (full float precision) plus ``<path>.meta.json``."""
+    """Write a run's record as CSV and its metadata as JSON beside it, both atomically.
+
+    Parameters
+    ----------
+    result : RunResult
+        Anything with ``dataframe`` (a pandas.DataFrame) and ``metadata`` (a dict; values
+        JSON cannot hold are written as their ``str``).
+    path : str or os.PathLike
+        The CSV file; the metadata goes to ``<stem>.meta.json`` in the same folder.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``. Floats are written with ``%.17g``: they read back bit for bit.
+    """
     path = Path(path)
     with atomic_file(path, "w") as f:
         result.dataframe.to_csv(f, index=False, float_format="%.17g")
@@ -50,7 +85,23 @@ def write_csv(result, path) -> Path:
 
 
 def write_parquet(result, path) -> Path:
-    """``result.dataframe`` as Parquet with the metadata in the schema."""
+    """Write a run's record as Parquet, its metadata in the schema, atomically.
+
+    Parameters
+    ----------
+    result : RunResult
+        Anything with ``dataframe`` and ``metadata`` (see :func:`write_csv`). The
+        columns keep their types (pandas' nullable Int32/Int64 and boolean included).
+    path : str or os.PathLike
+        The Parquet file.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``. The metadata is JSON under the schema-metadata key ``gyrobot``
+        (:data:`METADATA_KEY`), beside pandas' own; :func:`read_parquet_metadata` reads
+        it back.
+    """
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -64,14 +115,49 @@ def write_parquet(result, path) -> Path:
 
 
 def read_parquet_metadata(path) -> dict:
-    """The ``gyrobot`` metadata of a Parquet result."""
+    """Read the run's metadata back from a Parquet result.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A file written by :func:`write_parquet`.
+
+    Returns
+    -------
+    dict
+        The metadata, as JSON gives it back (paths as strings, tuples as lists).
+
+    Raises
+    ------
+    KeyError
+        The file has no ``gyrobot`` schema metadata (not written by gyrobot).
+    """
     import pyarrow.parquet as pq
 
     return json.loads(pq.read_schema(path).metadata[METADATA_KEY])
 
 
 def write_result(result, out_dir, stem: str, fmt: str = "parquet") -> list[Path]:
-    """Write ``result`` as ``<out_dir>/<stem>.csv`` and/or ``.parquet`` (fmt csv|parquet|both)."""
+    """Write a run's record in the format(s) asked for.
+
+    Parameters
+    ----------
+    result : RunResult
+        Anything with ``dataframe`` and ``metadata``.
+    out_dir : str or os.PathLike
+        The folder (created if needed).
+    stem : str
+        The files' name without suffix.
+    fmt : {"parquet", "csv", "both"}, optional
+        ``csv``: ``<stem>.csv`` and ``<stem>.meta.json`` (:func:`write_csv`); ``parquet``:
+        ``<stem>.parquet`` (:func:`write_parquet`); ``both``: all three. Any other value
+        writes nothing (the command line allows only these three).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The CSV and/or Parquet files written (not the ``.meta.json``).
+    """
     out = Path(out_dir)
     paths = []
     if fmt in ("csv", "both"):
