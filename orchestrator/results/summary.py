@@ -1,6 +1,7 @@
 """An experiment's summary and paper comparison as tables: terminal / Markdown text,
 and the files ``summary.csv``, ``summary.parquet``, ``summary.md``, ``comparison.md``
-(and ``comparison.csv``), all written atomically (:func:`orchestrator.writers.atomic_file`).
+(and ``comparison.csv``), all written atomically
+(:func:`orchestrator.results.writers.atomic_file`).
 """
 
 from __future__ import annotations
@@ -36,8 +37,23 @@ def _cell(value, floatfmt: str) -> str:
 
 
 def markdown_table(df: pd.DataFrame, floatfmt: str = ".6g") -> str:
-    """``df`` as a Markdown (GitHub) table with aligned columns, numbers right-aligned
-    and formatted with ``floatfmt``, NaN as an empty cell."""
+    """A DataFrame as a GitHub Markdown table with aligned columns.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The table; its index is not written.
+    floatfmt : str, optional
+        :func:`format` spec of the non-integral floats; a float with an integral value
+        (below 1e15 in magnitude) is written as an integer.
+
+    Returns
+    -------
+    str
+        Header, rule and one line per row, no trailing newline. Numeric columns are
+        right-aligned (rule ``---:``), others left-aligned; every column at least 3 wide.
+        NaN and None are empty cells; ``|`` in text is escaped, a newline becomes a space.
+    """
     header = [str(c) for c in df.columns]
     rows = [[_cell(v, floatfmt) for v in row] for row in df.itertuples(index=False)]
     numeric = [pd.api.types.is_numeric_dtype(df[c]) for c in df.columns]
@@ -53,22 +69,61 @@ def markdown_table(df: pd.DataFrame, floatfmt: str = ".6g") -> str:
 
 
 def parameter_columns(summary: pd.DataFrame) -> list[str]:
-    """The summary's override columns (between ``name`` and the metrics)."""
+    """The summary's override columns (between ``name`` and the metrics).
+
+    Parameters
+    ----------
+    summary : pandas.DataFrame
+        An experiment's summary.
+
+    Returns
+    -------
+    list of str
+        Its columns that are neither ``case``, ``name``, ``status``, ``message``,
+        ``wall_time_s`` nor a metric of :data:`~orchestrator.results.metrics.METRICS`,
+        in the summary's order.
+    """
     fixed = {"case", "name", "status", "message", "wall_time_s", *METRICS}
     return [c for c in summary.columns if c not in fixed]
 
 
 def compact(summary: pd.DataFrame) -> pd.DataFrame:
-    """The key columns: case, the overridden parameters, :data:`KEY_METRICS` (those not
-    all NaN), status."""
+    """The summary reduced to its key columns (printed, and the table of summary.md).
+
+    Parameters
+    ----------
+    summary : pandas.DataFrame
+        An experiment's summary.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``case``, the :func:`parameter_columns`, the :data:`KEY_METRICS` present and not
+        all NaN, then ``status``.
+    """
     cols = ["case", *parameter_columns(summary)]
     cols += [m for m in KEY_METRICS if m in summary and summary[m].notna().any()]
     return summary[cols + ["status"]]
 
 
 def comparison(cases, summary: pd.DataFrame) -> pd.DataFrame:
-    """One row per (case, published metric): case id, metric, the paper's value,
-    gyrobot's, and the ratio gyrobot / paper (NaN when the paper's value is 0)."""
+    """The comparison with the paper: one row per case and published metric.
+
+    Parameters
+    ----------
+    cases : iterable of Case
+        The experiment's cases; each has an ``id`` and ``paper`` (metric -> published
+        value, or None).
+    summary : pandas.DataFrame
+        The experiment's summary (a ``case`` column and the metrics).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`COMPARISON_COLUMNS`: case id, metric, the paper's value, gyrobot's
+        (NaN for a case not in the summary) and ``ratio`` = gyrobot / paper (NaN when the
+        paper's value is 0). Empty when no case has published values.
+    """
     by_id = summary.set_index("case")
     rows = []
     for case in cases:
@@ -80,8 +135,23 @@ def comparison(cases, summary: pd.DataFrame) -> pd.DataFrame:
 
 
 def summary_markdown(summary: pd.DataFrame, title: str, description: str = "") -> str:
-    """summary.md: a title, the description, the compact table, the failed cases'
-    messages."""
+    """The text of summary.md.
+
+    Parameters
+    ----------
+    summary : pandas.DataFrame
+        An experiment's summary.
+    title : str
+        The heading (the experiment's name).
+    description : str, optional
+        A paragraph under the heading (stripped; none when empty).
+
+    Returns
+    -------
+    str
+        The heading, the description, the :func:`compact` table, the failed cases with
+        their messages, and where every column is; ends with a newline.
+    """
     parts = [f"# {title}", ""]
     if description:
         parts += [description.strip(), ""]
@@ -97,6 +167,20 @@ def summary_markdown(summary: pd.DataFrame, title: str, description: str = "") -
 
 
 def comparison_markdown(table: pd.DataFrame, title: str) -> str:
+    """The text of comparison.md.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The table of :func:`comparison`.
+    title : str
+        The experiment's name, in the heading.
+
+    Returns
+    -------
+    str
+        A heading, what the ratio is, and the table; ends with a newline.
+    """
     return (f"# {title}: comparison with the paper\n\nratio = gyrobot / paper\n\n"
             + markdown_table(table) + "\n")
 
@@ -115,8 +199,29 @@ def _arrow_safe(df: pd.DataFrame) -> pd.DataFrame:
 
 def write_summary(out_dir, summary: pd.DataFrame, table: pd.DataFrame | None, title: str,
                   description: str = "") -> list[Path]:
-    """Write summary.csv / .parquet / .md and, when ``table`` has rows, comparison.md and
-    comparison.csv into ``out_dir``; returns the paths written."""
+    """Write an experiment's summary (and comparison) files, each atomically.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The experiment's output folder (created if needed).
+    summary : pandas.DataFrame
+        The summary: summary.csv (floats with ``%.17g``, bit for bit), summary.parquet
+        (an object column mixing text and numbers written as text) and summary.md
+        (:func:`summary_markdown`).
+    table : pandas.DataFrame or None
+        The :func:`comparison` table: comparison.md and comparison.csv when it has rows.
+    title : str
+        The experiment's name, in the Markdown headings.
+    description : str, optional
+        The experiment's description, in summary.md.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written: summary.csv, summary.parquet, summary.md, then comparison.md
+        and comparison.csv if written.
+    """
     import pyarrow as pa
     import pyarrow.parquet as pq
 
