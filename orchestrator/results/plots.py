@@ -2,7 +2,7 @@
 
 :data:`PLOTS` maps the names an experiment lists under ``plots:`` to functions
 ``f(result, folder) -> [paths]``; each draws from an
-:class:`orchestrator.experiment.ExperimentResult` (its ``summary``, ``runs`` and
+:class:`orchestrator.sweep.experiment.ExperimentResult` (its ``summary``, ``runs`` and
 ``experiment``) and writes ``<folder>/<name>.png`` and ``.svg``:
 
 - ``path``: per case, the path followed (robot.x, robot.y) against the reference
@@ -27,56 +27,25 @@
   parameter (from the summary alone: no time series is read).
 
 Long time series are reduced to at most ``MAX_POINTS`` points per line by a min/max
-envelope (every peak is kept) so that the SVG files stay small.
+envelope (every peak is kept; :func:`orchestrator.results.figure.decimate`) so that the
+SVG files stay small.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
-#: points per drawn line at most (min/max envelope decimation)
-MAX_POINTS = 4000
+from orchestrator.results.figure import MAX_POINTS, decimate, grid_shape, save_figure
 
 #: the laws synchronised with the gyroscope: law -> first synchronised output
 SYNC_LAWS = {"fl_chaos": "controller.e_y", "torque_fl_chaos": "controller.e_x"}
 
 
 # -- helpers -------------------------------------------------------------------------------
-def decimate(t: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS):
-    """``(t, y)`` reduced to about ``max_points`` samples: per bin of consecutive samples
-    its minimum and maximum, in time order, so peaks survive. Units unchanged."""
-    t, y = np.asarray(t, float), np.asarray(y, float)
-    n = len(t)
-    if n <= max_points:
-        return t, y
-    k = int(math.ceil(2 * n / max_points))
-    m = n // k
-    tb, yb = t[: m * k].reshape(m, k), y[: m * k].reshape(m, k)
-    i_min, i_max = np.argmin(yb, axis=1), np.argmax(yb, axis=1)
-    first = np.minimum(i_min, i_max)
-    second = np.maximum(i_min, i_max)
-    rows = np.arange(m)
-    tt = np.column_stack([tb[rows, first], tb[rows, second]]).ravel()
-    yy = np.column_stack([yb[rows, first], yb[rows, second]]).ravel()
-    return np.concatenate([tt, t[m * k:]]), np.concatenate([yy, y[m * k:]])
-
-
-def _save(fig: Figure, folder: Path, name: str) -> list[Path]:
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for ext in ("png", "svg"):
-        p = folder / f"{name}.{ext}"
-        fig.savefig(p, dpi=110)
-        paths.append(p)
-    return paths
-
-
 def _cases(result) -> list:
     """The experiment's cases that have a run with at least one recorded row."""
     return [c for c in result.experiment.cases
@@ -100,11 +69,6 @@ def _law(result, case) -> str:
     return str(_param(result, case, "controller", "law", "fl"))
 
 
-def _grid_shape(n: int, ncols: int = 3) -> tuple[int, int]:
-    ncols = max(1, min(ncols, n))
-    return int(math.ceil(n / ncols)), ncols
-
-
 def _status_note(result, case) -> str:
     run = result.runs[case.id]
     return "" if run.ok else " (FAILED)"
@@ -112,14 +76,27 @@ def _status_note(result, case) -> str:
 
 # -- the plots -----------------------------------------------------------------------------
 def plot_path(result, folder) -> list[Path]:
-    """Robot path against the reference, one panel per case (x, y in m)."""
+    """Draw the robot's path against the reference, one panel per case (x, y in m).
+
+    Parameters
+    ----------
+    result : ExperimentResult
+        The experiment's result (see the module docstring for what each plot reads).
+    folder : str or os.PathLike
+        Where ``path.png`` and ``path.svg`` are written (created if needed).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The PNG and the SVG; empty, and nothing written, when no case recorded a row.
+    """
     spec = result.experiment.metrics
     pos = getattr(spec, "position", None) or ("robot.x", "robot.y")
     ref = getattr(spec, "reference", None) or ("reference.x_r", "reference.y_r")
     cases = _cases(result)
     if not cases:
         return []
-    nr, nc = _grid_shape(len(cases))
+    nr, nc = grid_shape(len(cases))
     fig = Figure(figsize=(4.2 * nc, 3.8 * nr), layout="constrained")
     for i, case in enumerate(cases):
         ax = fig.add_subplot(nr, nc, i + 1)
@@ -137,12 +114,27 @@ def plot_path(result, folder) -> list[Path]:
         if i == 0:
             ax.legend(fontsize=7)
     fig.suptitle(f"{result.experiment.name}: path followed against the reference")
-    return _save(fig, folder, "path")
+    return save_figure(fig, folder, "path")
 
 
 def plot_controls(result, folder) -> list[Path]:
-    """Control signals against time, one row per case: the velocity pair (and the torque
-    pair when the metrics name it); symlog y axis."""
+    """Draw the control signals against time, one row of panels per case.
+
+    The velocity pair (v [m/s], w [rad/s]) and the torque pair [N m] of the metrics
+    (``controller.v_cmd``, ``controller.omega_cmd`` when neither is given); symlog y.
+
+    Parameters
+    ----------
+    result : ExperimentResult
+        The experiment's result (see the module docstring for what each plot reads).
+    folder : str or os.PathLike
+        Where ``controls.png`` and ``controls.svg`` are written (created if needed).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The PNG and the SVG; empty, and nothing written, when no case recorded a row.
+    """
     spec = result.experiment.metrics
     pairs = []
     for key, units in (("velocity", ("[m/s]", "[rad/s]")), ("torque", ("[N m]", "[N m]"))):
@@ -170,11 +162,24 @@ def plot_controls(result, folder) -> list[Path]:
             if i == len(cases) - 1:
                 ax.set_xlabel("t [s]")
     fig.suptitle(f"{result.experiment.name}: control signals (symlog scale, linear within +-1)")
-    return _save(fig, folder, "controls")
+    return save_figure(fig, folder, "controls")
 
 
 def plot_gyroscope(result, folder) -> list[Path]:
-    """The gyroscope's theta [rad], theta' [rad/s] against t and its phase portrait."""
+    """Draw the gyroscope's theta [rad], theta' [rad/s] against t and its phase portrait.
+
+    Parameters
+    ----------
+    result : ExperimentResult
+        The experiment's result (see the module docstring for what each plot reads).
+    folder : str or os.PathLike
+        Where ``gyroscope.png`` and ``gyroscope.svg`` are written (created if needed).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The PNG and the SVG; empty, and nothing written, when no run recorded both.
+    """
     for case in _cases(result):
         df = result.runs[case.id].dataframe
         if "gyroscope.theta" in df and "gyroscope.theta_dot" in df:
@@ -200,11 +205,25 @@ def plot_gyroscope(result, folder) -> list[Path]:
     f = _param(result, case, "gyroscope", "f", 35.5)
     fig.suptitle(f"chaotic gyroscope (eq 2, f = {f}), recorded in case {case.id}, "
                  f"t = {t[0]:g}..{t[-1]:g} s")
-    return _save(fig, folder, "gyroscope")
+    return save_figure(fig, folder, "gyroscope")
 
 
 def plot_sync(result, folder) -> list[Path]:
-    """Chaos laws: the synchronised outputs against alpha times the gyroscope signal."""
+    """Draw the chaos laws' synchronised outputs against alpha times the gyroscope's.
+
+    Parameters
+    ----------
+    result : ExperimentResult
+        The experiment's result (see the module docstring for what each plot reads).
+    folder : str or os.PathLike
+        Where ``sync.png`` and ``sync.svg`` are written (created if needed).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The PNG and the SVG; empty, and nothing written, when no case with rows runs a
+        law of :data:`SYNC_LAWS`.
+    """
     cases = [c for c in _cases(result) if _law(result, c) in SYNC_LAWS]
     if not cases:
         return []
@@ -227,11 +246,24 @@ def plot_sync(result, folder) -> list[Path]:
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7)
     fig.suptitle(f"{result.experiment.name}: errors synchronised with alpha x gyroscope")
-    return _save(fig, folder, "sync")
+    return save_figure(fig, folder, "sync")
 
 
 def plot_table1(result, folder) -> list[Path]:
-    """Bar chart of the comparison table: paper vs gyrobot per case and metric, log y."""
+    """Draw the comparison table as bars: paper vs gyrobot per case and metric, log y.
+
+    Parameters
+    ----------
+    result : ExperimentResult
+        The experiment's result (see the module docstring for what each plot reads).
+    folder : str or os.PathLike
+        Where ``table1.png`` and ``table1.svg`` are written (created if needed).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The PNG and the SVG; empty, and nothing written, when the comparison table has no row.
+    """
     table = getattr(result, "comparison", None)
     if table is None or not len(table):
         return []
@@ -256,7 +288,7 @@ def plot_table1(result, folder) -> list[Path]:
     ax.grid(alpha=0.3, axis="y")
     ax.legend()
     ax.set_title(f"{result.experiment.name}: paper vs gyrobot")
-    return _save(fig, folder, "table1")
+    return save_figure(fig, folder, "table1")
 
 
 def _sweep_axis(result) -> tuple[str, dict]:
@@ -290,7 +322,21 @@ def _sweep_axis(result) -> tuple[str, dict]:
 
 
 def plot_sweep(result, folder) -> list[Path]:
-    """Metrics against the swept parameter, one line per law (per case name for a grid)."""
+    """Draw the metrics against the swept parameter, one line per law (case name: grid).
+
+    Parameters
+    ----------
+    result : ExperimentResult
+        The experiment's result (see the module docstring for what each plot reads).
+    folder : str or os.PathLike
+        Where ``sweep.png`` and ``sweep.svg`` are written (created if needed).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The PNG and the SVG; empty, and nothing written, when no case recorded a row or
+        no metric has a value.
+    """
     cases = _cases(result)
     if not cases:
         return []
@@ -330,7 +376,7 @@ def plot_sweep(result, folder) -> list[Path]:
         if j == 0:
             ax.legend(fontsize=7)
     fig.suptitle(f"{result.experiment.name}: metrics against {label} (x = failed run)")
-    return _save(fig, folder, "sweep")
+    return save_figure(fig, folder, "sweep")
 
 
 #: metrics of the ``montecarlo`` plot (those not all NaN are drawn)
@@ -339,9 +385,23 @@ MC_METRICS = ("rms_position_error", "max_position_error", "torque_energy_integra
 
 
 def plot_montecarlo(result, folder) -> list[Path]:
-    """Monte Carlo: per metric of :data:`MC_METRICS`, a box plot per case name (law) of
-    the ok runs (top) and the metric against the first Monte Carlo parameter (bottom);
-    log y. Drawn from the summary alone."""
+    """Draw the Monte Carlo distributions, from the summary alone.
+
+    Per metric of :data:`MC_METRICS`: a box plot per case name (law) of the ok runs (top)
+    and the metric against the first Monte Carlo parameter (bottom); log y.
+
+    Parameters
+    ----------
+    result : ExperimentResult
+        The experiment's result (see the module docstring for what each plot reads).
+    folder : str or os.PathLike
+        Where ``montecarlo.png`` and ``montecarlo.svg`` are written (created if needed).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The PNG and the SVG; empty, and nothing written, when no run is ok or no metric is positive.
+    """
     s = result.summary[result.summary["status"] == "ok"]
     cfg = getattr(result.experiment, "config", None)
     mc = getattr(cfg, "montecarlo", None)
@@ -374,7 +434,7 @@ def plot_montecarlo(result, folder) -> list[Path]:
             bottom.legend(fontsize=7)
     failed = int((result.summary["status"] != "ok").sum())
     fig.suptitle(f"{result.experiment.name}: {len(s)} ok runs, {failed} failed")
-    return _save(fig, folder, "montecarlo")
+    return save_figure(fig, folder, "montecarlo")
 
 
 PLOTS: dict[str, Callable[[object, Path], list[Path]]] = {

@@ -1,9 +1,8 @@
 """orchestrator.results.plots on a small synthetic result: every plot writes a PNG and an
-SVG; decimate keeps the extremes (against a brute-force reference)."""
+SVG, nothing when there is nothing to draw; the sweep plot's x axis."""
 
 from __future__ import annotations
 
-import math
 import struct
 from types import SimpleNamespace
 
@@ -11,9 +10,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from orchestrator.results.figure import DPI
 from orchestrator.results.metrics import MetricSpec
 from orchestrator.results.plot_names import PLOT_NAMES
-from orchestrator.results.plots import MAX_POINTS, PLOTS, _sweep_axis, decimate
+from orchestrator.results.plots import PLOTS, _sweep_axis
 from orchestrator.results.summary import COMPARISON_COLUMNS
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -87,9 +87,10 @@ def test_every_plot_writes_a_png_and_an_svg(name, tmp_path):
 
 
 def test_the_path_plot_has_the_size_of_its_grid(tmp_path):
-    """Two cases: one row of two panels of 4.2 x 3.8 in at 110 dpi."""
+    """Two cases: one row of two panels of 4.2 x 3.8 in, at DPI (110) dots per inch."""
+    assert DPI == 110
     png, _ = PLOTS["path"](_result(), tmp_path)
-    assert _png_size(png) == (round(2 * 4.2 * 110), round(3.8 * 110))
+    assert _png_size(png) == (924, 418)  # 8.4 x 3.8 in
 
 
 @pytest.mark.parametrize("name", PLOT_NAMES)
@@ -134,47 +135,3 @@ def test_sweep_axis_without_a_varying_number_is_the_case_index():
         c.overrides = {"controller.law": c.name}  # varies, but not a number
     assert _sweep_axis(res) == ("case", {c.id: float(i)
                                          for i, c in enumerate(res.experiment.cases)})
-
-
-# -- decimate ------------------------------------------------------------------------------
-def _brute_force(t, y, max_points):
-    """Bins of k = ceil(2 n / max_points) consecutive samples; per full bin, the samples
-    of its first minimum and first maximum in time order; the incomplete last bin whole."""
-    n = len(t)
-    k = math.ceil(2 * n / max_points)
-    tt, yy = [], []
-    full = (n // k) * k
-    for start in range(0, full, k):
-        seg = list(y[start:start + k])
-        i_lo, i_hi = seg.index(min(seg)), seg.index(max(seg))
-        for i in sorted((i_lo, i_hi)):
-            tt.append(t[start + i])
-            yy.append(y[start + i])
-    return np.array(tt + list(t[full:])), np.array(yy + list(y[full:]))
-
-
-@pytest.mark.parametrize(("n", "max_points"), [(1001, 100), (5000, 4000), (12345, 777),
-                                               (100001, MAX_POINTS)])
-def test_decimate_equals_the_brute_force_reference(n, max_points):
-    rng = np.random.default_rng(n)
-    t = np.sort(rng.uniform(0.0, 10.0, n))
-    y = np.cumsum(rng.normal(size=n))
-    y[rng.integers(n)] = 1e3  # a spike
-    y[rng.integers(n)] = -1e3
-    td, yd = decimate(t, y, max_points)
-    tb, yb = _brute_force(t, y, max_points)
-    np.testing.assert_array_equal(td, tb)
-    np.testing.assert_array_equal(yd, yb)
-    assert yd.max() == y.max() == 1e3 and yd.min() == y.min() == -1e3
-    assert np.all(np.diff(td) >= 0)
-    assert len(td) <= max_points + math.ceil(2 * n / max_points)
-
-
-def test_decimate_keeps_short_series_and_constant_bins():
-    t = np.arange(10.0)
-    td, yd = decimate(t, t * 2, 10)
-    np.testing.assert_array_equal(td, t)
-    np.testing.assert_array_equal(yd, t * 2)
-    td, yd = decimate(np.arange(8.0), np.zeros(8), 4)  # k = 4: two bins of equal values
-    np.testing.assert_array_equal(td, [0.0, 0.0, 4.0, 4.0])
-    np.testing.assert_array_equal(yd, np.zeros(4))

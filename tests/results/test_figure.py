@@ -1,0 +1,75 @@
+"""orchestrator.results.figure: decimate keeps the extremes (against a brute-force
+reference), the grid of panels, a figure saved as PNG and SVG."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from orchestrator.results.figure import MAX_POINTS, decimate, grid_shape, save_figure
+
+
+# -- decimate ------------------------------------------------------------------------------
+def _brute_force(t, y, max_points):
+    """Bins of k = ceil(2 n / max_points) consecutive samples; per full bin, the samples
+    of its first minimum and first maximum in time order; the incomplete last bin whole."""
+    n = len(t)
+    k = math.ceil(2 * n / max_points)
+    tt, yy = [], []
+    full = (n // k) * k
+    for start in range(0, full, k):
+        seg = list(y[start:start + k])
+        i_lo, i_hi = seg.index(min(seg)), seg.index(max(seg))
+        for i in sorted((i_lo, i_hi)):
+            tt.append(t[start + i])
+            yy.append(y[start + i])
+    return np.array(tt + list(t[full:])), np.array(yy + list(y[full:]))
+
+
+@pytest.mark.parametrize(("n", "max_points"), [(1001, 100), (5000, 4000), (12345, 777),
+                                               (100001, MAX_POINTS)])
+def test_decimate_equals_the_brute_force_reference(n, max_points):
+    rng = np.random.default_rng(n)
+    t = np.sort(rng.uniform(0.0, 10.0, n))
+    y = np.cumsum(rng.normal(size=n))
+    y[rng.integers(n)] = 1e3  # a spike
+    y[rng.integers(n)] = -1e3
+    td, yd = decimate(t, y, max_points)
+    tb, yb = _brute_force(t, y, max_points)
+    np.testing.assert_array_equal(td, tb)
+    np.testing.assert_array_equal(yd, yb)
+    assert yd.max() == y.max() == 1e3 and yd.min() == y.min() == -1e3
+    assert np.all(np.diff(td) >= 0)
+    assert len(td) <= max_points + math.ceil(2 * n / max_points)
+
+
+def test_decimate_keeps_short_series_and_constant_bins():
+    t = np.arange(10.0)
+    td, yd = decimate(t, t * 2, 10)
+    np.testing.assert_array_equal(td, t)
+    np.testing.assert_array_equal(yd, t * 2)
+    td, yd = decimate(np.arange(8.0), np.zeros(8), 4)  # k = 4: two bins of equal values
+    np.testing.assert_array_equal(td, [0.0, 0.0, 4.0, 4.0])
+    np.testing.assert_array_equal(yd, np.zeros(4))
+
+
+@pytest.mark.parametrize(("n", "ncols", "expected"), [
+    (1, 3, (1, 1)), (2, 3, (1, 2)), (3, 3, (1, 3)), (4, 3, (2, 3)), (7, 3, (3, 3)),
+    (5, 2, (3, 2)), (4, 0, (4, 1)),
+])
+def test_grid_shape(n, ncols, expected):
+    assert grid_shape(n, ncols) == expected
+
+
+def test_save_figure_writes_png_then_svg(tmp_path):
+    fig = Figure(figsize=(2.0, 1.0))
+    fig.add_subplot(1, 1, 1).plot([0, 1], [1, 0])
+    paths = save_figure(fig, tmp_path / "new", "f")
+    assert paths == [tmp_path / "new" / "f.png", tmp_path / "new" / "f.svg"]
+    data = paths[0].read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    assert int.from_bytes(data[16:20], "big") == 220  # 2 in at 110 dpi
+    assert "<svg" in paths[1].read_text()
