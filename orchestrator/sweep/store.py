@@ -45,8 +45,23 @@ PART_FILE = "part-0.parquet"
 
 
 def fingerprint(case, spec) -> str:
-    """SHA-1 of the case's resolved configuration (defaults filled in, paths resolved)
-    and of the metric spec."""
+    """The fingerprint that tells whether a stored case is the case as now configured.
+
+    Parameters
+    ----------
+    case : Case
+        The case; ``case.system`` (or None) gives its resolved configuration (defaults
+        filled in, paths resolved) by ``resolved_dict()``.
+    spec : MetricSpec or None
+        The experiment's metric spec.
+
+    Returns
+    -------
+    str
+        The SHA-1, 40 hex digits, of the configuration and the spec as JSON with sorted
+        keys: equal for the same configuration and spec, whatever the key order;
+        different when any value changes.
+    """
     payload = {"system": case.system.resolved_dict() if case.system is not None else None,
                "metrics": spec.model_dump(mode="json") if spec is not None else None}
     text = json.dumps(payload, sort_keys=True, default=str)
@@ -54,34 +69,84 @@ def fingerprint(case, spec) -> str:
 
 
 def plain(value):
-    """A summary value as a plain Python scalar (numpy scalars unwrapped)."""
+    """A summary value as a plain Python scalar.
+
+    Parameters
+    ----------
+    value : object
+        A summary value.
+
+    Returns
+    -------
+    object
+        A numpy scalar's Python value (``float``, ``int``, ``bool``); anything else,
+        ``str`` and ``bytes`` included, unchanged.
+    """
     if hasattr(value, "item") and not isinstance(value, (str, bytes)):
         value = value.item()
     return value
 
 
 def plain_row(row: dict) -> dict:
+    """A summary row with every value made :func:`plain` (for Parquet and JSON).
+
+    Parameters
+    ----------
+    row : dict
+        Column -> value.
+
+    Returns
+    -------
+    dict
+        A new dict, the same keys in the same order.
+    """
     return {k: plain(v) for k, v in row.items()}
 
 
 class ResultStore:
-    """Writes and finds the cases of one output folder (see the module docstring)."""
+    """Writes and finds the cases of one output folder (see the module docstring).
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The experiment's output folder.
+    fmt : {"parquet", "csv", "both"}, optional
+        The formats of the ``cases/`` files (the time series under ``timeseries/`` are
+        always Parquet).
+    """
 
     def __init__(self, out_dir, fmt: str = "parquet"):
         self.out = Path(out_dir)
         self.fmt = fmt
 
     def timeseries_path(self, case_id: str) -> Path:
+        """``<out>/timeseries/case=<case_id>/part-0.parquet``: the case's time series."""
         return self.out / TIMESERIES / f"case={case_id}" / PART_FILE
 
     def part_path(self, case_id: str) -> Path:
+        """``<out>/summary_parts/<case_id>.parquet``: the case's summary row."""
         return self.out / PARTS / f"{case_id}.parquet"
 
     # -- before the run ----------------------------------------------------------------------
     def prepare(self, fingerprints: dict[str, str], resume: bool) -> dict[str, dict]:
-        """Drop what does not belong to this run (every stored case when not ``resume``;
-        cases not in ``fingerprints`` and cases whose fingerprint changed otherwise) and
-        return the finished cases' rows, ``case id -> row``."""
+        """Make the folder ready for a run: drop what does not belong to it.
+
+        Parameters
+        ----------
+        fingerprints : dict of str to str
+            Case id -> :func:`fingerprint` of every case of the run.
+        resume : bool
+            Keep the finished cases: those whose summary part is readable, holds one row
+            whose status is not "interrupted", and carries the case's fingerprint.
+            Without it every stored case is dropped.
+
+        Returns
+        -------
+        dict of str to dict
+            Case id -> summary row of each finished case kept (empty without
+            ``resume``). The summary parts and time series of every other case, and
+            the temporary files a killed run left, are removed.
+        """
         finished = {}
         for path in sorted((self.out / PARTS).glob("*.parquet")):
             cid = path.stem
@@ -127,7 +192,27 @@ class ResultStore:
 
     # -- one finished case -------------------------------------------------------------------
     def write(self, case_id: str, result, row: dict, fp: str) -> list[Path]:
-        """The case's time series, its ``cases/`` files, then its summary part."""
+        """Store one finished case: its time series, its ``cases/`` files, then its row.
+
+        Parameters
+        ----------
+        case_id : str
+            The case's id.
+        result : RunResult
+            The run (``dataframe``, ``metadata``).
+        row : dict
+            The case's summary row (numpy scalars allowed).
+        fp : str
+            The case's :func:`fingerprint`, stored with the row.
+
+        Returns
+        -------
+        list of pathlib.Path
+            The files written: the time series (when the run recorded a row; a case
+            without rows has no partition), ``cases/<id>.parquet`` (fmt parquet|both: a
+            hard link to the time series, or an empty file), ``cases/<id>.csv`` (fmt
+            csv|both; its ``.meta.json`` beside it), and last the summary part.
+        """
         import pyarrow as pa
         import pyarrow.parquet as pq
 
@@ -154,7 +239,20 @@ class ResultStore:
 
 
 def _link_or_copy(src: Path, dst: Path) -> Path:
-    """``dst`` becomes the same file as ``src`` (hard link, else a copy), atomically."""
+    """``dst`` becomes the same file as ``src`` (hard link, else a copy), atomically.
+
+    Parameters
+    ----------
+    src : pathlib.Path
+        An existing file.
+    dst : pathlib.Path
+        The link (its folder is created); an existing file there is replaced.
+
+    Returns
+    -------
+    pathlib.Path
+        ``dst``.
+    """
     dst.parent.mkdir(parents=True, exist_ok=True)
     tmp = dst.with_name(f".{dst.name}.{os.getpid()}.link")
     with contextlib.suppress(FileNotFoundError):
@@ -187,8 +285,28 @@ def _read_stored(out: Path, case_id: str):
 
 
 class StoredRuns(Mapping):
-    """``case id -> RunResult``, read from the output folder on access (a few kept in
-    memory); ``memory`` holds runs that were never written (no output folder)."""
+    """``case id -> RunResult``, read from the output folder on access.
+
+    The last :attr:`CACHE` runs read are kept in memory; a sweep of thousands of cases
+    does not hold every time series at once.
+
+    Parameters
+    ----------
+    ids : iterable of str
+        The case ids, in the order of iteration.
+    out_dir : str or os.PathLike, optional
+        The output folder the runs were stored in by :class:`ResultStore`; None: only
+        ``memory`` is read.
+    memory : dict of str to RunResult, optional
+        Runs that were never written (no output folder, or an executor's failure).
+        They are returned as they are, before the folder is looked at.
+
+    Raises
+    ------
+    KeyError
+        On access to an id that is not in ``memory`` and not in ``ids`` (or ``ids``
+        without an output folder).
+    """
 
     CACHE = 16
 
