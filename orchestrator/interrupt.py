@@ -32,11 +32,31 @@ _pending: int | None = None
 
 
 def requested() -> int | None:
-    """The number of the signal received within :func:`handle_signals`, or None."""
+    """The signal received within :func:`handle_signals`, if any.
+
+    Returns
+    -------
+    int or None
+        The number of the first signal recorded since the block was entered (or since
+        :func:`clear`), kept after the block ends; None when none was.
+    """
     return _pending
 
 
 def signal_name(signum: int) -> str:
+    """The name of a signal, for messages.
+
+    Parameters
+    ----------
+    signum : int
+        A signal number.
+
+    Returns
+    -------
+    str
+        ``"SIGINT"``, ``"SIGTERM"``, ...; ``"signal <signum>"`` for a number that is not
+        a known signal.
+    """
     try:
         return signal.Signals(signum).name
     except ValueError:  # pragma: no cover - not a known signal number
@@ -51,9 +71,22 @@ def _record(signum, _frame):
 
 @contextlib.contextmanager
 def handle_signals(signals=(signal.SIGINT, signal.SIGTERM)):
-    """Record SIGINT / SIGTERM instead of acting on them, for the ``with`` block (main
-    thread only; elsewhere this does nothing). The pending signal is cleared on entry and
-    kept on exit, so the caller can read :func:`requested` after the block."""
+    """Record SIGINT / SIGTERM instead of acting on them, for the ``with`` block.
+
+    Parameters
+    ----------
+    signals : tuple of int, optional
+        The signals recorded; others keep their handlers.
+
+    Yields
+    ------
+    None
+        Within the block a signal of ``signals`` only sets :func:`requested` (the first
+        one wins); no KeyboardInterrupt is raised. The pending signal is cleared on
+        entry and kept on exit; the previous handlers are restored on exit. Outside the
+        main thread (where Python allows no handler) the block runs with nothing
+        changed.
+    """
     global _pending
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -68,7 +101,7 @@ def handle_signals(signals=(signal.SIGINT, signal.SIGTERM)):
 
 
 def clear() -> None:
-    """Forget a recorded signal."""
+    """Forget a recorded signal: :func:`requested` returns None until the next one."""
     global _pending
     _pending = None
 
