@@ -75,8 +75,29 @@ class NoSharedLibpythonError(HostEnvironmentError):
 
 
 def interpreter_facts(python: str = sys.executable) -> dict:
-    """sysconfig facts of interpreter ``python`` (a path or a command on PATH), read by
-    running it isolated (``-I``: no PYTHON* variables, no user site-packages)."""
+    """The ``sysconfig`` facts of a Python interpreter, read by running it.
+
+    Parameters
+    ----------
+    python : str, optional
+        The interpreter: a path, or a command on ``PATH`` (default: the current one).
+        It is run isolated (``-I``: no ``PYTHON*`` variables, no user site-packages),
+        with a timeout of 60 s.
+
+    Returns
+    -------
+    dict
+        ``executable``, ``version`` ("3.11.7"), ``version_short`` ("3.11"), ``abiflags``,
+        ``platform``, ``base_prefix``, ``base_exec_prefix`` and the config variables
+        ``LIBDIR``, ``LDLIBRARY``, ``INSTSONAME``, ``MULTIARCH``, ``Py_ENABLE_SHARED``,
+        ``PYTHONFRAMEWORK``, ``PYTHONFRAMEWORKPREFIX`` (None where not defined).
+
+    Raises
+    ------
+    HostEnvironmentError
+        The interpreter cannot be started, times out, or exits with a non-zero status
+        (its stderr in the message).
+    """
     try:
         done = subprocess.run([python, "-I", "-c", _FACTS_CODE], capture_output=True,
                               text=True, timeout=60, check=False)
@@ -152,8 +173,29 @@ def _macos_libpython(facts: dict) -> str:
 
 
 def environment_from_facts(facts: dict) -> dict[str, str]:
-    """The variables a non-Python host needs, for the interpreter described by ``facts``
-    (as returned by :func:`interpreter_facts`). See the module docstring."""
+    """The variables a non-Python host needs, for the interpreter described by ``facts``.
+
+    Parameters
+    ----------
+    facts : dict
+        As returned by :func:`interpreter_facts`.
+
+    Returns
+    -------
+    dict of str to str
+        Linux (and other ELF systems): ``LD_PRELOAD`` (the shared libpython found: the
+        ``INSTSONAME`` first, in ``LIBDIR``, ``LIBDIR/MULTIARCH``, ``<base prefix>/lib``)
+        and ``PYTHONHOME``; macOS (untested): ``DYLD_INSERT_LIBRARIES`` and
+        ``PYTHONHOME``; Windows (untested): ``PATH`` with the base prefix first, and
+        ``PYTHONHOME``. ``PYTHONHOME`` is the base prefix, ``prefix:exec_prefix`` on
+        POSIX when they differ.
+
+    Raises
+    ------
+    NoSharedLibpythonError
+        No shared libpython exists for that interpreter (Linux, macOS): the message
+        says why, where it looked, and how to get one.
+    """
     platform = facts["platform"]
     if platform == "darwin":  # untested
         return {"DYLD_INSERT_LIBRARIES": _macos_libpython(facts),
@@ -167,10 +209,26 @@ def environment_from_facts(facts: dict) -> dict[str, str]:
 
 
 def host_environment(python: str = sys.executable) -> dict[str, str]:
-    """Environment variables (name -> value) a non-Python FMI host needs to run pythonfmu
-    FMUs with interpreter ``python`` (default: the current one; a venv resolves to its base
-    installation). Raises :class:`NoSharedLibpythonError` when that interpreter has no
-    shared libpython, :class:`HostEnvironmentError` when it cannot be run."""
+    """The environment variables a non-Python FMI host needs to run pythonfmu FMUs.
+
+    Parameters
+    ----------
+    python : str, optional
+        The interpreter that runs the FMUs (default: the current one; a venv resolves
+        to its base installation).
+
+    Returns
+    -------
+    dict of str to str
+        Name -> value, as :func:`environment_from_facts` gives them.
+
+    Raises
+    ------
+    NoSharedLibpythonError
+        That interpreter has no shared libpython.
+    HostEnvironmentError
+        That interpreter cannot be run.
+    """
     return environment_from_facts(interpreter_facts(python))
 
 
@@ -179,9 +237,28 @@ def _fish_quote(value: str) -> str:
 
 
 def format_environment(env: dict[str, str], shell: str = "sh") -> str:
-    """``env`` as lines a shell reads: ``sh`` ``export K=V`` (values quoted with
-    :func:`shlex.quote`), ``fish`` ``set -gx K V``, ``cmd`` ``set "K=V"``, ``json`` an
-    object. No trailing newline."""
+    """Environment variables as the text a shell reads.
+
+    Parameters
+    ----------
+    env : dict of str to str
+        Name -> value.
+    shell : {"sh", "fish", "cmd", "json"}, optional
+        ``sh``: ``export K=V`` lines (values quoted with :func:`shlex.quote`); ``fish``:
+        ``set -gx K V`` (values single-quoted); ``cmd``: ``set "K=V"``; ``json``: an
+        object (indent 2).
+
+    Returns
+    -------
+    str
+        One line per variable (``json``: the object), no trailing newline.
+
+    Raises
+    ------
+    ValueError
+        An unknown ``shell``; a name that is not ``[A-Za-z_][A-Za-z0-9_]*``; a value
+        with a NUL or newline character; for ``cmd``, a value with ``"``.
+    """
     if shell not in SHELLS:
         raise ValueError(f"shell={shell!r} is not supported (allowed: {', '.join(SHELLS)})")
     for key, value in env.items():
@@ -211,9 +288,29 @@ _USAGE = {
 
 
 def host_env_command(shell: str = "sh", python: str | None = None) -> str:
-    """Text printed by ``gyrobot host-env --shell SHELL``: the environment of
-    :func:`host_environment` for ``python`` (default: the current interpreter), with a
-    comment naming the interpreter and how to apply it (no comment for ``json``)."""
+    """The text ``gyrobot host-env --shell SHELL`` prints.
+
+    Parameters
+    ----------
+    shell : {"sh", "fish", "cmd", "json"}, optional
+        The shell the text is for (see :func:`format_environment`).
+    python : str, optional
+        The interpreter that runs the FMUs (default: the current one).
+
+    Returns
+    -------
+    str
+        The environment of :func:`host_environment` for ``python``, after three comment
+        lines (``#``, ``REM`` for cmd) naming the interpreter and how to apply it; the
+        JSON object alone for ``json``.
+
+    Raises
+    ------
+    ValueError
+        An unknown ``shell``, or a value the shell cannot hold.
+    NoSharedLibpythonError, HostEnvironmentError
+        As :func:`host_environment`.
+    """
     if shell not in SHELLS:
         raise ValueError(f"shell={shell!r} is not supported (allowed: {', '.join(SHELLS)})")
     python = python or sys.executable
