@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from orchestrator.results.plots import PLOTS, decimate
+from orchestrator.results.plots import PLOTS
 from orchestrator.sweep.experiment import load_experiment, run_experiment
 
 EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"
@@ -208,13 +208,3 @@ def test_plots_are_written_for_the_paper_figures(fig6, fig7, table1):
         for n in names:
             for ext in ("png", "svg"):
                 assert (out / "plots" / f"{n}.{ext}").stat().st_size > 1000
-
-
-@pytest.mark.parametrize("n", [10, 5000, 100001])
-def test_decimation_keeps_every_peak(n):
-    t = np.linspace(0.0, 1.0, n)
-    y = np.sin(40 * t) + (t > 0.3137) * (t < 0.3138 + 2.0 / n) * 50.0
-    td, yd = decimate(t, y, 4000)
-    assert len(td) <= max(n, 4002)
-    assert yd.max() == y.max() and yd.min() == y.min()
-    assert np.all(np.diff(td) >= 0)

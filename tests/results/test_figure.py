@@ -56,6 +56,16 @@ def test_decimate_keeps_short_series_and_constant_bins():
     np.testing.assert_array_equal(yd, np.zeros(4))
 
 
+@pytest.mark.parametrize("n", [10, 5000, 100001])
+def test_decimation_keeps_every_peak(n):
+    t = np.linspace(0.0, 1.0, n)
+    y = np.sin(40 * t) + (t > 0.3137) * (t < 0.3138 + 2.0 / n) * 50.0
+    td, yd = decimate(t, y, 4000)
+    assert len(td) <= max(n, 4002)
+    assert yd.max() == y.max() and yd.min() == y.min()
+    assert np.all(np.diff(td) >= 0)
+
+
 @pytest.mark.parametrize(("n", "ncols", "expected"), [
     (1, 3, (1, 1)), (2, 3, (1, 2)), (3, 3, (1, 3)), (4, 3, (2, 3)), (7, 3, (3, 3)),
     (5, 2, (3, 2)), (4, 0, (4, 1)),
