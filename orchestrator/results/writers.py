@@ -130,7 +130,8 @@ def read_parquet_metadata(path) -> dict:
     Raises
     ------
     KeyError
-        The file has no ``gyrobot`` schema metadata (not written by gyrobot).
+        The file's schema metadata has no ``gyrobot`` key (not written by gyrobot);
+        TypeError when the file has no schema metadata at all.
     """
     import pyarrow.parquet as pq
 

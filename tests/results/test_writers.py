@@ -110,3 +110,14 @@ def test_write_result_formats(tmp_path, fmt, names):
     paths = write_result(_result(), tmp_path, "r", fmt)
     assert paths == [tmp_path / n for n in names if not n.endswith(".meta.json")]
     assert sorted(p.name for p in tmp_path.iterdir()) == names
+
+
+def test_metadata_of_a_parquet_file_not_written_by_gyrobot(tmp_path):
+    import pyarrow as pa
+
+    pd.DataFrame({"a": [1]}).to_parquet(tmp_path / "pandas.parquet")
+    with pytest.raises(KeyError):
+        read_parquet_metadata(tmp_path / "pandas.parquet")
+    pq.write_table(pa.table({"a": [1]}), tmp_path / "bare.parquet")  # no schema metadata
+    with pytest.raises(TypeError):
+        read_parquet_metadata(tmp_path / "bare.parquet")
