@@ -10,7 +10,7 @@ outputs stay visible and the next doStep is refused (DomainError -> fmi2Discard)
 import math
 
 try:  # part of the gyrobot package
-    from .. import slavebase as base
+    from ..runtime import fmi2 as base
     from . import controller_model as model
 except ImportError:  # inside the FMU
     import controller_model as model

@@ -7,7 +7,7 @@ along the flow). The physics and the integrator live in ``gyroscope_model``.
 import math
 
 try:  # part of the gyrobot package
-    from .. import slavebase as base
+    from ..runtime import fmi2 as base
     from . import gyroscope_model as model
 except ImportError:  # inside the FMU
     import gyroscope_model as model

@@ -1,7 +1,7 @@
 """pythonfmu slave of the reference trajectory generator (see reference_model.py)."""
 
 try:  # part of the gyrobot package
-    from .. import slavebase as base
+    from ..runtime import fmi2 as base
     from . import reference_model as model
 except ImportError:  # inside the FMU
     import reference_model as model

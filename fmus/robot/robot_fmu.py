@@ -4,7 +4,7 @@ Declares the variables and steps by calling :mod:`robot_model`; see the README.
 """
 
 try:  # part of the gyrobot package
-    from .. import slavebase as base
+    from ..runtime import fmi2 as base
     from . import robot_model as model
 except ImportError:  # inside the FMU
     import robot_model as model

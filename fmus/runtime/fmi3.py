@@ -1,12 +1,12 @@
-"""FMI 3.0 flavour of :mod:`fmus.slavebase`, built on ``pythonfmu3``'s ``Fmi3Slave``.
+"""FMI 3.0 flavour of :mod:`fmus.runtime.fmi2`, built on ``pythonfmu3``'s ``Fmi3Slave``.
 
 Same public names (:class:`GyrobotSlave`, :class:`DomainError`, :class:`Var`,
 :func:`parameter`, :func:`choice`, :func:`real_input`, :func:`real_output`,
 :func:`integer_output`, :class:`DefaultExperiment` -- here pythonfmu3's --,
 ``GyrobotSlave.warn``) and the same behaviour as the FMI 2.0 base, so one slave file
 (``<name>_fmu.py``) serves both standards; the version-independent part, including the
-safety contract (no exception ever reaches pythonfmu3), is :mod:`fmus.slavecore`.
-Runtime code of an FMU: standard library and ``pythonfmu3`` only. ``fmus/build3.py``
+safety contract (no exception ever reaches pythonfmu3), is :mod:`fmus.runtime.core`.
+Runtime code of an FMU: standard library and ``pythonfmu3`` only. ``fmus/builder/fmi3.py``
 ships it inside each FMI 3.0 FMU as ``<name>_slavebase.py`` (with the core as
 ``<name>_slavecore.py``) and binds the slave file's ``<name>_slavebase`` import to it.
 
@@ -49,8 +49,10 @@ from pythonfmu3 import (
     String,
 )
 
-# fmus.slavecore in the package, <name>_slavecore inside an FMU (see fmus.slavecore)
-_core = importlib.import_module(__name__.rsplit("slavebase", 1)[0] + "slavecore")
+try:  # part of the gyrobot package: fmus.runtime.core
+    from . import core as _core
+except ImportError:  # inside an FMU: <prefix>slavebase -> <prefix>slavecore (see core)
+    _core = importlib.import_module(__name__.rsplit("slavebase", 1)[0] + "slavecore")
 
 Var = _core.Var
 DomainError = _core.DomainError
@@ -70,7 +72,7 @@ class GyrobotSlave(_core.SlaveCore, Fmi3Slave):
     ``__init__`` (instantiate) -> ``enter_initialization_mode`` -> parameters and
     inputs set by the host -> ``exit_initialization_mode`` (checks, then the subclass's
     ``initialise()``) -> repeated ``do_step`` (the subclass's ``step(t, h)``) ->
-    ``terminate``. Subclass contract: see :class:`fmus.slavecore.SlaveCore`.
+    ``terminate``. Subclass contract: see :class:`fmus.runtime.core.SlaveCore`.
     """
 
     ERROR, WARNING = Fmi3Status.error, Fmi3Status.warning

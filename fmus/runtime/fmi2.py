@@ -1,15 +1,15 @@
 """Shared base class of gyrobot's pythonfmu (FMI 2.0) slaves.
 
 Runtime code of an FMU: standard library and ``pythonfmu`` only. At build time
-``fmus/build.py`` copies this file into each FMU's ``resources/`` as
-``<name>_slavebase.py``, and :mod:`fmus.slavecore` (the FMI-version-independent part,
-shared with the FMI 3.0 base :mod:`fmus.slavebase3`) as ``<name>_slavecore.py``, so
+``fmus/builder/build.py`` copies this file into each FMU's ``resources/`` as
+``<name>_slavebase.py``, and :mod:`fmus.runtime.core` (the FMI-version-independent part,
+shared with the FMI 3.0 base :mod:`fmus.runtime.fmi3`) as ``<name>_slavecore.py``, so
 two gyrobot FMUs (even from different gyrobot versions) never share one copy of these
 modules inside a host's single Python interpreter.
 
 A slave declares its interface once, as a tuple of :class:`Var` in ``INTERFACE``
 (name, type, causality, variability, unit, start, description, min, max, choices).
-This base class (with :class:`~fmus.slavecore.SlaveCore`)
+This base class (with :class:`~fmus.runtime.core.SlaveCore`)
 
 - registers every declared variable with pythonfmu and gives it its start value;
 - checks String choices and inclusive ``min``/``max`` ranges at the end of
@@ -41,8 +41,10 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-# fmus.slavecore in the package, <name>_slavecore inside an FMU (see fmus.slavecore)
-_core = importlib.import_module(__name__.rsplit("slavebase", 1)[0] + "slavecore")
+try:  # part of the gyrobot package: fmus.runtime.core
+    from . import core as _core
+except ImportError:  # inside an FMU: <prefix>slavebase -> <prefix>slavecore (see core)
+    _core = importlib.import_module(__name__.rsplit("slavebase", 1)[0] + "slavecore")
 
 Var = _core.Var
 DomainError = _core.DomainError
@@ -62,7 +64,7 @@ class GyrobotSlave(_core.SlaveCore, Fmi2Slave):
     -> parameters and inputs set by the host -> ``exit_initialization_mode`` (checks,
     then the subclass's ``initialise()``) -> repeated ``do_step`` (the subclass's
     ``step(t, h)``) -> ``terminate``. Subclass contract: see
-    :class:`fmus.slavecore.SlaveCore`.
+    :class:`fmus.runtime.core.SlaveCore`.
     """
 
     ERROR, WARNING = Fmi2Status.error, Fmi2Status.warning

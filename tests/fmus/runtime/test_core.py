@@ -1,4 +1,4 @@
-"""The slaves' storage and value accessors (fmus/slavecore.py): Real inputs and outputs
+"""The slaves' storage and value accessors (fmus/runtime/core.py): Real inputs and outputs
 live in two lists (``_in``, ``_out``) behind a property per name; each value-reference
 sequence is resolved once into a list slice (consecutive slots in order) or names. What a
 host reads and writes must be exactly what the named attributes hold, for any sequence,
@@ -11,7 +11,6 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from fmus import slavecore
 from fmus.controller.controller_fmu import Controller
 from fmus.gyroscope import gyroscope_model
 from fmus.gyroscope.gyroscope_fmu import Gyroscope
@@ -20,7 +19,8 @@ from fmus.reference.reference_fmu import PARAMETERS as REFERENCE_PARAMETERS
 from fmus.reference.reference_fmu import Reference
 from fmus.robot import robot_model
 from fmus.robot.robot_fmu import Robot
-from fmus.slavebase import GyrobotSlave, real_input, real_output
+from fmus.runtime import core as slavecore
+from fmus.runtime.fmi2 import GyrobotSlave, real_input, real_output
 
 
 def _vr(slave):

@@ -1,6 +1,6 @@
 """The FMI-version-independent part of gyrobot's slave bases (standard library only).
 
-:mod:`fmus.slavebase` (FMI 2.0, pythonfmu) and :mod:`fmus.slavebase3` (FMI 3.0,
+:mod:`fmus.runtime.fmi2` (FMI 2.0, pythonfmu) and :mod:`fmus.runtime.fmi3` (FMI 3.0,
 pythonfmu3) each define ``GyrobotSlave`` as ``(SlaveCore, <pythonfmu slave class>)``
 and add only what differs between the two standards (variable types, enums, log
 statuses, the FMI 3.0 step result). Everything else is here, once:
@@ -39,14 +39,14 @@ objects twice in ``fmi3FreeInstance`` after one. Hence
   other ``"internal error: ..."``) and any non-finite Real output: it logs at error
   level, restores the outputs of the last good step and returns False (Discard).
 
-Shipping: ``fmus/build.py`` copies this file into each FMU as ``<name>_slavecore.py``
-next to ``<name>_slavebase.py``. A base imports its core by its own module name,
-``<prefix>slavebase<suffix>`` -> ``<prefix>slavecore``: in the package
-``fmus.slavebase``/``fmus.slavebase3`` -> ``fmus.slavecore``, in an FMI 2.0 FMU
-``robot_slavebase`` -> ``robot_slavecore``, in an FMI 3.0 FMU (loaded under private
-names by its entry module, which loads the core first) ``robot_fmi3_slavebase`` ->
-``robot_fmi3_slavecore``. So each FMU uses its own copy, even with an FMI 2.0 and an
-FMI 3.0 FMU of one component in one interpreter.
+Shipping: :mod:`fmus.builder.build` copies this file into each FMU as
+``<name>_slavecore.py`` next to the base (``runtime/fmi2.py`` or ``runtime/fmi3.py``)
+as ``<name>_slavebase.py``. In the package a base imports this module as
+``fmus.runtime.core``; inside an FMU by its own module name, ``<prefix>slavebase`` ->
+``<prefix>slavecore``: in an FMI 2.0 FMU ``robot_slavebase`` -> ``robot_slavecore``, in an
+FMI 3.0 FMU (loaded under private names by its entry module, which loads the core
+first) ``robot_fmi3_slavebase`` -> ``robot_fmi3_slavecore``. So each FMU uses its own
+copy, even with an FMI 2.0 and an FMI 3.0 FMU of one component in one interpreter.
 """
 
 from __future__ import annotations
@@ -57,7 +57,8 @@ from types import FunctionType
 
 #: One declared FMU variable. ``type`` is "Real", "Integer", "Boolean" or "String";
 #: ``causality`` "parameter", "input", "output" or "local"; ``variability`` "fixed",
-#: "tunable", "discrete" or "continuous"; ``unit`` a key of ``fmus.build.UNITS`` (or
+#: "tunable", "discrete" or "continuous"; ``unit`` a key of
+#: ``fmus.builder.model_description.UNITS`` (or
 #: None); ``min``/``max`` inclusive bounds (or None); ``choices`` the allowed values of a
 #: String parameter (or None).
 Var = namedtuple(

@@ -1,10 +1,10 @@
-"""FMI 3.0 specifics of :mod:`fmus.build` (``build_fmu(name, out, fmi=3)``), with pythonfmu3.
+"""FMI 3.0 specifics of :mod:`fmus.builder.build` (``build_fmu(..., fmi=3)``): pythonfmu3.
 
 The shared steps (digest, staging, modelDescription completion, validation, atomic
-move) stay in :mod:`fmus.build`; this module only prepares the staged folder for
+move) stay in :mod:`fmus.builder.build`; this module only prepares the staged folder for
 pythonfmu3 and calls it. What it adds to the staged files of the FMI 2.0 build
 (``<name>_fmu.py``, ``<name>_model.py`` and ``<name>_slavecore.py`` unchanged,
-``slavebase3.py`` as ``<name>_slavebase.py``):
+``runtime/fmi3.py`` as ``<name>_slavebase.py``):
 
 - ``<name>_fmi3.py``, the entry module pythonfmu3 loads (named in
   ``resources/slavemodule.txt``). pythonfmu3 finds the slave class by a regular
@@ -27,16 +27,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from . import COMPONENTS
-
-PACKAGE_DIR = Path(__file__).resolve().parent
+from fmus import COMPONENTS
 
 #: capability flags set on the CoSimulation element (pythonfmu3 0.3.4 writes
 #: canHandleVariableCommunicationStepSize from the wrong loop variable: "false")
 COSIMULATION_OPTIONS = {"canHandleVariableCommunicationStepSize": True}
 
 ENTRY_TEMPLATE = '''\
-"""FMI 3.0 entry module of gyrobot's {cls} FMU, written by fmus/build3.py.
+"""FMI 3.0 entry module of gyrobot's {cls} FMU, written by fmus/builder/fmi3.py.
 
 Runs the slave file {name}_fmu.py, unchanged, with its imports of {name}_slavebase
 (the FMI 3.0 base) and {name}_model bound to this FMU's copies under private names,
@@ -83,15 +81,40 @@ class {cls}(_slave.{cls}, Fmi3Slave):
 
 
 def entry_module(name: str) -> str:
-    """Module name of component ``name``'s FMI 3.0 entry module."""
+    """Module name of component ``name``'s FMI 3.0 entry module.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`fmus.COMPONENTS`.
+
+    Returns
+    -------
+    str
+        ``<name>_fmi3`` (the file ``resources/<name>_fmi3.py`` of the FMU).
+    """
     return f"{name}_fmi3"
 
 
 def prepare_stage(name: str, stage: Path) -> tuple[Path, list[Path], list[str]]:
     """Add the FMI 3.0 entry module to the staged folder.
 
-    Returns the script to build, the project files and the module names the build
-    imports (to be removed from ``sys.modules`` afterwards)."""
+    Parameters
+    ----------
+    name : str
+        A key of :data:`fmus.COMPONENTS`.
+    stage : pathlib.Path
+        The folder holding the staged files of :func:`fmus.builder.build.source_files`.
+
+    Returns
+    -------
+    script : pathlib.Path
+        The entry module written into ``stage``: the script pythonfmu3 builds.
+    project : list of pathlib.Path
+        The other staged files, shipped as project files.
+    modules : list of str
+        The module names the build imports, to be removed from ``sys.modules`` after it.
+    """
     entry = entry_module(name)
     script = stage / f"{entry}.py"
     script.write_text(ENTRY_TEMPLATE.format(name=name, cls=COMPONENTS[name], entry=entry))
@@ -101,14 +124,26 @@ def prepare_stage(name: str, stage: Path) -> tuple[Path, list[Path], list[str]]:
 
 
 def builder():
-    """pythonfmu3's FMU builder class."""
+    """pythonfmu3's FMU builder class (imported only when an FMI 3.0 FMU is built).
+
+    Returns
+    -------
+    type
+        ``pythonfmu3.builder.FmuBuilder``.
+    """
     from pythonfmu3.builder import FmuBuilder
 
     return FmuBuilder
 
 
 def tool_versions() -> str:
-    """Versions that go into an FMI 3.0 FMU's source digest."""
+    """Versions that go into an FMI 3.0 FMU's source digest.
+
+    Returns
+    -------
+    str
+        ``"pythonfmu3 <version>"``.
+    """
     import pythonfmu3
 
     return f"pythonfmu3 {pythonfmu3.__version__}"

@@ -24,7 +24,7 @@ import sys
 import pytest
 
 from fmus import COMPONENTS
-from fmus.build import build_fmu
+from fmus.builder.build import build_fmu
 
 ROUNDS = 20
 
