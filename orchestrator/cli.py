@@ -269,7 +269,7 @@ def info(fmu):
         _err(f"error: {exc}")
         sys.exit(EXIT_INVALID)
     if spec is not None:
-        from fmus.build import fmu_path
+        from fmus.builder.build import fmu_path
 
         try:
             path = fmu_path(spec[0], fmi=spec[1])
@@ -311,9 +311,9 @@ def info(fmu):
               default=None, help="output folder (default: build/fmus)")
 @click.option("--force", is_flag=True, help="rebuild even if up to date")
 def build(only, out_dir, force):
-    """Build gyrobot's FMUs (fmus.build.build_all)."""
+    """Build gyrobot's FMUs (fmus.builder.build.build_all)."""
     from fmus import COMPONENTS
-    from fmus.build import BuildError, build_all
+    from fmus.builder.build import BuildError, build_all
 
     unknown = [n for n in only if n not in COMPONENTS]
     if unknown:

@@ -11,7 +11,7 @@
     +-- RunFailedError                (orchestrator.cosim.algorithm) the run stopped; ``failure``
     +-- OutputError (OSError)         the output folder cannot be used, or a result exists
 
-Outside the hierarchy, on purpose: ``fmus.build.BuildError`` (the FMU builder does not
+Outside the hierarchy, on purpose: ``fmus.builder.errors.BuildError`` (the FMU builder does not
 depend on the orchestrator; the orchestrator turns it into a ConfigError when it builds a
 built-in component) and ``orchestrator.host_env.HostEnvironmentError``.
 

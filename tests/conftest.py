@@ -15,7 +15,7 @@ from xml.etree import ElementTree as ET
 
 import pytest
 
-from fmus.build import build_fmu
+from fmus.builder.build import build_fmu
 
 
 @pytest.fixture(scope="session")

@@ -197,7 +197,7 @@ def _resolve_fmu(name: str, fmu: str, base_dir: Path, problems, fmu_dir=None):
         comp, fmi = spec
         out = fmu_dir if fmu_dir is None or fmi == 2 else Path(fmu_dir) / "fmi3"
         try:
-            from fmus.build import fmu_path
+            from fmus.builder.build import fmu_path
 
             return Path(fmu_path(comp, out, fmi=fmi)), comp
         except Exception as exc:  # BuildError, or a component still missing its sources

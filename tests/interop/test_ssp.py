@@ -8,7 +8,7 @@ References, independent of the exporter:
   too; mutated documents must fail;
 - the YAML files read with yaml.safe_load and the FMUs' modelDescription.xml read with
   fmpy.read_model_description (not with orchestrator.cosim.slave);
-- the unit exponents of fmus.build.UNITS.
+- the unit exponents of fmus.builder.model_description.UNITS.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import pytest
 import yaml
 from lxml import etree
 
-from fmus.build import UNITS
+from fmus.builder.model_description import UNITS
 from orchestrator import ConfigError, load_system, run_system
 from orchestrator.cli import main
 from orchestrator.ssp.read import read_ssd

@@ -52,7 +52,7 @@ def run_fmi2(fmu_dir, built_fmu):
 
 
 def test_at_fmi3_names_the_fmi3_build_with_the_same_structure(fmu_dir):
-    """``fmu: robot@fmi3`` -> fmus.build.fmu_path("robot", fmi=3) (under fmu_dir/fmi3 here);
+    """``fmu: robot@fmi3`` -> fmus.builder.build.fmu_path("robot", fmi=3) (under fmu_dir/fmi3 here);
     types, dependencies and so the order and feedthrough sets are those of FMI 2.0."""
     s2 = load_system(circle(), fmu_dir=fmu_dir)
     s3 = load_system(circle(ALL), fmu_dir=fmu_dir)
