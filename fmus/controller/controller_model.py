@@ -2,7 +2,7 @@
 
 Plain functions, standard library ``math`` only (this module runs inside the FMU, in any
 host Python). SI units throughout, angles in radians. The corrected forms of
-``shared/notes/derivations.md`` section 3 are implemented; each erratum is named where
+``docs/derivations.md`` section 3 are implemented; each erratum is named where
 its corrected form is written.
 
 Laws (``law``):

@@ -1,5 +1,5 @@
 """Reference trajectory generator: an analytic planar curve and the unicycle reference
-it defines (paper section 3, eqs 5-6; shared/notes/derivations.md section 2).
+it defines (paper section 3, eqs 5-6; docs/derivations.md section 2).
 
 Standard library only (``math``): this module runs inside the FMU in any host Python.
 
