@@ -16,9 +16,8 @@ Laws (``law``):
 - ``torque_fl_chaos`` (3d, section 7, eq 29): outputs (e_x, e_theta) track
   alpha (theta_g, theta_g') on the dynamic model. Wheel torques.
 
-Every output channel i gets ``V_i = yd_i'' + k_d (yd_i' - y_i') + k_p (yd_i - y_i)`` with
-``k_d = -(p1 + p2)``, ``k_p = p1 p2`` from the two (strictly negative) poles, so the
-tracking error ``yd_i - y_i`` obeys ``e'' + k_d e' + k_p e = 0``.
+Every output channel is placed by :func:`pole_placement` with the gains of :func:`gains`
+(two strictly negative poles), so its tracking error obeys ``e'' + k_d e' + k_p e = 0``.
 
 Singular denominators (xi, eta, cos theta) are regularised ``d -> sign(d) max(|d|, eps)``
 with ``sign(0) = +1`` (see :func:`regularise`); the laws return whether that happened.
@@ -84,10 +83,23 @@ DEPENDENCIES = {
 
 # -- parameters ----------------------------------------------------------------------------
 def gains(pole1, pole2):
-    """Gains of ``e'' + k_d e' + k_p e = 0`` with closed-loop poles ``pole1``, ``pole2``
-    [1/s]: returns ``(k_d [1/s], k_p [1/s^2]) = (-(p1 + p2), p1 p2)``.
+    """Gains of ``e'' + k_d e' + k_p e = 0`` with the given closed-loop poles.
 
-    Raises ValueError unless both poles are finite and strictly negative."""
+    Parameters
+    ----------
+    pole1, pole2 : float
+        The closed-loop poles [1/s], real and strictly negative.
+
+    Returns
+    -------
+    tuple of float
+        ``(k_d, k_p) = (-(pole1 + pole2) [1/s], pole1 pole2 [1/s^2])``.
+
+    Raises
+    ------
+    ValueError
+        Unless both poles are finite and strictly negative (naming the pole).
+    """
     for name, p in (("pole1", pole1), ("pole2", pole2)):
         if not (math.isfinite(p) and p < 0.0):
             raise ValueError(f"{name}={p!r} is not allowed: a pole must be real, finite and "
@@ -96,12 +108,29 @@ def gains(pole1, pole2):
 
 
 def law_parameters(pole1, pole2, alpha, m, I, b, r, eps):
-    """Validated parameters of :func:`evaluate` as a dict: ``k_d`` [1/s], ``k_p`` [1/s^2]
-    (from the poles [1/s]), ``alpha`` [1] in [ALPHA_MIN, ALPHA_MAX], nominal ``m`` [kg],
-    ``I`` [kg m^2], ``b`` [m], ``r`` [m] > 0, and ``eps`` > 0 (the regularisation floor,
-    applied in each denominator's unit: m/s for xi, rad/s for eta, 1 for cos theta).
+    """Validated parameters of :func:`evaluate`.
 
-    Raises ValueError naming the first offending parameter."""
+    Parameters
+    ----------
+    pole1, pole2 : float
+        Closed-loop poles [1/s] (:func:`gains`).
+    alpha : float
+        Synchronisation scale [1], in [ALPHA_MIN, ALPHA_MAX].
+    m, I, b, r : float
+        Nominal mass [kg], inertia [kg m^2], wheel separation [m], wheel radius [m].
+    eps : float
+        Regularisation floor, > 0, in each denominator's unit (m/s, rad/s or 1).
+
+    Returns
+    -------
+    dict of str to float
+        ``k_d`` [1/s], ``k_p`` [1/s^2], ``alpha``, ``m``, ``I``, ``b``, ``r``, ``eps``.
+
+    Raises
+    ------
+    ValueError
+        Naming the first offending parameter and what is allowed.
+    """
     k_d, k_p = gains(pole1, pole2)
     if not ALPHA_MIN <= alpha <= ALPHA_MAX:
         raise ValueError(f"alpha={alpha!r} is not allowed: {ALPHA_MIN} <= alpha <= {ALPHA_MAX}")
@@ -113,46 +142,109 @@ def law_parameters(pole1, pole2, alpha, m, I, b, r, eps):
 
 # -- building blocks -----------------------------------------------------------------------
 def regularise(d, eps):
-    """Keep a denominator ``d`` away from 0: ``sign(d) max(|d|, eps)``, ``sign(0) = +1``
-    (also for -0.0). Returns ``(d_reg, acted)``, ``acted`` = ``|d| < eps``. A NaN passes
-    through unchanged (so that it is detected, not hidden). Units: those of ``d``."""
+    """Keep a denominator away from 0: ``sign(d) max(|d|, eps)``, ``sign(0) = +1``.
+
+    Parameters
+    ----------
+    d : float
+        The denominator (any unit; -0.0 counts as +0).
+    eps : float
+        The floor, in the unit of ``d``.
+
+    Returns
+    -------
+    tuple
+        ``(d_reg, acted)``: the regularised denominator (a NaN passes through unchanged,
+        so that it is detected, not hidden) and ``|d| < eps``.
+    """
     if not abs(d) < eps:
         return d, False
     return (eps if d >= 0.0 else -eps), True
 
 
 def frame_errors(x, y, theta, x_r, y_r, theta_r):
-    """Tracking error in the robot frame (eq 7): ``(e_x [m], e_y [m], e_theta [rad])``.
+    """Tracking error in the robot frame (eq 7).
 
-    Positions in m, headings in rad; theta_r - theta is not wrapped (both are continuous)."""
+    Parameters
+    ----------
+    x, y, theta : float
+        Robot pose [m, m, rad].
+    x_r, y_r, theta_r : float
+        Reference pose [m, m, rad].
+
+    Returns
+    -------
+    tuple of float
+        ``(e_x [m], e_y [m], e_theta [rad])``; theta_r - theta is not wrapped.
+    """
     c, s = math.cos(theta), math.sin(theta)
     dx, dy = x_r - x, y_r - y
     return c * dx + s * dy, -s * dx + c * dy, theta_r - theta
 
 
 def pole_placement(yd, yd_dot, yd_ddot, y, y_dot, k_d, k_p):
-    """``V = yd'' + k_d (yd' - y') + k_p (yd - y)``: the desired second derivative of an
-    output y (unit u) with desired trajectory yd; gains k_d [1/s], k_p [1/s^2]; V in u/s^2."""
+    """The desired second derivative ``V = yd'' + k_d (yd' - y') + k_p (yd - y)`` of an output.
+
+    Parameters
+    ----------
+    yd, yd_dot, yd_ddot : float
+        The desired trajectory and its derivatives [u, u/s, u/s^2] (u: the output's unit).
+    y, y_dot : float
+        The output and its derivative [u, u/s].
+    k_d, k_p : float
+        Gains [1/s, 1/s^2] (:func:`gains`).
+
+    Returns
+    -------
+    float
+        V [u/s^2].
+    """
     return yd_ddot + k_d * (yd_dot - y_dot) + k_p * (yd - y)
 
 
 def torques(v_dot, omega_dot, m, I, b, r):
-    """Wheel torques ``(tau1, tau2)`` [N m] that give the accelerations ``v_dot`` [m/s^2],
-    ``omega_dot`` [rad/s^2] on the dynamic model (eq 9 solved for the torques):
-    ``tau1,2 = m r v'/2 +- I r w'/b`` with m [kg], I [kg m^2], b [m], r [m]."""
+    """Wheel torques that give the accelerations on the dynamic model (eq 9 solved for them).
+
+    Parameters
+    ----------
+    v_dot, omega_dot : float
+        Forward [m/s^2] and angular [rad/s^2] accelerations.
+    m, I, b, r : float
+        Nominal mass [kg], inertia [kg m^2], wheel separation [m], wheel radius [m].
+
+    Returns
+    -------
+    tuple of float
+        ``(tau1, tau2)`` [N m], ``tau1,2 = m r v'/2 +- I r w'/b``.
+    """
     a, c = m * r * v_dot / 2.0, I * r * omega_dot / b
     return a + c, a - c
 
 
 # -- the four laws -------------------------------------------------------------------------
 def fl_law(xi, x, y, theta, x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot, k_d, k_p, eps):
-    """Dynamic feedback linearisation on (x, y) (derivations 3a, eqs 20-23).
+    """Dynamic feedback linearisation on (x, y) (docs/derivations.md 3a, eqs 20-23).
 
-    xi [m/s] is the controller's extension state (= v); robot pose x, y [m], theta [rad];
-    reference x_r, y_r [m] and derivatives [m/s], [m/s^2]; gains k_d [1/s], k_p [1/s^2].
-    Returns ``(xi_dot [m/s^2], v [m/s], omega [rad/s], regularised)``:
-    ``xi' = V1 cos th + V2 sin th``, ``v = xi``, ``omega = (V2 cos th - V1 sin th)/xi``
-    (xi regularised). Note xi' = c - k_d xi with c independent of xi: linear in xi."""
+    Parameters
+    ----------
+    xi : float
+        The controller's extension state (= v) [m/s].
+    x, y, theta : float
+        Robot pose [m, m, rad].
+    x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot : float
+        Reference position [m] and its derivatives [m/s, m/s^2].
+    k_d, k_p : float
+        Gains [1/s, 1/s^2] (:func:`gains`).
+    eps : float
+        Regularisation floor of the denominator (:func:`regularise`), in its unit.
+
+    Returns
+    -------
+    tuple
+        ``(xi_dot [m/s^2], v [m/s], omega [rad/s], regularised)``:
+        ``xi' = V1 cos th + V2 sin th``, ``v = xi``, ``omega = (V2 cos th - V1 sin th)/xi``
+        (xi regularised); xi' = c - k_d xi with c independent of xi: linear in xi.
+    """
     c, s = math.cos(theta), math.sin(theta)
     V1 = pole_placement(x_r, x_r_dot, x_r_ddot, x, xi * c, k_d, k_p)
     V2 = pole_placement(y_r, y_r_dot, y_r_ddot, y, xi * s, k_d, k_p)
@@ -162,15 +254,31 @@ def fl_law(xi, x, y, theta, x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot, k_d,
 
 def fl_chaos_law(eta, e_x, e_y, e_theta, v_r, omega_r, v_r_dot, omega_r_dot,
                  theta_g, theta_g_dot, theta_g_ddot, theta_g_dddot, alpha, k_d, k_p, eps):
-    """Feedback linearisation of the error model, synchronised with the gyroscope
-    (derivations 3b, eqs 25-27): outputs (e_y, e_theta) track alpha (theta_g, theta_g').
+    """Feedback linearisation of the error model synchronised with the gyroscope (docs/
+    derivations.md 3b, eqs 25-27): outputs (e_y, e_theta) track alpha (theta_g, theta_g').
 
-    eta [rad/s] is the extension state (= omega); errors e_x, e_y [m], e_theta [rad];
-    reference v_r [m/s], omega_r [rad/s], v_r_dot [m/s^2], omega_r_dot [rad/s^2];
-    gyroscope theta_g [rad] and its derivatives [rad/s], [rad/s^2], [rad/s^3]; alpha [1]
-    (it maps the gyroscope's rad onto e_y's m). Returns
-    ``(eta_dot [rad/s^2], v [m/s], omega [rad/s], regularised)``. eta' is linear in eta
-    (eta' = c - k_d eta)."""
+    Parameters
+    ----------
+    eta : float
+        The extension state (= omega) [rad/s].
+    e_x, e_y, e_theta : float
+        Tracking errors in the robot frame [m, m, rad] (eq 7).
+    v_r, omega_r, v_r_dot, omega_r_dot : float
+        The reference's speed [m/s], turn rate [rad/s] and their rates [m/s^2, rad/s^2].
+    theta_g, theta_g_dot, theta_g_ddot, theta_g_dddot, alpha : float
+        The gyroscope's angle [rad], its derivatives [rad/s, rad/s^2, rad/s^3], and the
+        scale alpha [1] mapping its rad onto the tracked error's unit.
+    k_d, k_p : float
+        Gains [1/s, 1/s^2] (:func:`gains`).
+    eps : float
+        Regularisation floor of the denominator (:func:`regularise`), in its unit.
+
+    Returns
+    -------
+    tuple
+        ``(eta_dot [rad/s^2], v [m/s], omega [rad/s], regularised)``; eta' is linear in
+        eta (eta' = c - k_d eta).
+    """
     ce, se = math.cos(e_theta), math.sin(e_theta)
     ey_dot = -eta * e_x + v_r * se                   # y1' (eq 25)
     eth_dot = omega_r - eta                          # y2'
@@ -188,13 +296,29 @@ def fl_chaos_law(eta, e_x, e_y, e_theta, v_r, omega_r, v_r_dot, omega_r_dot,
 
 def torque_fl_law(x, theta, v, omega, x_r, x_r_dot, x_r_ddot, theta_r, omega_r, omega_r_dot,
                   k_d, k_p, m, I, b, r, eps):
-    """Feedback linearisation of the dynamic model on (x, theta) (derivations 3c, eq 28).
+    """Feedback linearisation of the dynamic model on (x, theta) (docs/derivations.md 3c,
+    eq 28): ``v' = (V1 + v w sin th) / cos th`` (cos th regularised), ``w' = V2``.
 
-    Robot x [m], theta [rad], v [m/s], omega [rad/s]; reference x_r [m], x_r_dot [m/s],
-    x_r_ddot [m/s^2], desired heading theta_r [rad] with omega_r [rad/s], omega_r_dot
-    [rad/s^2]; gains k_d [1/s], k_p [1/s^2]; nominal m [kg], I [kg m^2], b, r [m].
-    ``v' = (V1 + v w sin th) / cos th`` (cos th regularised), ``w' = V2``. Returns
-    ``(tau1 [N m], tau2 [N m], regularised)``. y is not an output (not regulated)."""
+    Parameters
+    ----------
+    x, theta, v, omega : float
+        Robot position [m], heading [rad], speed [m/s] and turn rate [rad/s].
+    x_r, x_r_dot, x_r_ddot : float
+        Reference position [m] and its derivatives [m/s, m/s^2].
+    theta_r, omega_r, omega_r_dot : float
+        Desired heading [rad] and its derivatives [rad/s, rad/s^2].
+    k_d, k_p : float
+        Gains [1/s, 1/s^2] (:func:`gains`).
+    m, I, b, r : float
+        Nominal mass [kg], inertia [kg m^2], wheel separation [m], wheel radius [m].
+    eps : float
+        Regularisation floor of the denominator (:func:`regularise`), in its unit.
+
+    Returns
+    -------
+    tuple
+        ``(tau1 [N m], tau2 [N m], regularised)``; y is not an output (not regulated).
+    """
     c, s = math.cos(theta), math.sin(theta)
     V1 = pole_placement(x_r, x_r_dot, x_r_ddot, x, v * c, k_d, k_p)
     V2 = pole_placement(theta_r, omega_r, omega_r_dot, theta, omega, k_d, k_p)
@@ -206,10 +330,30 @@ def torque_fl_law(x, theta, v, omega, x_r, x_r_dot, x_r_ddot, theta_r, omega_r, 
 def torque_fl_chaos_law(e_x, e_y, e_theta, v, omega, v_r, omega_r, v_r_dot, omega_r_dot,
                         theta_g, theta_g_dot, theta_g_ddot, theta_g_dddot, alpha, k_d, k_p,
                         m, I, b, r):
-    """Dynamic model, outputs (e_x, e_theta) track alpha (theta_g, theta_g') (derivations
-    3d, eq 29). Units as in :func:`fl_chaos_law` and :func:`torque_fl_law`; robot v [m/s],
-    omega [rad/s]. Returns ``(tau1 [N m], tau2 [N m])``. No division, so no
-    singularity; e_y is not an output and is not regulated."""
+    """Dynamic model, outputs (e_x, e_theta) track alpha (theta_g, theta_g')
+    (docs/derivations.md 3d, eq 29). No division, so no singularity.
+
+    Parameters
+    ----------
+    e_x, e_y, e_theta : float
+        Tracking errors in the robot frame [m, m, rad] (eq 7).
+    v, omega : float
+        Robot speed [m/s] and turn rate [rad/s].
+    v_r, omega_r, v_r_dot, omega_r_dot : float
+        The reference's speed [m/s], turn rate [rad/s] and their rates [m/s^2, rad/s^2].
+    theta_g, theta_g_dot, theta_g_ddot, theta_g_dddot, alpha : float
+        The gyroscope's angle [rad], its derivatives [rad/s, rad/s^2, rad/s^3], and the
+        scale alpha [1] mapping its rad onto the tracked error's unit.
+    k_d, k_p : float
+        Gains [1/s, 1/s^2] (:func:`gains`).
+    m, I, b, r : float
+        Nominal mass [kg], inertia [kg m^2], wheel separation [m], wheel radius [m].
+
+    Returns
+    -------
+    tuple of float
+        ``(tau1 [N m], tau2 [N m])``; e_y is not an output and is not regulated.
+    """
     ce, se = math.cos(e_theta), math.sin(e_theta)
     ex_dot = omega * e_y - v + v_r * ce              # y1' (eq 8)
     eth_dot = omega_r - omega                        # y2'
@@ -229,14 +373,36 @@ def torque_fl_chaos_law(e_x, e_y, e_theta, v, omega, v_r, omega_r, v_r_dot, omeg
 
 # -- the controller as a whole -------------------------------------------------------------
 def initial_extension(law, v_r, omega_r, xi_start, eta_start, eps):
-    """Start value of the dynamic-extension state at t0: xi [m/s] for ``fl``, eta [rad/s]
-    for ``fl_chaos``, 0.0 for the torque laws (they have none).
+    """Start value of the dynamic-extension state at t0.
 
-    A non-zero ``xi_start`` [m/s] / ``eta_start`` [rad/s] is used as given. 0 means auto:
-    the reference's v_r(t0) [m/s] (fl) or omega_r(t0) [rad/s] (fl_chaos), so the law starts
-    on the reference's feed-forward; if that is within eps of 0 (|.| <= eps), then
-    ``sign * EXT_FALLBACK`` (1 m/s or 1 rad/s) with the sign of the reference value
-    (sign(0) = +1). Raises ValueError for a non-finite start parameter."""
+    Parameters
+    ----------
+    law : str
+        One of :data:`LAWS`.
+    v_r, omega_r : float
+        The reference's speed [m/s] and turn rate [rad/s] at t0.
+    xi_start, eta_start : float
+        Start of xi [m/s] (``fl``) and of eta [rad/s] (``fl_chaos``); 0 means auto.
+    eps : float
+        The auto start's threshold on |reference value| (see Notes).
+
+    Returns
+    -------
+    float
+        xi [m/s] for ``fl``, eta [rad/s] for ``fl_chaos``, 0.0 for the torque laws.
+
+    Raises
+    ------
+    ValueError
+        For a non-finite start parameter.
+
+    Notes
+    -----
+    A non-zero start is used as given. 0 means auto: the reference's v_r(t0) (fl) or
+    omega_r(t0) (fl_chaos), so the law starts on the reference's feed-forward; if that is
+    within eps of 0 (|.| <= eps), then ``sign * EXT_FALLBACK`` (1 m/s or 1 rad/s) with the
+    sign of the reference value (sign(0) = +1).
+    """
     for name, value in (("xi_start", xi_start), ("eta_start", eta_start)):
         if not math.isfinite(value):
             raise ValueError(f"{name}={value!r} is not allowed: it must be finite")
@@ -257,20 +423,51 @@ def advance_extension(s, s_dot, k_d, h):
     """Exact solution at t + h of the extension state's equation under held inputs.
 
     For ``fl`` and ``fl_chaos`` the state equation is ``s' = c - k_d s`` with c constant
-    while the inputs are held, so ``s(t+h) = s + s'(t) (1 - exp(-k_d h)) / k_d``, where
-    ``s_dot = s'(t)``. s in m/s or rad/s, s_dot in (m/s or rad/s)/s, k_d [1/s] > 0, h [s]."""
+    while the inputs are held, so ``s(t+h) = s + s'(t) (1 - exp(-k_d h)) / k_d``.
+
+    Parameters
+    ----------
+    s, s_dot : float
+        The state at t [m/s or rad/s] and its derivative s'(t) [(m/s or rad/s)/s].
+    k_d : float
+        Derivative gain [1/s], > 0.
+    h : float
+        Step [s].
+
+    Returns
+    -------
+    float
+        s(t + h) [m/s or rad/s].
+    """
     return s + s_dot * (-math.expm1(-k_d * h)) / k_d
 
 
 def evaluate(law, ext, inp, par):
-    """All outputs of the controller for the extension state ``ext`` (xi [m/s] or
-    eta [rad/s]; ignored by the torque laws), the inputs ``inp`` (mapping with every name
-    of INPUTS, SI units) and the parameters ``par`` (from :func:`law_parameters`).
+    """All outputs of the controller.
 
-    Returns a dict with v_cmd [m/s], omega_cmd [rad/s] (0 for the torque laws), tau1,
-    tau2 [N m] (0 for the kinematic laws), e_x, e_y [m], e_theta [rad] (eq 7), ext_dot
-    (the extension state's derivative, 0 for the torque laws) and regularised (bool: a
-    denominator was regularised). Raises ValueError for an unknown law."""
+    Parameters
+    ----------
+    law : str
+        One of :data:`LAWS`.
+    ext : float
+        The extension state xi [m/s] (``fl``) or eta [rad/s] (``fl_chaos``), else unused.
+    inp : mapping of str to float
+        Every name of :data:`INPUTS`, SI units.
+    par : dict
+        From :func:`law_parameters`.
+
+    Returns
+    -------
+    dict
+        v_cmd [m/s], omega_cmd [rad/s] (0 for the torque laws), tau1, tau2 [N m] (0 for
+        the kinematic laws), e_x, e_y [m], e_theta [rad] (eq 7), ext_dot (the extension
+        state's derivative, 0 for the torque laws), regularised (bool).
+
+    Raises
+    ------
+    ValueError
+        For an unknown law (naming the allowed ones).
+    """
     k_d, k_p, eps = par["k_d"], par["k_p"], par["eps"]
     e_x, e_y, e_th = frame_errors(inp["x"], inp["y"], inp["theta"],
                                   inp["x_r"], inp["y_r"], inp["theta_r"])

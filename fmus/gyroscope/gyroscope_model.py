@@ -55,7 +55,22 @@ class WallError(ArithmeticError):
 
 
 def params(**overrides) -> Params:
-    """The physical parameters: ``DEFAULTS`` with ``overrides`` (same names, same units)."""
+    """The physical parameters: ``DEFAULTS`` with ``overrides``.
+
+    Parameters
+    ----------
+    **overrides : float
+        Values of fields of :class:`Params` (same names and units as ``DEFAULTS``).
+
+    Returns
+    -------
+    Params
+
+    Raises
+    ------
+    TypeError
+        Naming the overrides that are not fields of :class:`Params`.
+    """
     values = {k: float(overrides.pop(k, DEFAULTS[k])) for k in Params._fields}
     if overrides:
         raise TypeError(f"unknown gyroscope parameters: {sorted(overrides)}")
@@ -63,11 +78,24 @@ def params(**overrides) -> Params:
 
 
 def force(theta: float, alpha1_sq: float, beta1: float) -> float:
-    """Nonlinear restoring force g(theta) [rad/s2] of eq 1, theta [rad] in (-pi, pi).
+    """Nonlinear restoring force g(theta) of eq 1 (docs/derivations.md section 1).
 
+    Parameters
+    ----------
+    theta : float
+        Angle [rad], in (-pi, pi).
+    alpha1_sq, beta1 : float
+        Coefficients [rad/s2].
+
+    Returns
+    -------
+    float
+        g(theta) [rad/s2].
+
+    Notes
+    -----
     Identity used: (1 - cos x)^2 / sin^3 x = 1/2 tan(x/2) sec^2(x/2) (exact, and well
     conditioned on (-pi, pi) unlike the printed ratio, which cancels 0/0 at x = 0).
-    alpha1_sq, beta1 [rad/s2].
     """
     half = 0.5 * theta
     c = math.cos(half)
@@ -75,9 +103,19 @@ def force(theta: float, alpha1_sq: float, beta1: float) -> float:
 
 
 def force_derivative(theta: float, alpha1_sq: float, beta1: float) -> float:
-    """dg/dtheta [rad/s2 per rad] at theta [rad] in (-pi, pi).
+    """dg/dtheta, from d/dx [1/2 tan(x/2) sec^2(x/2)] = 1/4 sec^2(x/2) (1 + 3 tan^2(x/2)).
 
-    d/dx [1/2 tan(x/2) sec^2(x/2)] = 1/4 sec^2(x/2) (1 + 3 tan^2(x/2)).
+    Parameters
+    ----------
+    theta : float
+        Angle [rad], in (-pi, pi).
+    alpha1_sq, beta1 : float
+        Coefficients [rad/s2].
+
+    Returns
+    -------
+    float
+        g'(theta) [rad/s2 per rad].
     """
     half = 0.5 * theta
     c = math.cos(half)
@@ -86,26 +124,71 @@ def force_derivative(theta: float, alpha1_sq: float, beta1: float) -> float:
 
 
 def acceleration(t: float, theta: float, theta_dot: float, p: Params) -> float:
-    """theta'' [rad/s2] of eq 2 at absolute time t [s], theta [rad], theta_dot [rad/s]."""
+    """theta'' of eq 2.
+
+    Parameters
+    ----------
+    t : float
+        Absolute time [s].
+    theta : float
+        Angle [rad], in (-pi, pi).
+    theta_dot : float
+        Angular velocity [rad/s].
+    p : Params
+        The physical parameters (:func:`params`).
+
+    Returns
+    -------
+    float
+        theta'' [rad/s2].
+    """
     a2, b1, c1, c2, f, w = p
     return (-force(theta, a2, b1) - (c1 + c2 * theta_dot * theta_dot) * theta_dot
             + f * math.sin(w * t) * math.sin(theta))
 
 
 def rhs(t: float, state, p: Params) -> tuple[float, float]:
-    """First-order form (eq 2): state (theta [rad], theta_dot [rad/s]) at time t [s] ->
-    (theta_dot [rad/s], theta_ddot [rad/s2])."""
+    """First-order form of eq 2 (for scipy's ``solve_ivp``).
+
+    Parameters
+    ----------
+    t : float
+        Absolute time [s].
+    state : sequence of float
+        (theta [rad], theta_dot [rad/s]).
+    p : Params
+        The physical parameters (:func:`params`).
+
+    Returns
+    -------
+    tuple of float
+        (theta_dot [rad/s], theta_ddot [rad/s2]).
+    """
     theta, theta_dot = state
     return theta_dot, acceleration(t, theta, theta_dot, p)
 
 
 def jerk(t: float, theta: float, theta_dot: float, p: Params) -> float:
-    """theta''' [rad/s3] along the flow (time derivative of eq 2 along a solution)::
+    """theta''' along the flow (time derivative of eq 2 along a solution)::
 
         theta''' = -g'(theta) theta' - (c1 + 3 c2 theta'^2) theta''
                    + f omega cos(omega t) sin(theta) + f sin(omega t) cos(theta) theta'
 
-    t [s], theta [rad], theta_dot [rad/s].
+    Parameters
+    ----------
+    t : float
+        Absolute time [s].
+    theta : float
+        Angle [rad], in (-pi, pi).
+    theta_dot : float
+        Angular velocity [rad/s].
+    p : Params
+        The physical parameters (:func:`params`).
+
+    Returns
+    -------
+    float
+        theta''' [rad/s3].
     """
     a2, b1, c1, c2, f, w = p
     theta_ddot = acceleration(t, theta, theta_dot, p)
@@ -117,14 +200,46 @@ def jerk(t: float, theta: float, theta_dot: float, p: Params) -> float:
 
 def outputs(t: float, theta: float, theta_dot: float, p: Params) -> tuple[float, float, float,
                                                                           float]:
-    """(theta [rad], theta_dot [rad/s], theta_ddot [rad/s2], theta_dddot [rad/s3]) at time
-    t [s], the last two analytic along the flow."""
+    """The gyroscope's outputs, the last two analytic along the flow.
+
+    Parameters
+    ----------
+    t : float
+        Absolute time [s].
+    theta : float
+        Angle [rad], in (-pi, pi).
+    theta_dot : float
+        Angular velocity [rad/s].
+    p : Params
+        The physical parameters (:func:`params`).
+
+    Returns
+    -------
+    tuple of float
+        (theta [rad], theta_dot [rad/s], theta_ddot [rad/s2], theta_dddot [rad/s3]).
+    """
     return theta, theta_dot, acceleration(t, theta, theta_dot, p), jerk(t, theta, theta_dot, p)
 
 
 def check_state(t: float, theta: float, theta_dot: float, wall_margin: float) -> None:
-    """Raise :class:`WallError` unless the state is finite and |theta| < pi - wall_margin
-    (t [s], theta [rad], theta_dot [rad/s], wall_margin [rad])."""
+    """Check that the state is finite and away from the wall at +-pi.
+
+    Parameters
+    ----------
+    t : float
+        Absolute time [s].
+    theta : float
+        Angle [rad], in (-pi, pi).
+    theta_dot : float
+        Angular velocity [rad/s].
+    wall_margin : float
+        Distance to the wall that counts as reaching it [rad].
+
+    Raises
+    ------
+    WallError
+        Unless the state is finite and |theta| < pi - wall_margin (the message gives t).
+    """
     if not (math.isfinite(theta) and math.isfinite(theta_dot)):
         raise WallError(f"non-finite state theta={theta!r} rad, theta_dot={theta_dot!r} rad/s "
                         f"at t={t:.9g} s")
@@ -147,34 +262,93 @@ _E1, _E3, _E4, _E5, _E6, _E7 = (71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339
                                 22 / 525, -1 / 40)
 
 
+def _trial_step(t, x, xd, k1x, k1v, dt, p, tolerance):
+    """One Dormand-Prince 5(4) trial step of dt [s] from (x [rad], xd [rad/s]) at t [s]
+    with the first stage (k1x, k1v) known: the 5th-order solution (xn, vn), the FSAL
+    stage (k7x, k7v) at it, and the error norm err [1] (accept for err <= 1; inf, and no
+    stage 7, when a stage jumped over the wall at +-pi)."""
+    # stages 2..6, the 5th-order solution, and the FSAL stage 7 at the new point
+    x2 = x + dt * _A21 * k1x
+    v2 = xd + dt * _A21 * k1v
+    k2x, k2v = v2, acceleration(t + _C2 * dt, x2, v2, p)
+    x3 = x + dt * (_A31 * k1x + _A32 * k2x)
+    v3 = xd + dt * (_A31 * k1v + _A32 * k2v)
+    k3x, k3v = v3, acceleration(t + _C3 * dt, x3, v3, p)
+    x4 = x + dt * (_A41 * k1x + _A42 * k2x + _A43 * k3x)
+    v4 = xd + dt * (_A41 * k1v + _A42 * k2v + _A43 * k3v)
+    k4x, k4v = v4, acceleration(t + _C4 * dt, x4, v4, p)
+    x5 = x + dt * (_A51 * k1x + _A52 * k2x + _A53 * k3x + _A54 * k4x)
+    v5 = xd + dt * (_A51 * k1v + _A52 * k2v + _A53 * k3v + _A54 * k4v)
+    k5x, k5v = v5, acceleration(t + _C5 * dt, x5, v5, p)
+    x6 = x + dt * (_A61 * k1x + _A62 * k2x + _A63 * k3x + _A64 * k4x + _A65 * k5x)
+    v6 = xd + dt * (_A61 * k1v + _A62 * k2v + _A63 * k3v + _A64 * k4v + _A65 * k5v)
+    k6x, k6v = v6, acceleration(t + dt, x6, v6, p)
+    xn = x + dt * (_B1 * k1x + _B3 * k3x + _B4 * k4x + _B5 * k5x + _B6 * k6x)
+    vn = xd + dt * (_B1 * k1v + _B3 * k3v + _B4 * k4v + _B5 * k5v + _B6 * k6v)
+    if max(abs(x2), abs(x3), abs(x4), abs(x5), abs(x6), abs(xn)) < math.pi:
+        k7x, k7v = vn, acceleration(t + dt, xn, vn, p)
+        ex = dt * (_E1 * k1x + _E3 * k3x + _E4 * k4x + _E5 * k5x + _E6 * k6x + _E7 * k7x)
+        ev = dt * (_E1 * k1v + _E3 * k3v + _E4 * k4v + _E5 * k5v + _E6 * k6v + _E7 * k7v)
+        err = max(abs(ex) / (tolerance * (1.0 + max(abs(x), abs(xn)))),
+                  abs(ev) / (tolerance * (1.0 + max(abs(xd), abs(vn)))))
+        return xn, vn, k7x, k7v, err
+    return xn, vn, None, None, math.inf  # a stage jumped over the wall: far too long
+
+
 def advance(t: float, theta: float, theta_dot: float, h: float, p: Params,
             tolerance: float = DEFAULTS["tolerance"],
             wall_margin: float = DEFAULTS["wall_margin"],
             h_try: float | None = None) -> tuple[float, float, float]:
     """Integrate eq 2 from absolute time t [s] to t + h [s] (one communication step).
 
+    Parameters
+    ----------
+    t, theta, theta_dot : float
+        Start time [s], angle [rad], angular velocity [rad/s].
+    h : float
+        Communication step [s]; 0 returns the state unchanged.
+    p : Params
+        The physical parameters.
+    tolerance : float, optional
+        Relative and absolute tolerance [1] of the local error (see below).
+    wall_margin : float, optional
+        Distance to +-pi that counts as reaching the wall [rad].
+    h_try : float, optional
+        First inner step to try [s] (None: h).
+
+    Returns
+    -------
+    theta, theta_dot, h_next : float
+        The state at t + h [rad, rad/s] and the inner step to try next time [s].
+
+    Raises
+    ------
+    WallError
+        See below.
+    ValueError
+        For h < 0.
+
+    Notes
+    -----
     Adaptive Dormand-Prince 5(4) with local extrapolation and per-step error control:
     a step is accepted when, for both components, |local error estimate| <= tolerance *
     (1 + max(|y_old|, |y_new|)) (tolerance [1] is both the relative and the absolute
     tolerance, the latter in rad and rad/s). The last inner step is shortened to end
     exactly at t + h.
 
-    theta [rad], theta_dot [rad/s]; h_try [s] is the first inner step to try (None: h).
-    Returns (theta, theta_dot) at t + h and the inner step [s] to try next time.
-    Raises :class:`WallError` when |theta| reaches pi - wall_margin [rad] at an accepted
+    :class:`WallError` is raised when |theta| reaches pi - wall_margin [rad] at an accepted
     inner step, the state is non-finite, the inner step underflows :data:`MIN_SUBSTEP` or
-    more than :data:`MAX_SUBSTEPS` inner steps are needed; ``ValueError`` for h < 0.
+    more than :data:`MAX_SUBSTEPS` inner steps are needed.
     """
     if h <= 0.0:
         if h == 0.0:
             return theta, theta_dot, h_try if h_try else 0.0
         raise ValueError(f"negative communication step h={h!r} s")
     wall = math.pi - wall_margin
-    acc = acceleration
     t_end = t + h
     dt_prop = h if not h_try or h_try <= 0.0 else h_try
     x, xd = theta, theta_dot
-    k1x, k1v = xd, acc(t, x, xd, p)
+    k1x, k1v = xd, acceleration(t, x, xd, p)
     n = 0
     while True:
         n += 1
@@ -184,32 +358,7 @@ def advance(t: float, theta: float, theta_dot: float, h: float, p: Params,
         remaining = t_end - t
         last = t + 1.01 * dt_prop >= t_end
         dt = remaining if last else dt_prop
-        # stages 2..6, the 5th-order solution, and the FSAL stage 7 at the new point
-        x2 = x + dt * _A21 * k1x
-        v2 = xd + dt * _A21 * k1v
-        k2x, k2v = v2, acc(t + _C2 * dt, x2, v2, p)
-        x3 = x + dt * (_A31 * k1x + _A32 * k2x)
-        v3 = xd + dt * (_A31 * k1v + _A32 * k2v)
-        k3x, k3v = v3, acc(t + _C3 * dt, x3, v3, p)
-        x4 = x + dt * (_A41 * k1x + _A42 * k2x + _A43 * k3x)
-        v4 = xd + dt * (_A41 * k1v + _A42 * k2v + _A43 * k3v)
-        k4x, k4v = v4, acc(t + _C4 * dt, x4, v4, p)
-        x5 = x + dt * (_A51 * k1x + _A52 * k2x + _A53 * k3x + _A54 * k4x)
-        v5 = xd + dt * (_A51 * k1v + _A52 * k2v + _A53 * k3v + _A54 * k4v)
-        k5x, k5v = v5, acc(t + _C5 * dt, x5, v5, p)
-        x6 = x + dt * (_A61 * k1x + _A62 * k2x + _A63 * k3x + _A64 * k4x + _A65 * k5x)
-        v6 = xd + dt * (_A61 * k1v + _A62 * k2v + _A63 * k3v + _A64 * k4v + _A65 * k5v)
-        k6x, k6v = v6, acc(t + dt, x6, v6, p)
-        xn = x + dt * (_B1 * k1x + _B3 * k3x + _B4 * k4x + _B5 * k5x + _B6 * k6x)
-        vn = xd + dt * (_B1 * k1v + _B3 * k3v + _B4 * k4v + _B5 * k5v + _B6 * k6v)
-        if max(abs(x2), abs(x3), abs(x4), abs(x5), abs(x6), abs(xn)) < math.pi:
-            k7x, k7v = vn, acc(t + dt, xn, vn, p)
-            ex = dt * (_E1 * k1x + _E3 * k3x + _E4 * k4x + _E5 * k5x + _E6 * k6x + _E7 * k7x)
-            ev = dt * (_E1 * k1v + _E3 * k3v + _E4 * k4v + _E5 * k5v + _E6 * k6v + _E7 * k7v)
-            err = max(abs(ex) / (tolerance * (1.0 + max(abs(x), abs(xn)))),
-                      abs(ev) / (tolerance * (1.0 + max(abs(xd), abs(vn)))))
-        else:  # a stage jumped over the wall: the step is far too long
-            err = math.inf
+        xn, vn, k7x, k7v, err = _trial_step(t, x, xd, k1x, k1v, dt, p, tolerance)
         if err <= 1.0:  # accept (a NaN error compares False: rejected)
             t = t_end if last else t + dt
             x, xd = xn, vn

@@ -78,8 +78,25 @@ def _unknown_shape(shape):
 
 
 def check_parameters(shape, amplitude, frequency, speed):
-    """Raise ValueError unless ``shape`` is one of :data:`SHAPES` and ``amplitude`` [m],
-    ``frequency`` [rad/s] and ``speed`` [m/s] are finite and > 0."""
+    """Check the curve's parameters.
+
+    Parameters
+    ----------
+    shape : str
+        One of :data:`SHAPES`.
+    amplitude : float
+        A [m], > 0.
+    frequency : float
+        w [rad/s], > 0.
+    speed : float
+        u [m/s], > 0 (the shapes that advance along x).
+
+    Raises
+    ------
+    ValueError
+        Naming the unknown shape (and the allowed ones) or the first parameter that is
+        not finite and > 0.
+    """
     if shape not in SHAPES:
         raise _unknown_shape(shape)
     for name, value in (("amplitude", amplitude), ("frequency", frequency), ("speed", speed)):
@@ -115,9 +132,20 @@ def _sinc_series(z, n):
 
 
 def sinc_derivatives(z):
-    """(f, f', f'', f''') of f(z) = sin(z)/z (f(0) = 1) at z [rad]; units 1, 1/rad,
-    1/rad^2, 1/rad^3.
+    """f(z) = sin(z)/z (f(0) = 1) and its first three derivatives.
 
+    Parameters
+    ----------
+    z : float
+        Argument [rad].
+
+    Returns
+    -------
+    tuple of float
+        (f, f', f'', f''') at z, in 1, 1/rad, 1/rad^2, 1/rad^3.
+
+    Notes
+    -----
     Closed forms for |z| >= SINC_SERIES_BELOW::
 
         f   = sin z / z
@@ -140,11 +168,31 @@ def sinc_derivatives(z):
 
 
 def local_curve(shape, tau, amplitude, frequency, speed):
-    """The shape in its local frame at shifted time ``tau`` [s]:
-    ((X, X', X'', X'''), (Y, Y', Y'', Y''')) in m, m/s, m/s2, m/s3.
+    """The shape in its local frame (the formulas are in the module docstring).
 
-    ``amplitude`` A [m], ``frequency`` w [rad/s], ``speed`` u [m/s]; see the module
-    docstring for the formulas."""
+    Parameters
+    ----------
+    shape : str
+        One of :data:`SHAPES`.
+    tau : float
+        Shifted time t - t_offset [s].
+    amplitude : float
+        A [m], > 0.
+    frequency : float
+        w [rad/s], > 0.
+    speed : float
+        u [m/s], > 0 (the shapes that advance along x).
+
+    Returns
+    -------
+    tuple of tuple of float
+        ((X, X', X'', X'''), (Y, Y', Y'', Y''')) in m, m/s, m/s2, m/s3.
+
+    Raises
+    ------
+    ValueError
+        For an unknown shape.
+    """
     A, w, u = amplitude, frequency, speed
     s = w * tau
     if shape == "circle":
@@ -170,9 +218,32 @@ def local_curve(shape, tau, amplitude, frequency, speed):
 
 
 def local_heading(shape, tau, frequency, dX, dY):
-    """Heading [rad] of the local curve, atan2(Y', X') made continuous in time by a closed
-    form per shape (valid for amplitude, frequency, speed > 0); ``tau`` [s], ``frequency``
-    [rad/s], ``dX``, ``dY`` = X', Y' [m/s] at ``tau``.
+    """Heading of the local curve, atan2(Y', X') made continuous in time.
+
+    Parameters
+    ----------
+    shape : str
+        One of :data:`SHAPES`.
+    tau : float
+        Shifted time [s].
+    frequency : float
+        w [rad/s].
+    dX, dY : float
+        X', Y' at ``tau`` [m/s].
+
+    Returns
+    -------
+    float
+        The heading [rad] (continuous; valid for amplitude, frequency, speed > 0).
+
+    Raises
+    ------
+    ValueError
+        For an unknown shape.
+
+    Notes
+    -----
+    A closed form per shape:
 
     - circle: the velocity is A w (-sin s, cos s), so the heading is s + pi/2 exactly
       (grows without bound, one turn per period);
@@ -191,34 +262,57 @@ def local_heading(shape, tau, frequency, dX, dY):
     raise _unknown_shape(shape)
 
 
+def _rotated(cr, sr, a, b):
+    """(a, b) rotated by the angle whose cosine and sine are ``cr``, ``sr`` (same units)."""
+    return cr * a - sr * b, sr * a + cr * b
+
+
 def reference(t, shape=DEFAULTS["shape"], amplitude=DEFAULTS["amplitude"],
               frequency=DEFAULTS["frequency"], speed=DEFAULTS["speed"], x_c=DEFAULTS["x_c"],
               y_c=DEFAULTS["y_c"], rotation=DEFAULTS["rotation"],
               t_offset=DEFAULTS["t_offset"]):
-    """All reference values at time ``t`` [s], as a dict keyed by :data:`OUTPUTS`:
+    """All reference values at time ``t`` (eq 6 and its derivative, see the module docstring).
 
-    x_r, y_r [m]; theta_r [rad] (continuous); v_r [m/s]; omega_r [rad/s];
-    v_r_dot [m/s2]; omega_r_dot [rad/s2]; x_r_dot, y_r_dot [m/s];
-    x_r_ddot, y_r_ddot [m/s2]; x_r_dddot, y_r_dddot [m/s3].
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    shape : str, optional
+        One of :data:`SHAPES`.
+    amplitude : float
+        A [m], > 0.
+    frequency : float
+        w [rad/s], > 0.
+    speed : float
+        u [m/s], > 0 (the shapes that advance along x).
+    x_c, y_c : float, optional
+        Centre [m].
+    rotation : float, optional
+        Rotation of the curve about its centre [rad].
+    t_offset : float, optional
+        Time shift [s]: the curve is evaluated at tau = t - t_offset.
 
-    Parameters: ``shape`` (one of :data:`SHAPES`), ``amplitude`` [m], ``frequency``
-    [rad/s], ``speed`` [m/s], centre ``x_c``, ``y_c`` [m], ``rotation`` [rad],
-    ``t_offset`` [s] (see the module docstring). Raises ValueError for parameters outside
-    their ranges and :class:`ReferenceDomainError` if v_r^2 is 0 or a value is not finite.
+    Returns
+    -------
+    dict of str to float
+        Keyed by :data:`OUTPUTS`: x_r, y_r [m]; theta_r [rad] (continuous); v_r [m/s];
+        omega_r [rad/s]; v_r_dot [m/s2]; omega_r_dot [rad/s2]; x_r_dot, y_r_dot [m/s];
+        x_r_ddot, y_r_ddot [m/s2]; x_r_dddot, y_r_dddot [m/s3].
+
+    Raises
+    ------
+    ValueError
+        For parameters outside their ranges (:func:`check_parameters`).
+    ReferenceDomainError
+        If v_r^2 is 0 (omega_r and theta_r undefined) or a value is not finite.
     """
     check_parameters(shape, amplitude, frequency, speed)
     tau = t - t_offset
     (X, dX, ddX, dddX), (Y, dY, ddY, dddY) = local_curve(shape, tau, amplitude, frequency,
                                                          speed)
     cr, sr = math.cos(rotation), math.sin(rotation)
-
-    def rotate(a, b):
-        return cr * a - sr * b, sr * a + cr * b
-
-    x, y = rotate(X, Y)
-    xd, yd = rotate(dX, dY)
-    xdd, ydd = rotate(ddX, ddY)
-    xddd, yddd = rotate(dddX, dddY)
+    (x, y), (xd, yd) = _rotated(cr, sr, X, Y), _rotated(cr, sr, dX, dY)
+    (xdd, ydd), (xddd, yddd) = _rotated(cr, sr, ddX, ddY), _rotated(cr, sr, dddX, dddY)
 
     # eq 6 and its derivative; speed^2, cross and dot products are rotation invariant,
     # so they are formed from the local derivatives

@@ -56,14 +56,42 @@ MAX_SUBSTEPS = 100_000
 
 
 def sinc(z):
-    """sin(z)/z [1] for z [rad], well conditioned at and near z = 0 (Taylor series)."""
+    """sin(z)/z, well conditioned at and near z = 0 (Taylor series there).
+
+    Parameters
+    ----------
+    z : float
+        Angle [rad].
+
+    Returns
+    -------
+    float
+        sin(z)/z [1]; 1 - z^2/6 for |z| < 1e-4 (the next term is below double rounding).
+    """
     if abs(z) < 1e-4:
         return 1.0 - z * z / 6.0  # next term z^4/120 < 1e-18: below double rounding
     return math.sin(z) / z
 
 
 def check_parameters(m, I, b, r):
-    """Raise ValueError unless m [kg], I [kg m^2], b [m], r [m] are finite and > 0."""
+    """Check the robot's physical parameters.
+
+    Parameters
+    ----------
+    m : float
+        Mass [kg].
+    I : float
+        Moment of inertia about the vertical axis [kg m^2].
+    b : float
+        Distance between the driven wheels [m].
+    r : float
+        Radius of the driven wheels [m].
+
+    Raises
+    ------
+    ValueError
+        Naming the first parameter that is not finite and > 0, with its value and unit.
+    """
     for name, value, unit in (("m", m, "kg"), ("I", I, "kg.m2"), ("b", b, "m"), ("r", r, "m")):
         if not (math.isfinite(value) and value > 0.0):
             raise ValueError(f"parameter {name}={value!r} {unit} is not allowed "
@@ -71,7 +99,18 @@ def check_parameters(m, I, b, r):
 
 
 def check_finite(**values):
-    """Raise ArithmeticError naming every value that is NaN or +-inf."""
+    """Check that values are finite.
+
+    Parameters
+    ----------
+    **values : float
+        Name -> value (any unit).
+
+    Raises
+    ------
+    ArithmeticError
+        Naming every value that is NaN or +-inf.
+    """
     bad = {k: v for k, v in values.items() if not math.isfinite(v)}
     if bad:
         raise ArithmeticError("non-finite value(s): "
@@ -79,15 +118,56 @@ def check_finite(**values):
 
 
 def accelerations(tau1, tau2, m, I, b, r):
-    """Eq 9: (v', omega') [m/s^2, rad/s^2] from the wheel torques tau1, tau2 [N.m], mass
-    m [kg], inertia I [kg m^2], wheel separation b [m] and wheel radius r [m]."""
+    """Eq 9: the accelerations the wheel torques give.
+
+    Parameters
+    ----------
+    tau1, tau2 : float
+        Torques of the two driven wheels [N.m].
+    m : float
+        Mass [kg].
+    I : float
+        Moment of inertia about the vertical axis [kg m^2].
+    b : float
+        Distance between the driven wheels [m].
+    r : float
+        Radius of the driven wheels [m].
+
+    Returns
+    -------
+    v_dot : float
+        ``(tau1 + tau2) / (m r)`` [m/s^2].
+    omega_dot : float
+        ``b (tau1 - tau2) / (2 I r)`` [rad/s^2].
+    """
     return (tau1 + tau2) / (m * r), b * (tau1 - tau2) / (2.0 * I * r)
 
 
 def arc_step(x, y, theta, v, omega, h):
-    """Exact motion over h [s] with v [m/s], omega [rad/s] held, from pose x, y [m],
-    theta [rad]. Returns (x1, y1, theta1, dx, dy) [m, m, rad, m, m].
+    """Exact motion over one step with v and omega held (eq 3).
 
+    Parameters
+    ----------
+    x, y : float
+        Position [m].
+    theta : float
+        Heading [rad] (continuous, never wrapped).
+    v : float
+        Forward velocity [m/s].
+    omega : float
+        Turn rate [rad/s].
+    h : float
+        Step [s].
+
+    Returns
+    -------
+    x1, y1, theta1 : float
+        The pose after the step [m, m, rad].
+    dx, dy : float
+        The displacement [m].
+
+    Notes
+    -----
     Integrating eq 3 with constant v, omega gives the circular arc
     dx = v/omega (sin(theta + omega h) - sin theta), written in the midpoint-angle form
     dx = v h sinc(omega h / 2) cos(theta + omega h / 2) (same for dy with sin), which has no
@@ -102,8 +182,28 @@ def arc_step(x, y, theta, v, omega, h):
 
 
 def substeps(omega0, omega1, omega_dot, h):
-    """Number of quadrature sub-intervals [1] for a dynamic step of h [s] in which omega
-    goes linearly from omega0 to omega1 [rad/s] with slope omega_dot [rad/s^2]."""
+    """Number of quadrature sub-intervals for a dynamic step.
+
+    Parameters
+    ----------
+    omega0, omega1 : float
+        Turn rate at the start and the end of the step [rad/s] (linear in between).
+    omega_dot : float
+        Its slope [rad/s^2].
+    h : float
+        Step [s].
+
+    Returns
+    -------
+    int
+        The smallest n >= 1 with ``h / n * max(|omega0|, |omega1|, sqrt(|omega_dot|))``
+        <= :data:`PHASE_PER_SUBSTEP` [rad].
+
+    Raises
+    ------
+    ArithmeticError
+        If more than :data:`MAX_SUBSTEPS` sub-intervals would be needed.
+    """
     rate = max(abs(omega0), abs(omega1), math.sqrt(abs(omega_dot)))
     n = math.ceil(h * rate / PHASE_PER_SUBSTEP)
     if n > MAX_SUBSTEPS:
@@ -113,10 +213,41 @@ def substeps(omega0, omega1, omega_dot, h):
 
 
 def torque_step(x, y, theta, v, omega, v_dot, omega_dot, h):
-    """Motion over h [s] with the accelerations v_dot [m/s^2], omega_dot [rad/s^2] held
-    (eq 9 with held torques), from x, y [m], theta [rad], v [m/s], omega [rad/s].
-    Returns (x1, y1, theta1, v1, omega1, dx, dy).
+    """Motion over one step with the accelerations held (eq 9 with held torques).
 
+    Parameters
+    ----------
+    x, y : float
+        Position [m].
+    theta : float
+        Heading [rad] (continuous, never wrapped).
+    v : float
+        Forward velocity at the start [m/s].
+    omega : float
+        Turn rate at the start [rad/s].
+    v_dot : float
+        Held forward acceleration [m/s^2].
+    omega_dot : float
+        Held angular acceleration [rad/s^2].
+    h : float
+        Step [s].
+
+    Returns
+    -------
+    x1, y1, theta1 : float
+        The pose after the step [m, m, rad].
+    v1, omega1 : float
+        The velocities after the step [m/s, rad/s].
+    dx, dy : float
+        The displacement [m].
+
+    Raises
+    ------
+    ArithmeticError
+        As :func:`substeps`.
+
+    Notes
+    -----
     v, omega and theta are integrated exactly (linear, linear, quadratic in time);
     dx = int_0^h v(s) cos(theta(s)) ds and dy (with sin) by composite 8-point
     Gauss-Legendre quadrature on :func:`substeps` equal sub-intervals.
@@ -142,9 +273,28 @@ def torque_step(x, y, theta, v, omega, v_dot, omega_dot, h):
 
 def constraint_residual(dx, dy, theta0, theta1, h, v_mid=0.0, omega_mid=0.0, v_dot=0.0,
                         omega_dot=0.0):
-    """Measured no-slip residual [m/s] of one step of h [s] with displacement dx, dy [m]
-    from heading theta0 to theta1 [rad].
+    """Measured no-slip residual of one step (docs/derivations.md section 2, erratum eq 4).
 
+    Parameters
+    ----------
+    dx, dy : float
+        Displacement over the step [m].
+    theta0, theta1 : float
+        Heading at the start and the end of the step [rad].
+    h : float
+        Step [s].
+    v_mid, omega_mid : float, optional
+        Mid-step velocities [m/s, rad/s] (dynamic model; 0 for a kinematic step).
+    v_dot, omega_dot : float, optional
+        Held accelerations [m/s^2, rad/s^2] (dynamic model; 0 for a kinematic step).
+
+    Returns
+    -------
+    float
+        The residual [m/s]: 0 up to rounding for the exact rolling motion.
+
+    Notes
+    -----
     Erratum, eq 4: the no-slip constraint is x' sin(theta) - y' cos(theta) = 0 (the
     printed '+' is wrong). Its step form used here is the mean sideways velocity of the
     step's chord relative to the mid heading theta_m = (theta0 + theta1)/2,
@@ -171,14 +321,49 @@ def constraint_residual(dx, dy, theta0, theta1, h, v_mid=0.0, omega_mid=0.0, v_d
 
 
 def step(model, x, y, theta, v, omega, u1, u2, h, m, I, b, r):
-    """One co-simulation step of h [s] of the robot with held inputs.
+    """One co-simulation step of the robot with held inputs.
 
-    ``model`` "kinematic": u1 = v_cmd [m/s], u2 = omega_cmd [rad/s] are applied over the
-    step (the returned v, omega are these velocities; the incoming v, omega are unused);
-    "dynamic": u1 = tau1, u2 = tau2 [N.m], eq 9 with m [kg], I [kg m^2], b [m], r [m].
-    State x, y [m], theta [rad], v [m/s], omega [rad/s]. Returns
-    (x1, y1, theta1, v1, omega1, constraint_residual [m/s]); raises ArithmeticError when
-    an input or the state is not finite, h <= 0, or m <= 0.
+    Parameters
+    ----------
+    model : str
+        "kinematic" (u1, u2 are the velocities applied over the step; the incoming v,
+        omega are unused) or "dynamic" (u1, u2 are wheel torques, eq 9).
+    x, y : float
+        Position [m].
+    theta : float
+        Heading [rad] (continuous, never wrapped).
+    v : float
+        Forward velocity [m/s] (state of the dynamic model).
+    omega : float
+        Turn rate [rad/s] (state of the dynamic model).
+    u1, u2 : float
+        kinematic: v_cmd [m/s], omega_cmd [rad/s]; dynamic: tau1, tau2 [N.m].
+    h : float
+        Communication step [s].
+    m : float
+        Mass [kg].
+    I : float
+        Moment of inertia about the vertical axis [kg m^2].
+    b : float
+        Distance between the driven wheels [m].
+    r : float
+        Radius of the driven wheels [m].
+
+    Returns
+    -------
+    x1, y1, theta1 : float
+        The pose after the step [m, m, rad].
+    v1, omega1 : float
+        The velocities after the step [m/s, rad/s].
+    constraint_residual : float
+        The step's no-slip residual [m/s] (:func:`constraint_residual`).
+
+    Raises
+    ------
+    ArithmeticError
+        When an input or the state is not finite, h <= 0, or m <= 0.
+    ValueError
+        If ``model`` is not one of :data:`MODELS`.
     """
     if not (math.isfinite(h) and h > 0.0):
         raise ArithmeticError(f"communication step h={h!r} s must be finite and > 0")
