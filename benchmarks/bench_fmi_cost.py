@@ -13,7 +13,7 @@ h = 1e-3 (10 000 steps), in one process, best of N repeats, initialisation exclu
 printed in us/step with the ratio (a)/(b). Where the difference goes is measured by two
 more runs without a profiler, each removing one layer:
 
-(c) the four slave classes (``fmus/*/*_fmu.py`` on ``fmus/slavebase.py``, pythonfmu's
+(c) the four slave classes (``fmus/*/*_fmu.py`` on ``fmus/runtime/fmi2.py``, pythonfmu's
     Python ``Fmi2Slave``) instantiated in this interpreter and driven by a Python loop
     with the calls pythonfmu's C++ layer makes per FMI call (``set_real(vrs, values)``,
     ``do_step(t, h)``, ``get_real(vrs)``, ``get_integer(vrs)``, then ``_get_log_queue()``),
@@ -254,7 +254,8 @@ def _layer(filename):
     f = filename.replace(os.sep, "/")
     if f.endswith("_model.py"):
         return "model functions"
-    if f.endswith("_fmu.py") or "/fmus/runtime/" in f or "slavebase" in f or "slavecore" in f or "/pythonfmu/" in f:
+    if (f.endswith("_fmu.py") or "/fmus/runtime/" in f or "slavebase" in f
+            or "slavecore" in f or "/pythonfmu/" in f):
         return "slave base"
     if "/orchestrator/" in f or "/numpy/" in f:
         return "master (+ hidden C++/ctypes)"

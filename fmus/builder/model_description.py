@@ -120,7 +120,13 @@ def complete_model_description(root: ET.Element, slave_class) -> None:
         at = next(i for i, c in enumerate(children) if c.tag == "CoSimulation") + 1
         root.insert(at, units)
 
-    structure = root.find("ModelStructure")
+    _write_model_structure(root.find("ModelStructure"), slave_class, spec, index, fmi3)
+
+
+def _write_model_structure(structure, slave_class, spec, index, fmi3):
+    """Replace the children of ``structure`` (the ModelStructure element) by the outputs,
+    their declared dependencies and the initial unknowns; ``index`` maps a variable name to
+    its FMI 2.0 index (FMI 3.0: its valueReference)."""
     for child in list(structure):
         structure.remove(child)
     outputs = [v.name for v in slave_class.INTERFACE if v.causality == "output"]
