@@ -674,7 +674,7 @@ def test_fmu_refuses_a_non_finite_step_and_keeps_finite_outputs(fmu_file, fmu_un
 
 
 # A rejected initialisation never raises into pythonfmu (its C++ layer would return
-# fmi2Fatal without releasing the GIL state, see fmus/slavecore.py): exitInitializationMode
+# fmi2Fatal without releasing the GIL state, see fmus/runtime/core.py): exitInitializationMode
 # returns fmi2OK after logging the rejection at error level, and every doStep is refused.
 @pytest.mark.parametrize("law, values, refused", [
     ("fl", {}, None),                              # the defaults are accepted

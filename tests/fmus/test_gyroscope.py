@@ -422,7 +422,7 @@ def test_built_fmu_rejects_a_bad_start_at_initialisation(built_fmu):
     ("tolerance", 1.0, "is above its maximum 0.001"),
 ])
 def test_slave_rejects_bad_parameters(name, value, allowed):
-    """Never raised (see fmus/slavecore.py): logged at error level, every step refused."""
+    """Never raised (see fmus/runtime/core.py): logged at error level, every step refused."""
     slave = Gyroscope(instance_name="g")
     setattr(slave, name, value)
     slave.setup_experiment(start_time=0.25)

@@ -308,7 +308,7 @@ def _slave(**params):
 
 
 # A rejected initialisation never raises (an exception would reach pythonfmu's C++ layer,
-# see fmus/slavecore.py): it is logged at error level, kept in .failure, and every step is
+# see fmus/runtime/core.py): it is logged at error level, kept in .failure, and every step is
 # refused.
 @pytest.mark.parametrize("params,named,allowed", [
     ({"m": 0.0}, "m=0.0 kg", "must be finite and > 0"),

@@ -3,7 +3,7 @@
 pythonfmu 0.7 turned a Python exception raised in a slave callback into fmi2Fatal without
 releasing the GIL state, and a later garbage collection in the host segfaulted (seen under
 pytest at random places, e.g. inside sympy); pythonfmu3 0.3.4 released objects twice in
-fmi3FreeInstance after one. The slave bases therefore never raise (fmus/slavecore.py).
+fmi3FreeInstance after one. The slave bases therefore never raise (fmus/runtime/core.py).
 
 Each case runs in its own Python process, so that a crash fails the test instead of killing
 pytest: 20 rounds of instantiating a built FMU with a bad parameter, exiting initialisation

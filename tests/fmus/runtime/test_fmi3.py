@@ -155,7 +155,7 @@ def test_nan_input_discards_the_step_in_fmi3(built_fmu3):
 ])
 def test_unknown_choice_is_rejected_at_initialisation_in_fmi3(built_fmu3, name, variable,
                                                               value, allowed):
-    """No Python exception reaches pythonfmu3 (see fmus/slavecore.py): fmi3ExitInitialization
+    """No Python exception reaches pythonfmu3 (see fmus/runtime/core.py): fmi3ExitInitialization
     Mode returns fmi3OK after logging the rejection at error level, every fmi3DoStep returns
     fmi3Discard, and the instance can be freed as usual."""
     inst = Instance(built_fmu3(name), strings=((variable, value),))
