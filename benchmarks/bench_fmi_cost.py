@@ -255,7 +255,7 @@ def _layer(filename):
     if f.endswith("_model.py"):
         return "model functions"
     if (f.endswith("_fmu.py") or "/fmus/runtime/" in f or "slavebase" in f
-            or "slavecore" in f or "/pythonfmu/" in f):
+            or "slavecore" in f or "slavevars" in f or "/pythonfmu/" in f):
         return "slave base"
     if "/orchestrator/" in f or "/numpy/" in f:
         return "master (+ hidden C++/ctypes)"

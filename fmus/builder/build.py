@@ -11,13 +11,13 @@ FMI 3.0 specifics are in :mod:`fmus.builder.fmi3`.
 Steps for one component:
 
 1. stage ``<name>_model.py``, ``<name>_fmu.py``, the runtime's ``runtime/fmi2.py``
-   (FMI 3.0: ``runtime/fmi3.py``; renamed ``<name>_slavebase.py``) and
-   ``runtime/core.py`` (renamed ``<name>_slavecore.py``, the part of the base shared by
-   both FMI versions) in a temporary folder, and build with pythonfmu (FMI 3.0:
-   pythonfmu3, see :mod:`fmus.builder.fmi3`). Each FMU so carries its own copy of the
-   runtime under its own module names: two gyrobot FMUs (even from different gyrobot
-   versions, or the FMI 2.0 and the FMI 3.0 FMU of one component) never share one in a
-   host's single Python interpreter;
+   (FMI 3.0: ``runtime/fmi3.py``; renamed ``<name>_slavebase.py``), ``runtime/core.py``
+   (renamed ``<name>_slavecore.py``, the part of the base shared by both FMI versions)
+   and ``runtime/variables.py`` (renamed ``<name>_slavevars.py``) in a temporary
+   folder, and build with pythonfmu (FMI 3.0: pythonfmu3, see :mod:`fmus.builder.fmi3`).
+   Each FMU so carries its own copy of the runtime under its own module names: two
+   gyrobot FMUs (even from different gyrobot versions, or the FMI 2.0 and the FMI 3.0
+   FMU of one component) never share one in a host's single Python interpreter;
 2. complete the modelDescription.xml that pythonfmu writes
    (:mod:`fmus.builder.model_description`);
 3. validate with ``fmpy.validation.validate_fmu``; any problem is a :class:`BuildError`;
@@ -101,7 +101,7 @@ def source_files(name: str, fmi: int = 2) -> dict[str, Path]:
     -------
     dict of str to pathlib.Path
         Staged file name (``<name>_fmu.py``, ``<name>_model.py``, ``<name>_slavebase.py``,
-        ``<name>_slavecore.py``, ``README.md``) -> its source file.
+        ``<name>_slavecore.py``, ``<name>_slavevars.py``, ``README.md``) -> its source.
 
     Raises
     ------
@@ -119,6 +119,7 @@ def source_files(name: str, fmi: int = 2) -> dict[str, Path]:
         f"{name}_model.py": src / f"{name}_model.py",
         f"{name}_slavebase.py": runtime / base,
         f"{name}_slavecore.py": runtime / "core.py",
+        f"{name}_slavevars.py": runtime / "variables.py",
         "README.md": src / "README.md",
     }
     missing = [str(p) for p in files.values() if not p.is_file()]

@@ -3,7 +3,8 @@
 The shared steps (digest, staging, modelDescription completion, validation, atomic
 move) stay in :mod:`fmus.builder.build`; this module only prepares the staged folder for
 pythonfmu3 and calls it. What it adds to the staged files of the FMI 2.0 build
-(``<name>_fmu.py``, ``<name>_model.py`` and ``<name>_slavecore.py`` unchanged,
+(``<name>_fmu.py``, ``<name>_model.py``, ``<name>_slavecore.py`` and
+``<name>_slavevars.py`` unchanged,
 ``runtime/fmi3.py`` as ``<name>_slavebase.py``):
 
 - ``<name>_fmi3.py``, the entry module pythonfmu3 loads (named in
@@ -11,10 +12,11 @@ pythonfmu3 and calls it. What it adds to the staged files of the FMI 2.0 build
   expression over that file, ``class X(... Fmi3Slave ...):``, which the slave files
   (``class Gyroscope(GyrobotSlave):``) do not match; and an FMI 2.0 and an FMI 3.0
   build of one component loaded into one host interpreter would share the modules
-  ``<name>_fmu``, ``<name>_slavebase`` and ``<name>_slavecore`` by name
-  (``sys.modules``). The entry module executes the four staged files under private
-  names (``<name>_fmi3_fmu`` ...; the core first, as ``<name>_fmi3_slavecore``, where
-  the base ``<name>_fmi3_slavebase`` looks for it), binding the slave file's imports of
+  ``<name>_fmu``, ``<name>_slavebase``, ``<name>_slavecore`` and ``<name>_slavevars`` by
+  name (``sys.modules``). The entry module executes the five staged files under private
+  names (``<name>_fmi3_fmu`` ...; the declarations and the core first, as
+  ``<name>_fmi3_slavevars`` and ``<name>_fmi3_slavecore``, where the core and the base
+  ``<name>_fmi3_slavebase`` look for them), binding the slave file's imports of
   ``<name>_slavebase`` and ``<name>_model`` to this FMU's copies only while it runs, and
   declares ``class X(<slave>, Fmi3Slave)``.
 
@@ -56,6 +58,7 @@ def _load(alias, file_name):
     return module
 
 
+_load("{entry}_slavevars", "{name}_slavevars.py")  # imported by the core, by this name
 _load("{entry}_slavecore", "{name}_slavecore.py")  # imported by the base, by this name
 _bound = {{
     "{name}_slavebase": _load("{entry}_slavebase", "{name}_slavebase.py"),
@@ -119,7 +122,8 @@ def prepare_stage(name: str, stage: Path) -> tuple[Path, list[Path], list[str]]:
     script = stage / f"{entry}.py"
     script.write_text(ENTRY_TEMPLATE.format(name=name, cls=COMPONENTS[name], entry=entry))
     project = sorted(p for p in stage.iterdir() if p != script)
-    modules = [entry] + [f"{entry}_{part}" for part in ("slavecore", "slavebase", "model", "fmu")]
+    modules = [entry] + [f"{entry}_{part}"
+                         for part in ("slavevars", "slavecore", "slavebase", "model", "fmu")]
     return script, project, modules
 
 

@@ -1,78 +1,62 @@
 """The FMI-version-independent part of gyrobot's slave bases (standard library only).
 
-:mod:`fmus.runtime.fmi2` (FMI 2.0, pythonfmu) and :mod:`fmus.runtime.fmi3` (FMI 3.0,
-pythonfmu3) each define ``GyrobotSlave`` as ``(SlaveCore, <pythonfmu slave class>)``
-and add only what differs between the two standards (variable types, enums, log
-statuses, the FMI 3.0 step result). Everything else is here, once:
+:mod:`fmus.runtime.fmi2` (pythonfmu) and :mod:`fmus.runtime.fmi3` (pythonfmu3) each
+define ``GyrobotSlave`` as ``(SlaveCore, <pythonfmu slave class>)`` and add only what
+differs between the standards (variable types, enums, log statuses, the FMI 3.0 step
+result). Here, once (the declarations, :class:`Var`, its constructors and
+:class:`DomainError`, are in :mod:`fmus.runtime.variables`): the registration of
+``INTERFACE``; the storage and the value accessors; the checks of
+``exit_initialization_mode`` and the ``do_step`` wrapper.
 
-- :class:`Var` and its constructors (:func:`parameter`, :func:`choice`,
-  :func:`real_input`, :func:`real_output`, :func:`integer_output`), and
-  :class:`DomainError`;
-- the registration of ``INTERFACE`` with pythonfmu (:meth:`SlaveCore._declare_interface`);
-- the storage of the Real inputs and outputs and the value accessors (below);
-- the checks of ``exit_initialization_mode`` and the ``do_step`` wrapper, under the
-  safety contract below.
+Storage: the Real inputs live in one list, ``self._in``, the Real outputs in another,
+``self._out``, each in ``INTERFACE`` order and only updated in place. Each is also an
+attribute by its name (a property over its slot, made by ``__init_subclass__``), so a
+step may write all its outputs at once (``self._out[:] = ...``) and a host's get/set of
+consecutive outputs or inputs is one slice. Parameters, Integer/Boolean/String variables
+and a Real a subclass defines as its own property stay plain attributes.
 
-Storage: the Real inputs of a slave live in one list, ``self._in``, and its Real outputs
-in another, ``self._out``, each in ``INTERFACE`` order and only ever updated in place.
-Every one of them is also an attribute of the slave by its name (a property over its
-list slot, made for each subclass by ``__init_subclass__``), so model glue and tests read
-and write ``self.x`` as before, while a step may write all its outputs at once
-(``self._out[:] = ...``) and a host's fmi2GetReal/fmi2SetReal of a run of consecutive
-outputs or inputs is one list slice. Parameters, Integer/Boolean/String variables, and a
-Real input or output that a subclass defines as its own property, stay plain
-attributes.
-
-Safety contract: no exception ever leaves a slave callback into pythonfmu/pythonfmu3.
-pythonfmu 0.7's C++ layer turns one into fmi2Fatal without releasing the GIL state (a
-later garbage collection in the host then segfaults); pythonfmu3 0.3.4 releases
-objects twice in ``fmi3FreeInstance`` after one. Hence
-
-- ``exit_initialization_mode`` never raises. A rejected initialisation (a String value
-  not among its choices, a value outside min/max, ``ValueError``/:class:`DomainError`
-  from ``initialise()``, any other exception, non-finite initial outputs) is logged at
-  error level as ``"<Class> '<instance>' at t=<t0> s: initialisation rejected:
-  <problems>"`` and kept in ``self.failure``; the outputs stay finite, and every later
-  ``do_step`` is refused (FMI Discard) and logs the failure again. Hosts that watch the
-  logger (gyrobot's master) stop at once; the others stop at the first doStep.
-- ``do_step`` catches every exception (a :class:`DomainError` gives its message, any
-  other ``"internal error: ..."``) and any non-finite Real output: it logs at error
-  level, restores the outputs of the last good step and returns False (Discard).
+Safety contract: no exception ever leaves a slave callback into pythonfmu/pythonfmu3
+(pythonfmu 0.7 turns one into fmi2Fatal without releasing the GIL state, and a later
+garbage collection segfaults the host; pythonfmu3 0.3.4 frees objects twice in
+``fmi3FreeInstance`` after one). ``exit_initialization_mode`` never raises: a rejected
+initialisation (a String not among its choices, a value outside min/max,
+``ValueError``/:class:`DomainError` or any other exception from ``initialise()``,
+non-finite initial outputs) is logged at error level as ``"<Class> '<instance>' at
+t=<t0> s: initialisation rejected: <problems>"`` and kept in ``self.failure``; the
+outputs stay finite and every later ``do_step`` is refused (FMI Discard), logging it
+again. ``do_step`` catches every exception (a :class:`DomainError` gives its message,
+any other ``"internal error: ..."``) and any non-finite Real output: it logs at error
+level, restores the outputs of the last good step and returns False (Discard).
 
 Shipping: :mod:`fmus.builder.build` copies this file into each FMU as
-``<name>_slavecore.py`` next to the base (``runtime/fmi2.py`` or ``runtime/fmi3.py``)
-as ``<name>_slavebase.py``. In the package a base imports this module as
-``fmus.runtime.core``; inside an FMU by its own module name, ``<prefix>slavebase`` ->
-``<prefix>slavecore``: in an FMI 2.0 FMU ``robot_slavebase`` -> ``robot_slavecore``, in an
-FMI 3.0 FMU (loaded under private names by its entry module, which loads the core
-first) ``robot_fmi3_slavebase`` -> ``robot_fmi3_slavecore``. So each FMU uses its own
-copy, even with an FMI 2.0 and an FMI 3.0 FMU of one component in one interpreter.
+``<name>_slavecore.py``, next to the base as ``<name>_slavebase.py`` and the declarations
+as ``<name>_slavevars.py``. In the package they import each other as ``fmus.runtime.*``;
+inside an FMU by their own module names (``robot_slavebase`` -> ``robot_slavecore`` ->
+``robot_slavevars``; FMI 3.0, loaded under private names by the entry module:
+``robot_fmi3_slavebase`` -> ``robot_fmi3_slavecore`` -> ``robot_fmi3_slavevars``), so each
+FMU uses its own copy, even with an FMI 2.0 and an FMI 3.0 FMU of one component in one
+interpreter.
 """
 
 from __future__ import annotations
 
+import importlib
 import math
-from collections import namedtuple
-from types import FunctionType
 
-#: One declared FMU variable. ``type`` is "Real", "Integer", "Boolean" or "String";
-#: ``causality`` "parameter", "input", "output" or "local"; ``variability`` "fixed",
-#: "tunable", "discrete" or "continuous"; ``unit`` a key of
-#: ``fmus.builder.model_description.UNITS`` (or
-#: None); ``min``/``max`` inclusive bounds (or None); ``choices`` the allowed values of a
-#: String parameter (or None).
-Var = namedtuple(
-    "Var",
-    "name type causality variability unit start description min max choices",
-    defaults=(None, None, None),
-)
+try:  # part of the gyrobot package: fmus.runtime.variables
+    from . import variables as _variables
+except ImportError:  # inside an FMU: <prefix>slavecore -> <prefix>slavevars (see above)
+    _variables = importlib.import_module(__name__.rsplit("slavecore", 1)[0] + "slavevars")
+
+#: the declarations, re-exported for the bases (see fmus.runtime.variables)
+Var, DomainError = _variables.Var, _variables.DomainError
+parameter, choice = _variables.parameter, _variables.choice
+real_input, real_output = _variables.real_input, _variables.real_output
+integer_output = _variables.integer_output
 
 #: value-reference sequences whose names an instance keeps resolved (get_real / set_real)
 _ACCESS_CACHE = 64
-
 _ZERO = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
-
-
 #: where a Real variable lives: (_IN, slot), (_OUT, slot), or (_ATTR, name)
 _ATTR, _IN, _OUT = 0, 1, 2
 
@@ -83,33 +67,6 @@ def _finite(value):
         return math.isfinite(value)
     except TypeError:
         return False
-
-
-def parameter(name, unit, start, description, *, tunable=False, min=None, max=None):
-    """A Real parameter (``fixed`` unless ``tunable``)."""
-    variability = "tunable" if tunable else "fixed"
-    return Var(name, "Real", "parameter", variability, unit, float(start), description, min, max)
-
-
-def choice(name, start, choices, description):
-    """A fixed String parameter restricted to ``choices``."""
-    return Var(name, "String", "parameter", "fixed", None, start, description, None, None,
-               tuple(choices))
-
-
-def real_input(name, unit, start, description):
-    """A continuous Real input with its start value (used until the master sets it)."""
-    return Var(name, "Real", "input", "continuous", unit, float(start), description)
-
-
-def real_output(name, unit, description):
-    """A continuous Real output (initial="calculated": no start value)."""
-    return Var(name, "Real", "output", "continuous", unit, None, description)
-
-
-def integer_output(name, description):
-    """A discrete Integer output (a counter)."""
-    return Var(name, "Integer", "output", "discrete", None, None, description)
 
 
 def _all_finite(values):
@@ -153,34 +110,6 @@ def _plain_or_stored(cls, name):
     return isinstance(getattr(cls, name, None), (_Stored, type(None)))
 
 
-#: the accessors every subclass gets its own copy of. CPython (3.11+) specialises each
-#: attribute access of a function's code for the one class it sees there; the four
-#: slaves calling one shared get_real in turn would keep undoing that (measured
-#: in-process on the closed loop's calls in turn: 1.06 -> 0.92 us/step with a copy each).
-_OWN_COPIES = ("get_real", "set_real")
-
-
-#: the callbacks a host calls every step, bound once per instance (_declare_interface):
-#: pythonfmu looks each one up by name at every call, which otherwise makes a new bound
-#: method each time. (The instance then refers to itself; the garbage collector frees it.)
-_BOUND_ONCE = ("get_real", "set_real", "get_integer", "do_step")
-
-
-def _own_copy(function, cls):
-    """``function`` with a code object of its own (so its own specialisation), for ``cls``."""
-    code = function.__code__.replace(co_name=function.__name__)
-    copy = FunctionType(code, function.__globals__, function.__name__,
-                              function.__defaults__, function.__closure__)
-    copy.__qualname__ = f"{cls.__qualname__}.{function.__name__}"
-    copy.__doc__ = function.__doc__
-    copy._slavecore_code = function.__code__
-    return copy
-
-
-class DomainError(ArithmeticError):
-    """The model left its valid domain; the step is refused with FMI Discard."""
-
-
 class SlaveCore:
     """Version-independent behaviour of ``GyrobotSlave`` (a mixin placed before the
     pythonfmu slave class). The base sets ``ERROR`` and ``WARNING`` to its pythonfmu's
@@ -213,11 +142,6 @@ class SlaveCore:
             for slot, name in enumerate(names):
                 if _plain_or_stored(cls, name):
                     setattr(cls, name, make(slot, name))
-        for name in _OWN_COPIES:  # unless cls or a base between overrides it
-            original, inherited = SlaveCore.__dict__[name], getattr(cls, name)
-            if name not in cls.__dict__ and (inherited is original or getattr(
-                    inherited, "_slavecore_code", None) is original.__code__):
-                setattr(cls, name, _own_copy(original, cls))
 
     # -- set-up (called by the base's __init__) ------------------------------------------
     def _declare_interface(self, types, causalities, variabilities):
@@ -259,12 +183,10 @@ class SlaveCore:
             if var.causality != "output":
                 self._writable.add(vr)
         self._real_getters, self._real_setters = {}, {}  # see get_real / set_real
-        self._get_memo = self._get_memo2 = (None, None)  # (value references, slice)
-        self._set_memo = (None, None, 0)                    # (value references, slice, n)
+        self._get_memo = (None, None)     # (value references, slice of _out)
+        self._set_memo = (None, None, 0)  # (value references, slice of _in, count)
         self.start_time = 0.0
         self.failure = None  # message of the rejected initialisation or refused step
-        for name in _BOUND_ONCE:  # found in the instance first: no bound method per call
-            setattr(self, name, getattr(self, name))
 
     # -- FMI life cycle -----------------------------------------------------------------
     def enter_initialization_mode(self):
@@ -286,7 +208,22 @@ class SlaveCore:
             self._reject_initialisation(problems)
 
     def do_step(self, current_time, step_size):
-        """Run ``step(t, h)``; True if it succeeded, False (Discard) otherwise."""
+        """Advance from ``current_time`` by ``step_size``: run the subclass's ``step``.
+
+        Parameters
+        ----------
+        current_time : float
+            The communication point the step starts from [s].
+        step_size : float
+            The communication step size [s].
+
+        Returns
+        -------
+        bool
+            True if the step succeeded; False (FMI Discard) after a rejected
+            initialisation, an exception or a non-finite output (see the module
+            docstring). Never raises.
+        """
         if self.failure is not None:
             self.log(f"{self.failure} (no further step possible)", status=self.ERROR)
             return False
@@ -307,12 +244,27 @@ class SlaveCore:
     # A host moves the same value references every step: each sequence of value references
     # is resolved once (up to _ACCESS_CACHE sequences per instance, see _resolved) into one
     # slice of _in or _out when it names consecutive slots of one list in order, else into
-    # the names to get or set one by one. The last two runs read from _out (a host that
-    # reads some outputs every step and more at recording steps alternates two) and the
-    # last one written to _in are also kept as they came: a list compare serves them.
-    # An unknown value reference, or a write to an output, is a KeyError, as before the
-    # cache. Every subclass runs its own copy of these two (see __init_subclass__).
+    # the names to get or set one by one. The last run read from _out and the last one
+    # written to _in are also kept as they came: a list compare serves them. An unknown
+    # value reference, or a write to an output, is a KeyError.
     def get_real(self, vrs):
+        """The values of Real variables (fmi2GetReal; FMI 3.0: get_float64).
+
+        Parameters
+        ----------
+        vrs : sequence of int
+            Value references (list, tuple or numpy array), any order, repeats allowed.
+
+        Returns
+        -------
+        list of float
+            Their current values (outputs brought up to date first), in that order.
+
+        Raises
+        ------
+        KeyError
+            For a value reference that is not a Real variable of this slave.
+        """
         if self._due:
             self._refresh()
         key, part = self._get_memo
@@ -324,6 +276,22 @@ class SlaveCore:
         return self._get_real(vrs)
 
     def set_real(self, vrs, values):
+        """Set Real inputs or parameters (fmi2SetReal; FMI 3.0: set_float64).
+
+        Parameters
+        ----------
+        vrs : sequence of int
+            Value references of Real inputs or parameters.
+        values : sequence of float
+            Their new values, one per value reference, in the variables' units.
+
+        Raises
+        ------
+        KeyError
+            For a value reference that is unknown or not writable (an output).
+        ValueError
+            If ``values`` and ``vrs`` differ in length (then nothing is set).
+        """
         key, part, n = self._set_memo
         try:
             if vrs == key and len(values) == n:
@@ -335,12 +303,9 @@ class SlaveCore:
         self._set_real(vrs, values)
 
     def _get_real(self, vrs):
-        if vrs == self._get_memo2[0]:  # the run read before the previous: swap them
-            self._get_memo, self._get_memo2 = self._get_memo2, self._get_memo
-            return self._out[self._get_memo[1]]
         where, part = self._resolved(vrs, self._real_getters, False)
         if where == _OUT:
-            self._get_memo, self._get_memo2 = (list(vrs), part), self._get_memo
+            self._get_memo = list(vrs), part
             return self._out[part]
         if where == _IN:
             return self._in[part]
@@ -359,17 +324,56 @@ class SlaveCore:
         self._due = self._due_on_set
 
     def get_integer(self, vrs):
+        """The values of Integer variables (fmi2GetInteger; FMI 3.0: get_int32).
+
+        Parameters
+        ----------
+        vrs : sequence of int
+            Value references of Integer variables.
+
+        Returns
+        -------
+        list of int
+
+        Raises
+        ------
+        KeyError
+            For a value reference that is not an Integer variable of this slave.
+        """
         if self._due:
             self._refresh()
         names = self._int_names
         return [int(getattr(self, names[vr])) for vr in vrs]
 
     def set_integer(self, vrs, values):
+        """Set Integer parameters or inputs (fmi2SetInteger; FMI 3.0: set_int32).
+
+        Parameters
+        ----------
+        vrs : sequence of int
+            Value references of writable Integer variables.
+        values : sequence of int
+            Their new values.
+
+        Raises
+        ------
+        KeyError
+            For a value reference that is unknown or not writable.
+        """
         for vr, value in zip(vrs, values):  # noqa: B905
             setattr(self, self._int_names[self._writable_vr(vr)], value)
         self._due = self._due_on_set
 
     def set_string(self, vrs, values):
+        """Set String parameters (pythonfmu's own setter), then mark the outputs due.
+
+        Parameters
+        ----------
+        vrs : sequence of int
+            Value references of String parameters.
+        values : sequence of str
+            Their new values (checked against their choices at initialisation's end).
+        """
         super().set_string(vrs, values)
         self._due = self._due_on_set
 
@@ -430,7 +434,13 @@ class SlaveCore:
 
     # -- helpers ------------------------------------------------------------------------
     def warn(self, message):
-        """Log ``message`` at warning level."""
+        """Log ``message`` at warning level.
+
+        Parameters
+        ----------
+        message : str
+            The text (FMI 2.0: '%' escaped by the base, see ``GyrobotSlave.log``).
+        """
         self.log(message, status=self.WARNING)
 
     def _declared_value_problems(self):

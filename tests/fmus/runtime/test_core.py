@@ -197,7 +197,7 @@ def test_alternating_sequences_and_a_caller_that_reuses_its_list():
     vr = _vr(s)
     a = [vr["x_r"], vr["y_r"], vr["theta_r"]]
     b = [vr["v_r"], vr["x_r"]]
-    for _ in range(3):  # the memo of the previous sequence must not serve the other one
+    for _ in range(3):  # what served one sequence must not serve the other one
         assert s.get_real(a) == [want["x_r"], want["y_r"], want["theta_r"]]
         assert s.get_real(b) == [want["v_r"], want["x_r"]]
     seq = [vr["x_r"], vr["y_r"]]
@@ -220,7 +220,7 @@ def test_a_set_with_a_wrong_count_of_values_changes_nothing():
         with pytest.raises(ValueError, match="2 value references, .* values"):
             r.set_real([rv["v_cmd"], rv["omega_cmd"]], values)
     assert r._in == [0.0, 0.0, 0.0, 0.0]
-    r.set_real([rv["v_cmd"], rv["omega_cmd"]], [1.0, 2.0])  # now the memo holds them
+    r.set_real([rv["v_cmd"], rv["omega_cmd"]], [1.0, 2.0])  # now the sequence is cached
     with pytest.raises(ValueError, match="2 value references, 3 values"):
         r.set_real([rv["v_cmd"], rv["omega_cmd"]], [5.0, 6.0, 7.0])
     assert r._in == [1.0, 2.0, 0.0, 0.0]
@@ -242,15 +242,7 @@ def test_two_runs_read_in_turn_and_a_third():
             assert s.get_real(run) == [want[n] for n in names]
 
 
-def test_each_slave_class_runs_its_own_copy_of_the_accessors():
-    """(CPython specialises a code object for the classes it sees: one copy per class.)
-    A class that defines its own accessor keeps it, and so do its subclasses."""
-    codes = {cls: cls.get_real.__code__ for cls in (Robot, Reference, Controller, Gyroscope)}
-    assert len(set(map(id, codes.values()))) == 4
-    assert all(c is not slavecore.SlaveCore.get_real.__code__ for c in codes.values())
-    assert Robot.set_real.__code__ is not Reference.set_real.__code__
-    assert Robot.get_real.__qualname__ == "Robot.get_real"
-
+def test_a_class_that_defines_its_own_accessor_keeps_it_and_so_do_its_subclasses():
     class Own(Robot):
         def get_real(self, vrs):
             return ["own"] * len(vrs)
@@ -260,7 +252,9 @@ def test_each_slave_class_runs_its_own_copy_of_the_accessors():
 
     assert Below.get_real is Own.__dict__["get_real"]
     assert Below(instance_name="b").get_real([0, 1]) == ["own", "own"]
-    assert Below.set_real.__code__ is not Robot.set_real.__code__  # still its own copy
+    r = _started(Below)
+    r.set_real([_vr(r)["v_cmd"]], [2.5])  # the inherited set_real still serves
+    assert r.v_cmd == 2.5 and r._in[0] == 2.5
 
 
 def test_the_lists_are_updated_in_place_and_a_refused_step_restores_them():
@@ -295,15 +289,12 @@ def test_the_finite_check_after_a_step_is_exact():
     assert (s.a, s.b) == (1e308, 1e308)
 
 
-def test_callbacks_bound_once_per_instance_and_the_instance_still_freed():
-    """get_real, set_real, get_integer and do_step sit in the instance (pythonfmu looks
-    them up by name at every call); the instance refers to itself through them, and the
-    garbage collector frees it once the host lets go of it."""
+def test_a_stepped_instance_is_freed_once_the_host_lets_go_of_it():
+    """No reference cycle keeps a slave alive after its host drops it."""
     import gc
     import weakref
 
     s = _started(Robot)
-    assert all(name in vars(s) for name in slavecore._BOUND_ONCE)
     assert s.do_step(0.0, 0.1) and s.get_real([_vr(s)["x"]]) == [s.x]
     ref = weakref.ref(s)
     del s

@@ -111,6 +111,10 @@ def test_fmi2_and_fmi3_builds_do_not_share_python_modules(built_fmu, built_fmu3)
     assert plain.GyrobotSlave.__mro__[1] is core2.SlaveCore and core2 is not core3
     assert Path(core3.__file__).parent == Path(fmi3.__file__).parent
     assert Path(core2.__file__).parent == Path(plain.__file__).parent
+    # and each core on its own FMU's declarations
+    vars3, vars2 = sys.modules["robot_fmi3_slavevars"], sys.modules["robot_slavevars"]
+    assert core3.DomainError is vars3.DomainError and core2.DomainError is vars2.DomainError
+    assert vars2 is not vars3 and Path(vars3.__file__).parent == Path(fmi3.__file__).parent
 
 
 # -- errors ------------------------------------------------------------------------------
