@@ -6,7 +6,7 @@ name: closed_loop_circle
 description: fl law, circle reference, kinematic robot, both poles at -100
 components:
   reference:
-    fmu: reference            # built-in: built on demand (fmus.build.fmu_path)
+    fmu: reference            # built-in: built on demand (fmus.builder.build.fmu_path)
     parameters: {shape: circle}
   gyroscope:
     fmu: gyroscope            # connected but unused by the fl law

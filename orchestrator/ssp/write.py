@@ -219,7 +219,7 @@ def build_ssd(system, resources: dict[str, str] | None = None,
     xml.etree.ElementTree.Element
         The ``ssd:SystemStructureDescription`` element, indented.
     """
-    from fmus.build import gyrobot_version
+    from fmus.version import gyrobot_version
 
     cfg = system.config
     resources = resources or _resources(system)

@@ -66,7 +66,7 @@ def builtin_fmu(comp: str, fmi: int, fmu_dir=None) -> Path:
         2 or 3.
     fmu_dir : str or pathlib.Path, optional
         The folder of the FMI 2.0 builds; FMI 3.0 builds go to ``fmu_dir/fmi3`` (the two
-        have the same file names). Default: :func:`fmus.build.default_out_dir`.
+        have the same file names). Default: :func:`fmus.builder.build.default_out_dir`.
 
     Returns
     -------
@@ -75,9 +75,9 @@ def builtin_fmu(comp: str, fmi: int, fmu_dir=None) -> Path:
     Raises
     ------
     Exception
-        What the build raises (:class:`fmus.build.BuildError`, a missing source).
+        What the build raises (:class:`fmus.builder.errors.BuildError`, a missing source).
     """
-    from fmus.build import fmu_path
+    from fmus.builder.build import fmu_path
 
     out = fmu_dir if fmu_dir is None or fmi == 2 else Path(fmu_dir) / "fmi3"
     return Path(fmu_path(comp, out, fmi=fmi))
@@ -96,7 +96,7 @@ def builtin_choices(comp: str) -> dict[str, tuple]:
     -------
     dict
         Variable name -> its allowed values, from the slave class's declared
-        ``INTERFACE`` (``fmus/<comp>/<comp>_fmu.py``, :func:`fmus.slavecore.choice`).
+        ``INTERFACE`` (``fmus/<comp>/<comp>_fmu.py``, :func:`fmus.runtime.variables.choice`).
     """
     from fmus import COMPONENTS
 

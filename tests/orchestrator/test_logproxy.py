@@ -1,5 +1,5 @@
 """gyrobot's FMI 2.0 logger proxy (orchestrator/cosim/native/_logproxy.c via
-orchestrator.cosim.native) and the FMUs' escaping of '%' in their messages (fmus/slavebase.py).
+orchestrator.cosim.native) and the FMUs' escaping of '%' in their messages (fmus/runtime/fmi2.py).
 
 fmpy's proxy (fmpy.logging.addLoggerProxy) has one process-wide target, the logger
 registered last by anyone: another fmpy user in the process re-targets gyrobot's FMU
