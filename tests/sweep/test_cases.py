@@ -376,6 +376,33 @@ def test_plots_are_called_and_a_broken_plot_is_reported(fixture_fmu, tmp_path, m
     assert info.value.problems == [("plots[1]", "unknown plot 'pth' (plots: good, broken)")]
 
 
+ROOT = Path(__file__).resolve().parents[2]
+EXPERIMENTS = sorted((ROOT / "experiments").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", EXPERIMENTS, ids=[p.stem for p in EXPERIMENTS])
+def test_each_case_is_what_a_full_resolve_of_it_gives(path):
+    """The structure is resolved once per experiment: the first, middle and last cases
+    compared field by field with a resolve of their own mapping, sharing nothing."""
+    import dataclasses
+
+    from orchestrator import parse_config, resolve
+
+    exp = load_experiment(path)
+    for case in {id(c): c for c in (exp.cases[0], exp.cases[len(exp.cases) // 2],
+                                    exp.cases[-1])}.values():
+        s = case.system
+        alone = resolve(parse_config(s.raw, s.source), raw=s.raw, source=s.source,
+                        base_dir=s.base_dir)
+        for f in dataclasses.fields(s):
+            assert getattr(s, f.name) == getattr(alone, f.name), (case.id, f.name)
+        for key, value in case.applied.items():  # and the overrides did land
+            inst, _, var = key.partition(".")
+            if inst in s.components:
+                comp = s.components[inst]
+                assert {**comp.parameters, **comp.start}[var] == value, (case.id, key)
+
+
 def test_a_problem_every_sample_shares_is_listed_once(tmp_path):
     doc = yaml.safe_load((ROOT / "experiments" / "mass_montecarlo.yaml").read_text())
     doc["system"] = str(ROOT / "experiments" / doc["system"])
