@@ -7,8 +7,8 @@
     |   |                             problem at once, ``problems`` = [(location, message)]
     |   +-- ExperimentError           (orchestrator.sweep.experiment) the same, for experiments
     +-- FMUArchiveError               an FMU archive that is unsafe or unusable to extract
-    +-- SlaveError (RuntimeError)     (orchestrator.cosim.slave) an FMI call of the set-up phase
-    +-- RunFailedError                (orchestrator.cosim.algorithm) the run stopped; ``failure``
+    +-- SlaveError (RuntimeError)     an FMI call of the set-up phase failed (orchestrator.cosim)
+    +-- RunFailedError                the run stopped; ``failure`` (a :class:`Failure`)
     +-- OutputError (OSError)         the output folder cannot be used, or a result exists
 
 Outside the hierarchy, on purpose: ``fmus.build.BuildError`` (the FMU builder does not
@@ -24,6 +24,7 @@ returns a result with ``status`` "failed" or "interrupted" (see
 from __future__ import annotations
 
 import signal
+from dataclasses import dataclass
 
 #: exit codes of the ``gyrobot`` command line
 EXIT_OK, EXIT_RUN_FAILED, EXIT_INVALID = 0, 1, 2
@@ -81,5 +82,54 @@ class OutputError(GyrobotError, OSError):
     exit_code = EXIT_INVALID
 
 
-__all__ = ["EXIT_CODES", "EXIT_INVALID", "EXIT_OK", "EXIT_RUN_FAILED", "ConfigError",
-           "FMUArchiveError", "GyrobotError", "OutputError", "exit_code_for_signal"]
+#: the FMI status codes' names (FMI 2.0 and 3.0 share them: 0 ok ... 4 fatal, 5 pending);
+#: orchestrator.cosim.slave has the codes themselves
+FMI_STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+
+def status_name(status: int) -> str:
+    """An FMI status as a word (``"illegal status 7"`` outside 0..5)."""
+    return FMI_STATUS_NAMES[status] if 0 <= status < len(FMI_STATUS_NAMES) \
+        else f"illegal status {status}"
+
+
+class SlaveError(GyrobotError, RuntimeError):
+    """An FMI call of a set-up phase (instantiate ... exit initialisation) failed:
+    ``instance``, ``call``, ``status`` (the FMI status code) and the FMU's ``message``."""
+
+    def __init__(self, instance: str, call: str, status: int, message: str = ""):
+        self.instance, self.call, self.status, self.message = instance, call, status, message
+        text = f"{instance}: {call} returned {status_name(status)}"
+        super().__init__(text + (f": {message}" if message else ""))
+
+
+@dataclass
+class Failure:
+    """Why a run stopped: the instance, the FMI call (or ``"NaN check"``), the time, the
+    status and the FMU's own message."""
+
+    instance: str
+    call: str
+    time: float
+    status: str
+    message: str
+
+    def __str__(self):
+        if self.status == "interrupted":  # orchestrator.interrupt: call = the signal's name
+            return (f"interrupted by {self.call} at t={self.time:.9g} s"
+                    + (f": {self.message}" if self.message else ""))
+        return (f"{self.instance}: {self.call} at t={self.time:.9g} s returned {self.status}"
+                + (f": {self.message}" if self.message else ""))
+
+
+class RunFailedError(GyrobotError):
+    """The run stopped (an FMU failed, a non-finite value, or an interrupt); ``failure``."""
+
+    def __init__(self, failure: Failure):
+        super().__init__(str(failure))
+        self.failure = failure
+
+
+__all__ = ["EXIT_CODES", "EXIT_INVALID", "EXIT_OK", "EXIT_RUN_FAILED", "FMI_STATUS_NAMES",
+           "ConfigError", "FMUArchiveError", "Failure", "GyrobotError", "OutputError",
+           "RunFailedError", "SlaveError", "exit_code_for_signal", "status_name"]

@@ -2,7 +2,8 @@
 
 import math
 
-from orchestrator.cosim.slave import DISCARD, ERROR, MockSlave
+from orchestrator.cosim.mock import MockSlave
+from orchestrator.cosim.slave import DISCARD, ERROR
 
 
 class Ramp(MockSlave):

@@ -21,13 +21,18 @@ from dataclasses import dataclass, field
 import pandas as pd
 
 from orchestrator import interrupt as _interrupt
-from orchestrator.cosim import algorithm
-from orchestrator.cosim.algorithm import Failure, RunFailedError
-from orchestrator.cosim.recorder import to_dataframe
-from orchestrator.cosim.slave import FMUSlave, Slave, SlaveError
+from orchestrator.cosim.fmi2 import FMUSlave
+from orchestrator.cosim.fmi3 import FMU3Slave
+from orchestrator.cosim.initialise import initialise
+from orchestrator.cosim.loop import run_loop
+from orchestrator.cosim.observers import Recorder
+from orchestrator.cosim.plan import plan
+from orchestrator.cosim.slave import Slave
+from orchestrator.errors import Failure, RunFailedError, SlaveError
 
 
 def gyrobot_version() -> str:
+    """The installed gyrobot's version ("0+unknown" when not installed)."""
     import importlib.metadata
 
     try:
@@ -61,11 +66,22 @@ class RunResult:
 
 
 def make_slaves(system) -> dict[str, Slave]:
-    """One :class:`FMUSlave` (FMI 2.0) or :class:`~orchestrator.cosim.fmi3.FMU3Slave` (FMI 3.0)
-    per component (each FMU file extracted once)."""
+    """The slaves of a resolved system's components.
+
+    Parameters
+    ----------
+    system : ResolvedSystem
+        Its ``components`` (each with ``fmu`` and ``model``).
+
+    Returns
+    -------
+    dict of str to Slave
+        One :class:`~orchestrator.cosim.fmi2.FMUSlave` (FMI 2.0) or
+        :class:`~orchestrator.cosim.fmi3.FMU3Slave` (FMI 3.0) per component, by name;
+        each FMU file extracted once, the folders removed by :func:`cleanup`.
+    """
     import tempfile
 
-    from orchestrator.cosim.fmi3 import FMU3Slave
     from orchestrator.system.fmufile import (
         safe_extract,  # path traversal refused before anything is written
     )
@@ -83,7 +99,9 @@ def make_slaves(system) -> dict[str, Slave]:
     return slaves
 
 
-def _cleanup(slaves: dict[str, Slave], failed: str | None) -> None:
+def cleanup(slaves: dict[str, Slave], failed: str | None) -> None:
+    """Terminate and free every slave (the instance ``failed`` is not terminated after a
+    fatal status) and remove the extracted FMU folders; never raises."""
     import shutil
 
     dirs = set()
@@ -107,34 +125,65 @@ def _values(system) -> tuple[dict, dict]:
 
 
 @contextlib.contextmanager
-def initialised(system, slaves: dict[str, Slave] | None = None):
-    """The :class:`~orchestrator.cosim.algorithm.Plan` of ``system`` after its FMI initialisation,
-    for code that steps it itself (``algorithm.run_loop``, ``native.run_native``:
-    benchmarks, tests). Instances made here (``slaves`` None) are terminated and freed on
-    exit, except one that returned Fatal; a failure raises
-    :class:`~orchestrator.cosim.algorithm.RunFailedError` (``run_system`` reports it instead)."""
+def initialised(system, slaves: dict[str, Slave] | None = None, observers=()):
+    """The :class:`~orchestrator.cosim.plan.Plan` of ``system`` after its FMI
+    initialisation, for code that steps it itself (``run_loop``, ``run_native``:
+    benchmarks, tests).
+
+    Parameters
+    ----------
+    system : ResolvedSystem
+        The system.
+    slaves : dict of str to Slave, optional
+        Its slaves; None: made here (:func:`make_slaves`), and terminated and freed on
+        exit, except one that returned Fatal.
+    observers : sequence of Observer
+        Attached and given step count 0 by the initialisation (e.g. a
+        :class:`~orchestrator.cosim.observers.Recorder`; pass the same to ``run_loop``).
+
+    Raises
+    ------
+    RunFailedError
+        The initialisation failed (``run_system`` reports it instead).
+    """
     own = slaves is None
     slaves = make_slaves(system) if own else slaves
     try:
-        p = algorithm.plan(slaves, system)
-        algorithm.initialise(p, *_values(system))
+        p = plan(slaves, system)
+        initialise(p, *_values(system), observers)
         yield p
     finally:
         if own:
             fatal = [n for n, s in slaves.items() if getattr(s, "_state", "") == "fatal"]
-            _cleanup(slaves, fatal[0] if fatal else None)
+            cleanup(slaves, fatal[0] if fatal else None)
 
 
 def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
                native: bool | None = None) -> RunResult:
-    """Run ``system`` (a :class:`~orchestrator.system.resolve.ResolvedSystem`). ``progress`` is an
-    object with ``start(total)``, ``update(k)``, ``close()`` (see :mod:`orchestrator.cli`),
-    or None. ``native``: the stepping loop, as :func:`orchestrator.cosim.algorithm.run_loop`
-    (None: the compiled loop whenever it can run the system, False: the Python loop);
-    ``result.metadata["loop"]`` says which one ran."""
+    """Run ``system`` and return its result; a failure during the run does not raise.
+
+    Parameters
+    ----------
+    system : ResolvedSystem
+        The system (one case of an experiment).
+    slaves : dict of str to Slave, optional
+        Its slaves (e.g. mocks); None: its FMUs (:func:`make_slaves`), freed at the end.
+    progress : object, optional
+        With ``start(total)``, ``update(k)``, ``close()`` (see :mod:`orchestrator.cli`).
+    native : bool or None
+        The stepping loop, as :func:`orchestrator.cosim.loop.run_loop` (None: the
+        compiled loop whenever it can run the system, False: the reference loop);
+        ``result.metadata["loop"]`` says which one ran.
+
+    Returns
+    -------
+    RunResult
+        Status "ok", "failed" or "interrupted", the rows recorded, the failure.
+    """
     own = slaves is None
     slaves = make_slaves(system) if own else slaves
-    p = algorithm.plan(slaves, system)
+    p = plan(slaves, system)
+    recorder = Recorder.of(system)
     failure = None
     t_start = _time.perf_counter()
     t_loop = t_start
@@ -151,13 +200,13 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
                 f"are kept"))
 
     try:
-        algorithm.initialise(p, *_values(system))
+        initialise(p, *_values(system), [recorder])
         t_loop = _time.perf_counter()
         if progress is not None:
             progress.start(p.n_steps)
         tick(0)
         chunk = max(1, min(p.n_steps // 200, _interrupt.CHECK_EVERY))
-        algorithm.run_loop(p, progress=tick, chunk=chunk, native=native)
+        run_loop(p, [recorder], progress=tick, chunk=chunk, native=native)
     except RunFailedError as exc:
         failure = exc.failure
     finally:
@@ -166,8 +215,8 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
         t_end = _time.perf_counter()
         wall, loop = t_end - t_start, t_end - t_loop
         if own:
-            _cleanup(slaves, failure.instance if failure else None)
-    df = to_dataframe(p, system.record)
+            cleanup(slaves, failure.instance if failure else None)
+    df = recorder.to_dataframe()
     status = "ok" if failure is None else \
         "interrupted" if failure.status == "interrupted" else "failed"
     meta = metadata(system, slaves, status, failure, wall, loop=p.loop)
@@ -177,8 +226,9 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
 
 
 def metadata(system, slaves, status, failure, wall, loop=None) -> dict:
-    """The run's metadata (the Parquet file's ``gyrobot`` key); ``loop``: the stepping loop
-    that ran, "native" (compiled) or "python" (None if the run never got to it)."""
+    """The run's metadata (the Parquet file's ``gyrobot`` key): the system, its FMUs, the
+    status and ``failure``, ``wall`` [s] and ``loop``, the stepping loop that ran,
+    "native" (compiled) or "python" (None if the run never got to it)."""
     fmus = {}
     for name, s in slaves.items():
         comp = system.components.get(name) if hasattr(system, "components") else None
@@ -202,3 +252,8 @@ def metadata(system, slaves, status, failure, wall, loop=None) -> dict:
         "wall_time_s": wall,
         "loop": loop,
     }
+
+
+#: the old private name, kept importable only until the merge (orchestrator.sweep.executors,
+#: benchmarks/bench_fmi_cost.py move to ``cleanup``)
+_cleanup = cleanup

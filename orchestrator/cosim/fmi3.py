@@ -1,10 +1,10 @@
 """One FMI 3.0 Co-Simulation FMU instance behind the master's
-:class:`~orchestrator.cosim.slave.Slave` interface
-(the FMI 2.0 one is :class:`~orchestrator.cosim.slave.FMUSlave`).
+:class:`~orchestrator.cosim.slave.Slave` protocol
+(the FMI 2.0 one is :class:`~orchestrator.cosim.fmi2.FMUSlave`).
 
-fmpy's :class:`fmpy.fmi3.FMU3Slave` loads the shared library and declares the function
-prototypes; this class calls the raw ``fmi3*`` functions itself, as ``FMUSlave`` does for
-FMI 2.0:
+fmpy's :class:`fmpy.fmi3.FMU3Slave` loads the shared library (its public ``dll`` and
+``freeLibrary``); this class calls the raw ``fmi3*`` functions itself, with gyrobot's own
+prototypes (:data:`FMI3_PROTOTYPES`), as ``FMUSlave`` does for FMI 2.0:
 
 - ``fmi3InstantiateCoSimulation`` with ``eventModeUsed = earlyReturnAllowed = false``, no
   intermediate-update callback and a log-message callback that keeps each instance's
@@ -28,7 +28,8 @@ FMI 2.0:
 - after ``fmi3Fatal`` no further call is made, ``fmi3FreeInstance`` included (pythonfmu3
   0.3.4 releases objects twice there after a Python exception, which is always Fatal).
 
-Model descriptions of both versions are read by :func:`orchestrator.cosim.slave.read_model_info`:
+Model descriptions of both versions are read by
+:func:`orchestrator.system.modelinfo.read_model_info`:
 ``Float64`` is the master's ``Real`` channel and ``Int32`` its ``Integer`` one; the
 independent variable ``time`` keeps causality ``independent`` and is never connected.
 """
@@ -37,47 +38,66 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import itertools
 import os
 
 import numpy as np
 
-from orchestrator.cosim.slave import DISCARD, ERROR, FATAL, WARNING, FMUInstance, SlaveError
+from orchestrator.cosim import fmulog
+from orchestrator.cosim.fmi2 import FMUInstance
+from orchestrator.cosim.native.lib import FMI3, FMI3_GET_BOOLEAN, FMI3_SET_BOOLEAN
+from orchestrator.cosim.slave import DISCARD, ERROR, FATAL, WARNING
+from orchestrator.errors import SlaveError
 from orchestrator.system.modelinfo import ModelInfo
 
 #: FMI 3.0 functions of each master type: (getter/setter suffix, ctypes element type)
 FMI3_TYPES = {"Real": ("Float64", ctypes.c_double), "Integer": ("Int32", ctypes.c_int32),
               "Boolean": ("Boolean", ctypes.c_bool)}
 
-# -- the FMU logger: one C callback for all FMI 3.0 instances, dispatched by instanceEnvironment
-_SINKS: dict[int, list] = {}
-_KEYS = itertools.count(1)
-_LOGGER = None
+_c, _P = ctypes, ctypes.POINTER
+_inst, _vr, _st, _b = ctypes.c_void_p, _P(ctypes.c_uint), ctypes.c_int, ctypes.c_bool
 
 
-def _log_message(env, status, category, message):
-    sink = _SINKS.get(env or 0)
-    text = message.decode("utf-8", "replace") if message else ""
-    if sink is None:  # pragma: no cover - an instance already freed
-        return
-    cat = category.decode("utf-8", "replace") if category else ""
-    sink.append((int(status), cat, text))
+def _prototypes() -> dict:
+    """name -> (restype, argtypes) of each fmi3* function gyrobot calls (fmi3Functions.h);
+    the callback types are fmpy's public ones."""
+    from fmpy.fmi3 import fmi3IntermediateUpdateCallback, fmi3LogMessageCallback
+
+    return {
+        "fmi3InstantiateCoSimulation": (_inst, [
+            _c.c_char_p, _c.c_char_p, _c.c_char_p, _b, _b, _b, _b, _vr, _c.c_size_t,
+            _c.c_void_p, fmi3LogMessageCallback, fmi3IntermediateUpdateCallback]),
+        "fmi3EnterInitializationMode": (_st, [_inst, _b, _c.c_double, _c.c_double, _b,
+                                              _c.c_double]),
+        "fmi3ExitInitializationMode": (_st, [_inst]),
+        "fmi3Terminate": (_st, [_inst]),
+        "fmi3FreeInstance": (None, [_inst]),
+        "fmi3DoStep": (_st, [_inst, _c.c_double, _c.c_double, _b, _P(_b), _P(_b), _P(_b),
+                             _P(_c.c_double)]),
+        **{f"fmi3{verb}{typ}": (_st, [_inst, _vr, _c.c_size_t, _P(ctype), _c.c_size_t])
+           for verb in ("Get", "Set")
+           for typ, ctype in (("Float64", _c.c_double), ("Int32", _c.c_int32),
+                              ("Boolean", _b), ("String", _c.c_char_p))},
+    }
 
 
-def _logger():
-    global _LOGGER
-    if _LOGGER is None:
-        from fmpy.fmi3 import fmi3LogMessageCallback
+class _Prototypes(dict):
+    """:func:`_prototypes`, built at the first use (fmpy imported then)."""
 
-        _LOGGER = fmi3LogMessageCallback(_log_message)
-    return _LOGGER
+    def __missing__(self, name):
+        self.update(_prototypes())
+        return dict.__getitem__(self, name)
+
+
+#: name -> (restype, argtypes) of each fmi3* function gyrobot calls
+FMI3_PROTOTYPES = _Prototypes()
 
 
 class FMU3Slave(FMUInstance):
-    """One instance of an FMI 3.0 Co-Simulation FMU, loaded with fmpy."""
+    """One instance of an FMI 3.0 Co-Simulation FMU, loaded with fmpy (parameters:
+    :class:`~orchestrator.cosim.fmi2.FMUInstance`)."""
 
     FMI, VERSION, VERSION_PREFIX = "fmi3", "3.0", "3."
-    SINKS, KEYS = _SINKS, _KEYS
+    PROTOTYPES = FMI3_PROTOTYPES
 
     def __init__(self, name: str, path: str, model: ModelInfo, unzip_dir: str | None = None):
         super().__init__(name, path, model, unzip_dir)
@@ -103,7 +123,7 @@ class FMU3Slave(FMUInstance):
         inst = self._raw("fmi3InstantiateCoSimulation")(
             self.name.encode("utf-8"), self.model.guid.encode("utf-8"),
             resources.encode("utf-8"), False, True, False, False, self._no_vrs, 0,
-            self._key, _logger(), self._no_update)
+            self._key, fmulog.fmi3_logger(), self._no_update)
         if not inst:
             self._state = "fatal"  # no instance to free
             raise SlaveError(self.name, "fmi3InstantiateCoSimulation", FATAL,
@@ -164,8 +184,6 @@ class FMU3Slave(FMUInstance):
     def _call(self, side, verb, typ, vrs, buf, keep):
         """One bound fmi3Get*/fmi3Set* call of ``vrs`` on the numpy ``buf`` (float64 or
         int32); fmi3Boolean is a C bool, copied through a bool array of its own."""
-        from orchestrator.cosim.native import FMI3, FMI3_GET_BOOLEAN, FMI3_SET_BOOLEAN
-
         n = len(vrs)
         fn = self._raw(f"fmi3{verb}{FMI3_TYPES[typ][0]}")
         if typ != "Boolean":  # float64 / int32 on both sides: the buffer itself
@@ -185,7 +203,7 @@ class FMU3Slave(FMUInstance):
     def native_calls(self) -> dict | None:
         """As :meth:`FMUInstance.native_calls`, with fmi3DoStep's output flags and
         this instance's message list (a set terminateSimulation or earlyReturn ends the
-        compiled loop's chunk, and :meth:`_flags` gives the status)."""
+        compiled loop's chunk, and :meth:`step_flags_status` gives the status)."""
         out = super().native_calls()
         if out is not None:
             out.update(fmi3=True, messages=self.messages,
@@ -207,14 +225,14 @@ class FMU3Slave(FMUInstance):
             seen = len(messages)
             st = step(t, h, no_set_prior, *refs)
             if terminate.value or early.value:
-                return self._flags(st, t, h, seen)
+                return self.step_flags_status(st, t, h, seen)
             if st == FATAL:
                 self._state = "fatal"
             return st
 
         return do_step
 
-    def _flags(self, st: int, t: float, h: float, seen: int) -> int:
+    def step_flags_status(self, st: int, t: float, h: float, seen: int) -> int:
         """fmi3DoStep set terminateSimulation or earlyReturn: the run ends at this step
         (``seen``: the number of messages before the step)."""
         if st == FATAL:

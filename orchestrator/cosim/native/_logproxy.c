@@ -5,7 +5,7 @@
  * whose single static target is whatever logger was registered last -- anyone's. A
  * host that also runs fmpy.simulate_fmu(logger=...) in the process re-targets it at a
  * callback freed after that call, and gyrobot's next FMU message then calls freed memory
- * (reproduced: a segmentation fault; tests/orchestrator/test_logproxy.py). This proxy is
+ * (reproduced: a segmentation fault; tests/cosim/test_logproxy.py). This proxy is
  * gyrobot's own: its target is set once, to gyrobot's logger, which lives as long as the
  * process; nobody else re-targets it. The message is formatted in full (no length limit).
  */

@@ -1,5 +1,5 @@
 /* The extension module orchestrator.cosim.native._native: an importable (empty) module, so that
- * setuptools builds and ships the library; orchestrator/cosim/native/__init__.py loads the same file
+ * setuptools builds and ships the library; orchestrator/cosim/native/lib.py loads the same file
  * with ctypes.PyDLL and calls the exported functions (_stepper.c, _logproxy.c). */
 #include "_native.h"
 

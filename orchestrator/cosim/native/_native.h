@@ -1,5 +1,5 @@
 /* gyrobot's compiled part, the extension module orchestrator.cosim.native._native: shared definitions.
- *   _stepper.c   the stepping loop (orchestrator/cosim/native/__init__.py binds it)
+ *   _stepper.c   the stepping loop (its body: _loop.h; orchestrator/cosim/native/lib.py binds it)
  *   _logproxy.c  gyrobot's own FMI 2.0 logger proxy (formats the variadic message)
  *   _native.c    the module object and the layout version
  */
@@ -14,7 +14,8 @@
 #define GYRO_EXPORT __attribute__((visibility("default")))
 #endif
 
-/* the layout of the structures and entry points (orchestrator/cosim/native/__init__.py: ABI) */
-#define GYRO_ABI 5
+/* the version of the entry points (orchestrator/cosim/native/lib.py: ABI); the structures'
+ * layout is checked field by field (gyro_field) */
+#define GYRO_ABI 6
 
 #endif

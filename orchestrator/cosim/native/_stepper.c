@@ -1,14 +1,16 @@
-/* gyrobot's native stepping loop: the hot loop of orchestrator.cosim.algorithm.run_loop in C.
+/* gyrobot's compiled stepping loop: the accelerator of the reference loop
+ * (orchestrator/cosim/loop.py, the specification; docs/system.md "Coupling semantics").
  *
  * The plan (which FMU steps when, which buffers each fmi2Set and fmi2Get call reads or
- * writes, the record buffers) is built once in Python by orchestrator/cosim/native/__init__.py from the
- * same Plan the Python loop uses; gyro_run() then executes steps k0 .. k1-1 exactly as
- * the Python loop does (same order of calls, same floating-point expressions for the
- * times, same conditions for decimation, refreshes, recorded-only reads and recording)
- * and returns to Python at the first failure, with what failed, where and when. The
- * library is loaded with ctypes.PyDLL (the GIL stays held, so an FMU that calls into
- * Python -- pythonfmu -- re-enters it without a GIL hand-over); the only Python API used
- * is the length of an FMI 3.0 slave's message list.
+ * writes, the recorder's buffers) is built once in Python by
+ * orchestrator/cosim/native/loop.py from the same Plan the reference loop uses;
+ * gyro_run() then executes steps k0 .. k1-1 exactly as the reference loop does (same
+ * calls in the same order, same floating-point expressions for the times, same
+ * conditions for decimation, refreshes, recorded-only reads and recording) and returns
+ * to Python at the first failure, with what failed, where and when. The library is
+ * loaded with ctypes.PyDLL (the GIL stays held, so an FMU that calls into Python --
+ * pythonfmu -- re-enters it without a GIL hand-over); the only Python API used is the
+ * length of an FMI 3.0 slave's message list.
  *
  * The FMI 2.0 fmi2GetReal, fmi2SetReal, Integer and Boolean functions share one ABI
  * (component, const fmi2ValueReference*, size_t, pointer to the values): one call type
@@ -16,14 +18,19 @@
  * scalars), and fmi3Get/SetBoolean move one-byte bools, converted here from and to the
  * master's int32 store. An FMI 3.0 slot steps with fmi3DoStep and its output flags: a
  * set terminateSimulation or earlyReturn stops the loop (GYRO_STEP_FLAGS) and Python
- * decides the status, as orchestrator/cosim/fmi3.py does. The Python module object (PyInit__stepper) only makes the file an
- * importable extension module, so that setuptools builds and installs it.
+ * decides the status, as orchestrator/cosim/fmi3.py does.
+ *
+ * The loop body is _loop.h, compiled twice: gyro_run (production, no timers) and
+ * gyro_run_timed (benchmarks: the time inside the DoStep and the get/set calls).
+ * gyro_field() exports the offset of every field of the structures below, which
+ * orchestrator/cosim/native/lib.py compares with its ctypes mirror field by field.
  */
 #include "_native.h"
 
 #include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
+#include <string.h>
 
 #ifdef _WIN32
 #include <windows.h>
@@ -88,13 +95,11 @@ typedef struct {
     const gyro_call *push;
     long long n_pull;
     const gyro_call *pull;
-    long long n_pullm; /* a recorded step's pull: with the recorded-only Reals if merged */
-    const gyro_call *pullm;
-    long long n_rec; /* a recorded step's reads of recorded-only outputs (not merged) */
+    long long n_rec; /* the reads of its recorded-only outputs (0 without a recorder) */
     const gyro_call *rec;
 } gyro_slot;
 
-/* where a run stopped (gyro_plan.fail_where); orchestrator/cosim/native/__init__.py names them */
+/* where a run stopped (gyro_plan.fail_where); orchestrator/cosim/native/loop.py names them */
 enum {
     GYRO_OK = 0,
     GYRO_PUSH = 1,         /* fmi2Set* (inputs), at t_k */
@@ -112,13 +117,12 @@ typedef struct {
     const gyro_slot *seq;
     long long n_refresh;
     const gyro_slot *refresh;
-    int jacobi;  /* 0 Gauss-Seidel, 1 Jacobi (both Jacobi variants) */
-    int uniform; /* every m == 1 */
+    int jacobi; /* 0 Gauss-Seidel, 1 Jacobi (both Jacobi variants) */
     double t0, h;
     double *rs; /* the Real store */
     long long n_rs;
-    int *is;    /* the Integer/Boolean store */
-    long long every; /* record every this many steps */
+    int *ints;  /* the Integer/Boolean store */
+    long long every; /* the recorder's record_every (n_steps + 1 without a recorder) */
     long long n_rec_real;
     const long long *rec_real_idx;
     double *rec_real; /* rows x n_rec_real, C order */
@@ -126,11 +130,6 @@ typedef struct {
     const long long *rec_int_idx;
     int *rec_int;
     long long rows; /* rows recorded so far (in and out) */
-    /* timing (benchmarks): off unless timing != 0 */
-    int timing;
-    double t_step;    /* seconds inside fmi2DoStep */
-    double t_xfer;    /* seconds inside fmi2Get* / fmi2Set* */
-    long long n_xfer; /* number of fmi2Get* / fmi2Set* calls */
     /* failure report (out) */
     int fail_where;
     int fail_status;
@@ -138,6 +137,62 @@ typedef struct {
     long long fail_k;    /* the step */
     long long fail_seen; /* GYRO_STEP_FLAGS: the slave's messages before that step */
 } gyro_plan;
+
+/* what gyro_run_timed measures (benchmarks) */
+typedef struct {
+    double t_step;    /* seconds inside fmi2DoStep */
+    double t_xfer;    /* seconds inside fmi2Get* / fmi2Set* */
+    long long n_xfer; /* number of fmi2Get* / fmi2Set* calls */
+} gyro_timers;
+
+/* every field's offset, and each structure's size (field "sizeof") */
+typedef struct {
+    const char *type, *field;
+    long long offset;
+} gyro_field_t;
+
+#define GYRO_F(T, f) {#T, #f, (long long)offsetof(T, f)}
+#define GYRO_SIZE(T) {#T, "sizeof", (long long)sizeof(T)}
+static const gyro_field_t gyro_fields[] = {
+    GYRO_SIZE(gyro_call), GYRO_F(gyro_call, fn), GYRO_F(gyro_call, vrs),
+    GYRO_F(gyro_call, n), GYRO_F(gyro_call, buf), GYRO_F(gyro_call, kind),
+    GYRO_F(gyro_call, conv),
+    GYRO_SIZE(gyro_slot), GYRO_F(gyro_slot, index), GYRO_F(gyro_slot, m),
+    GYRO_F(gyro_slot, hm), GYRO_F(gyro_slot, comp), GYRO_F(gyro_slot, step),
+    GYRO_F(gyro_slot, fmi3), GYRO_F(gyro_slot, event), GYRO_F(gyro_slot, terminate),
+    GYRO_F(gyro_slot, early), GYRO_F(gyro_slot, last), GYRO_F(gyro_slot, messages),
+    GYRO_F(gyro_slot, n_real_in), GYRO_F(gyro_slot, real_in_idx),
+    GYRO_F(gyro_slot, real_in_buf), GYRO_F(gyro_slot, n_int_in),
+    GYRO_F(gyro_slot, int_in_idx), GYRO_F(gyro_slot, int_in_buf),
+    GYRO_F(gyro_slot, n_push), GYRO_F(gyro_slot, push), GYRO_F(gyro_slot, n_pull),
+    GYRO_F(gyro_slot, pull), GYRO_F(gyro_slot, n_rec), GYRO_F(gyro_slot, rec),
+    GYRO_SIZE(gyro_plan), GYRO_F(gyro_plan, n_seq), GYRO_F(gyro_plan, seq),
+    GYRO_F(gyro_plan, n_refresh), GYRO_F(gyro_plan, refresh), GYRO_F(gyro_plan, jacobi),
+    GYRO_F(gyro_plan, t0), GYRO_F(gyro_plan, h), GYRO_F(gyro_plan, rs),
+    GYRO_F(gyro_plan, n_rs), GYRO_F(gyro_plan, ints), GYRO_F(gyro_plan, every),
+    GYRO_F(gyro_plan, n_rec_real), GYRO_F(gyro_plan, rec_real_idx),
+    GYRO_F(gyro_plan, rec_real), GYRO_F(gyro_plan, n_rec_int),
+    GYRO_F(gyro_plan, rec_int_idx), GYRO_F(gyro_plan, rec_int), GYRO_F(gyro_plan, rows),
+    GYRO_F(gyro_plan, fail_where), GYRO_F(gyro_plan, fail_status),
+    GYRO_F(gyro_plan, fail_slot), GYRO_F(gyro_plan, fail_k), GYRO_F(gyro_plan, fail_seen),
+    GYRO_SIZE(gyro_timers), GYRO_F(gyro_timers, t_step), GYRO_F(gyro_timers, t_xfer),
+    GYRO_F(gyro_timers, n_xfer),
+};
+#undef GYRO_F
+#undef GYRO_SIZE
+
+/* Entry i of the layout table: 1 and its structure, field and offset (or size), or 0
+ * past the end. */
+GYRO_EXPORT int gyro_field(long long i, const char **type, const char **field,
+                           long long *offset)
+{
+    if (i < 0 || i >= (long long)(sizeof gyro_fields / sizeof gyro_fields[0]))
+        return 0;
+    *type = gyro_fields[i].type;
+    *field = gyro_fields[i].field;
+    *offset = gyro_fields[i].offset;
+    return 1;
+}
 
 static int call(const gyro_slot *s, const gyro_call *c)
 {
@@ -160,31 +215,12 @@ static int call(const gyro_slot *s, const gyro_call *c)
     }
 }
 
-static int calls(gyro_plan *p, const gyro_slot *s, const gyro_call *c, long long n)
-{
-    int worst = 0;
-    for (long long j = 0; j < n; j++) {
-        int st;
-        if (p->timing) {
-            double a = gyro_now();
-            st = call(s, &c[j]);
-            p->t_xfer += gyro_now() - a;
-            p->n_xfer++;
-        } else {
-            st = call(s, &c[j]);
-        }
-        if (st > worst)
-            worst = st;
-    }
-    return worst;
-}
-
 static void gather(const gyro_plan *p, const gyro_slot *s)
 {
     for (long long j = 0; j < s->n_real_in; j++)
         s->real_in_buf[j] = p->rs[s->real_in_idx[j]];
     for (long long j = 0; j < s->n_int_in; j++)
-        s->int_in_buf[j] = p->is[s->int_in_idx[j]];
+        s->int_in_buf[j] = p->ints[s->int_in_idx[j]];
 }
 
 static int step_call(const gyro_slot *s, double t)
@@ -195,31 +231,6 @@ static int step_call(const gyro_slot *s, double t)
     return ((gyro_step_fn)s->step)(s->comp, t, s->hm, 1);
 }
 
-/* the slot's doStep at t: its status, or GYRO_FLAGGED (> any status) when an FMI 3.0
- * step set terminateSimulation or earlyReturn (its status then in *status) */
-#define GYRO_FLAGGED 100
-static int step(gyro_plan *p, const gyro_slot *s, double t, int *status)
-{
-    int st;
-    long long seen = s->messages ? (long long)PyList_GET_SIZE(s->messages) : 0;
-    if (p->timing) {
-        double a = gyro_now();
-        st = step_call(s, t);
-        p->t_step += gyro_now() - a;
-    } else {
-        st = step_call(s, t);
-    }
-    *status = st;
-    if (s->fmi3 && (*s->terminate || *s->early)) {
-        p->fail_seen = seen;
-        return GYRO_FLAGGED;
-    }
-    return st;
-}
-
-static long long step_failed(gyro_plan *p, int st, int status, const gyro_slot *s,
-                             long long k);
-
 static long long fail(gyro_plan *p, int where, int status, long long slot, long long k)
 {
     p->fail_where = where;
@@ -228,18 +239,6 @@ static long long fail(gyro_plan *p, int where, int status, long long slot, long 
     p->fail_k = k;
     return -1;
 }
-
-static long long step_failed(gyro_plan *p, int st, int status, const gyro_slot *s,
-                             long long k)
-{
-    return fail(p, st == GYRO_FLAGGED ? GYRO_STEP_FLAGS : GYRO_STEP, status, s->index, k);
-}
-
-/* the layouts this file was compiled with: orchestrator/cosim/native/__init__.py refuses a stale build
- * (gyro_abi() is in _native.c) */
-GYRO_EXPORT long long gyro_sizeof_plan(void) { return (long long)sizeof(gyro_plan); }
-GYRO_EXPORT long long gyro_sizeof_slot(void) { return (long long)sizeof(gyro_slot); }
-GYRO_EXPORT long long gyro_sizeof_call(void) { return (long long)sizeof(gyro_call); }
 
 /* The bias of one timed interval (benchmarks): the mean, over n back-to-back pairs of
  * gyro_now() with nothing between them, of the time they measure -- what each timed
@@ -254,92 +253,22 @@ GYRO_EXPORT double gyro_timer_bias(long long n)
     return n > 0 ? sum / (double)n : 0.0;
 }
 
-/* The three phases of a slot's step; each returns 0, or -1 with the fail_* fields set. */
-static long long push(gyro_plan *p, const gyro_slot *s, long long k)
-{
-    int st;
-    gather(p, s);
-    return (st = calls(p, s, s->push, s->n_push)) > 1 ? fail(p, GYRO_PUSH, st, s->index, k)
-                                                      : 0;
-}
-
-static long long advance(gyro_plan *p, const gyro_slot *s, double t, long long k)
-{
-    int status, st = step(p, s, t, &status);
-    return st > 1 ? step_failed(p, st, status, s, k) : 0;
-}
-
-static long long pull(gyro_plan *p, const gyro_slot *s, long long k, int recorded)
-{
-    int st = recorded ? calls(p, s, s->pullm, s->n_pullm) : calls(p, s, s->pull, s->n_pull);
-    return st > 1 ? fail(p, GYRO_PULL, st, s->index, k) : 0;
-}
+#define GYRO_TIMED 0
+#include "_loop.h"
+#undef GYRO_TIMED
+#define GYRO_TIMED 1
+#include "_loop.h"
+#undef GYRO_TIMED
 
 /* Steps k0 .. k1-1. Returns k1, or -1 with the fail_* fields set. */
 GYRO_EXPORT long long gyro_run(gyro_plan *p, long long k0, long long k1)
 {
-    const int uniform = p->uniform;
-    p->fail_where = GYRO_OK;
-    for (long long k = k0; k < k1; k++) {
-        const double t = p->t0 + (double)k * p->h;
-        const long long q = k + 1;
-        const int recorded = q % p->every == 0; /* this step's row is recorded */
-        int st;
-#define STARTS(s) (uniform || k % (s)->m == 0) /* the slot steps from t_k */
-#define ENDS(s) (uniform || q % (s)->m == 0)   /* its step ends at t_{k+1} */
-        if (p->jacobi) { /* every input from t_k: all set, all step, all read */
-            for (long long i = 0; i < p->n_seq; i++)
-                if (STARTS(&p->seq[i]) && push(p, &p->seq[i], k) < 0)
-                    return -1;
-            for (long long i = 0; i < p->n_seq; i++)
-                if (STARTS(&p->seq[i]) && advance(p, &p->seq[i], t, k) < 0)
-                    return -1;
-            for (long long i = 0; i < p->n_seq; i++)
-                if (ENDS(&p->seq[i]) && pull(p, &p->seq[i], k, recorded) < 0)
-                    return -1;
-        } else { /* Gauss-Seidel: one slot after the other */
-            for (long long i = 0; i < p->n_seq; i++) {
-                const gyro_slot *s = &p->seq[i];
-                if (STARTS(s) && (push(p, s, k) < 0 || advance(p, s, t, k) < 0))
-                    return -1;
-                if (ENDS(s) && pull(p, s, k, recorded) < 0)
-                    return -1;
-            }
-        }
-        for (long long i = 0; i < p->n_refresh; i++) {
-            const gyro_slot *s = &p->refresh[i];
-            if (ENDS(s)) {
-                gather(p, s);
-                if ((st = calls(p, s, s->push, s->n_push)) > 1)
-                    return fail(p, GYRO_REFRESH_SET, st, s->index, k);
-                if ((st = calls(p, s, s->pull, s->n_pull)) > 1)
-                    return fail(p, GYRO_REFRESH_GET, st, s->index, k);
-            }
-        }
-        for (long long i = 0; i < p->n_seq; i++) { /* recorded-only outputs */
-            const gyro_slot *s = &p->seq[i];
-            if (s->n_rec == 0)
-                continue;
-            const int due = uniform ? recorded
-                                    : (q % s->m == 0 && (p->every - q % p->every) % p->every < s->m);
-            if (due && (st = calls(p, s, s->rec, s->n_rec)) > 1)
-                return fail(p, GYRO_RECORDED, st, s->index, k);
-        }
-        for (long long j = 0; j < p->n_rs; j++) {
-            if (!isfinite(p->rs[j]))
-                return fail(p, GYRO_NONFINITE, 0, -1, k);
-        }
-        if (recorded) {
-            double *rr = p->rec_real + p->rows * p->n_rec_real;
-            int *ri = p->rec_int + p->rows * p->n_rec_int;
-            for (long long j = 0; j < p->n_rec_real; j++)
-                rr[j] = p->rs[p->rec_real_idx[j]];
-            for (long long j = 0; j < p->n_rec_int; j++)
-                ri[j] = p->is[p->rec_int_idx[j]];
-            p->rows++;
-        }
-    }
-    return k1;
-#undef STARTS
-#undef ENDS
+    return run_steps(p, NULL, k0, k1);
+}
+
+/* gyro_run with the time inside the calls added to *tm. */
+GYRO_EXPORT long long gyro_run_timed(gyro_plan *p, gyro_timers *tm, long long k0,
+                                     long long k1)
+{
+    return run_steps_timed(p, tm, k0, k1);
 }

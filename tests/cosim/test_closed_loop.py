@@ -53,8 +53,8 @@ def test_calls_name_their_variables_in_value_reference_order(circle_config):
     """The plan sorts each fmi2Get/fmi2Set by value reference (gyrobot's FMUs then serve
     it as one slice); the connections' order in the file changes neither the calls nor
     the result."""
-    from orchestrator.cosim.algorithm import plan
     from orchestrator.cosim.execution import make_slaves
+    from orchestrator.cosim.plan import plan
 
     forward = load_system(circle_config, overrides={"simulation.stop": 0.5})
     shuffled_cfg = {**circle_config, "connections": circle_config["connections"][::-1]}

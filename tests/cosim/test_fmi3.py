@@ -2,7 +2,7 @@
 FMI 2.0 ones in one system.
 
 References: the all-FMI-2.0 run of the same system (the FMI 2.0 FMUs are checked against
-scipy/sympy/analytic references in tests/fmus and tests/orchestrator/test_convergence.py),
+scipy/sympy/analytic references in tests/fmus and tests/cosim/test_convergence.py),
 the analytic unit circle, and closed forms of a small Int32/Boolean fixture chain.
 """
 

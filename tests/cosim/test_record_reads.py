@@ -2,7 +2,7 @@
 
 A mock source counts every read of its outputs and notes the slave's time at each read.
 The expected read times and recorded values are written from the documented semantics
-(orchestrator/cosim/algorithm.py, docs/system.md): a connected output is read after every step
+(orchestrator/cosim/loop.py, docs/system.md): a connected output is read after every step
 its FMU takes; a recorded-only output once per recorded row, at the end of the FMU's last
 step before that row (so the row holds the value it held before the change: the value at
 the FMU's latest step, t_P with P = floor(R / m) m for the row at step R).
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from orchestrator import load_system, run_system
-from orchestrator.cosim.slave import MockSlave
+from orchestrator.cosim.mock import MockSlave
 from tests import mocks
 
 T0, H, N = 0.0, 0.1, 12

@@ -1,8 +1,8 @@
-"""The native stepping loop (orchestrator/cosim/native/_stepper.c through
-orchestrator/cosim/native/__init__.py).
+"""The compiled stepping loop (orchestrator/cosim/native/_stepper.c and _loop.h through
+orchestrator/cosim/native/loop.py and lib.py).
 
-It must run exactly the steps of the Python loop (orchestrator/cosim/algorithm.py): the
-reference here is always the Python loop on the same system, and the comparison is
+It must run exactly the steps of the reference loop (orchestrator/cosim/loop.py): the
+reference here is always the reference ("python") loop on the same system, and the comparison is
 bit for bit (every recorded column's bytes, not a tolerance). Failures must come back
 as the same Failure (instance, call, time, status, message) with the same rows kept.
 FMI 3.0 FMUs, alone and mixed with FMI 2.0 ones, take the same test (Float64, Int32 and
@@ -12,6 +12,7 @@ slot, GYROBOT_NATIVE=0, a stale build) the Python loop runs and ``metadata["loop
 so.
 """
 
+import contextlib
 import copy
 from pathlib import Path
 
@@ -21,11 +22,14 @@ import pytest
 import yaml
 
 from orchestrator import load_experiment, load_system, run_system
-from orchestrator.cosim import algorithm as algorithm_module
-from orchestrator.cosim import native
-from orchestrator.cosim.algorithm import RunFailedError, run_loop
 from orchestrator.cosim.execution import initialised
-from orchestrator.cosim.slave import SIDES, FMUSlave
+from orchestrator.cosim.fmi2 import FMUSlave
+from orchestrator.cosim.loop import run_loop
+from orchestrator.cosim.native import lib as native
+from orchestrator.cosim.native.loop import compile_plan, run_native
+from orchestrator.cosim.observers import Observer, Recorder
+from orchestrator.cosim.slave import SIDES
+from orchestrator.errors import RunFailedError
 from tests import mocks
 from tests.systems import loop_system
 
@@ -87,8 +91,16 @@ def run_both(system):
     return nat, py
 
 
-def recorded(p):
-    return p.rec_real[:p.rows].copy(), p.rec_int[:p.rows].copy()
+@contextlib.contextmanager
+def session(system, slaves=None):
+    """``initialised`` with the system's Recorder: yields (plan, recorder)."""
+    rec = Recorder.of(system)
+    with initialised(system, slaves, [rec]) as p:
+        yield p, rec
+
+
+def recorded(rec):
+    return rec.real[:rec.rows].copy(), rec.int[:rec.rows].copy()
 
 
 def assert_same_records(a, b):
@@ -132,10 +144,10 @@ def test_recorded_only_outputs_with_the_integer_singular_steps(fmu_dir):
     """controller.* is recorded and mostly connected to nothing: e_x ... and the Integer
     singular_steps are read by pull_recorded only on recorded steps."""
     system = load_system(circle(), fmu_dir=fmu_dir)
-    with initialised(system) as p:
+    with session(system) as (p, rec):
         c = p.names.index("controller")
         assert p.slave_plans[c].has_recorded
-        assert "controller.singular_steps" in p.rec_int_names
+        assert "controller.singular_steps" in rec.int_names
         nat_calls = p.slaves[c].native_calls()
         assert nat_calls is not None and len(nat_calls["pull_recorded"]) == 2  # Real, Integer
     nat, _ = run_both(system)
@@ -151,9 +163,9 @@ def test_decimation_bit_identical(fmu_dir, algorithm):
     assert {n: c.step_multiple for n, c in system.components.items()} == \
         {"reference": 1, **DECIMATED}
     assert system.record_every == 10 and 10 % DECIMATED["controller"]
-    with initialised(system) as p:
-        loop = native.compile_plan(p)
-        assert loop is not None and loop.c.uniform == 0
+    with session(system) as (p, rec):
+        loop = compile_plan(p, [rec])
+        assert loop is not None
         assert {p.names[loop.c.seq[j].index]: loop.c.seq[j].m for j in range(4)} == \
             {"reference": 1, **DECIMATED}
     nat, _ = run_both(system)
@@ -236,7 +248,7 @@ def test_integer_and_boolean_channels_bit_identical(fixture_fmu, parity2_fmu, al
     doc["components"]["q"]["step_multiple"] = 3
     doc["connections"] += ["a.count -> p.n_in", "p.n_out -> q.n_in", "p.odd -> q.b_in"]
     system = load_system(doc)
-    with initialised(system) as p:
+    with session(system) as (p, rec):
         q = p.names.index("q")
         assert p.slave_plans[q].in_int_idx.size == 2  # one Integer, one Boolean input
         assert [len(p.slaves[q].native_calls()[side]) for side in ("push", "pull")] == [2, 0]
@@ -252,13 +264,13 @@ def test_jacobi_feedthrough_refresh(fmu_dir):
     """Jacobi refreshes the feedthrough controller at the end of every step (p.refresh):
     the compiled plan carries it; jacobi-libcosim has no refresh."""
     system = load_system(circle(algorithm="jacobi"), fmu_dir=fmu_dir)
-    with initialised(system) as p:
+    with session(system) as (p, rec):
         assert [p.names[i] for i in p.refresh] == ["controller"]
         assert not any(p.pre.values())
-        loop = native.compile_plan(p)
+        loop = compile_plan(p, [rec])
         assert loop is not None and loop.c.jacobi == 1 and loop.c.n_refresh == 1
         assert loop.c.refresh[0].index == p.names.index("controller")
-    with initialised(load_system(circle(algorithm="jacobi-libcosim"), fmu_dir=fmu_dir)) as p:
+    with session(load_system(circle(algorithm="jacobi-libcosim"), fmu_dir=fmu_dir)) as (p, rec):
         assert p.refresh == []
     run_both(system)
 
@@ -416,12 +428,12 @@ def test_mock_slaves_run_the_python_loop():
 
 def test_native_true_on_a_mock_plan_raises():
     system, comps = _mock_system()
-    with initialised(system, comps) as p:
-        assert native.compile_plan(p) is None
+    with session(system, comps) as (p, rec):
+        assert compile_plan(p, [rec]) is None
         with pytest.raises(ValueError, match="not every slave is an FMU"):
-            run_loop(p, native=True)
-        assert p.rows == 1  # nothing stepped
-        assert run_loop(p) == "python" and p.loop == "python" and p.rows == 11
+            run_loop(p, [rec], native=True)
+        assert rec.rows == 1  # nothing stepped
+        assert run_loop(p, [rec]) == "python" and p.loop == "python" and rec.rows == 11
 
 
 @pytest.mark.parametrize("value, loop", [("0", "python"), ("off", "python"), ("Off", "python"),
@@ -464,23 +476,22 @@ def test_wrapped_do_step_runs_the_python_loop(fmu_dir, monkeypatch):
     assert res.metadata["loop"] == "python"
     assert len(calls) == system.n_steps
     assert_bit_identical(res.dataframe, reference.dataframe)
-    with initialised(system) as p:
+    with session(system) as (p, rec):
         c = p.names.index("controller")
         assert p.slaves[c].native_calls() is None
         assert all(p.slaves[i].native_calls() is not None for i in range(4) if i != c)
-        assert native.compile_plan(p) is None
+        assert compile_plan(p, [rec]) is None
 
 
-@pytest.mark.parametrize("attr", ["push", "pull", "pull_recorded", "pull_merged",
-                                  "pull_recorded_rest"])
+@pytest.mark.parametrize("attr", SIDES)
 def test_replaced_transfer_calls_are_seen(fmu_dir, attr):
     system = load_system(circle(), fmu_dir=fmu_dir)
-    with initialised(system) as p:
+    with session(system) as (p, rec):
         s = p.slaves[p.names.index("controller")]
         assert s.native_calls() is not None
         fn = getattr(s, attr)
         setattr(s, attr, lambda: fn())
-        assert s.native_calls() is None and native.compile_plan(p) is None
+        assert s.native_calls() is None and compile_plan(p, [rec]) is None
 
 
 def test_gauss_seidel_refresh_before_a_slot_runs_the_python_loop(fmu_dir):
@@ -489,11 +500,11 @@ def test_gauss_seidel_refresh_before_a_slot_runs_the_python_loop(fmu_dir):
     order = ["controller", "reference", "gyroscope", "robot"]
     system = load_system(circle(order=order), fmu_dir=fmu_dir)
     assert system.order == order
-    with initialised(system) as p:
+    with session(system) as (p, rec):
         assert p.pre[p.names.index("robot")] == [p.names.index("controller")]
-        assert native.compile_plan(p) is None
+        assert compile_plan(p, [rec]) is None
         with pytest.raises(ValueError, match="refresh before a slot"):
-            run_loop(p, native=True)
+            run_loop(p, [rec], native=True)
     res = run_system(system)
     assert res.ok and res.metadata["loop"] == "python"
 
@@ -542,7 +553,7 @@ def test_fmi3_int32_and_boolean_channels_bit_identical(fixture_fmu, parity3_fmu,
     master's int32 store (fmi3SetBoolean from q's gathered inputs, fmi3GetBoolean into
     p's outputs), as the Python loop's numpy copies do."""
     system = load_system(parity3_system(fixture_fmu, parity3_fmu, algorithm=algorithm))
-    with initialised(system) as p:
+    with session(system) as (p, rec):
         kinds = {side: [c[4] for c in p.slaves[p.names.index(n)].native_calls()[side]]
                  for n, side in (("p", "pull"), ("q", "push"))}
     assert kinds == {"pull": [native.FMI3, native.FMI3_GET_BOOLEAN],
@@ -596,10 +607,10 @@ def test_stale_build_is_refused(fixture_fmu, monkeypatch):
     system = load_system(loop_system(fixture_fmu))
     res = run_system(system)
     assert res.ok and res.metadata["loop"] == "python"
-    with initialised(system) as p:
-        assert native.compile_plan(p) is None
+    with session(system) as (p, rec):
+        assert compile_plan(p, [rec]) is None
         with pytest.raises(ValueError, match="stale"):
-            run_loop(p, native=True)
+            run_loop(p, [rec], native=True)
     monkeypatch.undo()  # ABI, _LIB and _WHY_NOT restored: the build is usable again
     assert abi == native.ABI and native.available(), native.unavailable_reason()
     assert run_system(system).metadata["loop"] == "native"
@@ -613,18 +624,18 @@ def test_chunks_give_the_same_rows_and_progress(fmu_dir):
     runs = {}
     for chunk in (0, 7, 1):
         seen = []
-        with initialised(system) as p:
-            loop = native.compile_plan(p)
+        with session(system) as (p, rec):
+            loop = compile_plan(p, [rec])
             assert loop is not None
-            native.run_native(p, loop, progress=seen.append, chunk=chunk)
-            runs[chunk] = recorded(p)
-            assert p.rows == N // system.record_every + 1
+            run_native(p, loop, progress=seen.append, chunk=chunk)
+            runs[chunk] = recorded(rec)
+            assert rec.rows == N // system.record_every + 1
         expected = list(range(chunk, N, chunk)) + [N] if chunk else [N]
         assert seen == expected, chunk
-    with initialised(system) as p:
+    with session(system) as (p, rec):
         seen_py = []
-        assert run_loop(p, progress=seen_py.append, chunk=7, native=False) == "python"
-        runs["python"] = recorded(p)
+        assert run_loop(p, [rec], progress=seen_py.append, chunk=7, native=False) == "python"
+        runs["python"] = recorded(rec)
     assert seen_py == list(range(7, N, 7)) + [N]
     for key in (7, 1, "python"):
         assert_same_records(runs[0], runs[key])
@@ -635,10 +646,10 @@ def test_chunked_failure_stops_progress_like_the_python_loop(fixture_fmu):
     out = {}
     for use_native in (True, False):
         seen = []
-        with initialised(system) as p, pytest.raises(RunFailedError) as exc:
-            run_loop(p, progress=seen.append, chunk=3, native=use_native)
+        with session(system) as (p, rec), pytest.raises(RunFailedError) as exc:
+            run_loop(p, [rec], progress=seen.append, chunk=3, native=use_native)
         f = exc.value.failure
-        out[use_native] = (seen, p.rows, (f.instance, f.call, f.time, f.status, f.message),
+        out[use_native] = (seen, rec.rows, (f.instance, f.call, f.time, f.status, f.message),
                            p.loop)
     assert out[True][:3] == out[False][:3]
     assert out[True][0] == [3, 6, 9] and out[True][1] == 11  # step 10 (t = 0.5) fails
@@ -647,35 +658,33 @@ def test_chunked_failure_stops_progress_like_the_python_loop(fixture_fmu):
 
 # -- 7. timing mode -------------------------------------------------------------------------------
 
-def _expected_xfer(p) -> int:
+def _expected_xfer(p, rec) -> int:
     """fmi2Get*/fmi2Set* calls of steps 0 .. N-1 by the documented semantics
-    (orchestrator/cosim/algorithm.py's module docstring): inputs set when an FMU steps,
+    (orchestrator/cosim/loop.py's module docstring): inputs set when an FMU steps,
     outputs read when its step ends, feedthrough refreshes at the end of its step,
-    recorded-only outputs at the end of its last step before a recorded step -- their
-    Reals in the same read as the connected ones when merged (pull_merged)."""
+    recorded-only outputs at the end of its last step before a recorded step."""
     nat = {i: p.slaves[i].native_calls() for i in p.order}
-    every = p.record_every
+    every = rec.every
     n = 0
     for k in range(p.n_steps):
         q = k + 1
         for i in p.order:
             m = p.slave_plans[i].m
-            pull = "pull_merged" if q % every == 0 else "pull"  # a recorded step's reads
-            n += len(nat[i]["push"]) * (k % m == 0) + len(nat[i][pull]) * (q % m == 0)
+            n += len(nat[i]["push"]) * (k % m == 0) + len(nat[i]["pull"]) * (q % m == 0)
         for i in p.refresh:
             m = p.slave_plans[i].m
             n += (len(nat[i]["push"]) + len(nat[i]["pull"])) * (q % m == 0)
         for i in p.order:
             m = p.slave_plans[i].m
             if q % m == 0 and any(r % every == 0 for r in range(q, q + m)):
-                n += len(nat[i]["pull_recorded_rest"])
+                n += len(nat[i]["pull_recorded"])
     return n
 
 
 def _counted_python_run(system):
     """Rows and the number of raw get/set calls the Python loop makes (its bound calls
     wrapped, after initialisation)."""
-    with initialised(system) as p:
+    with session(system) as (p, rec):
         count = [0]
         for s in p.slaves:
             specs = s.native_calls()
@@ -687,30 +696,30 @@ def _counted_python_run(system):
                     return fn()
 
                 setattr(s, side, counted)
-        assert native.compile_plan(p) is None  # the wrapped calls: the Python loop
-        assert run_loop(p) == "python"
-        return recorded(p), count[0]
+        assert compile_plan(p, [rec]) is None  # the wrapped calls: the Python loop
+        assert run_loop(p, [rec]) == "python"
+        return recorded(rec), count[0]
 
 
 def test_timing_uniform_gauss_seidel(fmu_dir):
     """No recorded-only outputs, no refresh, every FMU every step: N * (sets + gets)."""
     system = load_system(circle(record=["robot.x", "robot.y", "controller.v_cmd",
                                         "reference.x_r", "gyroscope.theta"]), fmu_dir=fmu_dir)
-    with initialised(system) as p:
+    with session(system) as (p, rec):
         assert p.refresh == [] and not any(sp.has_recorded for sp in p.slave_plans)
         per_step = sum(len(s.native_calls()["push"]) + len(s.native_calls()["pull"])
                        for s in p.slaves)
         # one Real call each: the robot's and the controller's inputs, the four FMUs' outputs
         assert per_step == 6
-        loop = native.compile_plan(p, timing=True)
-        assert loop.c.timing == 1 and loop.c.n_xfer == 0
-        native.run_native(p, loop)
-        rows = recorded(p)
-        assert loop.c.n_xfer == system.n_steps * per_step
-        assert loop.c.t_step > 0 and loop.c.t_xfer > 0
-    with initialised(system) as p:
-        native.run_native(p, native.compile_plan(p))
-        assert_same_records(rows, recorded(p))
+        loop = compile_plan(p, [rec], timed=True)
+        assert loop.timers is not None and loop.timers.n_xfer == 0
+        run_native(p, loop)
+        rows = recorded(rec)
+        assert loop.timers.n_xfer == system.n_steps * per_step
+        assert loop.timers.t_step > 0 and loop.timers.t_xfer > 0
+    with session(system) as (p, rec):
+        run_native(p, compile_plan(p, [rec]))
+        assert_same_records(rows, recorded(rec))
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
@@ -718,15 +727,15 @@ def test_timing_counts_every_call(fmu_dir, algorithm):
     """Decimation, Jacobi refreshes and recorded-only reads: n_xfer is the number of calls
     the semantics prescribe, and the number the Python loop makes."""
     system = load_system(circle(algorithm=algorithm, multiples=DECIMATED), fmu_dir=fmu_dir)
-    with initialised(system) as p:
+    with session(system) as (p, rec):
         assert any(sp.has_recorded for sp in p.slave_plans)
         assert (p.refresh != []) is (algorithm == "jacobi")
-        expected = _expected_xfer(p)
-        loop = native.compile_plan(p, timing=True)
-        native.run_native(p, loop, chunk=13)
-        rows = recorded(p)
-        assert loop.c.n_xfer == expected
-        assert loop.c.t_step > 0 and loop.c.t_xfer > 0
+        expected = _expected_xfer(p, rec)
+        loop = compile_plan(p, [rec], timed=True)
+        run_native(p, loop, chunk=13)
+        rows = recorded(rec)
+        assert loop.timers.n_xfer == expected
+        assert loop.timers.t_step > 0 and loop.timers.t_xfer > 0
     py_rows, py_calls = _counted_python_run(system)
     assert py_calls == expected
     assert_same_records(rows, py_rows)
@@ -739,12 +748,12 @@ def test_timer_bias_is_the_reading_of_an_empty_interval(fmu_dir, monkeypatch):
     bias = native.timer_bias()
     assert 0.0 < bias < 2e-6
     system = load_system(circle(stop=0.05), fmu_dir=fmu_dir)
-    with initialised(system) as p:
-        loop = native.compile_plan(p, timing=True)
-        native.run_native(p, loop)
+    with session(system) as (p, rec):
+        loop = compile_plan(p, [rec], timed=True)
+        run_native(p, loop)
         n_do = system.n_steps * len(p.slaves)
-        assert loop.c.t_step / n_do > bias
-        assert loop.c.t_xfer / loop.c.n_xfer > bias
+        assert loop.timers.t_step / n_do > bias
+        assert loop.timers.t_xfer / loop.timers.n_xfer > bias
     monkeypatch.setattr(native, "_LIB", None)
     monkeypatch.setattr(native, "_WHY_NOT", "not built (test)")
     with pytest.raises(RuntimeError, match=r"not built \(test\)"):
@@ -753,53 +762,60 @@ def test_timer_bias_is_the_reading_of_an_empty_interval(fmu_dir, monkeypatch):
 
 def test_timing_off_by_default(fmu_dir):
     system = load_system(circle(stop=0.05), fmu_dir=fmu_dir)
-    with initialised(system) as p:
-        loop = native.compile_plan(p)
-        native.run_native(p, loop)
-        assert (loop.c.timing, loop.c.n_xfer, loop.c.t_step, loop.c.t_xfer) == (0, 0, 0.0, 0.0)
+    with session(system) as (p, rec):
+        loop = compile_plan(p, [rec])
+        run_native(p, loop)
+        assert loop.timers is None
 
 
-# -- 8. a recorded step's reads merged --------------------------------------------------------
+# -- 8. the recorded-only reads and the observers ------------------------------------------
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-def test_recorded_only_reals_read_with_the_connected_ones(fmu_dir, algorithm, monkeypatch):
-    """On a recorded step an FMU that steps every step and is not refreshed has its
-    recorded-only Reals read in the same fmi2GetReal as its connected ones (one call fewer
-    per such FMU and row); the rows are bit for bit those of separate reads, in both
-    loops."""
+def test_recorded_only_reads_counted(fmu_dir, algorithm):
+    """Per step: the six Real calls (the robot's and controller's inputs, the four FMUs'
+    outputs; + the controller's refresh under Jacobi); per recorded row: the controller's
+    recorded-only Reals and its Integer (singular_steps), the robot's recorded-only
+    Real (constraint_residual): three calls (hand count of experiments/closed_loop_circle
+    .yaml's record list)."""
     system = load_system(circle(algorithm=algorithm), fmu_dir=fmu_dir)
-    with initialised(system) as p:
-        merged = {p.names[sp.index] for sp in p.slave_plans if sp.bind_kwargs}
-        # the controller is refreshed under Jacobi (its inputs come from the same t_k)
-        assert merged == ({"robot", "controller"} if algorithm == "gauss-seidel"
-                          else {"robot"})
-        robot = p.slave_plans[p.names.index("robot")]
-        assert robot.bind_kwargs["merged_real"] == ["x", "y", "theta", "v", "omega",
-                                                    "constraint_residual"]
-        loop = native.compile_plan(p, timing=True)
-        native.run_native(p, loop)
-        rows = recorded(p)
+    with session(system) as (p, rec):
+        loop = compile_plan(p, [rec], timed=True)
+        run_native(p, loop)
+        rows = recorded(rec)
         N, rows_n = system.n_steps, system.n_steps // system.record_every
-        per_step = 6 + 2 * (algorithm == "jacobi")  # + the controller's refresh
-        # a recorded step: the controller's Integer (singular_steps) and, unmerged, its
-        # recorded-only Reals (Jacobi)
-        extra = 1 + (algorithm == "jacobi")
-        assert loop.c.n_xfer == N * per_step + rows_n * extra
-        assert loop.c.n_xfer == _expected_xfer(p)
-    py_rows, _ = _counted_python_run(system)
+        per_step = 6 + 2 * (algorithm == "jacobi")
+        assert loop.timers.n_xfer == N * per_step + rows_n * 3
+        assert loop.timers.n_xfer == _expected_xfer(p, rec)
+    py_rows, py_calls = _counted_python_run(system)
+    assert py_calls == N * per_step + rows_n * 3
     assert_same_records(rows, py_rows)
-    original = algorithm_module.plan
 
-    def unmerged(*args, **kwargs):
-        p = original(*args, **kwargs)
-        for sp in p.slave_plans:
-            sp.bind_kwargs = {}
-        return p
 
-    monkeypatch.setattr(algorithm_module, "plan", unmerged)
-    with initialised(system) as p:
-        assert not any(sp.bind_kwargs for sp in p.slave_plans)
-        loop = native.compile_plan(p, timing=True)
-        native.run_native(p, loop)
-        assert loop.c.n_xfer == N * per_step + rows_n * (extra + len(merged))
-        assert_same_records(rows, recorded(p))
+class _Counter(Observer):
+    """An observer the compiled loop does not know: counts what it sees."""
+
+    def __init__(self, every):
+        self.every = every
+        self.seen = []
+
+    def attach(self, p):
+        self.p = p
+
+    def observe(self, n):
+        self.seen.append((n, float(self.p.real_store.sum())))
+
+
+def test_an_unknown_observer_runs_the_reference_loop(fmu_dir):
+    """A second observer (every 4th step) besides the Recorder: the reference loop runs,
+    the Recorder's rows are bit for bit the compiled loop's, the counter sees counts 0,
+    4, 8, ... and the recorded-only reads follow both observers' steps."""
+    system = load_system(circle(stop=0.05), fmu_dir=fmu_dir)
+    with session(system) as (p, rec):
+        run_loop(p, [rec])
+        alone = recorded(rec)
+    rec2, counter = Recorder.of(system), _Counter(4)
+    with initialised(system, observers=[rec2, counter]) as p:
+        assert compile_plan(p, [rec2, counter]) is None
+        assert run_loop(p, [rec2, counter]) == "python"
+        assert [n for n, _ in counter.seen] == list(range(0, system.n_steps + 1, 4))
+        assert_same_records(alone, recorded(rec2))

@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 
 from orchestrator import load_system, run_system
-from orchestrator.cosim import native
-from orchestrator.cosim.slave import FMUSlave
+from orchestrator.cosim.fmi2 import FMUSlave
+from orchestrator.cosim.native import lib as native
 from orchestrator.system.modelinfo import read_model_info
 
 REPO = Path(__file__).resolve().parents[2]
@@ -93,7 +93,7 @@ def test_freed_foreign_logger_does_not_crash_the_host(built_fmu):
         import gc, sys
         sys.path.insert(0, {str(REPO)!r})
         import fmpy
-        from tests.orchestrator.test_logproxy import _failing_gyroscope
+        from tests.cosim.test_logproxy import _failing_gyroscope
         s = _failing_gyroscope({str(built_fmu("gyroscope"))!r})
         def mylogger(*args):
             pass
@@ -177,9 +177,9 @@ def test_percent_in_a_message_is_text_not_a_format(fmu, value, tmp_path):
 def test_gyrobot_proxy_has_one_target():
     from fmpy.fmi2 import fmi2CallbackLoggerTYPE
 
-    from orchestrator.cosim import slave
+    from orchestrator.cosim import fmulog
 
-    assert native.log_proxy(slave._LOGGER) is not None  # the one gyrobot registered
+    assert native.log_proxy(fmulog.fmi2_logger()) is not None  # the one gyrobot registered
     with pytest.raises(ValueError, match="one target"):
         native.log_proxy(fmi2CallbackLoggerTYPE(lambda *a: None))
 

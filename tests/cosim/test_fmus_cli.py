@@ -142,7 +142,7 @@ def test_console_script_exit_code(fixture_fmu, tmp_path):
 
 def test_cli_run_names_the_loop_and_says_when_the_compiled_one_is_missing(
         fixture_fmu, tmp_path, capsys, monkeypatch):
-    from orchestrator.cosim import native
+    from orchestrator.cosim.native import lib as native
 
     monkeypatch.delenv("GYROBOT_NATIVE", raising=False)
     path = write_yaml(tmp_path, system_dict(fixture_fmu))

@@ -1,0 +1,111 @@
+"""The FMUs' log messages: one C callback per FMI version for all instances, dispatched to
+each instance's message list (its *sink*) by the environment pointer the FMU passes back
+(``componentEnvironment`` in FMI 2.0, ``instanceEnvironment`` in FMI 3.0).
+
+An instance registers its list with :func:`new_sink` and removes it with
+:func:`drop_sink`; the FMI 2.0 callbacks (:func:`fmi2_callbacks`) format the variadic
+message in C before it reaches Python, by gyrobot's own proxy
+(:func:`orchestrator.cosim.native.lib.log_proxy`), which no other fmpy user in the process
+can re-target (fmpy's process-wide proxy is the fallback without the extension).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import itertools
+
+from orchestrator.cosim.native.lib import log_proxy
+from orchestrator.errors import status_name
+
+#: key -> the message list of an instance (both FMI versions draw keys from one counter)
+SINKS: dict[int, list] = {}
+_KEYS = itertools.count(1)
+
+
+def new_sink(messages: list) -> int:
+    """Register ``messages`` as an instance's sink; returns its key (the environment
+    pointer to pass to the FMU)."""
+    key = next(_KEYS)
+    SINKS[key] = messages
+    return key
+
+
+def drop_sink(key: int) -> None:
+    """Forget the sink ``key`` (the instance is freed)."""
+    SINKS.pop(key, None)
+
+
+def _append(env, status, category, message, unknown=None):
+    sink = SINKS.get(env or 0)
+    text = message.decode("utf-8", "replace") if message else ""
+    if sink is None:
+        if unknown is not None:
+            unknown(status, text)
+        return
+    cat = category.decode("utf-8", "replace") if category else ""
+    sink.append((int(status), cat, text))
+
+
+def _print_foreign(status, text):  # an FMU instantiated by someone else (fmpy's callbacks)
+    print(f"[{status_name(status).upper()}] {text}")
+
+
+def fmi2_message(env, instance_name, status, category, message):
+    """The FMI 2.0 logger's Python side (the message already formatted)."""
+    _append(env, status, category, message, _print_foreign)
+
+
+def fmi3_message(env, status, category, message):
+    """The FMI 3.0 ``fmi3LogMessageCallback``."""
+    _append(env, status, category, message)
+
+
+_FMI2_LOGGER = None
+_FMI3_LOGGER = None
+
+
+def fmi2_logger():
+    """The ``fmi2CallbackLoggerTYPE`` over :func:`fmi2_message` (one for the process)."""
+    global _FMI2_LOGGER
+    if _FMI2_LOGGER is None:
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+
+        _FMI2_LOGGER = fmi2CallbackLoggerTYPE(fmi2_message)
+    return _FMI2_LOGGER
+
+
+def fmi3_logger():
+    """The ``fmi3LogMessageCallback`` over :func:`fmi3_message` (one for the process)."""
+    global _FMI3_LOGGER
+    if _FMI3_LOGGER is None:
+        from fmpy.fmi3 import fmi3LogMessageCallback
+
+        _FMI3_LOGGER = fmi3LogMessageCallback(fmi3_message)
+    return _FMI3_LOGGER
+
+
+def fmi2_callbacks(key: int):
+    """A fresh ``fmi2CallbackFunctions`` whose logger appends to the sink ``key``."""
+    from fmpy.fmi1 import calloc, free
+    from fmpy.fmi2 import (
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+    )
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2_logger()
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    cb.componentEnvironment = key
+    proxy = log_proxy(fmi2_logger())
+    if proxy is not None:
+        cb.logger = proxy
+        return cb
+    try:
+        from fmpy.logging import addLoggerProxy
+
+        addLoggerProxy(ctypes.byref(cb))
+    except Exception:  # pragma: no cover - proxy library missing on this platform
+        pass
+    return cb

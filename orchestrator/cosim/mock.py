@@ -1,0 +1,126 @@
+"""A plain-Python slave for tests of the master's algorithm (no FMU involved)."""
+
+from __future__ import annotations
+
+from orchestrator.cosim.slave import ERROR, OK, Slave, ok
+from orchestrator.errors import SlaveError
+from orchestrator.system.modelinfo import ModelInfo, Variable
+
+
+class MockSlave(Slave):
+    """A plain-Python slave behind the :class:`~orchestrator.cosim.slave.Slave` protocol
+    (libcosim's mock_slave idea).
+
+    Subclasses declare ``VARIABLES`` as ``(name, type, causality, start)`` tuples and
+    ``DEPENDENCIES`` (output -> inputs it depends on directly) and implement
+    ``step(t, h)`` on the attributes named like the variables; ``compute()`` may
+    recompute outputs with direct feedthrough from the inputs (called on every pull).
+
+    Parameters
+    ----------
+    name : str
+        The instance name.
+    **values
+        Attributes set after the variables' start values (e.g. a parameter).
+    """
+
+    VARIABLES: tuple = ()
+    DEPENDENCIES: dict = {}
+    MODEL_NAME = "Mock"
+
+    def __init__(self, name: str, **values):
+        self.name = name
+        self.messages = []
+        variables = {}
+        for vr, (vname, vtype, causality, start) in enumerate(self.VARIABLES):
+            variability = {"parameter": "fixed"}.get(causality,
+                                                      "discrete" if vtype != "Real" else
+                                                      "continuous")
+            variables[vname] = Variable(vname, vr, vtype, causality, variability, None, start)
+            setattr(self, vname, start)
+        deps = {n: tuple(self.DEPENDENCIES.get(n, ())) for n, v in variables.items()
+                if v.causality == "output"}
+        self.model = ModelInfo(self.MODEL_NAME, f"mock-{type(self).__name__}", "mock", "2.0",
+                               variables, deps)
+        for k, val in values.items():
+            setattr(self, k, val)
+        self.calls = []
+        self.bind([], None, [], None, [], None, [], None)
+
+    def instantiate(self):
+        self.calls.append("instantiate")
+
+    def setup_experiment(self, start, stop):
+        self.calls.append(("setup_experiment", start, stop))
+        self.time = start
+
+    def enter_initialization_mode(self):
+        self.calls.append("enter_initialization_mode")
+
+    def exit_initialization_mode(self):
+        self.calls.append("exit_initialization_mode")
+        self.initialise()
+
+    def initialise(self):
+        """Hook run at exit_initialization_mode."""
+
+    def set_value(self, name, value):
+        if name not in self.model.variables:
+            raise SlaveError(self.name, "set", ERROR, f"no variable {name!r}")
+        setattr(self, name, value)
+
+    def get_value(self, name):
+        self.compute()
+        return getattr(self, name)
+
+    def terminate(self):
+        self.calls.append("terminate")
+
+    def free(self):
+        self.calls.append("free")
+
+    def compute(self):
+        """Recompute direct-feedthrough outputs from the current inputs (default: none)."""
+
+    def step(self, t, h):  # pragma: no cover - always overridden
+        raise NotImplementedError
+
+    def bind(self, pull_real, pull_real_buf, pull_int, pull_int_buf,
+             push_real, push_real_buf, push_int, push_int_buf,
+             rec_real=(), rec_real_buf=None, rec_int=(), rec_int_buf=None):
+        def pairs(reals, rbuf, ints, ibuf):
+            names = list(reals or ()) + list(ints or ())
+            bufs = [(rbuf, i) for i in range(len(reals or ()))] + \
+                   [(ibuf, i) for i in range(len(ints or ()))]
+            return names, bufs
+
+        pull, pull_bufs = pairs(pull_real, pull_real_buf, pull_int, pull_int_buf)
+        rec, rec_bufs = pairs(rec_real, rec_real_buf, rec_int, rec_int_buf)
+        push, push_bufs = pairs(push_real, push_real_buf, push_int, push_int_buf)
+
+        def reader(names, bufs):
+            def do_pull():
+                self.compute()
+                for n, (buf, i) in zip(names, bufs, strict=True):
+                    buf[i] = getattr(self, n)
+                return OK
+
+            return do_pull
+
+        def do_push():
+            for n, (buf, i) in zip(push, push_bufs, strict=True):
+                setattr(self, n, buf[i].item())
+            return OK
+
+        self.pull, self.push = reader(pull, pull_bufs), do_push
+        self.pull_recorded = reader(rec, rec_bufs) if rec else ok
+
+    def do_step(self, t, h, no_set_prior=1):
+        try:
+            status = self.step(t, h)
+        except Exception as exc:  # like pythonfmu: an exception is reported, not raised
+            self.messages.append((ERROR, "logStatusError", f"{type(exc).__name__}: {exc}"))
+            return ERROR
+        self.time = t + h
+        return OK if status is None else int(status)
+

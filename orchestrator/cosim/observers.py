@@ -1,0 +1,108 @@
+"""Observers of the stepping loop (libcosim's ``include/cosim/observer/observer.hpp``).
+
+An observer is attached to the plan before the initialisation (``attach(p)``), then
+observes the stores at step count 0 (t0) and after every step whose count ``n`` is a
+multiple of its ``every`` (``observe(n)``: the stores hold the values at t_n). The
+recorded-only outputs are read on the steps some observer observes (and, for an FMU
+with a step multiple m, at the end of its own step if an observed count falls before
+its next one), so an observer sees every output the plan reads.
+
+:class:`Recorder` keeps rows of the recorded variables and gives the DataFrame. The
+compiled loop records natively into a Recorder's buffers; with any other observer the run
+uses the reference loop (:func:`orchestrator.cosim.loop.run_loop`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+
+class Observer:
+    """The protocol of an observer of the loop (a no-op one)."""
+
+    #: observes after the steps whose count is a multiple of this
+    every: int = 1
+
+    def attach(self, p) -> None:
+        """Called once, before the initialisation, with the
+        :class:`~orchestrator.cosim.plan.Plan` (its stores allocated, not yet filled)."""
+
+    def observe(self, n: int) -> None:
+        """The stores hold the values at step count ``n`` (t_n)."""
+
+
+class Recorder(Observer):
+    """Rows of the recorded variables, every ``every``-th step count (and the first).
+
+    Parameters
+    ----------
+    record : list of (str, str)
+        The recorded ``(instance, variable)`` pairs, in the order of the columns.
+    every : int
+        Record every this many steps (``record_every``).
+
+    Attributes
+    ----------
+    real, int : numpy.ndarray
+        The rows (float64, int32), allocated at :meth:`attach`: one per recorded grid
+        point, ``rows`` of them filled.
+    """
+
+    def __init__(self, record, every: int = 1):
+        self.record = [tuple(r) for r in record]
+        self.every = int(every)
+        self.rows = 0
+        self.real = self.int = None
+
+    @classmethod
+    def of(cls, system) -> Recorder:
+        """The recorder of a resolved system's ``record`` and ``record_every``."""
+        return cls(system.record, system.record_every)
+
+    def attach(self, p) -> None:
+        self.p = p
+        real = [p.real_index[r] for r in self.record if r in p.real_index]
+        ints = [p.int_index[r] for r in self.record if r in p.int_index]
+        self.real_idx = np.array(real, dtype=np.intp)
+        self.int_idx = np.array(ints, dtype=np.intp)
+        self.real_names = [f"{i}.{v}" for i, v in self.record if (i, v) in p.real_index]
+        self.int_names = [f"{i}.{v}" for i, v in self.record if (i, v) in p.int_index]
+        n_rows = p.n_steps // self.every + 1
+        self.real = np.full((n_rows, len(real)), np.nan)
+        self.int = np.zeros((n_rows, len(ints)), dtype=np.int32)
+        self.rows = 0
+
+    def observe(self, n: int) -> None:
+        np.take(self.p.real_store, self.real_idx, out=self.real[self.rows])
+        if self.int_idx.size:
+            np.take(self.p.int_store, self.int_idx, out=self.int[self.rows])
+        self.rows += 1
+
+    def times(self) -> np.ndarray:
+        """The recorded time grid [s]: t_n = t0 + n h at n = j * every (the same
+        floating-point expression as the times passed to fmi2DoStep), the last point
+        exactly ``stop``."""
+        p = self.p
+        n_rows = p.n_steps // self.every + 1
+        t = p.t0 + (np.arange(n_rows, dtype=np.int64) * self.every).astype(np.float64) * p.h
+        t[-1] = p.stop
+        return t
+
+    def to_dataframe(self) -> pd.DataFrame:
+        """The rows recorded so far: a ``time`` column and one ``instance.variable``
+        column per recorded variable, in ``record`` order (Integer columns int32, Boolean
+        ones bool). Precondition: attached."""
+        n = self.rows
+        columns = {"time": self.times()[:n]}
+        real_col = {name: j for j, name in enumerate(self.real_names)}
+        int_col = {name: j for j, name in enumerate(self.int_names)}
+        for inst, var in self.record:
+            key = f"{inst}.{var}"
+            if key in real_col:
+                columns[key] = self.real[:n, real_col[key]].copy()
+            elif key in int_col:
+                values = self.int[:n, int_col[key]].copy()
+                vtype = self.p.slaves[self.p.names.index(inst)].model.variables[var].type
+                columns[key] = values.astype(bool) if vtype == "Boolean" else values
+        return pd.DataFrame(columns)

@@ -1,0 +1,207 @@
+"""The plan of a run: every buffer allocated and every value reference resolved once.
+
+The master moves values through two *stores*, one float64 array of every output read
+(connected or recorded) and one int32 array of the Integer and Boolean ones; each slave
+reads its inputs from them (``np.take`` into its input buffer, which its raw ``fmi2Set*``
+reads) and writes its outputs into its slice of them. Each fmi2Get*/fmi2Set* names its
+variables in value-reference order, which lets an FMU that keeps consecutive variables
+together -- gyrobot's do -- serve the call as one block.
+
+:func:`plan` also decides which FMUs are refreshed (their inputs set and outputs read
+again, without a step) at the end of each step (``refresh``) and, for Gauss-Seidel,
+before a slot (``pre``); see :mod:`orchestrator.cosim.loop` and docs/system.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from orchestrator.cosim.slave import Slave
+
+
+@dataclass
+class SlavePlan:
+    """One slave's part of the plan: its index, step multiple ``m``, input gathers (store
+    indices and the buffers its ``push`` reads) and the arguments of its ``bind``."""
+
+    index: int
+    slave: Slave
+    m: int
+    in_real_idx: np.ndarray | None = None
+    in_real_buf: np.ndarray | None = None
+    in_int_idx: np.ndarray | None = None
+    in_int_buf: np.ndarray | None = None
+    bind_args: tuple = ()
+    has_recorded: bool = False  # recorded-only outputs, read by slave.pull_recorded()
+
+
+@dataclass
+class Plan:
+    """Everything the loops touch, resolved once (by :func:`plan`)."""
+
+    slaves: list[Slave]
+    names: list[str]
+    algorithm: str
+    t0: float
+    stop: float
+    h: float
+    n_steps: int
+    order: list[int]  # indices of slaves, stepping order (GS) / any order (Jacobi)
+    dep_order: list[int]  # topological order of the feedthrough graph
+    refresh: list[int]  # feedthrough FMUs refreshed at the end of each step
+    pre: dict[int, list[int]]  # GS: feedthrough FMUs refreshed before slave i's inputs are set
+    real_store: np.ndarray
+    int_store: np.ndarray
+    real_owner: list[tuple[int, str]]  # store index -> (slave index, variable)
+    int_owner: list[tuple[int, str]]
+    real_index: dict[tuple[str, str], int] = field(default_factory=dict)  # (inst, var) -> index
+    int_index: dict[tuple[str, str], int] = field(default_factory=dict)
+    slave_plans: list[SlavePlan] = field(default_factory=list)
+    loop: str | None = None  # the loop that stepped it: "native" or "python" (run_loop)
+
+    def time(self, n: int) -> float:
+        """The grid time t_n = t0 + n h [s] (``stop`` exactly at n = n_steps)."""
+        return self.stop if n == self.n_steps else self.t0 + n * self.h
+
+    def transfer(self, sp: SlavePlan) -> int:
+        """Gather ``sp``'s inputs from the stores and set them (its ``push``); the status."""
+        if sp.in_real_idx is not None:
+            np.take(self.real_store, sp.in_real_idx, out=sp.in_real_buf)
+        if sp.in_int_idx is not None:
+            np.take(self.int_store, sp.in_int_idx, out=sp.in_int_buf)
+        return sp.slave.push()
+
+
+def plan(slaves: dict[str, Slave], system) -> Plan:
+    """Resolve the store layout and every slave's buffers (bound by the initialisation).
+
+    Parameters
+    ----------
+    slaves : dict of str to Slave
+        The instances, by name.
+    system : ResolvedSystem
+        A :class:`~orchestrator.system.resolve.ResolvedSystem` (or any object with its
+        attributes: connections, record, order, dependency_order, algorithm, t0, stop, h,
+        n_steps, components[..].step_multiple, feedthrough). Its ``record`` list names
+        the outputs read besides the connected ones (the recorded-only reads).
+
+    Returns
+    -------
+    Plan
+        What the loops touch; each slave's bind arguments in ``slave_plans``.
+    """
+    names = list(slaves)
+    index = {n: i for i, n in enumerate(names)}
+    # what each slave pulls: connected sources and recorded variables, Real / integer-like
+    pulled: list[list[str]] = [[] for _ in names]
+
+    def need(inst, var):
+        if var not in pulled[index[inst]]:
+            pulled[index[inst]].append(var)
+
+    for c in system.connections:
+        need(c.src, c.src_var)
+    connected = [set(pulled[i]) for i in range(len(names))]  # read after every step
+    for inst, var in system.record:
+        need(inst, var)
+    real_owner, int_owner = [], []
+    real_pos, int_pos = {}, {}
+    per_slave = []
+    for i, n in enumerate(names):
+        variables = slaves[n].model.variables
+        groups = []  # (connected, recorded-only): each Real then Integer+Boolean, contiguous
+
+        def of_type(names, vtype, variables=variables):  # in value-reference order
+            return sorted((v for v in names if variables[v].type == vtype),
+                          key=lambda v: variables[v].vr)
+
+        for group in ([v for v in pulled[i] if v in connected[i]],
+                      [v for v in pulled[i] if v not in connected[i]]):
+            reals = of_type(group, "Real")
+            ints = of_type(group, "Integer") + of_type(group, "Boolean")
+            r0, i0 = len(real_owner), len(int_owner)
+            for v in reals:
+                real_pos[(n, v)] = len(real_owner)
+                real_owner.append((i, v))
+            for v in ints:
+                int_pos[(n, v)] = len(int_owner)
+                int_owner.append((i, v))
+            groups.append((reals, r0, ints, i0))
+        per_slave.append(groups)
+    real_store = np.zeros(len(real_owner), dtype=np.float64)
+    int_store = np.zeros(len(int_owner), dtype=np.int32)
+
+    m = {n: system.components[n].step_multiple if hasattr(system, "components")
+         and n in system.components else 1 for n in names}
+    slave_plans = []
+    for i, n in enumerate(names):
+        (reals, r0, ints, i0), (rec_reals, q0, rec_ints, j0) = per_slave[i]
+        dst_vr = slaves[n].model.variables
+        ins = sorted((c for c in system.connections if c.dst == n),
+                     key=lambda c, dst_vr=dst_vr: dst_vr[c.dst_var].vr)
+        in_reals = [c for c in ins if c.type == "Real"]
+        in_ints = [c for c in ins if c.type == "Integer"] + \
+                  [c for c in ins if c.type == "Boolean"]
+        sp = SlavePlan(i, slaves[n], m[n])
+        if in_reals:
+            sp.in_real_idx = np.array([real_pos[(c.src, c.src_var)] for c in in_reals],
+                                      dtype=np.intp)
+            sp.in_real_buf = np.zeros(len(in_reals), dtype=np.float64)
+        if in_ints:
+            sp.in_int_idx = np.array([int_pos[(c.src, c.src_var)] for c in in_ints],
+                                     dtype=np.intp)
+            sp.in_int_buf = np.zeros(len(in_ints), dtype=np.int32)
+        sp.bind_args = (reals, real_store[r0:r0 + len(reals)] if reals else None,
+                        ints, int_store[i0:i0 + len(ints)] if ints else None,
+                        [c.dst_var for c in in_reals], sp.in_real_buf,
+                        [c.dst_var for c in in_ints], sp.in_int_buf,
+                        rec_reals, real_store[q0:q0 + len(rec_reals)] if rec_reals else None,
+                        rec_ints, int_store[j0:j0 + len(rec_ints)] if rec_ints else None)
+        sp.has_recorded = bool(rec_reals or rec_ints)
+        slave_plans.append(sp)
+
+    order = [index[n] for n in system.order]
+    dep_order = [index[n] for n in system.dependency_order]
+    # feedthrough FMUs whose outputs may be stale after the step (see the module docstring)
+    ft_src = {n: set() for n in names}  # n -> sources feeding its feedthrough inputs
+    for c in system.connections:
+        if c.dst_var in system.feedthrough.get(c.dst, ()):
+            ft_src[c.dst].add(c.src)
+    pos = {i: p for p, i in enumerate(order)}
+    if system.algorithm == "jacobi":
+        stale = {n for n in names if ft_src[n]}
+    elif system.algorithm == "jacobi-libcosim":  # libcosim's fixed-step scheme: outputs held
+        stale = set()
+    else:
+        stale = {n for n in names if any(pos[index[s]] >= pos[index[n]] for s in ft_src[n])}
+    grew = True
+    while grew:  # everything downstream of a refreshed FMU through feedthrough is refreshed
+        grew = False
+        for n in names:
+            if n not in stale and ft_src[n] & stale:
+                stale.add(n)
+                grew = True
+    refresh = [i for i in dep_order if names[i] in stale]
+    # Gauss-Seidel: right before an FMU's inputs are set, refresh the stale feedthrough FMUs
+    # upstream of it (through feedthrough), so that it reads outputs consistent with their
+    # sources' latest values
+    pre = {i: [] for i in range(len(names))}
+    if system.algorithm == "gauss-seidel":
+        for c_dst in names:
+            up = {c.src for c in system.connections if c.dst == c_dst} & stale
+            grew = True
+            while grew:
+                more = set().union(*(ft_src[u] for u in up)) & stale if up else set()
+                grew = not more <= up
+                up |= more
+            pre[index[c_dst]] = [i for i in dep_order if names[i] in up and m[names[i]] == 1
+                                 and i != index[c_dst]]
+
+    return Plan(slaves=[slaves[n] for n in names], names=names, algorithm=system.algorithm,
+                t0=system.t0, stop=system.stop, h=system.h, n_steps=system.n_steps,
+                order=order, dep_order=dep_order, refresh=refresh, pre=pre,
+                real_store=real_store, int_store=int_store, real_owner=real_owner,
+                int_owner=int_owner, real_index=real_pos, int_index=int_pos,
+                slave_plans=slave_plans)
