@@ -4,11 +4,12 @@
 Runs, in one process, 10 s at h = 1e-3 (10 000 communication steps), best of N:
 
 1. this master with its compiled stepping loop (``orchestrator.cosim.native``, the default),
-   us per step; then the same loop again with its C timers on (``timing=True``): the time
-   inside the FMUs' ``fmi2DoStep`` and inside their ``fmi2Get*``/``fmi2Set*`` calls, each
-   reading and the run's wall time corrected for the timers' own cost
-   (``orchestrator.cosim.native.timer_bias``, see bench_native_timed);
-2. this master with its Python loop (``run_system(..., native=False)``), us per step;
+   us per step; then the same loop compiled with its C timers (``gyro_run_timed``,
+   ``compile_plan(..., timed=True)``): the time inside the FMUs' ``fmi2DoStep`` and
+   inside their ``fmi2Get*``/``fmi2Set*`` calls, each reading and the run's wall time
+   corrected for the timers' own cost (``orchestrator.cosim.native.lib.timer_bias``, see
+   bench_native_timed);
+2. this master with its reference loop (``run_system(..., native=False)``), us per step;
    then a run whose slaves' ``do_step``, ``push`` (fmi2Set*) and ``pull`` (fmi2Get*)
    are wrapped by Python timers (the timer's own cost, measured on an empty call, is
    subtracted);
@@ -61,25 +62,28 @@ def bench_master(stop, native=None):
 
 
 def bench_native_timed(stop):
-    """The compiled loop with its C timers on, each reading corrected by the timers' bias
-    (:func:`orchestrator.cosim.native.timer_bias`: what an empty timed interval reads; each
-    timed call costs two clock reads, one bias of which falls inside its interval).
-    Returns per step, in us: (the step without the timers' cost, inside doStep, inside
-    the get/set calls, get/set calls per step)."""
-    from orchestrator.cosim import native
+    """The compiled loop with its C timers (``gyro_run_timed``), each reading corrected by
+    the timers' bias (:func:`orchestrator.cosim.native.lib.timer_bias`: what an empty
+    timed interval reads; each timed call costs two clock reads, one bias of which falls
+    inside its interval). Returns per step, in us: (the step without the timers' cost,
+    inside doStep, inside the get/set calls, get/set calls per step)."""
     from orchestrator.cosim.execution import initialised
+    from orchestrator.cosim.native import lib
+    from orchestrator.cosim.native.loop import compile_plan, run_native
+    from orchestrator.cosim.observers import Recorder
 
     system = load(stop)
-    with initialised(system) as p:
-        loop = native.compile_plan(p, timing=True)
-        assert loop is not None, native.unavailable_reason()
+    rec = Recorder.of(system)
+    with initialised(system, observers=[rec]) as p:
+        loop = compile_plan(p, [rec], timed=True)
+        assert loop is not None, lib.unavailable_reason()
         n_do = sum(len(range(0, system.n_steps, sp.m)) for sp in p.slave_plans)
         t0 = time.perf_counter()
-        native.run_native(p, loop)
+        run_native(p, loop)
         wall = time.perf_counter() - t0
-    bias = native.timer_bias()
+    bias = lib.timer_bias()
     n = system.n_steps
-    c = loop.c
+    c = loop.timers
     return ((wall - 2 * bias * (n_do + c.n_xfer)) / n * 1e6,
             (c.t_step - bias * n_do) / n * 1e6, (c.t_xfer - bias * c.n_xfer) / n * 1e6,
             c.n_xfer / n)
@@ -101,9 +105,9 @@ def bench_accessor_floor(stop, work=0):
     import numpy as np
     from pythonfmu import FmuBuilder
 
-    from orchestrator.cosim import native
     from orchestrator.cosim.execution import initialised
-    from orchestrator.cosim.slave import FMUSlave
+    from orchestrator.cosim.fmi2 import FMUSlave
+    from orchestrator.cosim.native import lib
     from orchestrator.system.modelinfo import read_model_info
 
     system = load(stop)
@@ -130,33 +134,33 @@ def bench_accessor_floor(stop, work=0):
                     for n in counts:
                         vrs, vals = (ctypes.c_uint * n)(), (ctypes.c_double * n)()
                         keep.extend([vrs, vals])
-                        out.append(native._Call(
+                        out.append(lib.Call(
                             ctypes.cast(s._raw(f"fmi2{verb}Real"), ctypes.c_void_p).value,
                             ctypes.addressof(vrs), n, ctypes.addressof(vals)))
-                    arr = (native._Call * max(1, len(out)))(*out)
+                    arr = (lib.Call * max(1, len(out)))(*out)
                     keep.append(arr)
                     return len(out), arr
 
                 n_push, push = calls("Set", pushes)
                 n_pull, pull = calls("Get", pulls)
-                slots.append(native._Slot(
+                slots.append(lib.Slot(
                     index=j, m=1, hm=system.h, comp=s._handle,
                     step=ctypes.cast(s._raw("fmi2DoStep"), ctypes.c_void_p).value,
                     n_push=n_push, push=push, n_pull=n_pull, pull=pull))
-            seq = (native._Slot * len(slots))(*slots)
+            seq = (lib.Slot * len(slots))(*slots)
             store = np.zeros(1)
-            c = native._Plan(n_seq=len(slots), seq=seq, refresh=(native._Slot * 1)(),
-                             t0=0.0, h=system.h, uniform=1, rs=store.ctypes.data,
-                             is_=store.ctypes.data, every=system.n_steps + 1,
-                             rec_real=store.ctypes.data, rec_int=store.ctypes.data,
-                             timing=1)
+            plan = lib.CPlan(n_seq=len(slots), seq=seq, refresh=(lib.Slot * 1)(),
+                             t0=0.0, h=system.h, rs=store.ctypes.data,
+                             ints=store.ctypes.data, every=system.n_steps + 1,
+                             rec_real=store.ctypes.data, rec_int=store.ctypes.data)
+            c = lib.Timers()
             n = system.n_steps
-            assert native._load().gyro_run(ctypes.byref(c), 0, n) == n
+            assert lib.load().gyro_run_timed(ctypes.byref(plan), ctypes.byref(c), 0, n) == n
         finally:
             for s in nulls:
                 s.terminate()
                 s.free()
-    bias = native.timer_bias()
+    bias = lib.timer_bias()
     return ((c.t_xfer - bias * c.n_xfer) / n * 1e6, (c.t_step - bias * n * len(slots)) / n
             * 1e6, c.n_xfer / n)
 
@@ -177,12 +181,12 @@ def _timer_cost(n=200000):
 
 
 def bench_master_timed(stop):
-    """The Python loop with every slave's do_step, push (fmi2Set*) and pull (fmi2Get*)
+    """The reference loop with every slave's do_step, push (fmi2Set*) and pull (fmi2Get*)
     timed: returns us/step of the loop (the timers' own cost subtracted), inside doStep,
     inside the get/set calls, and get/set calls per step."""
     from orchestrator import run_system
-    from orchestrator.cosim.execution import _cleanup, make_slaves
-    from orchestrator.cosim.slave import SIDES, _ok
+    from orchestrator.cosim.execution import cleanup, make_slaves
+    from orchestrator.cosim.slave import SIDES, ok
 
     system = load(stop)
     slaves = make_slaves(system)
@@ -206,14 +210,14 @@ def bench_master_timed(stop):
             _orig(*args, **kwargs)
             for key in acc:
                 fn = getattr(_s, key)
-                if fn is not _ok:  # a slave without such calls: no FMI call is made
+                if fn is not ok:  # a slave without such calls: no FMI call is made
                     setattr(_s, key, wrap(fn, key))
 
         s.bind = bind
     try:
         res = run_system(system, slaves=slaves, native=False)
     finally:
-        _cleanup(slaves, None)
+        cleanup(slaves, None)
     assert res.ok, res.message
     cost = _timer_cost()
     n = system.n_steps
@@ -322,7 +326,7 @@ def main(argv=None):
     py = min(runs["python"])
     py_t, py_in, py_gs, py_calls = min(runs["python_timed"], key=lambda r: r[0])
     plain = min(runs["plain"])
-    plain_out = plain - py_in  # the plain loop makes the Python loop's calls
+    plain_out = plain - py_in  # the plain loop makes the reference loop's calls
     print(f"closed loop {EXAMPLE.name}: {system.n_steps} steps of {system.h:g} s, "
           f"{len(system.components)} FMUs, {len(system.connections)} connections, "
           f"best of {args.repeat}")

@@ -94,6 +94,29 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
     """
     names = list(slaves)
     index = {n: i for i, n in enumerate(names)}
+    per_slave, real_owner, int_owner, real_pos, int_pos = _store_layout(slaves, names, system)
+    real_store = np.zeros(len(real_owner), dtype=np.float64)
+    int_store = np.zeros(len(int_owner), dtype=np.int32)
+    m = {n: system.components[n].step_multiple if hasattr(system, "components")
+         and n in system.components else 1 for n in names}
+    slave_plans = [_slave_plan(i, n, slaves[n], m[n], per_slave[i], system, real_store,
+                               int_store, real_pos, int_pos) for i, n in enumerate(names)]
+    order = [index[n] for n in system.order]
+    dep_order = [index[n] for n in system.dependency_order]
+    refresh, pre = _refreshes(system, names, order, dep_order, m)
+    return Plan(slaves=[slaves[n] for n in names], names=names, algorithm=system.algorithm,
+                t0=system.t0, stop=system.stop, h=system.h, n_steps=system.n_steps,
+                order=order, dep_order=dep_order, refresh=refresh, pre=pre,
+                real_store=real_store, int_store=int_store, real_owner=real_owner,
+                int_owner=int_owner, real_index=real_pos, int_index=int_pos,
+                slave_plans=slave_plans)
+
+
+def _store_layout(slaves, names, system):
+    """Each slave's pulled variables (connected, then recorded-only; each Real then
+    Integer+Boolean, in value-reference order, contiguous in the stores) and the stores'
+    owners and positions."""
+    index = {n: i for i, n in enumerate(names)}
     # what each slave pulls: connected sources and recorded variables, Real / integer-like
     pulled: list[list[str]] = [[] for _ in names]
 
@@ -130,40 +153,41 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
                 int_owner.append((i, v))
             groups.append((reals, r0, ints, i0))
         per_slave.append(groups)
-    real_store = np.zeros(len(real_owner), dtype=np.float64)
-    int_store = np.zeros(len(int_owner), dtype=np.int32)
+    return per_slave, real_owner, int_owner, real_pos, int_pos
 
-    m = {n: system.components[n].step_multiple if hasattr(system, "components")
-         and n in system.components else 1 for n in names}
-    slave_plans = []
-    for i, n in enumerate(names):
-        (reals, r0, ints, i0), (rec_reals, q0, rec_ints, j0) = per_slave[i]
-        dst_vr = slaves[n].model.variables
-        ins = sorted((c for c in system.connections if c.dst == n),
-                     key=lambda c, dst_vr=dst_vr: dst_vr[c.dst_var].vr)
-        in_reals = [c for c in ins if c.type == "Real"]
-        in_ints = [c for c in ins if c.type == "Integer"] + \
-                  [c for c in ins if c.type == "Boolean"]
-        sp = SlavePlan(i, slaves[n], m[n])
-        if in_reals:
-            sp.in_real_idx = np.array([real_pos[(c.src, c.src_var)] for c in in_reals],
-                                      dtype=np.intp)
-            sp.in_real_buf = np.zeros(len(in_reals), dtype=np.float64)
-        if in_ints:
-            sp.in_int_idx = np.array([int_pos[(c.src, c.src_var)] for c in in_ints],
-                                     dtype=np.intp)
-            sp.in_int_buf = np.zeros(len(in_ints), dtype=np.int32)
-        sp.bind_args = (reals, real_store[r0:r0 + len(reals)] if reals else None,
-                        ints, int_store[i0:i0 + len(ints)] if ints else None,
-                        [c.dst_var for c in in_reals], sp.in_real_buf,
-                        [c.dst_var for c in in_ints], sp.in_int_buf,
-                        rec_reals, real_store[q0:q0 + len(rec_reals)] if rec_reals else None,
-                        rec_ints, int_store[j0:j0 + len(rec_ints)] if rec_ints else None)
-        sp.has_recorded = bool(rec_reals or rec_ints)
-        slave_plans.append(sp)
 
-    order = [index[n] for n in system.order]
-    dep_order = [index[n] for n in system.dependency_order]
+def _slave_plan(i, n, slave, m, groups, system, real_store, int_store, real_pos, int_pos):
+    """Slave ``i``'s (instance ``n``) input gathers and bind arguments."""
+    (reals, r0, ints, i0), (rec_reals, q0, rec_ints, j0) = groups
+    dst_vr = slave.model.variables
+    ins = sorted((c for c in system.connections if c.dst == n),
+                 key=lambda c, dst_vr=dst_vr: dst_vr[c.dst_var].vr)
+    in_reals = [c for c in ins if c.type == "Real"]
+    in_ints = [c for c in ins if c.type == "Integer"] + \
+              [c for c in ins if c.type == "Boolean"]
+    sp = SlavePlan(i, slave, m)
+    if in_reals:
+        sp.in_real_idx = np.array([real_pos[(c.src, c.src_var)] for c in in_reals],
+                                  dtype=np.intp)
+        sp.in_real_buf = np.zeros(len(in_reals), dtype=np.float64)
+    if in_ints:
+        sp.in_int_idx = np.array([int_pos[(c.src, c.src_var)] for c in in_ints],
+                                 dtype=np.intp)
+        sp.in_int_buf = np.zeros(len(in_ints), dtype=np.int32)
+    sp.bind_args = (reals, real_store[r0:r0 + len(reals)] if reals else None,
+                    ints, int_store[i0:i0 + len(ints)] if ints else None,
+                    [c.dst_var for c in in_reals], sp.in_real_buf,
+                    [c.dst_var for c in in_ints], sp.in_int_buf,
+                    rec_reals, real_store[q0:q0 + len(rec_reals)] if rec_reals else None,
+                    rec_ints, int_store[j0:j0 + len(rec_ints)] if rec_ints else None)
+    sp.has_recorded = bool(rec_reals or rec_ints)
+    return sp
+
+
+def _refreshes(system, names, order, dep_order, m):
+    """The feedthrough FMUs refreshed at the end of each step (``refresh``, in dependency
+    order) and, for Gauss-Seidel, before each slot (``pre``)."""
+    index = {n: i for i, n in enumerate(names)}
     # feedthrough FMUs whose outputs may be stale after the step (see the module docstring)
     ft_src = {n: set() for n in names}  # n -> sources feeding its feedthrough inputs
     for c in system.connections:
@@ -198,10 +222,5 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
                 up |= more
             pre[index[c_dst]] = [i for i in dep_order if names[i] in up and m[names[i]] == 1
                                  and i != index[c_dst]]
+    return refresh, pre
 
-    return Plan(slaves=[slaves[n] for n in names], names=names, algorithm=system.algorithm,
-                t0=system.t0, stop=system.stop, h=system.h, n_steps=system.n_steps,
-                order=order, dep_order=dep_order, refresh=refresh, pre=pre,
-                real_store=real_store, int_store=int_store, real_owner=real_owner,
-                int_owner=int_owner, real_index=real_pos, int_index=int_pos,
-                slave_plans=slave_plans)

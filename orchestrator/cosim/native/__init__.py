@@ -12,6 +12,8 @@ fmpy's logger proxy). Set the environment variable ``GYROBOT_NATIVE=0`` (or ``of
 
 
 def __getattr__(name):  # LEFTOVER until the merge: orchestrator.cli uses native.available()
-    from orchestrator.cosim.native import lib  # and unavailable_reason(): now in .lib
+    import importlib  # and unavailable_reason(), now in .lib
 
-    return getattr(lib, name)
+    if name in ("lib", "loop"):
+        return importlib.import_module(f"{__name__}.{name}")
+    return getattr(importlib.import_module(f"{__name__}.lib"), name)
