@@ -40,26 +40,34 @@ from orchestrator.cosim.failures import (
     SET_REFRESH,
     check_finite,
     check_status,
+    fail_at,
 )
 from orchestrator.cosim.native.lib import enabled, unavailable_reason
 from orchestrator.cosim.native.loop import compile_plan, run_native
+from orchestrator.cosim.slave import WARNING
 
 JACOBI = ("jacobi", "jacobi-libcosim")
 
 
 def set_inputs(p, sp, t: float, call: str = SET_INPUTS) -> None:
     """Gather ``sp``'s inputs from the stores and set them."""
-    check_status(p, sp.index, call, p.transfer(sp), t)
+    st = p.transfer(sp)
+    if st > WARNING:
+        raise fail_at(p, sp.index, call, st, t)
 
 
 def step(p, sp, t: float) -> None:
     """``sp``'s doStep from ``t`` [s] over ``m h``."""
-    check_status(p, sp.index, DO_STEP, sp.slave.do_step(t, sp.m * p.h, 1), t)
+    st = sp.slave.do_step(t, sp.m * p.h, 1)
+    if st > WARNING:
+        raise fail_at(p, sp.index, DO_STEP, st, t)
 
 
 def get_outputs(p, sp, t: float, call: str = GET_OUTPUTS) -> None:
     """Read ``sp``'s connected outputs into the stores."""
-    check_status(p, sp.index, call, sp.slave.pull(), t)
+    st = sp.slave.pull()
+    if st > WARNING:
+        raise fail_at(p, sp.index, call, st, t)
 
 
 def refresh(p, sp, t: float) -> None:
@@ -83,7 +91,7 @@ def do_step(p, k: int, observers=()) -> None:
         and the FMU's message).
     """
     h, t, n = p.h, p.t0 + k * p.h, k + 1
-    slots = [p.slave_plans[i] for i in p.order]
+    slots = p.sequence
     if p.algorithm in JACOBI:  # every input from t_k: all set, all step, all read
         starting = [sp for sp in slots if k % sp.m == 0]
         for sp in starting:

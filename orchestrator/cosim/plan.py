@@ -14,6 +14,7 @@ before a slot (``pre``); see :mod:`orchestrator.cosim.loop` and docs/system.md.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -60,6 +61,11 @@ class Plan:
     int_index: dict[tuple[str, str], int] = field(default_factory=dict)
     slave_plans: list[SlavePlan] = field(default_factory=list)
     loop: str | None = None  # the loop that stepped it: "native" or "python" (run_loop)
+
+    @functools.cached_property
+    def sequence(self) -> list[SlavePlan]:
+        """The slave plans in stepping order (``order``; computed once)."""
+        return [self.slave_plans[i] for i in self.order]
 
     def time(self, n: int) -> float:
         """The grid time t_n = t0 + n h [s] (``stop`` exactly at n = n_steps)."""
