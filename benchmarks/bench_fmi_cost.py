@@ -8,7 +8,7 @@ h = 1e-3 (10 000 steps), in one process, best of N repeats, initialisation exclu
     ``benchmarks/bench_master.py``): its compiled loop (the default) and its Python loop;
 (b) the plain monolithic loop of ``benchmarks/monolithic_loop.py``: the FMUs' own model
     functions called directly, with the co-simulation's exact semantics (bit for bit the
-    same trajectory: tests/orchestrator/test_monolithic_equivalence.py);
+    same trajectory: tests/cosim/test_monolithic_equivalence.py);
 
 printed in us/step with the ratio (a)/(b). Where the difference goes is measured by two
 more runs without a profiler, each removing one layer:
@@ -227,8 +227,8 @@ def _call_cost(n=200_000):
 def bench_master_python(system):
     """us/step of the master's loop with every raw fmi2* call an empty Python function,
     that function's call cost subtracted; and the raw calls per step."""
-    from orchestrator.cosim import algorithm
     from orchestrator.cosim.execution import initialised
+    from orchestrator.cosim.loop import run_loop
 
     with initialised(system) as p:
         calls = [0]
@@ -240,10 +240,10 @@ def bench_master_python(system):
         for i, s in enumerate(p.slaves):  # rebind: the same partials, on a Python no-op
             raw = s._raw
             s._raw = lambda fname, _raw=raw: counted if fname in RAW_CALLS else _raw(fname)
-            s.bind(*p.slave_plans[i].bind_args, **p.slave_plans[i].bind_kwargs)
+            s.bind(*p.slave_plans[i].bind_args)
         n = system.n_steps
         t = time.perf_counter()
-        assert algorithm.run_loop(p) == "python"  # the stand-ins are Python functions
+        assert run_loop(p) == "python"  # the stand-ins are Python functions
         wall = time.perf_counter() - t
     per_step = calls[0] / n
     return max(0.0, wall / n - per_step * _call_cost()) * 1e6, per_step
@@ -298,15 +298,15 @@ def by_function(stats, layer):
 
 def profile_cosim(stop):
     """cProfile of the master's stepping loop on the FMUs (initialisation outside)."""
-    from orchestrator.cosim import algorithm
     from orchestrator.cosim.execution import initialised
+    from orchestrator.cosim.loop import run_loop
 
     system = bench_master.load(stop)
     prof = cProfile.Profile()
     with initialised(system) as p:
         t = time.perf_counter()
         prof.enable()
-        algorithm.run_loop(p, native=False)  # the profiler sees Python frames only
+        run_loop(p, native=False)  # the profiler sees Python frames only
         prof.disable()
         wall = time.perf_counter() - t
     return pstats.Stats(prof), wall, system.n_steps

@@ -5,11 +5,11 @@ One plain Python loop over the communication steps that calls the FMUs' OWN mode
 functions (``fmus/<name>/<name>_model.py``) in the order and with the values the master
 would give each component: no FMI, no pythonfmu, no numpy, no slave classes. It is the
 like-for-like baseline of ``benchmarks/bench_fmi_cost.py`` (the cost of FMI itself);
-``tests/orchestrator/test_monolithic_equivalence.py`` checks that it reproduces the
+``tests/cosim/test_monolithic_equivalence.py`` checks that it reproduces the
 4-FMU co-simulation bit for bit.
 
 Semantics copied from the slave classes (``fmus/*/*_fmu.py``) and the master
-(``orchestrator/cosim/algorithm.py``, Gauss-Seidel in the order reference, gyroscope, robot,
+(``orchestrator/cosim/loop.py``, Gauss-Seidel in the order reference, gyroscope, robot,
 controller; step k from t = t0 + k h, inputs held over the step):
 
 - initialisation (the master's fixed point, then exitInitializationMode in dependency

@@ -12,17 +12,14 @@ Python API::
     exp = load_experiment("experiments/paper_table1.yaml", overrides={"simulation.stop": 1.0})
     res = run_experiment(exp, out_dir="results/paper_table1")  # .summary, .runs, .ok
 
-Modules: :mod:`~orchestrator.system.config` (schema, YAML), :mod:`~orchestrator.system.resolve`
-(checks against the FMUs, the resolved system), :mod:`~orchestrator.cosim.slave` (one FMU
-instance, or a mock), :mod:`~orchestrator.cosim.fmi3` (one FMI 3.0 FMU instance),
-:mod:`~orchestrator.cosim.algorithm` (initialisation, Gauss-Seidel and Jacobi loops),
-:mod:`~orchestrator.cosim.recorder`, :mod:`~orchestrator.results.writers`,
-:mod:`~orchestrator.cosim.execution` (one run), :mod:`~orchestrator.sweep.experiment` (cases,
-grids, running them), :mod:`~orchestrator.sweep.montecarlo` (Monte Carlo samples),
-:mod:`~orchestrator.sweep.executors` (serial, processes, dask), :mod:`~orchestrator.sweep.store`
-(incremental results, resume), :mod:`~orchestrator.results.metrics` (per-run metrics),
-:mod:`~orchestrator.results.summary` (summary and comparison tables), :mod:`~orchestrator.cli`
-(``gyrobot``).
+The package is in layers, each importing only those below it (docs/architecture.md):
+:mod:`orchestrator.system` (a description to a checked, resolved system),
+:mod:`orchestrator.cosim` (stepping it: slaves, plan, initialisation, the reference loop
+and its compiled accelerator, observers), :mod:`orchestrator.results` (writers, metrics,
+summaries, plots), :mod:`orchestrator.sweep` (experiments: cases, Monte Carlo, runner,
+executors, store), :mod:`orchestrator.ssp` (SSP 1.0 read and write),
+:mod:`orchestrator.load` (the one front door for files) and :mod:`orchestrator.cli`
+(``gyrobot``); the error classes are in :mod:`orchestrator.errors`.
 """
 
 from __future__ import annotations

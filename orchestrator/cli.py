@@ -163,7 +163,7 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
                    f"({system.algorithm}, {result.metadata.get('loop')} loop) in "
                    f"{result.wall_time:.2f} s; {len(result.dataframe)} rows -> "
                    + ", ".join(map(str, paths)))
-        from orchestrator.cosim import native
+        from orchestrator.cosim.native import lib as native
 
         if result.metadata.get("loop") == "python" and not native.available():
             _err(f"note: the compiled stepping loop is not available "

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import pandas as pd
 
+from fmus.version import gyrobot_version
 from orchestrator import interrupt as _interrupt
 from orchestrator.cosim.fmi2 import FMUSlave
 from orchestrator.cosim.fmi3 import FMU3Slave
@@ -29,16 +30,6 @@ from orchestrator.cosim.observers import Recorder
 from orchestrator.cosim.plan import plan
 from orchestrator.cosim.slave import Slave
 from orchestrator.errors import Failure, RunFailedError, SlaveError
-
-
-def gyrobot_version() -> str:
-    """The installed gyrobot's version ("0+unknown" when not installed)."""
-    import importlib.metadata
-
-    try:
-        return importlib.metadata.version("gyrobot")
-    except importlib.metadata.PackageNotFoundError:  # pragma: no cover
-        return "0+unknown"
 
 
 @dataclass
@@ -253,7 +244,3 @@ def metadata(system, slaves, status, failure, wall, loop=None) -> dict:
         "loop": loop,
     }
 
-
-#: the old private name, kept importable only until the merge (orchestrator.sweep.executors,
-#: benchmarks/bench_fmi_cost.py move to ``cleanup``)
-_cleanup = cleanup

@@ -127,16 +127,3 @@ class Slave:
 __all__ = ["DISCARD", "ERROR", "FATAL", "OK", "PENDING", "SIDES", "WARNING", "Slave", "ok",
            "status_name"]
 
-
-def __getattr__(name):  # LEFTOVER until the merge: orchestrator.sweep.executors and
-    # tests/orchestrator/test_errors.py import FMUSlave (now orchestrator.cosim.fmi2) and
-    # SlaveError (now orchestrator.errors) from here
-    if name == "FMUSlave":
-        from orchestrator.cosim.fmi2 import FMUSlave
-
-        return FMUSlave
-    if name == "SlaveError":
-        from orchestrator.errors import SlaveError
-
-        return SlaveError
-    raise AttributeError(name)

@@ -72,7 +72,7 @@ def cached_slaves(system) -> dict:
         (FMI 2.0 or 3.0 by the model description), on the folders of
         :func:`orchestrator.sweep.executors.cached_unzip_dir`.
     """
-    from orchestrator.cosim.slave import FMUSlave
+    from orchestrator.cosim.fmi2 import FMUSlave
 
     slaves = {}
     for name, comp in system.components.items():
@@ -145,18 +145,18 @@ def run_case(case, spec) -> CaseOutcome:
         Never raises: whatever goes wrong is the case's ``failed`` status and message;
         ``wall_time_s`` covers instantiation to free.
     """
-    from orchestrator.cosim.execution import _cleanup, run_system
+    from orchestrator.cosim.execution import cleanup, run_system
 
     t = _time.perf_counter()
     slaves = {}
     try:
         slaves = cached_slaves(case.system)
         res = run_system(case.system, slaves=slaves)
-        _cleanup(slaves, res.failure.instance if res.failure else None)
+        cleanup(slaves, res.failure.instance if res.failure else None)
         message = res.message
     except Exception as exc:  # run_system reports run failures; anything else lands here
         with contextlib.suppress(Exception):
-            _cleanup(slaves, None)
+            cleanup(slaves, None)
         res = _failed_run()
         message = f"{type(exc).__name__}: {exc}"
     wall = _time.perf_counter() - t

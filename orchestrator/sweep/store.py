@@ -337,8 +337,8 @@ class StoredRuns(Mapping):
         return self._cache[case_id]
 
     def _load(self, case_id):
-        from orchestrator.cosim.algorithm import Failure
         from orchestrator.cosim.execution import RunResult
+        from orchestrator.errors import Failure
 
         meta, df = _read_stored(self._out, case_id)
         failure = meta.get("failure")

@@ -124,13 +124,15 @@ def test_domain_failure_in_an_fmi3_fmu_stops_the_run(fmu_dir, fmi3):
 
 
 def test_rejected_initialisation_of_an_fmi3_fmu_stops_at_initialisation(fmu_dir):
+    """A value only the FMU's initialisation rejects (a bad String choice such as
+    ``robot.model`` is refused at load: tests/system)."""
     res = run_system(load_system(circle(("robot", "controller")),
-                                 overrides={"robot.model": "bogus"}, fmu_dir=fmu_dir))
+                                 overrides={"robot.m": 0.0}, fmu_dir=fmu_dir))
     f = res.failure
     assert (f.instance, f.call, f.time, f.status) == (
         "robot", "fmi3ExitInitializationMode", 0.0, "error")
-    assert f.message == ("Robot 'robot' at t=0 s: initialisation rejected: model='bogus' is "
-                         "not allowed (allowed: 'kinematic', 'dynamic')")
+    assert f.message == ("Robot 'robot' at t=0 s: initialisation rejected: parameter m=0.0 kg "
+                         "is not allowed (must be finite and > 0)")
     assert len(res.dataframe) == 0
 
 

@@ -153,16 +153,19 @@ def test_long_messages_arrive_whole(tmp_path):
 def test_percent_in_a_message_is_text_not_a_format(fmu, value, tmp_path):
     """A String parameter value quoted in the FMU's rejection message: with '%' unescaped
     an FMI 2.0 host formats it as printf conversions ('50%d' arrived as '503'; '%s...%n'
-    crashed the host with SIGSEGV). In a subprocess, so that a regression cannot take
-    the test session down."""
+    crashed the host with SIGSEGV). The value is set after loading, past the loader's
+    check of String choices, so that the FMU itself rejects it. In a subprocess, so that
+    a regression cannot take the test session down."""
     script = textwrap.dedent(f"""
         import sys
         sys.path.insert(0, {str(REPO)!r})
         from orchestrator import load_system, run_system
         cfg = {{"components": {{"reference": {{"fmu": {fmu!r},
-                                             "parameters": {{"shape": {value!r}}}}}}},
+                                             "parameters": {{"shape": "circle"}}}}}},
                "simulation": {{"stop": 0.01, "step": 0.001}}}}
-        r = run_system(load_system(cfg))
+        system = load_system(cfg)
+        system.components["reference"].parameters["shape"] = {value!r}
+        r = run_system(system)
         print(r.status)
         print(r.failure.message)
     """)

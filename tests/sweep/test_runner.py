@@ -381,7 +381,7 @@ def test_workers_of_both_parallel_executors_ignore_sigint():
     """A terminal's Ctrl-C goes to the whole process group: the workers of `processes`
     and of dask's local cluster must ignore it (the parent stops the sweep; a
     KeyboardInterrupt inside an FMU's Python would be fatal). The end-to-end check, Ctrl-C
-    then --resume: tests/orchestrator/test_errors.py."""
+    then --resume: tests/system/test_errors.py."""
     import signal
 
     from orchestrator.sweep.executors import DaskExecutor, ProcessExecutor

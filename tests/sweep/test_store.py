@@ -14,7 +14,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from orchestrator.cosim.algorithm import Failure
+from orchestrator.errors import Failure
 from orchestrator.results.metrics import MetricSpec
 from orchestrator.sweep.store import (
     FINGERPRINT_KEY,

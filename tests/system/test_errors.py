@@ -296,7 +296,8 @@ def test_path_traversal_refused_before_extraction(gyroscope_fmu, tmp_path):
 def _inject_error_status(monkeypatch, instance, at):
     """Make the real FMU instance's fmi2DoStep return fmi2Error from t >= ``at`` (pythonfmu
     0.7 cannot return fmi2Error from doStep itself)."""
-    from orchestrator.cosim.slave import ERROR, FMUSlave
+    from orchestrator.cosim.fmi2 import FMUSlave
+    from orchestrator.cosim.slave import ERROR
 
     original = FMUSlave.bind
 
@@ -619,8 +620,7 @@ def test_existing_experiment_results_need_overwrite(fixture_fmu, tmp_path, capsy
 # -- the error hierarchy and the property-based loader test -----------------------------------
 
 def test_error_hierarchy():
-    from orchestrator.cosim.algorithm import RunFailedError
-    from orchestrator.cosim.slave import SlaveError
+    from orchestrator.errors import RunFailedError, SlaveError
     from orchestrator.sweep.cases import ExperimentError
 
     for cls in (ConfigError, ExperimentError, FMUArchiveError, OutputError, SlaveError,

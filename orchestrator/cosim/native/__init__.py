@@ -10,10 +10,3 @@ fmpy's logger proxy). Set the environment variable ``GYROBOT_NATIVE=0`` (or ``of
 ``false``, ``no``, any case) to always use the reference loop.
 """
 
-
-def __getattr__(name):  # LEFTOVER until the merge: orchestrator.cli uses native.available()
-    import importlib  # and unavailable_reason(), now in .lib
-
-    if name in ("lib", "loop"):
-        return importlib.import_module(f"{__name__}.{name}")
-    return getattr(importlib.import_module(f"{__name__}.lib"), name)
