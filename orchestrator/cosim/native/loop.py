@@ -2,7 +2,7 @@
 (:func:`compile_plan`) and its run (:func:`run_native`), the same steps as the reference
 loop (:func:`orchestrator.cosim.loop.do_step`) bit for bit: the same calls in the same
 order, the same times, the same rows; a failure is reported with the same instance,
-call, time and message (``tests/cosim/test_native_loop.py``).
+call, time and message (``tests/cosim/native/test_loop.py``).
 
 It runs a plan when every slave is an FMU -- FMI 2.0 or 3.0, mixed as they come -- whose
 bound calls were not replaced after ``bind()``, the coupling needs no Gauss-Seidel

@@ -33,7 +33,7 @@ from orchestrator.errors import RunFailedError
 from tests import mocks
 from tests.systems import loop_system
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 CIRCLE = yaml.safe_load((REPO / "experiments" / "closed_loop_circle.yaml").read_text())
 TABLE1 = REPO / "experiments" / "paper_table1.yaml"
 
