@@ -2,6 +2,7 @@
 
 import math
 
+from orchestrator import load_system, run_system
 from orchestrator.cosim.mock import MockSlave
 from orchestrator.cosim.slave import DISCARD, ERROR
 
@@ -94,3 +95,22 @@ class Faulty(MockSlave):
             return None
         self.y = t + h
         return None
+
+
+def run(components: dict, connections, algorithm="gauss-seidel", order=None, stop=1.0,
+        step=0.1, start=0.0, record=None, interval=None, multiples=None):
+    """Run mock slaves ``components`` (name -> MockSlave) wired by ``connections``."""
+    multiples = multiples or {}
+    cfg = {
+        "components": {n: {"fmu": "mock", **({"step_multiple": multiples[n]}
+                                             if n in multiples else {})}
+                       for n in components},
+        "connections": list(connections),
+        "simulation": {"start": start, "stop": stop, "step": step, "algorithm": algorithm,
+                       **({"order": order} if order else {})},
+        "record": {**({"variables": record} if record else {}),
+                   **({"interval": interval} if interval else {})},
+    }
+    system = load_system(cfg, models={n: s.model for n, s in components.items()})
+    result = run_system(system, slaves=components)
+    return system, result

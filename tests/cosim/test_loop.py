@@ -6,32 +6,11 @@ is the source value its input saw during step k, i.e. t_{k+1} (source earlier in
 Gauss-Seidel order) or t_k (Jacobi, or source later in the order).
 """
 
-import math
-
 import numpy as np
 import pytest
 
-from orchestrator import load_system, run_system
 from tests import mocks
-
-
-def run(components: dict, connections, algorithm="gauss-seidel", order=None, stop=1.0,
-        step=0.1, start=0.0, record=None, interval=None, multiples=None):
-    """Run mock slaves ``components`` (name -> MockSlave) wired by ``connections``."""
-    multiples = multiples or {}
-    cfg = {
-        "components": {n: {"fmu": "mock", **({"step_multiple": multiples[n]}
-                                             if n in multiples else {})}
-                       for n in components},
-        "connections": list(connections),
-        "simulation": {"start": start, "stop": stop, "step": step, "algorithm": algorithm,
-                       **({"order": order} if order else {})},
-        "record": {**({"variables": record} if record else {}),
-                   **({"interval": interval} if interval else {})},
-    }
-    system = load_system(cfg, models={n: s.model for n, s in components.items()})
-    result = run_system(system, slaves=components)
-    return system, result
+from tests.mocks import run
 
 
 @pytest.mark.parametrize("algorithm, order, lag", [
@@ -182,23 +161,3 @@ def test_integer_and_boolean_connections():
     assert df["sink.i_seen"].tolist() == [-1, 0, 1, 2, 3, 4]  # Jacobi: one step late
     assert df["sink.b_seen"].tolist() == [False, False, True, False, True, False]
     assert df["count.n"].dtype.kind == "i" and df["sink.b_seen"].dtype == bool
-
-
-@pytest.mark.parametrize("mode, status, text", [
-    ("discard", "discard", "out of domain at t=0.3"),
-    ("raise", "error", "ZeroDivisionError: boom at t=0.3"),
-    ("nan", "non-finite output", "y = nan"),
-])
-@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-def test_failure_keeps_partial_result(mode, status, text, algorithm):
-    comps = {"f": mocks.Faulty("f", mode, fail_at=0.3), "delay": mocks.Delay("delay")}
-    _, res = run(comps, ["f.y -> delay.u"], algorithm, stop=1.0, step=0.1)
-    assert not res.ok and res.status == "failed"
-    fail = res.failure
-    assert fail.instance == "f" and fail.status == status and text in fail.message
-    # the failing step starts at t = 0.3 (NaN: found in the values at its end, 0.4)
-    assert math.isclose(fail.time, 0.4 if mode == "nan" else 0.3)
-    df = res.dataframe
-    assert df["time"].tolist() == pytest.approx([0.0, 0.1, 0.2, 0.3])
-    assert np.isfinite(df.to_numpy(dtype=float)).all()
-    assert "f" in res.metadata["failure"]["instance"]

@@ -5,7 +5,7 @@ feedthrough y = k u)."""
 import numpy as np
 import pytest
 
-from orchestrator import load_system
+from orchestrator import load_system, run_system
 from orchestrator.cosim.plan import plan
 from tests import mocks
 
@@ -53,3 +53,30 @@ def test_refreshes(algorithm, order, refresh, pre):
 def test_time_grid_is_computed_not_accumulated():
     p = _plan("jacobi")
     assert p.time(0) == 0.0 and p.time(3) == 3 * 0.1 and p.time(p.n_steps) == 1.0
+
+
+def test_calls_name_their_variables_in_value_reference_order(circle_config):
+    """The plan sorts each fmi2Get/fmi2Set by value reference (gyrobot's FMUs then serve
+    it as one slice); the connections' order in the file changes neither the calls nor
+    the result."""
+    from orchestrator.cosim.execution import make_slaves
+    from orchestrator.cosim.plan import plan
+
+    forward = load_system(circle_config, overrides={"simulation.stop": 0.5})
+    shuffled_cfg = {**circle_config, "connections": circle_config["connections"][::-1]}
+    shuffled = load_system(shuffled_cfg, overrides={"simulation.stop": 0.5})
+    slaves = make_slaves(shuffled)
+    try:
+        p = plan(slaves, shuffled)
+        for name, sp in zip(p.names, p.slave_plans, strict=True):
+            vr = {n: v.vr for n, v in slaves[name].model.variables.items()}
+            pulled, pushed = sp.bind_args[0], sp.bind_args[4]
+            assert [vr[n] for n in pulled] == sorted(vr[n] for n in pulled), name
+            assert [vr[n] for n in pushed] == sorted(vr[n] for n in pushed), name
+        assert len(p.slave_plans[p.names.index("controller")].bind_args[4]) == 20
+    finally:
+        for s in slaves.values():
+            s.free()
+    a, b = run_system(forward), run_system(shuffled)
+    assert a.ok and b.ok
+    assert a.dataframe.equals(b.dataframe)

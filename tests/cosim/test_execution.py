@@ -1,0 +1,58 @@
+"""The run of one system (orchestrator/cosim/execution.py): ``run_system``, its
+``RunResult`` (a failure keeps the rows recorded before it), the metadata and the
+clean-up of the slaves.
+
+The example system's four gyrobot FMUs run end to end: each passes fmpy validation
+(tests/cosim/conftest.py); the reference the controller received is the analytic unit
+circle at the recorded times (so time and wiring are right); the fl law with both poles at
+-100 drives the robot onto the circle under both coupling schemes.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from orchestrator import load_system, run_system
+from tests import mocks
+from tests.mocks import run
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_circle_end_to_end(circle_config, algorithm):
+    system = load_system(circle_config, overrides={"simulation.algorithm": algorithm})
+    assert system.n_steps == 2000 and system.record_every == 10
+    res = run_system(system)
+    assert res.ok, res.message
+    df = res.dataframe
+    t = df["time"].to_numpy()
+    assert len(t) == 201 and t[-1] == 2.0
+    np.testing.assert_allclose(df["reference.x_r"], np.cos(t), atol=1e-12)
+    np.testing.assert_allclose(df["reference.y_r"], np.sin(t), atol=1e-12)
+    # initial offset 0.1 m in x and y, then convergence (closed-loop poles at -100)
+    assert abs(df["robot.x"].iloc[0] - 1.1) < 1e-15 and abs(df["robot.y"].iloc[0] + 0.1) < 1e-15
+    late = t >= 1.0
+    err = np.hypot(df["robot.x"] - np.cos(t), df["robot.y"] - np.sin(t))[late]
+    assert err.max() < 1e-6
+    assert (df["controller.singular_steps"] == 0).all()
+    assert np.isfinite(df.drop(columns="controller.singular_steps").to_numpy()).all()
+
+
+@pytest.mark.parametrize("mode, status, text", [
+    ("discard", "discard", "out of domain at t=0.3"),
+    ("raise", "error", "ZeroDivisionError: boom at t=0.3"),
+    ("nan", "non-finite output", "y = nan"),
+])
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_failure_keeps_partial_result(mode, status, text, algorithm):
+    comps = {"f": mocks.Faulty("f", mode, fail_at=0.3), "delay": mocks.Delay("delay")}
+    _, res = run(comps, ["f.y -> delay.u"], algorithm, stop=1.0, step=0.1)
+    assert not res.ok and res.status == "failed"
+    fail = res.failure
+    assert fail.instance == "f" and fail.status == status and text in fail.message
+    # the failing step starts at t = 0.3 (NaN: found in the values at its end, 0.4)
+    assert math.isclose(fail.time, 0.4 if mode == "nan" else 0.3)
+    df = res.dataframe
+    assert df["time"].tolist() == pytest.approx([0.0, 0.1, 0.2, 0.3])
+    assert np.isfinite(df.to_numpy(dtype=float)).all()
+    assert "f" in res.metadata["failure"]["instance"]
