@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from orchestrator import load_system, run_system
+from orchestrator.errors import SlaveError
 from tests import mocks
 from tests.mocks import run
 
@@ -56,3 +57,62 @@ def test_failure_keeps_partial_result(mode, status, text, algorithm):
     assert df["time"].tolist() == pytest.approx([0.0, 0.1, 0.2, 0.3])
     assert np.isfinite(df.to_numpy(dtype=float)).all()
     assert "f" in res.metadata["failure"]["instance"]
+
+
+def test_run_result_and_metadata_of_a_mock_run():
+    """ramp -> delay, Jacobi, h = 0.1 over 0.4 s, a row every 2 steps: the delay shows
+    ramp(t_{k-1}) at t_k (-1 at t0), so 0.1 at 0.2 and 0.3 at 0.4."""
+    import importlib.metadata
+
+    comps = {"ramp": mocks.Ramp("ramp"), "delay": mocks.Delay("delay")}
+    _, res = run(comps, ["ramp.y -> delay.u"], "jacobi", stop=0.4, step=0.1, interval=0.2)
+    assert (res.ok, res.status, res.failure, res.message) == (True, "ok", None, "")
+    np.testing.assert_allclose(res.dataframe["time"], [0.0, 0.2, 0.4], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(res.dataframe["delay.y"], [-1.0, 0.1, 0.3], rtol=0,
+                               atol=1e-12)
+    assert res.messages == {"ramp": [], "delay": []}
+    assert 0.0 <= res.loop_time <= res.wall_time == res.metadata["wall_time_s"]
+    meta = res.metadata
+    assert meta["gyrobot_version"] == importlib.metadata.version("gyrobot")
+    assert {k: meta[k] for k in ("algorithm", "order", "start", "stop", "step", "n_steps",
+                                 "record_every", "status", "message", "failure", "loop")} \
+        == {"algorithm": "jacobi", "order": ["ramp", "delay"], "start": 0.0, "stop": 0.4,
+            "step": 0.1, "n_steps": 4, "record_every": 2, "status": "ok", "message": "",
+            "failure": None, "loop": "python"}
+    assert meta["fmus"]["delay"] == {"model_name": "Mock", "guid": "mock-Delay",
+                                     "generation_tool": "mock", "path": "<mock delay>"}
+    assert meta["config"]["record"] == {"variables": ["ramp.y", "delay.y"], "interval": 0.2,
+                                        "every_steps": 2}
+    # slaves passed in are the caller's: not terminated nor freed
+    assert "terminate" not in comps["ramp"].calls and "free" not in comps["ramp"].calls
+
+
+class _Stubborn(mocks.Ramp):
+    """terminate fails with an error status, free raises."""
+
+    def terminate(self):
+        super().terminate()
+        raise SlaveError(self.name, "fmi2Terminate", 3, "busy")
+
+    def free(self):
+        super().free()
+        raise RuntimeError("double free")
+
+
+def test_cleanup_frees_everything_and_skips_terminate_after_fatal(tmp_path):
+    from orchestrator.cosim.execution import cleanup
+
+    dirs = [tmp_path / "a", tmp_path / "b"]
+    for d in dirs:
+        (d / "binaries").mkdir(parents=True)
+    dead, other, stubborn, fine = (mocks.Ramp("dead"), mocks.Ramp("other"),
+                                    _Stubborn("stubborn"), mocks.Ramp("fine"))
+    dead._state = "fatal"      # returned Fatal: no call but free
+    other._state = "fatal"     # fatal too, but not the failed instance: terminated
+    slaves = {"dead": dead, "stubborn": stubborn, "other": other, "fine": fine}
+    for s in slaves.values():
+        s._shared_dirs = [str(d) for d in dirs]
+    cleanup(slaves, "dead")  # raises nothing
+    assert dead.calls == ["free"]
+    assert stubborn.calls == other.calls == fine.calls == ["terminate", "free"]
+    assert list(tmp_path.iterdir()) == []
