@@ -31,7 +31,7 @@ def _logged(cls, log):
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi", "jacobi-libcosim"])
-def test_set_up_calls_in_stepping_order_and_exits_in_dependency_order(algorithm):
+def test_set_up_calls_in_component_order_and_exits_in_dependency_order(algorithm):
     """The gain is the first component (and steps first with the order given), but depends
     on src: every phase runs over all instances in the components' order, except
     exitInitializationMode, in dependency order (src, then gain)."""
