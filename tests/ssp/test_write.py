@@ -1,4 +1,5 @@
-"""SSP 1.0 export and import (orchestrator.ssp, ``gyrobot export-ssp``, ``gyrobot run x.ssp``).
+"""SSP 1.0 export (orchestrator.ssp.write, ``gyrobot export-ssp``); the import side:
+tests/ssp/test_read.py, round trips: tests/ssp/test_roundtrip.py.
 
 References, independent of the exporter:
 - the normative SSP 1.0 XML schemas (SystemStructureDescription.xsd and
@@ -19,26 +20,15 @@ import zipfile
 from pathlib import Path
 
 import fmpy
-import numpy as np
 import pytest
 import yaml
 from lxml import etree
 
 from fmus.builder.model_description import UNITS
-from orchestrator import ConfigError, load_system, run_system
 from orchestrator.cli import main
-from orchestrator.ssp.read import read_ssd
-from orchestrator.ssp.write import export_ssp
+from tests.ssp.conftest import CIRCLE, NS, SHORT, TABLE1, _ssd
 
-ROOT = Path(__file__).resolve().parents[2]
-CIRCLE = ROOT / "experiments" / "closed_loop_circle.yaml"
-TABLE1 = ROOT / "experiments" / "paper_table1.yaml"
 SCHEMA_DIR = Path(fmpy.__file__).parent / "ssp" / "schema"
-NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
-      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
-      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
-      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
-SHORT = {"simulation.stop": 0.05}
 
 
 @pytest.fixture(scope="module")
@@ -51,21 +41,6 @@ def schema(tmp_path_factory):
     wrapper.write_text('<xs:schema xmlns:xs="http://www.w3.org/2001/XMLSchema">'
                        f"{imports}</xs:schema>")
     return etree.XMLSchema(etree.parse(str(wrapper)))
-
-
-@pytest.fixture(scope="module")
-def circle(fmu_dir):
-    return load_system(CIRCLE, overrides=SHORT, fmu_dir=fmu_dir)
-
-
-@pytest.fixture(scope="module")
-def circle_ssp(circle, tmp_path_factory):
-    return export_ssp(circle, tmp_path_factory.mktemp("ssp") / "circle.ssp")
-
-
-def _ssd(ssp: Path) -> etree._Element:
-    with zipfile.ZipFile(ssp) as z:
-        return etree.fromstring(z.read("SystemStructure.ssd"))
 
 
 def test_archive_layout_and_fmus(circle, circle_ssp):
@@ -171,54 +146,6 @@ def test_connections_parameters_experiment_match_yaml(circle_ssp):
     assert float(fixed.get("baseStepSize")) == raw["simulation"]["step"]
 
 
-def _same_system(a, b):
-    assert list(a.components) == list(b.components)
-    for n in a.components:
-        ca, cb = a.components[n], b.components[n]
-        assert (ca.parameters, ca.start, ca.step_multiple) == (cb.parameters, cb.start,
-                                                               cb.step_multiple), n
-    assert [str(c) for c in a.connections] == [str(c) for c in b.connections]
-    assert (a.t0, a.stop, a.h, a.n_steps, a.algorithm, a.order, a.record, a.record_every) == \
-           (b.t0, b.stop, b.h, b.n_steps, b.algorithm, b.order, b.record, b.record_every)
-
-
-def test_import_round_trip_and_same_run(circle, circle_ssp, tmp_path):
-    back = load_system(circle_ssp)
-    _same_system(circle, back)
-    assert back.config.name == "closed_loop_circle"
-    with zipfile.ZipFile(circle_ssp) as z:  # an extracted SSP folder's .ssd
-        z.extractall(tmp_path / "x")
-    _same_system(circle, load_system(tmp_path / "x" / "SystemStructure.ssd"))
-    ours, theirs = run_system(circle), run_system(back)
-    assert ours.ok and theirs.ok
-    assert len(ours.dataframe) == 6  # 0.05 s recorded every 1e-2 s
-    assert ours.dataframe.equals(theirs.dataframe)
-
-
-@pytest.mark.parametrize("algorithm, order, multiple", [
-    ("gauss-seidel", ["robot", "reference", "gyroscope", "controller"], 1),
-    ("jacobi", None, 5),
-    ("jacobi-libcosim", None, 1),
-])
-def test_round_trip_of_scheme_order_decimation(algorithm, order, multiple, fmu_dir, tmp_path):
-    raw = yaml.safe_load(CIRCLE.read_text())
-    raw["simulation"].update(stop=0.05, algorithm=algorithm)
-    if order:
-        raw["simulation"]["order"] = order
-    raw["components"]["gyroscope"]["step_multiple"] = multiple
-    raw["components"]["gyroscope"]["start"] = {}
-    raw["components"]["controller"]["start"] = {"x": 0.25}  # an input start value
-    system = load_system(raw, fmu_dir=fmu_dir)
-    ssp = export_ssp(system, tmp_path / "s.ssp")
-    doc = _ssd(ssp)
-    hints = doc.findall(".//ssd:Component[@name='gyroscope']/ssd:Annotations/ssc:Annotation/"
-                        "osp:StepSizeHint", NS)
-    assert [float(h.get("value")) for h in hints] == ([multiple * 1e-3] if multiple > 1 else [])
-    back = load_system(ssp)
-    _same_system(system, back)
-    assert back.components["controller"].start == {"x": 0.25}
-
-
 def test_cli_export_experiment_case_and_run(tmp_path, capsys):
     raw = yaml.safe_load(TABLE1.read_text())
     out = tmp_path / "sinc.ssp"
@@ -248,53 +175,3 @@ def test_cli_export_experiment_case_and_run(tmp_path, capsys):
     assert main(["export-ssp", str(TABLE1), "--case", "nope", "-o",
                  str(tmp_path / "n.ssp")]) == 2
     assert "no case 'nope' (cases: fl_circle" in capsys.readouterr().err
-
-
-def _edited(ssp: Path, tmp_path: Path, edit) -> Path:
-    with zipfile.ZipFile(ssp) as z:
-        z.extractall(tmp_path / "e")
-    ssd = tmp_path / "e" / "SystemStructure.ssd"
-    doc = etree.parse(str(ssd))
-    edit(doc.getroot())
-    doc.write(str(ssd))
-    return ssd
-
-
-def _transformation(root):
-    conn = root.find(".//ssd:Connection", NS)
-    etree.SubElement(conn, f"{{{NS['ssc']}}}LinearTransformation", factor="2")
-
-
-def _nested(root):
-    etree.SubElement(root.find("ssd:System/ssd:Elements", NS), f"{{{NS['ssd']}}}System",
-                     name="inner")
-
-
-def _system_connector(root):
-    del root.find(".//ssd:Connection", NS).attrib["startElement"]
-
-
-@pytest.mark.parametrize("edit, message", [
-    (_transformation, "connection transformations are not supported"),
-    (_nested, "ssd:System elements are not supported"),
-    (_system_connector, "connections to the system's own connectors are not supported"),
-])
-def test_unsupported_ssp_features_are_reported(edit, message, circle_ssp, tmp_path):
-    ssd = _edited(circle_ssp, tmp_path, edit)
-    with pytest.raises(ConfigError, match=message):
-        read_ssd(ssd)
-
-
-def test_foreign_ssd_defaults_to_libcosim_scheme(circle_ssp, tmp_path):
-    """An SSD without gyrobot's annotation (e.g. written by another tool): the step and
-    scheme come from libcosim's annotation, the result records every output."""
-    def strip(root):
-        for ann in root.findall("ssd:Annotations", NS):
-            root.remove(ann)
-
-    system = load_system(_edited(circle_ssp, tmp_path, strip))
-    assert (system.algorithm, system.h, system.n_steps) == ("jacobi-libcosim", 1e-3, 50)
-    assert len(system.record) == sum(
-        v.causality == "output" and v.type in ("Real", "Integer", "Boolean")
-        for c in system.components.values() for v in c.model.variables.values())
-    assert np.isclose(system.stop, 0.05)

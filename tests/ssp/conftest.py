@@ -1,0 +1,47 @@
+"""Shared by the SSP tests (tests/ssp/test_write.py, test_read.py, test_roundtrip.py): the
+circle experiment shortened, exported once per module, and the SSD's namespaces."""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import pytest
+from lxml import etree
+
+from orchestrator import load_system
+from orchestrator.ssp.write import export_ssp
+
+ROOT = Path(__file__).resolve().parents[2]
+CIRCLE = ROOT / "experiments" / "closed_loop_circle.yaml"
+TABLE1 = ROOT / "experiments" / "paper_table1.yaml"
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+SHORT = {"simulation.stop": 0.05}
+
+
+@pytest.fixture(scope="module")
+def circle(fmu_dir):
+    return load_system(CIRCLE, overrides=SHORT, fmu_dir=fmu_dir)
+
+
+@pytest.fixture(scope="module")
+def circle_ssp(circle, tmp_path_factory):
+    return export_ssp(circle, tmp_path_factory.mktemp("ssp") / "circle.ssp")
+
+
+def _ssd(ssp: Path) -> etree._Element:
+    with zipfile.ZipFile(ssp) as z:
+        return etree.fromstring(z.read("SystemStructure.ssd"))
+
+
+def _edited(ssp: Path, tmp_path: Path, edit) -> Path:
+    with zipfile.ZipFile(ssp) as z:
+        z.extractall(tmp_path / "e")
+    ssd = tmp_path / "e" / "SystemStructure.ssd"
+    doc = etree.parse(str(ssd))
+    edit(doc.getroot())
+    doc.write(str(ssd))
+    return ssd

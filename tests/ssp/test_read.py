@@ -1,0 +1,53 @@
+"""SSP 1.0 import (orchestrator.ssp.read, ``gyrobot run x.ssp``): the features gyrobot does
+not support are reported; a foreign SSD (without gyrobot's annotation) gets libcosim's
+defaults."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from lxml import etree
+
+from orchestrator import ConfigError, load_system
+from orchestrator.ssp.read import read_ssd
+from tests.ssp.conftest import NS, _edited
+
+
+def _transformation(root):
+    conn = root.find(".//ssd:Connection", NS)
+    etree.SubElement(conn, f"{{{NS['ssc']}}}LinearTransformation", factor="2")
+
+
+def _nested(root):
+    etree.SubElement(root.find("ssd:System/ssd:Elements", NS), f"{{{NS['ssd']}}}System",
+                     name="inner")
+
+
+def _system_connector(root):
+    del root.find(".//ssd:Connection", NS).attrib["startElement"]
+
+
+@pytest.mark.parametrize("edit, message", [
+    (_transformation, "connection transformations are not supported"),
+    (_nested, "ssd:System elements are not supported"),
+    (_system_connector, "connections to the system's own connectors are not supported"),
+])
+def test_unsupported_ssp_features_are_reported(edit, message, circle_ssp, tmp_path):
+    ssd = _edited(circle_ssp, tmp_path, edit)
+    with pytest.raises(ConfigError, match=message):
+        read_ssd(ssd)
+
+
+def test_foreign_ssd_defaults_to_libcosim_scheme(circle_ssp, tmp_path):
+    """An SSD without gyrobot's annotation (e.g. written by another tool): the step and
+    scheme come from libcosim's annotation, the result records every output."""
+    def strip(root):
+        for ann in root.findall("ssd:Annotations", NS):
+            root.remove(ann)
+
+    system = load_system(_edited(circle_ssp, tmp_path, strip))
+    assert (system.algorithm, system.h, system.n_steps) == ("jacobi-libcosim", 1e-3, 50)
+    assert len(system.record) == sum(
+        v.causality == "output" and v.type in ("Real", "Integer", "Boolean")
+        for c in system.components.values() for v in c.model.variables.values())
+    assert np.isclose(system.stop, 0.05)
