@@ -1,5 +1,6 @@
 """Every validation error of issue 4, provoked, with its message checked; all problems of
-one description are reported at once in one ConfigError."""
+one description are reported at once in one ConfigError (orchestrator.system.resolve; a
+component's own checks: tests/system/test_components.py)."""
 
 import pytest
 
@@ -51,32 +52,6 @@ def test_semantic_errors(base, problems_of, edit, loc, words):
     assert words in text
 
 
-def test_unreadable_fmu(base, problems_of, tmp_path):
-    bad = tmp_path / "bad.fmu"
-    bad.write_text("this is not a zip archive")
-    base["components"]["a"]["fmu"] = str(bad)
-    problems, _ = problems_of(base)
-    assert problems == [("components.a.fmu", f"cannot read FMU {bad}: not a zip archive (an "
-                                             f".fmu is a zip file with a modelDescription.xml)")]
-    empty_zip = tmp_path / "empty.fmu"
-    import zipfile
-
-    with zipfile.ZipFile(empty_zip, "w") as z:
-        z.writestr("readme.txt", "no model description")
-    base["components"]["a"]["fmu"] = str(empty_zip)
-    problems, _ = problems_of(base)
-    assert problems[0][0] == "components.a.fmu"
-    assert "cannot read FMU" in problems[0][1] and "modelDescription.xml" in problems[0][1]
-
-
-def test_validation_on_by_default(base, problems_of):
-    """pythonfmu's raw modelDescription fails fmpy validation: refused unless opted out."""
-    del base["components"]["g"]["validate"]
-    problems, _ = problems_of(base)
-    assert problems[0][0] == "components.g.fmu"
-    assert "fails fmpy validation" in problems[0][1] and "validate: false" in problems[0][1]
-
-
 def test_algebraic_loop(base, problems_of):
     # g.y depends directly on g.u: g.y -> g.u is a loop of direct feedthrough
     base["connections"] = ["g.y -> g.u"]
@@ -98,57 +73,6 @@ def test_all_problems_at_once(base, problems_of):
                     "connections[3]", "connections[3]", "connections[4]", "simulation.step"]
     assert "the target g.k is a parameter, not an input" in problems[4][1]
     assert text.splitlines()[0] == "<dict>: 7 problem(s) in the system description:"
-
-
-
-
-def test_a_built_in_string_parameter_is_checked_against_its_choices(problems_of):
-    """fmus/controller/controller_fmu.py declares law among four values (choice()); the
-    FMI 2.0 modelDescription cannot say so: the built-in component's INTERFACE does."""
-    cfg = {"components": {"controller": {"fmu": "controller", "validate": False,
-                                         "parameters": {"law": "fll"}}},
-           "simulation": {"stop": 0.01, "step": 0.001}}
-    problems, _ = problems_of(cfg)
-    assert problems == [("components.controller.parameters.law",
-                         "law='fll' is not one of its allowed values 'fl', 'fl_chaos', "
-                         "'torque_fl', 'torque_fl_chaos'")]
-    cfg["components"]["controller"]["parameters"]["law"] = "torque_fl"
-    assert load_system(cfg).components["controller"].parameters["law"] == "torque_fl"
-
-
-def test_a_shared_cache_reads_each_fmu_once_and_changes_nothing(base, monkeypatch):
-    import dataclasses
-
-    import orchestrator.system.components as components
-    from orchestrator import parse_config, resolve
-    from orchestrator.system.components import ResolveCache
-
-    reads = []
-    real = components.read_model
-    monkeypatch.setattr(components, "read_model", lambda p: reads.append(p) or real(p))
-    cache = ResolveCache()
-    for y0 in (1.0, 2.0, 3.0):
-        base["components"]["a"]["parameters"]["y0"] = y0
-        shared = resolve(parse_config(base), raw=base, cache=cache)
-        alone = resolve(parse_config(base), raw=base)
-        for f in dataclasses.fields(shared):
-            assert getattr(shared, f.name) == getattr(alone, f.name), f.name
-        assert shared.components["a"].parameters["y0"] == y0
-    assert len(reads) == 2 + 3 * 2  # the cache's two FMUs once; each lone resolve again
-
-
-def test_a_shared_cache_still_finds_each_case_problems(base, problems_of):
-    from orchestrator import ConfigError, parse_config, resolve
-    from orchestrator.system.components import ResolveCache
-
-    cache = ResolveCache()
-    resolve(parse_config(base), cache=cache)
-    base["components"]["a"]["parameters"]["y0"] = "one"
-    base["simulation"]["step"] = 0.3
-    with pytest.raises(ConfigError) as info:
-        resolve(parse_config(base), cache=cache)
-    assert [p[0] for p in info.value.problems] == ["components.a.parameters.y0",
-                                                   "simulation.step"]
 
 
 def test_unconnected_inputs_are_warned_about(base):
