@@ -241,3 +241,24 @@ def test_a_failed_case_without_rows_stored_as_csv_reads_back_failed(tmp_path):
     assert back.metadata == run.metadata
     assert back.wall_time == 0.0625
     assert list(back.dataframe.columns) == ["time", "x", "i"] and len(back.dataframe) == 0
+
+
+# -- resume: a case a signal stopped ------------------------------------------------------
+@pytest.mark.parametrize(("status", "finished"), [("ok", True), ("failed", True),
+                                                  ("interrupted", False)])
+def test_resume_reruns_a_case_stopped_by_a_signal(tmp_path, status, finished):
+    """A finished case (ok, or failed on its own) is kept by --resume; one that Ctrl-C or
+    SIGTERM stopped part-way ("interrupted") is not finished and runs again."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from orchestrator.sweep.store import FINGERPRINT_KEY, ResultStore
+
+    store = ResultStore(tmp_path)
+    part = store.part_path("c1")
+    part.parent.mkdir(parents=True)
+    table = pa.table({"case": ["c1"], "status": [status]})
+    pq.write_table(table.replace_schema_metadata({FINGERPRINT_KEY: b"fp"}), part)
+    kept = store.prepare({"c1": "fp"}, resume=True)
+    assert ("c1" in kept) is finished
+    assert part.exists() is finished

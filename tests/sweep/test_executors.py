@@ -1,0 +1,109 @@
+"""The executors (orchestrator.sweep.executors, issue 7): the same seed gives the same
+cases and the same results on ``serial``, ``processes`` and a real ``dask.distributed``
+cluster started here on localhost, all equal to the same cases run one by one outside the
+sweep machinery (``run_system``); each worker extracts an FMU once; the workers ignore
+SIGINT; the CLI's executor options."""
+
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+
+from orchestrator import load_experiment, load_system, run_experiment, run_system
+from orchestrator.cli import main
+from orchestrator.sweep.executors import Executor, SerialExecutor, clear_fmu_cache
+from tests.sweep.conftest import dataset, mass_experiment, without_wall
+
+
+def test_same_seed_same_cases_and_results_on_every_executor(loop_file, tmp_path):
+    from distributed import LocalCluster
+
+    exp = load_experiment(mass_experiment(loop_file, samples=3))
+    serial = run_experiment(exp, out_dir=tmp_path / "serial", executor="serial")
+    procs = run_experiment(load_experiment(mass_experiment(loop_file, samples=3)),
+                           out_dir=tmp_path / "processes", executor="processes", workers=2)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        dask = run_experiment(load_experiment(mass_experiment(loop_file, samples=3)),
+                              out_dir=tmp_path / "dask", executor="dask",
+                              scheduler=cluster.scheduler_address)
+    assert dask.executor.startswith("dask (tcp://127.0.0.1:") and "2 worker(s)" in dask.executor
+    assert serial.ok and procs.ok and dask.ok
+    ids = [c.id for c in exp.cases]
+    for res in (serial, procs, dask):
+        assert list(res.summary["case"]) == ids and sorted(res.ran) == sorted(ids)
+        pd.testing.assert_frame_equal(without_wall(res.summary), without_wall(serial.summary))
+    for name in ("processes", "dask"):
+        pd.testing.assert_frame_equal(dataset(tmp_path / name), dataset(tmp_path / "serial"))
+    # pandas and dask.dataframe read the same dataset
+    import dask.dataframe as dd
+
+    by_arrow = dataset(tmp_path / "serial")
+    for frame in (pd.read_parquet(tmp_path / "serial" / "timeseries"),
+                  dd.read_parquet(tmp_path / "serial" / "timeseries").compute()):
+        frame["case"] = frame["case"].astype(str)
+        frame = frame.sort_values(["case", "time"]).reset_index(drop=True)
+        pd.testing.assert_frame_equal(frame[by_arrow.columns], by_arrow)
+    # the reference: each case run on its own by run_system, outside the sweep machinery
+    frames = dataset(tmp_path / "serial")
+    s = serial.summary.set_index("case")
+    for case in exp.cases:
+        alone = run_system(load_system(loop_file, overrides=case.applied))
+        assert alone.ok
+        mine = frames[frames["case"] == case.id].drop(columns="case").reset_index(drop=True)
+        pd.testing.assert_frame_equal(mine, alone.dataframe[mine.columns])
+        tau = alone.dataframe[["controller.tau1", "controller.tau2"]].to_numpy()
+        assert s.loc[case.id, "torque_energy_sum"] == pytest.approx((tau ** 2).sum(), rel=1e-12)
+        assert s.loc[case.id, "robot.m"] == case.applied["robot.m"]
+    # the mass matters: three masses, three torque energies per law
+    assert s["torque_energy_sum"].nunique() == 6
+
+
+def test_fmus_are_extracted_once_per_worker(loop_file, monkeypatch):
+    import fmpy
+
+    exp = load_experiment(mass_experiment(loop_file, samples=3, stop=0.05))
+    clear_fmu_cache()
+    calls = []
+    real = fmpy.extract
+    monkeypatch.setattr(fmpy, "extract", lambda *a, **k: calls.append(a[0]) or real(*a, **k))
+    with SerialExecutor() as ex:
+        res = run_experiment(exp, executor=ex)
+        assert res.ok and len(res.runs) == 6
+        fmus = {str(Path(c.fmu).resolve()) for c in exp.cases[0].system.components.values()}
+        assert sorted(calls) == sorted(fmus)
+    assert len(calls) == 4
+
+
+def test_cli_executor_options(loop_file, tmp_path, capsys):
+    path = tmp_path / "mc.yaml"
+    path.write_text(yaml.safe_dump(mass_experiment(loop_file, samples=1, stop=0.05)))
+    assert main(["run", str(path), "--executor", "processes", "--scheduler", "tcp://x:1"]) == 2
+    assert "--scheduler" in capsys.readouterr().err
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--executor", "serial"]) == 0
+    assert "2 case(s): ran 2 on serial, 1 worker(s); 2 ok, 0 failed" in capsys.readouterr().out
+    assert main(["run", str(path), "--out", str(out), "--resume", "--workers", "2"]) == 0
+    assert "ran 0 on processes (nothing to run), 2 already finished (--resume)" in \
+        capsys.readouterr().out
+    assert issubclass(SerialExecutor, Executor)
+
+
+def test_workers_of_both_parallel_executors_ignore_sigint():
+    """A terminal's Ctrl-C goes to the whole process group: the workers of `processes`
+    and of dask's local cluster must ignore it (the parent stops the sweep; a
+    KeyboardInterrupt inside an FMU's Python would be fatal). The end-to-end check, Ctrl-C
+    then --resume: tests/acceptance/test_errors.py."""
+    import signal
+
+    from orchestrator.sweep.executors import DaskExecutor, ProcessExecutor
+
+    with ProcessExecutor(workers=1) as ex:
+        (_, handler), = ex.map_unordered(signal.getsignal, [(signal.SIGINT,)])
+    assert handler == signal.SIG_IGN
+    with DaskExecutor(workers=1) as ex:
+        handlers = ex._client.run(signal.getsignal, signal.SIGINT)
+        (_, in_task), = ex.map_unordered(signal.getsignal, [(signal.SIGINT,)])
+    assert list(handlers.values()) == [signal.SIG_IGN]
+    assert in_task == signal.SIG_IGN
