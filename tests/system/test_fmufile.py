@@ -1,0 +1,99 @@
+"""orchestrator.system.fmufile: an FMU archive checked before anything is extracted or
+loaded, on archives written here with zipfile (the entries, and so the expected names and
+messages, are known by construction). The CLI-level cases (exit 2, nothing written) and
+the run-time guard safe_extract on a real FMU: tests/acceptance/test_errors.py
+(test_bad_fmu_file, test_path_traversal_refused_before_extraction)."""
+
+import stat
+import sys
+import zipfile
+
+import pytest
+
+from orchestrator.errors import FMUArchiveError
+from orchestrator.system.fmufile import (
+    check_archive,
+    fmi_version,
+    platform_problem,
+    read_model,
+    unsafe_entries,
+)
+
+MD = '<?xml version="1.0"?><fmiModelDescription fmiVersion="{}" modelName="M"/>'
+
+
+def archive(path, entries, symlinks=()):
+    """A zip archive of ``entries`` (name -> text) and of symbolic links ``symlinks``."""
+    with zipfile.ZipFile(path, "w") as z:
+        for name, text in entries.items():
+            z.writestr(name, text)
+        for name in symlinks:
+            info = zipfile.ZipInfo(name)
+            info.external_attr = (stat.S_IFLNK | 0o777) << 16
+            z.writestr(info, "../../etc/passwd")
+    return path
+
+
+def test_unsafe_entries_are_the_ones_outside_the_folder(tmp_path):
+    fmu = archive(tmp_path / "m.fmu", {
+        "modelDescription.xml": MD.format("2.0"), "resources/a.txt": "", "resources/..b": "",
+        "../x": "", "a/../../y": "", "/abs": "", "C:/d": "", "b\\c": "", "ok/./z": ""},
+        symlinks=["resources/link"])
+    assert unsafe_entries(fmu) == ["../x", "a/../../y", "/abs", "C:/d", "b\\c",
+                                   "resources/link"]
+
+
+def test_check_archive_names_up_to_five_entries(tmp_path):
+    assert check_archive(archive(tmp_path / "ok.fmu", {"modelDescription.xml": ""})) is None
+    one = archive(tmp_path / "one.fmu", {"../x": ""})
+    with pytest.raises(FMUArchiveError) as info:
+        check_archive(one)
+    assert str(info.value) == (f"{one}: refused, 1 archive entry would be extracted outside "
+                               f"the FMU's folder (path traversal): '../x'")
+    six = archive(tmp_path / "six.fmu", {f"../{k}": "" for k in "abcdef"})
+    with pytest.raises(FMUArchiveError) as info:
+        check_archive(six)
+    assert str(info.value) == (f"{six}: refused, 6 archive entries would be extracted "
+                               f"outside the FMU's folder (path traversal): '../a', '../b', "
+                               f"'../c', '../d', '../e' ...")
+
+
+def test_fmi_version_read_without_extracting(tmp_path):
+    assert fmi_version(archive(tmp_path / "3.fmu", {"modelDescription.xml":
+                                                    MD.format("3.0")})) == "3.0"
+    bare = '<fmiModelDescription modelName="M"/>'
+    assert fmi_version(archive(tmp_path / "q.fmu", {"modelDescription.xml": bare})) == "?"
+    nested = archive(tmp_path / "n.fmu", {"m/modelDescription.xml": MD.format("2.0")})
+    with pytest.raises(FMUArchiveError) as info:
+        fmi_version(nested)
+    assert str(info.value) == (f"cannot read FMU {nested}: not an FMU, the archive has no "
+                               f"modelDescription.xml at its top level")
+    broken = archive(tmp_path / "x.fmu", {"modelDescription.xml": "<fmiModelDescription"})
+    with pytest.raises(FMUArchiveError, match=r"modelDescription\.xml is not valid XML"):
+        fmi_version(broken)
+
+
+def test_read_model_refuses_fmi_1_before_parsing(tmp_path):
+    fmu = archive(tmp_path / "old.fmu", {"modelDescription.xml": MD.format("1.0")})
+    assert read_model(fmu) == (None, f"{fmu} is an FMI 1.0 FMU; FMI 2.0 and 3.0 are "
+                                     f"supported")
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="the platform names are Linux's")
+def test_platform_problem_names_the_binaries_found(tmp_path):
+    import fmpy
+
+    here = fmpy.platform  # linux64 on x86_64 Linux
+    win = archive(tmp_path / "W.fmu", {"binaries/win64/M.dll": ""})
+    assert platform_problem(win, "2.0", "M") == (
+        f"W.fmu cannot run here: no binary for this platform ({here}) (binaries in the "
+        f"FMU: win64)")
+    other = archive(tmp_path / "O.fmu", {"binaries/win64/M.dll": "",
+                                         f"binaries/{here}/Other.so": ""})
+    assert platform_problem(other, "2.0", "M") == (
+        f"O.fmu cannot run here: no binaries/{here}/M.so (binaries in the FMU: "
+        f"{', '.join(sorted([here, 'win64']))})")
+    ok = archive(tmp_path / "K.fmu", {f"binaries/{here}/M.so": ""})
+    assert platform_problem(ok, "2.0", "M") is None
+    empty = archive(tmp_path / "E.fmu", {"modelDescription.xml": ""})
+    assert platform_problem(empty, "2.0", "M").endswith("(binaries in the FMU: none)")
