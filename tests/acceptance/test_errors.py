@@ -360,7 +360,7 @@ def test_run_failure(fixture_fmu, tmp_path, capsys, monkeypatch, case, a, g, sta
 
 def test_gyroscope_driven_to_its_wall(built_fmu, tmp_path, capsys):
     """theta(0) = 3.14, theta'(0) = 3e4 rad/s: the wall at pi - wall_margin within the first
-    step (tests/fmus/test_gyroscope.py checks that instant against solve_ivp)."""
+    step (tests/fmus/gyroscope/test_gyroscope_model.py checks that instant against solve_ivp)."""
     doc = {"name": "wall", "components": {"gyroscope": {
         "fmu": str(built_fmu("gyroscope")),
         "parameters": {"theta_start": 3.14, "theta_dot_start": 3.0e4}}},
