@@ -31,7 +31,18 @@ EXIT_OK, EXIT_RUN_FAILED, EXIT_INVALID = 0, 1, 2
 
 
 def exit_code_for_signal(signum: int) -> int:
-    """The shell convention: 128 + the signal's number (SIGINT 130, SIGTERM 143)."""
+    """The exit code of a run interrupted by a signal.
+
+    Parameters
+    ----------
+    signum : int
+        The signal's number (``signal.SIGINT``, ``signal.SIGTERM``).
+
+    Returns
+    -------
+    int
+        The shell convention: 128 + ``signum`` (SIGINT 130, SIGTERM 143).
+    """
     return 128 + int(signum)
 
 
@@ -88,7 +99,18 @@ FMI_STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 
 def status_name(status: int) -> str:
-    """An FMI status as a word (``"illegal status 7"`` outside 0..5)."""
+    """An FMI status as a word.
+
+    Parameters
+    ----------
+    status : int
+        An FMI status code (0 ok ... 4 fatal, 5 pending).
+
+    Returns
+    -------
+    str
+        Its name in :data:`FMI_STATUS_NAMES`, or ``"illegal status <n>"`` outside 0..5.
+    """
     return FMI_STATUS_NAMES[status] if 0 <= status < len(FMI_STATUS_NAMES) \
         else f"illegal status {status}"
 

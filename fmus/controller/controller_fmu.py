@@ -110,6 +110,21 @@ class Controller(GyrobotSlave):
         self._show(self._law(self._ext, self._par))
 
     def step(self, t, h):
+        """Advance the extension state over one communication step (the core's ``do_step``).
+
+        Parameters
+        ----------
+        t : float
+            The communication point the step starts from [s].
+        h : float
+            The communication step size [s].
+
+        Raises
+        ------
+        DomainError
+            If the law is not finite for the commands held or at ``t + h``; nothing is
+            committed and ``do_step`` returns Discard.
+        """
         # the commands held over [t, t+h]: those the host read (shown for the current state
         # and inputs), else evaluated now -- a DomainError refuses the step
         fresh = self._cache is not None and not self._due

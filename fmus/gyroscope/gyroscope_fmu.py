@@ -70,6 +70,22 @@ class Gyroscope(GyrobotSlave):
         self._set_outputs(self.start_time)
 
     def step(self, t, h):
+        """Integrate eqs 1-2 from ``t`` to ``t + h`` and set the outputs at ``t + h``.
+
+        Parameters
+        ----------
+        t : float
+            The communication point the step starts from [s].
+        h : float
+            The communication step size [s].
+
+        Raises
+        ------
+        DomainError
+            If the motion reaches the wall at +-pi or the state becomes non-finite
+            (``model.WallError``), or ``h`` < 0 (``ValueError``); ``do_step`` returns
+            Discard.
+        """
         try:
             theta, theta_dot, self._h_try = model.advance(
                 t, *self._state, h, self._p, self.tolerance, self.wall_margin, self._h_try)

@@ -63,6 +63,21 @@ class Reference(GyrobotSlave):
         self._set_outputs(self.start_time)
 
     def step(self, t, h):
+        """Set the outputs to the analytic curve at ``t + h`` (no state).
+
+        Parameters
+        ----------
+        t : float
+            The communication point the step starts from [s].
+        h : float
+            The communication step size [s].
+
+        Raises
+        ------
+        DomainError
+            If v_r is 0 or a value is not finite at ``t + h``
+            (``model.ReferenceDomainError``); ``do_step`` returns Discard.
+        """
         self._set_outputs(t + h)
 
     def _set_outputs(self, t):

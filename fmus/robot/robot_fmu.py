@@ -73,6 +73,22 @@ class Robot(GyrobotSlave):
         self.constraint_residual = 0.0
 
     def step(self, t, h):
+        """Advance the state over one step with the inputs held: v_cmd, omega_cmd
+        (kinematic) or tau1, tau2 (dynamic).
+
+        Parameters
+        ----------
+        t : float
+            The communication point the step starts from [s] (unused: the model is
+            time-invariant).
+        h : float
+            The communication step size [s].
+
+        Raises
+        ------
+        DomainError
+            If ``model.step`` raises an ``ArithmeticError``; ``do_step`` returns Discard.
+        """
         v_cmd, omega_cmd, tau1, tau2 = self._in                  # IN_NAMES order
         x, y, theta, v, omega, _ = self._out                     # OUT_NAMES order
         u1, u2 = (v_cmd, omega_cmd) if self.model == "kinematic" else (tau1, tau2)
