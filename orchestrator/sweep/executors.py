@@ -75,8 +75,27 @@ def clear_fmu_cache() -> None:
 
 
 def cached_unzip_dir(path) -> str:
-    """The folder where this process extracted the FMU ``path`` (extracted on first use,
-    again when the file's content changes)."""
+    """The folder where this process extracted an FMU.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The FMU file.
+
+    Returns
+    -------
+    str
+        The folder of its extracted copy: extracted on first use, again when the file's
+        content (its SHA-256) changes; removed when the process exits.
+
+    Raises
+    ------
+    OSError
+        If the file cannot be read.
+    FMUArchiveError
+        If an archive entry would land outside the folder
+        (:func:`orchestrator.system.fmufile.safe_extract`).
+    """
     global _ROOT
     from orchestrator.system.fmufile import safe_extract
 
@@ -111,6 +130,23 @@ class Executor:
     workers = 1
 
     def map_unordered(self, fn: Callable, tasks: Iterable[tuple]) -> Iterator[tuple[int, object]]:
+        """Run ``fn(*task)`` for every task, yielding each result as it finishes.
+
+        Parameters
+        ----------
+        fn : callable
+            The function to run (picklable for ``processes`` and ``dask``).
+        tasks : iterable of tuple
+            The positional arguments of each call.
+
+        Yields
+        ------
+        tuple of (int, object)
+            ``(index into tasks, result)`` in completion order; ``result`` is what
+            ``fn(*task)`` returned, or the exception raised for that task (by ``fn`` or
+            by the executor, e.g. a worker process that died). Leaving the loop early
+            cancels the tasks not yet started.
+        """
         raise NotImplementedError
 
     def close(self) -> None:
@@ -130,6 +166,7 @@ class SerialExecutor(Executor):
     name = "serial"
 
     def map_unordered(self, fn, tasks):
+        """See :meth:`Executor.map_unordered` (parameters and results)."""
         for i, task in enumerate(tasks):
             try:
                 yield i, fn(*task)
@@ -190,6 +227,7 @@ class ProcessExecutor(Executor):
         self._pool = None
 
     def map_unordered(self, fn, tasks):
+        """See :meth:`Executor.map_unordered` (parameters and results)."""
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         tasks = list(tasks)
@@ -243,6 +281,7 @@ class DaskExecutor(Executor):
         return f"dask ({where}), {self.workers} worker(s)"
 
     def map_unordered(self, fn, tasks):
+        """See :meth:`Executor.map_unordered` (parameters and results)."""
         from distributed import as_completed
 
         tasks = list(tasks)
@@ -266,8 +305,31 @@ class DaskExecutor(Executor):
 
 def make_executor(name: str = "processes", workers: int | None = None,
                   scheduler: str | None = None) -> Executor:
-    """An executor by name (:data:`EXECUTORS`); ``workers``: processes / Dask workers
-    (default: the CPUs available); ``scheduler``: a Dask scheduler address."""
+    """An executor by name.
+
+    Parameters
+    ----------
+    name : str
+        ``"serial"``, ``"processes"`` or ``"dask"`` (:data:`EXECUTORS`).
+    workers : int or None
+        Worker processes (``processes``) or workers of the local Dask cluster; None:
+        :func:`default_workers`. Unused by ``serial`` and with a ``scheduler``.
+    scheduler : str or None
+        The address of a running Dask scheduler (``tcp://host:8786``); only for ``dask``.
+
+    Returns
+    -------
+    Executor
+        A :class:`SerialExecutor`, :class:`ProcessExecutor` or :class:`DaskExecutor`.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name, a ``scheduler`` without ``dask``, or ``workers`` < 1
+        (``processes``).
+    RuntimeError
+        If ``dask`` is asked for and dask.distributed is not installed.
+    """
     if scheduler and name != "dask":
         raise ValueError(f"--scheduler is for the dask executor (got executor {name!r})")
     if name == "serial":

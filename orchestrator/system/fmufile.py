@@ -103,8 +103,26 @@ def fmi_version(path) -> str:
 
 
 def safe_extract(path, unzip_dir) -> str:
-    """``fmpy.extract(path, unzip_dir)`` after :func:`check_archive` (nothing is written
-    when it raises)."""
+    """Extract an FMU after :func:`check_archive`.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        An FMU file (a zip archive).
+    unzip_dir : str or pathlib.Path
+        The folder to extract it into.
+
+    Returns
+    -------
+    str
+        The folder, as ``fmpy.extract(path, unzip_dir)`` returns it.
+
+    Raises
+    ------
+    FMUArchiveError
+        If an entry would land outside the folder (:func:`check_archive`); nothing is
+        written then.
+    """
     from fmpy import extract
 
     check_archive(path)
@@ -123,7 +141,24 @@ def _binary_platforms(path, fmi_version: str) -> set[str]:
 
 
 def platform_problem(path, fmi_version: str, model_identifier: str | None) -> str | None:
-    """A message when the FMU has no binary for this platform, else None."""
+    """Whether an FMU has a binary for this platform.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        An FMU file (a zip archive).
+    fmi_version : str
+        Its FMI version: ``"3.x"`` looks for ``fmpy.platform_tuple`` (``x86_64-linux``),
+        any other for ``fmpy.platform`` (``linux64``).
+    model_identifier : str or None
+        The Co-Simulation model identifier, the name of the shared library.
+
+    Returns
+    -------
+    str or None
+        None if ``binaries/<platform>/<model_identifier><ext>`` is in the archive, else a
+        message naming what is missing and the platforms the FMU has.
+    """
     import fmpy
 
     here = fmpy.platform_tuple if str(fmi_version).startswith("3.") else fmpy.platform
@@ -179,7 +214,19 @@ def read_model(path) -> tuple[ModelInfo | None, str | None]:
 
 
 def fmpy_problems(path) -> list[str]:
-    """``fmpy.validation.validate_fmu`` of an FMU, as strings (``[]``: valid)."""
+    """fmpy's validation of an FMU.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        An FMU file.
+
+    Returns
+    -------
+    list of str
+        The problems ``fmpy.validation.validate_fmu`` reports (``[]``: valid), or the
+        message of the exception it raised. Never raises.
+    """
     from fmpy.validation import validate_fmu
 
     try:
