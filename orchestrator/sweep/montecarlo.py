@@ -77,6 +77,20 @@ class Uniform(_Strict):
         return self
 
     def draw(self, rng: np.random.Generator, n: int) -> list:
+        """Draw values, ``low`` <= x < ``high``, in one vectorised call.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The parameter's own stream (:func:`parameter_rng`).
+        n : int
+            How many values.
+
+        Returns
+        -------
+        list
+            ``n`` values, Python floats, in the parameter's own unit.
+        """
         return rng.uniform(float(self.low), float(self.high), n).tolist()
 
 
@@ -112,6 +126,9 @@ class Normal(_Strict):
         return _phi(hi) - _phi(lo)
 
     def draw(self, rng: np.random.Generator, n: int) -> list:
+        """Draw values from the normal, redrawing those outside [low, high] from ``rng``
+        (in index order) until all lie inside; parameters and result as
+        :meth:`Uniform.draw`."""
         lo = -np.inf if self.low is None else float(self.low)
         hi = np.inf if self.high is None else float(self.high)
         x = rng.normal(float(self.mean), float(self.std), n)
@@ -128,6 +145,8 @@ class LogNormal(_Strict):
     sigma: Annotated[float, Field(gt=0)]
 
     def draw(self, rng: np.random.Generator, n: int) -> list:
+        """Draw values whose log is normal (``mu``, ``sigma``); parameters and result as
+        :meth:`Uniform.draw`."""
         return rng.lognormal(float(self.mu), float(self.sigma), n).tolist()
 
 
@@ -146,6 +165,8 @@ class Choice(_Strict):
         return self
 
     def draw(self, rng: np.random.Generator, n: int) -> list:
+        """Draw ``values`` themselves (not floats), by index with probabilities ``p``;
+        parameters and result as :meth:`Uniform.draw`."""
         idx = rng.choice(len(self.values), size=n, p=self.p)
         return [self.values[int(i)] for i in idx]
 
@@ -163,21 +184,58 @@ class MonteCarloConfig(_Strict):
 
 
 def parameter_rng(seed: int, key: str) -> np.random.Generator:
-    """The generator of parameter ``key``'s samples (see the module docstring)."""
+    """The random stream of one parameter's samples (see the module docstring).
+
+    Parameters
+    ----------
+    seed : int
+        The ``montecarlo.seed`` (>= 0).
+    key : str
+        The parameter's key (``robot.m``).
+
+    Returns
+    -------
+    numpy.random.Generator
+        ``numpy.random.default_rng([seed, zlib.crc32(key.encode("utf-8"))])``.
+    """
     return np.random.default_rng([int(seed), zlib.crc32(key.encode("utf-8"))])
 
 
 def draw(mc: MonteCarloConfig) -> list[dict]:
-    """The ``mc.samples`` samples, each ``{key: value}`` in the order of ``parameters``
-    (Python floats, or the ``choice`` values themselves)."""
+    """Draw every Monte Carlo sample, up front.
+
+    Parameters
+    ----------
+    mc : MonteCarloConfig
+        The ``montecarlo:`` block.
+
+    Returns
+    -------
+    list of dict
+        ``mc.samples`` samples, each ``{key: value}`` in the order of ``parameters``
+        (Python floats, or the ``choice`` values themselves).
+    """
     columns = {key: dist.draw(parameter_rng(mc.seed, key), mc.samples)
                for key, dist in mc.parameters.items()}
     return [{k: col[i] for k, col in columns.items()} for i in range(mc.samples)]
 
 
 def sample_suffix(index: int, values: dict) -> str:
-    """``mc<index>-<hash>``: the index with 4 digits at least, then 8 hex digits of the
-    SHA-1 of the JSON of the sorted values (floats as Python's repr: exact)."""
+    """The case id suffix of a Monte Carlo sample.
+
+    Parameters
+    ----------
+    index : int
+        The sample's index.
+    values : dict
+        Its drawn values, ``{key: value}`` (JSON-serialisable).
+
+    Returns
+    -------
+    str
+        ``mc<index>-<hash>``: the index with 4 digits at least, then 8 hex digits of the
+        SHA-1 of the JSON of the sorted values (floats as Python's repr: exact).
+    """
     digest = hashlib.sha1(json.dumps(sorted(values.items())).encode("utf-8")).hexdigest()
     return f"mc{index:04d}-{digest[:8]}"
 
