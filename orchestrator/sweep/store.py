@@ -120,11 +120,33 @@ class ResultStore:
         self.fmt = fmt
 
     def timeseries_path(self, case_id: str) -> Path:
-        """``<out>/timeseries/case=<case_id>/part-0.parquet``: the case's time series."""
+        """Where a case's time series is stored.
+
+        Parameters
+        ----------
+        case_id : str
+            The case's id.
+
+        Returns
+        -------
+        pathlib.Path
+            ``<out>/timeseries/case=<case_id>/part-0.parquet`` (not checked to exist).
+        """
         return self.out / TIMESERIES / f"case={case_id}" / PART_FILE
 
     def part_path(self, case_id: str) -> Path:
-        """``<out>/summary_parts/<case_id>.parquet``: the case's summary row."""
+        """Where a case's summary row is stored.
+
+        Parameters
+        ----------
+        case_id : str
+            The case's id.
+
+        Returns
+        -------
+        pathlib.Path
+            ``<out>/summary_parts/<case_id>.parquet`` (not checked to exist).
+        """
         return self.out / PARTS / f"{case_id}.parquet"
 
     # -- before the run ----------------------------------------------------------------------
