@@ -15,7 +15,21 @@ BUILTIN_VERSION = re.compile(r"^([A-Za-z_]\w*)@fmi(\d+)$")
 
 
 def suggest(name, options) -> str:
-    """`` (did you mean a, b?)`` for the near matches of ``name`` among ``options``, or ``""``."""
+    """A hint naming the near matches of a misspelt name, for an error message.
+
+    Parameters
+    ----------
+    name : str
+        The name given.
+    options : iterable of str
+        The valid names.
+
+    Returns
+    -------
+    str
+        ``" (did you mean a, b?)"`` with up to three close matches
+        (``difflib.get_close_matches``), or ``""`` when there is none.
+    """
     close = difflib.get_close_matches(name, list(options), n=3)
     return f" (did you mean {', '.join(close)}?)" if close else ""
 

@@ -22,7 +22,21 @@ class ResolveCache:
     entries: dict = field(default_factory=dict)
 
     def get(self, key, compute):
-        """``compute()`` (a ``(result, problems)`` pair) once per ``key``."""
+        """The cached entry of ``key``, computed on first use.
+
+        Parameters
+        ----------
+        key : hashable
+            What identifies the structure.
+        compute : callable
+            Called without arguments, once per ``key``; returns a ``(result, problems)``
+            pair.
+
+        Returns
+        -------
+        tuple
+            The ``(result, problems)`` pair stored for ``key``.
+        """
         if key not in self.entries:
             self.entries[key] = compute()
         return self.entries[key]
