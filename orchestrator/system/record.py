@@ -105,6 +105,23 @@ def check_record(config: SystemConfig, comps: dict) -> tuple[list, list]:
 
 
 def record_size_problem(n_steps, every, record) -> list:
+    """Refuse a record too large to hold in memory (more than :data:`MAX_RECORD_BYTES`).
+
+    Parameters
+    ----------
+    n_steps : int
+        The steps of the horizon (0: invalid, nothing is checked).
+    every : int
+        Record every ``every`` steps (:func:`check_record_interval`).
+    record : list of (str, str)
+        The recorded variables (:func:`check_record`).
+
+    Returns
+    -------
+    list of (str, str)
+        ``[]``, or one problem at ``record.interval`` when (n_steps // every + 1) rows of
+        max(1, len(record)) 8-byte values exceed the limit.
+    """
     rows = n_steps // every + 1
     n_bytes = rows * max(1, len(record)) * 8 if n_steps else 0
     if n_bytes <= MAX_RECORD_BYTES:

@@ -13,12 +13,39 @@ STEP_RTOL = 1e-9
 
 
 def a(word: str) -> str:
-    """``word`` with its indefinite article ("an input", "a parameter")."""
+    """A word with its indefinite article, for messages.
+
+    Parameters
+    ----------
+    word : str
+        A noun (``"input"``, ``"parameter"``).
+
+    Returns
+    -------
+    str
+        ``"an input"`` when ``word`` starts with a lower-case vowel, else ``"a parameter"``.
+    """
     return ("an " if word[:1] in "aeiou" else "a ") + word
 
 
 def finite(value) -> float:
-    """``float(value)``, inf for a number too large for a float."""
+    """A number as a float, without OverflowError.
+
+    Parameters
+    ----------
+    value : int or float
+        A number (an int may be too large for a float).
+
+    Returns
+    -------
+    float
+        ``float(value)``, or inf for a number too large for a float.
+
+    Raises
+    ------
+    TypeError, ValueError
+        As ``float(value)`` for a value that is not a number.
+    """
     try:
         return float(value)
     except OverflowError:

@@ -24,6 +24,26 @@ class StrictLoader(yaml.SafeLoader):
     constructs no Python objects: a tag such as ``!!python/object`` is an error."""
 
     def construct_mapping(self, node, deep=False):
+        """SafeLoader's ``construct_mapping``, after a check for duplicate keys.
+
+        Parameters
+        ----------
+        node : yaml.Node
+            The node to construct (merge keys ``<<`` are resolved first).
+        deep : bool, optional
+            Construct the values recursively, as in SafeLoader.
+
+        Returns
+        -------
+        dict
+            The mapping.
+
+        Raises
+        ------
+        yaml.YAMLError
+            For a key given twice in one mapping, marked at its second occurrence and
+            naming the line of the first; SafeLoader's own errors otherwise.
+        """
         if isinstance(node, yaml.MappingNode):
             self.flatten_mapping(node)  # resolve merge keys (<<) first, as SafeLoader does
             seen = {}
