@@ -56,7 +56,19 @@ class ModelInfo:
     default_experiment: dict[str, float | None] = field(default_factory=dict)
 
     def feedthrough_inputs(self, output: str) -> tuple[str, ...]:
-        """Inputs that ``output`` depends on directly (all inputs when undeclared)."""
+        """The inputs an output depends on directly (its direct feedthrough).
+
+        Parameters
+        ----------
+        output : str
+            An output's name.
+
+        Returns
+        -------
+        tuple of str
+            The inputs :attr:`dependencies` lists for it; every input of the model when
+            the FMU does not say (``None``); ``()`` for a name it does not list.
+        """
         deps = self.dependencies.get(output, ())
         if deps is None:
             return tuple(v.name for v in self.variables.values() if v.causality == "input")
