@@ -112,12 +112,8 @@ class Controller(GyrobotSlave):
     def step(self, t, h):
         """Advance the extension state over one communication step (the core's ``do_step``).
 
-        Parameters
-        ----------
-        t : float
-            The communication point the step starts from [s].
-        h : float
-            The communication step size [s].
+        ``t`` [s]: the communication point the step starts from; ``h`` [s]: the step size
+        (the runtime's ``do_step`` calls it).
 
         Raises
         ------

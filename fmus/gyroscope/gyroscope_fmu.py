@@ -72,12 +72,8 @@ class Gyroscope(GyrobotSlave):
     def step(self, t, h):
         """Integrate eqs 1-2 from ``t`` to ``t + h`` and set the outputs at ``t + h``.
 
-        Parameters
-        ----------
-        t : float
-            The communication point the step starts from [s].
-        h : float
-            The communication step size [s].
+        ``t`` [s]: the communication point the step starts from; ``h`` [s]: the step size
+        (the runtime's ``do_step`` calls it).
 
         Raises
         ------

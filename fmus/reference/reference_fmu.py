@@ -65,12 +65,8 @@ class Reference(GyrobotSlave):
     def step(self, t, h):
         """Set the outputs to the analytic curve at ``t + h`` (no state).
 
-        Parameters
-        ----------
-        t : float
-            The communication point the step starts from [s].
-        h : float
-            The communication step size [s].
+        ``t`` [s]: the communication point the step starts from; ``h`` [s]: the step size
+        (the runtime's ``do_step`` calls it).
 
         Raises
         ------

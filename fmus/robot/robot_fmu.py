@@ -76,13 +76,8 @@ class Robot(GyrobotSlave):
         """Advance the state over one step with the inputs held: v_cmd, omega_cmd
         (kinematic) or tau1, tau2 (dynamic).
 
-        Parameters
-        ----------
-        t : float
-            The communication point the step starts from [s] (unused: the model is
-            time-invariant).
-        h : float
-            The communication step size [s].
+        ``t`` [s]: the communication point the step starts from (unused: the model is
+        time-invariant); ``h`` [s]: the step size (the runtime's ``do_step`` calls it).
 
         Raises
         ------
