@@ -45,9 +45,29 @@ FMI2_PROTOTYPES = {
 
 
 def raw_function(dll, name: str, prototypes: dict):
-    """The C function ``name`` of the loaded library ``dll`` (a ``ctypes.CDLL``) as a
-    fresh ctypes function object with the prototype ``prototypes[name]`` (restype,
-    argtypes); fmpy's own objects for the same function are left untouched."""
+    """A C function of a loaded library as a fresh, prototyped ctypes function object.
+
+    Parameters
+    ----------
+    dll : ctypes.CDLL
+        The loaded library (fmpy's own function objects for it are left untouched).
+    name : str
+        The C function's name, e.g. ``"fmi2DoStep"``.
+    prototypes : dict
+        Function name -> ``(restype, argtypes)``, e.g. :data:`FMI2_PROTOTYPES`.
+
+    Returns
+    -------
+    ctypes function
+        ``dll[name]`` with ``restype`` and ``argtypes`` set.
+
+    Raises
+    ------
+    AttributeError
+        The library has no function ``name``.
+    KeyError
+        ``name`` is not in ``prototypes``.
+    """
     fn = dll[name]
     fn.restype, fn.argtypes = prototypes[name]
     return fn
@@ -230,6 +250,18 @@ class FMUSlave(FMUInstance):
         self.bind([], None, [], None, [], None, [], None)
 
     def setup_experiment(self, start: float, stop: float) -> None:
+        """fmi2SetupExperiment, without tolerance, with a stop time.
+
+        Parameters
+        ----------
+        start, stop : float
+            Start and stop time [s].
+
+        Raises
+        ------
+        SlaveError
+            The FMU returned a status above warning.
+        """
         f = self._raw("fmi2SetupExperiment")
         self._check("fmi2SetupExperiment", f(self._handle, 0, 0.0, float(start), 1, float(stop)))
 
@@ -239,6 +271,22 @@ class FMUSlave(FMUInstance):
         self._state = "initialization"
 
     def set_value(self, name: str, value) -> None:
+        """Set one variable by name (one fmi2Set* call of its type).
+
+        Parameters
+        ----------
+        name : str
+            The variable's name.
+        value : float, int, bool or str
+            Converted to the variable's type (``float``, ``int``, UTF-8 text).
+
+        Raises
+        ------
+        KeyError
+            No variable ``name`` in the model description.
+        SlaveError
+            The FMU returned a status above warning.
+        """
         var = self.model.variables[name]
         vr = (ctypes.c_uint * 1)(var.vr)
         if var.type == "Real":
@@ -252,6 +300,25 @@ class FMUSlave(FMUInstance):
         self._check(f"fmi2Set{var.type} ({name}={value!r})", st)
 
     def get_value(self, name: str):
+        """Read one variable by name (one fmi2Get* call of its type).
+
+        Parameters
+        ----------
+        name : str
+            The variable's name.
+
+        Returns
+        -------
+        float, int, bool or str
+            By the variable's type (a NULL String reads as ``""``).
+
+        Raises
+        ------
+        KeyError
+            No variable ``name`` in the model description.
+        SlaveError
+            The FMU returned a status above warning.
+        """
         var = self.model.variables[name]
         vr = (ctypes.c_uint * 1)(var.vr)
         if var.type == "Real":
@@ -282,7 +349,18 @@ class FMUSlave(FMUInstance):
 
 
 def address(fn) -> int:
-    """The C address of a ctypes foreign function."""
+    """The C address of a ctypes foreign function.
+
+    Parameters
+    ----------
+    fn : ctypes function
+        A foreign function object, e.g. from :func:`raw_function`.
+
+    Returns
+    -------
+    int
+        Its address.
+    """
     return ctypes.cast(fn, ctypes.c_void_p).value
 
 
@@ -337,8 +415,19 @@ def bind_calls(slave, make_call, pull_real, pull_real_buf, pull_int, pull_int_bu
 
 
 def combine(calls):
-    """One callable returning the worst status of ``calls`` (the call itself if only one,
-    :func:`~orchestrator.cosim.slave.ok` if none)."""
+    """One callable returning the worst status of ``calls``.
+
+    Parameters
+    ----------
+    calls : list of callable
+        Calls taking no argument and returning an FMI status.
+
+    Returns
+    -------
+    callable
+        The call itself if only one, :func:`~orchestrator.cosim.slave.ok` if none, else
+        one that makes every call in order and returns the highest status.
+    """
     if not calls:
         return ok
     if len(calls) == 1:

@@ -137,7 +137,16 @@ class FMU3Slave(FMUInstance):
         self.bind([], None, [], None, [], None, [], None)
 
     def setup_experiment(self, start: float, stop: float) -> None:
-        """FMI 3.0 has no fmi2SetupExperiment: the times go to enterInitializationMode."""
+        """Store the times: FMI 3.0 has no fmi2SetupExperiment, they go to
+        :meth:`enter_initialization_mode` (fmi3EnterInitializationMode).
+
+        Parameters
+        ----------
+        start : float
+            Start time [s].
+        stop : float or None
+            Stop time [s]; None: no stop time defined.
+        """
         self._start, self._stop = float(start), None if stop is None else float(stop)
 
     def enter_initialization_mode(self) -> None:
@@ -149,6 +158,23 @@ class FMU3Slave(FMUInstance):
         self._state = "initialization"
 
     def set_value(self, name: str, value) -> None:
+        """Set one variable by name (one fmi3Set* call of its type).
+
+        Parameters
+        ----------
+        name : str
+            The variable's name.
+        value : float, int, bool or str
+            Converted to the variable's type (``float``, ``int``, ``bool``, UTF-8 text).
+
+        Raises
+        ------
+        KeyError
+            No variable ``name`` in the model description.
+        SlaveError
+            A type other than Real, Integer, Boolean or String, or the FMU returned a
+            status above warning.
+        """
         var = self.model.variables[name]
         vr = (ctypes.c_uint * 1)(var.vr)
         if var.type in FMI3_TYPES:
@@ -164,6 +190,26 @@ class FMU3Slave(FMUInstance):
         self._check(f"fmi3Set{suffix} ({name}={value!r})", st)
 
     def get_value(self, name: str):
+        """Read one variable by name (one fmi3Get* call of its type).
+
+        Parameters
+        ----------
+        name : str
+            The variable's name.
+
+        Returns
+        -------
+        float, int, bool or str
+            By the variable's type (a NULL String reads as ``""``).
+
+        Raises
+        ------
+        KeyError
+            No variable ``name`` in the model description.
+        SlaveError
+            A type other than Real, Integer, Boolean or String, or the FMU returned a
+            status above warning.
+        """
         var = self.model.variables[name]
         vr = (ctypes.c_uint * 1)(var.vr)
         if var.type in FMI3_TYPES:
@@ -233,8 +279,25 @@ class FMU3Slave(FMUInstance):
         return do_step
 
     def step_flags_status(self, st: int, t: float, h: float, seen: int) -> int:
-        """fmi3DoStep set terminateSimulation or earlyReturn: the run ends at this step
-        (``seen``: the number of messages before the step)."""
+        """The status of a step after which fmi3DoStep set terminateSimulation or
+        earlyReturn: the run ends at this step.
+
+        Parameters
+        ----------
+        st : int
+            The status fmi3DoStep returned.
+        t, h : float
+            The step's communication point and size [s].
+        seen : int
+            The number of messages in :attr:`messages` before the step.
+
+        Returns
+        -------
+        int
+            ``st`` if Fatal (the instance is then marked fatal); for terminateSimulation
+            at least DISCARD (a message is added if the step logged no warning or worse);
+            for an earlyReturn at least ERROR, with a message naming the times.
+        """
         if st == FATAL:
             self._state = "fatal"
             return st

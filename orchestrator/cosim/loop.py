@@ -50,39 +50,126 @@ JACOBI = ("jacobi", "jacobi-libcosim")
 
 
 def set_inputs(p, sp, t: float, call: str = SET_INPUTS) -> None:
-    """Gather ``sp``'s inputs from the stores and set them."""
+    """Gather ``sp``'s inputs from the stores and set them (:meth:`Plan.transfer`).
+
+    Parameters
+    ----------
+    p : Plan
+        The run's :class:`~orchestrator.cosim.plan.Plan`.
+    sp : SlavePlan
+        The slave's part of ``p``.
+    t : float
+        The time [s] a failure is reported at.
+    call : str
+        The call's name in a failure (:mod:`orchestrator.cosim.failures`).
+
+    Raises
+    ------
+    RunFailedError
+        The call returned a status above warning.
+    """
     st = p.transfer(sp)
     if st > WARNING:
         raise fail_at(p, sp.index, call, st, t)
 
 
 def step(p, sp, t: float) -> None:
-    """``sp``'s doStep from ``t`` [s] over ``m h``."""
+    """``sp``'s doStep from ``t`` over ``sp.m * p.h``.
+
+    Parameters
+    ----------
+    p : Plan
+        The run's :class:`~orchestrator.cosim.plan.Plan`.
+    sp : SlavePlan
+        The slave's part of ``p``.
+    t : float
+        The communication point the step starts from [s].
+
+    Raises
+    ------
+    RunFailedError
+        The call returned a status above warning.
+    """
     st = sp.slave.do_step(t, sp.m * p.h, 1)
     if st > WARNING:
         raise fail_at(p, sp.index, DO_STEP, st, t)
 
 
 def get_outputs(p, sp, t: float, call: str = GET_OUTPUTS) -> None:
-    """Read ``sp``'s connected outputs into the stores."""
+    """Read ``sp``'s connected outputs into the stores (its ``pull``).
+
+    Parameters
+    ----------
+    p : Plan
+        The run's :class:`~orchestrator.cosim.plan.Plan`.
+    sp : SlavePlan
+        The slave's part of ``p``.
+    t : float
+        The time [s] a failure is reported at.
+    call : str
+        The call's name in a failure (:mod:`orchestrator.cosim.failures`).
+
+    Raises
+    ------
+    RunFailedError
+        The call returned a status above warning.
+    """
     st = sp.slave.pull()
     if st > WARNING:
         raise fail_at(p, sp.index, call, st, t)
 
 
 def refresh(p, sp, t: float) -> None:
-    """The feedthrough refresh of ``sp``: inputs set, outputs read again, no step."""
+    """The feedthrough refresh of ``sp``: inputs set, outputs read again, no step.
+
+    Parameters
+    ----------
+    p : Plan
+        The run's :class:`~orchestrator.cosim.plan.Plan`.
+    sp : SlavePlan
+        The slave's part of ``p``.
+    t : float
+        The time [s] a failure is reported at.
+
+    Raises
+    ------
+    RunFailedError
+        The call returned a status above warning.
+    """
     set_inputs(p, sp, t, SET_REFRESH)
     get_outputs(p, sp, t, GET_REFRESH)
 
 
 def observed_within(observers, n: int, m: int) -> bool:
-    """True if some observer observes a step count in ``n .. n+m-1``."""
+    """Whether some observer observes a step count in ``n .. n+m-1``.
+
+    Parameters
+    ----------
+    observers : sequence of Observer
+        Each observes the step counts that are multiples of its ``every``.
+    n : int
+        The first step count.
+    m : int
+        How many step counts (a step multiple, >= 1).
+
+    Returns
+    -------
+    bool
+    """
     return any(-n % o.every < m for o in observers)
 
 
 def do_step(p, k: int, observers=()) -> None:
     """Step ``k`` of the plan ``p``, from t_k to t_{k+1} (see the module docstring).
+
+    Parameters
+    ----------
+    p : Plan
+        The initialised :class:`~orchestrator.cosim.plan.Plan`.
+    k : int
+        The step index, 0 .. ``p.n_steps - 1``: t_k = t0 + k h [s].
+    observers : sequence of Observer
+        Those whose ``every`` divides ``k + 1`` observe step count ``k + 1`` at the end.
 
     Raises
     ------
@@ -125,8 +212,18 @@ def do_step(p, k: int, observers=()) -> None:
 
 
 def run_reference(p, observers=(), progress=None, chunk: int = 0) -> None:
-    """Steps 0 .. n_steps-1 by :func:`do_step`; ``progress(n)`` after every ``chunk``
-    steps and at the end (as :func:`run_loop`)."""
+    """Steps 0 .. n_steps-1 by :func:`do_step` (the reference loop).
+
+    Parameters
+    ----------
+    p, observers, progress, chunk
+        As :func:`run_loop`: ``progress(n)`` after every ``chunk`` steps and at the end.
+
+    Raises
+    ------
+    RunFailedError
+        At the first failed call or non-finite value.
+    """
     chunk = chunk or p.n_steps
     for k in range(p.n_steps):
         do_step(p, k, observers)

@@ -51,6 +51,13 @@ class MockSlave(Slave):
         self.calls.append("instantiate")
 
     def setup_experiment(self, start, stop):
+        """Record the call and set ``time`` to ``start``.
+
+        Parameters
+        ----------
+        start, stop : float
+            Start and stop time [s].
+        """
         self.calls.append(("setup_experiment", start, stop))
         self.time = start
 
@@ -65,11 +72,42 @@ class MockSlave(Slave):
         """Hook run at exit_initialization_mode."""
 
     def set_value(self, name, value):
+        """Set the attribute ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A variable of ``VARIABLES``.
+        value : float, int, bool or str
+            Its new value, stored as given.
+
+        Raises
+        ------
+        SlaveError
+            No variable ``name``.
+        """
         if name not in self.model.variables:
             raise SlaveError(self.name, "set", ERROR, f"no variable {name!r}")
         setattr(self, name, value)
 
     def get_value(self, name):
+        """The attribute ``name``, after :meth:`compute`.
+
+        Parameters
+        ----------
+        name : str
+            The attribute's name (not checked against ``VARIABLES``).
+
+        Returns
+        -------
+        object
+            Its value.
+
+        Raises
+        ------
+        AttributeError
+            No attribute ``name``.
+        """
         self.compute()
         return getattr(self, name)
 
@@ -83,11 +121,17 @@ class MockSlave(Slave):
         """Recompute direct-feedthrough outputs from the current inputs (default: none)."""
 
     def step(self, t, h):  # pragma: no cover - always overridden
+        """Advance the attributes from ``t`` [s] by ``h`` [s]; return None (OK) or a
+        status. An exception becomes an ERROR status in :meth:`do_step`."""
         raise NotImplementedError
 
     def bind(self, pull_real, pull_real_buf, pull_int, pull_int_buf,
              push_real, push_real_buf, push_int, push_int_buf,
              rec_real=(), rec_real_buf=None, rec_int=(), rec_int_buf=None):
+        """Set :meth:`push`, :meth:`pull` and :meth:`pull_recorded` to copy the named
+        attributes from / into the buffers (``pull`` and ``pull_recorded`` call
+        :meth:`compute` first). Parameters: as
+        :meth:`~orchestrator.cosim.slave.Slave.bind`."""
         def pairs(reals, rbuf, ints, ibuf):
             names = list(reals or ()) + list(ints or ())
             bufs = [(rbuf, i) for i in range(len(reals or ()))] + \
@@ -116,6 +160,21 @@ class MockSlave(Slave):
         self.pull_recorded = reader(rec, rec_bufs) if rec else ok
 
     def do_step(self, t, h, no_set_prior=1):
+        """Run :meth:`step`; on success set ``time`` to ``t + h``.
+
+        Parameters
+        ----------
+        t, h : float
+            Communication point and step size [s].
+        no_set_prior : int
+            Ignored.
+
+        Returns
+        -------
+        int
+            OK, the status :meth:`step` returned, or ERROR if it raised (the exception
+            is kept in :attr:`messages`, not raised).
+        """
         try:
             status = self.step(t, h)
         except Exception as exc:  # like pythonfmu: an exception is reported, not raised

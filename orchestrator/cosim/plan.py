@@ -68,11 +68,33 @@ class Plan:
         return [self.slave_plans[i] for i in self.order]
 
     def time(self, n: int) -> float:
-        """The grid time t_n = t0 + n h [s] (``stop`` exactly at n = n_steps)."""
+        """The grid time t_n = t0 + n h.
+
+        Parameters
+        ----------
+        n : int
+            A step count, 0 .. ``n_steps``.
+
+        Returns
+        -------
+        float
+            t_n [s]; ``stop`` exactly at n = ``n_steps``.
+        """
         return self.stop if n == self.n_steps else self.t0 + n * self.h
 
     def transfer(self, sp: SlavePlan) -> int:
-        """Gather ``sp``'s inputs from the stores and set them (its ``push``); the status."""
+        """Gather ``sp``'s inputs from the stores and set them (its ``push``).
+
+        Parameters
+        ----------
+        sp : SlavePlan
+            One of :attr:`slave_plans`.
+
+        Returns
+        -------
+        int
+            The FMI status of the ``push``.
+        """
         if sp.in_real_idx is not None:
             np.take(self.real_store, sp.in_real_idx, out=sp.in_real_buf)
         if sp.in_int_idx is not None:

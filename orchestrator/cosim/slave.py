@@ -59,7 +59,13 @@ class Slave:
         """Load and instantiate. Precondition: a fresh slave (or freed: not allowed)."""
 
     def setup_experiment(self, start: float, stop: float) -> None:
-        """Start and stop time [s]. Precondition: instantiated."""
+        """Set the experiment's time span. Precondition: instantiated.
+
+        Parameters
+        ----------
+        start, stop : float
+            Start and stop time of the experiment [s].
+        """
 
     def enter_initialization_mode(self) -> None:
         """Precondition: after :meth:`setup_experiment`."""
@@ -68,10 +74,39 @@ class Slave:
         """Precondition: in initialisation mode; afterwards the slave steps."""
 
     def set_value(self, name: str, value) -> None:
-        """Set one variable by name. Precondition: instantiated, not terminated."""
+        """Set one variable by name. Precondition: instantiated, not terminated.
+
+        Parameters
+        ----------
+        name : str
+            The variable's name in the model description.
+        value : float, int, bool or str
+            The new value, of the variable's type, in its declared unit.
+
+        Raises
+        ------
+        SlaveError
+            If the slave reports a status above warning.
+        """
 
     def get_value(self, name: str):
-        """Read one variable by name. Precondition: instantiated, not terminated."""
+        """Read one variable by name. Precondition: instantiated, not terminated.
+
+        Parameters
+        ----------
+        name : str
+            The variable's name in the model description.
+
+        Returns
+        -------
+        float, int, bool or str
+            Its current value, in its declared unit.
+
+        Raises
+        ------
+        SlaveError
+            If the slave reports a status above warning.
+        """
 
     def terminate(self) -> None:
         """End the simulation. Precondition: initialised; no-op otherwise."""
@@ -112,8 +147,23 @@ class Slave:
         return OK
 
     def do_step(self, t: float, h: float, no_set_prior: int = 1) -> int:
-        """One communication step from ``t`` [s] of length ``h`` [s]. Precondition:
-        initialised (after :meth:`exit_initialization_mode`)."""
+        """One communication step. Precondition: initialised (after
+        :meth:`exit_initialization_mode`).
+
+        Parameters
+        ----------
+        t : float
+            The current communication point [s].
+        h : float
+            The communication step size [s].
+        no_set_prior : int
+            FMI 2.0's ``noSetFMUStatePriorToCurrentPoint`` (1: no rollback).
+
+        Returns
+        -------
+        int
+            The FMI status (:data:`OK` ... :data:`FATAL`); never raises.
+        """
         return OK
 
     def last_error(self) -> str:
