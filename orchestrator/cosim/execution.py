@@ -91,8 +91,16 @@ def make_slaves(system) -> dict[str, Slave]:
 
 
 def cleanup(slaves: dict[str, Slave], failed: str | None) -> None:
-    """Terminate and free every slave (the instance ``failed`` is not terminated after a
-    fatal status) and remove the extracted FMU folders; never raises."""
+    """Terminate and free every slave and remove the extracted FMU folders; never raises.
+
+    Parameters
+    ----------
+    slaves : dict of str to Slave
+        The instances, by name (a :class:`~orchestrator.errors.SlaveError` of
+        ``terminate`` and any exception of ``free`` are ignored).
+    failed : str or None
+        The instance that failed: not terminated if it is in the fatal state.
+    """
     import shutil
 
     dirs = set()
@@ -217,9 +225,32 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
 
 
 def metadata(system, slaves, status, failure, wall, loop=None) -> dict:
-    """The run's metadata (the Parquet file's ``gyrobot`` key): the system, its FMUs, the
-    status and ``failure``, ``wall`` [s] and ``loop``, the stepping loop that ran,
-    "native" (compiled) or "python" (None if the run never got to it)."""
+    """The run's metadata (the Parquet file's ``gyrobot`` key).
+
+    Parameters
+    ----------
+    system : ResolvedSystem
+        The system run (its algorithm, order, times, ``record_every``; its
+        ``source``, ``resolved_dict()`` and ``components`` if it has them).
+    slaves : dict of str to Slave
+        Its instances (model name, GUID, generation tool of each).
+    status : str
+        "ok", "failed" or "interrupted".
+    failure : Failure or None
+        What failed, if anything.
+    wall : float
+        The run's wall-clock time [s].
+    loop : str or None
+        The stepping loop that ran, "native" (compiled) or "python"; None if the run
+        never got to it.
+
+    Returns
+    -------
+    dict
+        JSON-serialisable: ``gyrobot_version``, ``source``, ``config``, ``fmus``, the
+        algorithm and time grid, ``status``, ``message``, ``failure``, ``wall_time_s``,
+        ``loop``.
+    """
     fmus = {}
     for name, s in slaves.items():
         comp = system.components.get(name) if hasattr(system, "components") else None

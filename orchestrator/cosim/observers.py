@@ -25,11 +25,23 @@ class Observer:
     every: int = 1
 
     def attach(self, p) -> None:
-        """Called once, before the initialisation, with the
-        :class:`~orchestrator.cosim.plan.Plan` (its stores allocated, not yet filled)."""
+        """Called once, before the initialisation.
+
+        Parameters
+        ----------
+        p : Plan
+            The :class:`~orchestrator.cosim.plan.Plan` (its stores allocated, not yet
+            filled).
+        """
 
     def observe(self, n: int) -> None:
-        """The stores hold the values at step count ``n`` (t_n)."""
+        """Called when the stores hold the values at step count ``n``.
+
+        Parameters
+        ----------
+        n : int
+            The step count: 0 (t0), then the multiples of :attr:`every`; t_n = t0 + n h.
+        """
 
 
 class Recorder(Observer):
@@ -57,10 +69,22 @@ class Recorder(Observer):
 
     @classmethod
     def of(cls, system) -> Recorder:
-        """The recorder of a resolved system's ``record`` and ``record_every``."""
+        """The recorder of a resolved system.
+
+        Parameters
+        ----------
+        system : ResolvedSystem
+            Gives ``record`` and ``record_every``.
+
+        Returns
+        -------
+        Recorder
+        """
         return cls(system.record, system.record_every)
 
     def attach(self, p) -> None:
+        """Resolve the recorded variables' store indices and allocate the rows (one per
+        recorded grid point). Parameters: as :meth:`Observer.attach`."""
         self.p = p
         real = [p.real_index[r] for r in self.record if r in p.real_index]
         ints = [p.int_index[r] for r in self.record if r in p.int_index]
@@ -74,6 +98,8 @@ class Recorder(Observer):
         self.rows = 0
 
     def observe(self, n: int) -> None:
+        """Copy the recorded values of the stores into the next row (``n`` is not used:
+        the rows follow the calls). Parameters: as :meth:`Observer.observe`."""
         np.take(self.p.real_store, self.real_idx, out=self.real[self.rows])
         if self.int_idx.size:
             np.take(self.p.int_store, self.int_idx, out=self.int[self.rows])
