@@ -54,15 +54,38 @@ def fail_at(p, i: int, call: str, status: int, t: float) -> RunFailedError:
 
 
 def check_status(p, i: int, call: str, status: int, t: float) -> None:
-    """Raise :func:`fail_at`'s error if ``status`` is worse than warning."""
+    """Raise :func:`fail_at`'s error if ``status`` is worse than warning.
+
+    Parameters
+    ----------
+    p, i, call, status, t
+        As :func:`fail_at`.
+
+    Raises
+    ------
+    RunFailedError
+        ``status`` is above warning.
+    """
     if status > WARNING:
         raise fail_at(p, i, call, status, t)
 
 
 def check_finite(p, t: float) -> None:
-    """Raise a :class:`~orchestrator.errors.RunFailedError` (call :data:`NAN_CHECK`) at
-    ``t`` [s] naming the first non-finite value of ``p.real_store`` (and how many more),
-    if there is one."""
+    """Check that every value in the Real store is finite.
+
+    Parameters
+    ----------
+    p : Plan
+        The run's :class:`~orchestrator.cosim.plan.Plan` (its ``real_store``).
+    t : float
+        The time [s] a failure is reported at.
+
+    Raises
+    ------
+    RunFailedError
+        Call :data:`NAN_CHECK`, naming the instance and variable of the first non-finite
+        value, the value, and how many more there are.
+    """
     bad = np.flatnonzero(~np.isfinite(p.real_store))
     if bad.size:
         i, var = p.real_owner[int(bad[0])]

@@ -23,15 +23,31 @@ _KEYS = itertools.count(1)
 
 
 def new_sink(messages: list) -> int:
-    """Register ``messages`` as an instance's sink; returns its key (the environment
-    pointer to pass to the FMU)."""
+    """Register an instance's message list as a sink.
+
+    Parameters
+    ----------
+    messages : list
+        The instance's list; messages are appended as ``(status, category, text)``.
+
+    Returns
+    -------
+    int
+        Its key, the environment pointer to pass to the FMU (never 0).
+    """
     key = next(_KEYS)
     SINKS[key] = messages
     return key
 
 
 def drop_sink(key: int) -> None:
-    """Forget the sink ``key`` (the instance is freed)."""
+    """Forget a sink (the instance is freed); an unknown key is ignored.
+
+    Parameters
+    ----------
+    key : int
+        The key :func:`new_sink` returned.
+    """
     SINKS.pop(key, None)
 
 
@@ -51,12 +67,35 @@ def _print_foreign(status, text):  # an FMU instantiated by someone else (fmpy's
 
 
 def fmi2_message(env, instance_name, status, category, message):
-    """The FMI 2.0 logger's Python side (the message already formatted)."""
+    """The FMI 2.0 logger's Python side: append the message to the sink ``env``.
+
+    Parameters
+    ----------
+    env : int or None
+        ``componentEnvironment``: the sink's key; a message of an unknown one (an FMU
+        instantiated by someone else) is printed instead.
+    instance_name : bytes
+        Not used.
+    status : int
+        The FMI status of the message.
+    category, message : bytes or None
+        UTF-8 (undecodable bytes replaced); ``message`` already formatted in C.
+    """
     _append(env, status, category, message, _print_foreign)
 
 
 def fmi3_message(env, status, category, message):
-    """The FMI 3.0 ``fmi3LogMessageCallback``."""
+    """The FMI 3.0 ``fmi3LogMessageCallback``: append the message to the sink ``env``.
+
+    Parameters
+    ----------
+    env : int or None
+        ``instanceEnvironment``: the sink's key (an unknown one: the message is dropped).
+    status : int
+        The FMI status of the message.
+    category, message : bytes or None
+        UTF-8 (undecodable bytes replaced).
+    """
     _append(env, status, category, message)
 
 
@@ -85,7 +124,20 @@ def fmi3_logger():
 
 
 def fmi2_callbacks(key: int):
-    """A fresh ``fmi2CallbackFunctions`` whose logger appends to the sink ``key``."""
+    """A fresh ``fmi2CallbackFunctions`` whose logger appends to a sink.
+
+    Parameters
+    ----------
+    key : int
+        The sink's key (:func:`new_sink`), set as ``componentEnvironment``.
+
+    Returns
+    -------
+    fmi2CallbackFunctions
+        fmpy's structure; its logger is gyrobot's C proxy, or, without the extension,
+        :func:`fmi2_logger` behind fmpy's process-wide proxy. Keep it alive as long as
+        the instance.
+    """
     from fmpy.fmi1 import calloc, free
     from fmpy.fmi2 import (
         fmi2CallbackAllocateMemoryTYPE,
