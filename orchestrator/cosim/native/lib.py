@@ -77,8 +77,18 @@ MIRRORS = {"gyro_call": Call, "gyro_slot": Slot, "gyro_plan": CPlan, "gyro_timer
 
 
 def c_layout(lib) -> dict[str, dict[str, int]]:
-    """The layout the library was compiled with: structure -> {field: offset, and
-    ``"sizeof"``: its size} (bytes), from its ``gyro_field`` table."""
+    """The structure layout the library was compiled with, from its ``gyro_field`` table.
+
+    Parameters
+    ----------
+    lib : ctypes.CDLL
+        The compiled library (``gyro_field`` is prototyped here).
+
+    Returns
+    -------
+    dict of str to dict of str to int
+        Structure -> {field: offset [bytes], and ``"sizeof"``: its size [bytes]}.
+    """
     lib.gyro_field.restype = ctypes.c_int
     lib.gyro_field.argtypes = [_c_ll, ctypes.POINTER(ctypes.c_char_p),
                                ctypes.POINTER(ctypes.c_char_p), ctypes.POINTER(_c_ll)]
@@ -92,9 +102,22 @@ def c_layout(lib) -> dict[str, dict[str, int]]:
 
 
 def layout_mismatch(layout: dict[str, dict[str, int]], mirrors: dict | None = None) -> str | None:
-    """The first difference between the C layout (:func:`c_layout`) and the ctypes
-    ``mirrors`` (default :data:`MIRRORS`), as a sentence naming the structure and field;
-    None if every field's offset and every structure's size agree."""
+    """The first difference between the C layout and the ctypes mirrors.
+
+    Parameters
+    ----------
+    layout : dict of str to dict of str to int
+        From :func:`c_layout`.
+    mirrors : dict of str to ctypes.Structure subclass, optional
+        C structure name -> its ctypes mirror; None: :data:`MIRRORS`.
+
+    Returns
+    -------
+    str or None
+        A sentence naming the structure and field (a missing structure or field, an
+        offset or a size that differs); None if every field's offset and every
+        structure's size agree.
+    """
     for cname, mirror in (MIRRORS if mirrors is None else mirrors).items():
         fields = layout.get(cname)
         if fields is None:
@@ -216,6 +239,16 @@ def log_proxy(target):
 def timer_bias(n: int = 200_000) -> float:
     """Seconds that each reading of the timed loop's timers (t_step, t_xfer) holds beyond
     the timed call: the mean of ``n`` empty timed intervals.
+
+    Parameters
+    ----------
+    n : int
+        How many empty intervals to time.
+
+    Returns
+    -------
+    float
+        The bias of one timer reading [s].
 
     Raises
     ------

@@ -45,7 +45,18 @@ class NativeLoop:
         self._fn = lib.gyro_run if timers is None else lib.gyro_run_timed
 
     def run(self, k0: int, k1: int) -> int:
-        """Steps k0 .. k1-1; returns k1, or -1 after a failure (``self.c.fail_*``)."""
+        """Run steps k0 .. k1-1 in C.
+
+        Parameters
+        ----------
+        k0, k1 : int
+            The first step and one past the last (t_k = t0 + k h [s]).
+
+        Returns
+        -------
+        int
+            ``k1``, or -1 after a failure (described in ``self.c.fail_*``).
+        """
         if self.timers is None:
             return self._fn(ctypes.byref(self.c), k0, k1)
         return self._fn(ctypes.byref(self.c), ctypes.byref(self.timers), k0, k1)
