@@ -220,9 +220,8 @@ class SlaveCore:
         Returns
         -------
         bool
-            True if the step succeeded; False (FMI Discard) after a rejected
-            initialisation, an exception or a non-finite output (see the module
-            docstring). Never raises.
+            True if the step succeeded; False (FMI Discard) after a rejected initialisation,
+            an exception or a non-finite output (see the module docstring). Never raises.
         """
         if self.failure is not None:
             self.log(f"{self.failure} (no further step possible)", status=self.ERROR)
@@ -252,8 +251,8 @@ class SlaveCore:
 
         Parameters
         ----------
-        vrs : sequence of int
-            Value references (list, tuple or numpy array), any order, repeats allowed.
+        vrs : list of int
+            As pythonfmu passes them (a tuple or numpy array works too); any order, repeats.
 
         Returns
         -------
@@ -280,9 +279,9 @@ class SlaveCore:
 
         Parameters
         ----------
-        vrs : sequence of int
-            Value references of Real inputs or parameters.
-        values : sequence of float
+        vrs : list of int
+            Value references of Real inputs or parameters, as pythonfmu passes them.
+        values : list of float
             Their new values, one per value reference, in the variables' units.
 
         Raises
@@ -328,8 +327,8 @@ class SlaveCore:
 
         Parameters
         ----------
-        vrs : sequence of int
-            Value references of Integer variables.
+        vrs : list of int
+            Value references of Integer variables, as pythonfmu passes them.
 
         Returns
         -------
@@ -350,9 +349,9 @@ class SlaveCore:
 
         Parameters
         ----------
-        vrs : sequence of int
-            Value references of writable Integer variables.
-        values : sequence of int
+        vrs : list of int
+            Value references of writable Integer variables, as pythonfmu passes them.
+        values : list of int
             Their new values.
 
         Raises
@@ -369,9 +368,9 @@ class SlaveCore:
 
         Parameters
         ----------
-        vrs : sequence of int
-            Value references of String parameters.
-        values : sequence of str
+        vrs : list of int
+            Value references of String parameters, as pythonfmu passes them.
+        values : list of str
             Their new values (checked against their choices at initialisation's end).
         """
         super().set_string(vrs, values)
@@ -425,6 +424,7 @@ class SlaveCore:
         """Validate parameters beyond min/max, set internal state and initial outputs."""
 
     def step(self, t, h):  # pragma: no cover - always overridden
+        """Advance from ``t`` [s] by ``h`` [s], setting the outputs (see :meth:`do_step`)."""
         raise NotImplementedError
 
     def update_outputs(self):

@@ -78,8 +78,29 @@ class GyrobotSlave(_core.SlaveCore, Fmi2Slave):
         a printf format (fmi2CallbackLogger is variadic, and pythonfmu passes the text as
         the format with no arguments), so a '%' in the text -- e.g. a user's String
         parameter value quoted in a rejection -- would be read as a conversion: garbled
-        text, or a crash for '%s' / '%n'."""
+        text, or a crash for '%s' / '%n'.
+
+        Parameters
+        ----------
+        msg : object
+            The message (``str(msg)``, each '%' doubled).
+        status : Fmi2Status
+            Its level (default ok).
+        category : str or None
+            Its log category; None: pythonfmu derives it from ``status``.
+        debug : None
+            Passed on to pythonfmu (deprecated there: not None only prints a warning).
+        """
         super().log(str(msg).replace("%", "%%"), status, category, debug)
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        """Keep the start time (fmi2SetupExperiment; pythonfmu passes ``startTime`` only).
+
+        Parameters
+        ----------
+        start_time : float
+            The experiment's start time [s], stored as ``self.start_time``.
+        stop_time, tolerance : float or None
+            Ignored.
+        """
         self.start_time = float(start_time)

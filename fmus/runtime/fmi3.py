@@ -92,6 +92,16 @@ class GyrobotSlave(_core.SlaveCore, Fmi3Slave):
 
     # -- FMI life cycle ---------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        """Set the start time and ``time`` (FMI 2.0's call: pythonfmu3 never makes it
+        for an FMI 3.0 FMU; tests and the FMI 2.0 interface do).
+
+        Parameters
+        ----------
+        start_time : float
+            The start time [s].
+        stop_time, tolerance : float or None
+            Ignored.
+        """
         self.start_time = float(start_time)
         self.time = self.start_time
 
@@ -100,6 +110,23 @@ class GyrobotSlave(_core.SlaveCore, Fmi3Slave):
         super().exit_initialization_mode()
 
     def do_step(self, current_time, step_size):
+        """fmi3DoStep: the subclass's ``step`` (re-initialising first at ``current_time``
+        if the first step does not start at the assumed start time; see the module
+        docstring).
+
+        Parameters
+        ----------
+        current_time : float
+            The communication point the step starts from [s].
+        step_size : float
+            The communication step size [s].
+
+        Returns
+        -------
+        Fmi3StepResult
+            Status ok (``time`` set to the step's end), or discard with
+            ``terminateSimulation`` after a refused step or a rejected initialisation.
+        """
         if self.failure is None and not self._stepped and current_time != self.start_time:
             # pythonfmu3 does not pass fmi3EnterInitializationMode's startTime on
             self.warn(self._where(current_time) + f"first step starts at {current_time!r} s, "
@@ -117,14 +144,56 @@ class GyrobotSlave(_core.SlaveCore, Fmi3Slave):
 
     # -- FMI 2.0 names of the accessors (a slave may override those) -------------------
     def set_float64(self, vrs, values):
+        """fmi3SetFloat64, as :meth:`~fmus.runtime.core.SlaveCore.set_real`.
+
+        Parameters
+        ----------
+        vrs : list of int
+            Value references, as pythonfmu3 passes them (a list of int).
+        values : list of float
+            One value per value reference (a list of float), in the variables' units.
+        """
         self.set_real(vrs, values)
 
     def get_float64(self, vrs):
+        """fmi3GetFloat64, as :meth:`~fmus.runtime.core.SlaveCore.get_real`.
+
+        Parameters
+        ----------
+        vrs : list of int
+            Value references, as pythonfmu3 passes them (a list of int).
+
+        Returns
+        -------
+        list of float
+            Their values, in that order.
+        """
         return self.get_real(vrs)
 
     def set_int32(self, vrs, values):
+        """fmi3SetInt32, as :meth:`~fmus.runtime.core.SlaveCore.set_integer`.
+
+        Parameters
+        ----------
+        vrs : list of int
+            Value references, as pythonfmu3 passes them (a list of int).
+        values : list of int
+            One value per value reference (a list of int).
+        """
         self.set_integer(vrs, values)
 
     def get_int32(self, vrs):
+        """fmi3GetInt32, as :meth:`~fmus.runtime.core.SlaveCore.get_integer`.
+
+        Parameters
+        ----------
+        vrs : list of int
+            Value references, as pythonfmu3 passes them (a list of int).
+
+        Returns
+        -------
+        list of int
+            Their values, in that order.
+        """
         return self.get_integer(vrs)
 
