@@ -247,9 +247,8 @@ def metadata(system, slaves, status, failure, wall, loop=None) -> dict:
     Returns
     -------
     dict
-        JSON-serialisable: ``gyrobot_version``, ``source``, ``config``, ``fmus``, the
-        algorithm and time grid, ``status``, ``message``, ``failure``, ``wall_time_s``,
-        ``loop``.
+        ``gyrobot_version``, ``source``, ``config``, ``fmus``, the algorithm, order and
+        time grid, ``status``, ``message``, ``failure``, ``wall_time_s``, ``loop``.
     """
     fmus = {}
     for name, s in slaves.items():
