@@ -94,7 +94,8 @@ def cli():
               help="skip fmpy's validation of every FMU (third-party FMUs that fail it)")
 @click.option("--executor", type=click.Choice(["serial", "processes", "dask"]),
               default="processes", show_default=True,
-              help="where an experiment's cases run (orchestrator.sweep.executors)")
+              help="where an experiment's cases run: one process, a process pool, or Dask "
+                   "(docs/experiments.md, Executors)")
 @click.option("--workers", type=click.IntRange(min=1), default=None,
               help="worker processes / Dask workers [default: one per CPU]")
 @click.option("--scheduler", metavar="ADDRESS", default=None,
@@ -321,7 +322,8 @@ def info(fmu):
               default=None, help="output folder (default: build/fmus)")
 @click.option("--force", is_flag=True, help="rebuild even if up to date")
 def build(only, out_dir, force):
-    """Build gyrobot's FMUs (fmus.builder.build.build_all)."""
+    """Build gyrobot's FMUs (the built-in components: gyroscope, reference, robot,
+    controller) into the --out folder, skipping those already up to date (docs/system.md)."""
     from fmus import COMPONENTS
     from fmus.builder.build import BuildError, build_all
 

@@ -6,8 +6,9 @@ from pathlib import Path
 
 import pytest
 import yaml
+from click.testing import CliRunner
 
-from orchestrator.cli import main
+from orchestrator.cli import cli, main
 from tests.systems import loop_system
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,3 +52,20 @@ def test_unconnected_inputs_are_warnings(fixture_fmu, tmp_path, capsys):
     assert code == 0 and out.startswith(f"{path}: valid: 2 components, 1 connections")
     assert err == (f"warning: {path}: components.a.start.u: the input a.u is not connected "
                    f"and has no start value set: it keeps the FMU's start value 0\n")
+
+
+def _command_paths(command, path=()):
+    """The argument path of every command and subcommand of ``command`` (a click group)."""
+    yield path
+    for name, sub in getattr(command, "commands", {}).items():
+        yield from _command_paths(sub, (*path, name))
+
+
+@pytest.mark.parametrize("path", list(_command_paths(cli)),
+                         ids=lambda p: " ".join(("gyrobot", *p)))
+def test_help_names_no_internal_module(path):
+    result = CliRunner().invoke(cli, [*path, "--help"], prog_name="gyrobot")
+    assert result.exit_code == 0, result.output
+    assert result.output.startswith(f"Usage: {' '.join(('gyrobot', *path))} ")
+    for internal in ("orchestrator.", "fmus."):
+        assert internal not in result.output, result.output
