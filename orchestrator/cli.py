@@ -7,7 +7,7 @@
                 executor options are for experiments, docs/experiments.md)
     gyrobot validate FILE.yaml  (a system or an experiment, as `run` takes it)
     gyrobot info FMU            (a path, or a built-in component name)
-    gyrobot build [--only NAME] [--out DIR] [--force]
+    gyrobot build [--only NAME] [--fmi 2|3] [--out DIR] [--force]
 
 Exit codes: 0 success; 1 the run failed (the partial result is written) or a build
 failed; 2 the system description (or a command-line argument) is invalid. Errors are
@@ -318,10 +318,14 @@ def info(fmu):
 
 @cli.command()
 @click.option("--only", multiple=True, metavar="NAME", help="build only this component")
+@click.option("--fmi", type=click.Choice(["2", "3"]), default="2", show_default=True,
+              help="FMI version: 2 (FMI 2.0, what a system's 'robot' uses) or 3 (the FMI 3.0 "
+                   "variants, a system's 'robot@fmi3')")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
-              default=None, help="output folder (default: build/fmus)")
+              default=None, help="output folder [default: build/fmus; with --fmi 3: "
+                                 "build/fmus3]")
 @click.option("--force", is_flag=True, help="rebuild even if up to date")
-def build(only, out_dir, force):
+def build(only, fmi, out_dir, force):
     """Build gyrobot's FMUs (the built-in components: gyroscope, reference, robot,
     controller) into the --out folder, skipping those already up to date (docs/system.md)."""
     from fmus import COMPONENTS
@@ -333,7 +337,7 @@ def build(only, out_dir, force):
              f"{', '.join(COMPONENTS)})")
         sys.exit(EXIT_INVALID)
     try:
-        build_all(out_dir, list(only) or None, force=force, log=click.echo)
+        build_all(out_dir, list(only) or None, force=force, log=click.echo, fmi=int(fmi))
     except BuildError as exc:
         _err(f"error: {exc}")
         sys.exit(EXIT_RUN_FAILED)

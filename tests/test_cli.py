@@ -2,7 +2,9 @@
 experiments/, a broken copy of one refused with its problem named, warnings printed."""
 
 import shutil
+import zipfile
 from pathlib import Path
+from xml.etree import ElementTree
 
 import pytest
 import yaml
@@ -69,3 +71,22 @@ def test_help_names_no_internal_module(path):
     assert result.output.startswith(f"Usage: {' '.join(('gyrobot', *path))} ")
     for internal in ("orchestrator.", "fmus."):
         assert internal not in result.output, result.output
+
+
+@pytest.mark.parametrize("option, version", [((), "2.0"), (("--fmi", "3"), "3.0")],
+                         ids=["default FMI 2.0", "--fmi 3"])
+def test_build_writes_the_fmi_version_asked_for(option, version, tmp_path, capsys):
+    code, out, err = gyrobot(capsys, "build", "--only", "gyroscope", *option,
+                             "--out", tmp_path)
+    assert code == 0, err
+    fmu = tmp_path / "Gyroscope.fmu"
+    assert out == f"gyroscope: built {fmu} (FMI {version})\n"
+    with zipfile.ZipFile(fmu) as zf:
+        root = ElementTree.fromstring(zf.read("modelDescription.xml"))
+    assert root.get("fmiVersion") == version
+
+
+def test_build_refuses_another_fmi_version(tmp_path, capsys):
+    code, out, err = gyrobot(capsys, "build", "--fmi", "1", "--out", tmp_path)
+    assert code == 2 and out == ""
+    assert "Invalid value for '--fmi': '1' is not one of '2', '3'." in err
