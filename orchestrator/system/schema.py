@@ -15,6 +15,7 @@ import typing
 from typing import Annotated, Literal
 
 from pydantic import (
+    AfterValidator,
     BaseModel,
     ConfigDict,
     Field,
@@ -23,8 +24,8 @@ from pydantic import (
     StrictInt,
     StrictStr,
     ValidationError,
-    field_validator,
 )
+from pydantic_core import PydanticCustomError
 
 from orchestrator.errors import ConfigError
 
@@ -33,6 +34,19 @@ Name = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")]
 
 #: ``source.variable -> target.variable`` (variable names may be FMI structured names)
 CONNECTION = re.compile(r"^\s*([A-Za-z_]\w*)\.(\S+)\s*->\s*([A-Za-z_]\w*)\.(\S+)\s*$")
+#: the error type of a connection that does not match :data:`CONNECTION`
+CONNECTION_SYNTAX = "connection_syntax"
+
+
+def _connection_syntax(text: str) -> str:
+    if not CONNECTION.match(text):
+        raise PydanticCustomError(CONNECTION_SYNTAX, "{text} is not a connection: expected "
+                                  "'source.output -> target.input'", {"text": repr(text)})
+    return text
+
+
+#: one connection, ``"source.output -> target.input"``
+Connection = Annotated[str, AfterValidator(_connection_syntax)]
 
 
 class _Strict(BaseModel):
@@ -79,18 +93,9 @@ class SystemConfig(_Strict):
     name: str | None = None
     description: str | None = None
     components: dict[Name, ComponentConfig] = Field(min_length=1)
-    connections: list[str] = Field(default_factory=list)
+    connections: list[Connection] = Field(default_factory=list)
     simulation: SimulationConfig
     record: RecordConfig = Field(default_factory=RecordConfig)
-
-    @field_validator("connections")
-    @classmethod
-    def _syntax(cls, value):
-        bad = [f"connections[{i}]: {c!r}" for i, c in enumerate(value) if not CONNECTION.match(c)]
-        if bad:
-            raise ValueError("expected 'instance.variable -> instance.variable': "
-                             + "; ".join(bad))
-        return value
 
 
 def _loc(loc) -> str:
@@ -193,7 +198,8 @@ def pydantic_problems(exc: ValidationError, prefix: str = "",
                 msg += f"; allowed: {', '.join(keys)}"
         elif err["type"] == "missing":
             msg = "required key is missing"
-        if "input" in err and err["type"] not in ("missing", "extra_forbidden"):
+        if "input" in err and err["type"] not in ("missing", "extra_forbidden",
+                                                  CONNECTION_SYNTAX):
             msg += f" (got {err['input']!r})"
         problems.append((prefix + loc, msg))
     # a union of strict types reports one line per member: keep one per location

@@ -15,8 +15,8 @@ from orchestrator.system.schema import SystemConfig, allowed_keys, parse_config
     (lambda c: c["simulation"].pop("stop"), "simulation.stop", "required key is missing"),
     (lambda c: c["simulation"].update(algorithm="newton"), "simulation.algorithm",
      "'gauss-seidel' or 'jacobi'"),
-    (lambda c: c["connections"].append("a.y => g.u"), "connections",
-     "expected 'instance.variable -> instance.variable'"),
+    (lambda c: c["connections"].append("a.y => g.u"), "connections[2]",
+     "'a.y => g.u' is not a connection: expected 'source.output -> target.input'"),
     (lambda c: c["simulation"].update(step=-0.1), "simulation.step", "greater than 0"),
 ])
 def test_schema_errors(base, problems_of, edit, loc, words):
@@ -56,3 +56,14 @@ def test_allowed_keys_of_a_nested_mapping():
     assert allowed_keys(SystemConfig, ("components", "a", "paramters")) == [
         "fmu", "parameters", "start", "step_multiple", "validate"]
     assert allowed_keys(SystemConfig, ("nowhere", "x", "y")) == []
+
+
+def test_a_connection_typo_is_one_located_problem(base):
+    base["connections"][1:1] = ["a.y => g.u", "a.y - > g.u"]
+    with pytest.raises(ConfigError) as info:
+        parse_config(base, "sys.yaml")
+    assert info.value.problems == [
+        ("connections[1]", "'a.y => g.u' is not a connection: expected "
+                           "'source.output -> target.input'"),
+        ("connections[2]", "'a.y - > g.u' is not a connection: expected "
+                           "'source.output -> target.input'")]
