@@ -52,9 +52,11 @@ def _parse_set(values) -> dict:
 
 
 class _Progress:
-    """tqdm bar, shown only once a run has lasted ``delay`` seconds."""
+    """tqdm bar labelled ``desc`` (the system's name), shown only once a run has lasted
+    ``delay`` seconds."""
 
-    def __init__(self, delay: float = 1.0):
+    def __init__(self, desc: str | None = None, delay: float = 1.0):
+        self.desc = desc
         self.delay = delay
         self.bar = None
         self.last = 0
@@ -63,7 +65,7 @@ class _Progress:
         from tqdm import tqdm
 
         self.bar = tqdm(total=total, unit="step", delay=self.delay, file=sys.stderr,
-                        dynamic_ncols=True, leave=False)
+                        dynamic_ncols=True, leave=False, desc=self.desc)
 
     def update(self, k):
         self.bar.update(k - self.last)
@@ -138,7 +140,7 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
     except GyrobotError as exc:  # OutputError: nothing run, nothing written
         _err(f"error: {exc}")
         sys.exit(exc.exit_code)
-    progress = None if quiet else _Progress()
+    progress = None if quiet else _Progress(desc=stem)
     with handle_signals():  # SIGINT/SIGTERM stop the loop cleanly (orchestrator.interrupt)
         result = run_system(system, progress=progress)
         try:

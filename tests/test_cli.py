@@ -105,3 +105,27 @@ def test_a_connection_typo_is_one_line_not_a_pydantic_dump(tmp_path, capsys):
         "'source.output -> target.input'"]
     for line in err.splitlines():
         assert "pydantic" not in line.lower() and "validation error" not in line.lower()
+
+
+def test_a_system_run_progress_bar_is_labelled_with_the_system_name(
+        fixture_fmu, tmp_path, capsys, monkeypatch):
+    import tqdm
+
+    bars = []
+
+    class Bar:
+        def __init__(self, **kwargs):
+            bars.append(kwargs)
+
+        def update(self, n):
+            pass
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(tqdm, "tqdm", Bar)
+    path = tmp_path / "loop.yaml"
+    path.write_text(yaml.safe_dump(loop_system(fixture_fmu, stop=0.1)))
+    code, out, err = gyrobot(capsys, "run", path, "--out", tmp_path / "out")
+    assert code == 0, err
+    assert [bar["desc"] for bar in bars] == ["loop"]
