@@ -129,3 +129,18 @@ def test_a_system_run_progress_bar_is_labelled_with_the_system_name(
     code, out, err = gyrobot(capsys, "run", path, "--out", tmp_path / "out")
     assert code == 0, err
     assert [bar["desc"] for bar in bars] == ["loop"]
+
+
+def test_info_shows_descriptions_and_allowed_values(capsys):
+    code, out, err = gyrobot(capsys, "info", "controller")
+    assert code == 0, err
+    lines = out.splitlines()
+    assert all(len(line) <= 100 for line in lines), max(lines, key=len)
+    i = next(k for k, line in enumerate(lines) if line.startswith("  law "))
+    assert lines[i].split() == ["law", "String", "parameter", "fixed", "fl"]
+    assert lines[i + 1:i + 4] == [
+        "      control law: fl, fl_chaos (kinematic: v_cmd, omega_cmd), torque_fl, "
+        "torque_fl_chaos (dynamic:",
+        "      tau1, tau2)",
+        "      allowed values: 'fl', 'fl_chaos', 'torque_fl', 'torque_fl_chaos'"]
+    assert lines[i + 4].split()[:2] == ["pole1", "Real"]

@@ -140,3 +140,61 @@ def read_model_info(path: str) -> ModelInfo:
                      capabilities=caps, default_experiment=default_experiment)
 
 
+
+# -- the variables as text (gyrobot info) ------------------------------------------------------
+#: the columns of :func:`variable_table` before "depends on"
+TABLE_COLUMNS = ("name", "type", "causality", "variability", "unit", "start")
+
+
+def _depends_on(mi: ModelInfo, v: Variable) -> str:
+    if v.causality != "output":
+        return ""
+    deps = mi.dependencies.get(v.name)
+    return "(undeclared: all inputs)" if deps is None else " ".join(deps) or "-"
+
+
+def variable_table(mi: ModelInfo, choices=None, width: int = 100,
+                   indent: str = "  ") -> list[str]:
+    """The variables of a model as text lines no wider than ``width`` (``gyrobot info``).
+
+    Parameters
+    ----------
+    mi : ModelInfo
+        The model read by :func:`read_model_info`.
+    choices : dict, optional
+        Variable name -> its allowed values (a built-in component's String parameters,
+        :func:`orchestrator.system.builtin.builtin_choices`).
+    width : int, optional
+        The widest line; a longer "depends on" list or description is wrapped at a word.
+    indent : str, optional
+        Prepended to every line.
+
+    Returns
+    -------
+    list of str
+        A header and one row per variable (name, type, causality, variability, unit, start,
+        depends on), each followed by its description and allowed values, indented.
+    """
+    import textwrap
+
+    choices = choices or {}
+    cells = [TABLE_COLUMNS] + [
+        (v.name, v.type, v.causality, v.variability or "", v.unit or "",
+         "" if v.start is None else str(v.start)) for v in mi.variables.values()]
+    widths = [max(len(row[i]) for row in cells) for i in range(len(TABLE_COLUMNS))]
+    column = len(indent) + sum(w + 2 for w in widths)  # where "depends on" starts
+    deps_width = max(20, width - column)
+    about = textwrap.TextWrapper(width=width, initial_indent=indent + "    ",
+                                 subsequent_indent=indent + "    ", break_on_hyphens=False)
+    lines = []
+    for row, v in zip(cells, [None, *mi.variables.values()], strict=True):
+        deps = "depends on" if v is None else _depends_on(mi, v)
+        wrapped = textwrap.wrap(deps, deps_width, break_on_hyphens=False) or [""]
+        first = indent + "  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True))
+        lines.append((first + "  " + wrapped[0]).rstrip())
+        lines += [" " * column + more for more in wrapped[1:]]
+        if v is not None and v.description:
+            lines += about.wrap(v.description)
+        if v is not None and v.name in choices:
+            lines += about.wrap("allowed values: " + ", ".join(map(repr, choices[v.name])))
+    return lines
