@@ -142,58 +142,21 @@ class GyrobotSlave(_core.SlaveCore, Fmi3Slave):
             return Fmi3StepResult(status=Fmi3Status.ok)
         return Fmi3StepResult(status=Fmi3Status.discard, terminateSimulation=True)
 
-    # -- FMI 2.0 names of the accessors (a slave may override those) -------------------
+    # -- the FMI 3.0 accessors, on the FMI 2.0-named ones of the core (a slave may
+    # override those; value references and values come as lists) ----------------------
     def set_float64(self, vrs, values):
-        """fmi3SetFloat64, as :meth:`~fmus.runtime.core.SlaveCore.set_real`.
-
-        Parameters
-        ----------
-        vrs : list of int
-            Value references, as pythonfmu3 passes them (a list of int).
-        values : list of float
-            One value per value reference (a list of float), in the variables' units.
-        """
+        """fmi3SetFloat64: :meth:`SlaveCore.set_real`."""
         self.set_real(vrs, values)
 
     def get_float64(self, vrs):
-        """fmi3GetFloat64, as :meth:`~fmus.runtime.core.SlaveCore.get_real`.
-
-        Parameters
-        ----------
-        vrs : list of int
-            Value references, as pythonfmu3 passes them (a list of int).
-
-        Returns
-        -------
-        list of float
-            Their values, in that order.
-        """
+        """fmi3GetFloat64: :meth:`SlaveCore.get_real`."""
         return self.get_real(vrs)
 
     def set_int32(self, vrs, values):
-        """fmi3SetInt32, as :meth:`~fmus.runtime.core.SlaveCore.set_integer`.
-
-        Parameters
-        ----------
-        vrs : list of int
-            Value references, as pythonfmu3 passes them (a list of int).
-        values : list of int
-            One value per value reference (a list of int).
-        """
+        """fmi3SetInt32: :meth:`SlaveCore.set_integer`."""
         self.set_integer(vrs, values)
 
     def get_int32(self, vrs):
-        """fmi3GetInt32, as :meth:`~fmus.runtime.core.SlaveCore.get_integer`.
-
-        Parameters
-        ----------
-        vrs : list of int
-            Value references, as pythonfmu3 passes them (a list of int).
-
-        Returns
-        -------
-        list of int
-            Their values, in that order.
-        """
+        """fmi3GetInt32: :meth:`SlaveCore.get_integer`."""
         return self.get_integer(vrs)
 

@@ -192,7 +192,7 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
             progress.update(k)
         signum = _interrupt.requested()
         if signum is not None and k < p.n_steps:  # a finished run is kept as finished
-            t = p.t0 + k * p.h
+            t = p.time(k)
             raise RunFailedError(Failure(
                 "master", _interrupt.signal_name(signum), t, "interrupted",
                 f"stopped after {k} of {p.n_steps} steps; the rows recorded up to then "

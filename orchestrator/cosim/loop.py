@@ -40,122 +40,40 @@ from orchestrator.cosim.failures import (
     SET_REFRESH,
     check_finite,
     check_status,
-    fail_at,
 )
 from orchestrator.cosim.native.lib import enabled, unavailable_reason
 from orchestrator.cosim.native.loop import compile_plan, run_native
-from orchestrator.cosim.slave import WARNING
 
 JACOBI = ("jacobi", "jacobi-libcosim")
 
 
+# The steps of do_step, each one FMI phase of one slot (``sp``, a SlavePlan of ``p``); ``t``
+# [s] is the time a failure is reported at; each raises RunFailedError on a status above
+# warning (orchestrator.cosim.failures).
 def set_inputs(p, sp, t: float, call: str = SET_INPUTS) -> None:
-    """Gather ``sp``'s inputs from the stores and set them (:meth:`Plan.transfer`).
-
-    Parameters
-    ----------
-    p : Plan
-        The run's :class:`~orchestrator.cosim.plan.Plan`.
-    sp : SlavePlan
-        The slave's part of ``p``.
-    t : float
-        The time [s] a failure is reported at.
-    call : str
-        The call's name in a failure (:mod:`orchestrator.cosim.failures`).
-
-    Raises
-    ------
-    RunFailedError
-        The call returned a status above warning.
-    """
-    st = p.transfer(sp)
-    if st > WARNING:
-        raise fail_at(p, sp.index, call, st, t)
+    """Set inputs: gather ``sp``'s inputs from the stores and set them."""
+    check_status(p, sp.index, call, p.transfer(sp), t)
 
 
 def step(p, sp, t: float) -> None:
-    """``sp``'s doStep from ``t`` over ``sp.m * p.h``.
-
-    Parameters
-    ----------
-    p : Plan
-        The run's :class:`~orchestrator.cosim.plan.Plan`.
-    sp : SlavePlan
-        The slave's part of ``p``.
-    t : float
-        The communication point the step starts from [s].
-
-    Raises
-    ------
-    RunFailedError
-        The call returned a status above warning.
-    """
-    st = sp.slave.do_step(t, sp.m * p.h, 1)
-    if st > WARNING:
-        raise fail_at(p, sp.index, DO_STEP, st, t)
+    """Step: ``sp``'s doStep from ``t`` [s] over ``sp.m * p.h``."""
+    check_status(p, sp.index, DO_STEP, sp.slave.do_step(t, sp.m * p.h, 1), t)
 
 
 def get_outputs(p, sp, t: float, call: str = GET_OUTPUTS) -> None:
-    """Read ``sp``'s connected outputs into the stores (its ``pull``).
-
-    Parameters
-    ----------
-    p : Plan
-        The run's :class:`~orchestrator.cosim.plan.Plan`.
-    sp : SlavePlan
-        The slave's part of ``p``.
-    t : float
-        The time [s] a failure is reported at.
-    call : str
-        The call's name in a failure (:mod:`orchestrator.cosim.failures`).
-
-    Raises
-    ------
-    RunFailedError
-        The call returned a status above warning.
-    """
-    st = sp.slave.pull()
-    if st > WARNING:
-        raise fail_at(p, sp.index, call, st, t)
+    """Get outputs: read ``sp``'s connected outputs into the stores."""
+    check_status(p, sp.index, call, sp.slave.pull(), t)
 
 
 def refresh(p, sp, t: float) -> None:
-    """The feedthrough refresh of ``sp``: inputs set, outputs read again, no step.
-
-    Parameters
-    ----------
-    p : Plan
-        The run's :class:`~orchestrator.cosim.plan.Plan`.
-    sp : SlavePlan
-        The slave's part of ``p``.
-    t : float
-        The time [s] a failure is reported at.
-
-    Raises
-    ------
-    RunFailedError
-        The call returned a status above warning.
-    """
+    """Feedthrough refresh: ``sp``'s inputs set and its outputs read again, no step."""
     set_inputs(p, sp, t, SET_REFRESH)
     get_outputs(p, sp, t, GET_REFRESH)
 
 
 def observed_within(observers, n: int, m: int) -> bool:
-    """Whether some observer observes a step count in ``n .. n+m-1``.
-
-    Parameters
-    ----------
-    observers : sequence of Observer
-        Each observes the step counts that are multiples of its ``every``.
-    n : int
-        The first step count.
-    m : int
-        How many step counts (a step multiple, >= 1).
-
-    Returns
-    -------
-    bool
-    """
+    """Whether some observer observes a step count in ``n .. n+m-1`` (each observes the
+    multiples of its ``every``)."""
     return any(-n % o.every < m for o in observers)
 
 
@@ -177,7 +95,7 @@ def do_step(p, k: int, observers=()) -> None:
         At the first failed call or non-finite value (the instance, the call, the time
         and the FMU's message).
     """
-    h, t, n = p.h, p.t0 + k * p.h, k + 1
+    h, t, n = p.h, p.time(k), k + 1
     slots = p.sequence
     if p.algorithm in JACOBI:  # every input from t_k: all set, all step, all read
         starting = [sp for sp in slots if k % sp.m == 0]

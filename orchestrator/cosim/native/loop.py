@@ -182,7 +182,7 @@ def _raise_failure(p, c) -> None:
         failures.check_finite(p, p.time(kf + 1))
         raise RuntimeError("native loop: a non-finite value that the Python check "
                            "does not find")
-    t = p.t0 + kf * p.h
+    t = p.time(kf)
     if c.fail_where == STEP_FLAGS:  # the status the slave's do_step would return
         sp = p.slave_plans[int(c.fail_slot)]
         st = sp.slave.step_flags_status(int(c.fail_status), t, sp.m * p.h,
