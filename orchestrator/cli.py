@@ -36,6 +36,18 @@ def _err(text: str) -> None:
     click.echo(text, err=True)
 
 
+def _invalid(exc: ConfigError):
+    """Print a description's problems, those of the caller's overrides located at the
+    ``--set`` option that gave them, and exit with :data:`EXIT_INVALID`."""
+    from orchestrator.system.overrides import OVERRIDES
+
+    head = f"{OVERRIDES}."
+    problems = [(f"--set {loc[len(head):]}" if loc.startswith(head) else loc, msg)
+                for loc, msg in exc.problems]
+    _err(f"error: {type(exc)(problems, exc.source) if problems != exc.problems else exc}")
+    sys.exit(EXIT_INVALID)
+
+
 def _parse_set(values) -> dict:
     out = {}
     for item in values:
@@ -125,8 +137,7 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
         loaded = load(file, overrides=_parse_set(sets),
                       validate_fmus=False if no_validate else None)
     except ConfigError as exc:
-        _err(f"error: {exc}")
-        sys.exit(EXIT_INVALID)
+        _invalid(exc)
     if hasattr(loaded, "cases"):
         _run_experiment(file, loaded, out_dir, fmt, quiet, executor=executor, workers=workers,
                         scheduler=scheduler, resume=resume, overwrite=overwrite)
@@ -250,8 +261,7 @@ def validate(file, no_validate):
     try:
         loaded = load(file, validate_fmus=False if no_validate else None)
     except ConfigError as exc:
-        _err(f"error: {exc}")
-        sys.exit(EXIT_INVALID)
+        _invalid(exc)
     for loc, msg in load_warnings(loaded):
         _err(f"warning: {file}: {loc}: {msg}")
     if hasattr(loaded, "cases"):
@@ -380,8 +390,7 @@ def export_ssp_command(file, case, out, sets, no_validate):
         system, name = load_for_export(file, case, overrides=_parse_set(sets),
                                        validate_fmus=False if no_validate else None)
     except ConfigError as exc:
-        _err(f"error: {exc}")
-        sys.exit(EXIT_INVALID)
+        _invalid(exc)
     try:
         path = export_ssp(system, out, name=name)
     except (OSError, ValueError) as exc:

@@ -144,3 +144,21 @@ def test_info_shows_descriptions_and_allowed_values(capsys):
         "      tau1, tau2)",
         "      allowed values: 'fl', 'fl_chaos', 'torque_fl', 'torque_fl_chaos'"]
     assert lines[i + 4].split()[:2] == ["pole1", "Real"]
+
+
+@pytest.mark.parametrize("setting, expected", [
+    ("a.y00=2", "  --set a.y00: a (RampIntegrator) has no variable 'y00' (did you mean y0?)"),
+    ("aa.y0=2", "  --set aa.y0: unknown component or section 'aa' (did you mean a?); "
+                "allowed: a, g, simulation, record"),
+    ("simulation.stpo=2", "  --set simulation.stpo: unknown key (a typo?); did you mean "
+                          "'stop' or 'step'?"),
+])
+def test_set_errors_name_the_option_and_suggest_near_names(setting, expected, fixture_fmu,
+                                                            tmp_path, capsys):
+    path = tmp_path / "loop.yaml"
+    path.write_text(yaml.safe_dump(loop_system(fixture_fmu, stop=0.1)))
+    code, _, err = gyrobot(capsys, "run", path, "--set", setting, "--out", tmp_path / "o")
+    assert code == 2
+    assert err.splitlines() == [
+        f"error: {path}: 1 problem(s) in the system description:", expected]
+    assert not (tmp_path / "o").exists()

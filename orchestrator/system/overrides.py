@@ -13,7 +13,11 @@ import copy
 import re
 
 from orchestrator.errors import ConfigError
+from orchestrator.system.builtin import suggest
 
+#: where the caller's overrides are located in problems: ``overrides.<key>`` (the CLI
+#: shows it as ``--set <key>``)
+OVERRIDES = "overrides"
 #: a system problem's location -> the override key that set it
 _COMPONENT_KEY = re.compile(r"^components\.([^.]+)\.(?:parameters|start)\.(.+)$")
 _SETTING_KEY = re.compile(r"^((?:simulation|record)\.[A-Za-z_]+)")
@@ -23,8 +27,8 @@ def _set_one(data: dict, key, value) -> list[tuple[str, str]]:
     """Set the override ``key`` in the mapping ``data`` in place; its problems."""
     head, _, rest = str(key).partition(".")
     if not rest:
-        return [(f"overrides.{key}", "expected 'instance.variable' or "
-                                     "'simulation.key' / 'record.key'")]
+        return [(f"{OVERRIDES}.{key}", "expected 'instance.variable' or "
+                                       "'simulation.key' / 'record.key'")]
     comps = data.get("components") or {}
     comps = comps if isinstance(comps, dict) else {}  # not a mapping: the schema says so
     if head in comps:
@@ -39,13 +43,13 @@ def _set_one(data: dict, key, value) -> list[tuple[str, str]]:
         if isinstance(data.setdefault(head, {}), dict):
             data[head][rest] = value
     else:
-        allowed = ", ".join([str(c) for c in comps] + ["simulation", "record"])
-        return [(f"overrides.{key}", f"unknown component or section {head!r} "
-                                     f"(allowed: {allowed})")]
+        names = [str(c) for c in comps] + ["simulation", "record"]
+        return [(f"{OVERRIDES}.{key}", f"unknown component or section {head!r}"
+                                       f"{suggest(head, names)}; allowed: {', '.join(names)}")]
     return []
 
 
-def apply_overrides(data: dict, overrides: dict | None) -> dict:
+def apply_overrides(data: dict, overrides: dict | None, source: str = "<overrides>") -> dict:
     """A copy of a raw system mapping with overrides applied.
 
     Parameters
@@ -54,6 +58,8 @@ def apply_overrides(data: dict, overrides: dict | None) -> dict:
         The raw system mapping (not changed).
     overrides : dict or None
         Dotted key -> value, e.g. ``{"robot.m": 12.0, "simulation.stop": 2.0}``.
+    source : str, optional
+        The file the overrides apply to, named in the error.
 
     Returns
     -------
@@ -64,7 +70,8 @@ def apply_overrides(data: dict, overrides: dict | None) -> dict:
     Raises
     ------
     ConfigError
-        For a key that names no component nor section, located at ``overrides.<key>``.
+        For a key that names no component nor section, located at ``overrides.<key>``
+        (:data:`OVERRIDES`).
     """
     data = copy.deepcopy(data)
     if not isinstance(data, dict):
@@ -73,7 +80,7 @@ def apply_overrides(data: dict, overrides: dict | None) -> dict:
     for key, value in (overrides or {}).items():
         problems += _set_one(data, key, value)
     if problems:
-        raise ConfigError(problems, "<overrides>")
+        raise ConfigError(problems, source)
     return data
 
 
@@ -153,3 +160,26 @@ def relocate(exc: ConfigError, layers) -> tuple[list, list]:
         else:
             elsewhere.append((f"system.{loc}" if loc else "system", msg))
     return out, elsewhere
+
+
+def blame_overrides(exc: ConfigError, overrides: dict) -> ConfigError:
+    """The problems of a system, those caused by an override located at it.
+
+    Parameters
+    ----------
+    exc : ConfigError
+        The problems of the system with its overrides applied (located in the system).
+    overrides : dict
+        The caller's overrides (dotted key -> value).
+
+    Returns
+    -------
+    ConfigError
+        The same problems and source; a problem at a location an override set is located
+        at ``overrides.<key>`` (:data:`OVERRIDES`) instead.
+    """
+    problems = []
+    for loc, msg in exc.problems:
+        key = override_key(loc)
+        problems.append((f"{OVERRIDES}.{key}", msg) if key in overrides else (loc, msg))
+    return ConfigError(problems, exc.source)

@@ -365,7 +365,7 @@ def load_system(source, overrides: dict | None = None, validate_fmus: bool | Non
     ConfigError
         Every problem of the file, the overrides and the FMUs at once.
     """
-    from orchestrator.system.overrides import apply_overrides
+    from orchestrator.system.overrides import apply_overrides, blame_overrides
 
     if isinstance(source, dict):
         raw, name, base = source, "<dict>", Path.cwd()
@@ -377,7 +377,10 @@ def load_system(source, overrides: dict | None = None, validate_fmus: bool | Non
     else:
         path = Path(source)
         raw, name, base = read_yaml(path), str(path), path.resolve().parent
-    raw = apply_overrides(raw, overrides) if overrides else raw
-    config = parse_config(raw, name)
-    return resolve(config, raw=raw, source=name, base_dir=base, validate_fmus=validate_fmus,
-                   fmu_dir=fmu_dir, models=models)
+    raw = apply_overrides(raw, overrides, name) if overrides else raw
+    try:
+        config = parse_config(raw, name)
+        return resolve(config, raw=raw, source=name, base_dir=base,
+                       validate_fmus=validate_fmus, fmu_dir=fmu_dir, models=models)
+    except ConfigError as exc:
+        raise (blame_overrides(exc, overrides) if overrides else exc) from None

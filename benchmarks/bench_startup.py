@@ -1,0 +1,89 @@
+#!/usr/bin/env python3
+"""What a user waits for: whole ``gyrobot`` processes, wall and CPU time, median of runs.
+
+Two jobs, each a fresh process as a user starts it (imports, loading, validation,
+stepping, writing, plots):
+
+- ``1-step run``: ``gyrobot run experiments/closed_loop_circle.yaml`` cut to one step
+  (``--set simulation.stop=0.001 --set record.interval=0.001``): the fixed cost of a run;
+- ``table1``: the README's main job, ``gyrobot run experiments/paper_table1.yaml``
+  (FMUs already built; one warm-up run first, not counted, builds them if needed).
+
+Each job runs ``--repeat`` times per ``gyrobot`` executable; the median wall time and the
+median CPU time (user + system, of the process and its children) are printed. With
+several ``--gyrobot LABEL=PATH`` (e.g. the executable of a checkout of an earlier commit),
+the runs alternate between them in one sitting and each is given as a ratio to the first.
+
+Usage::
+
+    python benchmarks/bench_startup.py [--repeat 5] [--job 1-step|table1 ...]
+        [--gyrobot now=.venv/bin/gyrobot --gyrobot base=/path/to/other/.venv/bin/gyrobot]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+JOBS = {
+    "1-step": ["run", str(ROOT / "experiments" / "closed_loop_circle.yaml"),
+               "--set", "simulation.stop=0.001", "--set", "record.interval=0.001"],
+    "table1": ["run", str(ROOT / "experiments" / "paper_table1.yaml")],
+}
+
+
+def run_once(exe: str, args: list[str], out: Path) -> tuple[float, float]:
+    """``(wall, cpu)`` [s] of one ``exe args --out out --overwrite -q`` process."""
+    before = os.times()
+    t = time.perf_counter()
+    done = subprocess.run([exe, *args, "--out", str(out), "--overwrite", "-q"],
+                          capture_output=True, text=True)
+    wall = time.perf_counter() - t
+    after = os.times()
+    if done.returncode != 0:
+        raise SystemExit(f"{exe} {' '.join(args)} failed ({done.returncode}):\n"
+                         f"{done.stderr[-2000:]}")
+    cpu = (after.children_user - before.children_user
+           + after.children_system - before.children_system)
+    return wall, cpu
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--job", action="append", choices=sorted(JOBS))
+    parser.add_argument("--gyrobot", action="append", metavar="LABEL=PATH",
+                        help="an executable to time (repeatable; the first is the baseline "
+                             "of the ratios) [default: this checkout's .venv/bin/gyrobot]")
+    args = parser.parse_args(argv)
+    exes = dict(g.split("=", 1) for g in (args.gyrobot or
+                                         [f"now={ROOT / '.venv' / 'bin' / 'gyrobot'}"]))
+    jobs = args.job or list(JOBS)
+    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at start")
+    with tempfile.TemporaryDirectory() as tmp:
+        for job in jobs:
+            times = {label: [] for label in exes}
+            for label, exe in exes.items():  # warm-up: builds, caches, page cache
+                run_once(exe, JOBS[job], Path(tmp) / label)
+            for _ in range(args.repeat):
+                for label, exe in exes.items():
+                    times[label].append(run_once(exe, JOBS[job], Path(tmp) / label))
+            first = None
+            for label, runs in times.items():
+                wall = statistics.median(w for w, _ in runs)
+                cpu = statistics.median(c for _, c in runs)
+                first = first or (wall, cpu)
+                print(f"{job:8s} {label:10s} wall {wall:6.2f} s  cpu {cpu:6.2f} s  "
+                      f"(x{wall / first[0]:.2f} wall, x{cpu / first[1]:.2f} cpu; "
+                      f"{args.repeat} runs, median)")
+    print(f"load average {os.getloadavg()[0]:.2f} at end")
+
+
+if __name__ == "__main__":
+    main()
