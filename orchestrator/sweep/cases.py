@@ -247,7 +247,7 @@ def _parse(data, source: str) -> ExperimentConfig:
         cfg = ExperimentConfig.model_validate(data)
     except ValidationError as exc:
         problems = []
-        for loc, msg in pydantic_problems(exc, model=ExperimentConfig):
+        for loc, msg in pydantic_problems(exc, model=ExperimentConfig, data=data):
             loc = loc.removesuffix(".str").removesuffix(".dict[str,any]")
             if loc == "system" and "required" not in msg:
                 msg = (f"expected the path of a system file or an inline system mapping "

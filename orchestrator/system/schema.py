@@ -113,7 +113,13 @@ def _step_type(tp, part):
     origin, args = typing.get_origin(tp), typing.get_args(tp)
     if origin is typing.Annotated:
         return _step_type(args[0], part)
-    if args and origin not in (dict, list, tuple):  # a union: the first member that fits
+    if args and origin not in (dict, list, tuple):  # a union: the member tagged ``part``,
+        for member in args:                         # else the first member that fits
+            if isinstance(member, type) and issubclass(member, BaseModel) and any(
+                    typing.get_origin(f.annotation) is typing.Literal
+                    and part in typing.get_args(f.annotation)
+                    for f in member.model_fields.values()):
+                return member
         for member in args:
             found = _step_type(member, part)
             if found is not None:
@@ -161,8 +167,24 @@ def allowed_keys(model, loc) -> list[str]:
     return []
 
 
+def _without_tags(loc: tuple, data) -> tuple:
+    """``loc`` without the tags of tagged unions: a part that is not a key of the mapping
+    it indexes but one of its values (``montecarlo.parameters.robot.m.uniform.low``: the
+    mapping's ``dist: uniform``)."""
+    out = []
+    for part in loc:
+        if isinstance(data, dict) and part not in data and part in data.values():
+            continue
+        out.append(part)
+        try:
+            data = data[part]
+        except (KeyError, IndexError, TypeError):
+            data = None
+    return tuple(out)
+
+
 def pydantic_problems(exc: ValidationError, prefix: str = "",
-                      model=None) -> list[tuple[str, str]]:
+                      model=None, data=None) -> list[tuple[str, str]]:
     """The problems of a pydantic validation error, one per location.
 
     Parameters
@@ -174,6 +196,9 @@ def pydantic_problems(exc: ValidationError, prefix: str = "",
     model : type, optional
         The schema class validated: lets an unknown key name its near matches (difflib)
         or the keys allowed.
+    data : object, optional
+        The data validated: lets a location drop the tags pydantic puts in it for a
+        tagged union (``robot.m.uniform.low`` -> ``robot.m.low``).
 
     Returns
     -------
@@ -182,7 +207,8 @@ def pydantic_problems(exc: ValidationError, prefix: str = "",
     """
     problems = []
     for err in exc.errors():
-        loc = _loc(err["loc"])
+        given = err.get("input")
+        loc = _loc(_without_tags(err["loc"], data) if data is not None else err["loc"])
         # drop pydantic's union-member tags (e.g. "...m.str") from the location
         for tag in (".bool", ".int", ".float", ".str"):
             if loc.endswith(tag) and err["type"].endswith("_type"):
@@ -198,8 +224,11 @@ def pydantic_problems(exc: ValidationError, prefix: str = "",
                 msg += f"; allowed: {', '.join(keys)}"
         elif err["type"] == "missing":
             msg = "required key is missing"
+        elif err["type"] == "value_error":  # a validator's own words, not "Value error, ..."
+            msg = str(err.get("ctx", {}).get("error", msg))
         if "input" in err and err["type"] not in ("missing", "extra_forbidden",
-                                                  CONNECTION_SYNTAX):
+                                                  CONNECTION_SYNTAX) \
+                and not isinstance(given, dict):  # a mapping: the location names it
             msg += f" (got {err['input']!r})"
         problems.append((prefix + loc, msg))
     # a union of strict types reports one line per member: keep one per location
@@ -237,4 +266,5 @@ def parse_config(data, source: str = "<dict>") -> SystemConfig:
     try:
         return SystemConfig.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError(pydantic_problems(exc, model=SystemConfig), source) from None
+        raise ConfigError(pydantic_problems(exc, model=SystemConfig, data=data),
+                          source) from None

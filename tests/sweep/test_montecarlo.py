@@ -61,17 +61,17 @@ def test_sampling_recipe_seed_and_independent_streams():
 
 
 MC_ERRORS = [
-    ({"dist": "uniform", "low": 2.0, "high": 1.0}, "montecarlo.parameters.robot.m.uniform",
+    ({"dist": "uniform", "low": 2.0, "high": 1.0}, "montecarlo.parameters.robot.m",
      "low (2.0) must be below high (1.0)"),
     ({"dist": "gamma", "k": 1.0}, "montecarlo.parameters.robot.m", "does not match any of the"),
-    ({"dist": "normal", "mean": 10.0}, "montecarlo.parameters.robot.m.normal.std",
+    ({"dist": "normal", "mean": 10.0}, "montecarlo.parameters.robot.m.std",
      "required key is missing"),
     ({"dist": "normal", "mean": 10.0, "std": 1.0, "low": 20.0},
-     "montecarlo.parameters.robot.m.normal", "keeps only 0 of the normal's probability"),
+     "montecarlo.parameters.robot.m", "keeps only 0 of the normal's probability"),
     ({"dist": "choice", "values": [1.0, 2.0], "p": [1.0]},
-     "montecarlo.parameters.robot.m.choice", "p has 1 entries, values 2"),
+     "montecarlo.parameters.robot.m", "p has 1 entries, values 2"),
     ({"dist": "uniform", "low": 7.0, "high": 13.0, "hgh": 1.0},
-     "montecarlo.parameters.robot.m.uniform.hgh", "unknown key"),
+     "montecarlo.parameters.robot.m.hgh", "unknown key (a typo?); did you mean 'high'?"),
 ]
 
 
@@ -84,6 +84,7 @@ def test_montecarlo_schema_errors(loop_file, spec, loc, text):
         load_experiment(data)
     assert [p[0] for p in info.value.problems] == [loc], info.value.problems
     assert text in info.value.problems[0][1]
+    assert "Value error" not in info.value.problems[0][1]  # pydantic's prefix, not ours
 
 
 def test_montecarlo_keys_clash_with_grid_and_case_keys(loop_file):
