@@ -92,6 +92,23 @@ class _Progress:
 @click.version_option(package_name="gyrobot")
 def cli():
     """gyrobot: FMI 2.0 co-simulation of a chaos-synchronised unicycle robot."""
+    _show_phases()
+
+
+def _show_phases(quiet: bool = False) -> None:
+    """Print the ``gyrobot`` loggers' INFO lines (what a phase of seconds is doing, e.g. an
+    FMU build) on stderr as ``gyrobot: ...``; with ``quiet``, only warnings."""
+    import logging
+
+    class Stderr(logging.Handler):  # the sys.stderr of the moment (tests replace it)
+        def emit(self, record):
+            _err(f"gyrobot: {record.getMessage()}")
+
+    log = logging.getLogger("gyrobot")
+    if not any(type(h).__name__ == "Stderr" for h in log.handlers):
+        log.addHandler(Stderr())
+        log.propagate = False
+    log.setLevel(logging.WARNING if quiet else logging.INFO)
 
 
 @cli.command()
@@ -130,6 +147,8 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
     from orchestrator.cosim.execution import run_system
     from orchestrator.interrupt import handle_signals, requested
     from orchestrator.load import load
+
+    _show_phases(quiet)
     from orchestrator.results.output import check_writable, refuse_existing, system_targets
     from orchestrator.results.writers import write_result
 

@@ -81,6 +81,8 @@ def test_build_writes_the_fmi_version_asked_for(option, version, tmp_path, capsy
     assert code == 0, err
     fmu = tmp_path / "Gyroscope.fmu"
     assert out == f"gyroscope: built {fmu} (FMI {version})\n"
+    # the seconds of a build are announced as they start
+    assert err == f"gyrobot: building {fmu} (FMI {version}; not built yet) ...\n"
     with zipfile.ZipFile(fmu) as zf:
         root = ElementTree.fromstring(zf.read("modelDescription.xml"))
     assert root.get("fmiVersion") == version

@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import hashlib
+import logging
 import os
 import shutil
 import sys
@@ -40,6 +41,10 @@ from fmus.builder import fmi3
 from fmus.builder.errors import BuildError
 from fmus.builder.model_description import rewrite_model_description
 from fmus.version import gyrobot_version
+
+#: announces each build as it starts (a build takes seconds): ``gyrobot`` shows the
+#: ``gyrobot`` loggers' INFO lines on stderr
+LOG = logging.getLogger("gyrobot.build")
 
 #: the fmus package folder (components in <name>/, the shipped runtime in runtime/)
 PACKAGE_DIR = Path(__file__).resolve().parents[1]
@@ -261,6 +266,8 @@ def build_fmu(name: str, out_dir=None, force: bool = False, log=None, fmi: int =
             log(f"{name}: up to date ({target})")
         return target
     out.mkdir(parents=True, exist_ok=True)
+    LOG.info("building %s (FMI %d.0; %s) ...", target, fmi,
+             "forced" if force else "sources changed" if target.is_file() else "not built yet")
     with tempfile.TemporaryDirectory(prefix=f"gyrobot_{name}_", dir=out) as tmp:
         tmp = Path(tmp)
         built = _pythonfmu_build(name, tmp, fmi)
