@@ -250,8 +250,8 @@ def lyapunov(f, n_periods, n_skip=10, rtol=1e-8):
 
 
 def test_lyapunov_exponent_positive_in_the_chaotic_regime():
-    lam = lyapunov(35.5, 300)
-    assert 0.1 < lam < 0.4  # measured 0.231 (300 periods; 1000 periods: 0.225)
+    lam = lyapunov(35.5, 100)
+    assert 0.1 < lam < 0.4  # measured 0.230 (100 periods; 300: 0.231; 1000: 0.225)
 
 
 def test_lyapunov_exponent_negative_on_the_periodic_orbit_at_f31():

@@ -6,15 +6,16 @@ pytest at random places, e.g. inside sympy); pythonfmu3 0.3.4 released objects t
 fmi3FreeInstance after one. The slave bases therefore never raise (fmus/runtime/core.py).
 
 Each case runs in its own Python process, so that a crash fails the test instead of killing
-pytest: 20 rounds of instantiating a built FMU with a bad parameter, exiting initialisation
+pytest: ROUNDS (8) rounds of instantiating a built FMU with a bad parameter, exiting initialisation
 (must return OK, having logged the rejection at error level), one doStep (must be refused
 with Discard), terminate, freeInstance, then gc.collect() and allocation-heavy work (sympy
 and large dict churn). The process must exit with code 0 and report every round.
 
 Measured with the OLD behaviour (the shipped <name>_slavecore.py patched to raise
 ValueError after logging, as the base did before): this script's process died with
-SIGSEGV (exit code -11) in round 1 to 4 for all six cases; a host that only called
-fmi2FreeInstance/fmi3FreeInstance after the fmi2Fatal/fmi3Fatal crashed the same way.
+SIGSEGV (exit code -11) in round 1 to 4 for all six cases (so 8 rounds, twice the latest
+crash, instead of the first 20); a host that only called fmi2FreeInstance/fmi3FreeInstance
+after the fmi2Fatal/fmi3Fatal crashed the same way.
 """
 
 import json
@@ -26,7 +27,7 @@ import pytest
 from fmus import COMPONENTS
 from fmus.builder.build import build_fmu
 
-ROUNDS = 20
+ROUNDS = 8
 
 SCRIPT = r"""
 import gc, json, sys
