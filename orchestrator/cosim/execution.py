@@ -67,18 +67,23 @@ def make_slaves(system) -> dict[str, Slave]:
     Returns
     -------
     dict of str to Slave
-        One :class:`~orchestrator.cosim.fmi2.FMUSlave` (FMI 2.0) or
-        :class:`~orchestrator.cosim.fmi3.FMU3Slave` (FMI 3.0) per component, by name;
+        One :class:`~orchestrator.cosim.fmi2.FMUSlave` (FMI 2.0),
+        :class:`~orchestrator.cosim.fmi3.FMU3Slave` (FMI 3.0) or
+        :class:`~orchestrator.cosim.signals.SignalsSlave` per component, by name;
         each FMU file extracted once, the folders removed by :func:`cleanup`.
     """
     import tempfile
 
+    from orchestrator.cosim.signals import SignalsSlave
     from orchestrator.system.fmufile import (
         safe_extract,  # path traversal refused before anything is written
     )
 
     slaves, dirs = {}, {}
     for name, comp in system.components.items():
+        if comp.signals is not None:  # a time table, no FMU
+            slaves[name] = SignalsSlave(name, comp.model, comp.signals)
+            continue
         key = str(comp.fmu)
         if key not in dirs:
             dirs[key] = safe_extract(key, tempfile.mkdtemp(prefix="gyrobot_"))

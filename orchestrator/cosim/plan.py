@@ -218,8 +218,10 @@ def _refreshes(system, names, order, dep_order, m):
     index = {n: i for i, n in enumerate(names)}
     # feedthrough FMUs whose outputs may be stale after the step (see the module docstring)
     ft_src = {n: set() for n in names}  # n -> sources feeding its feedthrough inputs
+    held = {n for n, c in getattr(system, "components", {}).items()
+            if getattr(c, "signals", None) is not None}  # signals: held over each step
     for c in system.connections:
-        if c.dst_var in system.feedthrough.get(c.dst, ()):
+        if c.dst_var in system.feedthrough.get(c.dst, ()) and c.src not in held:
             ft_src[c.dst].add(c.src)
     pos = {i: p for p, i in enumerate(order)}
     if system.algorithm == "jacobi":

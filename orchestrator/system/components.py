@@ -11,6 +11,7 @@ from pathlib import Path
 from orchestrator.system.builtin import builtin_choices, builtin_fmu, builtin_spec, suggest
 from orchestrator.system.fmufile import fmpy_problems, read_model
 from orchestrator.system.resolved import ResolvedComponent
+from orchestrator.system.schema import SignalsConfig
 from orchestrator.system.values import a, check_value
 
 
@@ -187,6 +188,8 @@ def resolve_components(config, base_dir, validate_fmus, fmu_dir, models, cache):
     """
     comps, problems = {}, []
     for name, cc in config.components.items():
+        if isinstance(cc, SignalsConfig):
+            continue  # below, once the inputs it drives are known
         if models and name in models:
             path, builtin, info, validated = Path(f"<mock {name}>"), None, models[name], False
         else:
@@ -200,4 +203,51 @@ def resolve_components(config, base_dir, validate_fmus, fmu_dir, models, cache):
         comps[name] = ResolvedComponent(name, path, builtin, info, dict(cc.parameters),
                                         dict(cc.start), cc.step_multiple, validated)
         problems += check_values(name, comps[name])
-    return comps, problems
+    for name, cc in config.components.items():
+        if isinstance(cc, SignalsConfig):
+            found, signal_problems = signals_component(name, cc, config, base_dir, comps,
+                                                       cache)
+            problems += signal_problems
+            if found is not None:
+                comps[name] = found
+    order = list(config.components)
+    return dict(sorted(comps.items(), key=lambda item: order.index(item[0]))), problems
+
+
+def signals_component(name, cc, config, base_dir, comps, cache):
+    """A signals component: its table read (once per file and cache) and typed by the inputs
+    it drives (:mod:`orchestrator.system.signals`).
+
+    Parameters
+    ----------
+    name : str
+        The instance name.
+    cc : SignalsConfig
+    config : SystemConfig
+        Its connections give each column's type.
+    base_dir : pathlib.Path
+        The folder a relative ``signals:`` path resolves against.
+    comps : dict
+        Instance -> ResolvedComponent of the FMU components read.
+    cache : ResolveCache
+
+    Returns
+    -------
+    component : ResolvedComponent or None
+        ``fmu`` is the CSV path, ``signals`` the evaluated table; None after a problem.
+    problems : list of (str, str)
+    """
+    from orchestrator.system.signals import column_targets, read_table, signals_model
+
+    loc = f"components.{name}.signals"
+    path = Path(cc.signals).expanduser()
+    path = path if path.is_absolute() else (base_dir / path).resolve()
+    table, problems = cache.get(("signals", path), lambda: read_table(path, loc))
+    if table is None:
+        return None, [(loc, msg) for _, msg in problems]
+    targets = column_targets(name, config.connections,
+                             {n: c.model for n, c in comps.items()})
+    model, signals, problems = signals_model(name, table, cc.interpolation, targets, loc)
+    if problems:
+        return None, problems
+    return ResolvedComponent(name, path, None, model, {}, {}, 1, False, signals), []

@@ -35,7 +35,7 @@ from orchestrator.system.graph import (
 from orchestrator.system.modelinfo import NUMERIC_TYPES, ModelInfo
 from orchestrator.system.record import check_record, check_record_interval, record_size_problem
 from orchestrator.system.resolved import Connection, ResolvedSystem
-from orchestrator.system.schema import CONNECTION, SystemConfig, parse_config
+from orchestrator.system.schema import CONNECTION, SignalsConfig, SystemConfig, parse_config
 from orchestrator.system.values import a, finite, whole_steps
 from orchestrator.system.yamlio import read_yaml
 
@@ -160,7 +160,7 @@ def check_horizon(config: SystemConfig) -> tuple[tuple[float, float, float, int]
         else:
             n_steps = n
     for name, cc in config.components.items() if n_steps else ():
-        if n_steps % cc.step_multiple:
+        if n_steps % getattr(cc, "step_multiple", 1):
             problems.append((f"components.{name}.step_multiple",
                              f"step_multiple={cc.step_multiple} does not divide the "
                              f"{n_steps} steps of the horizon"))
@@ -217,12 +217,17 @@ def check_order(config: SystemConfig, dependency_order: list) -> tuple[list, lis
     Returns
     -------
     order : list of str
-        ``simulation.order`` when given and valid, else ``dependency_order``.
+        ``simulation.order`` when given and valid, else ``dependency_order`` with the
+        signals components moved to the end.
     problems : list of (str, str)
-        At ``simulation.order``: a name unknown, missing or repeated; an order given to an
-        algorithm other than gauss-seidel.
+        At ``simulation.order``: a name unknown, missing or repeated; a signals component
+        not at the end; an order given to an algorithm other than gauss-seidel.
     """
-    sim, problems, order = config.simulation, [], dependency_order
+    sim, problems = config.simulation, []
+    signals = [n for n, cc in config.components.items() if isinstance(cc, SignalsConfig)]
+    # signals step last: every FMU's step from t_k sees their values at t_k (docs/system.md)
+    order = [n for n in dependency_order if n not in signals] + \
+        [n for n in dependency_order if n in signals]
     if sim.order is not None:
         unknown = [n for n in sim.order if n not in config.components]
         missing = [n for n in config.components if n not in sim.order]
@@ -233,6 +238,11 @@ def check_order(config: SystemConfig, dependency_order: list) -> tuple[list, lis
         if parts:
             problems.append(("simulation.order", "must name every component once: "
                              + "; ".join(parts)))
+        elif sim.order[len(sim.order) - len(signals):] != [n for n in sim.order
+                                                             if n in signals]:
+            problems.append(("simulation.order", f"the signals component(s) "
+                             f"{', '.join(signals)} must come last (so that every FMU's "
+                             f"step from t_k sees their values at t_k)"))
         else:
             order = list(sim.order)
         if sim.algorithm != "gauss-seidel":

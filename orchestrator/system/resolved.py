@@ -33,6 +33,8 @@ class ResolvedComponent:
     start: dict
     step_multiple: int
     validated: bool
+    #: a signals component's table (orchestrator.system.signals.Signals); None for an FMU
+    signals: object = None
 
 
 @dataclass
@@ -61,7 +63,8 @@ class ResolvedSystem:
         """The configuration with defaults filled in and paths resolved (for metadata)."""
         d = self.config.model_dump(mode="json", by_alias=True)
         for name, comp in self.components.items():
-            d["components"][name]["fmu_path"] = str(comp.fmu)
+            d["components"][name]["signals_path" if comp.signals else "fmu_path"] = \
+                str(comp.fmu)
         d["simulation"]["order"] = self.order
         d["simulation"]["n_steps"] = self.n_steps
         d["record"]["variables"] = [f"{i}.{v}" for i, v in self.record]

@@ -18,11 +18,13 @@ from pydantic import (
     AfterValidator,
     BaseModel,
     ConfigDict,
+    Discriminator,
     Field,
     StrictBool,
     StrictFloat,
     StrictInt,
     StrictStr,
+    Tag,
     ValidationError,
 )
 from pydantic_core import PydanticCustomError
@@ -71,6 +73,36 @@ class ComponentConfig(_Strict):
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
 
 
+#: the ways a signals component evaluates a Real column between two rows of its table
+INTERPOLATIONS = ("linear", "hold")
+
+
+class SignalsConfig(_Strict):
+    """A signals component: outputs driven by a time table (CSV), no FMU."""
+
+    signals: str = Field(description="CSV file (relative to the system file): first column "
+                                     "'time' [s], not decreasing; one column per output")
+    interpolation: Literal[INTERPOLATIONS] = Field(
+        INTERPOLATIONS[0], description="Real columns connected to continuous inputs: linear "
+                                       "between rows, or hold (zero-order hold); other "
+                                       "columns are always held")
+
+
+#: the tags of the two kinds of component, as pydantic inserts them into error locations
+COMPONENT_KINDS = {"fmu-component": ComponentConfig, "signals-component": SignalsConfig}
+
+
+def _component_kind(value) -> str:
+    signals = isinstance(value, SignalsConfig) or isinstance(value, dict) and "signals" in value
+    return "signals-component" if signals else "fmu-component"
+
+
+#: one entry of ``components``: an FMU, or a signals component (it has a ``signals:`` key)
+Component = Annotated[Annotated[ComponentConfig, Tag("fmu-component")]
+                      | Annotated[SignalsConfig, Tag("signals-component")],
+                      Discriminator(_component_kind)]
+
+
 class SimulationConfig(_Strict):
     start: StrictFloat | StrictInt = 0.0
     stop: StrictFloat | StrictInt
@@ -92,7 +124,7 @@ class SystemConfig(_Strict):
 
     name: str | None = None
     description: str | None = None
-    components: dict[Name, ComponentConfig] = Field(min_length=1)
+    components: dict[Name, Component] = Field(min_length=1)
     connections: list[Connection] = Field(default_factory=list)
     simulation: SimulationConfig
     record: RecordConfig = Field(default_factory=RecordConfig)
@@ -100,12 +132,17 @@ class SystemConfig(_Strict):
 
 def _loc(loc) -> str:
     out = ""
-    for part in loc:
+    for part in _untagged(loc):
         if isinstance(part, int):
             out += f"[{part}]"
         else:
             out += ("." if out else "") + str(part)
     return out
+
+
+def _untagged(loc) -> tuple:
+    """``loc`` without the component-kind tags pydantic inserts (:data:`COMPONENT_KINDS`)."""
+    return tuple(part for part in loc if part not in COMPONENT_KINDS)
 
 
 def _step_type(tp, part):
@@ -147,12 +184,18 @@ def allowed_keys(model, loc) -> list[str]:
         The keys allowed beside ``loc[-1]``, aliases as written in YAML (``set``);
         ``[]`` when unknown.
     """
+    tagged = [i for i, part in enumerate(loc) if part in COMPONENT_KINDS]
+    if tagged:  # inside one kind of component: that kind's keys
+        model, loc = COMPONENT_KINDS[loc[tagged[-1]]], loc[tagged[-1] + 1:]
     tp = model
     for part in loc[:-1]:
         tp = _step_type(tp, part)
         if tp is None:
             return []
     candidates = [tp, *typing.get_args(tp)]
+    while typing.get_origin(candidates[0]) is typing.Annotated:  # a union of kinds
+        candidates = [*typing.get_args(candidates[0]), *candidates[1:]]
+    candidates += [m for c in list(candidates) for m in typing.get_args(c)]
     for c in candidates:
         if typing.get_origin(c) is typing.Annotated:
             c = typing.get_args(c)[0]
