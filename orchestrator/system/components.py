@@ -240,8 +240,11 @@ def signals_component(name, cc, config, base_dir, comps, cache):
     from orchestrator.system.signals import column_targets, read_table, signals_model
 
     loc = f"components.{name}.signals"
-    path = Path(cc.signals).expanduser()
-    path = path if path.is_absolute() else (base_dir / path).resolve()
+    try:
+        path = Path(cc.signals).expanduser()
+        path = path if path.is_absolute() else (base_dir / path).resolve()
+    except (OSError, ValueError, RuntimeError) as exc:  # a NUL byte, an unknown ~user
+        return None, [(loc, f"cannot use {cc.signals!r} as a file name: {exc}")]
     table, problems = cache.get(("signals", path), lambda: read_table(path, loc))
     if table is None:
         return None, [(loc, msg) for _, msg in problems]

@@ -108,7 +108,7 @@ def read_table(path: Path, loc: str) -> tuple[SignalsTable | None, list[tuple[st
     except FileNotFoundError:
         return None, [(loc, f"signals file not found: {path} (a CSV file, relative to the "
                             f"system file)")]
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+    except (OSError, ValueError, csv.Error) as exc:  # ValueError: not UTF-8, a NUL byte
         return None, [(loc, f"cannot read the signals file {path}: {exc}")]
     numbered = [(i + 1, r) for i, r in enumerate(rows) if any(r)]
     header = numbered[0][1] if numbered else []
