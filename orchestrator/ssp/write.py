@@ -263,7 +263,16 @@ def export_ssp(system, out, name: str | None = None) -> Path:
     -------
     pathlib.Path
         ``out``.
+
+    Raises
+    ------
+    ValueError
+        The system has a signals component (SSP 1.0 describes FMUs only).
     """
+    signals = [n for n, c in system.components.items() if getattr(c, "signals", None)]
+    if signals:
+        raise ValueError(f"the signals component(s) {', '.join(signals)} cannot be "
+                         f"exported (an SSP 1.0 system holds FMUs only)")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     resources = _resources(system)

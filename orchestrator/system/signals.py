@@ -51,7 +51,7 @@ class Signals:
     held: dict[str, bool] = field(default_factory=dict)
 
 
-def _header_problem(header, loc, path) -> str | None:
+def _header_problem(header, path) -> str | None:
     if not header or header[0] != TIME_COLUMN:
         first = header[0] if header else "nothing"
         return f"{path}: the first column must be {TIME_COLUMN!r} [s], found {first!r}"
@@ -112,7 +112,7 @@ def read_table(path: Path, loc: str) -> tuple[SignalsTable | None, list[tuple[st
         return None, [(loc, f"cannot read the signals file {path}: {exc}")]
     numbered = [(i + 1, r) for i, r in enumerate(rows) if any(r)]
     header = numbered[0][1] if numbered else []
-    problem = _header_problem(header, loc, path)
+    problem = _header_problem(header, path)
     if problem is None and len(numbered) < 2:
         problem = f"{path}: no rows after the header"
     if problem:
@@ -179,7 +179,7 @@ def column_targets(name: str, connections, models: dict) -> dict[str, list[Varia
     return out
 
 
-def _column_kind(column, targets, loc, path) -> tuple[str, bool | None, str | None]:
+def _column_kind(column, targets, path) -> tuple[str, bool | None, str | None]:
     """A column's type and whether it must be held (None: as ``interpolation``)."""
     types = sorted({v.type for v in targets})
     if len(types) > 1:
@@ -227,7 +227,7 @@ def signals_model(name: str, table: SignalsTable, interpolation: str,
     variables, problems = {}, []
     signals = Signals(table.path, table.time)
     for vr, column in enumerate(table.cells):
-        vtype, held, problem = _column_kind(column, targets.get(column, ()), loc, table.path)
+        vtype, held, problem = _column_kind(column, targets.get(column, ()), table.path)
         if problem:
             problems.append((loc, problem))
         held = interpolation == "hold" or vtype != "Real" if held is None else held

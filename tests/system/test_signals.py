@@ -134,3 +134,13 @@ def test_an_unconnected_column_is_a_warning(tmp_path):
         "u.Float64_continuous_input -> ft.Float64_continuous_input"]))
     assert ("components.u.signals", f"column 'Float64_discrete_input' of {tmp_path / 'u.csv'}"
             f" is connected to no input (it is only recorded)") in load_warnings(s)
+
+
+def test_a_system_with_signals_is_not_exported_to_ssp(tmp_path):
+    from orchestrator.ssp.write import export_ssp
+
+    s = load(tmp_path, system(tmp_path))
+    with pytest.raises(ValueError, match=r"^the signals component\(s\) u cannot be exported "
+                                         r"\(an SSP 1.0 system holds FMUs only\)$"):
+        export_ssp(s, tmp_path / "x.ssp")
+    assert not (tmp_path / "x.ssp").exists()
