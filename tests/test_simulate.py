@@ -128,3 +128,33 @@ def test_run_of_an_fmu_points_to_simulate(capsys):
     assert code == 2
     assert err == (f"error: {FT} is an FMU, not a system or experiment file: run it with "
                    f"'gyrobot simulate {FT}' (--set, --stop, --input ...)\n")
+
+
+def test_the_reference_table_of_fmi3_integer_types_is_refused_by_column(capsys, tmp_path):
+    """Feedthrough_in.csv drives FMI 3.0 Int8 ... UInt64 inputs: the master transfers
+    Float64, Int32 and Boolean only, so every other column is refused by name."""
+    code, _, err = gyrobot(capsys, "simulate", REFERENCE / "fmi3" / "Feedthrough.fmu",
+                           "--input", FIXTURES / "Feedthrough_in.csv", "--out",
+                           tmp_path / "r.csv")
+    assert code == 2 and not (tmp_path / "r.csv").exists()
+    refused = [line for line in err.splitlines() if line.startswith("  --input: ")]
+    assert [line.split("'")[1] for line in refused] == [
+        f"signals.{t}_input -> Feedthrough.{t}_input"
+        for t in ("Int8", "UInt8", "Int16", "UInt16", "UInt32", "Int64", "UInt64")]
+    assert refused[0].endswith("Int8 variables cannot be connected (Real, Integer and "
+                               "Boolean can)")
+
+
+def test_its_int32_column_as_fmpy(tmp_path):
+    """The one column of Feedthrough_in.csv the master transfers (Int32, the int32 range's
+    ends), held, against fmpy."""
+    table = pd.read_csv(FIXTURES / "Feedthrough_in.csv")[["time", "Int32_input"]]
+    table.to_csv(tmp_path / "int32.csv", index=False)
+    fmu = REFERENCE / "fmi3" / "Feedthrough.fmu"
+    ours = run_system(single_fmu_system(str(fmu), stop=2.0, step=0.25,
+                                        signals=tmp_path / "int32.csv")).dataframe
+    md = fmpy.read_model_description(str(fmu))
+    ref = fmpy.simulate_fmu(str(fmu), stop_time=2.0, output_interval=0.25,
+                            input=fmpy_input(table, md, hold=False))
+    assert ours["Feedthrough.Int32_output"].tolist() == ref["Int32_output"].tolist()
+    assert ours["Feedthrough.Int32_output"].tolist() == [-2**31] * 5 + [2**31 - 1] * 4
