@@ -5,11 +5,9 @@
                 [--resume]
                 (FILE: a system, or an experiment: a file with a `system:` key; the
                 executor options are for experiments, docs/experiments.md)
-    gyrobot simulate FMU [--set NAME=VALUE ...] [--start T0] [--stop T1] [--step H]
-                [--input signals.csv] [--interpolation linear|hold]
-                [--output-variables NAME ...] [--out FILE] [--overwrite] [--fmi 2|3]
-                [--no-validate] [--quiet]
-                (FMU: an .fmu file or a built-in component; no system file needed)
+    gyrobot simulate FMU [--set NAME=VALUE ...] [--start/--stop/--step T] [--input CSV]
+                [--interpolation linear|hold] [--output-variables NAME ...] [--out FILE]
+                [--overwrite] [--fmi 2|3] [--no-validate] [--quiet]  (one FMU, no YAML)
     gyrobot validate FILE.yaml  (a system or an experiment, as `run` takes it)
     gyrobot info FMU            (a path, or a built-in component name)
     gyrobot build [--only NAME] [--fmi 2|3] [--out DIR] [--force]
@@ -276,89 +274,67 @@ def _describe(system) -> str:
             f"{' -> '.join(system.order)}), {len(system.record)} recorded variables")
 
 
-#: the result formats of ``gyrobot simulate --out``, by suffix
-SIMULATE_FORMATS = {".parquet": "parquet", ".csv": "csv"}
+_PATH = click.Path(dir_okay=False, path_type=Path)
 
 
 @cli.command()
 @click.argument("fmu")
 @click.option("--set", "sets", multiple=True, metavar="NAME=VALUE",
-              help="a parameter or an input's start value by variable name, e.g. v_cmd=1 "
-                   "(repeatable)")
-@click.option("--start", type=float, default=None, help="start time [s] [default: the FMU's "
-                                                        "DefaultExperiment, else 0]")
-@click.option("--stop", type=float, default=None,
-              help="stop time [s], a whole number of steps after --start [default: the "
-                   "FMU's DefaultExperiment, else start + 1 s]")
-@click.option("--step", type=float, default=None,
-              help="communication step [s] [default: the FMU's DefaultExperiment, else "
-                   "(stop - start) / 500]")
-@click.option("--input", "signals", type=click.Path(dir_okay=False, path_type=Path),
-              default=None, help="CSV table: a 'time' column [s], then one column per input "
-                                 "of the same name (docs/system.md, Signals components)")
+              help="a parameter or an input's start value, e.g. v_cmd=1 (repeatable)")
+@click.option("--start", type=float, help="start time [s] [default: DefaultExperiment, or 0]")
+@click.option("--stop", type=float, help="stop time [s] [default: DefaultExperiment, or +1 s]")
+@click.option("--step", type=float, help="communication step [s] [default: DefaultExperiment,"
+                                         " or (stop - start) / 500]")
+@click.option("--input", "signals", type=_PATH, help="CSV: 'time' [s], a column per input")
 @click.option("--interpolation", type=click.Choice(["linear", "hold"]), default="linear",
-              show_default=True, help="--input's Real columns driving continuous inputs: "
-                                      "linear between rows or held (others are held)")
+              show_default=True, help="--input's Real columns of continuous inputs")
 @click.option("--output-variables", "outputs", multiple=True, metavar="NAME",
-              help="a variable to record (wildcards allowed; repeatable) [default: every "
-                   "output, and --input's columns]")
-@click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="the result file, .parquet or .csv [default: results/<model>.parquet]")
+              help="record it (wildcards; repeatable) [default: every output, the inputs]")
+@click.option("--out", type=_PATH, help=".parquet or .csv [default: results/<model>.parquet]")
 @click.option("--overwrite", is_flag=True, help="replace an existing result file")
-@click.option("--fmi", type=click.Choice(["2", "3"]), default=None,
-              help="a built-in component's FMI version [default: 2; 'robot@fmi3' also "
-                   "selects 3]")
+@click.option("--fmi", type=click.Choice(["2", "3"]), help="a built-in component's FMI version")
 @click.option("--no-validate", is_flag=True, help="skip fmpy's validation of the FMU")
 @click.option("--quiet", "-q", is_flag=True, help="no progress bar, no summary")
 def simulate(fmu, sets, start, stop, step, signals, interpolation, outputs, out, overwrite,
              fmi, no_validate, quiet):
-    """Run one FMI 2.0 / 3.0 Co-Simulation FMU (an .fmu file, or a built-in component:
-    robot, robot@fmi3, ...) without a system file, with the checks, loop, result files
-    and metadata of `gyrobot run`; --input drives its inputs from a time table."""
+    """Run one FMI 2.0 / 3.0 Co-Simulation FMU (an .fmu file or a built-in component:
+    robot, robot@fmi3, ...) without a system file, with `gyrobot run`'s checks, loop,
+    result files and metadata; --input drives its inputs from a time table."""
+    import textwrap
+
     from orchestrator.cosim.execution import run_system
     from orchestrator.interrupt import handle_signals, requested
     from orchestrator.results.output import check_writable, refuse_existing
-    from orchestrator.system.single import single_fmu_system
+    from orchestrator.system.single import RESULT_FORMATS, single_fmu_system
 
-    out_fmt = SIMULATE_FORMATS.get(out.suffix.lower()) if out is not None else "parquet"
-    if out_fmt is None:
-        raise click.BadParameter(f"{str(out)!r}: the suffix must be .parquet or .csv",
-                                 param_hint="--out")
+    if out is not None and out.suffix.lower() not in RESULT_FORMATS:
+        raise click.BadParameter(f"{str(out)!r}: not .parquet or .csv", param_hint="--out")
     try:
         system = single_fmu_system(fmu, _parse_set(sets), start, stop, step, signals,
                                    interpolation, list(outputs) or None,
                                    int(fmi) if fmi else None, not no_validate)
-    except ConfigError as exc:
-        _err(f"error: {exc}")
-        sys.exit(EXIT_INVALID)
-    out = Path("results") / f"{system.config.name}.parquet" if out is None else out
-    try:
-        if not overwrite:
-            refuse_existing([out])
+        out = Path("results") / f"{system.config.name}.parquet" if out is None else out
+        refuse_existing([] if overwrite else [out])
         check_writable(out.parent)
-    except GyrobotError as exc:
+    except GyrobotError as exc:  # ConfigError, OutputError: nothing run, nothing written
         _err(f"error: {exc}")
         sys.exit(exc.exit_code)
     with handle_signals():
         result = run_system(system, progress=None if quiet else _Progress(desc=fmu))
-        paths = _write_simulated(result, out, out_fmt)
+        paths = _write_simulated(result, out, RESULT_FORMATS[out.suffix.lower()])
     rows = f"{len(result.dataframe)} rows -> {', '.join(map(str, paths))}"
     if not result.ok:
         _err(f"error: {fmu}: the run {result.status}: {result.message}\npartial result: {rows}")
-        signum = requested()
-        sys.exit(exit_code_for_signal(signum) if signum is not None else EXIT_RUN_FAILED)
+        sys.exit(exit_code_for_signal(requested()) if requested() else EXIT_RUN_FAILED)
     if not quiet:
-        import textwrap
-
-        click.echo(textwrap.fill(f"{fmu}: ok, {system.n_steps} steps of {system.h:g} s "
-                                 f"({result.metadata.get('loop')} loop) in "
-                                 f"{result.wall_time:.2f} s; {rows}", INFO_WIDTH,
-                                 subsequent_indent="  ", break_on_hyphens=False))
+        click.echo("\n  ".join(textwrap.wrap(  # a path is never broken
+            f"{fmu}: ok, {system.n_steps} steps of {system.h:g} s ({result.metadata['loop']} "
+            f"loop) in {result.wall_time:.2f} s; {rows}", INFO_WIDTH - 2,
+            break_long_words=False, break_on_hyphens=False)))
 
 
 def _write_simulated(result, out: Path, fmt: str) -> list[Path]:
-    """Write the result of ``gyrobot simulate`` to ``out`` (``fmt``: csv or parquet); the
-    files written. Exits 1 when it cannot be written."""
+    """``gyrobot simulate``'s result to ``out`` as ``fmt``: the files; exit 1 on failure."""
     from orchestrator.results.writers import write_result
 
     try:

@@ -230,7 +230,8 @@ def signals_model(name: str, table: SignalsTable, interpolation: str,
         vtype, held, problem = _column_kind(column, targets.get(column, ()), table.path)
         if problem:
             problems.append((loc, problem))
-        held = interpolation == "hold" or vtype != "Real" if held is None else held
+        if held is None:  # drives continuous Real inputs, or nothing
+            held = interpolation == "hold" or vtype != "Real"
         units = {v.unit for v in targets.get(column, ())}
         if vtype in NUMERIC_TYPES:
             values, found = _column_values(table, column, vtype)

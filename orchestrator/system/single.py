@@ -26,6 +26,8 @@ DEFAULT_STOP = 1.0
 DEFAULT_STEPS = 500
 #: the instance name of the ``--input`` table
 SIGNALS_NAME = "signals"
+#: the result formats of ``gyrobot simulate --out``, by the file's suffix
+RESULT_FORMATS = {".parquet": "parquet", ".csv": "csv"}
 
 
 def _instance_name(model_name: str) -> str:
