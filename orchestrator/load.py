@@ -71,18 +71,15 @@ def load_warnings(loaded) -> list[tuple[str, str]]:
     -------
     list of (str, str)
         ``(location, message)``: the inputs nothing is connected to and no ``start``
-        sets (:func:`orchestrator.system.resolve.unconnected_inputs`) and the signals
-        columns that drive nothing (:func:`orchestrator.system.signals.unconnected_columns`),
-        each once; for an experiment, from every case.
+        sets (:func:`orchestrator.system.resolve.unconnected_inputs`), each once; for an
+        experiment, from every case.
     """
     from orchestrator.system.resolve import unconnected_inputs
-    from orchestrator.system.signals import unconnected_columns
 
     systems = [c.system for c in loaded.cases] if hasattr(loaded, "cases") else [loaded]
     out = []
     for system in systems:
-        out += [w for w in unconnected_inputs(system) + unconnected_columns(system)
-                if w not in out]
+        out += [w for w in unconnected_inputs(system) if w not in out]
     return out
 
 

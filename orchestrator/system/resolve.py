@@ -321,7 +321,8 @@ def resolve(config: SystemConfig, raw: dict | None = None, source: str = "<dict>
 
 
 def unconnected_inputs(system: ResolvedSystem) -> list[tuple[str, str]]:
-    """Warnings for the inputs that nothing is connected to and no ``start`` sets.
+    """Warnings for the inputs that nothing is connected to and no ``start`` sets, and for
+    the signals columns that drive nothing.
 
     Parameters
     ----------
@@ -331,11 +332,18 @@ def unconnected_inputs(system: ResolvedSystem) -> list[tuple[str, str]]:
     -------
     list of (str, str)
         ``(components.<name>.start.<input>, message)`` per such input: it keeps the
-        FMU's own start value for the whole run. A warning, not a problem.
+        FMU's own start value for the whole run; ``(components.<name>.signals, message)``
+        per column of a signals component that drives nothing. Warnings, not problems.
     """
     targets = {(c.dst, c.dst_var) for c in system.connections}
+    sources = {(c.src, c.src_var) for c in system.connections}
     out = []
     for name, comp in system.components.items():
+        out += [(f"components.{name}.signals", f"column {column!r} of {comp.fmu} is "
+                                                 f"connected to no input (it is only "
+                                                 f"recorded)")
+                for column in comp.model.variables if comp.signals is not None
+                and (name, column) not in sources]
         for v in comp.model.variables.values():
             if v.causality == "input" and (name, v.name) not in targets \
                     and v.name not in comp.start:

@@ -249,27 +249,3 @@ def signals_model(name: str, table: SignalsTable, interpolation: str,
                       dependencies={c: () for c in variables})
     return model, signals, problems
 
-
-def unconnected_columns(system) -> list[tuple[str, str]]:
-    """Warnings for the columns of signals components that drive nothing.
-
-    Parameters
-    ----------
-    system : ResolvedSystem
-
-    Returns
-    -------
-    list of (str, str)
-        ``(components.<name>.signals, message)`` per such column (it is still recorded).
-    """
-    sources = {(c.src, c.src_var) for c in system.connections}
-    out = []
-    for name, comp in system.components.items():
-        if comp.signals is None:
-            continue
-        for column in comp.model.variables:
-            if (name, column) not in sources:
-                out.append((f"components.{name}.signals",
-                            f"column {column!r} of {comp.fmu} is connected to no input "
-                            f"(it is only recorded)"))
-    return out
