@@ -1,5 +1,21 @@
 """System descriptions shared by the orchestrator's tests (built on the fixture FMUs of
-conftest.py)."""
+conftest.py), and where the third-party Reference FMUs are."""
+
+import os
+from pathlib import Path
+
+
+def _reference_fmus() -> Path:
+    """The Modelica Reference FMUs (fmi2/, fmi3/, never copied into the repository):
+    ``$GYROBOT_REFERENCE_FMUS``, else ``../shared/thirdparty/reference-fmus`` beside the
+    checkout, else the same folder under /work (a clone elsewhere on this machine)."""
+    if os.environ.get("GYROBOT_REFERENCE_FMUS"):
+        return Path(os.environ["GYROBOT_REFERENCE_FMUS"])
+    beside = Path(__file__).resolve().parents[2] / "shared" / "thirdparty" / "reference-fmus"
+    return beside if beside.is_dir() else Path("/work/shared/thirdparty/reference-fmus")
+
+
+REFERENCE_FMUS = _reference_fmus()
 
 
 def loop_system(fixture_fmu, stop=1.0, step=0.05, algorithm=None, a=None, g=None,

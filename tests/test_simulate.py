@@ -12,8 +12,9 @@ import pytest
 from orchestrator.cli import main
 from orchestrator.cosim.execution import run_system
 from orchestrator.system.single import DEFAULT_STEPS, single_fmu_system
+from tests.systems import REFERENCE_FMUS
 
-REFERENCE = Path("/work/shared/thirdparty/reference-fmus")
+REFERENCE = REFERENCE_FMUS
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 EVENTS = FIXTURES / "Feedthrough_events.csv"  # an event at t = 0.5 (two rows)
 pytestmark = pytest.mark.skipif(not REFERENCE.is_dir(), reason="no Reference FMUs")

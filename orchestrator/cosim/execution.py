@@ -56,21 +56,25 @@ class RunResult:
         return "" if self.failure is None else str(self.failure)
 
 
-def make_slaves(system) -> dict[str, Slave]:
+def make_slaves(system, unzip_dir=None) -> dict[str, Slave]:
     """The slaves of a resolved system's components.
 
     Parameters
     ----------
     system : ResolvedSystem
-        Its ``components`` (each with ``fmu`` and ``model``).
+        Its ``components`` (each with ``fmu`` and ``model``, or ``signals``).
+    unzip_dir : callable, optional
+        FMU path -> the folder it is already extracted to, which the caller owns (a
+        sweep worker's cache, :func:`orchestrator.sweep.executors.cached_unzip_dir`);
+        default: each FMU file extracted once into a new folder, removed by
+        :func:`cleanup`.
 
     Returns
     -------
     dict of str to Slave
         One :class:`~orchestrator.cosim.fmi2.FMUSlave` (FMI 2.0),
         :class:`~orchestrator.cosim.fmi3.FMU3Slave` (FMI 3.0) or
-        :class:`~orchestrator.cosim.signals.SignalsSlave` per component, by name;
-        each FMU file extracted once, the folders removed by :func:`cleanup`.
+        :class:`~orchestrator.cosim.signals.SignalsSlave` per component, by name.
     """
     import tempfile
 
@@ -86,12 +90,13 @@ def make_slaves(system) -> dict[str, Slave]:
             continue
         key = str(comp.fmu)
         if key not in dirs:
-            dirs[key] = safe_extract(key, tempfile.mkdtemp(prefix="gyrobot_"))
+            dirs[key] = (unzip_dir(comp.fmu) if unzip_dir is not None
+                         else safe_extract(key, tempfile.mkdtemp(prefix="gyrobot_")))
         cls = FMU3Slave if str(comp.model.fmi_version).startswith("3.") else FMUSlave
         slaves[name] = cls(name, key, comp.model, unzip_dir=dirs[key])
-    slaves_dirs = list(dirs.values())
+    owned = list(dirs.values()) if unzip_dir is None else []
     for s in slaves.values():
-        s._shared_dirs = slaves_dirs
+        s._shared_dirs = owned
     return slaves
 
 

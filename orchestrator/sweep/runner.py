@@ -68,21 +68,12 @@ def cached_slaves(system) -> dict:
     Returns
     -------
     dict
-        Instance -> slave, as :func:`orchestrator.cosim.execution.make_slaves` makes them
-        (FMI 2.0 or 3.0 by the model description), on the folders of
-        :func:`orchestrator.sweep.executors.cached_unzip_dir`.
+        Instance -> slave, as :func:`orchestrator.cosim.execution.make_slaves` makes them,
+        on the folders of :func:`orchestrator.sweep.executors.cached_unzip_dir`.
     """
-    from orchestrator.cosim.fmi2 import FMUSlave
+    from orchestrator.cosim.execution import make_slaves
 
-    slaves = {}
-    for name, comp in system.components.items():
-        cls = FMUSlave
-        if str(comp.model.fmi_version).startswith("3."):
-            from orchestrator.cosim.fmi3 import FMU3Slave
-
-            cls = FMU3Slave
-        slaves[name] = cls(name, str(comp.fmu), comp.model, unzip_dir=cached_unzip_dir(comp.fmu))
-    return slaves
+    return make_slaves(system, unzip_dir=cached_unzip_dir)
 
 
 @dataclass

@@ -2,7 +2,6 @@
 Reference FMU Feedthrough, held or linear, against values computed by hand; the table's
 and the connections' problems, located."""
 
-from pathlib import Path
 
 import pytest
 import yaml
@@ -10,8 +9,9 @@ import yaml
 from orchestrator import ConfigError, load_system
 from orchestrator.cosim.execution import run_system
 from orchestrator.load import load_warnings
+from tests.systems import REFERENCE_FMUS
 
-FEEDTHROUGH = Path("/work/shared/thirdparty/reference-fmus/fmi2/Feedthrough.fmu")
+FEEDTHROUGH = REFERENCE_FMUS / "fmi2" / "Feedthrough.fmu"
 pytestmark = pytest.mark.skipif(not FEEDTHROUGH.is_file(), reason="no Reference FMUs")
 
 #: u = 0 at t = 0, 2 at t = 1, held after; sampled every 0.25 s up to 1.5 s
@@ -144,3 +144,23 @@ def test_a_system_with_signals_is_not_exported_to_ssp(tmp_path):
                                          r"\(an SSP 1.0 system holds FMUs only\)$"):
         export_ssp(s, tmp_path / "x.ssp")
     assert not (tmp_path / "x.ssp").exists()
+
+
+def test_an_experiment_runs_a_system_with_signals(tmp_path):
+    """The sweep's slaves (orchestrator.sweep.runner.cached_slaves) include the table:
+    each case gets the same held/linear inputs as the system run alone."""
+    from orchestrator.sweep.cases import load_experiment
+    from orchestrator.sweep.runner import run_experiment
+
+    doc = {"name": "tab", "system": system(tmp_path),
+           "cases": [{"name": "lin", "set": {}}, {"name": "fast", "set": {"simulation.step": 0.5}}],
+           "metrics": {"transient": 0.0}}
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    res = run_experiment(load_experiment(path), executor="serial")
+    assert res.ok, res.summary[["case", "status", "message"]]
+    lin = res.runs["lin"].dataframe
+    assert lin["u.Float64_continuous_input"].tolist() == LINEAR
+    assert lin["ft.Float64_continuous_output"].tolist() == [0.0] + LINEAR[:-1]
+    fast = res.runs["fast"].dataframe  # t = 0, 0.5, 1, 1.5
+    assert fast["u.Float64_continuous_input"].tolist() == [0.0, 1.0, 2.0, 2.0]
