@@ -1,5 +1,10 @@
 """Shared fixtures: FMUs built once per test session into a temporary folder.
 
+Every test, and every gyrobot process a test starts, builds gyrobot's components into one
+session folder (never the developer's build/): ``$GYROBOT_FMU_DIR`` is set to it for the
+session (FMI 3.0 builds in its ``fmi3/``, ``$GYROBOT_FMU3_DIR``, where a system's
+``fmu_dir=`` puts them too), so each component is built once per FMI version.
+
 The master's own fixtures: small pythonfmu FMUs built once per session (``fixture_fmu``).
 
 pythonfmu declares no output dependencies (an FMI 2.0 importer must then assume every
@@ -9,6 +14,9 @@ fixtures still fail fmpy validation (no InitialUnknowns), so tests load them wit
 ``validate: false``.
 """
 
+import os
+import shutil
+import tempfile
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -18,10 +26,32 @@ import pytest
 from fmus.builder.build import build_fmu
 
 
+_SESSION_FMUS: list[Path] = []
+
+
+def pytest_configure(config):
+    if not os.environ.get("GYROBOT_FMU_DIR"):
+        folder = Path(tempfile.mkdtemp(prefix="gyrobot_test_fmus_"))
+        _SESSION_FMUS.append(folder)
+        os.environ["GYROBOT_FMU_DIR"] = str(folder)
+    os.environ.setdefault("GYROBOT_FMU3_DIR", str(Path(os.environ["GYROBOT_FMU_DIR"]) / "fmi3"))
+
+
+def pytest_unconfigure(config):
+    for folder in _SESSION_FMUS:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 @pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory):
-    """A session-wide folder for built FMUs (never the developer's build/ folder)."""
-    return tmp_path_factory.mktemp("fmus")
+def fmu_dir():
+    """The session-wide folder of built FMUs (``$GYROBOT_FMU_DIR``; see the docstring)."""
+    return Path(os.environ["GYROBOT_FMU_DIR"])
+
+
+@pytest.fixture(scope="session")
+def fmu3_dir():
+    """The session-wide folder of FMI 3.0 builds (``$GYROBOT_FMU3_DIR``)."""
+    return Path(os.environ["GYROBOT_FMU3_DIR"])
 
 
 @pytest.fixture(scope="session")

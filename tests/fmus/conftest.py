@@ -5,8 +5,8 @@ import pytest
 from fmus.builder.build import build_fmu
 
 
-@pytest.fixture(scope="module")
-def built_fmu3(tmp_path_factory):
-    """``built_fmu3("robot")`` -> path of that component's FMI 3.0 FMU (built once)."""
-    out = tmp_path_factory.mktemp("fmus3")
-    return lambda name: build_fmu(name, out, fmi=3)
+@pytest.fixture(scope="session")
+def built_fmu3(fmu3_dir):
+    """``built_fmu3("robot")`` -> path of that component's FMI 3.0 FMU (built once a
+    session, in the folder of tests/conftest.py's ``fmu3_dir``)."""
+    return lambda name: build_fmu(name, fmu3_dir, fmi=3)

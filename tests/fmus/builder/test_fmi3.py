@@ -98,6 +98,8 @@ def test_fmu3_ships_its_own_runtime_and_the_unchanged_sources(built_fmu3, name):
 
 
 def test_fmi3_has_its_own_folder_and_digest(monkeypatch, tmp_path):
+    monkeypatch.delenv("GYROBOT_FMU_DIR")  # the defaults (the session sets both)
+    monkeypatch.delenv("GYROBOT_FMU3_DIR")
     assert default_out_dir(3) != default_out_dir(2)
     assert default_out_dir(3).name == "fmus3"
     monkeypatch.setenv("GYROBOT_FMU3_DIR", str(tmp_path))

@@ -114,11 +114,6 @@ CASES = [
 ]
 
 
-@pytest.fixture(scope="module")
-def fmu3_dir(tmp_path_factory):
-    return tmp_path_factory.mktemp("safety_fmus3")
-
-
 @pytest.mark.parametrize("fmi", [2, 3])
 @pytest.mark.parametrize("name, variable, value, rejected", CASES)
 def test_rejected_initialisation_leaves_the_host_interpreter_intact(built_fmu, fmu3_dir, fmi,
