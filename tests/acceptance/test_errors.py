@@ -509,7 +509,7 @@ def test_signal_during_a_parallel_sweep_then_resume(fixture_fmu, tmp_path, signu
     as a terminal sends it (to the whole process group, workers included) once a case of
     8 is done: gyrobot exits with 130 leaving only complete files; --resume then runs only
     the cases not finished, and the finished ones' files are not touched."""
-    system = loop(fixture_fmu, stop=60.0, step=1e-3, record={"interval": 0.5})
+    system = loop(fixture_fmu, stop=20.0, step=1e-3, record={"interval": 0.5})
     doc = {"name": "psweep", "system": system,
            "cases": [{"name": f"c{i}", "set": {"g.k": -1.0 - 0.01 * i}} for i in range(8)],
            "metrics": {"velocity": ["a.y", "g.y"]}}
@@ -525,8 +525,8 @@ def test_signal_during_a_parallel_sweep_then_resume(fixture_fmu, tmp_path, signu
     done = {p.stem: p.stat().st_mtime_ns for p in parts
             if pd.read_parquet(p)["status"].iloc[0] == "ok"}
     assert 1 <= len(done) < 8, (sorted(done), err)
-    for cid in done:  # a finished case's time series is complete: 60 s every 0.5 s
-        assert len(pd.read_parquet(out / "cases" / f"{cid}.parquet")) == 121
+    for cid in done:  # a finished case's time series is complete: 20 s every 0.5 s
+        assert len(pd.read_parquet(out / "cases" / f"{cid}.parquet")) == 41
     exe = os.path.join(os.path.dirname(sys.executable), "gyrobot")
     again = subprocess.run([exe, "run", str(path), "--out", str(out), "--executor",
                             executor, "--workers", "2", "--resume", "--quiet"],

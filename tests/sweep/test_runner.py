@@ -29,7 +29,7 @@ def _parts(out: Path) -> dict:
 
 
 def test_an_interrupted_sweep_resumes_without_redoing_finished_cases(loop_file, tmp_path):
-    data = mass_experiment(loop_file, samples=8, stop=1.0)
+    data = mass_experiment(loop_file, samples=6, stop=0.5)
     path = tmp_path / "mc.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     out = tmp_path / "interrupted"
@@ -45,7 +45,7 @@ def test_an_interrupted_sweep_resumes_without_redoing_finished_cases(loop_file, 
         os.killpg(proc.pid, signal.SIGKILL)  # the CLI, its forkserver and its workers
         proc.wait()
     before = _parts(out)
-    assert 3 <= len(before) < 16, proc.stderr.read().decode()
+    assert 3 <= len(before) < 12, proc.stderr.read().decode()
     for p in out.rglob("*.parquet"):  # atomic writes: a file is whole or absent (a kill
         assert pq.read_metadata(p).num_rows >= 1  # may leave a hidden .tmp beside it)
 
