@@ -25,7 +25,6 @@ import pytest
 
 from fmus.builder.build import build_fmu
 
-
 _SESSION_FMUS: list[Path] = []
 
 

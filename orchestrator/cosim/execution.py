@@ -56,52 +56,39 @@ class RunResult:
         return "" if self.failure is None else str(self.failure)
 
 
-def make_slaves(system, unzip_dir=None) -> dict[str, Slave]:
+def make_slaves(system) -> dict[str, Slave]:
     """The slaves of a resolved system's components.
 
     Parameters
     ----------
     system : ResolvedSystem
         Its ``components`` (each with ``fmu`` and ``model``, or ``signals``).
-    unzip_dir : callable, optional
-        FMU path -> the folder it is already extracted to, which the caller owns (a
-        sweep worker's cache, :func:`orchestrator.sweep.executors.cached_unzip_dir`);
-        default: each FMU file extracted once into a new folder, removed by
-        :func:`cleanup`.
 
     Returns
     -------
     dict of str to Slave
         One :class:`~orchestrator.cosim.fmi2.FMUSlave` (FMI 2.0),
         :class:`~orchestrator.cosim.fmi3.FMU3Slave` (FMI 3.0) or
-        :class:`~orchestrator.cosim.signals.SignalsSlave` per component, by name.
+        :class:`~orchestrator.cosim.signals.SignalsSlave` per component, by name; the
+        FMUs on this process's extracted copies
+        (:func:`orchestrator.cosim.extracted.extracted_dir`: once per file and process).
     """
-    import tempfile
-
+    from orchestrator.cosim.extracted import extracted_dir
     from orchestrator.cosim.signals import SignalsSlave
-    from orchestrator.system.fmufile import (
-        safe_extract,  # path traversal refused before anything is written
-    )
 
-    slaves, dirs = {}, {}
+    slaves = {}
     for name, comp in system.components.items():
         if comp.signals is not None:  # a time table, no FMU
             slaves[name] = SignalsSlave(name, comp.model, comp.signals)
             continue
-        key = str(comp.fmu)
-        if key not in dirs:
-            dirs[key] = (unzip_dir(comp.fmu) if unzip_dir is not None
-                         else safe_extract(key, tempfile.mkdtemp(prefix="gyrobot_")))
         cls = FMU3Slave if str(comp.model.fmi_version).startswith("3.") else FMUSlave
-        slaves[name] = cls(name, key, comp.model, unzip_dir=dirs[key])
-    owned = list(dirs.values()) if unzip_dir is None else []
-    for s in slaves.values():
-        s._shared_dirs = owned
+        slaves[name] = cls(name, str(comp.fmu), comp.model,
+                           unzip_dir=extracted_dir(comp.fmu))
     return slaves
 
 
 def cleanup(slaves: dict[str, Slave], failed: str | None) -> None:
-    """Terminate and free every slave and remove the extracted FMU folders; never raises.
+    """Terminate and free every slave; never raises.
 
     Parameters
     ----------
@@ -111,9 +98,6 @@ def cleanup(slaves: dict[str, Slave], failed: str | None) -> None:
     failed : str or None
         The instance that failed: not terminated if it is in the fatal state.
     """
-    import shutil
-
-    dirs = set()
     for name, s in slaves.items():
         try:
             if name != failed or getattr(s, "_state", "") != "fatal":
@@ -122,9 +106,6 @@ def cleanup(slaves: dict[str, Slave], failed: str | None) -> None:
             pass
         with contextlib.suppress(Exception):  # nothing useful to do about it
             s.free()
-        dirs.update(getattr(s, "_shared_dirs", ()))
-    for d in dirs:
-        shutil.rmtree(d, ignore_errors=True)
 
 
 def _values(system) -> tuple[dict, dict]:

@@ -26,91 +26,19 @@ failed outcome.
   given. Workers of a remote cluster need gyrobot installed and the FMU files at the same
   paths (a shared file system); the results come back to this process, which writes them.
 
-FMUs are extracted once per worker process, not once per case: :func:`cached_unzip_dir`
-keeps one extracted copy per (FMU path, SHA-256 of its bytes) in a temporary folder of
-the process, removed when the process exits (or by :func:`clear_fmu_cache`). A case
-still instantiates, initialises and frees its own FMU instances.
+FMUs are extracted once per worker process, not once per case
+(:mod:`orchestrator.cosim.extracted`). A case still instantiates, initialises and frees
+its own FMU instances.
 """
 
 from __future__ import annotations
 
-import atexit
 import contextlib
-import hashlib
 import os
-import shutil
-import tempfile
 from collections.abc import Callable, Iterable, Iterator
-from pathlib import Path
 
 #: the executor names of ``gyrobot run --executor``
 EXECUTORS = ("serial", "processes", "dask")
-
-
-# -- per-process FMU cache ---------------------------------------------------------------------
-_CACHE: dict[tuple[str, str], str] = {}  # (path, sha256) -> unzip dir
-_DIGESTS: dict[tuple[str, int, int], str] = {}  # (path, size, mtime_ns) -> sha256
-_ROOT: str | None = None
-
-
-def _digest(path: str) -> str:
-    st = os.stat(path)
-    key = (path, st.st_size, st.st_mtime_ns)
-    if key not in _DIGESTS:
-        h = hashlib.sha256()
-        with open(path, "rb") as f:
-            for block in iter(lambda: f.read(1 << 20), b""):
-                h.update(block)
-        _DIGESTS[key] = h.hexdigest()
-    return _DIGESTS[key]
-
-
-def clear_fmu_cache() -> None:
-    """Remove this process's extracted FMUs."""
-    global _ROOT
-    if _ROOT is not None:
-        shutil.rmtree(_ROOT, ignore_errors=True)
-    _ROOT = None
-    _CACHE.clear()
-
-
-def cached_unzip_dir(path) -> str:
-    """The folder where this process extracted an FMU.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        The FMU file.
-
-    Returns
-    -------
-    str
-        The folder of its extracted copy: extracted on first use, again when the file's
-        content (its SHA-256) changes; removed when the process exits.
-
-    Raises
-    ------
-    OSError
-        If the file cannot be read.
-    FMUArchiveError
-        If an archive entry would land outside the folder
-        (:func:`orchestrator.system.fmufile.safe_extract`).
-    """
-    global _ROOT
-    from orchestrator.system.fmufile import safe_extract
-
-    path = str(Path(path).resolve())
-    key = (path, _digest(path))
-    if key not in _CACHE:
-        if _ROOT is None:
-            _ROOT = tempfile.mkdtemp(prefix=f"gyrobot_worker_{os.getpid()}_")
-            atexit.register(clear_fmu_cache)
-            with contextlib.suppress(Exception):  # multiprocessing children skip atexit
-                from multiprocessing import util
-
-                util.Finalize(None, clear_fmu_cache, exitpriority=10)
-        _CACHE[key] = safe_extract(path, tempfile.mkdtemp(prefix="fmu_", dir=_ROOT))
-    return _CACHE[key]
 
 
 # -- executors ---------------------------------------------------------------------------------
@@ -174,7 +102,9 @@ class SerialExecutor(Executor):
                 yield i, exc
 
     def close(self):
-        clear_fmu_cache()
+        from orchestrator.cosim import extracted
+
+        extracted.clear()
 
 
 def _mp_context():
@@ -342,4 +272,4 @@ def make_executor(name: str = "processes", workers: int | None = None,
 
 
 __all__ = ["EXECUTORS", "DaskExecutor", "Executor", "ProcessExecutor", "SerialExecutor",
-           "cached_unzip_dir", "clear_fmu_cache", "default_workers", "make_executor"]
+           "default_workers", "make_executor"]

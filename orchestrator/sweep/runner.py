@@ -25,11 +25,10 @@ from pathlib import Path
 import pandas as pd
 
 from orchestrator import interrupt as _interrupt
-from orchestrator.cosim.execution import RunResult
+from orchestrator.cosim.execution import RunResult, make_slaves
 from orchestrator.results import metrics as _metrics
 from orchestrator.results import summary as _summary
 from orchestrator.sweep.cases import Case, Experiment
-from orchestrator.sweep.executors import cached_unzip_dir
 
 
 @dataclass
@@ -58,24 +57,6 @@ class ExperimentResult:
 
 
 # -- one case ----------------------------------------------------------------------------------
-def cached_slaves(system) -> dict:
-    """One slave per component, on this process's extracted FMUs.
-
-    Parameters
-    ----------
-    system : ResolvedSystem
-
-    Returns
-    -------
-    dict
-        Instance -> slave, as :func:`orchestrator.cosim.execution.make_slaves` makes them,
-        on the folders of :func:`orchestrator.sweep.executors.cached_unzip_dir`.
-    """
-    from orchestrator.cosim.execution import make_slaves
-
-    return make_slaves(system, unzip_dir=cached_unzip_dir)
-
-
 @dataclass
 class CaseOutcome:
     """A finished case: its summary row (see :func:`summary_row`) and its
@@ -122,7 +103,7 @@ def _failed_run() -> RunResult:
 
 
 def run_case(case, spec) -> CaseOutcome:
-    """Run one case on the cached FMUs and compute its summary row.
+    """Run one case (on this process's extracted FMUs) and compute its summary row.
 
     Parameters
     ----------
@@ -141,7 +122,7 @@ def run_case(case, spec) -> CaseOutcome:
     t = _time.perf_counter()
     slaves = {}
     try:
-        slaves = cached_slaves(case.system)
+        slaves = make_slaves(case.system)
         res = run_system(case.system, slaves=slaves)
         cleanup(slaves, res.failure.instance if res.failure else None)
         message = res.message

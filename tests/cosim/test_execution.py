@@ -99,20 +99,14 @@ class _Stubborn(mocks.Ramp):
         raise RuntimeError("double free")
 
 
-def test_cleanup_frees_everything_and_skips_terminate_after_fatal(tmp_path):
+def test_cleanup_frees_everything_and_skips_terminate_after_fatal():
     from orchestrator.cosim.execution import cleanup
 
-    dirs = [tmp_path / "a", tmp_path / "b"]
-    for d in dirs:
-        (d / "binaries").mkdir(parents=True)
     dead, other, stubborn, fine = (mocks.Ramp("dead"), mocks.Ramp("other"),
                                     _Stubborn("stubborn"), mocks.Ramp("fine"))
     dead._state = "fatal"      # returned Fatal: no call but free
     other._state = "fatal"     # fatal too, but not the failed instance: terminated
     slaves = {"dead": dead, "stubborn": stubborn, "other": other, "fine": fine}
-    for s in slaves.values():
-        s._shared_dirs = [str(d) for d in dirs]
     cleanup(slaves, "dead")  # raises nothing
     assert dead.calls == ["free"]
     assert stubborn.calls == other.calls == fine.calls == ["terminate", "free"]
-    assert list(tmp_path.iterdir()) == []

@@ -12,7 +12,8 @@ import yaml
 
 from orchestrator import load_experiment, load_system, run_experiment, run_system
 from orchestrator.cli import main
-from orchestrator.sweep.executors import Executor, SerialExecutor, clear_fmu_cache
+from orchestrator.cosim import extracted
+from orchestrator.sweep.executors import Executor, SerialExecutor
 from tests.sweep.conftest import dataset, mass_experiment, without_wall
 
 
@@ -64,7 +65,7 @@ def test_fmus_are_extracted_once_per_worker(loop_file, monkeypatch):
     import fmpy
 
     exp = load_experiment(mass_experiment(loop_file, samples=3, stop=0.05))
-    clear_fmu_cache()
+    extracted.clear()
     calls = []
     real = fmpy.extract
     monkeypatch.setattr(fmpy, "extract", lambda *a, **k: calls.append(a[0]) or real(*a, **k))

@@ -147,7 +147,7 @@ def test_a_system_with_signals_is_not_exported_to_ssp(tmp_path):
 
 
 def test_an_experiment_runs_a_system_with_signals(tmp_path):
-    """The sweep's slaves (orchestrator.sweep.runner.cached_slaves) include the table:
+    """The sweep's slaves (orchestrator.cosim.execution.make_slaves) include the table:
     each case gets the same held/linear inputs as the system run alone."""
     from orchestrator.sweep.cases import load_experiment
     from orchestrator.sweep.runner import run_experiment

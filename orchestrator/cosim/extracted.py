@@ -1,0 +1,103 @@
+"""Each FMU file extracted once per process, not once per run.
+
+:func:`extracted_dir` keeps one extracted copy per (FMU path, SHA-256 of its bytes) in a
+temporary folder of the process, removed when the process exits (or by :func:`clear`):
+a run, a sweep worker's cases and a notebook's repeated runs of one FMU share it, and a
+file rebuilt at the same path is extracted again. Each run still instantiates,
+initialises and frees its own FMU instances (an FMU must not write into its own
+extracted folder, FMI 2.0 section 2.1.7 / FMI 3.0 section 2.5.3: ``resources/`` is
+read-only for it). :func:`fmu_sha256` is the file's digest, computed once per (path,
+size, modification time).
+"""
+
+from __future__ import annotations
+
+import atexit
+import contextlib
+import hashlib
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+_CACHE: dict[tuple[str, str], str] = {}  # (path, sha256) -> unzip dir
+_DIGESTS: dict[tuple[str, int, int], str] = {}  # (path, size, mtime_ns) -> sha256
+_ROOT: str | None = None
+
+
+def fmu_sha256(path) -> str:
+    """The SHA-256 of an FMU file, computed once per (path, size, modification time).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The FMU file.
+
+    Returns
+    -------
+    str
+        The hex digest of its bytes.
+
+    Raises
+    ------
+    OSError
+        If the file cannot be read.
+    """
+    path = str(Path(path).resolve())
+    st = os.stat(path)
+    key = (path, st.st_size, st.st_mtime_ns)
+    if key not in _DIGESTS:
+        h = hashlib.sha256()
+        with open(path, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                h.update(block)
+        _DIGESTS[key] = h.hexdigest()
+    return _DIGESTS[key]
+
+
+def clear() -> None:
+    """Remove this process's extracted FMUs."""
+    global _ROOT
+    if _ROOT is not None:
+        shutil.rmtree(_ROOT, ignore_errors=True)
+    _ROOT = None
+    _CACHE.clear()
+
+
+def extracted_dir(path) -> str:
+    """The folder where this process extracted an FMU.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The FMU file.
+
+    Returns
+    -------
+    str
+        The folder of its extracted copy: extracted on first use, again when the file's
+        content (its SHA-256) changes; removed when the process exits.
+
+    Raises
+    ------
+    OSError
+        If the file cannot be read.
+    FMUArchiveError
+        If an archive entry would land outside the folder
+        (:func:`orchestrator.system.fmufile.safe_extract`).
+    """
+    global _ROOT
+    from orchestrator.system.fmufile import safe_extract
+
+    path = str(Path(path).resolve())
+    key = (path, fmu_sha256(path))
+    if key not in _CACHE:
+        if _ROOT is None:
+            _ROOT = tempfile.mkdtemp(prefix=f"gyrobot_{os.getpid()}_")
+            atexit.register(clear)
+            with contextlib.suppress(Exception):  # multiprocessing children skip atexit
+                from multiprocessing import util
+
+                util.Finalize(None, clear, exitpriority=10)
+        _CACHE[key] = safe_extract(path, tempfile.mkdtemp(prefix="fmu_", dir=_ROOT))
+    return _CACHE[key]

@@ -1,0 +1,57 @@
+"""orchestrator.cosim.extracted: one extracted copy per FMU file and content, per process."""
+
+import hashlib
+import os
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from orchestrator.cosim import extracted
+
+
+@pytest.fixture()
+def archive(tmp_path):
+    path = tmp_path / "x.fmu"
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("modelDescription.xml", "<fmiModelDescription/>")
+        z.writestr("resources/data.txt", "one")
+    extracted.clear()
+    yield path
+    extracted.clear()
+
+
+def test_extracted_once_per_content_and_removed_by_clear(archive):
+    first = extracted.extracted_dir(archive)
+    assert (Path(first) / "resources" / "data.txt").read_text() == "one"
+    assert extracted.extracted_dir(str(archive)) == first  # the same file: no new copy
+    with zipfile.ZipFile(archive, "w") as z:  # rebuilt at the same path: a new copy
+        z.writestr("modelDescription.xml", "<fmiModelDescription/>")
+        z.writestr("resources/data.txt", "two!")
+    os.utime(archive, ns=(1, 1))
+    second = extracted.extracted_dir(archive)
+    assert second != first and (Path(second) / "resources" / "data.txt").read_text() == "two!"
+    extracted.clear()
+    assert not Path(first).exists() and not Path(second).exists()
+
+
+def test_sha256_is_hashlibs(archive):
+    assert extracted.fmu_sha256(archive) == hashlib.sha256(archive.read_bytes()).hexdigest()
+
+
+def test_repeated_runs_share_one_extraction(fixture_fmu, monkeypatch):
+    """run_system twice on one system: fmpy.extract once per FMU file."""
+    import fmpy
+    import yaml
+
+    from orchestrator import load_system, run_system
+    from tests.systems import loop_system
+
+    system = load_system(yaml.safe_load(yaml.safe_dump(loop_system(fixture_fmu, stop=0.1))))
+    extracted.clear()
+    calls = []
+    real = fmpy.extract
+    monkeypatch.setattr(fmpy, "extract", lambda *a, **k: calls.append(a[0]) or real(*a, **k))
+    first, second = run_system(system), run_system(system)
+    assert first.ok and second.ok and len(calls) == 2  # two FMU files, each once
+    assert first.dataframe.equals(second.dataframe)
