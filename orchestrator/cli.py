@@ -107,8 +107,16 @@ def cli():
               help="run only the cases not finished in DIR by an interrupted run")
 @click.option("--overwrite", is_flag=True,
               help="replace the results already in DIR (refused otherwise; docs/errors.md)")
+@click.option("--case", "cases", multiple=True, metavar="NAME",
+              help="run only the cases whose id or name is NAME (wildcards * ? []; "
+                   "repeatable; experiments)")
+@click.option("--limit", type=click.IntRange(min=1), default=None, metavar="N",
+              help="run only the first N cases (of those selected; experiments)")
+@click.option("--samples", type=click.IntRange(min=1), default=None, metavar="N",
+              help="Monte Carlo: run only the first N samples (the same draws as the full "
+                   "run)")
 def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, scheduler, resume,
-        overwrite):
+        overwrite, cases, limit, samples):
     """Run the system FILE.yaml and write its result to DIR/<name>.{csv,parquet}; or run
     the experiment FILE.yaml (it has a `system:` key, see docs/experiments.md): every case
     to DIR/cases/, the summary to DIR/summary.{csv,parquet,md}. Results already in DIR
@@ -121,15 +129,20 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
     from orchestrator.results.output import check_writable, refuse_existing, system_targets
     from orchestrator.results.writers import write_result
 
+    overrides = _parse_set(sets)
     try:
-        loaded = load(file, overrides=_parse_set(sets),
-                      validate_fmus=False if no_validate else None)
+        loaded = load(file, overrides=overrides, validate_fmus=False if no_validate else None)
     except ConfigError as exc:
         _err(f"error: {exc}")
         sys.exit(EXIT_INVALID)
     if hasattr(loaded, "cases"):
-        _run_experiment(file, loaded, out_dir, fmt, quiet, executor=executor, workers=workers,
-                        scheduler=scheduler, resume=resume, overwrite=overwrite)
+        _run_experiment(file, _selected(loaded, cases, limit, samples), out_dir, fmt, quiet,
+                        executor=executor, workers=workers, scheduler=scheduler,
+                        resume=resume, overwrite=overwrite)
+    if cases or limit is not None or samples is not None:
+        _err(f"error: {file}: --case, --limit and --samples select cases of an experiment; "
+             f"this is a system file (one run)")
+        sys.exit(EXIT_INVALID)
     out_dir = Path("results") if out_dir is None else out_dir
     system = loaded
     try:
@@ -143,6 +156,7 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
     progress = None if quiet else _Progress(desc=stem)
     with handle_signals():  # SIGINT/SIGTERM stop the loop cleanly (orchestrator.interrupt)
         result = run_system(system, progress=progress)
+        result.metadata["overrides"] = {"command_line": overrides}  # the --set values
         try:
             paths = write_result(result, out_dir, stem, fmt)
         except OSError as exc:
@@ -184,7 +198,7 @@ def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", worker
     summary are written)."""
     from orchestrator.interrupt import handle_signals, requested
     from orchestrator.results.output import check_writable, experiment_targets, refuse_existing
-    from orchestrator.results.summary import compact, markdown_table
+    from orchestrator.results.terminal import wrap
     from orchestrator.sweep.runner import run_experiment
 
     if scheduler and executor != "dask":
@@ -216,15 +230,10 @@ def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", worker
         sys.exit(exit_code_for_signal(signum))
     failed = res.summary[res.summary["status"] != "ok"]
     if not quiet:
-        counts = (f"{len(exp.cases)} case(s): ran {len(res.ran)} on {res.executor}"
-                  + (f", {len(res.resumed)} already finished (--resume)" if resume else "")
-                  + f"; {len(exp.cases) - len(failed)} ok, {len(failed)} failed")
-        table = markdown_table(compact(res.summary)) if len(exp.cases) <= MAX_PRINTED_CASES \
-            else f"(the summary table: {out_dir / 'summary.md'})"
-        click.echo(f"{file}: {counts}\n{table}")
-        if len(res.comparison):
-            click.echo(f"\ncomparison with the paper (ratio = gyrobot / paper):\n"
-                       f"{markdown_table(res.comparison)}")
+        _print_summary(file, exp, res, out_dir, resume, len(failed))
+    else:
+        for text in res.warnings:
+            _err("\n".join(wrap(text, "warning: ")))
     for row in failed.head(MAX_PRINTED_CASES).itertuples(index=False):
         _err(f"error: case {row.case} failed: {row.message}")
     if len(failed) > MAX_PRINTED_CASES:
@@ -236,6 +245,58 @@ def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", worker
         click.echo(f"{len(res.paths)} files written to {out_dir}",
                    err=bool(len(failed) or res.plot_errors))
     sys.exit(EXIT_RUN_FAILED if len(failed) or res.plot_errors else EXIT_OK)
+
+
+def _selected(exp, cases, limit, samples):
+    """The subset of ``exp`` that --case / --limit / --samples ask for (exit 2 if none)."""
+    from orchestrator.sweep.select import select_cases
+
+    try:
+        return select_cases(exp, cases, limit=limit, samples=samples)
+    except ConfigError as exc:
+        _err(f"error: {exc}")
+        sys.exit(EXIT_INVALID)
+
+
+def _print_summary(file, exp, res, out_dir, resume, n_failed):
+    """The end of ``gyrobot run EXPERIMENT.yaml``: counts, notes, the compact summary,
+    the aggregates (more than one case) and the comparison, every line within 100
+    columns (orchestrator.results.terminal); warnings on stderr."""
+    from orchestrator.results.terminal import (
+        aggregate_lines,
+        comparison_lines,
+        summary_lines,
+        wrap,
+    )
+    from orchestrator.sweep.select import selection_text
+
+    subset = f" ({selection_text(exp)})" if exp.selection else ""
+    counts = (f"{len(exp.cases)} case(s){subset}: ran {len(res.ran)} on {res.executor}"
+              + (f", {len(res.resumed)} already finished (--resume)" if resume else "")
+              + f"; {len(exp.cases) - n_failed} ok, {n_failed} failed")
+    first = f"{file}: {counts}"  # the file on a line of its own when both do not fit
+    lines = [first] if len(first) <= 100 else [f"{file}:", *wrap(counts)]
+    for text in res.warnings:
+        _err("\n".join(wrap(text, "warning: ")))
+    if len(exp.cases) <= MAX_PRINTED_CASES:
+        lines += ["", *summary_lines(res.summary)]
+    if len(res.summary) > 1:
+        from orchestrator.results.summary import group_column
+
+        by = group_column(res.summary)
+        lines += ["", f"median and 5-95 % range of the ok cases"
+                      f"{f' per {by}' if by else ''}:", *aggregate_lines(res.summary)]
+    if len(res.comparison):
+        lines += ["", "comparison with the paper (ratio = gyrobot / paper):",
+                  *comparison_lines(res.comparison)]
+        from orchestrator.sweep.notes import changed_text
+
+        if changed_text(exp):
+            lines += wrap(f"not the experiment's time grid: the command line set "
+                          f"{changed_text(exp)}; the ratios do not compare like with like "
+                          f"(comparison.md)", "warning: ")
+    lines += wrap(f"every column: {out_dir / 'summary.md'}")
+    click.echo("\n".join(lines))
 
 
 @cli.command()

@@ -225,12 +225,13 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
 
 
 def metadata(system, slaves, status, failure, wall, loop=None) -> dict:
-    """The run's metadata (the Parquet file's ``gyrobot`` key).
+    """The run's metadata (the Parquet file's ``gyrobot`` key; docs/experiments.md, "What
+    every result file carries").
 
     Parameters
     ----------
     system : ResolvedSystem
-        The system run (its algorithm, order, times, ``record_every``; its
+        The system run (its algorithm, order, times, ``record_every``, ``record``; its
         ``source``, ``resolved_dict()`` and ``components`` if it has them).
     slaves : dict of str to Slave
         Its instances (model name, GUID, generation tool of each).
@@ -239,7 +240,7 @@ def metadata(system, slaves, status, failure, wall, loop=None) -> dict:
     failure : Failure or None
         What failed, if anything.
     wall : float
-        The run's wall-clock time [s].
+        The run's wall-clock time [s] (initialisation and loop), which dates its start.
     loop : str or None
         The stepping loop that ran, "native" (compiled) or "python"; None if the run
         never got to it.
@@ -247,19 +248,29 @@ def metadata(system, slaves, status, failure, wall, loop=None) -> dict:
     Returns
     -------
     dict
-        ``gyrobot_version``, ``source``, ``config``, ``fmus``, the algorithm, order and
-        time grid, ``status``, ``message``, ``failure``, ``wall_time_s``, ``loop``.
+        ``gyrobot_version``, ``source``, ``config``, ``fmus`` (each with its file's
+        ``sha256``), the algorithm, order and time grid, ``status``, ``message``,
+        ``failure``, ``wall_time_s``, ``loop``, ``units`` (column -> unit of the record:
+        ``time`` and every recorded variable), ``versions`` (Python and the packages of
+        :data:`orchestrator.system.provenance.PACKAGES`), ``started_utc`` (ISO 8601) and
+        ``overrides`` (empty here: the caller adds the values it changed).
     """
+    from orchestrator.system import provenance
+
+    digests = provenance.fmu_digests(system)
     fmus = {}
     for name, s in slaves.items():
         comp = system.components.get(name) if hasattr(system, "components") else None
         fmus[name] = {"model_name": s.model.model_name, "guid": s.model.guid,
                       "generation_tool": s.model.generation_tool,
-                      "path": str(comp.fmu) if comp is not None else None}
+                      "path": str(comp.fmu) if comp is not None else None,
+                      "sha256": digests.get(name, "")}
+    columns = ["time"] + [f"{i}.{v}" for i, v in getattr(system, "record", ())]
     return {
         "gyrobot_version": gyrobot_version(),
         "source": getattr(system, "source", None),
         "config": system.resolved_dict() if hasattr(system, "resolved_dict") else None,
+        "overrides": {},
         "fmus": fmus,
         "algorithm": system.algorithm,
         "order": list(system.order),
@@ -272,5 +283,7 @@ def metadata(system, slaves, status, failure, wall, loop=None) -> dict:
             "status": failure.status, "message": failure.message},
         "wall_time_s": wall,
         "loop": loop,
+        "units": provenance.column_units(system, columns),
+        "versions": provenance.package_versions(),
+        "started_utc": provenance.utc_timestamp(wall),
     }
-

@@ -22,12 +22,29 @@ from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt
 
 Pair = tuple[str, str]
 
-#: every metric in the summary, in column order (units in :func:`compute`)
+#: every metric in the summary, in column order (units: :data:`UNITS`)
 METRICS = (
     "energy_sum", "energy_integral", "torque_energy_sum", "torque_energy_integral",
     "rms_position_error", "max_position_error", "peak_v", "peak_omega", "singular_steps",
     "n_samples", "record_interval", "horizon", "t_end",
 )
+
+#: the unit of each metric (and of the summary's other computed columns): the one table
+#: the result files' ``units`` and the printed headers take them from ("" = a count)
+UNITS = {
+    "energy_sum": "(m/s)^2+(rad/s)^2 summed per sample",
+    "energy_integral": "m^2/s+rad^2/s",
+    "torque_energy_sum": "(N.m)^2 summed per sample",
+    "torque_energy_integral": "(N.m)^2.s",
+    "rms_position_error": "m", "max_position_error": "m",
+    "peak_v": "m/s", "peak_omega": "rad/s",
+    "singular_steps": "", "n_samples": "",
+    "record_interval": "s", "horizon": "s", "t_end": "s",
+    "wall_time_s": "s",
+}
+
+#: the metrics computed over the window ``t >= transient`` (the others: every sample)
+TRANSIENT_METRICS = ("rms_position_error", "max_position_error")
 
 
 class MetricSpec(BaseModel):
@@ -59,6 +76,60 @@ class MetricSpec(BaseModel):
             for i, name in enumerate(getattr(self, key) or ()):
                 out[f"{key}[{i}]"] = name
         return out
+
+
+def windows(spec: MetricSpec | None, t0: float, stop: float) -> dict:
+    """The time windows the metrics are computed over (for the result files' metadata).
+
+    Parameters
+    ----------
+    spec : MetricSpec or None
+        The experiment's metrics.
+    t0, stop : float
+        The run's start and stop time [s].
+
+    Returns
+    -------
+    dict
+        ``{"transient": {"from_s": transient, "to_s": stop, "metrics": [...]}, "all":
+        {"from_s": t0, "to_s": stop, "metrics": [...]}}``: :data:`TRANSIENT_METRICS` over
+        ``t >= transient``, the other metrics of :data:`METRICS` over every sample;
+        ``{}`` without a spec.
+    """
+    if spec is None:
+        return {}
+    rest = [m for m in METRICS if m not in TRANSIENT_METRICS]
+    return {"transient": {"from_s": float(spec.transient), "to_s": float(stop),
+                          "metrics": list(TRANSIENT_METRICS)},
+            "all": {"from_s": float(t0), "to_s": float(stop), "metrics": rest}}
+
+
+def transient_warning(spec: MetricSpec | None, t0: float, stop: float) -> str | None:
+    """The warning when the transient window is not shorter than the horizon.
+
+    Parameters
+    ----------
+    spec : MetricSpec or None
+        The experiment's metrics.
+    t0, stop : float
+        The run's start and stop time [s].
+
+    Returns
+    -------
+    str or None
+        When ``transient >= stop`` and the position errors are computed: the text naming
+        the transient, the horizon and what becomes of :data:`TRANSIENT_METRICS` (NaN
+        when no sample is left; the last sample alone when ``transient == stop``). None
+        otherwise.
+    """
+    if spec is None or spec.position is None or spec.reference is None:
+        return None
+    transient = float(spec.transient)
+    if transient < stop:
+        return None
+    what = "NaN (no sample left)" if transient > stop else "from the last sample alone"
+    return (f"the metrics' transient ({transient:g} s) is not shorter than the horizon "
+            f"({t0:g} to {stop:g} s): {' and '.join(TRANSIENT_METRICS)} are {what}")
 
 
 def _nan_if_empty(x: np.ndarray, value) -> float:

@@ -13,14 +13,18 @@ from pathlib import Path
 
 import pandas as pd
 
-from orchestrator.results.metrics import METRICS
-from orchestrator.results.writers import atomic_file
+from orchestrator.results.metrics import METRICS, UNITS
+from orchestrator.results.writers import arrow_table, atomic_file
 
 #: the metrics of the compact table (printed, and in summary.md); all-NaN columns dropped
 KEY_METRICS = ("energy_sum", "energy_integral", "torque_energy_sum", "torque_energy_integral",
                "rms_position_error", "max_position_error", "peak_v", "peak_omega",
                "singular_steps")
 COMPARISON_COLUMNS = ["case", "metric", "paper", "gyrobot", "ratio"]
+#: the columns of :func:`aggregate`
+AGGREGATE_COLUMNS = ["group", "metric", "n", "median", "p5", "p95"]
+#: the percentiles of the aggregate's range [%]
+PERCENTILES = (5.0, 95.0)
 
 
 def _cell(value, floatfmt: str) -> str:
@@ -87,6 +91,92 @@ def parameter_columns(summary: pd.DataFrame) -> list[str]:
     return [c for c in summary.columns if c not in fixed]
 
 
+def summary_units(columns, system=None) -> dict[str, str]:
+    """The unit of each summary column.
+
+    Parameters
+    ----------
+    columns : iterable of str
+        The summary's columns (or a row's keys).
+    system : ResolvedSystem, optional
+        A case's system: the parameter columns get its variables' units
+        (:func:`orchestrator.system.provenance.variable_unit`).
+
+    Returns
+    -------
+    dict of str to str
+        Column -> unit: a metric's from :data:`orchestrator.results.metrics.UNITS`, a
+        parameter's from the model description (``s`` for the time grid), ``""`` for
+        ``case``, ``name``, ``sample``, ``status``, ``message`` and a dimensionless
+        parameter.
+    """
+    from orchestrator.system.provenance import variable_unit
+
+    text = {"case", "name", "sample", "status", "message"}
+    return {c: UNITS[c] if c in UNITS else "" if c in text or system is None
+            else variable_unit(system, c) for c in columns}
+
+
+def group_column(summary: pd.DataFrame) -> str | None:
+    """The column a sweep's aggregates are grouped by.
+
+    Parameters
+    ----------
+    summary : pandas.DataFrame
+        An experiment's summary.
+
+    Returns
+    -------
+    str or None
+        ``name`` when some case name has several cases (a grid, Monte Carlo samples);
+        else ``controller.law`` when it is a column with several values (each case a
+        law and a setting, as in paper_table1); else None (one group).
+    """
+    if "name" in summary and summary["name"].duplicated().any():
+        return "name"
+    law = "controller.law"
+    if law in summary and summary[law].nunique() > 1:
+        return law
+    return None
+
+
+def aggregate(summary: pd.DataFrame, metrics=None) -> pd.DataFrame:
+    """The median and the 5-95 % range of each metric per group, over the ok cases.
+
+    Parameters
+    ----------
+    summary : pandas.DataFrame
+        An experiment's summary.
+    metrics : sequence of str, optional
+        The metrics (default: the :data:`KEY_METRICS` present and not all NaN).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`AGGREGATE_COLUMNS`, one row per group (:func:`group_column`, in
+        order of appearance; ``all`` for one group) and metric: ``n`` the ok cases with
+        a value, ``median`` (:func:`numpy.median`), ``p5`` and ``p95``
+        (:func:`numpy.percentile`, linear) of their values; NaN where ``n`` is 0.
+    """
+    import numpy as np
+
+    if metrics is None:
+        metrics = [m for m in KEY_METRICS if m in summary and summary[m].notna().any()]
+    ok = summary[summary["status"] == "ok"]
+    by = group_column(summary)
+    groups = list(dict.fromkeys(summary[by])) if by else ["all"]
+    rows = []
+    for g in groups:
+        members = ok[ok[by] == g] if by else ok
+        for m in metrics:
+            x = members[m].to_numpy(float)
+            x = x[~np.isnan(x)]
+            lo, hi = np.percentile(x, PERCENTILES) if len(x) else (math.nan, math.nan)
+            rows.append((str(g), m, len(x), float(np.median(x)) if len(x) else math.nan,
+                         float(lo), float(hi)))
+    return pd.DataFrame(rows, columns=AGGREGATE_COLUMNS)
+
+
 def compact(summary: pd.DataFrame) -> pd.DataFrame:
     """The summary reduced to its key columns (printed, and the table of summary.md).
 
@@ -134,7 +224,8 @@ def comparison(cases, summary: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=COMPARISON_COLUMNS)
 
 
-def summary_markdown(summary: pd.DataFrame, title: str, description: str = "") -> str:
+def summary_markdown(summary: pd.DataFrame, title: str, description: str = "",
+                     notes=()) -> str:
     """The text of summary.md.
 
     Parameters
@@ -145,28 +236,39 @@ def summary_markdown(summary: pd.DataFrame, title: str, description: str = "") -
         The heading (the experiment's name).
     description : str, optional
         A paragraph under the heading (stripped; none when empty).
+    notes : sequence of str, optional
+        Lines under the description (the subset, the time grid, the overrides, the
+        warnings: :func:`orchestrator.sweep.notes.summary_notes`), one paragraph.
 
     Returns
     -------
     str
-        The heading, the description, the :func:`compact` table, the failed cases with
-        their messages, and where every column is; ends with a newline.
+        The heading, the description, the notes, the :func:`compact` table, the failed
+        cases with their messages, for more than one case the :func:`aggregate` table,
+        and where every column is; ends with a newline.
     """
     parts = [f"# {title}", ""]
     if description:
         parts += [description.strip(), ""]
+    if notes:
+        parts += [line for n in notes for line in (n, "")]
     parts += [markdown_table(compact(summary)), ""]
     failed = summary[summary["status"] != "ok"]
     if len(failed):
         parts += ["Failed cases:", ""]
         parts += [f"- `{r.case}`: {r.message}" for r in failed.itertuples(index=False)]
         parts.append("")
-    parts.append("All columns (every metric, units in `orchestrator.results.metrics`): "
+    if len(summary) > 1:
+        by = group_column(summary)
+        parts += [f"Aggregates over the ok cases{f' per {by}' if by else ''}: median and "
+                  f"5-95 % range (numpy.percentile):", "",
+                  markdown_table(aggregate(summary)), ""]
+    parts.append("All columns (every metric; units in the metadata of summary.parquet): "
                  "summary.csv, summary.parquet.")
     return "\n".join(parts) + "\n"
 
 
-def comparison_markdown(table: pd.DataFrame, title: str) -> str:
+def comparison_markdown(table: pd.DataFrame, title: str, notes=()) -> str:
     """The text of comparison.md.
 
     Parameters
@@ -175,13 +277,17 @@ def comparison_markdown(table: pd.DataFrame, title: str) -> str:
         The table of :func:`comparison`.
     title : str
         The experiment's name, in the heading.
+    notes : sequence of str, optional
+        Lines under the heading (the time grid, and a warning when it is not the
+        experiment's: :func:`orchestrator.sweep.notes.comparison_notes`).
 
     Returns
     -------
     str
-        A heading, what the ratio is, and the table; ends with a newline.
+        A heading, the notes, what the ratio is, and the table; ends with a newline.
     """
-    return (f"# {title}: comparison with the paper\n\nratio = gyrobot / paper\n\n"
+    head = "".join(f"{n}\n\n" for n in notes)
+    return (f"# {title}: comparison with the paper\n\n{head}ratio = gyrobot / paper\n\n"
             + markdown_table(table) + "\n")
 
 
@@ -198,7 +304,8 @@ def _arrow_safe(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def write_summary(out_dir, summary: pd.DataFrame, table: pd.DataFrame | None, title: str,
-                  description: str = "") -> list[Path]:
+                  description: str = "", metadata: dict | None = None, notes=(),
+                  comparison_notes=()) -> list[Path]:
     """Write an experiment's summary (and comparison) files, each atomically.
 
     Parameters
@@ -215,6 +322,11 @@ def write_summary(out_dir, summary: pd.DataFrame, table: pd.DataFrame | None, ti
         The experiment's name, in the Markdown headings.
     description : str, optional
         The experiment's description, in summary.md.
+    metadata : dict, optional
+        summary.parquet's metadata (JSON under ``gyrobot``, its ``units`` as each
+        column's field metadata ``unit``: :func:`orchestrator.results.writers.arrow_table`).
+    notes, comparison_notes : sequence of str, optional
+        The lines at the top of summary.md and of comparison.md.
 
     Returns
     -------
@@ -222,7 +334,6 @@ def write_summary(out_dir, summary: pd.DataFrame, table: pd.DataFrame | None, ti
         The files written: summary.csv, summary.parquet, summary.md, then comparison.md
         and comparison.csv if written.
     """
-    import pyarrow as pa
     import pyarrow.parquet as pq
 
     out = Path(out_dir)
@@ -230,15 +341,15 @@ def write_summary(out_dir, summary: pd.DataFrame, table: pd.DataFrame | None, ti
     with atomic_file(paths[0], "w") as f:
         summary.to_csv(f, index=False, float_format="%.17g")
     buf = io.BytesIO()
-    pq.write_table(pa.Table.from_pandas(_arrow_safe(summary), preserve_index=False), buf)
+    pq.write_table(arrow_table(_arrow_safe(summary), metadata), buf)
     with atomic_file(paths[1], "wb") as f:
         f.write(buf.getvalue())
     with atomic_file(paths[2], "w") as f:
-        f.write(summary_markdown(summary, title, description))
+        f.write(summary_markdown(summary, title, description, notes))
     if table is not None and len(table):
         paths += [out / "comparison.md", out / "comparison.csv"]
         with atomic_file(paths[3], "w") as f:
-            f.write(comparison_markdown(table, title))
+            f.write(comparison_markdown(table, title, comparison_notes))
         with atomic_file(paths[4], "w") as f:
             table.to_csv(f, index=False, float_format="%.17g")
     return paths

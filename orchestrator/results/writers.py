@@ -3,7 +3,9 @@
 Each file is written to a temporary file in the target's folder, flushed and fsync'ed,
 then moved over the target with ``os.replace``: a crash leaves either the old file or
 the new one, never half of one. Parquet files carry the run's metadata as JSON under
-the schema-metadata key ``gyrobot``; a CSV gets it beside it as ``<name>.meta.json``.
+the schema-metadata key ``gyrobot``, and each column's unit (the metadata's ``units``)
+also as the field metadata ``unit``; a CSV gets the metadata beside it as
+``<name>.meta.json`` (docs/experiments.md, "What every result file carries").
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ import tempfile
 from pathlib import Path
 
 METADATA_KEY = b"gyrobot"
+#: the Parquet field-metadata key of a column's unit
+UNIT_KEY = b"unit"
 
 
 @contextlib.contextmanager
@@ -84,6 +88,79 @@ def write_csv(result, path) -> Path:
     return path
 
 
+def with_metadata(table, meta: dict | None, extra: dict | None = None):
+    """A pyarrow Table with gyrobot's metadata in its schema.
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+        The table.
+    meta : dict or None
+        The metadata: JSON under the schema key :data:`METADATA_KEY` (values JSON cannot
+        hold as their ``str``); its ``units`` (column -> unit) also become each field's
+        :data:`UNIT_KEY` metadata (``""`` for a column it does not name). None: the
+        table unchanged (but for ``extra``).
+    extra : dict of bytes to bytes, optional
+        More schema-metadata keys (e.g. a summary part's fingerprint).
+
+    Returns
+    -------
+    pyarrow.Table
+        The same columns; the schema's existing metadata (pandas') kept.
+    """
+    import pyarrow as pa
+
+    schema_meta = {**(table.schema.metadata or {}), **(extra or {})}
+    fields = list(table.schema)
+    if meta is not None:
+        units = meta.get("units") or {}
+        fields = [f.with_metadata({**(f.metadata or {}), UNIT_KEY: str(
+            units.get(f.name, "")).encode("utf-8")}) for f in fields]
+        schema_meta[METADATA_KEY] = _json(meta).encode("utf-8")
+    return pa.Table.from_arrays(table.columns, schema=pa.schema(fields, metadata=schema_meta))
+
+
+def arrow_table(df, meta: dict | None):
+    """A DataFrame as a pyarrow Table carrying gyrobot's metadata (:func:`with_metadata`).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The table; its index is not kept, the columns keep their types.
+    meta : dict or None
+        The metadata, as :func:`with_metadata` takes it.
+
+    Returns
+    -------
+    pyarrow.Table
+    """
+    import pyarrow as pa
+
+    return with_metadata(pa.Table.from_pandas(df, preserve_index=False), meta)
+
+
+def write_table(table, path) -> Path:
+    """Write a pyarrow Table as a Parquet file, atomically.
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+        E.g. from :func:`arrow_table`.
+    path : str or os.PathLike
+        The Parquet file (its folder is created).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    import pyarrow.parquet as pq
+
+    with atomic_file(path, "wb") as f:
+        pq.write_table(table, f)
+    return Path(path)
+
+
 def write_parquet(result, path) -> Path:
     """Write a run's record as Parquet, its metadata in the schema, atomically.
 
@@ -99,19 +176,11 @@ def write_parquet(result, path) -> Path:
     -------
     pathlib.Path
         ``path``. The metadata is JSON under the schema-metadata key ``gyrobot``
-        (:data:`METADATA_KEY`), beside pandas' own; :func:`read_parquet_metadata` reads
-        it back.
+        (:data:`METADATA_KEY`), beside pandas' own, and each column's unit is its
+        field's ``unit`` (:func:`arrow_table`); :func:`read_parquet_metadata` reads the
+        JSON back.
     """
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    table = pa.Table.from_pandas(result.dataframe, preserve_index=False)
-    meta = dict(table.schema.metadata or {})
-    meta[METADATA_KEY] = _json(result.metadata).encode("utf-8")
-    table = table.replace_schema_metadata(meta)
-    with atomic_file(path, "wb") as f:
-        pq.write_table(table, f)
-    return Path(path)
+    return write_table(arrow_table(result.dataframe, result.metadata), path)
 
 
 def read_parquet_metadata(path) -> dict:

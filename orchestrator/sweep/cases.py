@@ -21,7 +21,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -115,6 +115,14 @@ class Experiment:
     plots: list[str]
     overrides: dict  # the experiment's `set` then the caller's overrides
     config: ExperimentConfig | None = None
+    caller_overrides: dict = field(default_factory=dict)  # gyrobot run --set, apart
+    #: the time grid and record interval as the file sets them (before the caller's
+    #: overrides): simulation.start/stop/step, record.interval -> value (None: default)
+    file_settings: dict = field(default_factory=dict)
+    #: a subset run (:func:`select_cases`): {"of": all cases, "case": [...], "limit": N,
+    #: "samples": N}; None: every case
+    selection: dict | None = None
+    excluded: list = field(default_factory=list)  # the ids of the cases not selected
 
 
 # -- case ids ------------------------------------------------------------------------------
@@ -424,4 +432,20 @@ def load_experiment(source, overrides: dict | None = None, validate_fmus: bool |
         raise ExperimentError(problems, src)
     return Experiment(name=name, path=path, description=cfg.description or "", cases=cases,
                       metrics=cfg.metrics, plots=list(cfg.plots),
-                      overrides={**cfg.overrides, **overrides}, config=cfg)
+                      overrides={**cfg.overrides, **overrides}, config=cfg,
+                      caller_overrides=overrides, file_settings=_file_settings(cfg, raw))
+
+
+#: the settings whose file values an experiment keeps (the comparison's horizon note)
+SETTINGS = ("simulation.start", "simulation.stop", "simulation.step", "record.interval")
+
+
+def _file_settings(cfg: ExperimentConfig, raw: dict) -> dict:
+    """:data:`SETTINGS` -> the value the experiment file gives (its `set`, else the base
+    system's), None where neither does."""
+    out = {}
+    for key in SETTINGS:
+        section, _, name = key.partition(".")
+        base = raw.get(section) if isinstance(raw.get(section), dict) else {}
+        out[key] = cfg.overrides.get(key, base.get(name))
+    return out

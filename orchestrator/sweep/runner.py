@@ -39,8 +39,10 @@ class ExperimentResult:
     ``runs``: case id -> RunResult; ``comparison``: case, metric, paper, gyrobot, ratio;
     ``paths``: the files written; ``plot_errors``: plots that raised; ``ran``: the ids of
     the cases run now, ``resumed``: those found finished in the output folder (``resume``);
-    ``executor``: where the cases ran (:meth:`orchestrator.sweep.executors.Executor.describe`).
-    With an output folder, ``runs`` reads each run back from it on access."""
+    ``executor``: where the cases ran (:meth:`orchestrator.sweep.executors.Executor.describe`);
+    ``warnings``: what the results may not mean (a transient not shorter than the
+    horizon); ``metadata``: the summary's (:func:`summary_metadata`). With an output
+    folder, ``runs`` reads each run back from it on access."""
 
     experiment: Experiment
     summary: pd.DataFrame
@@ -51,6 +53,8 @@ class ExperimentResult:
     ran: list[str] = field(default_factory=list)
     resumed: list[str] = field(default_factory=list)
     executor: str = "serial"
+    warnings: list[str] = field(default_factory=list)
+    metadata: dict = field(default_factory=dict)  # what summary.parquet carries
 
     @property
     def ok(self) -> bool:
@@ -174,6 +178,113 @@ def _summary_frame(rows: list[dict]) -> pd.DataFrame:
     return pd.DataFrame([{c: r.get(c) for c in columns} for r in rows], columns=columns)
 
 
+def overrides_of(exp: Experiment, case: Case | None = None) -> dict:
+    """The overrides of a run, kept apart by where they came from.
+
+    Parameters
+    ----------
+    exp : Experiment
+        The experiment.
+    case : Case, optional
+        One of its cases.
+
+    Returns
+    -------
+    dict
+        ``{"command_line": the --set values, "experiment": the file's set, "case": the
+        case's own (set, grid point, Monte Carlo sample)}``; without ``case``, no
+        ``"case"`` key.
+    """
+    cfg = exp.config
+    out = {"command_line": dict(exp.caller_overrides),
+           "experiment": dict(cfg.overrides) if cfg is not None else {}}
+    if case is not None:
+        out["case"] = dict(case.overrides)
+    return out
+
+
+def _warnings(exp: Experiment) -> list[str]:
+    """The transient warning of each distinct horizon of the cases, once each."""
+    found = []
+    for c in exp.cases:
+        text = _metrics.transient_warning(exp.metrics, c.system.t0, c.system.stop)
+        if text is not None and text not in found:
+            found.append(text)
+    return found
+
+
+def case_metadata(exp: Experiment, case: Case, meta: dict) -> dict:
+    """A case's run metadata with what the experiment adds.
+
+    Parameters
+    ----------
+    exp : Experiment
+        The experiment.
+    case : Case
+        The case run.
+    meta : dict
+        Its run's metadata (:func:`orchestrator.cosim.execution.metadata`).
+
+    Returns
+    -------
+    dict
+        ``meta`` plus ``experiment``, ``case``, ``overrides`` (:func:`overrides_of`),
+        ``metric_spec``, ``metric_windows`` (:func:`orchestrator.results.metrics.windows`)
+        and ``warnings``.
+    """
+    s, spec = case.system, exp.metrics
+    warning = _metrics.transient_warning(spec, s.t0, s.stop)
+    return {**meta, "experiment": exp.name, "case": case.id,
+            "overrides": overrides_of(exp, case),
+            "metric_spec": spec.model_dump(mode="json") if spec is not None else None,
+            "metric_windows": _metrics.windows(spec, s.t0, s.stop),
+            "warnings": [warning] if warning else []}
+
+
+def summary_metadata(exp: Experiment, summary: pd.DataFrame, started: str,
+                     warnings: list[str]) -> dict:
+    """What summary.parquet carries under ``gyrobot`` (docs/experiments.md).
+
+    Parameters
+    ----------
+    exp : Experiment
+        The experiment run.
+    summary : pandas.DataFrame
+        Its summary.
+    started : str
+        When the run started (UTC, ISO 8601).
+    warnings : list of str
+        The run's warnings.
+
+    Returns
+    -------
+    dict
+        ``experiment``, ``source``, ``config`` (the experiment as parsed, defaults
+        filled in), ``overrides`` (:func:`overrides_of`; each case's own are its
+        parameter columns), ``metric_spec``, ``metric_windows`` (of the first case's
+        horizon), ``units`` (every column), ``versions``, ``fmus`` (instance -> path and
+        sha256), ``started_utc``, ``selection`` and ``warnings``.
+    """
+    from orchestrator.system import provenance
+
+    first = exp.cases[0].system if exp.cases else None
+    spec = exp.metrics
+    digests = provenance.fmu_digests(first) if first is not None else {}
+    return {
+        "gyrobot_version": provenance.package_versions()["gyrobot"],
+        "experiment": exp.name, "source": str(exp.path) if exp.path else None,
+        "config": exp.config.model_dump(mode="json", by_alias=True) if exp.config else None,
+        "overrides": overrides_of(exp),
+        "metric_spec": spec.model_dump(mode="json") if spec is not None else None,
+        "metric_windows": _metrics.windows(spec, first.t0, first.stop) if first else {},
+        "units": _summary.summary_units(summary.columns, first),
+        "versions": provenance.package_versions(),
+        "fmus": {n: {"path": str(c.fmu), "sha256": digests.get(n, "")}
+                 for n, c in (first.components.items() if first is not None else ())},
+        "started_utc": started, "selection": exp.selection, "warnings": list(warnings),
+    }
+
+
 def _run_pending(exp, pending, ex, store, prints, rows, bar):
     """Run the pending cases on ``ex``, storing each; ``(memory runs, paths, ran ids)``."""
     memory, paths, ran = {}, [], []
@@ -192,8 +303,11 @@ def _run_pending(exp, pending, ex, store, prints, rows, bar):
             from orchestrator.sweep.store import plain_row
 
             row = plain_row(outcome.row)
+            outcome.result.metadata = meta = case_metadata(exp, case, outcome.result.metadata)
             if store is not None:
-                paths += store.write(case.id, outcome.result, row, prints[case.id])
+                units = _summary.summary_units(row, case.system)
+                paths += store.write(case.id, outcome.result, row, prints[case.id],
+                                     part_meta={**meta, "units": units})
             else:
                 memory[case.id] = outcome.result
         rows[case.id] = row
@@ -253,14 +367,17 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
     from tqdm import tqdm
 
     from orchestrator.sweep.executors import Executor, make_executor
+    from orchestrator.sweep.notes import comparison_notes, summary_notes
     from orchestrator.sweep.store import ResultStore, StoredRuns, fingerprint
+    from orchestrator.system.provenance import utc_timestamp
 
+    started = utc_timestamp()
     out = Path(out_dir) if out_dir is not None else None
     if resume and out is None:
         raise ValueError("resume needs the output folder of the interrupted run (out_dir)")
     store = ResultStore(out, fmt) if out is not None else None
     prints = {c.id: fingerprint(c, exp.metrics) for c in exp.cases} if store else {}
-    rows = store.prepare(prints, resume) if store else {}
+    rows = store.prepare(prints, resume, keep=exp.excluded) if store else {}
     resumed = [c.id for c in exp.cases if c.id in rows]
     pending = [c for c in exp.cases if c.id not in rows]
     own = not isinstance(executor, Executor)
@@ -277,10 +394,15 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
     summary = _summary_frame([rows[c.id] for c in exp.cases if c.id in rows])
     table = _summary.comparison(exp.cases, summary)
     runs = StoredRuns([c.id for c in exp.cases if c.id in rows], out, memory)
+    warnings = _warnings(exp)
     result = ExperimentResult(exp, summary, runs, table, paths, ran=ran, resumed=resumed,
-                              executor=described)
+                              executor=described, warnings=warnings,
+                              metadata=summary_metadata(exp, summary, started, warnings))
     if out is not None:
-        paths += _summary.write_summary(out, summary, table, exp.name, exp.description)
+        paths += _summary.write_summary(out, summary, table, exp.name, exp.description,
+                                        metadata=result.metadata,
+                                        notes=summary_notes(exp, warnings),
+                                        comparison_notes=comparison_notes(exp))
         if plots and exp.plots:
             _plot(result, out / "plots")
     return result

@@ -37,7 +37,12 @@ from collections import OrderedDict
 from collections.abc import Mapping
 from pathlib import Path
 
-from orchestrator.results.writers import atomic_file, write_csv, write_parquet
+from orchestrator.results.writers import (
+    with_metadata,
+    write_csv,
+    write_parquet,
+    write_table,
+)
 
 FINGERPRINT_KEY = b"gyrobot_fingerprint"
 TIMESERIES, PARTS, CASES = "timeseries", "summary_parts", "cases"
@@ -150,7 +155,8 @@ class ResultStore:
         return self.out / PARTS / f"{case_id}.parquet"
 
     # -- before the run ----------------------------------------------------------------------
-    def prepare(self, fingerprints: dict[str, str], resume: bool) -> dict[str, dict]:
+    def prepare(self, fingerprints: dict[str, str], resume: bool,
+                keep=()) -> dict[str, dict]:
         """Make the folder ready for a run: drop what does not belong to it.
 
         Parameters
@@ -161,17 +167,23 @@ class ResultStore:
             Keep the finished cases: those whose summary part is readable, holds one row
             whose status is not "interrupted", and carries the case's fingerprint.
             Without it every stored case is dropped.
+        keep : iterable of str, optional
+            With ``resume``: ids of cases of the experiment that this (subset) run does
+            not run; their stored files are left as they are (neither read nor removed).
 
         Returns
         -------
         dict of str to dict
             Case id -> summary row of each finished case kept (empty without
-            ``resume``). The summary parts and time series of every other case, and
-            the temporary files a killed run left, are removed.
+            ``resume``). The summary parts and time series of every other case (not in
+            ``keep``), and the temporary files a killed run left, are removed.
         """
         finished = {}
+        keep = set(keep) if resume else set()
         for path in sorted((self.out / PARTS).glob("*.parquet")):
             cid = path.stem
+            if cid in keep:
+                continue
             row = self._read_part(path, fingerprints.get(cid)) if resume else None
             if row is None:
                 self._drop(cid)
@@ -180,7 +192,7 @@ class ResultStore:
         ts = self.out / TIMESERIES
         for folder in sorted(ts.glob("case=*")) if ts.is_dir() else ():
             cid = folder.name.removeprefix("case=")
-            if cid not in finished:
+            if cid not in finished and cid not in keep:
                 shutil.rmtree(folder, ignore_errors=True)
         leftovers = [*self.out.glob(".*.tmp")]  # temporary files of a killed run
         for sub in (TIMESERIES, PARTS, CASES):
@@ -213,7 +225,8 @@ class ResultStore:
         shutil.rmtree(self.timeseries_path(cid).parent, ignore_errors=True)
 
     # -- one finished case -------------------------------------------------------------------
-    def write(self, case_id: str, result, row: dict, fp: str) -> list[Path]:
+    def write(self, case_id: str, result, row: dict, fp: str,
+              part_meta: dict | None = None) -> list[Path]:
         """Store one finished case: its time series, its ``cases/`` files, then its row.
 
         Parameters
@@ -226,6 +239,9 @@ class ResultStore:
             The case's summary row (numpy scalars allowed).
         fp : str
             The case's :func:`fingerprint`, stored with the row.
+        part_meta : dict, optional
+            The summary part's metadata (JSON under ``gyrobot``, its ``units`` as each
+            column's field metadata ``unit``); None: the run's metadata.
 
         Returns
         -------
@@ -236,7 +252,6 @@ class ResultStore:
             csv|both; its ``.meta.json`` beside it), and last the summary part.
         """
         import pyarrow as pa
-        import pyarrow.parquet as pq
 
         paths = []
         ts = self.timeseries_path(case_id)
@@ -251,13 +266,10 @@ class ResultStore:
                 paths.append(write_parquet(result, legacy))
         if self.fmt in ("csv", "both"):
             paths.append(write_csv(result, self.out / CASES / f"{case_id}.csv"))
-        table = pa.Table.from_pylist([plain_row(row)])
-        table = table.replace_schema_metadata({**(table.schema.metadata or {}),
-                                               FINGERPRINT_KEY: fp.encode()})
-        part = self.part_path(case_id)
-        with atomic_file(part, "wb") as f:
-            pq.write_table(table, f)
-        return paths + [part]
+        table = with_metadata(pa.Table.from_pylist([plain_row(row)]),
+                              result.metadata if part_meta is None else part_meta,
+                              {FINGERPRINT_KEY: fp.encode()})
+        return paths + [write_table(table, self.part_path(case_id))]
 
 
 def _link_or_copy(src: Path, dst: Path) -> Path:

@@ -80,11 +80,66 @@ def test_run_result_and_metadata_of_a_mock_run():
             "step": 0.1, "n_steps": 4, "record_every": 2, "status": "ok", "message": "",
             "failure": None, "loop": "python"}
     assert meta["fmus"]["delay"] == {"model_name": "Mock", "guid": "mock-Delay",
-                                     "generation_tool": "mock", "path": "<mock delay>"}
+                                     "generation_tool": "mock", "path": "<mock delay>",
+                                     "sha256": ""}  # a mock has no FMU file
     assert meta["config"]["record"] == {"variables": ["ramp.y", "delay.y"], "interval": 0.2,
                                         "every_steps": 2}
     # slaves passed in are the caller's: not terminated nor freed
     assert "terminate" not in comps["ramp"].calls and "free" not in comps["ramp"].calls
+
+
+def test_metadata_describes_the_run(circle_config):
+    """units from the model descriptions (fmpy's own read), each FMU's sha256 (hashlib of
+    the file), the versions (importlib.metadata), the start time (UTC, ISO 8601)."""
+    import datetime
+    import hashlib
+    import importlib.metadata
+    import platform
+
+    from fmpy import read_model_description
+
+    system = load_system(circle_config, overrides={"simulation.stop": 0.01})
+    before = datetime.datetime.now(datetime.timezone.utc)
+    res = run_system(system)
+    after = datetime.datetime.now(datetime.timezone.utc)
+    meta = res.metadata
+    assert list(meta["units"]) == list(res.dataframe.columns)
+    assert meta["units"]["time"] == "s"
+    for column, unit in meta["units"].items():
+        if column == "time":
+            continue
+        instance, name = column.split(".", 1)
+        md = read_model_description(circle_config["components"][instance]["fmu"])
+        (var,) = [v for v in md.modelVariables if v.name == name]
+        assert unit == (var.unit or ""), column
+    assert meta["units"]["robot.x"] == "m" and meta["units"]["robot.omega"] == "rad/s"
+    for instance, comp in circle_config["components"].items():
+        with open(comp["fmu"], "rb") as f:
+            assert meta["fmus"][instance]["sha256"] == hashlib.sha256(f.read()).hexdigest()
+    assert meta["versions"] == {"python": platform.python_version(), **{
+        name: importlib.metadata.version(name)
+        for name in ("gyrobot", "fmpy", "pythonfmu", "numpy", "pandas", "pyarrow")}}
+    started = datetime.datetime.fromisoformat(meta["started_utc"])
+    assert started.utcoffset() == datetime.timedelta(0)
+    assert before - datetime.timedelta(seconds=1) <= started <= after
+
+
+def test_the_fmu_digest_is_cached_by_path_size_and_mtime(tmp_path):
+    import hashlib
+    import os
+
+    from orchestrator.system.provenance import fmu_sha256
+
+    path = tmp_path / "x.fmu"
+    path.write_bytes(b"one")
+    assert fmu_sha256(path) == hashlib.sha256(b"one").hexdigest()
+    os.utime(path, ns=(1, 1))
+    path.write_bytes(b"two")  # a new content, size and mtime: read again
+    assert fmu_sha256(path) == hashlib.sha256(b"two").hexdigest()
+    st = path.stat()
+    path.write_bytes(b"owt")  # same size, the old mtime restored: the cached digest
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert fmu_sha256(path) == hashlib.sha256(b"two").hexdigest()
 
 
 class _Stubborn(mocks.Ramp):

@@ -76,11 +76,17 @@ def test_comparison_ratios():
 
 
 def test_summary_markdown_exact_text():
-    text = summary_markdown(_summary(), "Demo", "  two laws\n")
+    text = summary_markdown(_summary(), "Demo", "  two laws\n", notes=["Run at: 1 s.",
+                                                                       "Warning: w."])
+    # the aggregates: over the ok case fl alone (one group: no name repeats, no law column)
     assert text == "\n".join([
         "# Demo",
         "",
         "two laws",
+        "",
+        "Run at: 1 s.",
+        "",
+        "Warning: w.",
         "",
         "| case  | controller.alpha | energy_sum | energy_integral | status |",
         "|-------|-----------------:|-----------:|----------------:|--------|",
@@ -91,7 +97,14 @@ def test_summary_markdown_exact_text():
         "",
         "- `chaos`: controller: doStep at t=1 s",
         "",
-        "All columns (every metric, units in `orchestrator.results.metrics`): summary.csv, "
+        "Aggregates over the ok cases: median and 5-95 % range (numpy.percentile):",
+        "",
+        "| group | metric          |   n | median |   p5 |  p95 |",
+        "|-------|-----------------|----:|-------:|-----:|-----:|",
+        "| all   | energy_sum      |   1 |   12.5 | 12.5 | 12.5 |",
+        "| all   | energy_integral |   1 |   1.25 | 1.25 | 1.25 |",
+        "",
+        "All columns (every metric; units in the metadata of summary.parquet): summary.csv, "
         "summary.parquet.",
         "",
     ])

@@ -322,9 +322,10 @@ def test_cli_grid_prints_the_summary_and_exits_0(exp_dir, tmp_path, capsys):
                  "--set", "simulation.stop=0.1"])
     captured = capsys.readouterr()
     assert code == 0, captured.err
-    lines = captured.out.splitlines()
-    assert lines[1].startswith("| case ") and "energy_sum" in lines[1]
-    assert [ln.split("|")[1].strip() for ln in lines[3:7]] == GRID_IDS
+    lines = captured.out.splitlines()  # the compact table (orchestrator.results.terminal)
+    head = next(i for i, ln in enumerate(lines) if ln.startswith("case "))
+    assert "E_sum" in lines[head] and max(map(len, lines)) <= 100
+    assert [ln.split()[0] for ln in lines[head + 2:head + 6]] == GRID_IDS
     for cid in GRID_IDS:
         assert len(pd.read_csv(out / "cases" / f"{cid}.csv")) == 11  # 0.1 s, every 0.01 s
         assert (out / "cases" / f"{cid}.parquet").is_file()
