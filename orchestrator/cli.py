@@ -279,7 +279,7 @@ def _print_summary(file, exp, res, out_dir, resume, n_failed):
     for text in res.warnings:
         _err("\n".join(wrap(text, "warning: ")))
     if len(exp.cases) <= MAX_PRINTED_CASES:
-        lines += ["", *summary_lines(res.summary)]
+        lines += ["", *summary_lines(res.summary, res.metadata.get("units"))]
     if len(res.summary) > 1:
         from orchestrator.results.summary import group_column
 

@@ -113,8 +113,8 @@ def summary_units(columns, system=None) -> dict[str, str]:
     from orchestrator.system.provenance import variable_unit
 
     text = {"case", "name", "sample", "status", "message"}
-    return {c: UNITS[c] if c in UNITS else "" if c in text or system is None
-            else variable_unit(system, c) for c in columns}
+    return {c: UNITS[c] if c in UNITS else "" if c in text else variable_unit(system, c)
+            for c in columns}
 
 
 def group_column(summary: pd.DataFrame) -> str | None:

@@ -149,13 +149,16 @@ def _fit(candidates: list, first: list) -> tuple[list, list]:
     return shown, dropped
 
 
-def summary_lines(summary: pd.DataFrame) -> list[str]:
+def summary_lines(summary: pd.DataFrame, units: dict | None = None) -> list[str]:
     """The terminal view of an experiment's summary.
 
     Parameters
     ----------
     summary : pandas.DataFrame
         An experiment's summary (one row per case).
+    units : dict, optional
+        Column -> unit (the summary's metadata ``units``): a parameter's header gets
+        its unit, e.g. ``m [kg]``.
 
     Returns
     -------
@@ -163,18 +166,24 @@ def summary_lines(summary: pd.DataFrame) -> list[str]:
         A table no wider than :data:`WIDTH`: the case, the parameters that differ
         between cases (short names), the :data:`ESSENTIAL` metrics that are not all NaN
         (short headers, units), the status; the columns that do not fit are named in
-        a line under it (the metrics first kept, then the parameters); then the
-        :func:`legend`.
+        a line under it (kept first: the parameter with the most distinct values, then
+        the metrics, then the other parameters); then the :func:`legend`.
     """
-    params = [p for p in parameter_columns(summary)
-              if summary[p].map(repr).nunique() > 1]
+    distinct = {p: summary[p].map(repr).nunique() for p in parameter_columns(summary)
+                if p != "sample"}  # the sample's index is in the case id
+    params = [p for p in distinct if distinct[p] > 1]
+    top = sorted(params, key=lambda p: -distinct[p])[:1]  # the most varied: kept first
     metrics = [m for m in ESSENTIAL if m in summary and summary[m].notna().any()]
     case = ("case", [_label(c) for c in summary["case"]], False)
     status = ("status", [str(s) for s in summary["status"]], False)
     mcols = [(header(m), [number(v) for v in summary[m]], True) for m in metrics]
-    pcols = [(_param_header(p, params), [number(v) for v in summary[p]],
+    units = units or {}
+    pcols = [(_param_header(p, params) + (f" [{units[p]}]" if units.get(p) else ""),
+              [number(v) for v in summary[p]],
               pd.api.types.is_numeric_dtype(summary[p])) for p in params]
-    shown, dropped = _fit(mcols + pcols, [case, status])
+    first = [c for p, c in zip(params, pcols, strict=True) if p in top]
+    shown, dropped = _fit(first + mcols + [c for c in pcols if c not in first],
+                          [case, status])
     ordered = [case] + [c for c in pcols if c in shown] + [c for c in mcols if c in shown]
     lines = text_table(ordered + [status])
     if dropped:

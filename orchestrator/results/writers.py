@@ -128,7 +128,9 @@ def arrow_table(df, meta: dict | None):
     df : pandas.DataFrame
         The table; its index is not kept, the columns keep their types.
     meta : dict or None
-        The metadata, as :func:`with_metadata` takes it.
+        The metadata, as :func:`with_metadata` takes it; also the DataFrame's
+        ``attrs["gyrobot"]`` (pandas keeps attrs in its own schema metadata), so that
+        ``pandas.read_parquet(path).attrs["gyrobot"]`` gives it back.
 
     Returns
     -------
@@ -136,6 +138,9 @@ def arrow_table(df, meta: dict | None):
     """
     import pyarrow as pa
 
+    if meta is not None:
+        df = df.copy(deep=False)  # the caller's frame keeps its attrs
+        df.attrs = {METADATA_KEY.decode(): json.loads(_json(meta))}
     return with_metadata(pa.Table.from_pandas(df, preserve_index=False), meta)
 
 

@@ -36,12 +36,13 @@ from __future__ import annotations
 
 import atexit
 import contextlib
-import hashlib
 import os
 import shutil
 import tempfile
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
+
+from orchestrator.system.provenance import fmu_sha256
 
 #: the executor names of ``gyrobot run --executor``
 EXECUTORS = ("serial", "processes", "dask")
@@ -49,20 +50,7 @@ EXECUTORS = ("serial", "processes", "dask")
 
 # -- per-process FMU cache ---------------------------------------------------------------------
 _CACHE: dict[tuple[str, str], str] = {}  # (path, sha256) -> unzip dir
-_DIGESTS: dict[tuple[str, int, int], str] = {}  # (path, size, mtime_ns) -> sha256
 _ROOT: str | None = None
-
-
-def _digest(path: str) -> str:
-    st = os.stat(path)
-    key = (path, st.st_size, st.st_mtime_ns)
-    if key not in _DIGESTS:
-        h = hashlib.sha256()
-        with open(path, "rb") as f:
-            for block in iter(lambda: f.read(1 << 20), b""):
-                h.update(block)
-        _DIGESTS[key] = h.hexdigest()
-    return _DIGESTS[key]
 
 
 def clear_fmu_cache() -> None:
@@ -100,7 +88,7 @@ def cached_unzip_dir(path) -> str:
     from orchestrator.system.fmufile import safe_extract
 
     path = str(Path(path).resolve())
-    key = (path, _digest(path))
+    key = (path, fmu_sha256(path))  # cached per path, size and mtime
     if key not in _CACHE:
         if _ROOT is None:
             _ROOT = tempfile.mkdtemp(prefix=f"gyrobot_worker_{os.getpid()}_")

@@ -183,3 +183,28 @@ def test_compute_on_an_empty_record():
     assert all(math.isnan(out[m]) for m in ("energy_sum", "energy_integral",
                                             "torque_energy_sum", "max_position_error",
                                             "peak_v"))
+
+
+def test_every_metric_has_a_unit():
+    from orchestrator.results.metrics import METRICS, UNITS
+
+    assert set(METRICS) <= set(UNITS)
+    assert UNITS["rms_position_error"] == "m" and UNITS["wall_time_s"] == "s"
+
+
+def test_transient_warning_and_windows():
+    from orchestrator.results.metrics import MetricSpec, transient_warning, windows
+
+    spec = MetricSpec(transient=2.0, position=("r.x", "r.y"), reference=("f.x", "f.y"))
+    assert transient_warning(spec, 0.0, 10.0) is None
+    assert transient_warning(spec, 0.0, 1.0) == (
+        "the metrics' transient (2 s) is not shorter than the horizon (0 to 1 s): "
+        "rms_position_error and max_position_error are NaN (no sample left)")
+    assert transient_warning(spec, 0.0, 2.0).endswith("are from the last sample alone")
+    assert transient_warning(MetricSpec(transient=5.0), 0.0, 1.0) is None  # no errors
+    assert transient_warning(None, 0.0, 1.0) is None
+    w = windows(spec, 0.0, 10.0)
+    assert w["transient"] == {"from_s": 2.0, "to_s": 10.0,
+                              "metrics": ["rms_position_error", "max_position_error"]}
+    assert w["all"]["from_s"] == 0.0 and "energy_sum" in w["all"]["metrics"]
+    assert windows(None, 0.0, 1.0) == {}

@@ -11,13 +11,17 @@ import pyarrow.parquet as pq
 import pytest
 
 from orchestrator.results.summary import (
+    AGGREGATE_COLUMNS,
     COMPARISON_COLUMNS,
+    aggregate,
     compact,
     comparison,
     comparison_markdown,
+    group_column,
     markdown_table,
     parameter_columns,
     summary_markdown,
+    summary_units,
     write_summary,
 )
 
@@ -157,3 +161,45 @@ def test_no_comparison_files_without_rows(tmp_path, table):
     assert [p.name for p in paths] == ["summary.csv", "summary.parquet", "summary.md"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["summary.csv", "summary.md",
                                                           "summary.parquet"]
+
+
+def _sweep_summary():
+    rng = np.random.default_rng(5)
+    n = 40
+    return pd.DataFrame({
+        "case": [f"c{i}" for i in range(n)], "name": ["a", "b"] * (n // 2),
+        "energy_sum": rng.lognormal(size=n), "rms_position_error": rng.uniform(size=n),
+        "status": ["ok"] * (n - 2) + ["failed"] * 2, "message": [""] * n,
+        "wall_time_s": [0.1] * n})
+
+
+def test_aggregate_against_numpy():
+    s = _sweep_summary()
+    s.loc[3, "energy_sum"] = math.nan  # a NaN is left out of n
+    agg = aggregate(s)
+    assert group_column(s) == "name"
+    assert list(agg.columns) == AGGREGATE_COLUMNS
+    assert agg[["group", "metric"]].values.tolist() == [
+        ["a", "energy_sum"], ["a", "rms_position_error"],
+        ["b", "energy_sum"], ["b", "rms_position_error"]]
+    for row in agg.itertuples(index=False):
+        x = s[(s["name"] == row.group) & (s["status"] == "ok")][row.metric].dropna()
+        assert row.n == len(x)
+        assert row.median == np.median(x)
+        assert (row.p5, row.p95) == tuple(np.percentile(x, [5, 95]))
+    assert agg.loc[0, "n"] == 19  # group a (even rows): 20 cases, the failed row 38 left out
+    assert agg.loc[2, "n"] == 18  # group b: the failed row 39 and the NaN of row 3 left out
+
+
+def test_group_column_falls_back_to_the_law():
+    s = _summary()
+    assert group_column(s) is None
+    s["controller.law"] = ["fl", "fl_chaos"]
+    assert group_column(s) == "controller.law"
+
+
+def test_summary_units():
+    units = summary_units(["case", "sample", "energy_sum", "simulation.step", "x.y"])
+    assert units == {"case": "", "sample": "", "energy_sum":
+                     "(m/s)^2+(rad/s)^2 summed per sample", "simulation.step": "s",
+                     "x.y": ""}  # without a system: an FMU parameter has no unit

@@ -121,3 +121,24 @@ def test_metadata_of_a_parquet_file_not_written_by_gyrobot(tmp_path):
     pq.write_table(pa.table({"a": [1]}), tmp_path / "bare.parquet")  # no schema metadata
     with pytest.raises(TypeError):
         read_parquet_metadata(tmp_path / "bare.parquet")
+
+
+def test_units_are_field_metadata_and_attrs(tmp_path):
+    import json
+    from types import SimpleNamespace
+
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    from orchestrator.results.writers import write_parquet
+
+    meta = {"units": {"time": "s", "a.x": "m"}, "where": tmp_path}  # a Path: as text
+    res = SimpleNamespace(dataframe=pd.DataFrame({"time": [0.0], "a.x": [1.0],
+                                                  "a.n": [2]}), metadata=meta)
+    path = write_parquet(res, tmp_path / "r.parquet")
+    schema = pq.read_schema(path)
+    assert [f.metadata[b"unit"] for f in schema] == [b"s", b"m", b""]  # "" when unnamed
+    back = json.loads(schema.metadata[b"gyrobot"])
+    assert back == {"units": {"time": "s", "a.x": "m"}, "where": str(tmp_path)}
+    assert pd.read_parquet(path).attrs == {"gyrobot": back}
+    assert res.dataframe.attrs == {}  # the caller's frame is not changed

@@ -107,3 +107,84 @@ def test_a_failing_case_is_recorded_and_the_others_complete(loop_file, tmp_path)
     again = run_experiment(exp, out_dir=tmp_path / "flaky", executor="serial", resume=True)
     assert again.ran == [lost] and len(again.resumed) == len(exp.cases) - 1
     pd.testing.assert_frame_equal(without_wall(again.summary), without_wall(res.summary))
+
+
+def _gyrobot_meta(path):
+    """(metadata JSON, {field: its b"unit"}) of a Parquet file."""
+    import json
+
+    schema = pq.read_schema(path)
+    return (json.loads(schema.metadata[b"gyrobot"]),
+            {f.name: f.metadata[b"unit"].decode() for f in schema})
+
+
+def test_every_result_file_describes_itself(loop_file, tmp_path):
+    """cases/ (Parquet and CSV + .meta.json), timeseries/, summary_parts/ and
+    summary.parquet: units of every column (as JSON and as field metadata; parameters'
+    from fmpy's read of the model description), the overrides by origin, the metric
+    windows, the versions, the FMUs' sha256 and the start time."""
+    import hashlib
+    import importlib.metadata
+    import json
+
+    from fmpy import read_model_description
+
+    from orchestrator.results.metrics import UNITS
+
+    data = mass_experiment(loop_file, samples=1, stop=0.1)
+    data["metrics"]["transient"] = 0.05
+    exp = load_experiment(data, overrides={"record.interval": 0.02})
+    res = run_experiment(exp, out_dir=tmp_path, fmt="both", plots=False)
+    assert res.ok and res.warnings == []
+    case = exp.cases[1]
+    robot = read_model_description(str(case.system.components["robot"].fmu))
+    (mass,) = [v for v in robot.modelVariables if v.name == "m"]
+    files = {"cases": tmp_path / "cases" / f"{case.id}.parquet",
+             "timeseries": tmp_path / "timeseries" / f"case={case.id}" / "part-0.parquet",
+             "part": tmp_path / "summary_parts" / f"{case.id}.parquet",
+             "summary": tmp_path / "summary.parquet"}
+    metas = {k: _gyrobot_meta(p) for k, p in files.items()}
+    for kind, (meta, fields) in metas.items():
+        assert meta["units"] == fields, kind  # the JSON and the field metadata agree
+        assert list(fields) == pq.read_schema(files[kind]).names, kind  # every column
+        assert meta["versions"] == {"python": meta["versions"]["python"], **{
+            n: importlib.metadata.version(n)
+            for n in ("gyrobot", "fmpy", "pythonfmu", "numpy", "pandas", "pyarrow")}}
+        assert meta["metric_windows"]["transient"] == {
+            "from_s": 0.05, "to_s": 0.1, "metrics": ["rms_position_error",
+                                                     "max_position_error"]}, kind
+        assert meta["overrides"]["command_line"] == {"record.interval": 0.02}, kind
+        assert meta["overrides"]["experiment"] == data["set"], kind
+        assert meta["started_utc"].endswith("+00:00"), kind
+    fmu = case.system.components["controller"].fmu
+    assert metas["cases"][0]["fmus"]["controller"]["sha256"] == \
+        metas["summary"][0]["fmus"]["controller"]["sha256"] == \
+        hashlib.sha256(fmu.read_bytes()).hexdigest()
+    for kind in ("cases", "timeseries", "part"):
+        assert metas[kind][0]["overrides"]["case"] == case.overrides  # law and mass
+        assert metas[kind][0]["case"] == case.id
+    assert metas["cases"] == metas["timeseries"]  # the same file (a hard link)
+    assert metas["cases"][1]["robot.x"] == "m" and metas["cases"][1]["time"] == "s"
+    for kind in ("part", "summary"):
+        units = metas[kind][1]
+        assert units["robot.m"] == mass.unit == "kg"
+        assert {m: units[m] for m in UNITS} == UNITS
+        assert units["case"] == units["status"] == ""
+    meta_json = json.loads((tmp_path / "cases" / f"{case.id}.meta.json").read_text())
+    assert meta_json == metas["cases"][0]
+    assert pd.read_parquet(files["summary"]).attrs["gyrobot"] == metas["summary"][0]
+    assert pd.read_parquet(files["cases"]).attrs["gyrobot"] == metas["cases"][0]
+
+
+def test_a_transient_longer_than_the_horizon_is_warned(loop_file, tmp_path):
+    data = mass_experiment(loop_file, samples=1, stop=0.05)
+    data["metrics"]["transient"] = 0.1
+    res = run_experiment(load_experiment(data), out_dir=tmp_path, plots=False)
+    text = ("the metrics' transient (0.1 s) is not shorter than the horizon (0 to 0.05 s): "
+            "rms_position_error and max_position_error are NaN (no sample left)")
+    assert res.warnings == [text] and res.metadata["warnings"] == [text]
+    assert res.summary["rms_position_error"].isna().all()
+    assert f"Warning: {text}." in (tmp_path / "summary.md").read_text()
+    assert _gyrobot_meta(tmp_path / "summary.parquet")[0]["warnings"] == [text]
+    assert _gyrobot_meta(tmp_path / "cases" / f"{res.summary['case'][0]}.parquet")[0][
+        "warnings"] == [text]
