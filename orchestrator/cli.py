@@ -2,9 +2,9 @@
 
     gyrobot run FILE.yaml [--out DIR] [--format csv|parquet|both] [--quiet] [--set K=V ...]
                 [--executor serial|processes|dask] [--workers N] [--scheduler ADDRESS]
-                [--resume]
+                [--resume] [--case NAME ...] [--limit N] [--samples N]
                 (FILE: a system, or an experiment: a file with a `system:` key; the
-                executor options are for experiments, docs/experiments.md)
+                executor and subset options are for experiments, docs/experiments.md)
     gyrobot validate FILE.yaml  (a system or an experiment, as `run` takes it)
     gyrobot info FMU            (a path, or a built-in component name)
     gyrobot build [--only NAME] [--fmi 2|3] [--out DIR] [--force]

@@ -16,10 +16,12 @@ Layout of the output folder ``DIR`` (every file written atomically,
   second copy; a copy where the file system has no links), and ``<case id>.csv`` plus
   ``.meta.json`` with ``fmt`` csv|both; a case without rows gets an empty file here.
 - ``DIR/summary_parts/<case id>.parquet``: the case's summary row, written LAST, after
-  its time series. Its schema metadata ``gyrobot_fingerprint`` is the SHA-1 of the
+  its time series, with the run's metadata (the row's ``units``). Its schema metadata
+  ``gyrobot_fingerprint`` is the SHA-1 of the
   case's resolved configuration and metric spec. A case is *finished* when its part
   exists with the fingerprint of the case as now configured: ``--resume`` skips exactly
-  those (a failed case is finished too: it is recorded, not retried).
+  those (a failed case is finished too: it is recorded, not retried). A subset run
+  (:mod:`orchestrator.sweep.select`) resumed leaves the other cases' files alone.
 
 :class:`ResultStore` writes them; :class:`StoredRuns` reads the runs back on demand
 (a sweep of thousands of cases does not keep every time series in memory).

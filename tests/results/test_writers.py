@@ -142,3 +142,23 @@ def test_units_are_field_metadata_and_attrs(tmp_path):
     assert back == {"units": {"time": "s", "a.x": "m"}, "where": str(tmp_path)}
     assert pd.read_parquet(path).attrs == {"gyrobot": back}
     assert res.dataframe.attrs == {}  # the caller's frame is not changed
+
+
+def test_a_system_run_records_its_set_values(fixture_fmu, tmp_path, capsys):
+    """gyrobot run SYSTEM.yaml --set: the file's metadata keeps the --set values apart,
+    beside the units (none in the fixtures: "") and the time column's s."""
+    import yaml
+
+    from orchestrator.cli import main
+    from tests.systems import loop_system
+
+    path = tmp_path / "loop.yaml"
+    path.write_text(yaml.safe_dump(loop_system(fixture_fmu)))
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--quiet", "--format", "both",
+                 "--set", "simulation.stop=0.1", "--set", "g.k=-2.0"]) == 0
+    meta = read_parquet_metadata(out / "loop.parquet")
+    assert meta["overrides"] == {"command_line": {"simulation.stop": 0.1, "g.k": -2.0}}
+    assert meta["units"] == {"time": "s", "a.y": "", "a.count": "", "g.y": "", "g.echo": ""}
+    assert json.loads((out / "loop.meta.json").read_text()) == meta
+    capsys.readouterr()
