@@ -78,8 +78,8 @@ def system_targets(out_dir, stem: str, fmt: str) -> list[Path]:
 
 
 #: what an experiment writes into its folder (files, and folders of per-case files)
-EXPERIMENT_FILES = ("summary.csv", "summary.parquet", "summary.md", "comparison.csv",
-                    "comparison.md")
+EXPERIMENT_FILES = ("summary.csv", "summary.meta.json", "summary.parquet", "summary.md",
+                    "comparison.csv", "comparison.md")
 EXPERIMENT_FOLDERS = ("cases", "timeseries", "summary_parts", "plots")
 
 

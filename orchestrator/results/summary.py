@@ -14,7 +14,7 @@ from pathlib import Path
 import pandas as pd
 
 from orchestrator.results.metrics import METRICS, UNITS
-from orchestrator.results.writers import arrow_table, atomic_file
+from orchestrator.results.writers import arrow_table, atomic_file, metadata_json
 
 #: the metrics of the compact table (printed, and in summary.md); all-NaN columns dropped
 KEY_METRICS = ("energy_sum", "energy_integral", "torque_energy_sum", "torque_energy_integral",
@@ -324,7 +324,8 @@ def write_summary(out_dir, summary: pd.DataFrame, table: pd.DataFrame | None, ti
         The experiment's description, in summary.md.
     metadata : dict, optional
         summary.parquet's metadata (JSON under ``gyrobot``, its ``units`` as each
-        column's field metadata ``unit``: :func:`orchestrator.results.writers.arrow_table`).
+        column's field metadata ``unit``: :func:`orchestrator.results.writers.arrow_table`),
+        also written as summary.meta.json beside summary.csv.
     notes, comparison_notes : sequence of str, optional
         The lines at the top of summary.md and of comparison.md.
 
@@ -332,7 +333,7 @@ def write_summary(out_dir, summary: pd.DataFrame, table: pd.DataFrame | None, ti
     -------
     list of pathlib.Path
         The files written: summary.csv, summary.parquet, summary.md, then comparison.md
-        and comparison.csv if written.
+        and comparison.csv if written (not summary.meta.json, as for a case's CSV).
     """
     import pyarrow.parquet as pq
 
@@ -340,6 +341,9 @@ def write_summary(out_dir, summary: pd.DataFrame, table: pd.DataFrame | None, ti
     paths = [out / "summary.csv", out / "summary.parquet", out / "summary.md"]
     with atomic_file(paths[0], "w") as f:
         summary.to_csv(f, index=False, float_format="%.17g")
+    if metadata is not None:  # the CSV's metadata beside it, as for a case's CSV
+        with atomic_file(out / "summary.meta.json", "w") as f:
+            f.write(metadata_json(metadata))
     buf = io.BytesIO()
     pq.write_table(arrow_table(_arrow_safe(summary), metadata), buf)
     with atomic_file(paths[1], "wb") as f:

@@ -60,8 +60,23 @@ def atomic_file(path, mode="wb"):
         raise
 
 
-def _json(meta) -> str:
+def metadata_json(meta) -> str:
+    """Metadata as the JSON gyrobot writes.
+
+    Parameters
+    ----------
+    meta : dict
+        The metadata.
+
+    Returns
+    -------
+    str
+        Indented JSON with sorted keys; a value JSON cannot hold written as its ``str``.
+    """
     return json.dumps(meta, indent=2, sort_keys=True, default=str)
+
+
+_json = metadata_json
 
 
 def write_csv(result, path) -> Path:

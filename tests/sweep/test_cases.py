@@ -297,7 +297,7 @@ def test_cli_writes_every_output_and_exits_1_on_a_failed_case(exp_dir, tmp_path,
     names = sorted(p.relative_to(out).as_posix() for p in out.rglob("*"))
     assert names == ["cases", "cases/bad_mass.parquet", "cases/fl_fast.parquet",
                      "cases/fl_slow.parquet", "comparison.csv", "comparison.md",
-                     "summary.csv", "summary.md", "summary.parquet",
+                     "summary.csv", "summary.md", "summary.meta.json", "summary.parquet",
                      "summary_parts", "summary_parts/bad_mass.parquet",
                      "summary_parts/fl_fast.parquet", "summary_parts/fl_slow.parquet",
                      "timeseries", "timeseries/case=fl_fast",

@@ -172,6 +172,7 @@ def test_every_result_file_describes_itself(loop_file, tmp_path):
         assert units["case"] == units["status"] == ""
     meta_json = json.loads((tmp_path / "cases" / f"{case.id}.meta.json").read_text())
     assert meta_json == metas["cases"][0]
+    assert json.loads((tmp_path / "summary.meta.json").read_text()) == metas["summary"][0]
     assert pd.read_parquet(files["summary"]).attrs["gyrobot"] == metas["summary"][0]
     assert pd.read_parquet(files["cases"]).attrs["gyrobot"] == metas["cases"][0]
 
