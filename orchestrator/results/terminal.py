@@ -20,6 +20,9 @@ from orchestrator.results.summary import KEY_METRICS, aggregate, parameter_colum
 WIDTH = 100
 #: significant digits of the printed numbers
 DIGITS = 4
+#: a float of at least DIGITS integer digits and below this is printed rounded to an
+#: integer (as wide as its 4-digit exponent form, and not less exact)
+INTEGRAL_BELOW = 1e6
 #: significant digits of the paper's published values (printed as published)
 PAPER_DIGITS = 8
 #: the widest case id / group printed (a longer one is cut, ending in "...")
@@ -52,7 +55,9 @@ def number(value, digits: int = DIGITS) -> str:
     -------
     str
         ``""`` for None/NaN; ``str`` of an integer or a bool; ``format(v, ".4g")`` of a
-        float (an integral float below 1e15 as an integer); other values as text.
+        float, except an integral float below 1e15 (as an integer) and one from
+        ``10**(digits-1)`` to :data:`INTEGRAL_BELOW` (rounded to an integer: ``20002``,
+        not ``2e+04``); other values as text.
     """
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return ""
@@ -60,7 +65,11 @@ def number(value, digits: int = DIGITS) -> str:
         return str(value)
     if isinstance(value, numbers.Real):
         v = float(value)
-        return str(int(v)) if v.is_integer() and abs(v) < 1e15 else format(v, f".{digits}g")
+        if v.is_integer() and abs(v) < 1e15:
+            return str(int(v))
+        if 10 ** (digits - 1) <= abs(v) < INTEGRAL_BELOW:  # 20002.4 -> 20002, not 2e+04
+            return f"{v:.0f}"
+        return format(v, f".{digits}g")
     return str(value)
 
 

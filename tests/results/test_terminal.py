@@ -18,8 +18,9 @@ from orchestrator.results.terminal import (
 
 
 def test_number():
-    assert [number(v) for v in (1234.5678, 3.0, 7, 1e20, math.nan, None, "fl", True)] == \
-        ["1235", "3", "7", "1e+20", "", "", "fl", "True"]
+    assert [number(v) for v in (1234.5678, 20002.4, 3.0, 7, 1e20, 2.03e9 + 0.5, 0.123456,
+                                 math.nan, None, "fl", True)] == \
+        ["1235", "20002", "3", "7", "1e+20", "2.03e+09", "0.1235", "", "", "fl", "True"]
     assert number(818.55, 8) == "818.55"
 
 
