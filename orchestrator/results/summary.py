@@ -225,7 +225,7 @@ def comparison(cases, summary: pd.DataFrame) -> pd.DataFrame:
 
 
 def summary_markdown(summary: pd.DataFrame, title: str, description: str = "",
-                     notes=()) -> str:
+                     notes=(), units: dict | None = None) -> str:
     """The text of summary.md.
 
     Parameters
@@ -238,21 +238,28 @@ def summary_markdown(summary: pd.DataFrame, title: str, description: str = "",
         A paragraph under the heading (stripped; none when empty).
     notes : sequence of str, optional
         Lines under the description (the subset, the time grid, the overrides, the
-        warnings: :func:`orchestrator.sweep.notes.summary_notes`), one paragraph.
+        warnings: :func:`orchestrator.sweep.notes.summary_notes`), one paragraph each.
+    units : dict, optional
+        Column -> unit (:func:`summary_units`): a line under the table gives the unit
+        of each of its columns that has one.
 
     Returns
     -------
     str
-        The heading, the description, the notes, the :func:`compact` table, the failed
-        cases with their messages, for more than one case the :func:`aggregate` table,
-        and where every column is; ends with a newline.
+        The heading, the description, the notes, the :func:`compact` table, its units,
+        the failed cases with their messages, for more than one case the
+        :func:`aggregate` table, and where every column is; ends with a newline.
     """
     parts = [f"# {title}", ""]
     if description:
         parts += [description.strip(), ""]
     if notes:
         parts += [line for n in notes for line in (n, "")]
-    parts += [markdown_table(compact(summary)), ""]
+    table = compact(summary)
+    parts += [markdown_table(table), ""]
+    known = [f"{c} [{units[c]}]" for c in table.columns if (units or {}).get(c)]
+    if known:
+        parts += ["Units: " + ", ".join(known) + ".", ""]
     failed = summary[summary["status"] != "ok"]
     if len(failed):
         parts += ["Failed cases:", ""]
@@ -349,7 +356,8 @@ def write_summary(out_dir, summary: pd.DataFrame, table: pd.DataFrame | None, ti
     with atomic_file(paths[1], "wb") as f:
         f.write(buf.getvalue())
     with atomic_file(paths[2], "w") as f:
-        f.write(summary_markdown(summary, title, description, notes))
+        f.write(summary_markdown(summary, title, description, notes,
+                                 (metadata or {}).get("units")))
     if table is not None and len(table):
         paths += [out / "comparison.md", out / "comparison.csv"]
         with atomic_file(paths[3], "w") as f:

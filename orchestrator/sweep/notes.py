@@ -126,13 +126,18 @@ def comparison_notes(exp: Experiment) -> list[str]:
     Returns
     -------
     list of str
-        The run's time grid and command-line overrides; when the command line changed
-        the time grid from the file's, a ``Warning:`` line naming each change (the
-        published values were compared at the file's setting; energy_sum, a plain sum
-        over the recorded samples, scales with their number).
+        The run's time grid (said to be the file's when the command line did not change
+        it) and command-line overrides; when the command line changed it, a
+        ``Warning:`` line naming each change (the published values were compared at
+        the file's setting; energy_sum, a plain sum over the recorded samples, scales
+        with their number).
     """
     lines = [f"Run at: {settings_text(exp)}."]
     what = changed_text(exp)
+    if not what:
+        lines[0] = (f"Run at: {settings_text(exp)}, the experiment file's setting, at which "
+                    f"its `paper:` values are compared (see the file for what the paper "
+                    f"states and what is the experiment's choice).")
     if what:
         lines.append(f"Warning: not the experiment's setting: the command line set {what}. "
                      f"The paper's values are compared at the file's setting; energy_sum, "

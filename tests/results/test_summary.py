@@ -203,3 +203,11 @@ def test_summary_units():
     assert units == {"case": "", "sample": "", "energy_sum":
                      "(m/s)^2+(rad/s)^2 summed per sample", "simulation.step": "s",
                      "x.y": ""}  # without a system: an FMU parameter has no unit
+
+
+def test_summary_markdown_gives_the_units_of_its_columns():
+    s = _summary()
+    text = summary_markdown(s, "Demo", units={**summary_units(s.columns),
+                                              "controller.alpha": "1"})
+    assert "\nUnits: controller.alpha [1], energy_sum [(m/s)^2+(rad/s)^2 summed per " \
+           "sample], energy_integral [m^2/s+rad^2/s].\n" in text
