@@ -142,6 +142,7 @@ def test_cli_unknown_case_exit_2(mc_file, capsys, tmp_path):
 def test_cli_paper_table1_fits_100_columns(loop_file, tmp_path, capsys, monkeypatch):
     doc = yaml.safe_load((ROOT / "experiments" / "paper_table1.yaml").read_text())
     doc["system"] = str(loop_file)
+    doc["plots"] = []  # the terminal is what is tested here (matplotlib would take ~10 s)
     path = tmp_path / "paper_table1.yaml"
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
     monkeypatch.chdir(tmp_path)
