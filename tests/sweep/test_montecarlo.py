@@ -115,3 +115,21 @@ def test_cases_times_samples_with_stable_ids(loop_file):
         assert case.system.components["controller"].parameters["m"] == 10.0
     again = load_experiment(mass_experiment(loop_file, samples=3), validate_fmus=False)
     assert [c.id for c in again.cases] == [c.id for c in exp.cases]
+
+
+@pytest.mark.parametrize("dist, prefix", [
+    ({"dist": "uniform", "low": 0.0, "high": 1.0}, True),
+    ({"dist": "normal", "mean": 0.0, "std": 1.0}, True),
+    ({"dist": "lognormal", "mu": 0.0, "sigma": 1.0}, True),
+    ({"dist": "choice", "values": [1, 2, 3], "p": [0.2, 0.3, 0.5]}, True),
+    ({"dist": "normal", "mean": 0.0, "std": 1.0, "low": -0.5, "high": 0.5}, False),
+], ids=["uniform", "normal", "lognormal", "choice", "truncated normal"])
+def test_which_draws_of_n_samples_begin_with_those_of_fewer(dist, prefix):
+    """docs/experiments.md: a file's `samples: 20` gives the first 20 of `samples: 500`,
+    except for a truncated normal (its redraws follow the first `samples` values);
+    --samples N always takes the first N of the file's own draw."""
+
+    def values(n):
+        return draw(MonteCarloConfig(samples=n, seed=3, parameters={"k": dist}))
+
+    assert (values(500)[:20] == values(20)) is prefix
