@@ -146,10 +146,10 @@ def text_table(columns: list[tuple[str, list[str], bool]]) -> list[str]:
 
 def _fit(candidates: list, first: list) -> tuple[list, list]:
     """Columns of ``candidates`` (by priority) that fit :data:`WIDTH` beside ``first``."""
-    used = sum(max(len(h), *map(len, c)) for h, c, _ in first) + 2 * (len(first) - 1)
+    used = sum(max([len(h), *map(len, c)]) for h, c, _ in first) + 2 * (len(first) - 1)
     shown, dropped = [], []
     for col in candidates:
-        w = max(len(col[0]), *map(len, col[1])) + 2
+        w = max([len(col[0]), *map(len, col[1])]) + 2
         if used + w <= WIDTH:
             shown.append(col)
             used += w
