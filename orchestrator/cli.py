@@ -230,7 +230,7 @@ def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", worker
         sys.exit(exit_code_for_signal(signum))
     failed = res.summary[res.summary["status"] != "ok"]
     if not quiet:
-        _print_summary(file, exp, res, out_dir, resume, len(failed))
+        _print_summary(file, res, out_dir, resume, len(failed))
     else:
         for text in res.warnings:
             _err("\n".join(wrap(text, "warning: ")))
@@ -258,45 +258,16 @@ def _selected(exp, cases, limit, samples):
         sys.exit(EXIT_INVALID)
 
 
-def _print_summary(file, exp, res, out_dir, resume, n_failed):
-    """The end of ``gyrobot run EXPERIMENT.yaml``: counts, notes, the compact summary,
-    the aggregates (more than one case) and the comparison, every line within 100
-    columns (orchestrator.results.terminal); warnings on stderr."""
-    from orchestrator.results.terminal import (
-        aggregate_lines,
-        comparison_lines,
-        summary_lines,
-        wrap,
-    )
-    from orchestrator.sweep.select import selection_text
+def _print_summary(file, res, out_dir, resume, n_failed):
+    """The end of ``gyrobot run EXPERIMENT.yaml`` within 100 columns
+    (orchestrator.sweep.notes.terminal_report); warnings on stderr."""
+    from orchestrator.results.terminal import wrap
+    from orchestrator.sweep.notes import terminal_report
 
-    subset = f" ({selection_text(exp)})" if exp.selection else ""
-    counts = (f"{len(exp.cases)} case(s){subset}: ran {len(res.ran)} on {res.executor}"
-              + (f", {len(res.resumed)} already finished (--resume)" if resume else "")
-              + f"; {len(exp.cases) - n_failed} ok, {n_failed} failed")
-    first = f"{file}: {counts}"  # the file on a line of its own when both do not fit
-    lines = [first] if len(first) <= 100 else [f"{file}:", *wrap(counts)]
     for text in res.warnings:
         _err("\n".join(wrap(text, "warning: ")))
-    if len(exp.cases) <= MAX_PRINTED_CASES:
-        lines += ["", *summary_lines(res.summary, res.metadata.get("units"))]
-    if len(res.summary) > 1:
-        from orchestrator.results.summary import group_column
-
-        by = group_column(res.summary)
-        lines += ["", f"median and 5-95 % range of the ok cases"
-                      f"{f' per {by}' if by else ''}:", *aggregate_lines(res.summary)]
-    if len(res.comparison):
-        lines += ["", "comparison with the paper (ratio = gyrobot / paper):",
-                  *comparison_lines(res.comparison)]
-        from orchestrator.sweep.notes import changed_text
-
-        if changed_text(exp):
-            lines += wrap(f"not the experiment's time grid: the command line set "
-                          f"{changed_text(exp)}; the ratios do not compare like with like "
-                          f"(comparison.md)", "warning: ")
-    lines += wrap(f"every column: {out_dir / 'summary.md'}")
-    click.echo("\n".join(lines))
+    click.echo("\n".join(terminal_report(file, res, out_dir, resume, n_failed,
+                                          max_cases=MAX_PRINTED_CASES)))
 
 
 @cli.command()

@@ -148,4 +148,64 @@ def comparison_notes(exp: Experiment) -> list[str]:
     return lines
 
 
-__all__ = ["changed_settings", "changed_text", "comparison_notes", "settings_text", "summary_notes"]
+def terminal_report(file, res, out_dir, resume: bool, n_failed: int,
+                    max_cases: int = 40) -> list[str]:
+    """What ``gyrobot run EXPERIMENT.yaml`` prints at the end, every line within 100
+    columns (:mod:`orchestrator.results.terminal`).
+
+    Parameters
+    ----------
+    file : str or os.PathLike
+        The experiment file, as given.
+    res : ExperimentResult
+        The run's result (its experiment, summary, comparison, counts).
+    out_dir : pathlib.Path
+        The output folder.
+    resume : bool
+        Whether the run resumed (the count of cases found finished is then printed).
+    n_failed : int
+        The cases not ok.
+    max_cases : int, optional
+        Above this many cases the summary table is not printed (summary.md has it).
+
+    Returns
+    -------
+    list of str
+        The counts (and the subset), the summary table, the aggregates (more than one
+        case), the comparison with its warning when the time grid is not the file's,
+        and where summary.md is.
+    """
+    from orchestrator.results.summary import group_column
+    from orchestrator.results.terminal import (
+        WIDTH,
+        aggregate_lines,
+        comparison_lines,
+        summary_lines,
+        wrap,
+    )
+
+    exp = res.experiment
+    subset = f" ({selection_text(exp)})" if exp.selection else ""
+    counts = (f"{len(exp.cases)} case(s){subset}: ran {len(res.ran)} on {res.executor}"
+              + (f", {len(res.resumed)} already finished (--resume)" if resume else "")
+              + f"; {len(exp.cases) - n_failed} ok, {n_failed} failed")
+    first = f"{file}: {counts}"  # the file on a line of its own when both do not fit
+    lines = [first] if len(first) <= WIDTH else [f"{file}:", *wrap(counts)]
+    if len(exp.cases) <= max_cases:
+        lines += ["", *summary_lines(res.summary, res.metadata.get("units"))]
+    if len(res.summary) > 1:
+        by = group_column(res.summary)
+        lines += ["", f"median and 5-95 % range of the ok cases"
+                      f"{f' per {by}' if by else ''}:", *aggregate_lines(res.summary)]
+    if len(res.comparison):
+        lines += ["", "comparison with the paper (ratio = gyrobot / paper):",
+                  *comparison_lines(res.comparison)]
+        if changed_text(exp):
+            lines += wrap(f"not the experiment's time grid: the command line set "
+                          f"{changed_text(exp)}; the ratios do not compare like with like "
+                          f"(comparison.md)", "warning: ")
+    return lines + wrap(f"every column: {out_dir / 'summary.md'}")
+
+
+__all__ = ["changed_settings", "changed_text", "comparison_notes", "settings_text", "summary_notes",
+           "terminal_report"]
