@@ -6,53 +6,22 @@ a run, a sweep worker's cases and a notebook's repeated runs of one FMU share it
 file rebuilt at the same path is extracted again. Each run still instantiates,
 initialises and frees its own FMU instances (an FMU must not write into its own
 extracted folder, FMI 2.0 section 2.1.7 / FMI 3.0 section 2.5.3: ``resources/`` is
-read-only for it). :func:`fmu_sha256` is the file's digest, computed once per (path,
-size, modification time).
+read-only for it). The content's digest is
+:func:`orchestrator.system.provenance.fmu_sha256`, computed once per (path, size,
+modification time).
 """
 
 from __future__ import annotations
 
 import atexit
 import contextlib
-import hashlib
 import os
 import shutil
 import tempfile
 from pathlib import Path
 
 _CACHE: dict[tuple[str, str], str] = {}  # (path, sha256) -> unzip dir
-_DIGESTS: dict[tuple[str, int, int], str] = {}  # (path, size, mtime_ns) -> sha256
 _ROOT: str | None = None
-
-
-def fmu_sha256(path) -> str:
-    """The SHA-256 of an FMU file, computed once per (path, size, modification time).
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        The FMU file.
-
-    Returns
-    -------
-    str
-        The hex digest of its bytes.
-
-    Raises
-    ------
-    OSError
-        If the file cannot be read.
-    """
-    path = str(Path(path).resolve())
-    st = os.stat(path)
-    key = (path, st.st_size, st.st_mtime_ns)
-    if key not in _DIGESTS:
-        h = hashlib.sha256()
-        with open(path, "rb") as f:
-            for block in iter(lambda: f.read(1 << 20), b""):
-                h.update(block)
-        _DIGESTS[key] = h.hexdigest()
-    return _DIGESTS[key]
 
 
 def clear() -> None:
@@ -88,6 +57,7 @@ def extracted_dir(path) -> str:
     """
     global _ROOT
     from orchestrator.system.fmufile import safe_extract
+    from orchestrator.system.provenance import fmu_sha256
 
     path = str(Path(path).resolve())
     key = (path, fmu_sha256(path))

@@ -1,6 +1,5 @@
 """orchestrator.cosim.extracted: one extracted copy per FMU file and content, per process."""
 
-import hashlib
 import os
 import zipfile
 from pathlib import Path
@@ -33,10 +32,6 @@ def test_extracted_once_per_content_and_removed_by_clear(archive):
     assert second != first and (Path(second) / "resources" / "data.txt").read_text() == "two!"
     extracted.clear()
     assert not Path(first).exists() and not Path(second).exists()
-
-
-def test_sha256_is_hashlibs(archive):
-    assert extracted.fmu_sha256(archive) == hashlib.sha256(archive.read_bytes()).hexdigest()
 
 
 def test_repeated_runs_share_one_extraction(fixture_fmu, monkeypatch):

@@ -11,13 +11,17 @@ import pyarrow.parquet as pq
 import pytest
 
 from orchestrator.results.summary import (
+    AGGREGATE_COLUMNS,
     COMPARISON_COLUMNS,
+    aggregate,
     compact,
     comparison,
     comparison_markdown,
+    group_column,
     markdown_table,
     parameter_columns,
     summary_markdown,
+    summary_units,
     write_summary,
 )
 
@@ -76,11 +80,17 @@ def test_comparison_ratios():
 
 
 def test_summary_markdown_exact_text():
-    text = summary_markdown(_summary(), "Demo", "  two laws\n")
+    text = summary_markdown(_summary(), "Demo", "  two laws\n", notes=["Run at: 1 s.",
+                                                                       "Warning: w."])
+    # the aggregates: over the ok case fl alone (one group: no name repeats, no law column)
     assert text == "\n".join([
         "# Demo",
         "",
         "two laws",
+        "",
+        "Run at: 1 s.",
+        "",
+        "Warning: w.",
         "",
         "| case  | controller.alpha | energy_sum | energy_integral | status |",
         "|-------|-----------------:|-----------:|----------------:|--------|",
@@ -91,7 +101,14 @@ def test_summary_markdown_exact_text():
         "",
         "- `chaos`: controller: doStep at t=1 s",
         "",
-        "All columns (every metric, units in `orchestrator.results.metrics`): summary.csv, "
+        "Aggregates over the ok cases: median and 5-95 % range (numpy.percentile):",
+        "",
+        "| group | metric          |   n | median |   p5 |  p95 |",
+        "|-------|-----------------|----:|-------:|-----:|-----:|",
+        "| all   | energy_sum      |   1 |   12.5 | 12.5 | 12.5 |",
+        "| all   | energy_integral |   1 |   1.25 | 1.25 | 1.25 |",
+        "",
+        "All columns (every metric; units in the metadata of summary.parquet): summary.csv, "
         "summary.parquet.",
         "",
     ])
@@ -144,3 +161,53 @@ def test_no_comparison_files_without_rows(tmp_path, table):
     assert [p.name for p in paths] == ["summary.csv", "summary.parquet", "summary.md"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["summary.csv", "summary.md",
                                                           "summary.parquet"]
+
+
+def _sweep_summary():
+    rng = np.random.default_rng(5)
+    n = 40
+    return pd.DataFrame({
+        "case": [f"c{i}" for i in range(n)], "name": ["a", "b"] * (n // 2),
+        "energy_sum": rng.lognormal(size=n), "rms_position_error": rng.uniform(size=n),
+        "status": ["ok"] * (n - 2) + ["failed"] * 2, "message": [""] * n,
+        "wall_time_s": [0.1] * n})
+
+
+def test_aggregate_against_numpy():
+    s = _sweep_summary()
+    s.loc[3, "energy_sum"] = math.nan  # a NaN is left out of n
+    agg = aggregate(s)
+    assert group_column(s) == "name"
+    assert list(agg.columns) == AGGREGATE_COLUMNS
+    assert agg[["group", "metric"]].values.tolist() == [
+        ["a", "energy_sum"], ["a", "rms_position_error"],
+        ["b", "energy_sum"], ["b", "rms_position_error"]]
+    for row in agg.itertuples(index=False):
+        x = s[(s["name"] == row.group) & (s["status"] == "ok")][row.metric].dropna()
+        assert row.n == len(x)
+        assert row.median == np.median(x)
+        assert (row.p5, row.p95) == tuple(np.percentile(x, [5, 95]))
+    assert agg.loc[0, "n"] == 19  # group a (even rows): 20 cases, the failed row 38 left out
+    assert agg.loc[2, "n"] == 18  # group b: the failed row 39 and the NaN of row 3 left out
+
+
+def test_group_column_falls_back_to_the_law():
+    s = _summary()
+    assert group_column(s) is None
+    s["controller.law"] = ["fl", "fl_chaos"]
+    assert group_column(s) == "controller.law"
+
+
+def test_summary_units():
+    units = summary_units(["case", "sample", "energy_sum", "simulation.step", "x.y"])
+    assert units == {"case": "", "sample": "", "energy_sum":
+                     "(m/s)^2+(rad/s)^2 summed per sample", "simulation.step": "s",
+                     "x.y": ""}  # without a system: an FMU parameter has no unit
+
+
+def test_summary_markdown_gives_the_units_of_its_columns():
+    s = _summary()
+    text = summary_markdown(s, "Demo", units={**summary_units(s.columns),
+                                              "controller.alpha": "1"})
+    assert "\nUnits: controller.alpha [1], energy_sum [(m/s)^2+(rad/s)^2 summed per " \
+           "sample], energy_integral [m^2/s+rad^2/s].\n" in text
