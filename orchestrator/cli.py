@@ -198,24 +198,24 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
             paths = write_result(result, out_dir, stem, fmt)
         except OSError as exc:
             _err(f"error: cannot write the result to {out_dir}: {exc} (the run's "
-                 f"{len(result.dataframe)} rows are lost; no half-written file is left)")
+                 f"{result.rows} rows are lost; no half-written file is left)")
             sys.exit(EXIT_RUN_FAILED)
     if result.status == "interrupted":
         _err(f"error: {file}: {result.message}")
-        _err(f"partial result ({len(result.dataframe)} rows, up to t="
-             f"{result.dataframe['time'].iloc[-1] if len(result.dataframe) else system.t0:.9g}"
+        _err(f"partial result ({result.rows} rows, up to t="
+             f"{result.columns['time'][-1] if result.rows else system.t0:.9g}"
              f" s) written to: " + ", ".join(map(str, paths)))
         sys.exit(exit_code_for_signal(requested()))
     if not result.ok:
         _err(f"error: {file}: the run failed: {result.message}")
-        _err(f"partial result ({len(result.dataframe)} rows, up to "
-             f"t={result.dataframe['time'].iloc[-1] if len(result.dataframe) else system.t0:.9g}"
+        _err(f"partial result ({result.rows} rows, up to "
+             f"t={result.columns['time'][-1] if result.rows else system.t0:.9g}"
              f" s) written to: " + ", ".join(map(str, paths)))
         sys.exit(EXIT_RUN_FAILED)
     if not quiet:
         click.echo(f"{file}: ok, {system.n_steps} steps of {system.h:g} s "
                    f"({system.algorithm}, {result.metadata.get('loop')} loop) in "
-                   f"{result.wall_time:.2f} s; {len(result.dataframe)} rows -> "
+                   f"{result.wall_time:.2f} s; {result.rows} rows -> "
                    + ", ".join(map(str, paths)))
         from orchestrator.cosim.native import lib as native
 
@@ -383,7 +383,7 @@ def simulate(fmu, sets, start, stop, step, signals, interpolation, outputs, out,
     with handle_signals():
         result = run_system(system, progress=None if quiet else _Progress(desc=fmu))
         paths = _write_simulated(result, out, RESULT_FORMATS[out.suffix.lower()])
-    rows = f"{len(result.dataframe)} rows -> {', '.join(map(str, paths))}"
+    rows = f"{result.rows} rows -> {', '.join(map(str, paths))}"
     if not result.ok:
         _err(f"error: {fmu}: the run {result.status}: {result.message}\npartial result: {rows}")
         sys.exit(exit_code_for_signal(requested()) if requested() else EXIT_RUN_FAILED)
@@ -402,7 +402,7 @@ def _write_simulated(result, out: Path, fmt: str) -> list[Path]:
         return write_result(result, out.parent, out.stem, fmt)
     except OSError as exc:
         _err(f"error: cannot write the result to {out}: {exc} (the run's "
-             f"{len(result.dataframe)} rows are lost)")
+             f"{result.rows} rows are lost)")
         sys.exit(EXIT_RUN_FAILED)
 
 

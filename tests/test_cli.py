@@ -164,3 +164,25 @@ def test_set_errors_name_the_option_and_suggest_near_names(setting, expected, fi
     assert err.splitlines() == [
         f"error: {path}: 1 problem(s) in the system description:", expected]
     assert not (tmp_path / "o").exists()
+
+
+def test_a_system_run_to_parquet_never_imports_pandas(fixture_fmu, tmp_path):
+    """The rows go from the recorder's arrays to Parquet through pyarrow alone (pandas'
+    import is about half a second of a short run); the file still reads back in pandas
+    with its attrs."""
+    import subprocess
+    import sys
+
+    import pandas as pd
+
+    path = tmp_path / "loop.yaml"
+    path.write_text(yaml.safe_dump(loop_system(fixture_fmu, stop=0.1)))
+    script = ("import sys; from orchestrator.cli import main; "
+              f"code = main(['run', {str(path)!r}, '--out', {str(tmp_path / 'o')!r}, '-q']); "
+              "print(code, 'pandas' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=120)
+    assert done.stdout.split() == ["0", "False"], done.stderr
+    df = pd.read_parquet(tmp_path / "o" / "loop.parquet")
+    assert df["a.y"].tolist() == pytest.approx([0.95 ** k for k in range(3)], rel=1e-12)
+    assert df.attrs["gyrobot"]["status"] == "ok"

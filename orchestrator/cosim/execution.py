@@ -15,10 +15,9 @@ and keeps every row recorded before it. Mock slaves can be passed instead of FMU
 from __future__ import annotations
 
 import contextlib
+import functools
 import time as _time
 from dataclasses import dataclass, field
-
-import pandas as pd
 
 from fmus.version import gyrobot_version
 from orchestrator import interrupt as _interrupt
@@ -35,17 +34,38 @@ from orchestrator.errors import Failure, RunFailedError, SlaveError
 @dataclass
 class RunResult:
     """A run's outcome: ``status`` is "ok", "failed" or "interrupted" (SIGINT/SIGTERM within
-    :func:`orchestrator.interrupt.handle_signals`); ``dataframe`` holds the rows
-    recorded (all of them, or those before the failure); ``metadata`` what the Parquet
-    writer stores."""
+    :func:`orchestrator.interrupt.handle_signals`); ``columns`` holds the rows recorded
+    (all of them, or those before the failure) as arrays by column (``time`` [s] first),
+    ``dataframe`` the same as a pandas.DataFrame (made on first use: a run that only
+    writes Parquet never imports pandas); ``metadata`` what the Parquet writer stores."""
 
     status: str
-    dataframe: pd.DataFrame
+    columns: dict  # column name -> numpy array
     failure: Failure | None
     metadata: dict = field(default_factory=dict)
     wall_time: float = 0.0  # initialisation and loop, seconds
     loop_time: float = 0.0  # the stepping loop alone, seconds
     messages: dict = field(default_factory=dict)  # instance -> [(status, category, text)]
+
+    @classmethod
+    def of_frame(cls, frame, **fields) -> RunResult:
+        """A result holding ``frame`` (a pandas.DataFrame, e.g. read back from a file) as
+        its ``dataframe`` and its columns; ``fields``: the others."""
+        res = cls(columns={c: frame[c].to_numpy() for c in frame.columns}, **fields)
+        res.__dict__["dataframe"] = frame
+        return res
+
+    @functools.cached_property
+    def dataframe(self):
+        """The rows recorded, as a pandas.DataFrame (the columns in order)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.columns)
+
+    @property
+    def rows(self) -> int:
+        """The number of rows recorded."""
+        return len(self.columns["time"]) if "time" in self.columns else 0
 
     @property
     def ok(self) -> bool:
@@ -206,11 +226,11 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
         wall, loop = t_end - t_start, t_end - t_loop
         if own:
             cleanup(slaves, failure.instance if failure else None)
-    df = recorder.to_dataframe()
+    columns = recorder.columns()
     status = "ok" if failure is None else \
         "interrupted" if failure.status == "interrupted" else "failed"
     meta = metadata(system, slaves, status, failure, wall, loop=p.loop)
-    return RunResult(status=status, dataframe=df, failure=failure, metadata=meta,
+    return RunResult(status=status, columns=columns, failure=failure, metadata=meta,
                      wall_time=wall, loop_time=loop,
                      messages={n: list(s.messages) for n, s in slaves.items()})
 

@@ -15,7 +15,6 @@ uses the reference loop (:func:`orchestrator.cosim.loop.run_loop`).
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
 
 
 class Observer:
@@ -115,9 +114,9 @@ class Recorder(Observer):
         t[-1] = p.stop
         return t
 
-    def to_dataframe(self) -> pd.DataFrame:
-        """The rows recorded so far: a ``time`` column and one ``instance.variable``
-        column per recorded variable, in ``record`` order (Integer columns int32, Boolean
+    def columns(self) -> dict[str, np.ndarray]:
+        """The rows recorded so far, by column: ``time`` [s] and one ``instance.variable``
+        array per recorded variable, in ``record`` order (Integer columns int32, Boolean
         ones bool). Precondition: attached."""
         n = self.rows
         columns = {"time": self.times()[:n]}
@@ -131,4 +130,10 @@ class Recorder(Observer):
                 values = self.int[:n, int_col[key]].copy()
                 vtype = self.p.slaves[self.p.names.index(inst)].model.variables[var].type
                 columns[key] = values.astype(bool) if vtype == "Boolean" else values
-        return pd.DataFrame(columns)
+        return columns
+
+    def to_dataframe(self):
+        """:meth:`columns` as a pandas.DataFrame."""
+        import pandas as pd
+
+        return pd.DataFrame(self.columns())

@@ -19,6 +19,8 @@ from pathlib import Path
 METADATA_KEY = b"gyrobot"
 #: the Parquet field-metadata key of a column's unit
 UNIT_KEY = b"unit"
+#: the schema-metadata key pandas (>= 2.1) reads a DataFrame's ``attrs`` from
+PANDAS_ATTRS = b"PANDAS_ATTRS"
 
 
 @contextlib.contextmanager
@@ -200,7 +202,52 @@ def write_parquet(result, path) -> Path:
         field's ``unit`` (:func:`arrow_table`); :func:`read_parquet_metadata` reads the
         JSON back.
     """
+    columns = getattr(result, "columns", None)
+    if isinstance(columns, dict):  # a RunResult: its arrays, pandas not needed
+        return write_table(columns_table(columns, result.metadata), path)
     return write_table(arrow_table(result.dataframe, result.metadata), path)
+
+
+def columns_table(columns: dict, meta: dict | None):
+    """Arrays by column as a pyarrow Table carrying gyrobot's metadata, as
+    :func:`arrow_table` gives for the same columns as a DataFrame, without pandas.
+
+    Parameters
+    ----------
+    columns : dict of str to numpy.ndarray
+        The columns, in order (float64, int32, bool).
+    meta : dict or None
+        As :func:`with_metadata` takes it; also under the schema key ``PANDAS_ATTRS``,
+        which pandas reads back as ``attrs`` (``pandas.read_parquet(path).attrs["gyrobot"]``).
+
+    Returns
+    -------
+    pyarrow.Table
+    """
+    import pyarrow as pa
+
+    extra = None
+    if meta is not None:
+        extra = {PANDAS_ATTRS: json.dumps({METADATA_KEY.decode(): json.loads(_json(meta))})
+                 .encode("utf-8")}
+    names = list(columns)
+    return with_metadata(pa.Table.from_arrays([_arrow(columns[c]) for c in names], names),
+                         meta, extra)
+
+
+def _arrow(values):
+    """A 1-D numpy array (float64, an integer type, bool) as a pyarrow Array on the same
+    memory (bools bit-packed, as Arrow stores them). ``pa.array`` would import pandas to
+    ask whether it is a Series, which is most of a short run's start-up."""
+    import numpy as np
+    import pyarrow as pa
+
+    values = np.ascontiguousarray(values)
+    if values.dtype == np.bool_:
+        bits = np.packbits(values, bitorder="little")
+        return pa.Array.from_buffers(pa.bool_(), len(values), [None, pa.py_buffer(bits)])
+    return pa.Array.from_buffers(pa.from_numpy_dtype(values.dtype), len(values),
+                                 [None, pa.py_buffer(values)])
 
 
 def read_parquet_metadata(path) -> dict:

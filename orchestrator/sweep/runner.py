@@ -22,6 +22,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from orchestrator import interrupt as _interrupt
@@ -102,7 +103,7 @@ def summary_row(case: Case, res: RunResult, message: str, spec, wall: float) -> 
 
 
 def _failed_run() -> RunResult:
-    return RunResult(status="failed", dataframe=pd.DataFrame({"time": pd.Series(dtype=float)}),
+    return RunResult(status="failed", columns={"time": np.empty(0)},
                      failure=None)
 
 

@@ -378,9 +378,9 @@ class StoredRuns(Mapping):
 
         meta, df = _read_stored(self._out, case_id)
         failure = meta.get("failure")
-        return RunResult(status=meta.get("status", "failed" if failure else "ok"),
-                         dataframe=df, failure=Failure(**failure) if failure else None,
-                         metadata=meta, wall_time=meta.get("wall_time_s", math.nan))
+        return RunResult.of_frame(df, status=meta.get("status", "failed" if failure else "ok"),
+                                  failure=Failure(**failure) if failure else None,
+                                  metadata=meta, wall_time=meta.get("wall_time_s", math.nan))
 
 
 __all__ = ["FINGERPRINT_KEY", "ResultStore", "StoredRuns", "fingerprint", "plain_row"]
