@@ -13,10 +13,14 @@ from orchestrator.errors import ConfigError
 
 
 def _is_experiment_file(path: Path) -> bool:
-    from orchestrator.sweep.cases import is_experiment
+    """A YAML mapping with a ``system:`` key, or with ``metrics:`` (a system file run as
+    a one-case experiment); decided here so that a system never imports the sweep layer."""
     from orchestrator.system.yamlio import read_yaml
 
-    return path.suffix.lower() not in (".ssp", ".ssd") and is_experiment(read_yaml(path))
+    if path.suffix.lower() in (".ssp", ".ssd"):
+        return False
+    data = read_yaml(path)
+    return isinstance(data, dict) and ("system" in data or "metrics" in data)
 
 
 def load(path, overrides: dict | None = None, validate_fmus: bool | None = None,

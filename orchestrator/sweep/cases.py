@@ -194,23 +194,6 @@ def _case_points(grid: dict | None, samples: list[dict] | None):
 
 # -- loading -------------------------------------------------------------------------------
 
-def is_experiment(data) -> bool:
-    """Whether a file's data is an experiment.
-
-    Parameters
-    ----------
-    data : object
-        What :func:`orchestrator.system.yamlio.read_yaml` read.
-
-    Returns
-    -------
-    bool
-        True for a mapping with a ``system:`` key, or with ``metrics:`` (a system file run
-        as a one-case experiment).
-    """
-    return isinstance(data, dict) and ("system" in data or "metrics" in data)
-
-
 def _check_config(cfg: ExperimentConfig) -> list:
     problems = []
     seen = {}
