@@ -8,6 +8,9 @@
     gyrobot validate FILE.yaml  (a system or an experiment, as `run` takes it)
     gyrobot info FMU            (a path, or a built-in component name)
     gyrobot build [--only NAME] [--fmi 2|3] [--out DIR] [--force]
+    gyrobot plot RESULT [VARIABLE ...] [--case NAME ...] [--out FILE.png|FILE.svg]
+                [--overwrite]
+                (RESULT: a run's .parquet/.csv, or an experiment's output folder)
 
 Exit codes: 0 success; 1 the run failed (the partial result is written) or a build
 failed; 2 the system description (or a command-line argument) is invalid. Errors are
@@ -390,6 +393,102 @@ def export_ssp_command(file, case, out, sets, no_validate):
     click.echo(f"{file}: {name}: {len(system.components)} components, "
                f"{len(system.connections)} connections, {system.n_steps} steps of "
                f"{system.h:g} s ({system.algorithm}) -> {path}")
+
+
+# -- gyrobot plot ------------------------------------------------------------------------------
+def _plot_inputs(result: Path, cases) -> tuple[dict, dict]:
+    """``(label -> frame, column -> unit)`` of a result file or an experiment's folder
+    (``cases/<id>.parquet`` or ``.csv``, in the summary's order); exits 2 with one message
+    on a missing result or an unknown ``--case``."""
+    import difflib
+
+    from orchestrator.results.result_files import read_run
+    from orchestrator.sweep.store import CASES
+
+    if result.is_dir():
+        files = {}
+        for f in sorted((result / CASES).glob("*.parquet")) + \
+                sorted((result / CASES).glob("*.csv")):
+            files.setdefault(f.stem, f)
+        if not files:
+            _err(f"error: {result}: no run in {result / CASES} (an experiment's output "
+                 f"folder has cases/<id>.parquet or .csv)")
+            sys.exit(EXIT_INVALID)
+        unknown = [c for c in cases if c not in files]
+        if unknown:
+            near = {c: difflib.get_close_matches(c, list(files), n=3) for c in unknown}
+            _err("error: --case " + "; ".join(
+                f"{c!r}: no such case" + (f" (did you mean {', '.join(near[c])}?)"
+                                         if near[c] else "") for c in unknown)
+                 + f" (cases in {result}: {', '.join(files)})")
+            sys.exit(EXIT_INVALID)
+        files = {c: files[c] for c in cases} if cases else files
+    elif result.is_file():
+        if cases:
+            _err(f"error: --case: {result} is one run's result, not an experiment's folder")
+            sys.exit(EXIT_INVALID)
+        files = {result.stem: result}
+    else:
+        _err(f"error: {result}: no such result file or folder")
+        sys.exit(EXIT_INVALID)
+    runs, units = {}, {}
+    try:
+        for label, f in files.items():
+            runs[label], _, run_units = read_run(f)
+            units = {**run_units, **units}
+    except ValueError as exc:
+        _err(f"error: {exc}")
+        sys.exit(EXIT_INVALID)
+    return runs, units
+
+
+@cli.command()
+@click.argument("result", type=click.Path(path_type=Path))
+@click.argument("variables", nargs=-1)
+@click.option("--case", "cases", multiple=True, metavar="NAME",
+              help="an experiment's case to draw (repeatable) [default: every case]")
+@click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="the figure, .png or .svg by its suffix [default: <RESULT>_plot.png "
+                   "beside RESULT]")
+@click.option("--overwrite", is_flag=True,
+              help="replace an existing --out file that gyrobot plot did not write")
+def plot(result, variables, cases, out, overwrite):
+    """Draw recorded VARIABLEs (names or wildcards such as 'robot.*'; default: every
+    column) of RESULT against time: a run's .parquet/.csv, or an experiment's output
+    folder (its cases overlaid, one colour each). One panel per unit, each y axis labelled
+    with it (variables without a unit: one panel, '(unit unknown)'). An existing output
+    file is replaced only if gyrobot plot wrote it, or with --overwrite."""
+    from orchestrator.results.result_files import written_by_plot
+    from orchestrator.results.varplot import FORMATS, panel_plan, plot_variables
+
+    runs, units = _plot_inputs(result, cases)
+    out = out if out is not None else result.with_name(f"{result.stem}_plot.png")
+    if out.suffix.lower() not in FORMATS:
+        _err(f"error: --out {out}: the suffix chooses the format: .png or .svg")
+        sys.exit(EXIT_INVALID)
+    if out.exists() and not overwrite and not written_by_plot(out):
+        _err(f"error: {out} exists and was not written by gyrobot plot: not replaced "
+             f"(--overwrite replaces it, --out chooses another file)")
+        sys.exit(EXIT_INVALID)
+    from orchestrator.results.varplot import select_variables
+
+    columns = list(dict.fromkeys(c for df in runs.values() for c in df.columns))
+    try:
+        names = select_variables(columns, list(variables))
+        _, dropped = panel_plan(names, units, len(runs))
+        path = plot_variables(runs, names, units, out, title=f"{result.name}: "
+                              f"{len(names)} variable(s) of {len(runs)} run(s)")
+    except ValueError as exc:
+        _err(f"error: VARIABLE: {exc}")
+        sys.exit(EXIT_INVALID)
+    except OSError as exc:
+        _err(f"error: cannot write {out}: {exc}")
+        sys.exit(EXIT_RUN_FAILED)
+    if dropped:
+        _err(f"note: {len(dropped)} variable(s) not drawn (at most {len(names) - len(dropped)}"
+             f" in the panels' limit; name them, or a narrower wildcard): "
+             + ", ".join(dropped[:10]) + (", ..." if len(dropped) > 10 else ""))
+    click.echo(f"{len(names) - len(dropped)} variable(s) of {len(runs)} run(s) -> {path}")
 
 
 def main(argv=None) -> int:

@@ -1,5 +1,8 @@
-"""Figure helpers shared by the plots (:mod:`orchestrator.results.plots`): min/max
-decimation of long lines, the grid of panels, and saving a figure as PNG and SVG."""
+"""Figure helpers shared by the plots (:mod:`orchestrator.results.plots`,
+:mod:`orchestrator.results.varplot`): min/max decimation of long lines, a figure of
+panels with a fixed layout (margins in inches: no constrained layout, whose text-extent
+passes cost most of a plot's time), robust axis limits that outliers do not set, and
+saving a figure as PNG and/or SVG."""
 
 from __future__ import annotations
 
@@ -13,6 +16,19 @@ MAX_POINTS = 4000
 
 #: resolution of the PNG files [dots per inch]
 DPI = 110
+
+#: an axis spans at least this fraction of its signal's magnitude (a constant 1 with
+#: rounding noise reads as a flat line at 1, not as noise filling the panel)
+MIN_REL_SPAN = 0.1
+
+#: robust limits: the quantiles of the regular samples that bound the axis ...
+CLIP_QUANTILE = 0.005
+#: ... used only when the whole range is more than this many times theirs
+CLIP_RATIO = 4.0
+
+#: the margins of a figure of panels [in]: left, right, bottom, top; between panels
+MARGINS = {"left": 0.85, "right": 0.25, "bottom": 0.5, "top": 0.55, "wspace": 0.75,
+           "hspace": 0.55}
 
 
 def decimate(t: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS):
@@ -67,7 +83,181 @@ def grid_shape(n: int, ncols: int = 3) -> tuple[int, int]:
     return int(math.ceil(n / ncols)), ncols
 
 
-def save_figure(fig, folder, name: str) -> list[Path]:
+def panel_figure(nrows: int, ncols: int, panel=(3.6, 2.2), sharex=False, **margins):
+    """A figure of ``nrows x ncols`` panels of a fixed size, with fixed margins.
+
+    Parameters
+    ----------
+    nrows, ncols : int
+        The grid (at least 1 each).
+    panel : (float, float), optional
+        One panel's width and height [in].
+    sharex : bool or {"col", "row"}, optional
+        Share the x axis (as ``Figure.subplots``): tick labels on the bottom row only.
+    **margins : float
+        Overrides of :data:`MARGINS` [in]: ``left``, ``right``, ``bottom``, ``top``
+        (around the grid), ``wspace``, ``hspace`` (between panels).
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+        Of ``left + ncols panel_w + (ncols - 1) wspace + right`` by the same in height
+        [in], on an Agg canvas (no display needed).
+    axes : list of matplotlib.axes.Axes
+        Row by row, ``nrows * ncols`` of them.
+    """
+    from matplotlib.figure import Figure
+
+    m = {**MARGINS, **margins}
+    pw, ph = panel
+    width = m["left"] + ncols * pw + (ncols - 1) * m["wspace"] + m["right"]
+    height = m["bottom"] + nrows * ph + (nrows - 1) * m["hspace"] + m["top"]
+    fig = Figure(figsize=(width, height))
+    fig.subplots_adjust(left=m["left"] / width, right=1 - m["right"] / width,
+                        bottom=m["bottom"] / height, top=1 - m["top"] / height,
+                        wspace=m["wspace"] / pw, hspace=m["hspace"] / ph)
+    axes = fig.subplots(nrows, ncols, squeeze=False, sharex=sharex).ravel().tolist()
+    return fig, axes
+
+
+def pixels(ax) -> int:
+    """The width of a panel on the PNG [pixels] (at :data:`DPI`).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+
+    Returns
+    -------
+    int
+        At least 1.
+    """
+    fig = ax.get_figure()
+    return max(1, int(ax.get_position().width * fig.get_figwidth() * DPI))
+
+
+def envelope(ax, t, y):
+    """``(t, y)`` reduced for drawing in ``ax``: a min/max envelope of two samples per
+    pixel column of the panel (:func:`decimate`; every extreme kept).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The panel the line goes to (its width in pixels sets the number of points).
+    t, y : array_like
+        Times [s] (or any increasing abscissa) and values.
+
+    Returns
+    -------
+    t, y : numpy.ndarray
+    """
+    return decimate(t, y, max(2 * pixels(ax), 16))
+
+
+def robust_limits(values, regular=None) -> tuple[float, float]:
+    """Axis limits that the regular samples set, padded, at least :data:`MIN_REL_SPAN`.
+
+    Parameters
+    ----------
+    values : sequence of array_like
+        The series drawn in the panel (any unit, the same for all).
+    regular : sequence of array_like of bool, optional
+        Per series, the samples allowed to set the range (e.g. not the singular steps);
+        default all. NaN and infinite values never count.
+
+    Returns
+    -------
+    lo, hi : float
+        The whole range of the regular samples, unless it is more than
+        :data:`CLIP_RATIO` times the range between their :data:`CLIP_QUANTILE` and
+        ``1 - CLIP_QUANTILE`` quantiles: then that inner range (rare excursions are
+        clipped: :func:`clipped` says how far they go). The span is at least
+        ``MIN_REL_SPAN`` times the largest magnitude (1 when every value is 0), centred,
+        and padded by 5 % on each side. ``(-1, 1)`` when no value is finite.
+    """
+    parts = []
+    for i, v in enumerate(values):
+        v = np.asarray(v, float)
+        if regular is not None:
+            v = v[np.asarray(regular[i], bool)]
+        parts.append(v[np.isfinite(v)])
+    v = np.concatenate(parts) if parts else np.array([])
+    if not len(v):
+        return -1.0, 1.0
+    lo, hi = float(v.min()), float(v.max())
+    qlo, qhi = (float(q) for q in np.quantile(v, [CLIP_QUANTILE, 1 - CLIP_QUANTILE]))
+    if hi - lo > CLIP_RATIO * (qhi - qlo):
+        lo, hi = qlo, qhi
+    floor = MIN_REL_SPAN * max(abs(lo), abs(hi)) or 1.0
+    if hi - lo < floor:
+        mid = 0.5 * (lo + hi)
+        lo, hi = mid - 0.5 * floor, mid + 0.5 * floor
+    pad = 0.05 * (hi - lo)
+    return lo - pad, hi + pad
+
+
+def clipped(values, lo: float, hi: float) -> tuple[float | None, float | None]:
+    """How far the values go beyond ``[lo, hi]``.
+
+    Parameters
+    ----------
+    values : sequence of array_like
+        The series drawn.
+    lo, hi : float
+        The axis limits.
+
+    Returns
+    -------
+    below, above : float or None
+        The smallest value below ``lo`` and the largest above ``hi`` (None: none).
+    """
+    v = np.concatenate([np.asarray(x, float).ravel() for x in values] or [np.array([])])
+    v = v[np.isfinite(v)]
+    below, above = v[v < lo], v[v > hi]
+    return (float(below.min()) if len(below) else None,
+            float(above.max()) if len(above) else None)
+
+
+def clip_note(values, lo: float, hi: float, unit: str) -> str:
+    """The note of a panel whose excursions are clipped, e.g. ``"clipped: peaks up to
+    2.7e+03 m/s"``; empty when nothing is.
+
+    Parameters
+    ----------
+    values : sequence of array_like
+        The series drawn.
+    lo, hi : float
+        The axis limits.
+    unit : str
+        The values' unit ("" for none).
+
+    Returns
+    -------
+    str
+    """
+    below, above = clipped(values, lo, hi)
+    parts = ([f"up to {above:.2g}"] if above is not None else []) + \
+            ([f"down to {below:.2g}"] if below is not None else [])
+    return f"clipped: peaks {' and '.join(parts)} {unit}".rstrip() if parts else ""
+
+
+def ticks(ax, x: bool = True) -> None:
+    """At least 3 tick labels on a panel's linear y axis (and x axis, ``x``).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    x : bool, optional
+        The x axis too.
+    """
+    from matplotlib.ticker import MaxNLocator
+
+    axes = (ax.yaxis, ax.xaxis) if x else (ax.yaxis,)
+    for axis in axes:
+        axis.set_major_locator(MaxNLocator(nbins=6, min_n_ticks=3))
+
+
+def save_figure(fig, folder, name: str, formats=("png", "svg"), metadata=None) -> list[Path]:
     """Save a figure as ``<folder>/<name>.png`` and ``.svg``.
 
     Parameters
@@ -78,20 +268,26 @@ def save_figure(fig, folder, name: str) -> list[Path]:
         The folder, created if needed.
     name : str
         The files' name without suffix.
+    formats : sequence of str, optional
+        The suffixes written, in order.
+    metadata : dict, optional
+        Passed to ``savefig`` (e.g. ``{"Software": ...}``).
 
     Returns
     -------
     list of pathlib.Path
-        The PNG and the SVG, in that order.
+        The files, in the order of ``formats``.
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
-    for ext in ("png", "svg"):
+    for ext in formats:
         p = folder / f"{name}.{ext}"
-        fig.savefig(p, dpi=DPI)
+        fig.savefig(p, dpi=DPI, metadata=metadata)
         paths.append(p)
     return paths
 
 
-__all__ = ["DPI", "MAX_POINTS", "decimate", "grid_shape", "save_figure"]
+__all__ = ["CLIP_QUANTILE", "CLIP_RATIO", "DPI", "MARGINS", "MAX_POINTS", "MIN_REL_SPAN",
+           "clip_note", "clipped", "decimate", "envelope", "grid_shape", "panel_figure",
+           "pixels", "robust_limits", "save_figure", "ticks"]

@@ -3,32 +3,34 @@
 :data:`PLOTS` maps the names an experiment lists under ``plots:`` to functions
 ``f(result, folder) -> [paths]``; each draws from an
 :class:`orchestrator.sweep.experiment.ExperimentResult` (its ``summary``, ``runs`` and
-``experiment``) and writes ``<folder>/<name>.png`` and ``.svg``:
+``experiment``) and writes ``<folder>/<name>.png`` and ``.svg``. Every axis is labelled
+with its unit (the run's metadata ``units``, else the components' model descriptions).
 
-- ``path``: per case, the path followed (robot.x, robot.y) against the reference
-  (reference.x_r, reference.y_r) [m] -- the left panels of the paper's Figs 5-7;
-- ``controls``: per case, the control signals against time: the ``metrics.velocity`` pair
-  (v [m/s], w [rad/s]) and, when given, the ``metrics.torque`` pair [N m]; symmetric-log
-  y axis, since start transients are orders of magnitude above the steady state;
-- ``gyroscope``: the chaotic gyroscope's theta [rad], theta' [rad/s] against time and
+- ``path``: per case, the path followed (robot.x, robot.y) [m], thin, under the
+  reference (reference.x_r, reference.y_r), dashed, on top; both start points marked,
+  equal aspect; the singular steps marked on the robot's path -- the left panels of the
+  paper's Figs 5-7;
+- ``controls``: per case, the control signals against time, linear axes: the
+  ``metrics.velocity`` pair (v, w) with the reference's feed-forward v_r, omega_r dashed,
+  and, when given, the ``metrics.torque`` pair;
+- ``gyroscope``: the chaotic gyroscope's theta [rad] and theta' [rad/s] against time and
   its phase portrait, from the first run that recorded them (the paper's Fig 1 a, b);
-- ``sync``: for the chaos-synchronised laws, the synchronised outputs against alpha times
-  the gyroscope signal (fl_chaos: e_y vs alpha theta_g, e_theta vs alpha theta_g';
-  torque_fl_chaos: e_x vs alpha theta_g, e_theta vs alpha theta_g');
-- ``table1``: bar chart of the comparison table (paper vs gyrobot, one pair of bars per
-  case and published metric), log scale;
-- ``sweep``: energy_sum, energy_integral and max_position_error against the swept
-  parameter, one line per law (per case name for a grid): the swept parameter is the
-  experiment's single grid key, otherwise the numeric override that varies between
-  cases, or (when only the robot's start pose varies) the recorded initial heading
-  error |e_theta(t0)| [rad];
-- ``montecarlo``: per law (case name), the distribution of the tracking error and energy
-  metrics over the Monte Carlo samples (box plots), and each against the sampled
-  parameter (from the summary alone: no time series is read).
+- ``sync``: for the chaos-synchronised laws, the synchronisation residual of each
+  synchronised output, e - alpha times the gyroscope signal (fl_chaos: e_y - alpha
+  theta_g, e_theta - alpha theta_g'; torque_fl_chaos: e_x - alpha theta_g, e_theta -
+  alpha theta_g'), in the output's unit;
+- ``table1``, ``sweep``, ``montecarlo``: from the summary,
+  :mod:`orchestrator.results.plots_summary`.
 
-Long time series are reduced to at most ``MAX_POINTS`` points per line by a min/max
-envelope (every peak is kept; :func:`orchestrator.results.figure.decimate`) so that the
-SVG files stay small.
+On the time plots the singular steps (the samples where the controller's counter of
+regularised steps, ``metrics.singular``, goes up) are marked (red lines, their count in
+the panel's title) and do not set the axis range: the range comes from the regular
+samples, robustly (:func:`orchestrator.results.figure.robust_limits`: a start transient
+or a singular kick far above the rest is clipped, and a note in the panel says how far
+it goes); an axis spans at least 10 % of its signal's magnitude, so a constant reads as
+a flat line. Long series are drawn as a min/max envelope of two points per pixel column
+(every extreme kept; the stored results are never thinned). The layout is fixed
+(margins in inches), which keeps a figure's drawing to a fraction of a second.
 """
 
 from __future__ import annotations
@@ -37,44 +39,116 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from matplotlib.figure import Figure
 
-from orchestrator.results.figure import MAX_POINTS, decimate, grid_shape, save_figure
+from orchestrator.results import plot_data as pd_
+from orchestrator.results.figure import (
+    MAX_POINTS,
+    clip_note,
+    decimate,
+    envelope,
+    grid_shape,
+    panel_figure,
+    robust_limits,
+    save_figure,
+    ticks,
+)
+from orchestrator.results.plots_summary import (
+    MC_METRICS,
+    plot_montecarlo,
+    plot_sweep,
+    plot_table1,
+)
 
 #: the laws synchronised with the gyroscope: law -> first synchronised output
 SYNC_LAWS = {"fl_chaos": "controller.e_y", "torque_fl_chaos": "controller.e_x"}
 
+#: the reference's feed-forward of each velocity command (drawn dashed beside it)
+FEED_FORWARD = ("reference.v_r", "reference.omega_r")
 
-# -- helpers -------------------------------------------------------------------------------
-def _cases(result) -> list:
-    """The experiment's cases that have a run with at least one recorded row."""
-    return [c for c in result.experiment.cases
-            if c.id in result.runs and len(result.runs[c.id].dataframe)]
-
-
-def _param(result, case, instance: str, name: str, default=None):
-    """A case's parameter value: the resolved configuration in the run's metadata, then
-    the overrides applied, then ``default``."""
-    run = result.runs.get(case.id)
-    try:
-        params = run.metadata["config"]["components"][instance].get("parameters", {})
-        if name in params:
-            return params[name]
-    except (AttributeError, KeyError, TypeError):
-        pass
-    return (getattr(case, "applied", None) or {}).get(f"{instance}.{name}", default)
+#: how the singular steps are drawn
+SINGULAR_STYLE = {"color": "C3", "lw": 0.8, "alpha": 0.45}
 
 
-def _law(result, case) -> str:
-    return str(_param(result, case, "controller", "law", "fl"))
+# -- shared pieces -------------------------------------------------------------------------
+def _mark_singular(ax, t, mask) -> None:
+    """Vertical lines at the singular samples' times (one collection)."""
+    if mask is not None and mask.any():
+        ax.vlines(t[mask], 0, 1, transform=ax.get_xaxis_transform(), **SINGULAR_STYLE)
 
 
-def _status_note(result, case) -> str:
-    run = result.runs[case.id]
-    return "" if run.ok else " (FAILED)"
+def _note(ax, text: str) -> None:
+    if text:
+        ax.text(0.01, 0.97, text, transform=ax.transAxes, fontsize=6.5, va="top",
+                ha="left", color="0.25",
+                bbox={"fc": "white", "ec": "none", "alpha": 0.8, "pad": 1})
+
+
+def _singular_title(df, spec) -> tuple[np.ndarray | None, str]:
+    """``(mask, " (N singular steps)" or "")`` of a run."""
+    column = getattr(spec, "singular", None) or pd_.SINGULAR_COLUMN
+    mask = pd_.singular_mask(df, column)
+    if mask is None or not mask.any():
+        return mask, ""
+    count = int(np.nan_to_num(df[column].to_numpy(float, na_value=np.nan))[-1])
+    return mask, f", {count} singular step{'s' * (count != 1)}"
+
+
+def _time_panel(ax, t, series, mask, unit: str, extra: str = "") -> None:
+    """Draw ``series`` [(y, style dict)] against ``t`` with robust limits (the first
+    series without its singular samples, and the others whole, set the range); the note
+    says what is clipped, then ``extra``."""
+    values = [y for y, _ in series]
+    regular = [~mask if mask is not None else np.ones(len(t), bool)] + \
+              [np.ones(len(t), bool)] * (len(series) - 1)
+    for y, style in series:
+        ax.plot(*envelope(ax, t, y), **style)
+    _mark_singular(ax, t, mask)
+    lo, hi = robust_limits(values, regular)
+    ax.set_ylim(lo, hi)
+    _note(ax, "; ".join(n for n in (clip_note(values, lo, hi, unit), extra) if n))
+    ticks(ax)
+    ax.grid(alpha=0.3)
+
+
+def _legend(fig, handles: dict) -> None:
+    """One legend for the figure, top right, from ``label -> style``."""
+    from matplotlib.lines import Line2D
+
+    lines = [Line2D([], [], **style) for style in handles.values()]
+    fig.legend(lines, list(handles), loc="upper right", fontsize=7, ncol=len(lines),
+               frameon=False, bbox_to_anchor=(1.0, 1.0))
+
+
+def _laws(result, cases) -> str:
+    return ", ".join(dict.fromkeys(pd_.law(result, c) for c in cases))
 
 
 # -- the plots -----------------------------------------------------------------------------
+#: a path panel shows the reference's box widened by this fraction of its larger side on
+#: each side; the robot's excursions beyond it are clipped (and the note says how far)
+PATH_MARGIN = 0.5
+
+
+def _path_limits(xs, ys, regular, aspect: float):
+    """Robust x and y limits of a path panel (the first series, the reference, bounds the
+    frame to :data:`PATH_MARGIN`), widened to the panel's ``aspect`` (w / h) so that
+    equal scales fill it."""
+    (x0, x1), (y0, y1) = robust_limits(xs, regular), robust_limits(ys, regular)
+    if len(xs) > 1:
+        rx, ry = xs[0], ys[0]
+        pad = PATH_MARGIN * max(np.ptp(rx), np.ptp(ry), 1e-3)
+        x0, x1 = max(x0, rx.min() - pad), min(x1, rx.max() + pad)
+        y0, y1 = max(y0, ry.min() - pad), min(y1, ry.max() + pad)
+    dx, dy = x1 - x0, y1 - y0
+    if dx / dy < aspect:
+        cx, dx = 0.5 * (x0 + x1), dy * aspect
+        x0, x1 = cx - dx / 2, cx + dx / 2
+    else:
+        cy, dy = 0.5 * (y0 + y1), dx / aspect
+        y0, y1 = cy - dy / 2, cy + dy / 2
+    return (x0, x1), (y0, y1)
+
+
 def plot_path(result, folder) -> list[Path]:
     """Draw the robot's path against the reference, one panel per case (x, y in m).
 
@@ -93,35 +167,76 @@ def plot_path(result, folder) -> list[Path]:
     spec = result.experiment.metrics
     pos = getattr(spec, "position", None) or ("robot.x", "robot.y")
     ref = getattr(spec, "reference", None) or ("reference.x_r", "reference.y_r")
-    cases = _cases(result)
+    cases = pd_.cases(result)
     if not cases:
         return []
     nr, nc = grid_shape(len(cases))
-    fig = Figure(figsize=(4.2 * nc, 3.8 * nr), layout="constrained")
-    for i, case in enumerate(cases):
-        ax = fig.add_subplot(nr, nc, i + 1)
+    panel = (3.6, 3.2)
+    fig, axes = panel_figure(nr, nc, panel, top=0.75, wspace=0.7, hspace=0.75)
+    styles = {"reference": {"color": "k", "ls": "--", "lw": 1.3, "zorder": 3},
+              "robot": {"color": "C0", "lw": 0.8, "alpha": 0.85, "zorder": 2},
+              "robot start": {"color": "C0", "marker": "o", "ls": "", "ms": 5, "zorder": 4},
+              "reference start": {"color": "k", "marker": "s", "ls": "", "ms": 6,
+                                  "mfc": "none", "zorder": 4},
+              "singular step": {"color": "C3", "marker": "x", "ls": "", "ms": 5,
+                                "zorder": 5}}
+    for ax, case in zip(axes, cases, strict=False):
         df = result.runs[case.id].dataframe
+        mask, count = _singular_title(df, spec)
+        xs, ys, regular = [], [], []
         if all(c in df for c in ref):
-            ax.plot(df[ref[0]], df[ref[1]], "k--", lw=1.0, label="reference")
+            rx, ry = df[ref[0]].to_numpy(float), df[ref[1]].to_numpy(float)
+            ax.plot(rx, ry, **styles["reference"])
+            ax.plot(rx[:1], ry[:1], **styles["reference start"])
+            xs, ys, regular = [rx], [ry], [np.ones(len(rx), bool)]
         if all(c in df for c in pos):
-            ax.plot(df[pos[0]], df[pos[1]], "C0", lw=1.2, label="robot")
-            ax.plot(df[pos[0]].iloc[0], df[pos[1]].iloc[0], "C3o", ms=4, label="start")
-        ax.set_title(case.id + _status_note(result, case), fontsize=9)
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
+            x, y = df[pos[0]].to_numpy(float), df[pos[1]].to_numpy(float)
+            ax.plot(x, y, **styles["robot"])
+            ax.plot(x[:1], y[:1], **styles["robot start"])
+            if mask is not None and mask.any():
+                ax.plot(x[mask], y[mask], **styles["singular step"])
+            xs, ys = [*xs, x], [*ys, y]
+            regular.append(~mask if mask is not None else np.ones(len(x), bool))
+        if xs:
+            (x0, x1), (y0, y1) = _path_limits(xs, ys, regular, panel[0] / panel[1])
+            ax.set_xlim(x0, x1)
+            ax.set_ylim(y0, y1)
+            notes = [n for n in (clip_note(xs, x0, x1, "m").replace("peaks", "x"),
+                                 clip_note(ys, y0, y1, "m").replace("peaks", "y")) if n]
+            _note(ax, "; ".join(notes).replace("; clipped:", ";"))
         ax.set_aspect("equal", adjustable="datalim")
+        ticks(ax)
+        ax.set_title(f"{case.id}{pd_.status_note(result, case)}{count}", fontsize=8)
+        ax.set_xlabel(f"x{pd_.bracket(pd_.unit(result, case, pos[0]))}", fontsize=8)
+        ax.set_ylabel(f"y{pd_.bracket(pd_.unit(result, case, pos[1]))}", fontsize=8)
+        ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
-        if i == 0:
-            ax.legend(fontsize=7)
-    fig.suptitle(f"{result.experiment.name}: path followed against the reference")
+    for ax in axes[len(cases):]:
+        ax.set_visible(False)
+    _legend(fig, styles)
+    fig.suptitle(f"{result.experiment.name}: path followed against the reference "
+                 f"(law {_laws(result, cases)})", x=0.01, ha="left", y=0.995, va="top",
+                 fontsize=10)
     return save_figure(fig, folder, "path")
+
+
+def _control_pairs(spec) -> list[tuple[str, str | None]]:
+    """``[(column, feed-forward column or None)]`` of the controls plot."""
+    pairs = []
+    vel = getattr(spec, "velocity", None) or ("controller.v_cmd", "controller.omega_cmd")
+    pairs += list(zip(vel, FEED_FORWARD, strict=True))
+    torque = getattr(spec, "torque", None)
+    if torque:
+        pairs += [(torque[0], None), (torque[1], None)]
+    return pairs
 
 
 def plot_controls(result, folder) -> list[Path]:
     """Draw the control signals against time, one row of panels per case.
 
-    The velocity pair (v [m/s], w [rad/s]) and the torque pair [N m] of the metrics
-    (``controller.v_cmd``, ``controller.omega_cmd`` when neither is given); symlog y.
+    The velocity pair of the metrics (``controller.v_cmd``, ``controller.omega_cmd`` when
+    none is given) with the reference's feed-forward (``reference.v_r``,
+    ``reference.omega_r``) dashed, and the torque pair when given; linear axes.
 
     Parameters
     ----------
@@ -136,32 +251,40 @@ def plot_controls(result, folder) -> list[Path]:
         The PNG and the SVG; empty, and nothing written, when no case recorded a row.
     """
     spec = result.experiment.metrics
-    pairs = []
-    for key, units in (("velocity", ("[m/s]", "[rad/s]")), ("torque", ("[N m]", "[N m]"))):
-        pair = getattr(spec, key, None)
-        if pair:
-            pairs += [(pair[0], units[0]), (pair[1], units[1])]
-    if not pairs:
-        pairs = [("controller.v_cmd", "[m/s]"), ("controller.omega_cmd", "[rad/s]")]
-    cases = _cases(result)
+    pairs = _control_pairs(spec)
+    cases = pd_.cases(result)
     if not cases:
         return []
-    fig = Figure(figsize=(3.6 * len(pairs), 2.3 * len(cases)), layout="constrained")
+    fig, axes = panel_figure(len(cases), len(pairs), (3.3, 1.55), sharex=True, top=0.65,
+                             hspace=0.4, wspace=0.7, left=0.75)
+    signal = {"color": "C0", "lw": 0.9}
+    ff = {"color": "k", "ls": "--", "lw": 0.9}
     for i, case in enumerate(cases):
         df = result.runs[case.id].dataframe
         t = df["time"].to_numpy(float)
-        for j, (col, unit) in enumerate(pairs):
-            ax = fig.add_subplot(len(cases), len(pairs), i * len(pairs) + j + 1)
+        mask, count = _singular_title(df, spec)
+        for j, (col, ref) in enumerate(pairs):
+            ax = axes[i * len(pairs) + j]
+            u = pd_.unit(result, case, col)
+            series = []
             if col in df:
-                ax.plot(*decimate(t, df[col].to_numpy(float)), "C0", lw=0.9)
-                ax.set_yscale("symlog", linthresh=1.0)
-            ax.set_title(f"{case.id}: {col.split('.')[-1]}", fontsize=8)
-            ax.set_ylabel(f"{col.split('.')[-1]} {unit}", fontsize=8)
+                series.append((df[col].to_numpy(float), signal))
+            if series and ref is not None and ref in df:
+                series.append((df[ref].to_numpy(float), ff))
+            if series:
+                _time_panel(ax, t, series, mask, u)
+            name = col.split(".")[-1]
+            ax.set_title(f"{case.id}{pd_.status_note(result, case)}: {name}"
+                         + (count if j == 0 else ""), fontsize=8)
+            ax.set_ylabel(f"{name}{pd_.bracket(u)}", fontsize=8)
             ax.tick_params(labelsize=7)
-            ax.grid(alpha=0.3)
             if i == len(cases) - 1:
-                ax.set_xlabel("t [s]")
-    fig.suptitle(f"{result.experiment.name}: control signals (symlog scale, linear within +-1)")
+                ax.set_xlabel("t [s]", fontsize=8)
+    handles = {"command": signal, "feed-forward v_r, omega_r (reference)": ff,
+               "singular step": {"color": "C3", "lw": 0.8, "alpha": 0.45}}
+    _legend(fig, handles)
+    fig.suptitle(f"{result.experiment.name}: control signals (law {_laws(result, cases)})",
+                 x=0.01, ha="left", y=0.995, va="top", fontsize=10)
     return save_figure(fig, folder, "controls")
 
 
@@ -180,7 +303,7 @@ def plot_gyroscope(result, folder) -> list[Path]:
     list of pathlib.Path
         The PNG and the SVG; empty, and nothing written, when no run recorded both.
     """
-    for case in _cases(result):
+    for case in pd_.cases(result):
         df = result.runs[case.id].dataframe
         if "gyroscope.theta" in df and "gyroscope.theta_dot" in df:
             break
@@ -188,28 +311,32 @@ def plot_gyroscope(result, folder) -> list[Path]:
         return []
     t = df["time"].to_numpy(float)
     th, om = df["gyroscope.theta"].to_numpy(float), df["gyroscope.theta_dot"].to_numpy(float)
-    fig = Figure(figsize=(11, 3.8), layout="constrained")
-    ax = fig.add_subplot(1, 2, 1)
-    ax.plot(t, th, "C0", lw=0.8, label="theta [rad]")
-    ax.plot(t, om, "C1", lw=0.8, label="theta' [rad/s]")
-    ax.set_xlabel("t [s]")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    ax.set_title("(a) time series of x1 = theta, x2 = theta'")
-    ax = fig.add_subplot(1, 2, 2)
-    ax.plot(th, om, "C2", lw=0.5)
-    ax.set_xlabel("theta [rad]")
-    ax.set_ylabel("theta' [rad/s]")
-    ax.grid(alpha=0.3)
-    ax.set_title("(b) phase portrait")
-    f = _param(result, case, "gyroscope", "f", 35.5)
+    u_th = pd_.bracket(pd_.unit(result, case, "gyroscope.theta"))
+    u_om = pd_.bracket(pd_.unit(result, case, "gyroscope.theta_dot"))
+    fig, axes = panel_figure(1, 3, (3.3, 2.6), top=0.6, wspace=0.75)
+    for ax, y, label, color in ((axes[0], th, f"theta{u_th}", "C0"),
+                                (axes[1], om, f"theta'{u_om}", "C1")):
+        ax.plot(*envelope(ax, t, y), color=color, lw=0.8)
+        ax.set_xlabel("t [s]", fontsize=8)
+        ax.set_ylabel(label, fontsize=8)
+    axes[0].set_title("(a) x1 = theta against time", fontsize=8)
+    axes[1].set_title("(a) x2 = theta' against time", fontsize=8)
+    axes[2].plot(th, om, "C2", lw=0.4)
+    axes[2].set_xlabel(f"theta{u_th}", fontsize=8)
+    axes[2].set_ylabel(f"theta'{u_om}", fontsize=8)
+    axes[2].set_title("(b) phase portrait", fontsize=8)
+    for ax in axes:
+        ticks(ax)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    f = pd_.param(result, case, "gyroscope", "f", 35.5)
     fig.suptitle(f"chaotic gyroscope (eq 2, f = {f}), recorded in case {case.id}, "
-                 f"t = {t[0]:g}..{t[-1]:g} s")
+                 f"t = {t[0]:g}..{t[-1]:g} s", x=0.01, ha="left", fontsize=10)
     return save_figure(fig, folder, "gyroscope")
 
 
 def plot_sync(result, folder) -> list[Path]:
-    """Draw the chaos laws' synchronised outputs against alpha times the gyroscope's.
+    """Draw the chaos laws' synchronisation residuals e - alpha x gyroscope signal.
 
     Parameters
     ----------
@@ -224,217 +351,42 @@ def plot_sync(result, folder) -> list[Path]:
         The PNG and the SVG; empty, and nothing written, when no case with rows runs a
         law of :data:`SYNC_LAWS`.
     """
-    cases = [c for c in _cases(result) if _law(result, c) in SYNC_LAWS]
+    cases = [c for c in pd_.cases(result) if pd_.law(result, c) in SYNC_LAWS]
     if not cases:
         return []
-    fig = Figure(figsize=(10, 2.6 * len(cases)), layout="constrained")
+    spec = result.experiment.metrics
+    fig, axes = panel_figure(len(cases), 2, (4.0, 1.6), sharex=True, top=0.65, hspace=0.4,
+                             wspace=0.8, left=0.9)
+    style = {"color": "C0", "lw": 0.9}
     for i, case in enumerate(cases):
         df = result.runs[case.id].dataframe
         t = df["time"].to_numpy(float)
-        alpha = float(_param(result, case, "controller", "alpha", 0.01))
-        first = SYNC_LAWS[_law(result, case)]
+        alpha = float(pd_.param(result, case, "controller", "alpha", 0.01))
+        mask, count = _singular_title(df, spec)
+        first = SYNC_LAWS[pd_.law(result, case)]
         for j, (col, gyro) in enumerate(((first, "gyroscope.theta"),
                                          ("controller.e_theta", "gyroscope.theta_dot"))):
-            ax = fig.add_subplot(len(cases), 2, 2 * i + j + 1)
+            ax = axes[2 * i + j]
+            e, g = col.split(".")[-1], gyro.split(".")[-1].replace("theta_dot", "theta'")
+            u = pd_.unit(result, case, col)
+            name = f"{e} - alpha {g.replace('theta', 'theta_g')}"
             if col in df and gyro in df:
-                ax.plot(*decimate(t, alpha * df[gyro].to_numpy(float)), "k--", lw=0.9,
-                        label=f"alpha {gyro.split('.')[-1]}")
-                ax.plot(*decimate(t, df[col].to_numpy(float)), "C0", lw=0.9,
-                        label=col.split(".")[-1])
-            ax.set_title(f"{case.id} (alpha = {alpha:g})", fontsize=8)
-            ax.set_xlabel("t [s]")
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=7)
-    fig.suptitle(f"{result.experiment.name}: errors synchronised with alpha x gyroscope")
+                y = df[col].to_numpy(float)
+                r = y - alpha * df[gyro].to_numpy(float)
+                rel = np.nanmax(np.abs(r[len(r) // 2:])) / max(np.nanmax(np.abs(y)), 1e-300)
+                _time_panel(ax, t, [(r, style)], mask, u,
+                            f"second half: max |residual| / max |{e}| = {rel:.1e}")
+            ax.set_title(f"{case.id}{pd_.status_note(result, case)}: {name} "
+                         f"(alpha = {alpha:g}){count if j == 0 else ''}", fontsize=8)
+            ax.set_ylabel(f"residual{pd_.bracket(u)}", fontsize=8)
+            ax.tick_params(labelsize=7)
+            if i == len(cases) - 1:
+                ax.set_xlabel("t [s]", fontsize=8)
+    _legend(fig, {"e - alpha x gyroscope": style, "singular step": SINGULAR_STYLE})
+    fig.suptitle(f"{result.experiment.name}: synchronisation residual of each synchronised "
+                 f"output (0 = synchronised)", x=0.01, ha="left", y=0.995, va="top",
+                 fontsize=10)
     return save_figure(fig, folder, "sync")
-
-
-def plot_table1(result, folder) -> list[Path]:
-    """Draw the comparison table as bars: paper vs gyrobot per case and metric, log y.
-
-    Parameters
-    ----------
-    result : ExperimentResult
-        The experiment's result (see the module docstring for what each plot reads).
-    folder : str or os.PathLike
-        Where ``table1.png`` and ``table1.svg`` are written (created if needed).
-
-    Returns
-    -------
-    list of pathlib.Path
-        The PNG and the SVG; empty, and nothing written, when the comparison table has no row.
-    """
-    table = getattr(result, "comparison", None)
-    if table is None or not len(table):
-        return []
-    labels = [f"{r.case}\n{r.metric}" if len(set(table["metric"])) > 1 else str(r.case)
-              for r in table.itertuples(index=False)]
-    x = np.arange(len(table))
-    fig = Figure(figsize=(max(6.0, 1.3 * len(table)), 4.5), layout="constrained")
-    ax = fig.add_subplot(1, 1, 1)
-    paper = table["paper"].to_numpy(float)
-    ours = table["gyrobot"].to_numpy(float)
-    ax.bar(x - 0.2, np.where(paper > 0, paper, np.nan), 0.4, label="paper", color="C7")
-    ax.bar(x + 0.2, np.where(ours > 0, ours, np.nan), 0.4, label="gyrobot", color="C0")
-    for xi, val in zip(x, ours, strict=True):
-        if np.isfinite(val) and val > 0:
-            ax.annotate(f"{val:.3g}", (xi + 0.2, val), ha="center", va="bottom", fontsize=7)
-    for xi, val in zip(x, paper, strict=True):
-        if np.isfinite(val) and val > 0:
-            ax.annotate(f"{val:.5g}", (xi - 0.2, val), ha="center", va="bottom", fontsize=7)
-    ax.set_yscale("log")
-    ax.set_xticks(x, labels, fontsize=8, rotation=20)
-    ax.set_ylabel("energy (eq 30, plain sum)")
-    ax.grid(alpha=0.3, axis="y")
-    ax.legend()
-    ax.set_title(f"{result.experiment.name}: paper vs gyrobot")
-    return save_figure(fig, folder, "table1")
-
-
-def _sweep_axis(result) -> tuple[str, dict]:
-    """``(label, case id -> x value)`` of the swept parameter (see the module docstring)."""
-    cases = _cases(result)
-    cfg = getattr(result.experiment, "config", None)
-    grid = dict(getattr(cfg, "grid", None) or {})
-    if len(grid) == 1:
-        key = next(iter(grid))
-        return key, {c.id: float(c.grid[key]) for c in cases}
-    keys = []
-    for c in cases:
-        keys += [k for k in c.overrides if k not in keys]
-    varying = []
-    for k in keys:
-        vals = {repr(c.overrides.get(k)) for c in cases}
-        nums = all(isinstance(c.overrides.get(k), (int, float)) and
-                   not isinstance(c.overrides.get(k), bool) for c in cases)
-        if len(vals) > 1 and nums:
-            varying.append(k)
-    if varying and all(k.startswith("robot.") and k.endswith("_start") for k in varying):
-        out = {}
-        for c in cases:
-            df = result.runs[c.id].dataframe
-            out[c.id] = abs(float(df["controller.e_theta"].iloc[0]))
-        return "initial heading error |e_theta(0)| [rad]", out
-    if varying:
-        key = varying[0]
-        return key, {c.id: float(c.overrides[key]) for c in cases}
-    return "case", {c.id: float(i) for i, c in enumerate(cases)}
-
-
-def plot_sweep(result, folder) -> list[Path]:
-    """Draw the metrics against the swept parameter, one line per law (case name: grid).
-
-    Parameters
-    ----------
-    result : ExperimentResult
-        The experiment's result (see the module docstring for what each plot reads).
-    folder : str or os.PathLike
-        Where ``sweep.png`` and ``sweep.svg`` are written (created if needed).
-
-    Returns
-    -------
-    list of pathlib.Path
-        The PNG and the SVG; empty, and nothing written, when no case recorded a row or
-        no metric has a value.
-    """
-    cases = _cases(result)
-    if not cases:
-        return []
-    label, xs = _sweep_axis(result)
-    cfg = getattr(result.experiment, "config", None)
-    by_name = bool(getattr(cfg, "grid", None))
-    groups: dict[str, list] = {}
-    for c in cases:
-        groups.setdefault(c.name if by_name else _law(result, c), []).append(c)
-    summary = result.summary.set_index("case")
-    metrics = [m for m in ("energy_sum", "energy_integral", "max_position_error")
-               if m in summary and summary[m].notna().any()]
-    if not metrics:
-        return []
-    fig = Figure(figsize=(4.3 * len(metrics), 3.8), layout="constrained")
-    log_x = all(v > 0 for v in xs.values()) and \
-        max(xs.values()) / max(min(xs.values()), 1e-300) >= 50
-    for j, metric in enumerate(metrics):
-        ax = fig.add_subplot(1, len(metrics), j + 1)
-        for g, members in groups.items():
-            pts = sorted((xs[c.id], float(summary.at[c.id, metric]),
-                          summary.at[c.id, "status"] == "ok") for c in members)
-            x = np.array([p[0] for p in pts])
-            y = np.array([p[1] for p in pts])
-            y = np.where(y > 0, y, np.nan)
-            line, = ax.plot(x, y, "o-", label=g)
-            bad = [p for p in pts if not p[2]]
-            if bad:
-                ax.plot([p[0] for p in bad], [p[1] if p[1] > 0 else np.nan for p in bad], "x",
-                        color=line.get_color(), ms=9)
-        ax.set_yscale("log")
-        if log_x:
-            ax.set_xscale("log")
-        ax.set_xlabel(label)
-        ax.set_title(metric, fontsize=9)
-        ax.grid(alpha=0.3, which="both")
-        if j == 0:
-            ax.legend(fontsize=7)
-    fig.suptitle(f"{result.experiment.name}: metrics against {label} (x = failed run)")
-    return save_figure(fig, folder, "sweep")
-
-
-#: metrics of the ``montecarlo`` plot (those not all NaN are drawn)
-MC_METRICS = ("rms_position_error", "max_position_error", "torque_energy_integral",
-              "energy_integral")
-
-
-def plot_montecarlo(result, folder) -> list[Path]:
-    """Draw the Monte Carlo distributions, from the summary alone.
-
-    Per metric of :data:`MC_METRICS`: a box plot per case name (law) of the ok runs (top)
-    and the metric against the first Monte Carlo parameter (bottom); log y.
-
-    Parameters
-    ----------
-    result : ExperimentResult
-        The experiment's result (see the module docstring for what each plot reads).
-    folder : str or os.PathLike
-        Where ``montecarlo.png`` and ``montecarlo.svg`` are written (created if needed).
-
-    Returns
-    -------
-    list of pathlib.Path
-        The PNG and the SVG; empty, and nothing written, when no run is ok or no metric is positive.
-    """
-    s = result.summary[result.summary["status"] == "ok"]
-    cfg = getattr(result.experiment, "config", None)
-    mc = getattr(cfg, "montecarlo", None)
-    key = next(iter(mc.parameters)) if mc is not None else None
-    metrics = [m for m in MC_METRICS if m in s and (s[m] > 0).any()]
-    if not len(s) or not metrics:
-        return []
-    names = list(dict.fromkeys(s["name"]))
-    fig = Figure(figsize=(3.6 * len(metrics), 6.4), layout="constrained")
-    for j, metric in enumerate(metrics):
-        top = fig.add_subplot(2, len(metrics), j + 1)
-        data = [s.loc[s["name"] == n, metric].to_numpy(float) for n in names]
-        top.boxplot([d[d > 0] for d in data], whis=(5, 95), showfliers=True)
-        top.set_xticks(range(1, len(names) + 1), names, fontsize=7)
-        top.set_yscale("log")
-        top.set_title(f"{metric} (whiskers 5-95 %)", fontsize=9)
-        top.grid(alpha=0.3, which="both", axis="y")
-        bottom = fig.add_subplot(2, len(metrics), len(metrics) + j + 1)
-        for n in names:
-            rows = s[s["name"] == n]
-            y = rows[metric].to_numpy(float)
-            if key is not None and key in rows:
-                bottom.plot(rows[key].to_numpy(float), np.where(y > 0, y, np.nan), ".",
-                            ms=3, label=n)
-        bottom.set_yscale("log")
-        bottom.set_xlabel(key or "")
-        bottom.set_ylabel(metric, fontsize=8)
-        bottom.grid(alpha=0.3, which="both")
-        if j == 0:
-            bottom.legend(fontsize=7)
-    failed = int((result.summary["status"] != "ok").sum())
-    fig.suptitle(f"{result.experiment.name}: {len(s)} ok runs, {failed} failed")
-    return save_figure(fig, folder, "montecarlo")
 
 
 PLOTS: dict[str, Callable[[object, Path], list[Path]]] = {
@@ -447,6 +399,6 @@ PLOTS: dict[str, Callable[[object, Path], list[Path]]] = {
     "montecarlo": plot_montecarlo,
 }
 
-__all__ = ["MAX_POINTS", "PLOTS", "decimate", "plot_controls", "plot_gyroscope", "plot_montecarlo",
-           "plot_path", "plot_sweep", "plot_sync", "plot_table1"]
-
+__all__ = ["FEED_FORWARD", "MAX_POINTS", "MC_METRICS", "PLOTS", "SYNC_LAWS", "decimate",
+           "plot_controls", "plot_gyroscope", "plot_montecarlo", "plot_path", "plot_sweep",
+           "plot_sync", "plot_table1"]

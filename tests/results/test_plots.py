@@ -13,7 +13,8 @@ import pytest
 from orchestrator.results.figure import DPI
 from orchestrator.results.metrics import MetricSpec
 from orchestrator.results.plot_names import PLOT_NAMES
-from orchestrator.results.plots import PLOTS, _sweep_axis
+from orchestrator.results.plots import PLOTS
+from orchestrator.results.plots_summary import _sweep_axis
 from orchestrator.results.summary import COMPARISON_COLUMNS
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -87,10 +88,11 @@ def test_every_plot_writes_a_png_and_an_svg(name, tmp_path):
 
 
 def test_the_path_plot_has_the_size_of_its_grid(tmp_path):
-    """Two cases: one row of two panels of 4.2 x 3.8 in, at DPI (110) dots per inch."""
+    """Two cases: one row of two panels of 3.6 x 3.2 in with fixed margins (left 0.85,
+    between 0.7, right 0.25; bottom 0.5, top 0.75 in), at DPI (110) dots per inch."""
     assert DPI == 110
     png, _ = PLOTS["path"](_result(), tmp_path)
-    assert _png_size(png) == (924, 418)  # 8.4 x 3.8 in
+    assert _png_size(png) == (990, 489)  # 9.0 x 4.45 in
 
 
 @pytest.mark.parametrize("name", PLOT_NAMES)

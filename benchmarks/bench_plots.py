@@ -1,0 +1,111 @@
+#!/usr/bin/env python3
+"""Plot time of paper_table1's three plots (table1, path, controls), old against new.
+
+Draws the plots of ``experiments/paper_table1.yaml`` from ONE stored result (its output
+folder, read back with ``--resume``: nothing runs), in one process, ``--repeat`` times
+each, and prints the median wall time [s] of each plot and of the three together:
+
+- ``new``: :data:`orchestrator.results.plots.PLOTS`, as ``gyrobot run`` draws them now;
+- ``old``: the plots module of commit ``--baseline`` (default 7fb99c0, main before the
+  plotting work), read from git and imported under another name (it uses the figure
+  helpers' old names, which are kept); skipped when git or the commit is not there.
+
+Each repetition writes into a fresh temporary folder. The first drawing of each path is a
+warm-up (imports, font cache) and is not counted.
+
+Usage::
+
+    gyrobot run experiments/paper_table1.yaml --out /tmp/plot_runs/table1 --overwrite
+    python benchmarks/bench_plots.py /tmp/plot_runs/table1 [--repeat 5] [--baseline 7fb99c0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+EXPERIMENT = ROOT / "experiments" / "paper_table1.yaml"
+BASELINE = "7fb99c0"
+
+
+def stored_result(folder: Path):
+    """The experiment's result read back from ``folder`` (every case finished there)."""
+    from orchestrator.sweep.cases import load_experiment
+    from orchestrator.sweep.runner import run_experiment
+
+    exp = load_experiment(EXPERIMENT)
+    res = run_experiment(exp, out_dir=folder, plots=False, resume=True)
+    if res.ran:
+        raise SystemExit(f"{folder}: {len(res.ran)} case(s) were not stored there and ran "
+                         f"now; run the experiment into it first (see the usage)")
+    return res
+
+
+def old_plots(commit: str):
+    """``PLOTS`` of the plots module at ``commit`` (None when git cannot give it)."""
+    try:
+        src = subprocess.run(["git", "-C", str(ROOT), "show",
+                              f"{commit}:orchestrator/results/plots.py"],
+                             capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    path = Path(tempfile.mkdtemp()) / f"plots_{commit}.py"
+    path.write_text(src)
+    spec = importlib.util.spec_from_file_location(f"plots_{commit}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.PLOTS
+
+
+def time_plots(plots, res, names, repeat: int) -> dict[str, float]:
+    """Median wall time [s] of each plot of ``names`` over ``repeat`` drawings."""
+    out = {}
+    for name in names:
+        with tempfile.TemporaryDirectory() as tmp:
+            plots[name](res, Path(tmp) / "warm-up")
+        times = []
+        for i in range(repeat):
+            with tempfile.TemporaryDirectory() as tmp:
+                t = time.perf_counter()
+                plots[name](res, Path(tmp) / str(i))
+                times.append(time.perf_counter() - t)
+        out[name] = statistics.median(times)
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("folder", type=Path, help="paper_table1's output folder")
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--baseline", default=BASELINE, help="commit of the old plots")
+    args = ap.parse_args(argv)
+    from orchestrator.results.plots import PLOTS
+
+    res = stored_result(args.folder)
+    names = list(res.experiment.plots)
+    rows = {"new": time_plots(PLOTS, res, names, args.repeat)}
+    old = old_plots(args.baseline)
+    if old is not None:
+        rows[f"old ({args.baseline})"] = time_plots(old, res, names, args.repeat)
+    else:
+        print(f"(the plots of {args.baseline} are not reachable: git show failed)")
+    print(f"paper_table1 plots, median of {args.repeat} [s]:")
+    print(f"{'':14}" + "".join(f"{n:>10}" for n in [*names, "total"]))
+    for label, t in rows.items():
+        print(f"{label:14}" + "".join(f"{t[n]:10.3f}" for n in names)
+              + f"{sum(t.values()):10.3f}")
+    if len(rows) == 2:
+        new, base = (sum(t.values()) for t in rows.values())
+        print(f"old / new: {base / new:.1f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
