@@ -3,7 +3,8 @@
 
 Draws the plots of ``experiments/paper_table1.yaml`` from ONE stored result (its output
 folder, read back with ``--resume``: nothing runs), in one process, ``--repeat`` times
-each, and prints the median wall time [s] of each plot and of the three together:
+each, and prints the median wall and CPU time [s] of each plot and of the three
+together (the CPU time is the figure to read on a loaded machine):
 
 - ``new``: :data:`orchestrator.results.plots.PLOTS`, as ``gyrobot run`` draws them now;
 - ``old``: the plots module of commit ``--baseline`` (default 7fb99c0, main before the
@@ -23,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import os
 import statistics
 import subprocess
 import sys
@@ -64,20 +66,21 @@ def old_plots(commit: str):
     return module.PLOTS
 
 
-def time_plots(plots, res, names, repeat: int) -> dict[str, float]:
-    """Median wall time [s] of each plot of ``names`` over ``repeat`` drawings."""
-    out = {}
+def time_plots(plots, res, names, repeat: int) -> tuple[dict, dict]:
+    """Median wall and CPU time [s] of each plot of ``names`` over ``repeat`` drawings."""
+    out, cpu = {}, {}
     for name in names:
         with tempfile.TemporaryDirectory() as tmp:
             plots[name](res, Path(tmp) / "warm-up")
-        times = []
+        times, cpus = [], []
         for i in range(repeat):
             with tempfile.TemporaryDirectory() as tmp:
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.process_time()
                 plots[name](res, Path(tmp) / str(i))
                 times.append(time.perf_counter() - t)
-        out[name] = statistics.median(times)
-    return out
+                cpus.append(time.process_time() - c)
+        out[name], cpu[name] = statistics.median(times), statistics.median(cpus)
+    return out, cpu
 
 
 def main(argv=None) -> int:
@@ -96,14 +99,17 @@ def main(argv=None) -> int:
         rows[f"old ({args.baseline})"] = time_plots(old, res, names, args.repeat)
     else:
         print(f"(the plots of {args.baseline} are not reachable: git show failed)")
-    print(f"paper_table1 plots, median of {args.repeat} [s]:")
-    print(f"{'':14}" + "".join(f"{n:>10}" for n in [*names, "total"]))
-    for label, t in rows.items():
-        print(f"{label:14}" + "".join(f"{t[n]:10.3f}" for n in names)
-              + f"{sum(t.values()):10.3f}")
+    print(f"paper_table1 plots, median of {args.repeat} [s] (load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs):")
+    print(f"{'':20}" + "".join(f"{n:>10}" for n in [*names, "total"]))
+    for label, (wall, cpu) in rows.items():
+        for kind, t in (("wall", wall), ("cpu", cpu)):
+            print(f"{label + ' ' + kind:20}" + "".join(f"{t[n]:10.3f}" for n in names)
+                  + f"{sum(t.values()):10.3f}")
     if len(rows) == 2:
-        new, base = (sum(t.values()) for t in rows.values())
-        print(f"old / new: {base / new:.1f}x")
+        (new, new_cpu), (base, base_cpu) = ((sum(w.values()), sum(c.values()))
+                                            for w, c in rows.values())
+        print(f"old / new: {base / new:.1f}x wall, {base_cpu / new_cpu:.1f}x cpu")
     return 0
 
 

@@ -459,7 +459,13 @@ def plot(result, variables, cases, out, overwrite):
     with it (variables without a unit: one panel, '(unit unknown)'). An existing output
     file is replaced only if gyrobot plot wrote it, or with --overwrite."""
     from orchestrator.results.result_files import written_by_plot
-    from orchestrator.results.varplot import FORMATS, panel_plan, plot_variables
+    from orchestrator.results.varplot import (
+        FORMATS,
+        MAX_PANELS,
+        panel_plan,
+        plot_variables,
+        select_variables,
+    )
 
     runs, units = _plot_inputs(result, cases)
     out = out if out is not None else result.with_name(f"{result.stem}_plot.png")
@@ -470,8 +476,6 @@ def plot(result, variables, cases, out, overwrite):
         _err(f"error: {out} exists and was not written by gyrobot plot: not replaced "
              f"(--overwrite replaces it, --out chooses another file)")
         sys.exit(EXIT_INVALID)
-    from orchestrator.results.varplot import select_variables
-
     columns = list(dict.fromkeys(c for df in runs.values() for c in df.columns))
     try:
         names = select_variables(columns, list(variables))
@@ -485,8 +489,8 @@ def plot(result, variables, cases, out, overwrite):
         _err(f"error: cannot write {out}: {exc}")
         sys.exit(EXIT_RUN_FAILED)
     if dropped:
-        _err(f"note: {len(dropped)} variable(s) not drawn (at most {len(names) - len(dropped)}"
-             f" in the panels' limit; name them, or a narrower wildcard): "
+        _err(f"note: {len(dropped)} variable(s) not drawn (at most {MAX_PANELS} panels; "
+             f"name fewer variables or a narrower wildcard): "
              + ", ".join(dropped[:10]) + (", ..." if len(dropped) > 10 else ""))
     click.echo(f"{len(names) - len(dropped)} variable(s) of {len(runs)} run(s) -> {path}")
 

@@ -21,8 +21,10 @@ DPI = 110
 #: rounding noise reads as a flat line at 1, not as noise filling the panel)
 MIN_REL_SPAN = 0.1
 
-#: robust limits: the quantiles of the regular samples that bound the axis ...
-CLIP_QUANTILE = 0.005
+#: robust limits: the quantiles of the regular samples that bound the axis (widened by
+#: CLIP_WIDEN of their range on each side) ...
+CLIP_QUANTILE = 0.02
+CLIP_WIDEN = 0.25
 #: ... used only when the whole range is more than this many times theirs
 CLIP_RATIO = 4.0
 
@@ -170,8 +172,10 @@ def robust_limits(values, regular=None) -> tuple[float, float]:
     lo, hi : float
         The whole range of the regular samples, unless it is more than
         :data:`CLIP_RATIO` times the range between their :data:`CLIP_QUANTILE` and
-        ``1 - CLIP_QUANTILE`` quantiles: then that inner range (rare excursions are
-        clipped: :func:`clipped` says how far they go). The span is at least
+        ``1 - CLIP_QUANTILE`` quantiles: then that inner range widened by
+        :data:`CLIP_WIDEN` of itself on each side (within the whole range; rare
+        excursions, a start transient or a singular kick, are clipped: :func:`clipped`
+        says how far they go). The span is at least
         ``MIN_REL_SPAN`` times the largest magnitude (1 when every value is 0), centred,
         and padded by 5 % on each side. ``(-1, 1)`` when no value is finite.
     """
@@ -187,7 +191,8 @@ def robust_limits(values, regular=None) -> tuple[float, float]:
     lo, hi = float(v.min()), float(v.max())
     qlo, qhi = (float(q) for q in np.quantile(v, [CLIP_QUANTILE, 1 - CLIP_QUANTILE]))
     if hi - lo > CLIP_RATIO * (qhi - qlo):
-        lo, hi = qlo, qhi
+        widen = CLIP_WIDEN * (qhi - qlo)
+        lo, hi = max(lo, qlo - widen), min(hi, qhi + widen)
     floor = MIN_REL_SPAN * max(abs(lo), abs(hi)) or 1.0
     if hi - lo < floor:
         mid = 0.5 * (lo + hi)
@@ -218,9 +223,9 @@ def clipped(values, lo: float, hi: float) -> tuple[float | None, float | None]:
             float(above.max()) if len(above) else None)
 
 
-def clip_note(values, lo: float, hi: float, unit: str) -> str:
-    """The note of a panel whose excursions are clipped, e.g. ``"clipped: peaks up to
-    2.7e+03 m/s"``; empty when nothing is.
+def clip_note(values, lo: float, hi: float, unit: str, t=None) -> str:
+    """The note of a panel whose excursions are clipped, e.g. ``"clipped: max 2.7e+03,
+    min -13 m/s at t = 0-0.05 s"``; empty when nothing is.
 
     Parameters
     ----------
@@ -230,15 +235,45 @@ def clip_note(values, lo: float, hi: float, unit: str) -> str:
         The axis limits.
     unit : str
         The values' unit ("" for none).
+    t : array_like, optional
+        The times of the samples [s] (the same for every series): the note says when
+        the clipped samples are (first to last), or how many there are when they spread
+        over more than a fifth of the run.
 
     Returns
     -------
     str
     """
     below, above = clipped(values, lo, hi)
-    parts = ([f"up to {above:.2g}"] if above is not None else []) + \
-            ([f"down to {below:.2g}"] if below is not None else [])
-    return f"clipped: peaks {' and '.join(parts)} {unit}".rstrip() if parts else ""
+    parts = ([f"max {above:.2g}"] if above is not None else []) + \
+            ([f"min {below:.2g}"] if below is not None else [])
+    if not parts:
+        return ""
+    note = f"clipped: {', '.join(parts)} {unit}".rstrip()
+    if t is not None and len(t):
+        t = np.asarray(t, float)
+        out = np.zeros(len(t), bool)
+        for v in values:
+            v = np.asarray(v, float)
+            out |= (v < lo) | (v > hi)
+        first, last = t[out].min(), t[out].max()
+        note += f" at t = {first:.3g}-{last:.3g} s" if last - first <= 0.2 * np.ptp(t) \
+            else f" ({int(out.sum())} samples)"
+    return note
+
+
+def title(ax, text: str, fontsize: float = 8) -> None:
+    """A panel's title at a fixed height (matplotlib would otherwise measure the tick
+    labels of every panel to place it: most of a figure's drawing time).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    text : str
+    fontsize : float, optional
+        [pt]
+    """
+    ax.set_title(text, fontsize=fontsize, y=1.0, pad=3)
 
 
 def ticks(ax, x: bool = True) -> None:
@@ -254,11 +289,16 @@ def ticks(ax, x: bool = True) -> None:
 
     axes = (ax.yaxis, ax.xaxis) if x else (ax.yaxis,)
     for axis in axes:
-        axis.set_major_locator(MaxNLocator(nbins=6, min_n_ticks=3))
+        axis.set_major_locator(MaxNLocator(nbins=5, min_n_ticks=3))
+
+
+#: an SVG's text stays text (not one path per glyph): smaller, faster, searchable
+SVG_RC = {"svg.fonttype": "none"}
 
 
 def save_figure(fig, folder, name: str, formats=("png", "svg"), metadata=None) -> list[Path]:
-    """Save a figure as ``<folder>/<name>.png`` and ``.svg``.
+    """Save a figure as ``<folder>/<name>.png`` and ``.svg`` (its text as text,
+    :data:`SVG_RC`).
 
     Parameters
     ----------
@@ -278,16 +318,19 @@ def save_figure(fig, folder, name: str, formats=("png", "svg"), metadata=None) -
     list of pathlib.Path
         The files, in the order of ``formats``.
     """
+    from matplotlib import rc_context
+
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for ext in formats:
         p = folder / f"{name}.{ext}"
-        fig.savefig(p, dpi=DPI, metadata=metadata)
+        with rc_context(SVG_RC):
+            fig.savefig(p, dpi=DPI, metadata=metadata)
         paths.append(p)
     return paths
 
 
-__all__ = ["CLIP_QUANTILE", "CLIP_RATIO", "DPI", "MARGINS", "MAX_POINTS", "MIN_REL_SPAN",
-           "clip_note", "clipped", "decimate", "envelope", "grid_shape", "panel_figure",
-           "pixels", "robust_limits", "save_figure", "ticks"]
+__all__ = ["CLIP_QUANTILE", "CLIP_RATIO", "CLIP_WIDEN", "DPI", "MARGINS", "MAX_POINTS",
+           "MIN_REL_SPAN", "SVG_RC", "clip_note", "clipped", "decimate", "envelope", "grid_shape",
+           "panel_figure", "pixels", "robust_limits", "save_figure", "ticks", "title"]

@@ -3,7 +3,8 @@
 :data:`PLOTS` maps the names an experiment lists under ``plots:`` to functions
 ``f(result, folder) -> [paths]``; each draws from an
 :class:`orchestrator.sweep.experiment.ExperimentResult` (its ``summary``, ``runs`` and
-``experiment``) and writes ``<folder>/<name>.png`` and ``.svg``. Every axis is labelled
+``experiment``) and writes ``<folder>/<name>.png`` (the summary plots ``.svg`` too, see
+:data:`TIME_FORMATS`). Every axis is labelled
 with its unit (the run's metadata ``units``, else the components' model descriptions).
 
 - ``path``: per case, the path followed (robot.x, robot.y) [m], thin, under the
@@ -51,6 +52,7 @@ from orchestrator.results.figure import (
     robust_limits,
     save_figure,
     ticks,
+    title,
 )
 from orchestrator.results.plots_summary import (
     MC_METRICS,
@@ -64,6 +66,11 @@ SYNC_LAWS = {"fl_chaos": "controller.e_y", "torque_fl_chaos": "controller.e_x"}
 
 #: the reference's feed-forward of each velocity command (drawn dashed beside it)
 FEED_FORWARD = ("reference.v_r", "reference.omega_r")
+
+#: the formats of the time plots (path, controls, gyroscope, sync): PNG alone; an SVG of
+#: thousands of samples per line costs about half as much again as the PNG, and the
+#: summary plots (table1, sweep, montecarlo), a few hundred marks each, keep theirs
+TIME_FORMATS = ("png",)
 
 #: how the singular steps are drawn
 SINGULAR_STYLE = {"color": "C3", "lw": 0.8, "alpha": 0.45}
@@ -93,21 +100,31 @@ def _singular_title(df, spec) -> tuple[np.ndarray | None, str]:
     return mask, f", {count} singular step{'s' * (count != 1)}"
 
 
-def _time_panel(ax, t, series, mask, unit: str, extra: str = "") -> None:
+def _power(lo: float, hi: float) -> int:
+    """The power of ten an axis of limits ``lo, hi`` is drawn in: 0 unless its values
+    are below 1e-2 or above 1e4 (then the axis label carries the factor)."""
+    big = max(abs(lo), abs(hi))
+    return int(np.floor(np.log10(big))) if big and not 1e-2 <= big < 1e4 else 0
+
+
+def _time_panel(ax, t, series, mask, unit: str, extra: str = "") -> str:
     """Draw ``series`` [(y, style dict)] against ``t`` with robust limits (the first
     series without its singular samples, and the others whole, set the range); the note
-    says what is clipped, then ``extra``."""
+    says what is clipped, then ``extra``. Returns the unit of the axis: ``unit``, or
+    ``"1e-7 m"`` when the values are drawn in a power of ten of it."""
     values = [y for y, _ in series]
     regular = [~mask if mask is not None else np.ones(len(t), bool)] + \
               [np.ones(len(t), bool)] * (len(series) - 1)
-    for y, style in series:
-        ax.plot(*envelope(ax, t, y), **style)
-    _mark_singular(ax, t, mask)
     lo, hi = robust_limits(values, regular)
-    ax.set_ylim(lo, hi)
-    _note(ax, "; ".join(n for n in (clip_note(values, lo, hi, unit), extra) if n))
+    k = _power(lo, hi)
+    for y, style in series:
+        ax.plot(*envelope(ax, t, y / 10.0 ** k), **style)
+    _mark_singular(ax, t, mask)
+    ax.set_ylim(lo / 10.0 ** k, hi / 10.0 ** k)
+    _note(ax, "\n".join(n for n in (clip_note(values, lo, hi, unit, t), extra) if n))
     ticks(ax)
     ax.grid(alpha=0.3)
+    return f"1e{k} {unit}".rstrip() if k else unit
 
 
 def _legend(fig, handles: dict) -> None:
@@ -157,12 +174,12 @@ def plot_path(result, folder) -> list[Path]:
     result : ExperimentResult
         The experiment's result (see the module docstring for what each plot reads).
     folder : str or os.PathLike
-        Where ``path.png`` and ``path.svg`` are written (created if needed).
+        Where ``path.png`` is written (created if needed).
 
     Returns
     -------
     list of pathlib.Path
-        The PNG and the SVG; empty, and nothing written, when no case recorded a row.
+        The PNG; empty, and nothing written, when no case recorded a row.
     """
     spec = result.experiment.metrics
     pos = getattr(spec, "position", None) or ("robot.x", "robot.y")
@@ -201,12 +218,13 @@ def plot_path(result, folder) -> list[Path]:
             (x0, x1), (y0, y1) = _path_limits(xs, ys, regular, panel[0] / panel[1])
             ax.set_xlim(x0, x1)
             ax.set_ylim(y0, y1)
-            notes = [n for n in (clip_note(xs, x0, x1, "m").replace("peaks", "x"),
-                                 clip_note(ys, y0, y1, "m").replace("peaks", "y")) if n]
-            _note(ax, "; ".join(notes).replace("; clipped:", ";"))
+            notes = [f"{a} {n.removeprefix('clipped: ')}" for a, n in
+                     (("x", clip_note(xs, x0, x1, "m")), ("y", clip_note(ys, y0, y1, "m")))
+                     if n]
+            _note(ax, "robot clipped: " + "; ".join(notes) if notes else "")
         ax.set_aspect("equal", adjustable="datalim")
         ticks(ax)
-        ax.set_title(f"{case.id}{pd_.status_note(result, case)}{count}", fontsize=8)
+        title(ax, f"{case.id}{pd_.status_note(result, case)}{count}", fontsize=8)
         ax.set_xlabel(f"x{pd_.bracket(pd_.unit(result, case, pos[0]))}", fontsize=8)
         ax.set_ylabel(f"y{pd_.bracket(pd_.unit(result, case, pos[1]))}", fontsize=8)
         ax.tick_params(labelsize=7)
@@ -217,7 +235,7 @@ def plot_path(result, folder) -> list[Path]:
     fig.suptitle(f"{result.experiment.name}: path followed against the reference "
                  f"(law {_laws(result, cases)})", x=0.01, ha="left", y=0.995, va="top",
                  fontsize=10)
-    return save_figure(fig, folder, "path")
+    return save_figure(fig, folder, "path", TIME_FORMATS)
 
 
 def _control_pairs(spec) -> list[tuple[str, str | None]]:
@@ -243,12 +261,12 @@ def plot_controls(result, folder) -> list[Path]:
     result : ExperimentResult
         The experiment's result (see the module docstring for what each plot reads).
     folder : str or os.PathLike
-        Where ``controls.png`` and ``controls.svg`` are written (created if needed).
+        Where ``controls.png`` is written (created if needed).
 
     Returns
     -------
     list of pathlib.Path
-        The PNG and the SVG; empty, and nothing written, when no case recorded a row.
+        The PNG; empty, and nothing written, when no case recorded a row.
     """
     spec = result.experiment.metrics
     pairs = _control_pairs(spec)
@@ -272,20 +290,20 @@ def plot_controls(result, folder) -> list[Path]:
             if series and ref is not None and ref in df:
                 series.append((df[ref].to_numpy(float), ff))
             if series:
-                _time_panel(ax, t, series, mask, u)
+                u = _time_panel(ax, t, series, mask, u)
             name = col.split(".")[-1]
-            ax.set_title(f"{case.id}{pd_.status_note(result, case)}: {name}"
+            title(ax, f"{case.id}{pd_.status_note(result, case)}: {name}"
                          + (count if j == 0 else ""), fontsize=8)
             ax.set_ylabel(f"{name}{pd_.bracket(u)}", fontsize=8)
             ax.tick_params(labelsize=7)
             if i == len(cases) - 1:
                 ax.set_xlabel("t [s]", fontsize=8)
-    handles = {"command": signal, "feed-forward v_r, omega_r (reference)": ff,
+    handles = {"recorded signal": signal, "feed-forward v_r, omega_r (reference)": ff,
                "singular step": {"color": "C3", "lw": 0.8, "alpha": 0.45}}
     _legend(fig, handles)
     fig.suptitle(f"{result.experiment.name}: control signals (law {_laws(result, cases)})",
                  x=0.01, ha="left", y=0.995, va="top", fontsize=10)
-    return save_figure(fig, folder, "controls")
+    return save_figure(fig, folder, "controls", TIME_FORMATS)
 
 
 def plot_gyroscope(result, folder) -> list[Path]:
@@ -296,12 +314,12 @@ def plot_gyroscope(result, folder) -> list[Path]:
     result : ExperimentResult
         The experiment's result (see the module docstring for what each plot reads).
     folder : str or os.PathLike
-        Where ``gyroscope.png`` and ``gyroscope.svg`` are written (created if needed).
+        Where ``gyroscope.png`` is written (created if needed).
 
     Returns
     -------
     list of pathlib.Path
-        The PNG and the SVG; empty, and nothing written, when no run recorded both.
+        The PNG; empty, and nothing written, when no run recorded both.
     """
     for case in pd_.cases(result):
         df = result.runs[case.id].dataframe
@@ -319,12 +337,12 @@ def plot_gyroscope(result, folder) -> list[Path]:
         ax.plot(*envelope(ax, t, y), color=color, lw=0.8)
         ax.set_xlabel("t [s]", fontsize=8)
         ax.set_ylabel(label, fontsize=8)
-    axes[0].set_title("(a) x1 = theta against time", fontsize=8)
-    axes[1].set_title("(a) x2 = theta' against time", fontsize=8)
+    title(axes[0], "(a) x1 = theta against time", fontsize=8)
+    title(axes[1], "(a) x2 = theta' against time", fontsize=8)
     axes[2].plot(th, om, "C2", lw=0.4)
     axes[2].set_xlabel(f"theta{u_th}", fontsize=8)
     axes[2].set_ylabel(f"theta'{u_om}", fontsize=8)
-    axes[2].set_title("(b) phase portrait", fontsize=8)
+    title(axes[2], "(b) phase portrait", fontsize=8)
     for ax in axes:
         ticks(ax)
         ax.tick_params(labelsize=7)
@@ -332,7 +350,7 @@ def plot_gyroscope(result, folder) -> list[Path]:
     f = pd_.param(result, case, "gyroscope", "f", 35.5)
     fig.suptitle(f"chaotic gyroscope (eq 2, f = {f}), recorded in case {case.id}, "
                  f"t = {t[0]:g}..{t[-1]:g} s", x=0.01, ha="left", fontsize=10)
-    return save_figure(fig, folder, "gyroscope")
+    return save_figure(fig, folder, "gyroscope", TIME_FORMATS)
 
 
 def plot_sync(result, folder) -> list[Path]:
@@ -343,19 +361,19 @@ def plot_sync(result, folder) -> list[Path]:
     result : ExperimentResult
         The experiment's result (see the module docstring for what each plot reads).
     folder : str or os.PathLike
-        Where ``sync.png`` and ``sync.svg`` are written (created if needed).
+        Where ``sync.png`` is written (created if needed).
 
     Returns
     -------
     list of pathlib.Path
-        The PNG and the SVG; empty, and nothing written, when no case with rows runs a
+        The PNG; empty, and nothing written, when no case with rows runs a
         law of :data:`SYNC_LAWS`.
     """
     cases = [c for c in pd_.cases(result) if pd_.law(result, c) in SYNC_LAWS]
     if not cases:
         return []
     spec = result.experiment.metrics
-    fig, axes = panel_figure(len(cases), 2, (4.0, 1.6), sharex=True, top=0.65, hspace=0.4,
+    fig, axes = panel_figure(len(cases), 2, (4.0, 1.6), sharex=True, top=0.65, hspace=0.5,
                              wspace=0.8, left=0.9)
     style = {"color": "C0", "lw": 0.9}
     for i, case in enumerate(cases):
@@ -374,9 +392,10 @@ def plot_sync(result, folder) -> list[Path]:
                 y = df[col].to_numpy(float)
                 r = y - alpha * df[gyro].to_numpy(float)
                 rel = np.nanmax(np.abs(r[len(r) // 2:])) / max(np.nanmax(np.abs(y)), 1e-300)
-                _time_panel(ax, t, [(r, style)], mask, u,
-                            f"second half: max |residual| / max |{e}| = {rel:.1e}")
-            ax.set_title(f"{case.id}{pd_.status_note(result, case)}: {name} "
+                u = _time_panel(ax, t, [(r, style)], mask, u,
+                                f"t > {t[len(t) // 2]:.3g} s: max |residual| / max |{e}| = "
+                                f"{rel:.1e}")
+            title(ax, f"{case.id}{pd_.status_note(result, case)}: {name} "
                          f"(alpha = {alpha:g}){count if j == 0 else ''}", fontsize=8)
             ax.set_ylabel(f"residual{pd_.bracket(u)}", fontsize=8)
             ax.tick_params(labelsize=7)
@@ -386,7 +405,7 @@ def plot_sync(result, folder) -> list[Path]:
     fig.suptitle(f"{result.experiment.name}: synchronisation residual of each synchronised "
                  f"output (0 = synchronised)", x=0.01, ha="left", y=0.995, va="top",
                  fontsize=10)
-    return save_figure(fig, folder, "sync")
+    return save_figure(fig, folder, "sync", TIME_FORMATS)
 
 
 PLOTS: dict[str, Callable[[object, Path], list[Path]]] = {
@@ -399,6 +418,7 @@ PLOTS: dict[str, Callable[[object, Path], list[Path]]] = {
     "montecarlo": plot_montecarlo,
 }
 
-__all__ = ["FEED_FORWARD", "MAX_POINTS", "MC_METRICS", "PLOTS", "SYNC_LAWS", "decimate",
+__all__ = ["FEED_FORWARD", "MAX_POINTS", "MC_METRICS", "PLOTS", "SYNC_LAWS", "TIME_FORMATS",
+           "decimate",
            "plot_controls", "plot_gyroscope", "plot_montecarlo", "plot_path", "plot_sweep",
            "plot_sync", "plot_table1"]

@@ -11,9 +11,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib.ticker import NullLocator
 
 from orchestrator.results import plot_data as pd_
-from orchestrator.results.figure import panel_figure, save_figure
+from orchestrator.results.figure import panel_figure, save_figure, title
 
 #: the metrics of the ``sweep`` plot, in order (those with a value are drawn)
 SWEEP_METRICS = ("energy_sum", "energy_integral", "max_position_error")
@@ -77,6 +78,7 @@ def plot_table1(result, folder) -> list[Path]:
         if np.isfinite(val) and val > 0:
             ax.annotate(f"{val:.5g}", (xi - 0.2, val), ha="center", va="bottom", fontsize=7)
     ax.set_yscale("log")
+    ax.yaxis.set_minor_locator(NullLocator())  # the bars carry their values
     ax.set_xticks(x, labels, fontsize=8, rotation=20)
     ax.set_xlabel("case", fontsize=8)
     unit = pd_.bracket(pd_.METRIC_UNITS.get(metrics[0], "")) if len(metrics) == 1 else ""
@@ -85,7 +87,7 @@ def plot_table1(result, folder) -> list[Path]:
     ax.tick_params(axis="y", labelsize=7)
     ax.grid(alpha=0.3, axis="y")
     ax.legend(fontsize=8)
-    ax.set_title(f"{result.experiment.name}: {', '.join(metrics)}, paper vs gyrobot "
+    title(ax, f"{result.experiment.name}: {', '.join(metrics)}, paper vs gyrobot "
                  f"(log scale)", fontsize=10)
     return save_figure(fig, folder, "table1")
 
@@ -184,7 +186,7 @@ def plot_sweep(result, folder) -> list[Path]:
         ax.set_xlabel(_label(result, label), fontsize=8)
         ax.set_ylabel(_metric_label(metric), fontsize=8)
         ax.tick_params(labelsize=7)
-        ax.set_title(metric, fontsize=9)
+        title(ax, metric, fontsize=9)
         ax.grid(alpha=0.3, which="both")
     axes[0].legend(fontsize=7)
     fig.suptitle(f"{result.experiment.name}: metrics against {label} (x = failed run)"
@@ -252,7 +254,7 @@ def plot_montecarlo(result, folder) -> list[Path]:
         top.set_xlabel("law (case name)", fontsize=8)
         top.set_yscale("log")
         top.set_ylabel(_metric_label(metric), fontsize=8)
-        top.set_title(f"{metric} (whiskers 5-95 %)", fontsize=8)
+        title(top, f"{metric} (whiskers 5-95 %)", fontsize=8)
         top.grid(alpha=0.3, which="both", axis="y")
         for n in names:
             rows = s[s["name"] == n]
@@ -267,7 +269,7 @@ def plot_montecarlo(result, folder) -> list[Path]:
         bottom.set_yscale("log")
         bottom.set_xlabel(key_label, fontsize=8)
         bottom.set_ylabel(_metric_label(metric), fontsize=8)
-        bottom.set_title(f"{metric} against {key}", fontsize=8)
+        title(bottom, f"{metric} against {key}", fontsize=8)
         bottom.grid(alpha=0.3, which="both")
         for ax in (top, bottom):
             ax.tick_params(labelsize=7)

@@ -13,7 +13,7 @@ import pytest
 from orchestrator.results.figure import DPI
 from orchestrator.results.metrics import MetricSpec
 from orchestrator.results.plot_names import PLOT_NAMES
-from orchestrator.results.plots import PLOTS
+from orchestrator.results.plots import PLOTS, TIME_FORMATS
 from orchestrator.results.plots_summary import _sweep_axis
 from orchestrator.results.summary import COMPARISON_COLUMNS
 
@@ -78,20 +78,28 @@ def test_the_plot_names_are_the_plots_drawn():
 
 
 @pytest.mark.parametrize("name", PLOT_NAMES)
-def test_every_plot_writes_a_png_and_an_svg(name, tmp_path):
+def test_every_plot_writes_a_png_and_the_summary_plots_an_svg(name, tmp_path):
+    """The time plots write a PNG alone (TIME_FORMATS); table1, sweep and montecarlo a
+    PNG and an SVG whose text is text."""
     paths = PLOTS[name](_result(), tmp_path / "plots")
-    assert paths == [tmp_path / "plots" / f"{name}.png", tmp_path / "plots" / f"{name}.svg"]
+    time_plot = name in ("path", "controls", "gyroscope", "sync")
+    assert TIME_FORMATS == ("png",)
+    assert paths == [tmp_path / "plots" / f"{name}.{ext}"
+                     for ext in (TIME_FORMATS if time_plot else ("png", "svg"))]
     assert paths[0].stat().st_size > 1000
     w, h = _png_size(paths[0])
     assert w > 100 and h > 100
-    assert paths[1].read_text().lstrip().startswith("<?xml")
+    if not time_plot:
+        svg = paths[1].read_text()
+        assert svg.lstrip().startswith("<?xml")
+        assert "demo" in svg  # the title, as text (svg.fonttype none)
 
 
 def test_the_path_plot_has_the_size_of_its_grid(tmp_path):
     """Two cases: one row of two panels of 3.6 x 3.2 in with fixed margins (left 0.85,
     between 0.7, right 0.25; bottom 0.5, top 0.75 in), at DPI (110) dots per inch."""
     assert DPI == 110
-    png, _ = PLOTS["path"](_result(), tmp_path)
+    png, = PLOTS["path"](_result(), tmp_path)
     assert _png_size(png) == (990, 489)  # 9.0 x 4.45 in
 
 
