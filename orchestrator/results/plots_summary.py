@@ -26,6 +26,10 @@ MC_METRICS = ("rms_position_error", "max_position_error", "torque_energy_integra
 #: a metric within this relative distance of one already drawn, in every run, is not drawn
 SAME_METRIC = 0.1
 
+#: the sweep plot's x axis is logarithmic when its largest value is this many times its
+#: smallest (all positive)
+LOG_X_RATIO = 10
+
 #: the units of the settings an experiment may sweep outside the components
 SETTING_UNITS = {"simulation.step": "s", "simulation.stop": "s", "simulation.start": "s",
                  "record.interval": "s"}
@@ -104,13 +108,19 @@ def _sweep_axis(result) -> tuple[str, dict]:
     keys = []
     for c in cases:
         keys += [k for k in c.overrides if k not in keys]
-    varying = []
-    for k in keys:
-        vals = {repr(c.overrides.get(k)) for c in cases}
-        nums = all(isinstance(c.overrides.get(k), (int, float)) and
-                   not isinstance(c.overrides.get(k), bool) for c in cases)
-        if len(vals) > 1 and nums:
-            varying.append(k)
+    laws: dict[str, list] = {}
+    for c in cases:
+        laws.setdefault(pd_.law(result, c), []).append(c)
+
+    def numeric_varying(k, members) -> bool:
+        vals = {repr(c.overrides.get(k)) for c in members}
+        return len(vals) > 1 and all(isinstance(c.overrides.get(k), (int, float)) and
+                                     not isinstance(c.overrides.get(k), bool) for c in cases)
+
+    # a key that varies within a law (a law's own poles, set per law, do not count) ...
+    varying = [k for k in keys if any(numeric_varying(k, m) for m in laws.values())]
+    if not varying:  # ... else one that varies between the cases
+        varying = [k for k in keys if numeric_varying(k, cases)]
     if varying and all(k.startswith("robot.") and k.endswith("_start") for k in varying):
         out = {}
         for c in cases:
@@ -167,7 +177,7 @@ def plot_sweep(result, folder) -> list[Path]:
         return []
     fig, axes = panel_figure(1, len(metrics), (3.6, 2.8), top=0.75, wspace=0.85, left=0.9)
     log_x = all(v > 0 for v in xs.values()) and \
-        max(xs.values()) / max(min(xs.values()), 1e-300) >= 50
+        max(xs.values()) / max(min(xs.values()), 1e-300) >= LOG_X_RATIO
     for ax, metric in zip(axes, metrics, strict=True):
         for g, members in groups.items():
             pts = sorted((xs[c.id], float(summary.at[c.id, metric]),
@@ -185,7 +195,7 @@ def plot_sweep(result, folder) -> list[Path]:
             ax.set_xscale("log")
         ax.set_xlabel(_label(result, label), fontsize=8)
         ax.set_ylabel(_metric_label(metric), fontsize=8)
-        ax.tick_params(labelsize=7)
+        ax.tick_params(labelsize=7, which="both")
         title(ax, metric, fontsize=9)
         ax.grid(alpha=0.3, which="both")
     axes[0].legend(fontsize=7)
@@ -272,7 +282,7 @@ def plot_montecarlo(result, folder) -> list[Path]:
         title(bottom, f"{metric} against {key}", fontsize=8)
         bottom.grid(alpha=0.3, which="both")
         for ax in (top, bottom):
-            ax.tick_params(labelsize=7)
+            ax.tick_params(labelsize=7, which="both")
     axes[len(metrics)].legend(fontsize=7)
     failed = int((result.summary["status"] != "ok").sum())
     fig.suptitle(f"{result.experiment.name}: {len(s)} ok runs, {failed} failed; "

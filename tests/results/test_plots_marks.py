@@ -201,3 +201,23 @@ def test_sweep_leaves_out_energy_integral_when_one_record_interval(drawn, tmp_pa
     assert "energy_integral ~ energy_sum x 0.001 s" in fig._suptitle.get_text()
     assert fig.axes[0].get_ylabel() == "energy_sum [m^2/s^2 + rad^2/s^2, per sample]"
     assert fig.axes[0].get_xlabel() == "case"  # one case: nothing varies
+
+
+def test_sweep_axis_ignores_a_key_set_once_per_law():
+    """sweep_initial_error: the poles differ between the laws but not within one; the
+    start pose varies within each law, so the axis is the initial heading error."""
+    res = _result()
+    cases, runs = [], {}
+    for law, pole in (("fl", -100.0), ("fl_chaos", -150.0)):
+        for i, y0 in enumerate((0.0, -0.1)):
+            cid = f"{law}_{i}"
+            cases.append(SimpleNamespace(id=cid, name=cid, grid={},
+                                         overrides={"controller.pole1": pole,
+                                                    "robot.y_start": y0},
+                                         applied={"controller.law": law}))
+            runs[cid] = SimpleNamespace(dataframe=_frame().assign(
+                **{"controller.e_theta": 0.1 * (i + 1)}), metadata={}, ok=True)
+    res.experiment.cases, res.runs = cases, runs
+    label, xs = plots_summary._sweep_axis(res)
+    assert label == "initial heading error |e_theta(0)| [rad]"
+    assert list(xs.values()) == pytest.approx([0.1, 0.2, 0.1, 0.2], rel=1e-15)
