@@ -289,8 +289,12 @@ def ticks(ax, x: bool = True) -> None:
 
     axes = (ax.yaxis, ax.xaxis) if x else (ax.yaxis,)
     for axis in axes:
-        axis.set_major_locator(MaxNLocator(nbins=5, min_n_ticks=3))
+        axis.set_major_locator(MaxNLocator(nbins=TICK_BINS, min_n_ticks=3))
 
+
+#: the most intervals between the major ticks of a linear axis (each tick is a costly
+#: object to draw; 3 to 5 labels per axis)
+TICK_BINS = 4
 
 #: an SVG's text stays text (not one path per glyph): smaller, faster, searchable
 SVG_RC = {"svg.fonttype": "none"}
@@ -332,5 +336,6 @@ def save_figure(fig, folder, name: str, formats=("png", "svg"), metadata=None) -
 
 
 __all__ = ["CLIP_QUANTILE", "CLIP_RATIO", "CLIP_WIDEN", "DPI", "MARGINS", "MAX_POINTS",
-           "MIN_REL_SPAN", "SVG_RC", "clip_note", "clipped", "decimate", "envelope", "grid_shape",
-           "panel_figure", "pixels", "robust_limits", "save_figure", "ticks", "title"]
+           "MIN_REL_SPAN", "SVG_RC", "TICK_BINS", "clip_note", "clipped", "decimate",
+           "envelope", "grid_shape", "panel_figure", "pixels", "robust_limits", "save_figure",
+           "ticks", "title"]

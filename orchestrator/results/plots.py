@@ -3,8 +3,8 @@
 :data:`PLOTS` maps the names an experiment lists under ``plots:`` to functions
 ``f(result, folder) -> [paths]``; each draws from an
 :class:`orchestrator.sweep.experiment.ExperimentResult` (its ``summary``, ``runs`` and
-``experiment``) and writes ``<folder>/<name>.png`` (the summary plots ``.svg`` too, see
-:data:`TIME_FORMATS`). Every axis is labelled
+``experiment``) and writes ``<folder>/<name>.png`` (``sweep`` and ``montecarlo`` an
+``.svg`` too; :data:`TIME_FORMATS`). Every axis is labelled
 with its unit (the run's metadata ``units``, else the components' model descriptions).
 
 - ``path``: per case, the path followed (robot.x, robot.y) [m], thin, under the
@@ -68,8 +68,8 @@ SYNC_LAWS = {"fl_chaos": "controller.e_y", "torque_fl_chaos": "controller.e_x"}
 FEED_FORWARD = ("reference.v_r", "reference.omega_r")
 
 #: the formats of the time plots (path, controls, gyroscope, sync): PNG alone; an SVG of
-#: thousands of samples per line costs about half as much again as the PNG, and the
-#: summary plots (table1, sweep, montecarlo), a few hundred marks each, keep theirs
+#: thousands of samples per line costs about half as much again as the PNG (the sweep and
+#: Monte Carlo plots, a few hundred marks each, keep theirs)
 TIME_FORMATS = ("png",)
 
 #: how the singular steps are drawn

@@ -1,5 +1,6 @@
 """The plots drawn from an experiment's summary (:data:`orchestrator.results.plots.PLOTS`
-names them): ``table1`` (the comparison with the paper), ``sweep`` (metrics against the
+names them; PNG, and SVG for ``sweep`` and ``montecarlo``): ``table1`` (the comparison
+with the paper), ``sweep (metrics against the
 swept parameter) and ``montecarlo`` (the distributions over the samples). Every axis
 carries its unit (:data:`orchestrator.results.plot_data.METRIC_UNITS`, the parameters'
 from the components' model descriptions); a panel that would repeat another (a metric
@@ -15,6 +16,10 @@ from matplotlib.ticker import NullLocator
 
 from orchestrator.results import plot_data as pd_
 from orchestrator.results.figure import panel_figure, save_figure, title
+
+#: the formats of the ``table1`` plot: PNG alone (its SVG twin cost 45 % of the plot's
+#: time for six pairs of bars whose values are printed on them)
+TABLE1_FORMATS = ("png",)
 
 #: the metrics of the ``sweep`` plot, in order (those with a value are drawn)
 SWEEP_METRICS = ("energy_sum", "energy_integral", "max_position_error")
@@ -55,12 +60,12 @@ def plot_table1(result, folder) -> list[Path]:
     result : ExperimentResult
         The experiment's result (see the module docstring for what each plot reads).
     folder : str or os.PathLike
-        Where ``table1.png`` and ``table1.svg`` are written (created if needed).
+        Where ``table1.png`` is written (created if needed).
 
     Returns
     -------
     list of pathlib.Path
-        The PNG and the SVG; empty, and nothing written, when the comparison table has no row.
+        The PNG; empty, and nothing written, when the comparison table has no row.
     """
     table = getattr(result, "comparison", None)
     if table is None or not len(table):
@@ -93,7 +98,7 @@ def plot_table1(result, folder) -> list[Path]:
     ax.legend(fontsize=8)
     title(ax, f"{result.experiment.name}: {', '.join(metrics)}, paper vs gyrobot "
                  f"(log scale)", fontsize=10)
-    return save_figure(fig, folder, "table1")
+    return save_figure(fig, folder, "table1", TABLE1_FORMATS)
 
 
 def _sweep_axis(result) -> tuple[str, dict]:
@@ -291,5 +296,5 @@ def plot_montecarlo(result, folder) -> list[Path]:
     return save_figure(fig, folder, "montecarlo")
 
 
-__all__ = ["MC_METRICS", "SAME_METRIC", "SWEEP_METRICS", "plot_montecarlo", "plot_sweep",
-           "plot_table1"]
+__all__ = ["MC_METRICS", "SAME_METRIC", "SWEEP_METRICS", "TABLE1_FORMATS", "plot_montecarlo",
+           "plot_sweep", "plot_table1"]

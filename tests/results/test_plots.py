@@ -1,5 +1,6 @@
-"""orchestrator.results.plots on a small synthetic result: every plot writes a PNG and an
-SVG, nothing when there is nothing to draw; the sweep plot's x axis."""
+"""orchestrator.results.plots on a small synthetic result: every plot writes a PNG (sweep
+and montecarlo an SVG too), nothing when there is nothing to draw; the sweep plot's x
+axis."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from orchestrator.results.figure import DPI
 from orchestrator.results.metrics import MetricSpec
 from orchestrator.results.plot_names import PLOT_NAMES
 from orchestrator.results.plots import PLOTS, TIME_FORMATS
-from orchestrator.results.plots_summary import _sweep_axis
+from orchestrator.results.plots_summary import TABLE1_FORMATS, _sweep_axis
 from orchestrator.results.summary import COMPARISON_COLUMNS
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -78,12 +79,12 @@ def test_the_plot_names_are_the_plots_drawn():
 
 
 @pytest.mark.parametrize("name", PLOT_NAMES)
-def test_every_plot_writes_a_png_and_the_summary_plots_an_svg(name, tmp_path):
-    """The time plots write a PNG alone (TIME_FORMATS); table1, sweep and montecarlo a
-    PNG and an SVG whose text is text."""
+def test_every_plot_writes_a_png_and_sweep_and_montecarlo_an_svg(name, tmp_path):
+    """The time plots and table1 write a PNG alone (TIME_FORMATS, TABLE1_FORMATS); sweep
+    and montecarlo a PNG and an SVG whose text is text."""
     paths = PLOTS[name](_result(), tmp_path / "plots")
-    time_plot = name in ("path", "controls", "gyroscope", "sync")
-    assert TIME_FORMATS == ("png",)
+    time_plot = name in ("path", "controls", "gyroscope", "sync", "table1")
+    assert TIME_FORMATS == TABLE1_FORMATS == ("png",)
     assert paths == [tmp_path / "plots" / f"{name}.{ext}"
                      for ext in (TIME_FORMATS if time_plot else ("png", "svg"))]
     assert paths[0].stat().st_size > 1000
