@@ -259,6 +259,7 @@ def plot_montecarlo(result, folder) -> list[Path]:
         nominal = pd_.param(result, result.experiment.cases[0], "controller",
                             key.partition(".")[2])
     key_label = _label(result, key) if key else ""
+    key_unit = pd_.unit(result, None, key) if key else ""
     fig, axes = panel_figure(2, len(metrics), (3.3, 2.3), top=0.85, wspace=0.85,
                              hspace=0.75, left=0.9)
     for j, metric in enumerate(metrics):
@@ -279,8 +280,8 @@ def plot_montecarlo(result, folder) -> list[Path]:
                             ms=3, label=n)
         if isinstance(nominal, (int, float)):
             bottom.axvline(float(nominal), color="k", ls=":", lw=1.0,
-                           label=f"nominal {key.partition('.')[2]} = {nominal:g} "
-                                 f"(controllers)")
+                           label=f"nominal {key.partition('.')[2]} = {nominal:g}"
+                                 f"{' ' + key_unit if key_unit else ''} (controllers)")
         bottom.set_yscale("log")
         bottom.set_xlabel(key_label, fontsize=8)
         bottom.set_ylabel(_metric_label(metric), fontsize=8)
