@@ -18,6 +18,8 @@ Usage::
 
     gyrobot run experiments/paper_table1.yaml --out /tmp/plot_runs/table1 --overwrite
     python benchmarks/bench_plots.py /tmp/plot_runs/table1 [--repeat 5] [--baseline 7fb99c0]
+
+(a folder without the stored cases gets them run first; ``--stop 0.2``: a quick check).
 """
 
 from __future__ import annotations
@@ -37,16 +39,17 @@ EXPERIMENT = ROOT / "experiments" / "paper_table1.yaml"
 BASELINE = "7fb99c0"
 
 
-def stored_result(folder: Path):
-    """The experiment's result read back from ``folder`` (every case finished there)."""
+def stored_result(folder: Path, stop: float | None = None):
+    """The experiment's result read back from ``folder``; the cases not stored there (with
+    this configuration) are run into it first, without plots, and said so."""
     from orchestrator.sweep.cases import load_experiment
     from orchestrator.sweep.runner import run_experiment
 
-    exp = load_experiment(EXPERIMENT)
+    exp = load_experiment(EXPERIMENT, overrides={} if stop is None else
+                          {"simulation.stop": stop})
     res = run_experiment(exp, out_dir=folder, plots=False, resume=True)
     if res.ran:
-        raise SystemExit(f"{folder}: {len(res.ran)} case(s) were not stored there and ran "
-                         f"now; run the experiment into it first (see the usage)")
+        print(f"({len(res.ran)} case(s) were not stored in {folder}: ran them now)")
     return res
 
 
@@ -88,10 +91,12 @@ def main(argv=None) -> int:
     ap.add_argument("folder", type=Path, help="paper_table1's output folder")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--baseline", default=BASELINE, help="commit of the old plots")
+    ap.add_argument("--stop", type=float, default=None,
+                    help="a shorter horizon [s] (a quick check; default the experiment's)")
     args = ap.parse_args(argv)
     from orchestrator.results.plots import PLOTS
 
-    res = stored_result(args.folder)
+    res = stored_result(args.folder, args.stop)
     names = list(res.experiment.plots)
     rows = {"new": time_plots(PLOTS, res, names, args.repeat)}
     old = old_plots(args.baseline)

@@ -37,3 +37,11 @@ def test_bench_fmi_cost_prints_every_figure():
                  "where a co-simulation step goes, Python loop",
                  "final robot.x equal to (b): True", "cProfile, monolithic loop"):
         assert line in out, (line, out)
+
+
+@pytest.mark.slow
+def test_bench_plots_prints_every_figure(tmp_path):
+    out = _run("bench_plots.py", str(tmp_path / "table1"), "--stop", "0.2", "--repeat", "1")
+    for line in ("paper_table1 plots, median of 1 [s]", "new wall", "new cpu",
+                 "old (7fb99c0) wall", "old / new:"):
+        assert line in out, (line, out)
