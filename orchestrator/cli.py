@@ -397,49 +397,15 @@ def export_ssp_command(file, case, out, sets, no_validate):
 
 # -- gyrobot plot ------------------------------------------------------------------------------
 def _plot_inputs(result: Path, cases) -> tuple[dict, dict]:
-    """``(label -> frame, column -> unit)`` of a result file or an experiment's folder
-    (``cases/<id>.parquet`` or ``.csv``, in the summary's order); exits 2 with one message
-    on a missing result or an unknown ``--case``."""
-    import difflib
-
-    from orchestrator.results.result_files import read_run
+    """``(label -> frame, column -> unit)`` of RESULT; exits 2 with the message."""
+    from orchestrator.results.result_files import read_runs
     from orchestrator.sweep.store import CASES
 
-    if result.is_dir():
-        files = {}
-        for f in sorted((result / CASES).glob("*.parquet")) + \
-                sorted((result / CASES).glob("*.csv")):
-            files.setdefault(f.stem, f)
-        if not files:
-            _err(f"error: {result}: no run in {result / CASES} (an experiment's output "
-                 f"folder has cases/<id>.parquet or .csv)")
-            sys.exit(EXIT_INVALID)
-        unknown = [c for c in cases if c not in files]
-        if unknown:
-            near = {c: difflib.get_close_matches(c, list(files), n=3) for c in unknown}
-            _err("error: --case " + "; ".join(
-                f"{c!r}: no such case" + (f" (did you mean {', '.join(near[c])}?)"
-                                         if near[c] else "") for c in unknown)
-                 + f" (cases in {result}: {', '.join(files)})")
-            sys.exit(EXIT_INVALID)
-        files = {c: files[c] for c in cases} if cases else files
-    elif result.is_file():
-        if cases:
-            _err(f"error: --case: {result} is one run's result, not an experiment's folder")
-            sys.exit(EXIT_INVALID)
-        files = {result.stem: result}
-    else:
-        _err(f"error: {result}: no such result file or folder")
-        sys.exit(EXIT_INVALID)
-    runs, units = {}, {}
     try:
-        for label, f in files.items():
-            runs[label], _, run_units = read_run(f)
-            units = {**run_units, **units}
+        return read_runs(result, cases, CASES)
     except ValueError as exc:
         _err(f"error: {exc}")
         sys.exit(EXIT_INVALID)
-    return runs, units
 
 
 @cli.command()

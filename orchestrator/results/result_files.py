@@ -1,7 +1,8 @@
-"""Reading a run's result file back for plotting: the record, its metadata and its
-units (a Parquet file as :func:`orchestrator.results.writers.write_parquet` writes it,
-or a CSV with its ``<stem>.meta.json``); and telling the files ``gyrobot plot`` wrote
-from any other (it overwrites only its own)."""
+"""Reading a run's result file (or an experiment's runs) back for plotting: the record,
+its metadata and its units (a Parquet file as
+:func:`orchestrator.results.writers.write_parquet` writes it, or a CSV with its
+``<stem>.meta.json``); and telling the files ``gyrobot plot`` wrote from any other (it
+overwrites only its own)."""
 
 from __future__ import annotations
 
@@ -97,6 +98,66 @@ def read_run(path) -> tuple:
     return frame, metadata, units_of(metadata, schema)
 
 
+def read_runs(result, cases=(), cases_dir: str = "cases") -> tuple[dict, dict]:
+    """The runs of a result file or of an experiment's output folder, and their units.
+
+    Parameters
+    ----------
+    result : str or os.PathLike
+        A run's ``.parquet`` / ``.csv``, or an experiment's output folder, whose runs are
+        ``<result>/<cases_dir>/<case id>.parquet`` (else ``.csv``).
+    cases : sequence of str, optional
+        The cases to read, in this order (a folder only); default every case.
+    cases_dir : str, optional
+        The folder's subfolder of runs (:data:`orchestrator.sweep.store.CASES`).
+
+    Returns
+    -------
+    runs : dict of str to pandas.DataFrame
+        Case id (or the file's stem) -> record.
+    units : dict of str to str
+        Column -> unit over all runs (:func:`units_of`).
+
+    Raises
+    ------
+    ValueError
+        RESULT missing, a folder without runs, ``cases`` for a single file, an unknown
+        case (the message lists the cases and the near names), or a file :func:`read_run`
+        cannot read.
+    """
+    import difflib
+
+    result = Path(result)
+    if result.is_dir():
+        files = {}
+        for f in sorted((result / cases_dir).glob("*.parquet")) + \
+                sorted((result / cases_dir).glob("*.csv")):
+            files.setdefault(f.stem, f)
+        if not files:
+            raise ValueError(f"{result}: no run in {result / cases_dir} (an experiment's "
+                             f"output folder has {cases_dir}/<id>.parquet or .csv)")
+        unknown = [c for c in cases if c not in files]
+        if unknown:
+            near = {c: difflib.get_close_matches(c, list(files), n=3) for c in unknown}
+            raise ValueError("--case " + "; ".join(
+                f"{c!r}: no such case" + (f" (did you mean {', '.join(near[c])}?)"
+                                         if near[c] else "") for c in unknown)
+                + f" (cases in {result}: {', '.join(files)})")
+        files = {c: files[c] for c in cases} if cases else files
+    elif result.is_file():
+        if cases:
+            raise ValueError(f"--case: {result} is one run's result, not an experiment's "
+                             f"folder")
+        files = {result.stem: result}
+    else:
+        raise ValueError(f"{result}: no such result file or folder")
+    runs, units = {}, {}
+    for label, f in files.items():
+        runs[label], _, run_units = read_run(f)
+        units = {**run_units, **units}
+    return runs, units
+
+
 def written_by_plot(path) -> bool:
     """Whether ``path`` is a file ``gyrobot plot`` wrote (its metadata has the mark).
 
@@ -117,4 +178,5 @@ def written_by_plot(path) -> bool:
     return PLOT_SOFTWARE.encode() in head
 
 
-__all__ = ["PLOT_MARK_KEY", "PLOT_SOFTWARE", "read_run", "units_of", "written_by_plot"]
+__all__ = ["PLOT_MARK_KEY", "PLOT_SOFTWARE", "read_run", "read_runs", "units_of",
+           "written_by_plot"]

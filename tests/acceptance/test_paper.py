@@ -206,6 +206,6 @@ def test_plots_are_written_for_the_paper_figures(fig6, fig7, table1):
                               (fig7, ("path", "controls", "sync")),
                               (table1, ("table1", "path", "controls"))):
         assert not res.plot_errors
-        for n in names:
-            for ext in ("png", "svg"):
-                assert (out / "plots" / f"{n}.{ext}").stat().st_size > 1000
+        for n in names:  # PNG alone (issue 17: their SVG twins were half the plots' time)
+            assert (out / "plots" / f"{n}.png").stat().st_size > 1000
+            assert not (out / "plots" / f"{n}.svg").exists()
