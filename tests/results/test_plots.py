@@ -1,5 +1,6 @@
-"""orchestrator.results.plots on a small synthetic result: every plot writes a PNG and an
-SVG, nothing when there is nothing to draw; the sweep plot's x axis."""
+"""orchestrator.results.plots on a small synthetic result: every plot writes a PNG (sweep
+and montecarlo an SVG too), nothing when there is nothing to draw; the sweep plot's x
+axis."""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ import pytest
 from orchestrator.results.figure import DPI
 from orchestrator.results.metrics import MetricSpec
 from orchestrator.results.plot_names import PLOT_NAMES
-from orchestrator.results.plots import PLOTS, _sweep_axis
+from orchestrator.results.plots import PLOTS, TIME_FORMATS
+from orchestrator.results.plots_summary import TABLE1_FORMATS, _sweep_axis
 from orchestrator.results.summary import COMPARISON_COLUMNS
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -77,20 +79,29 @@ def test_the_plot_names_are_the_plots_drawn():
 
 
 @pytest.mark.parametrize("name", PLOT_NAMES)
-def test_every_plot_writes_a_png_and_an_svg(name, tmp_path):
+def test_every_plot_writes_a_png_and_sweep_and_montecarlo_an_svg(name, tmp_path):
+    """The time plots and table1 write a PNG alone (TIME_FORMATS, TABLE1_FORMATS); sweep
+    and montecarlo a PNG and an SVG whose text is text."""
     paths = PLOTS[name](_result(), tmp_path / "plots")
-    assert paths == [tmp_path / "plots" / f"{name}.png", tmp_path / "plots" / f"{name}.svg"]
+    time_plot = name in ("path", "controls", "gyroscope", "sync", "table1")
+    assert TIME_FORMATS == TABLE1_FORMATS == ("png",)
+    assert paths == [tmp_path / "plots" / f"{name}.{ext}"
+                     for ext in (TIME_FORMATS if time_plot else ("png", "svg"))]
     assert paths[0].stat().st_size > 1000
     w, h = _png_size(paths[0])
     assert w > 100 and h > 100
-    assert paths[1].read_text().lstrip().startswith("<?xml")
+    if not time_plot:
+        svg = paths[1].read_text()
+        assert svg.lstrip().startswith("<?xml")
+        assert "demo" in svg  # the title, as text (svg.fonttype none)
 
 
 def test_the_path_plot_has_the_size_of_its_grid(tmp_path):
-    """Two cases: one row of two panels of 4.2 x 3.8 in, at DPI (110) dots per inch."""
+    """Two cases: one row of two panels of 3.6 x 3.2 in with fixed margins (left 0.85,
+    between 0.7, right 0.25; bottom 0.5, top 0.75 in), at DPI (110) dots per inch."""
     assert DPI == 110
-    png, _ = PLOTS["path"](_result(), tmp_path)
-    assert _png_size(png) == (924, 418)  # 8.4 x 3.8 in
+    png, = PLOTS["path"](_result(), tmp_path)
+    assert _png_size(png) == (990, 489)  # 9.0 x 4.45 in
 
 
 @pytest.mark.parametrize("name", PLOT_NAMES)

@@ -1,0 +1,122 @@
+#!/usr/bin/env python3
+"""Plot time of paper_table1's three plots (table1, path, controls), old against new.
+
+Draws the plots of ``experiments/paper_table1.yaml`` from ONE stored result (its output
+folder, read back with ``--resume``: nothing runs), in one process, ``--repeat`` times
+each, and prints the median wall and CPU time [s] of each plot and of the three
+together (the CPU time is the figure to read on a loaded machine):
+
+- ``new``: :data:`orchestrator.results.plots.PLOTS`, as ``gyrobot run`` draws them now;
+- ``old``: the plots module of commit ``--baseline`` (default 7fb99c0, main before the
+  plotting work), read from git and imported under another name (it uses the figure
+  helpers' old names, which are kept); skipped when git or the commit is not there.
+
+Each repetition writes into a fresh temporary folder. The first drawing of each path is a
+warm-up (imports, font cache) and is not counted.
+
+Usage::
+
+    gyrobot run experiments/paper_table1.yaml --out /tmp/plot_runs/table1 --overwrite
+    python benchmarks/bench_plots.py /tmp/plot_runs/table1 [--repeat 5] [--baseline 7fb99c0]
+
+(a folder without the stored cases gets them run first; ``--stop 0.2``: a quick check).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+EXPERIMENT = ROOT / "experiments" / "paper_table1.yaml"
+BASELINE = "7fb99c0"
+
+
+def stored_result(folder: Path, stop: float | None = None):
+    """The experiment's result read back from ``folder``; the cases not stored there (with
+    this configuration) are run into it first, without plots, and said so."""
+    from orchestrator.sweep.cases import load_experiment
+    from orchestrator.sweep.runner import run_experiment
+
+    exp = load_experiment(EXPERIMENT, overrides={} if stop is None else
+                          {"simulation.stop": stop})
+    res = run_experiment(exp, out_dir=folder, plots=False, resume=True)
+    if res.ran:
+        print(f"({len(res.ran)} case(s) were not stored in {folder}: ran them now)")
+    return res
+
+
+def old_plots(commit: str):
+    """``PLOTS`` of the plots module at ``commit`` (None when git cannot give it)."""
+    try:
+        src = subprocess.run(["git", "-C", str(ROOT), "show",
+                              f"{commit}:orchestrator/results/plots.py"],
+                             capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    path = Path(tempfile.mkdtemp()) / f"plots_{commit}.py"
+    path.write_text(src)
+    spec = importlib.util.spec_from_file_location(f"plots_{commit}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.PLOTS
+
+
+def time_plots(plots, res, names, repeat: int) -> tuple[dict, dict]:
+    """Median wall and CPU time [s] of each plot of ``names`` over ``repeat`` drawings."""
+    out, cpu = {}, {}
+    for name in names:
+        with tempfile.TemporaryDirectory() as tmp:
+            plots[name](res, Path(tmp) / "warm-up")
+        times, cpus = [], []
+        for i in range(repeat):
+            with tempfile.TemporaryDirectory() as tmp:
+                t, c = time.perf_counter(), time.process_time()
+                plots[name](res, Path(tmp) / str(i))
+                times.append(time.perf_counter() - t)
+                cpus.append(time.process_time() - c)
+        out[name], cpu[name] = statistics.median(times), statistics.median(cpus)
+    return out, cpu
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("folder", type=Path, help="paper_table1's output folder")
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--baseline", default=BASELINE, help="commit of the old plots")
+    ap.add_argument("--stop", type=float, default=None,
+                    help="a shorter horizon [s] (a quick check; default the experiment's)")
+    args = ap.parse_args(argv)
+    from orchestrator.results.plots import PLOTS
+
+    res = stored_result(args.folder, args.stop)
+    names = list(res.experiment.plots)
+    rows = {"new": time_plots(PLOTS, res, names, args.repeat)}
+    old = old_plots(args.baseline)
+    if old is not None:
+        rows[f"old ({args.baseline})"] = time_plots(old, res, names, args.repeat)
+    else:
+        print(f"(the plots of {args.baseline} are not reachable: git show failed)")
+    print(f"paper_table1 plots, median of {args.repeat} [s] (load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs):")
+    print(f"{'':20}" + "".join(f"{n:>10}" for n in [*names, "total"]))
+    for label, (wall, cpu) in rows.items():
+        for kind, t in (("wall", wall), ("cpu", cpu)):
+            print(f"{label + ' ' + kind:20}" + "".join(f"{t[n]:10.3f}" for n in names)
+                  + f"{sum(t.values()):10.3f}")
+    if len(rows) == 2:
+        (new, new_cpu), (base, base_cpu) = ((sum(w.values()), sum(c.values()))
+                                            for w, c in rows.values())
+        print(f"old / new: {base / new:.1f}x wall, {base_cpu / new_cpu:.1f}x cpu")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
