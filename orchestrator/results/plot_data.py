@@ -1,26 +1,11 @@
 """What the plots read from an experiment's result, beside the time series: the cases
-drawn, a case's parameter values and law, a recorded column's unit, the singular steps,
-and the metrics' units (:mod:`orchestrator.results.plots`,
-:mod:`orchestrator.results.plots_summary`)."""
+drawn, a case's parameter values and law, a recorded column's unit, the singular steps
+(:mod:`orchestrator.results.plots`, :mod:`orchestrator.results.plots_summary`; the
+metrics' units: :data:`orchestrator.results.metrics.UNITS`)."""
 
 from __future__ import annotations
 
 import numpy as np
-
-#: the summary metrics' units, as the axes print them (see
-#: :func:`orchestrator.results.metrics.compute`); the energies sum (or integrate) the
-#: squares of the metric spec's velocity pair (v [m/s], omega [rad/s])
-METRIC_UNITS = {
-    "energy_sum": "m^2/s^2 + rad^2/s^2, per sample",
-    "energy_integral": "m^2/s + rad^2/s",
-    "torque_energy_sum": "N^2 m^2, per sample",
-    "torque_energy_integral": "N^2 m^2 s",
-    "rms_position_error": "m",
-    "max_position_error": "m",
-    "peak_v": "m/s",
-    "peak_omega": "rad/s",
-    "singular_steps": "steps",
-}
 
 #: the counter of regularised steps when the metric spec names none
 SINGULAR_COLUMN = "controller.singular_steps"
@@ -139,5 +124,5 @@ def singular_mask(df, column: str = SINGULAR_COLUMN) -> np.ndarray | None:
     return np.diff(n, prepend=0.0) > 0
 
 
-__all__ = ["METRIC_UNITS", "SINGULAR_COLUMN", "bracket", "cases", "law", "param",
+__all__ = ["SINGULAR_COLUMN", "bracket", "cases", "law", "param",
            "singular_mask", "status_note", "unit"]

@@ -2,7 +2,7 @@
 names them; PNG, and SVG for ``sweep`` and ``montecarlo``): ``table1`` (the comparison
 with the paper), ``sweep (metrics against the
 swept parameter) and ``montecarlo`` (the distributions over the samples). Every axis
-carries its unit (:data:`orchestrator.results.plot_data.METRIC_UNITS`, the parameters'
+carries its unit (:data:`orchestrator.results.metrics.UNITS`, the parameters'
 from the components' model descriptions); a panel that would repeat another (a metric
 proportional to, or within 10 % of, one already drawn) is left out and the title says
 so."""
@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.ticker import NullLocator
 
+from orchestrator.results import metrics as _metrics
 from orchestrator.results import plot_data as pd_
 from orchestrator.results.figure import panel_figure, save_figure, title
 
@@ -49,7 +50,7 @@ def _label(result, key: str) -> str:
 
 
 def _metric_label(metric: str) -> str:
-    return f"{metric}{pd_.bracket(pd_.METRIC_UNITS.get(metric, ''))}"
+    return f"{metric}{pd_.bracket(_metrics.UNITS.get(metric, ''))}"
 
 
 def plot_table1(result, folder) -> list[Path]:
@@ -90,7 +91,7 @@ def plot_table1(result, folder) -> list[Path]:
     ax.yaxis.set_minor_locator(NullLocator())  # the bars carry their values
     ax.set_xticks(x, labels, fontsize=8, rotation=20)
     ax.set_xlabel("case", fontsize=8)
-    unit = pd_.bracket(pd_.METRIC_UNITS.get(metrics[0], "")) if len(metrics) == 1 else ""
+    unit = pd_.bracket(_metrics.UNITS.get(metrics[0], "")) if len(metrics) == 1 else ""
     ax.set_ylabel(("energy (eq 30, plain sum)" if metrics == ["energy_sum"]
                    else ", ".join(metrics)) + unit, fontsize=8)
     ax.tick_params(axis="y", labelsize=7)
@@ -215,7 +216,7 @@ def _distinct_metrics(s, metrics) -> tuple[list[str], list[str]]:
     kept, notes = [], []
     for m in metrics:
         a = s[m].to_numpy(float)
-        twin = next((k for k in kept if pd_.METRIC_UNITS.get(k) == pd_.METRIC_UNITS.get(m)
+        twin = next((k for k in kept if _metrics.UNITS.get(k) == _metrics.UNITS.get(m)
                      and np.all(np.abs(a - s[k].to_numpy(float))
                                 <= SAME_METRIC * np.abs(s[k].to_numpy(float)))), None)
         if twin is None:

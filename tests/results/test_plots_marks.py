@@ -186,7 +186,7 @@ def test_montecarlo_marks_the_nominal_mass_and_drops_a_repeated_metric(drawn, tm
     nominal = [ln for ln in bottom.get_lines() if ln.get_linestyle() == ":"]
     assert nominal[0].get_xdata()[0] == 10.0 and "nominal m = 10" in nominal[0].get_label()
     assert fig.axes[0].get_ylabel() == "rms_position_error [m]"
-    assert fig.axes[n + 1].get_ylabel() == "torque_energy_integral [N^2 m^2 s]"
+    assert fig.axes[n + 1].get_ylabel() == "torque_energy_integral [(N.m)^2.s]"
 
 
 def test_sweep_leaves_out_energy_integral_when_one_record_interval(drawn, tmp_path):
@@ -199,7 +199,7 @@ def test_sweep_leaves_out_energy_integral_when_one_record_interval(drawn, tmp_pa
     fig = drawn["sweep"]
     assert [ax.get_title() for ax in fig.axes] == ["energy_sum", "max_position_error"]
     assert "energy_integral ~ energy_sum x 0.001 s" in fig._suptitle.get_text()
-    assert fig.axes[0].get_ylabel() == "energy_sum [m^2/s^2 + rad^2/s^2, per sample]"
+    assert fig.axes[0].get_ylabel() == "energy_sum [(m/s)^2+(rad/s)^2 summed per sample]"
     assert fig.axes[0].get_xlabel() == "case"  # one case: nothing varies
 
 
