@@ -10,7 +10,7 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
-from orchestrator.cli import cli, main
+from orchestrator.cli.main import cli, main
 from tests.systems import loop_system
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -177,7 +177,7 @@ def test_a_system_run_to_parquet_never_imports_pandas(fixture_fmu, tmp_path):
 
     path = tmp_path / "loop.yaml"
     path.write_text(yaml.safe_dump(loop_system(fixture_fmu, stop=0.1)))
-    script = ("import sys; from orchestrator.cli import main; "
+    script = ("import sys; from orchestrator.cli.main import main; "
               f"code = main(['run', {str(path)!r}, '--out', {str(tmp_path / 'o')!r}, '-q']); "
               "print(code, 'pandas' in sys.modules)")
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from orchestrator.cli import main
+from orchestrator.cli.main import main
 from orchestrator.cosim.execution import run_system
 from orchestrator.system.single import DEFAULT_STEPS, single_fmu_system
 from tests.systems import REFERENCE_FMUS
@@ -84,6 +84,25 @@ def test_the_robot_against_its_closed_form(tmp_path, capsys):
     assert (df["Robot.theta"] == 0.3).all()
     code, _, err = gyrobot(capsys, "simulate", "robot", "--stop", "1", "--out", out)
     assert code == 2 and "--overwrite" in err  # an existing result is refused
+
+
+def test_plot_draws_the_figure_beside_the_result_and_refuses_an_existing_one(tmp_path,
+                                                                              capsys):
+    from PIL import Image
+
+    out = tmp_path / "robot.parquet"
+    code, text, err = gyrobot(capsys, "simulate", "robot", "--set", "v_cmd=1", "--stop", "0.1",
+                              "--out", out, "--plot")
+    assert code == 0, err
+    png = tmp_path / "robot.png"
+    assert str(png) in text and Image.open(png).format == "PNG"
+    out.unlink()  # the figure alone is in the way: refused before the run
+    code, _, err = gyrobot(capsys, "simulate", "robot", "--stop", "0.1", "--out", out, "--plot")
+    assert code == 2 and str(png) in err and "--overwrite" in err
+    assert not out.exists()
+    code, _, err = gyrobot(capsys, "simulate", "robot", "--stop", "0.1", "--out", out, "--plot",
+                           "--overwrite")
+    assert code == 0 and out.exists()
 
 
 def test_the_defaults_of_the_grid():

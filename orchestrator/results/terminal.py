@@ -11,10 +11,7 @@ import math
 import numbers
 import textwrap
 
-import pandas as pd
-
 from orchestrator.results.metrics import UNITS
-from orchestrator.results.summary import KEY_METRICS, aggregate, parameter_columns
 
 #: the widest line printed
 WIDTH = 100
@@ -158,7 +155,7 @@ def _fit(candidates: list, first: list) -> tuple[list, list]:
     return shown, dropped
 
 
-def summary_lines(summary: pd.DataFrame, units: dict | None = None) -> list[str]:
+def summary_lines(summary, units: dict | None = None) -> list[str]:
     """The terminal view of an experiment's summary.
 
     Parameters
@@ -178,6 +175,10 @@ def summary_lines(summary: pd.DataFrame, units: dict | None = None) -> list[str]
         a line under it (kept first: the parameter with the most distinct values, then
         the metrics, then the other parameters); then the :func:`legend`.
     """
+    import pandas as pd
+
+    from orchestrator.results.summary import parameter_columns
+
     distinct = {p: summary[p].map(repr).nunique() for p in parameter_columns(summary)
                 if p != "sample"}  # the sample's index is in the case id
     params = [p for p in distinct if distinct[p] > 1]
@@ -201,7 +202,7 @@ def summary_lines(summary: pd.DataFrame, units: dict | None = None) -> list[str]
     return lines + legend([m for m, c in zip(metrics, mcols, strict=True) if c in shown])
 
 
-def comparison_lines(table: pd.DataFrame) -> list[str]:
+def comparison_lines(table) -> list[str]:
     """The terminal view of the comparison with the paper.
 
     Parameters
@@ -224,7 +225,7 @@ def comparison_lines(table: pd.DataFrame) -> list[str]:
         ("ratio", [number(v) for v in table["ratio"]], True)])
 
 
-def aggregate_lines(summary: pd.DataFrame) -> list[str]:
+def aggregate_lines(summary) -> list[str]:
     """The terminal view of :func:`orchestrator.results.summary.aggregate`.
 
     Parameters
@@ -238,6 +239,8 @@ def aggregate_lines(summary: pd.DataFrame) -> list[str]:
         group, metric (short header with unit), n, median, 5 % and 95 % of the ok cases;
         no wider than :data:`WIDTH`.
     """
+    from orchestrator.results.summary import KEY_METRICS, aggregate
+
     agg = aggregate(summary, [m for m in ESSENTIAL if m in KEY_METRICS and m in summary
                               and summary[m].notna().any()])
     return text_table([

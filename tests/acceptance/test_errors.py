@@ -32,7 +32,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from orchestrator import ConfigError, load_experiment, load_system, read_parquet_metadata
-from orchestrator.cli import main
+from orchestrator.cli.main import main
 from orchestrator.errors import FMUArchiveError, GyrobotError, OutputError
 from orchestrator.system.fmufile import safe_extract
 from tests.systems import loop_system as loop

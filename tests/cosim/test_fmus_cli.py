@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from orchestrator import load_system, read_parquet_metadata, run_system
-from orchestrator.cli import main
+from orchestrator.cli.main import main
 from orchestrator.results.writers import atomic_file
 from tests.systems import loop_system
 

@@ -13,7 +13,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from orchestrator.cli import main
+from orchestrator.cli.main import main
 from orchestrator.results import varplot
 from orchestrator.results.result_files import PLOT_SOFTWARE, read_run, written_by_plot
 from orchestrator.results.varplot import (

@@ -149,7 +149,7 @@ def test_a_system_run_records_its_set_values(fixture_fmu, tmp_path, capsys):
     beside the units (none in the fixtures: "") and the time column's s."""
     import yaml
 
-    from orchestrator.cli import main
+    from orchestrator.cli.main import main
     from tests.systems import loop_system
 
     path = tmp_path / "loop.yaml"

@@ -25,7 +25,7 @@ import yaml
 from lxml import etree
 
 from fmus.builder.model_description import UNITS
-from orchestrator.cli import main
+from orchestrator.cli.main import main
 from tests.ssp.conftest import CIRCLE, NS, SHORT, TABLE1, _ssd
 
 SCHEMA_DIR = Path(fmpy.__file__).parent / "ssp" / "schema"

@@ -23,7 +23,7 @@ from scipy.integrate import trapezoid
 
 from fmus import COMPONENTS
 from orchestrator import ConfigError, load_experiment, run_experiment
-from orchestrator.cli import main
+from orchestrator.cli.main import main
 from orchestrator.sweep.cases import case_id
 from tests.systems import loop_system
 

@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from orchestrator import load_experiment, load_system, run_experiment, run_system
-from orchestrator.cli import main
+from orchestrator.cli.main import main
 from orchestrator.cosim import extracted
 from orchestrator.sweep.executors import Executor, SerialExecutor
 from tests.sweep.conftest import dataset, mass_experiment, without_wall

@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from orchestrator import load_experiment, run_experiment
-from orchestrator.cli import main
+from orchestrator.cli.main import main
 from orchestrator.errors import ConfigError
 from orchestrator.sweep.select import select_cases, selection_text
 from orchestrator.sweep.store import fingerprint

@@ -1,0 +1,95 @@
+"""What every ``gyrobot`` command shares: the click group, messages on stderr, a
+description's problems, ``--set`` values, the progress bar, the phase lines."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from orchestrator.errors import (
+    EXIT_INVALID,
+    ConfigError,
+)
+from orchestrator.results.terminal import WIDTH  # noqa: F401  (the commands' line width)
+from orchestrator.system.yamlio import load_yaml_text
+
+
+def err(text: str) -> None:
+    click.echo(text, err=True)
+
+
+def invalid(exc: ConfigError):
+    """Print a description's problems, those of the caller's overrides located at the
+    ``--set`` option that gave them, and exit with :data:`EXIT_INVALID`."""
+    from orchestrator.system.overrides import OVERRIDES
+
+    head = f"{OVERRIDES}."
+    problems = [(f"--set {loc[len(head):]}" if loc.startswith(head) else loc, msg)
+                for loc, msg in exc.problems]
+    err(f"error: {type(exc)(problems, exc.source) if problems != exc.problems else exc}")
+    sys.exit(EXIT_INVALID)
+
+
+def parse_set(values) -> dict:
+    out = {}
+    for item in values:
+        key, eq, value = item.partition("=")
+        if not eq or not key:
+            raise click.BadParameter(f"{item!r}: expected KEY=VALUE, e.g. robot.m=12.0",
+                                     param_hint="--set")
+        try:  # the same strict YAML as the files (no object-constructing tags)
+            out[key.strip()] = load_yaml_text(value, f"--set {item}")
+        except ConfigError as exc:
+            raise click.BadParameter(f"{item!r}: {exc.problems[0][1]}",
+                                     param_hint="--set") from None
+    return out
+
+
+class Progress:
+    """tqdm bar labelled ``desc`` (the system's name), shown only once a run has lasted
+    ``delay`` seconds."""
+
+    def __init__(self, desc: str | None = None, delay: float = 1.0):
+        self.desc = desc
+        self.delay = delay
+        self.bar = None
+        self.last = 0
+
+    def start(self, total):
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, unit="step", delay=self.delay, file=sys.stderr,
+                        dynamic_ncols=True, leave=False, desc=self.desc)
+
+    def update(self, k):
+        self.bar.update(k - self.last)
+        self.last = k
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="gyrobot")
+def cli():
+    """gyrobot: FMI 2.0 / 3.0 co-simulation of a chaos-synchronised unicycle robot."""
+    show_phases()
+
+
+def show_phases(quiet: bool = False) -> None:
+    """Print the ``gyrobot`` loggers' INFO lines (what a phase of seconds is doing, e.g. an
+    FMU build) on stderr as ``gyrobot: ...``; with ``quiet``, only warnings."""
+    import logging
+
+    class Stderr(logging.Handler):  # the sys.stderr of the moment (tests replace it)
+        def emit(self, record):
+            err(f"gyrobot: {record.getMessage()}")
+
+    log = logging.getLogger("gyrobot")
+    if not any(type(h).__name__ == "Stderr" for h in log.handlers):
+        log.addHandler(Stderr())
+        log.propagate = False
+    log.setLevel(logging.WARNING if quiet else logging.INFO)

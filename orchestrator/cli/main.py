@@ -1,0 +1,41 @@
+"""The console script: every command registered on the group, errors as one message
+and an exit code (the commands and exit codes: :mod:`orchestrator.cli`)."""
+
+
+from __future__ import annotations
+
+import click
+
+from orchestrator.cli import build, export, inspect, plot, run, simulate  # noqa: F401  (register)
+from orchestrator.cli.common import cli, err
+from orchestrator.errors import EXIT_INVALID, EXIT_OK, EXIT_RUN_FAILED, GyrobotError
+
+
+def main(argv=None) -> int:
+    """Console-script entry point; returns the exit code."""
+    try:
+        cli.main(args=argv, prog_name="gyrobot", standalone_mode=False)
+    except click.exceptions.Abort:
+        err("aborted")
+        return 130
+    except click.ClickException as exc:
+        exc.show()
+        return EXIT_INVALID
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    except GyrobotError as exc:  # one of gyrobot's errors that no command caught
+        err(f"error: {exc}")
+        return exc.exit_code
+    except Exception as exc:  # a bug: still one message, no traceback (GYROBOT_DEBUG=1)
+        import os
+
+        if os.environ.get("GYROBOT_DEBUG"):
+            raise
+        err(f"error: internal error: {type(exc).__name__}: {exc} (a bug in gyrobot; "
+             f"GYROBOT_DEBUG=1 shows the traceback)")
+        return EXIT_RUN_FAILED
+    return EXIT_OK
+
+
+
+__all__ = ["cli", "main"]

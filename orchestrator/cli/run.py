@@ -1,0 +1,213 @@
+"""``gyrobot run``: a system, or an experiment's cases (subsets, executors, the
+terminal summary)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from orchestrator.cli.common import Progress, cli, err, invalid, parse_set, show_phases
+from orchestrator.errors import (
+    EXIT_INVALID,
+    EXIT_OK,
+    EXIT_RUN_FAILED,
+    ConfigError,
+    GyrobotError,
+    exit_code_for_signal,
+)
+
+
+@cli.command()
+@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              default=None, help="folder for the result files [default: results for a system, "
+                                 "results/<name> for an experiment]")
+@click.option("--format", "fmt", type=click.Choice(["csv", "parquet", "both"]),
+              default="parquet", show_default=True)
+@click.option("--quiet", "-q", is_flag=True, help="no progress bar, no summary")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE",
+              help="override a value, e.g. robot.m=12 or simulation.stop=2 (repeatable)")
+@click.option("--no-validate", is_flag=True,
+              help="skip fmpy's validation of every FMU (third-party FMUs that fail it)")
+@click.option("--executor", type=click.Choice(["serial", "processes", "dask"]),
+              default="processes", show_default=True,
+              help="where an experiment's cases run: one process, a process pool, or Dask "
+                   "(docs/experiments.md, Executors)")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="worker processes / Dask workers [default: one per CPU]")
+@click.option("--scheduler", metavar="ADDRESS", default=None,
+              help="Dask scheduler of an existing cluster, e.g. tcp://10.0.0.1:8786 "
+                   "[default: a local cluster] (--executor dask)")
+@click.option("--resume", is_flag=True,
+              help="run only the cases not finished in DIR by an interrupted run")
+@click.option("--overwrite", is_flag=True,
+              help="replace the results already in DIR (refused otherwise; docs/errors.md)")
+@click.option("--case", "cases", multiple=True, metavar="NAME",
+              help="run only the cases whose id or name is NAME (wildcards * ? []; "
+                   "repeatable; experiments)")
+@click.option("--limit", type=click.IntRange(min=1), default=None, metavar="N",
+              help="run only the first N cases (of those selected; experiments)")
+@click.option("--samples", type=click.IntRange(min=1), default=None, metavar="N",
+              help="Monte Carlo: run only the first N samples (the same draws as the full "
+                   "run)")
+def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, scheduler, resume,
+        overwrite, cases, limit, samples):
+    """Run the system FILE.yaml and write its result to DIR/<name>.{csv,parquet}; or run
+    the experiment FILE.yaml (it has a `system:` key, see docs/experiments.md): every case
+    to DIR/cases/, the summary to DIR/summary.{csv,parquet,md}. Results already in DIR
+    are refused unless --overwrite (or --resume). Ctrl-C or SIGTERM stops the run at the
+    next check (at most 1000 steps; between cases): what was recorded is written, exit
+    code 130 / 143 (docs/errors.md)."""
+    from orchestrator.cosim.execution import run_system
+    from orchestrator.interrupt import handle_signals, requested
+    from orchestrator.load import load
+
+    show_phases(quiet)
+    from orchestrator.results.output import check_writable, refuse_existing, system_targets
+    from orchestrator.results.writers import write_result
+
+    if file.suffix.lower() == ".fmu":  # one FMU: gyrobot simulate runs it without a YAML
+        err(f"error: {file} is an FMU, not a system or experiment file: run it with "
+             f"'gyrobot simulate {file}' (--set, --stop, --input ...)")
+        sys.exit(EXIT_INVALID)
+    overrides = parse_set(sets)
+    try:
+        loaded = load(file, overrides=overrides, validate_fmus=False if no_validate else None)
+    except ConfigError as exc:
+        invalid(exc)
+    if hasattr(loaded, "cases"):
+        _run_experiment(file, _selected(loaded, cases, limit, samples), out_dir, fmt, quiet,
+                        executor=executor, workers=workers, scheduler=scheduler,
+                        resume=resume, overwrite=overwrite)
+    if cases or limit is not None or samples is not None:
+        err(f"error: {file}: --case, --limit and --samples select cases of an experiment; "
+             f"this is a system file (one run)")
+        sys.exit(EXIT_INVALID)
+    out_dir = Path("results") if out_dir is None else out_dir
+    system = loaded
+    try:
+        stem = system.config.name or file.stem
+        if not overwrite:
+            refuse_existing(system_targets(out_dir, stem, fmt))
+        check_writable(out_dir)
+    except GyrobotError as exc:  # OutputError: nothing run, nothing written
+        err(f"error: {exc}")
+        sys.exit(exc.exit_code)
+    progress = None if quiet else Progress(desc=stem)
+    with handle_signals():  # SIGINT/SIGTERM stop the loop cleanly (orchestrator.interrupt)
+        result = run_system(system, progress=progress)
+        result.metadata["overrides"] = {"command_line": overrides}  # the --set values
+        try:
+            paths = write_result(result, out_dir, stem, fmt)
+        except OSError as exc:
+            err(f"error: cannot write the result to {out_dir}: {exc} (the run's "
+                 f"{result.rows} rows are lost; no half-written file is left)")
+            sys.exit(EXIT_RUN_FAILED)
+    if result.status == "interrupted":
+        err(f"error: {file}: {result.message}")
+        err(f"partial result ({result.rows} rows, up to t="
+             f"{result.columns['time'][-1] if result.rows else system.t0:.9g}"
+             f" s) written to: " + ", ".join(map(str, paths)))
+        sys.exit(exit_code_for_signal(requested()))
+    if not result.ok:
+        err(f"error: {file}: the run failed: {result.message}")
+        err(f"partial result ({result.rows} rows, up to "
+             f"t={result.columns['time'][-1] if result.rows else system.t0:.9g}"
+             f" s) written to: " + ", ".join(map(str, paths)))
+        sys.exit(EXIT_RUN_FAILED)
+    if not quiet:
+        click.echo(f"{file}: ok, {system.n_steps} steps of {system.h:g} s "
+                   f"({system.algorithm}, {result.metadata.get('loop')} loop) in "
+                   f"{result.wall_time:.2f} s; {result.rows} rows -> "
+                   + ", ".join(map(str, paths)))
+        from orchestrator.cosim.native import lib as native
+
+        if result.metadata.get("loop") == "python" and not native.available():
+            err(f"note: the compiled stepping loop is not available "
+                 f"({native.unavailable_reason()}); the Python loop ran (same results)")
+
+
+#: an experiment with more cases prints its counts, not its summary table
+MAX_PRINTED_CASES = 40
+
+
+def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", workers=None,
+                    scheduler=None, resume=False, overwrite=False):
+    """``gyrobot run EXPERIMENT.yaml`` of the loaded experiment ``exp``: exits 0, or 1 when
+    a case (or a plot) failed, or 130 / 143 when interrupted (the cases recorded and their
+    summary are written)."""
+    from orchestrator.interrupt import handle_signals, requested
+    from orchestrator.results.output import check_writable, experiment_targets, refuse_existing
+    from orchestrator.results.terminal import wrap
+    from orchestrator.sweep.runner import run_experiment
+
+    if scheduler and executor != "dask":
+        raise click.BadParameter("needs --executor dask", param_hint="--scheduler")
+    out_dir = Path("results") / exp.name if out_dir is None else out_dir
+    try:
+        if not (overwrite or resume):
+            refuse_existing(experiment_targets(out_dir), "--overwrite (or --resume)")
+        check_writable(out_dir)
+    except GyrobotError as exc:  # nothing run, nothing written
+        err(f"error: {exc}")
+        sys.exit(exc.exit_code)
+    with handle_signals():  # SIGINT/SIGTERM: stop between cases (orchestrator.interrupt)
+        try:
+            res = run_experiment(exp, out_dir=out_dir, progress=not quiet, fmt=fmt,
+                                 executor=executor, workers=workers, scheduler=scheduler,
+                                 resume=resume)
+        except OSError as exc:
+            err(f"error: cannot write the results to {out_dir}: {exc}")
+            sys.exit(EXIT_RUN_FAILED)
+    signum = requested()
+    if signum is not None:
+        stopped = res.summary[res.summary["status"] == "interrupted"]
+        where = "; ".join(f"case {r.case}: {r.message}" for r in stopped.itertuples())
+        err(f"error: {file}: interrupted: {len(res.summary)} of {len(exp.cases)} case(s) "
+             f"recorded" + (f" ({where})" if where else "") + f", "
+             f"{len(exp.cases) - len(res.summary)} not run; their summary and "
+             f"{len(res.paths)} files are in {out_dir} (--resume runs the rest)")
+        sys.exit(exit_code_for_signal(signum))
+    failed = res.summary[res.summary["status"] != "ok"]
+    if not quiet:
+        _print_summary(file, res, out_dir, resume, len(failed))
+    else:
+        for text in res.warnings:
+            err("\n".join(wrap(text, "warning: ")))
+    for row in failed.head(MAX_PRINTED_CASES).itertuples(index=False):
+        err(f"error: case {row.case} failed: {row.message}")
+    if len(failed) > MAX_PRINTED_CASES:
+        err(f"error: ... and {len(failed) - MAX_PRINTED_CASES} more failed case(s) "
+             f"(summary.md)")
+    for text in res.plot_errors:
+        err(f"error: plot {text}")
+    if not quiet or len(failed):
+        click.echo(f"{len(res.paths)} files written to {out_dir}",
+                   err=bool(len(failed) or res.plot_errors))
+    sys.exit(EXIT_RUN_FAILED if len(failed) or res.plot_errors else EXIT_OK)
+
+
+def _selected(exp, cases, limit, samples):
+    """The subset of ``exp`` that --case / --limit / --samples ask for (exit 2 if none)."""
+    from orchestrator.sweep.select import select_cases
+
+    try:
+        return select_cases(exp, cases, limit=limit, samples=samples)
+    except ConfigError as exc:
+        err(f"error: {exc}")
+        sys.exit(EXIT_INVALID)
+
+
+def _print_summary(file, res, out_dir, resume, n_failed):
+    """The end of ``gyrobot run EXPERIMENT.yaml`` within 100 columns
+    (orchestrator.sweep.notes.terminal_report); warnings on stderr."""
+    from orchestrator.results.terminal import wrap
+    from orchestrator.sweep.notes import terminal_report
+
+    for text in res.warnings:
+        err("\n".join(wrap(text, "warning: ")))
+    click.echo("\n".join(terminal_report(file, res, out_dir, resume, n_failed,
+                                          max_cases=MAX_PRINTED_CASES)))
+
