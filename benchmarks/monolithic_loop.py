@@ -157,30 +157,29 @@ def run(config=EXAMPLE, stop=None):
     par = ctl.law_parameters(cp["pole1"], cp["pole2"], cp["alpha"], cp["m"], cp["I"],
                              cp["b"], cp["r"], cp["eps"])
     k_d = par["k_d"]
-    inp = {n: rv[n] for n in ctl.REFERENCE_INPUTS}
-    inp.update(x=x, y=y, theta=theta, v=v, omega=omega, theta_g=g[0], theta_g_dot=g[1],
-               theta_g_ddot=g[2], theta_g_dddot=g[3])
+    # the controller's inputs in ctl.INPUTS order: robot, reference, gyroscope
+    inp = [x, y, theta, v, omega, *(rv[n] for n in ctl.REFERENCE_INPUTS), *g]
     ext = ctl.initial_extension(law, rv["v_r"], rv["omega_r"], cp["xi_start"],
                                 cp["eta_start"], par["eps"])
-    evaluate, advance_ext = ctl.evaluate, ctl.advance_extension
-    out = evaluate(law, ext, inp, par)
+    evaluate, advance_ext = ctl.evaluate_values, ctl.advance_extension
+    out = evaluate(law, ext, inp, par)[0]               # in ctl.OUTPUTS order
     singular = 0
-    u_names = ("v_cmd", "omega_cmd") if model == "kinematic" else ("tau1", "tau2")
-    u1, u2 = out[u_names[0]], out[u_names[1]]
+    u_at = (0, 1) if model == "kinematic" else (2, 3)   # (v_cmd, omega_cmd) or (tau1, tau2)
+    u1, u2 = out[u_at[0]], out[u_at[1]]
     advance, g_outputs, robot_step = gyro.advance, gyro.outputs, rob.step
     cols = {n: [] for n in ("time", *RECORDED)}
     rec = [cols[n].append for n in RECORDED]
     rec_time = cols["time"].append
-    c_out = ctl.OUTPUTS
 
     def record(t):
         rec_time(t)
         for fn, value in zip(rec, (x, y, theta, v, omega, residual, rv["x_r"], rv["y_r"],
-                                   rv["theta_r"], *(out[n] for n in c_out), singular, th),
+                                   rv["theta_r"], *out, singular, th),
                              strict=True):
             fn(value)
 
     record(t0)
+    ref_in = ctl.REFERENCE_INPUTS
     # -- the stepping loop ----------------------------------------------------------------------
     t_start = time.perf_counter()
     for k in range(n_steps):
@@ -191,15 +190,12 @@ def run(config=EXAMPLE, stop=None):
         g = g_outputs(t1, th, thd, p)
         x, y, theta, v, omega, residual = robot_step(model, x, y, theta, v, omega, u1, u2,
                                                      h, m, inertia, b, r)    # Robot.step
-        for n in ctl.REFERENCE_INPUTS:               # controller inputs at t + h
-            inp[n] = rv[n]
-        inp["x"], inp["y"], inp["theta"], inp["v"], inp["omega"] = x, y, theta, v, omega
-        inp["theta_g"], inp["theta_g_dot"], inp["theta_g_ddot"], inp["theta_g_dddot"] = g
+        inp = [x, y, theta, v, omega, *(rv[n] for n in ref_in), *g]   # inputs at t + h
         now = evaluate(law, ext, inp, par)           # Controller.step
-        ext = advance_ext(ext, now["ext_dot"], k_d, h)
-        singular += int(now["regularised"])
-        out = evaluate(law, ext, inp, par)           # the outputs the master reads
-        u1, u2 = out[u_names[0]], out[u_names[1]]
+        ext = advance_ext(ext, now[1], k_d, h)
+        singular += int(now[2])
+        out = evaluate(law, ext, inp, par, now[3])[0]   # the outputs the master reads
+        u1, u2 = out[u_at[0]], out[u_at[1]]
         if (k + 1) % every == 0:
             record(t0 + (k + 1) * h if k + 1 < n_steps else s["stop"])
     loop_time = time.perf_counter() - t_start

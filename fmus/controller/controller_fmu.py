@@ -107,7 +107,7 @@ class Controller(GyrobotSlave):
         self._ext = self._initial_extension(self._par)
         self._t = self.start_time
         self.singular_steps = 0
-        self._show(self._law(self._ext, self._par))
+        self._show(self._law(self._ext))
 
     def step(self, t, h):
         """Advance the extension state over one communication step (the core's ``do_step``).
@@ -124,14 +124,14 @@ class Controller(GyrobotSlave):
         # the commands held over [t, t+h]: those the host read (shown for the current state
         # and inputs), else evaluated now -- a DomainError refuses the step
         fresh = self._cache is not None and not self._due
-        now = self._cache if fresh else self._law(self._ext, self._par)
-        ext = model.advance_extension(self._ext, now["ext_dot"], self._par["k_d"], h)
+        now = self._cache if fresh else self._law(self._ext)
+        ext = model.advance_extension(self._ext, now[1], self._par["k_d"], h)
         # the outputs at t+h for the inputs held; refused before anything is committed. A
         # host that sets new inputs before reading them gets them re-evaluated.
-        after = self._law(ext, self._par)
+        after = self._law(ext, now[3])  # the part that does not depend on ext: reused
         self._ext, self._t = ext, t + h
         self._show(after)
-        self.singular_steps += int(now["regularised"])
+        self.singular_steps += int(now[2])
 
     def update_outputs(self):
         """New inputs outside Initialization Mode: the law for them (never raises). If it
@@ -140,7 +140,7 @@ class Controller(GyrobotSlave):
         if self._par is None:  # initialisation rejected: the placeholders stay
             return
         try:
-            self._show(self._law(self._ext, self._par))
+            self._show(self._law(self._ext))
         except Exception as exc:  # DomainError, or a bug: never raise into the host
             self._cache = None
             self.warn(f"{self._where(self._t)}{exc}; the outputs keep their last finite "
@@ -158,11 +158,15 @@ class Controller(GyrobotSlave):
     def _inputs(self):
         return dict(zip(self.IN_NAMES, self._in))  # noqa: B905 (FMU code, 3.10-only kw)
 
-    def _law(self, ext, par):
-        """The law's outputs for (ext, current inputs); DomainError if not all finite."""
+    def _law(self, ext, fr=None):
+        """``model.evaluate_values`` for (ext, current inputs): (outputs, ext_dot,
+        regularised, fr); DomainError if the outputs are not all finite."""
         try:
-            out = model.evaluate(self.law, ext, self._inputs(), par)
-            bad = [n for n in model.OUTPUTS if not math.isfinite(out[n])]
+            out = model.evaluate_values(self.law, ext, self._in, self._par, fr)
+            # one sum first: inf and NaN propagate through it (an overflow only sends it
+            # to the per-value check)
+            bad = None if math.isfinite(sum(out[0])) else [
+                n for n, v in zip(model.OUTPUTS, out[0]) if not math.isfinite(v)]  # noqa: B905
         except (ArithmeticError, ValueError) as exc:  # e.g. math.cos(inf)
             bad = [f"{type(exc).__name__}: {exc}"]
         if bad:
@@ -171,7 +175,8 @@ class Controller(GyrobotSlave):
         return out
 
     def _show(self, out):
-        """Make the law's outputs ``out`` (a dict) the shown ones, for the current inputs."""
+        """Make the law's outputs ``out`` (from :meth:`_law`) the shown ones, for the
+        current inputs (model.OUTPUTS is the OUT_NAMES order)."""
         self._cache = out
-        self._out[:] = [out[name] for name in self.OUT_NAMES]
+        self._out[:] = out[0]
         self._due = False

@@ -2,8 +2,7 @@
 
 Plain functions, standard library ``math`` only (this module runs inside the FMU, in any
 host Python). SI units throughout, angles in radians. The corrected forms of
-``docs/derivations.md`` section 3 are implemented; each erratum is named where
-its corrected form is written.
+``docs/derivations.md`` section 3 are implemented; each erratum is named where it is used.
 
 Laws (``law``):
 
@@ -112,14 +111,12 @@ def law_parameters(pole1, pole2, alpha, m, I, b, r, eps):
 
     Parameters
     ----------
-    pole1, pole2 : float
-        Closed-loop poles [1/s] (:func:`gains`).
-    alpha : float
-        Synchronisation scale [1], in [ALPHA_MIN, ALPHA_MAX].
-    m, I, b, r : float
-        Nominal mass [kg], inertia [kg m^2], wheel separation [m], wheel radius [m].
-    eps : float
-        Regularisation floor, > 0, in each denominator's unit (m/s, rad/s or 1).
+    pole1, pole2, alpha : float
+        Closed-loop poles [1/s] (:func:`gains`); synchronisation scale [1], in
+        [ALPHA_MIN, ALPHA_MAX].
+    m, I, b, r, eps : float
+        Nominal mass [kg], inertia [kg m^2], wheel separation [m], wheel radius [m];
+        regularisation floor, > 0, in each denominator's unit (m/s, rad/s or 1).
 
     Returns
     -------
@@ -146,10 +143,8 @@ def regularise(d, eps):
 
     Parameters
     ----------
-    d : float
-        The denominator (any unit; -0.0 counts as +0).
-    eps : float
-        The floor, in the unit of ``d``.
+    d, eps : float
+        The denominator (any unit; -0.0 counts as +0) and the floor, in its unit.
 
     Returns
     -------
@@ -162,13 +157,13 @@ def regularise(d, eps):
     return (eps if d >= 0.0 else -eps), True
 
 
-def frame_errors(x, y, theta, x_r, y_r, theta_r):
+def frame_errors(c, s, x, y, theta, x_r, y_r, theta_r):
     """Tracking error in the robot frame (eq 7).
 
     Parameters
     ----------
-    x, y, theta : float
-        Robot pose [m, m, rad].
+    c, s, x, y, theta : float
+        cos theta, sin theta [1] (computed once a step); the robot pose [m, m, rad].
     x_r, y_r, theta_r : float
         Reference pose [m, m, rad].
 
@@ -177,7 +172,6 @@ def frame_errors(x, y, theta, x_r, y_r, theta_r):
     tuple of float
         ``(e_x [m], e_y [m], e_theta [rad])``; theta_r - theta is not wrapped.
     """
-    c, s = math.cos(theta), math.sin(theta)
     dx, dy = x_r - x, y_r - y
     return c * dx + s * dy, -s * dx + c * dy, theta_r - theta
 
@@ -187,10 +181,9 @@ def pole_placement(yd, yd_dot, yd_ddot, y, y_dot, k_d, k_p):
 
     Parameters
     ----------
-    yd, yd_dot, yd_ddot : float
-        The desired trajectory and its derivatives [u, u/s, u/s^2] (u: the output's unit).
-    y, y_dot : float
-        The output and its derivative [u, u/s].
+    yd, yd_dot, yd_ddot, y, y_dot : float
+        The desired trajectory and its derivatives [u, u/s, u/s^2] (u: the output's
+        unit), the output and its derivative [u, u/s].
     k_d, k_p : float
         Gains [1/s, 1/s^2] (:func:`gains`).
 
@@ -207,10 +200,9 @@ def torques(v_dot, omega_dot, m, I, b, r):
 
     Parameters
     ----------
-    v_dot, omega_dot : float
-        Forward [m/s^2] and angular [rad/s^2] accelerations.
-    m, I, b, r : float
-        Nominal mass [kg], inertia [kg m^2], wheel separation [m], wheel radius [m].
+    v_dot, omega_dot, m, I, b, r : float
+        Forward [m/s^2] and angular [rad/s^2] accelerations; nominal mass [kg], inertia
+        [kg m^2], wheel separation [m], wheel radius [m].
 
     Returns
     -------
@@ -222,21 +214,17 @@ def torques(v_dot, omega_dot, m, I, b, r):
 
 
 # -- the four laws -------------------------------------------------------------------------
-def fl_law(xi, x, y, theta, x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot, k_d, k_p, eps):
+def fl_law(xi, x, y, c, s, x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot, k_d, k_p, eps):
     """Dynamic feedback linearisation on (x, y) (docs/derivations.md 3a, eqs 20-23).
 
     Parameters
     ----------
-    xi : float
-        The controller's extension state (= v) [m/s].
-    x, y, theta : float
-        Robot pose [m, m, rad].
+    xi, x, y, c, s : float
+        The extension state (= v) [m/s]; robot position [m]; cos, sin of its heading [1].
     x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot : float
         Reference position [m] and its derivatives [m/s, m/s^2].
-    k_d, k_p : float
-        Gains [1/s, 1/s^2] (:func:`gains`).
-    eps : float
-        Regularisation floor of the denominator (:func:`regularise`), in its unit.
+    k_d, k_p, eps : float
+        Gains [1/s, 1/s^2] (:func:`gains`); regularisation floor (:func:`regularise`).
 
     Returns
     -------
@@ -245,41 +233,35 @@ def fl_law(xi, x, y, theta, x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot, k_d,
         ``xi' = V1 cos th + V2 sin th``, ``v = xi``, ``omega = (V2 cos th - V1 sin th)/xi``
         (xi regularised); xi' = c - k_d xi with c independent of xi: linear in xi.
     """
-    c, s = math.cos(theta), math.sin(theta)
     V1 = pole_placement(x_r, x_r_dot, x_r_ddot, x, xi * c, k_d, k_p)
     V2 = pole_placement(y_r, y_r_dot, y_r_ddot, y, xi * s, k_d, k_p)
     d, acted = regularise(xi, eps)
     return V1 * c + V2 * s, xi, (V2 * c - V1 * s) / d, acted
 
 
-def fl_chaos_law(eta, e_x, e_y, e_theta, v_r, omega_r, v_r_dot, omega_r_dot,
+def fl_chaos_law(eta, e_x, e_y, e_theta, ce, se, v_r, omega_r, v_r_dot, omega_r_dot,
                  theta_g, theta_g_dot, theta_g_ddot, theta_g_dddot, alpha, k_d, k_p, eps):
     """Feedback linearisation of the error model synchronised with the gyroscope (docs/
     derivations.md 3b, eqs 25-27): outputs (e_y, e_theta) track alpha (theta_g, theta_g').
 
     Parameters
     ----------
-    eta : float
-        The extension state (= omega) [rad/s].
-    e_x, e_y, e_theta : float
-        Tracking errors in the robot frame [m, m, rad] (eq 7).
+    eta, e_x, e_y, e_theta, ce, se : float
+        The extension state (= omega) [rad/s]; tracking errors in the robot frame [m, m,
+        rad] (eq 7); cos, sin of e_theta [1].
     v_r, omega_r, v_r_dot, omega_r_dot : float
         The reference's speed [m/s], turn rate [rad/s] and their rates [m/s^2, rad/s^2].
     theta_g, theta_g_dot, theta_g_ddot, theta_g_dddot, alpha : float
         The gyroscope's angle [rad], its derivatives [rad/s, rad/s^2, rad/s^3], and the
         scale alpha [1] mapping its rad onto the tracked error's unit.
-    k_d, k_p : float
-        Gains [1/s, 1/s^2] (:func:`gains`).
-    eps : float
-        Regularisation floor of the denominator (:func:`regularise`), in its unit.
+    k_d, k_p, eps : float
+        Gains [1/s, 1/s^2] (:func:`gains`); regularisation floor (:func:`regularise`).
 
     Returns
     -------
     tuple
-        ``(eta_dot [rad/s^2], v [m/s], omega [rad/s], regularised)``; eta' is linear in
-        eta (eta' = c - k_d eta).
+        ``(eta_dot [rad/s^2], v [m/s], omega [rad/s], regularised)``; eta' = c - k_d eta.
     """
-    ce, se = math.cos(e_theta), math.sin(e_theta)
     ey_dot = -eta * e_x + v_r * se                   # y1' (eq 25)
     eth_dot = omega_r - eta                          # y2'
     V1 = pole_placement(alpha * theta_g, alpha * theta_g_dot, alpha * theta_g_ddot,
@@ -294,32 +276,28 @@ def fl_chaos_law(eta, e_x, e_y, e_theta, v_r, omega_r, v_r_dot, omega_r_dot,
     return omega_r_dot - V2, v, eta, acted
 
 
-def torque_fl_law(x, theta, v, omega, x_r, x_r_dot, x_r_ddot, theta_r, omega_r, omega_r_dot,
-                  k_d, k_p, m, I, b, r, eps):
+def torque_fl_law(x, theta, c, s, v, omega, x_r, x_r_dot, x_r_ddot, theta_r, omega_r,
+                  omega_r_dot, k_d, k_p, m, I, b, r, eps):
     """Feedback linearisation of the dynamic model on (x, theta) (docs/derivations.md 3c,
     eq 28): ``v' = (V1 + v w sin th) / cos th`` (cos th regularised), ``w' = V2``.
 
     Parameters
     ----------
-    x, theta, v, omega : float
-        Robot position [m], heading [rad], speed [m/s] and turn rate [rad/s].
-    x_r, x_r_dot, x_r_ddot : float
-        Reference position [m] and its derivatives [m/s, m/s^2].
-    theta_r, omega_r, omega_r_dot : float
-        Desired heading [rad] and its derivatives [rad/s, rad/s^2].
-    k_d, k_p : float
-        Gains [1/s, 1/s^2] (:func:`gains`).
-    m, I, b, r : float
-        Nominal mass [kg], inertia [kg m^2], wheel separation [m], wheel radius [m].
-    eps : float
-        Regularisation floor of the denominator (:func:`regularise`), in its unit.
+    x, theta, c, s, v, omega : float
+        Robot position [m], heading [rad], its cos and sin [1], speed [m/s], turn rate
+        [rad/s].
+    x_r, x_r_dot, x_r_ddot, theta_r, omega_r, omega_r_dot : float
+        Reference position [m] and its derivatives [m/s, m/s^2]; desired heading [rad]
+        and its derivatives [rad/s, rad/s^2].
+    k_d, k_p, m, I, b, r, eps : float
+        Gains [1/s, 1/s^2] (:func:`gains`); nominal mass [kg], inertia [kg m^2], wheel
+        separation [m], wheel radius [m]; regularisation floor (:func:`regularise`).
 
     Returns
     -------
     tuple
         ``(tau1 [N m], tau2 [N m], regularised)``; y is not an output (not regulated).
     """
-    c, s = math.cos(theta), math.sin(theta)
     V1 = pole_placement(x_r, x_r_dot, x_r_ddot, x, v * c, k_d, k_p)
     V2 = pole_placement(theta_r, omega_r, omega_r_dot, theta, omega, k_d, k_p)
     d, acted = regularise(c, eps)
@@ -327,16 +305,16 @@ def torque_fl_law(x, theta, v, omega, x_r, x_r_dot, x_r_ddot, theta_r, omega_r, 
     return tau1, tau2, acted
 
 
-def torque_fl_chaos_law(e_x, e_y, e_theta, v, omega, v_r, omega_r, v_r_dot, omega_r_dot,
-                        theta_g, theta_g_dot, theta_g_ddot, theta_g_dddot, alpha, k_d, k_p,
-                        m, I, b, r):
+def torque_fl_chaos_law(e_x, e_y, e_theta, ce, se, v, omega, v_r, omega_r, v_r_dot,
+                        omega_r_dot, theta_g, theta_g_dot, theta_g_ddot, theta_g_dddot, alpha,
+                        k_d, k_p, m, I, b, r):
     """Dynamic model, outputs (e_x, e_theta) track alpha (theta_g, theta_g')
     (docs/derivations.md 3d, eq 29). No division, so no singularity.
 
     Parameters
     ----------
-    e_x, e_y, e_theta : float
-        Tracking errors in the robot frame [m, m, rad] (eq 7).
+    e_x, e_y, e_theta, ce, se : float
+        Tracking errors in the robot frame [m, m, rad] (eq 7); cos, sin of e_theta [1].
     v, omega : float
         Robot speed [m/s] and turn rate [rad/s].
     v_r, omega_r, v_r_dot, omega_r_dot : float
@@ -344,17 +322,15 @@ def torque_fl_chaos_law(e_x, e_y, e_theta, v, omega, v_r, omega_r, v_r_dot, omeg
     theta_g, theta_g_dot, theta_g_ddot, theta_g_dddot, alpha : float
         The gyroscope's angle [rad], its derivatives [rad/s, rad/s^2, rad/s^3], and the
         scale alpha [1] mapping its rad onto the tracked error's unit.
-    k_d, k_p : float
-        Gains [1/s, 1/s^2] (:func:`gains`).
-    m, I, b, r : float
-        Nominal mass [kg], inertia [kg m^2], wheel separation [m], wheel radius [m].
+    k_d, k_p, m, I, b, r : float
+        Gains [1/s, 1/s^2] (:func:`gains`); nominal mass [kg], inertia [kg m^2], wheel
+        separation [m], wheel radius [m].
 
     Returns
     -------
     tuple of float
         ``(tau1 [N m], tau2 [N m])``; e_y is not an output and is not regulated.
     """
-    ce, se = math.cos(e_theta), math.sin(e_theta)
     ex_dot = omega * e_y - v + v_r * ce              # y1' (eq 8)
     eth_dot = omega_r - omega                        # y2'
     V1 = pole_placement(alpha * theta_g, alpha * theta_g_dot, alpha * theta_g_ddot,
@@ -379,12 +355,10 @@ def initial_extension(law, v_r, omega_r, xi_start, eta_start, eps):
     ----------
     law : str
         One of :data:`LAWS`.
-    v_r, omega_r : float
-        The reference's speed [m/s] and turn rate [rad/s] at t0.
-    xi_start, eta_start : float
-        Start of xi [m/s] (``fl``) and of eta [rad/s] (``fl_chaos``); 0 means auto.
-    eps : float
-        The auto start's threshold on |reference value| (see Notes).
+    v_r, omega_r, xi_start, eta_start, eps : float
+        The reference's speed [m/s] and turn rate [rad/s] at t0; the start of xi [m/s]
+        (``fl``) and of eta [rad/s] (``fl_chaos``), 0 meaning auto; the auto start's
+        threshold on |reference value| (see Notes).
 
     Returns
     -------
@@ -427,12 +401,9 @@ def advance_extension(s, s_dot, k_d, h):
 
     Parameters
     ----------
-    s, s_dot : float
-        The state at t [m/s or rad/s] and its derivative s'(t) [(m/s or rad/s)/s].
-    k_d : float
-        Derivative gain [1/s], > 0.
-    h : float
-        Step [s].
+    s, s_dot, k_d, h : float
+        The state at t [m/s or rad/s], its derivative s'(t) [(m/s or rad/s)/s], the
+        derivative gain [1/s] (> 0) and the step [s].
 
     Returns
     -------
@@ -443,7 +414,7 @@ def advance_extension(s, s_dot, k_d, h):
 
 
 def evaluate(law, ext, inp, par):
-    """All outputs of the controller.
+    """All outputs of the controller, by name (:func:`evaluate_values` on a mapping).
 
     Parameters
     ----------
@@ -459,42 +430,71 @@ def evaluate(law, ext, inp, par):
     Returns
     -------
     dict
-        v_cmd [m/s], omega_cmd [rad/s] (0 for the torque laws), tau1, tau2 [N m] (0 for
-        the kinematic laws), e_x, e_y [m], e_theta [rad] (eq 7), ext_dot (the extension
-        state's derivative, 0 for the torque laws), regularised (bool).
+        v_cmd [m/s], omega_cmd [rad/s] (0 for the torque laws), tau1, tau2 [N m] (0 for the
+        kinematic laws), e_x, e_y [m], e_theta [rad] (eq 7), ext_dot (the extension state's
+        derivative, 0 for the torque laws), regularised (bool).
 
     Raises
     ------
     ValueError
         For an unknown law (naming the allowed ones).
     """
+    out, ext_dot, acted, _ = evaluate_values(law, ext, [inp[n] for n in INPUTS], par)
+    return {**dict(zip(OUTPUTS, out)), "ext_dot": ext_dot, "regularised": acted}  # noqa: B905
+
+
+def evaluate_values(law, ext, values, par, fr=None):
+    """All outputs of the controller, in order, from its inputs in order.
+
+    Parameters
+    ----------
+    law, ext, par
+        As for :func:`evaluate`.
+    values : sequence of float
+        The inputs in :data:`INPUTS` order, SI units.
+    fr : tuple, optional
+        The last item an earlier call for the same law and inputs returned: what does not
+        depend on ``ext`` (cos, sin theta, eq 7), reused (a step evaluates twice).
+
+    Returns
+    -------
+    tuple
+        ``(outputs, ext_dot, regularised, fr)``: the values of :data:`OUTPUTS` in that
+        order, ext_dot and regularised as in :func:`evaluate`, and that part.
+
+    Raises
+    ------
+    ValueError
+        For an unknown law (naming the allowed ones).
+    """
+    (x, y, theta, v, omega, x_r, y_r, theta_r, v_r, omega_r, v_r_dot, omega_r_dot, x_r_dot,
+     y_r_dot, x_r_ddot, y_r_ddot, g0, g1, g2, g3) = values
+    if fr is None:
+        c, s = math.cos(theta), math.sin(theta)
+        e_x, e_y, e_th = frame_errors(c, s, x, y, theta, x_r, y_r, theta_r)
+        if law in ("fl_chaos", "torque_fl_chaos"):
+            fr = c, s, e_x, e_y, e_th, math.cos(e_th), math.sin(e_th)
+        else:
+            fr = c, s, e_x, e_y, e_th, None, None
+    c, s, e_x, e_y, e_th, ce, se = fr
     k_d, k_p, eps = par["k_d"], par["k_p"], par["eps"]
-    e_x, e_y, e_th = frame_errors(inp["x"], inp["y"], inp["theta"],
-                                  inp["x_r"], inp["y_r"], inp["theta_r"])
-    out = {"v_cmd": 0.0, "omega_cmd": 0.0, "tau1": 0.0, "tau2": 0.0,
-           "e_x": e_x, "e_y": e_y, "e_theta": e_th, "ext_dot": 0.0, "regularised": False}
-    gyro = [inp[n] for n in GYRO_INPUTS]
-    ref = [inp[n] for n in _REF_RATES]
     if law == "fl":
-        xi_dot, v, w, acted = fl_law(
-            ext, inp["x"], inp["y"], inp["theta"], inp["x_r"], inp["y_r"], inp["x_r_dot"],
-            inp["y_r_dot"], inp["x_r_ddot"], inp["y_r_ddot"], k_d, k_p, eps)
-        out.update(v_cmd=v, omega_cmd=w, ext_dot=xi_dot, regularised=acted)
-    elif law == "fl_chaos":
-        eta_dot, v, w, acted = fl_chaos_law(ext, e_x, e_y, e_th, *ref, *gyro,
-                                            par["alpha"], k_d, k_p, eps)
-        out.update(v_cmd=v, omega_cmd=w, ext_dot=eta_dot, regularised=acted)
-    elif law == "torque_fl":
-        tau1, tau2, acted = torque_fl_law(
-            inp["x"], inp["theta"], inp["v"], inp["omega"], inp["x_r"], inp["x_r_dot"],
-            inp["x_r_ddot"], inp["theta_r"], inp["omega_r"], inp["omega_r_dot"], k_d, k_p,
-            par["m"], par["I"], par["b"], par["r"], eps)
-        out.update(tau1=tau1, tau2=tau2, regularised=acted)
-    elif law == "torque_fl_chaos":
-        tau1, tau2 = torque_fl_chaos_law(e_x, e_y, e_th, inp["v"], inp["omega"], *ref, *gyro,
-                                         par["alpha"], k_d, k_p, par["m"], par["I"],
-                                         par["b"], par["r"])
-        out.update(tau1=tau1, tau2=tau2)
-    else:
-        raise ValueError(f"law={law!r} is not allowed (allowed: {', '.join(LAWS)})")
-    return out
+        xi_dot, v_c, w_c, acted = fl_law(ext, x, y, c, s, x_r, y_r, x_r_dot, y_r_dot,
+                                         x_r_ddot, y_r_ddot, k_d, k_p, eps)
+        return (v_c, w_c, 0.0, 0.0, e_x, e_y, e_th), xi_dot, acted, fr
+    if law == "fl_chaos":
+        eta_dot, v_c, w_c, acted = fl_chaos_law(ext, e_x, e_y, e_th, ce, se, v_r, omega_r,
+                                                v_r_dot, omega_r_dot, g0, g1, g2, g3,
+                                                par["alpha"], k_d, k_p, eps)
+        return (v_c, w_c, 0.0, 0.0, e_x, e_y, e_th), eta_dot, acted, fr
+    mibr = par["m"], par["I"], par["b"], par["r"]
+    if law == "torque_fl":
+        tau1, tau2, acted = torque_fl_law(x, theta, c, s, v, omega, x_r, x_r_dot, x_r_ddot,
+                                          theta_r, omega_r, omega_r_dot, k_d, k_p, *mibr, eps)
+        return (0.0, 0.0, tau1, tau2, e_x, e_y, e_th), 0.0, acted, fr
+    if law == "torque_fl_chaos":
+        tau1, tau2 = torque_fl_chaos_law(e_x, e_y, e_th, ce, se, v, omega, v_r, omega_r,
+                                         v_r_dot, omega_r_dot, g0, g1, g2, g3, par["alpha"],
+                                         k_d, k_p, *mibr)
+        return (0.0, 0.0, tau1, tau2, e_x, e_y, e_th), 0.0, False, fr
+    raise ValueError(f"law={law!r} is not allowed (allowed: {', '.join(LAWS)})")

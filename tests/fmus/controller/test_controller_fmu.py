@@ -23,6 +23,13 @@ from tests.fmus.controller.conftest import EPS, KINEMATIC, LAWS, random_case
 README = Path(model.__file__).with_name("README.md")
 
 
+def test_slave_lists_are_in_the_models_order():
+    """The slave passes its input list to model.evaluate_values as it is and shows the
+    outputs as they come: both lists must be in the model's order."""
+    assert Controller.IN_NAMES == model.INPUTS
+    assert Controller.OUT_NAMES == model.OUTPUTS
+
+
 # == the built FMU ===========================================================================
 @pytest.fixture(scope="module")
 def fmu_file(built_fmu):

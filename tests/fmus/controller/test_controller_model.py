@@ -181,6 +181,27 @@ def test_law_parameters_reject(name, value):
         model.law_parameters(**kwargs)
 
 
+@pytest.mark.parametrize("law", LAWS)
+def test_evaluate_values_reuses_its_ext_independent_part(law):
+    """evaluate_values with the part an evaluation at another ext returned gives, bit for
+    bit, what it gives on its own (the slave's second evaluation of a step reuses it); and
+    evaluate is evaluate_values by name."""
+    rng = random.Random(f"frame-{law}")
+    for _ in range(10):
+        inp, ext, par = random_case(rng, law)
+        values = [inp[n] for n in model.INPUTS]
+        fr = model.evaluate_values(law, ext, values, par)[3]
+        alone = model.evaluate_values(law, 0.7 * ext, values, par)
+        assert model.evaluate_values(law, 0.7 * ext, values, par, fr) == alone
+        named = model.evaluate(law, 0.7 * ext, inp, par)
+        assert [named[n] for n in model.OUTPUTS] == list(alone[0])
+        assert (named["ext_dot"], named["regularised"]) == alone[1:3]
+        # an independent reference for e_x, e_y (eq 7): the rotation of the error
+        c, s = math.cos(inp["theta"]), math.sin(inp["theta"])
+        dx, dy = inp["x_r"] - inp["x"], inp["y_r"] - inp["y"]
+        assert alone[0][4:6] == pytest.approx((c * dx + s * dy, c * dy - s * dx), abs=1e-12)
+
+
 @pytest.mark.parametrize("law", KINEMATIC)
 def test_extension_rate_is_linear_with_slope_minus_k_d(law):
     """Under held inputs s' = c - k_d s: the premise of the exact integration."""
