@@ -42,6 +42,7 @@ run as in the FMUs. Usage::
 from __future__ import annotations
 
 import argparse
+import operator
 import time
 from pathlib import Path
 
@@ -142,8 +143,11 @@ def run(config=EXAMPLE, stop=None):
 
     # -- initialisation: the state after the master's initialise() --------------------------
     ref.check_parameters(rp["shape"], rp["amplitude"], rp["frequency"], rp["speed"])
-    reference = ref.reference
-    rv = reference(t0, **rp)
+    # the reference's values come in ref.OUTPUTS order (x_r, y_r, theta_r first); ref_in
+    # picks the controller's REFERENCE_INPUTS (x_r, y_r, theta_r, v_r, omega_r, ...)
+    reference, r_args = ref.reference_values, [rp[k] for k in ref.DEFAULTS]
+    ref_in = operator.itemgetter(*(ref.OUTPUTS.index(n) for n in ctl.REFERENCE_INPUTS))
+    rv = reference(t0, *r_args)
     p = gyro.params(**{k: gp_[k] for k in gyro.Params._fields})
     tol, margin = gp_["tolerance"], gp_["wall_margin"]
     th, thd, h_try = gp_["theta_start"], gp_["theta_dot_start"], None
@@ -158,8 +162,8 @@ def run(config=EXAMPLE, stop=None):
                              cp["b"], cp["r"], cp["eps"])
     k_d = par["k_d"]
     # the controller's inputs in ctl.INPUTS order: robot, reference, gyroscope
-    inp = [x, y, theta, v, omega, *(rv[n] for n in ctl.REFERENCE_INPUTS), *g]
-    ext = ctl.initial_extension(law, rv["v_r"], rv["omega_r"], cp["xi_start"],
+    inp = [x, y, theta, v, omega, *ref_in(rv), *g]
+    ext = ctl.initial_extension(law, *ref_in(rv)[3:5], cp["xi_start"],
                                 cp["eta_start"], par["eps"])
     evaluate, advance_ext = ctl.evaluate_values, ctl.advance_extension
     out = evaluate(law, ext, inp, par)[0]               # in ctl.OUTPUTS order
@@ -173,24 +177,22 @@ def run(config=EXAMPLE, stop=None):
 
     def record(t):
         rec_time(t)
-        for fn, value in zip(rec, (x, y, theta, v, omega, residual, rv["x_r"], rv["y_r"],
-                                   rv["theta_r"], *out, singular, th),
-                             strict=True):
+        for fn, value in zip(rec, (x, y, theta, v, omega, residual, *rv[:3], *out, singular,
+                                   th), strict=True):
             fn(value)
 
     record(t0)
-    ref_in = ctl.REFERENCE_INPUTS
     # -- the stepping loop ----------------------------------------------------------------------
     t_start = time.perf_counter()
     for k in range(n_steps):
         t = t0 + k * h
         t1 = t + h                                   # what each slave's step computes
-        rv = reference(t1, **rp)                     # Reference.step
+        rv = reference(t1, *r_args)                  # Reference.step
         th, thd, h_try = advance(t, th, thd, h, p, tol, margin, h_try)   # Gyroscope.step
         g = g_outputs(t1, th, thd, p)
         x, y, theta, v, omega, residual = robot_step(model, x, y, theta, v, omega, u1, u2,
                                                      h, m, inertia, b, r)    # Robot.step
-        inp = [x, y, theta, v, omega, *(rv[n] for n in ref_in), *g]   # inputs at t + h
+        inp = [x, y, theta, v, omega, *ref_in(rv), *g]   # inputs at t + h
         now = evaluate(law, ext, inp, par)           # Controller.step
         ext = advance_ext(ext, now[1], k_d, h)
         singular += int(now[2])

@@ -13,7 +13,7 @@ real_output = base.real_output
 
 D = model.DEFAULTS
 
-#: the parameters passed to model.reference (every key of DEFAULTS)
+#: the parameters passed to model.reference_values, in its order (every key of DEFAULTS)
 PARAMETERS = tuple(D)
 
 
@@ -60,6 +60,7 @@ class Reference(GyrobotSlave):
 
     def initialise(self):
         model.check_parameters(self.shape, self.amplitude, self.frequency, self.speed)
+        self._params = tuple(getattr(self, p) for p in PARAMETERS)  # fixed from here on
         self._set_outputs(self.start_time)
 
     def step(self, t, h):
@@ -78,7 +79,6 @@ class Reference(GyrobotSlave):
 
     def _set_outputs(self, t):
         try:
-            values = model.reference(t, **{p: getattr(self, p) for p in PARAMETERS})
+            self._out[:] = model.reference_values(t, *self._params)  # OUT_NAMES order
         except model.ReferenceDomainError as exc:
             raise DomainError(str(exc)) from None
-        self._out[:] = [values[name] for name in self.OUT_NAMES]

@@ -307,6 +307,33 @@ def reference(t, shape=DEFAULTS["shape"], amplitude=DEFAULTS["amplitude"],
         If v_r^2 is 0 (omega_r and theta_r undefined) or a value is not finite.
     """
     check_parameters(shape, amplitude, frequency, speed)
+    values = reference_values(t, shape, amplitude, frequency, speed, x_c, y_c, rotation,
+                              t_offset)
+    return dict(zip(OUTPUTS, values))  # noqa: B905 (FMU code, 3.10-only kw)
+
+
+def reference_values(t, shape, amplitude, frequency, speed, x_c, y_c, rotation, t_offset):
+    """:func:`reference`'s values in :data:`OUTPUTS` order, for parameters already checked
+    (:func:`check_parameters`; an FMU checks them once, at initialisation).
+
+    Parameters
+    ----------
+    t, shape, amplitude, frequency, speed, x_c, y_c, rotation, t_offset
+        As for :func:`reference` (all given).
+
+    Returns
+    -------
+    tuple of float
+        x_r, y_r, theta_r, v_r, omega_r, v_r_dot, omega_r_dot, x_r_dot, y_r_dot, x_r_ddot,
+        y_r_ddot, x_r_dddot, y_r_dddot (units as in :func:`reference`).
+
+    Raises
+    ------
+    ValueError
+        For an unknown shape.
+    ReferenceDomainError
+        If v_r^2 is 0 (omega_r and theta_r undefined) or a value is not finite.
+    """
     tau = t - t_offset
     (X, dX, ddX, dddX), (Y, dY, ddY, dddY) = local_curve(shape, tau, amplitude, frequency,
                                                          speed)
@@ -326,22 +353,11 @@ def reference(t, shape=DEFAULTS["shape"], amplitude=DEFAULTS["amplitude"],
     dot = dX * ddX + dY * ddY  # x' x'' + y' y''  [m2/s3]
     cross_dot = dX * dddY - dY * dddX  # d/dt of cross (the x'' y'' terms cancel)
     omega_r = cross / speed2
-    values = {
-        "x_r": x_c + x,
-        "y_r": y_c + y,
-        "theta_r": rotation + local_heading(shape, tau, frequency, dX, dY),
-        "v_r": v_r,
-        "omega_r": omega_r,
-        "v_r_dot": dot / v_r,
-        "omega_r_dot": (cross_dot - 2.0 * omega_r * dot) / speed2,
-        "x_r_dot": xd,
-        "y_r_dot": yd,
-        "x_r_ddot": xdd,
-        "y_r_ddot": ydd,
-        "x_r_dddot": xddd,
-        "y_r_dddot": yddd,
-    }
-    bad = {k: v for k, v in values.items() if not math.isfinite(v)}
-    if bad:
-        raise ReferenceDomainError(f"shape {shape!r} at t={t!r} s: non-finite values {bad}")
+    values = (x_c + x, y_c + y, rotation + local_heading(shape, tau, frequency, dX, dY), v_r,
+              omega_r, dot / v_r, (cross_dot - 2.0 * omega_r * dot) / speed2, xd, yd, xdd,
+              ydd, xddd, yddd)                        # OUTPUTS order
+    if not math.isfinite(sum(values)):  # inf, NaN propagate (an overflow: checked one by one)
+        bad = {k: v for k, v in zip(OUTPUTS, values) if not math.isfinite(v)}  # noqa: B905
+        if bad:
+            raise ReferenceDomainError(f"shape {shape!r} at t={t!r} s: non-finite values {bad}")
     return values

@@ -17,6 +17,16 @@ from tests.fmus.reference.conftest import CASES, params, ref
 README = Path(model.__file__).with_name("README.md")
 
 
+def test_slave_orders_are_the_models():
+    """The slave passes its parameters to model.reference_values positionally and shows
+    its values as they come: both in the model's order."""
+    import inspect
+
+    assert Reference.OUT_NAMES == model.OUTPUTS
+    signature = list(inspect.signature(model.reference_values).parameters)
+    assert signature == ["t", *model.DEFAULTS]
+
+
 # -- README table vs the slave's INTERFACE ----------------------------------------------------
 def test_readme_variable_table_matches_interface():
     text = README.read_text()
