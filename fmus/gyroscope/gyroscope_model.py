@@ -168,7 +168,8 @@ def rhs(t: float, state, p: Params) -> tuple[float, float]:
     return theta_dot, acceleration(t, theta, theta_dot, p)
 
 
-def jerk(t: float, theta: float, theta_dot: float, p: Params) -> float:
+def jerk(t: float, theta: float, theta_dot: float, p: Params,
+         theta_ddot: float | None = None) -> float:
     """theta''' along the flow (time derivative of eq 2 along a solution)::
 
         theta''' = -g'(theta) theta' - (c1 + 3 c2 theta'^2) theta''
@@ -184,6 +185,8 @@ def jerk(t: float, theta: float, theta_dot: float, p: Params) -> float:
         Angular velocity [rad/s].
     p : Params
         The physical parameters (:func:`params`).
+    theta_ddot : float, optional
+        :func:`acceleration` at this point [rad/s2], if known (else computed).
 
     Returns
     -------
@@ -191,7 +194,8 @@ def jerk(t: float, theta: float, theta_dot: float, p: Params) -> float:
         theta''' [rad/s3].
     """
     a2, b1, c1, c2, f, w = p
-    theta_ddot = acceleration(t, theta, theta_dot, p)
+    if theta_ddot is None:
+        theta_ddot = acceleration(t, theta, theta_dot, p)
     return (-force_derivative(theta, a2, b1) * theta_dot
             - (c1 + 3.0 * c2 * theta_dot * theta_dot) * theta_ddot
             + f * w * math.cos(w * t) * math.sin(theta)
@@ -218,7 +222,8 @@ def outputs(t: float, theta: float, theta_dot: float, p: Params) -> tuple[float,
     tuple of float
         (theta [rad], theta_dot [rad/s], theta_ddot [rad/s2], theta_dddot [rad/s3]).
     """
-    return theta, theta_dot, acceleration(t, theta, theta_dot, p), jerk(t, theta, theta_dot, p)
+    theta_ddot = acceleration(t, theta, theta_dot, p)
+    return theta, theta_dot, theta_ddot, jerk(t, theta, theta_dot, p, theta_ddot)
 
 
 def check_state(t: float, theta: float, theta_dot: float, wall_margin: float) -> None:
