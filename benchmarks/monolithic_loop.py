@@ -170,7 +170,7 @@ def run(config=EXAMPLE, stop=None):
     singular = 0
     u_at = (0, 1) if model == "kinematic" else (2, 3)   # (v_cmd, omega_cmd) or (tau1, tau2)
     u1, u2 = out[u_at[0]], out[u_at[1]]
-    advance, g_outputs, robot_step = gyro.advance, gyro.outputs, rob.step
+    g_step, robot_step, t_g = gyro.step_outputs, rob.step, t0   # t_g: the time of g
     cols = {n: [] for n in ("time", *RECORDED)}
     rec = [cols[n].append for n in RECORDED]
     rec_time = cols["time"].append
@@ -188,8 +188,9 @@ def run(config=EXAMPLE, stop=None):
         t = t0 + k * h
         t1 = t + h                                   # what each slave's step computes
         rv = reference(t1, *r_args)                  # Reference.step
-        th, thd, h_try = advance(t, th, thd, h, p, tol, margin, h_try)   # Gyroscope.step
-        g = g_outputs(t1, th, thd, p)
+        th, thd, h_try, g = g_step(t, th, thd, h, p, tol, margin, h_try,   # Gyroscope.step
+                                   g[2] if t == t_g else None)
+        t_g = t1
         x, y, theta, v, omega, residual = robot_step(model, x, y, theta, v, omega, u1, u2,
                                                      h, m, inertia, b, r)    # Robot.step
         inp = [x, y, theta, v, omega, *ref_in(rv), *g]   # inputs at t + h

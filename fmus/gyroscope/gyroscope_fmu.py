@@ -67,7 +67,8 @@ class Gyroscope(GyrobotSlave):
         self._p = model.params(**{k: getattr(self, k) for k in model.Params._fields})
         self._state = (self.theta_start, self.theta_dot_start)
         self._h_try = None
-        self._set_outputs(self.start_time)
+        self._out[:] = model.outputs(self.start_time, *self._state, self._p)  # OUT_NAMES order
+        self._t_out = self.start_time  # the time of the outputs shown [s]
 
     def step(self, t, h):
         """Integrate eqs 1-2 from ``t`` to ``t + h`` and set the outputs at ``t + h``.
@@ -82,13 +83,14 @@ class Gyroscope(GyrobotSlave):
             (``model.WallError``), or ``h`` < 0 (``ValueError``); ``do_step`` returns
             Discard.
         """
+        # theta'' shown (outputs at t exactly) is eq 2 at the step's start: not recomputed
+        a_start = self._out[2] if t == self._t_out else None
         try:
-            theta, theta_dot, self._h_try = model.advance(
-                t, *self._state, h, self._p, self.tolerance, self.wall_margin, self._h_try)
+            theta, theta_dot, self._h_try, out = model.step_outputs(
+                t, *self._state, h, self._p, self.tolerance, self.wall_margin, self._h_try,
+                a_start)
         except (model.WallError, ValueError) as exc:
             raise DomainError(str(exc)) from None
         self._state = (theta, theta_dot)
-        self._set_outputs(t + h)
-
-    def _set_outputs(self, t):
-        self._out[:] = model.outputs(t, *self._state, self._p)  # OUT_NAMES order
+        self._out[:] = out  # OUT_NAMES order
+        self._t_out = t + h

@@ -303,7 +303,8 @@ def _trial_step(t, x, xd, k1x, k1v, dt, p, tolerance):
 def advance(t: float, theta: float, theta_dot: float, h: float, p: Params,
             tolerance: float = DEFAULTS["tolerance"],
             wall_margin: float = DEFAULTS["wall_margin"],
-            h_try: float | None = None) -> tuple[float, float, float]:
+            h_try: float | None = None, a_start: float | None = None,
+            a_end: list | None = None) -> tuple[float, float, float]:
     """Integrate eq 2 from absolute time t [s] to t + h [s] (one communication step).
 
     Parameters
@@ -320,6 +321,13 @@ def advance(t: float, theta: float, theta_dot: float, h: float, p: Params,
         Distance to +-pi that counts as reaching the wall [rad].
     h_try : float, optional
         First inner step to try [s] (None: h).
+    a_start : float, optional
+        ``acceleration(t, theta, theta_dot, p)`` [rad/s2] if the caller knows it (the
+        outputs of the previous step, when it ended at t exactly); else computed.
+    a_end : list, optional
+        If given, receives ``acceleration(t + h, theta(t + h), theta_dot(t + h), p)``
+        [rad/s2] when the last inner stage was evaluated at exactly t + h (else nothing):
+        see :func:`step_outputs`.
 
     Returns
     -------
@@ -353,7 +361,7 @@ def advance(t: float, theta: float, theta_dot: float, h: float, p: Params,
     t_end = t + h
     dt_prop = h if not h_try or h_try <= 0.0 else h_try
     x, xd = theta, theta_dot
-    k1x, k1v = xd, acceleration(t, x, xd, p)
+    k1x, k1v = xd, acceleration(t, x, xd, p) if a_start is None else a_start
     n = 0
     while True:
         n += 1
@@ -365,13 +373,15 @@ def advance(t: float, theta: float, theta_dot: float, h: float, p: Params,
         dt = remaining if last else dt_prop
         xn, vn, k7x, k7v, err = _trial_step(t, x, xd, k1x, k1v, dt, p, tolerance)
         if err <= 1.0:  # accept (a NaN error compares False: rejected)
-            t = t_end if last else t + dt
+            t_old, t = t, t_end if last else t + dt
             x, xd = xn, vn
             k1x, k1v = k7x, k7v
             if abs(x) >= wall or not math.isfinite(xd):
                 check_state(t, x, xd, wall_margin)
             dt_next = dt * (5.0 if err == 0.0 else min(5.0, 0.9 * err ** -0.2))
             if last:  # a step shortened to hit t_end says nothing against dt_prop
+                if a_end is not None and t_old + dt == t_end:  # stage 7 was at t_end
+                    a_end.append(k1v)
                 return x, xd, max(dt_next, dt_prop) if dt < dt_prop else dt_next
             dt_prop = dt_next
         else:
@@ -380,3 +390,37 @@ def advance(t: float, theta: float, theta_dot: float, h: float, p: Params,
                 raise WallError(f"step size underflow ({dt_prop:.3g} s) at t={t:.9g} s with "
                                 f"theta={x:.12g} rad, theta_dot={xd:.6g} rad/s: the motion "
                                 f"cannot be resolved (approaching the wall at +-pi?)")
+
+
+def step_outputs(t: float, theta: float, theta_dot: float, h: float, p: Params,
+                 tolerance: float, wall_margin: float, h_try: float | None,
+                 a_start: float | None = None):
+    """:func:`advance` then :func:`outputs` at t + h, with the stage evaluations of eq 2
+    that they share done once (the same values, bit for bit).
+
+    Parameters
+    ----------
+    t, theta, theta_dot, h, p, tolerance, wall_margin, h_try
+        As for :func:`advance`.
+    a_start : float, optional
+        ``acceleration(t, theta, theta_dot, p)`` [rad/s2], if known: the outputs' theta''
+        of a previous step that ended at t exactly.
+
+    Returns
+    -------
+    theta, theta_dot, h_next : float
+        As :func:`advance` returns them.
+    outputs : tuple of float
+        :func:`outputs` at t + h.
+
+    Raises
+    ------
+    WallError, ValueError
+        As :func:`advance`.
+    """
+    a_end = []
+    x, xd, h_next = advance(t, theta, theta_dot, h, p, tolerance, wall_margin, h_try,
+                            a_start, a_end)
+    t1 = t + h
+    a = a_end[0] if a_end else acceleration(t1, x, xd, p)
+    return x, xd, h_next, (x, xd, a, jerk(t1, x, xd, p, a))

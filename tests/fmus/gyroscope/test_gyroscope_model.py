@@ -280,3 +280,26 @@ def test_lyapunov_exponent_negative_on_the_periodic_orbit_at_f31():
     lam = lyapunov(31.0, 100)
     assert floquet < -0.3
     assert lam == pytest.approx(floquet, abs=0.01)  # measured -0.3393
+
+
+def test_step_outputs_equals_advance_then_outputs():
+    """step_outputs shares eq 2's evaluations between the integrator and the outputs: the
+    same state, next inner step and outputs as advance() then outputs(), bit for bit, on
+    the slave's communication grid (t = k h); and it does share them (the last stage at
+    t + h, the outputs' theta'' at the next step's start)."""
+    p, tol, margin, h = model.params(), D["tolerance"], D["wall_margin"], 1e-3
+    th, thd, h_try = D["theta_start"], D["theta_dot_start"], None
+    g, t_g, shared = model.outputs(0.0, th, thd, p), 0.0, 0
+    for k in range(400):
+        t = k * h
+        a_start = g[2] if t == t_g else None
+        a_end = []
+        want = model.advance(t, th, thd, h, p, tol, margin, h_try, None, a_end)
+        want_out = model.outputs(t + h, want[0], want[1], p)
+        got = model.step_outputs(t, th, thd, h, p, tol, margin, h_try, a_start)
+        assert got == (*want, want_out)
+        shared += bool(a_end) + (a_start is not None)
+        (th, thd, h_try, g), t_g = got, t + h
+    assert shared > 400  # most steps reuse both evaluations
+    assert model.acceleration(0.2, 0.3, -0.4, p) == model.step_outputs(
+        0.2, 0.3, -0.4, 0.0, p, tol, margin, None)[3][2]  # h = 0: no stage, computed
