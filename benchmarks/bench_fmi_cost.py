@@ -48,6 +48,7 @@ import pstats
 import sys
 import time
 from pathlib import Path
+from statistics import median
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))  # benchmarks/ is not a package
@@ -339,9 +340,12 @@ def main(argv=None):
     load0 = os.getloadavg()
     system = bench_master.load(args.stop)
     cosim, cosim_py, own_native, mono, direct, glue, master_py = [], [], [], [], [], [], []
+    floor = []
     x_mono = x_direct = None
     for _ in range(args.repeat):
         cosim.append(bench_cosim(args.stop))
+        getset, dostep, _calls = bench_master.bench_accessor_floor(args.stop)
+        floor.append(getset + dostep)
         cosim_py.append(bench_cosim(args.stop, native=False))
         own_native.append(bench_native_own(args.stop))
         us, cols = bench_mono(args.stop)
@@ -365,6 +369,15 @@ def main(argv=None):
           f"(Python loop {a_py / b:.2f} x)")
     print(f"  (c) slave classes driven without FMI          : {c:8.2f} us/step "
           f"(driver glue {g:.2f}; final robot.x equal to (b): {x_direct == x_mono})")
+    pairs = sorted(x / y for x, y in zip(cosim, mono, strict=True))
+    print(f"  paired rounds (a_i / b_i)                      : median {median(pairs):.2f} x "
+          f"(range {pairs[0]:.2f}-{pairs[-1]:.2f}); medians (a) {median(cosim):.2f}, "
+          f"(b) {median(mono):.2f} us/step")
+    f = min(floor)
+    print(f"  floor: pythonfmu's dispatch on do-nothing FMUs (benchmarks/null_fmu), the same "
+          f"calls (compiled loop, empty doSteps): {f:.2f} us/step")
+    print(f"    best possible ratio (b + floor) / b          : {(b + f) / b:8.2f} x; "
+          f"(a) - (b) = {a - b:.2f} us/step = {(a - b) / f:.2f} x the floor")
     print(f"  (d) master's own code                         : {d_nat:8.2f} us/step "
           f"(compiled loop, C-timed); Python loop with empty fmi2* calls {d:.2f} "
           f"({raw_per_step:.0f} raw fmi2* calls per step)")

@@ -111,8 +111,6 @@ def check_finite(**values):
     ArithmeticError
         Naming every value that is NaN or +-inf.
     """
-    if math.isfinite(sum(values.values())):  # inf, NaN propagate (an overflow: see below)
-        return
     bad = {k: v for k, v in values.items() if not math.isfinite(v)}
     if bad:
         raise ArithmeticError("non-finite value(s): "

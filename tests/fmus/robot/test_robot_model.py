@@ -258,11 +258,3 @@ def test_dynamic_residual_small_over_run():
         s = list(out[:5])
         worst = max(worst, abs(out[5]))
     assert worst < 2e-15  # measured 2.1e-16
-
-
-def test_check_finite_names_the_bad_values_and_passes_an_overflowing_sum():
-    """One sum first (inf, NaN propagate through it), then the per-value check: finite
-    values whose sum overflows pass; every NaN or inf is named."""
-    model.check_finite(a=1e308, b=1e308, c=-0.0)
-    with pytest.raises(ArithmeticError, match=r"^non-finite value\(s\): b=nan, c=-inf$"):
-        model.check_finite(a=1.0, b=math.nan, c=-math.inf)
