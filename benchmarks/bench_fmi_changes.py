@@ -8,8 +8,11 @@ round (the order of the revisions rotated each round), one process per revision 
 experiments/closed_loop_circle.yaml (fl, circle, 10 000 steps of 1e-3 s) with the master's
 compiled loop on that revision's FMUs, then that revision's
 ``benchmarks/monolithic_loop.py``, alternately ``--pairs`` times each, and reports the CPU
-time per step (``time.process_time``, initialisation excluded) of each. The medians over
-all rounds and pairs are printed with the load average before and after. Usage::
+time per step (``time.process_time``, initialisation excluded) of each; the last
+revision's process also measures the floor, ``bench_master.bench_accessor_floor`` (the
+loop's FMI calls on do-nothing pythonfmu FMUs), in CPU time by the difference of a long
+and a 10-step run. The medians over all rounds and pairs are printed with the load
+average before and after. Usage::
 
     python benchmarks/bench_fmi_changes.py REV [REV ...] [--rounds 5] [--pairs 2]
 """
@@ -51,7 +54,16 @@ for _ in range(pairs):
         assert run_loop(p) == "native"
         cosim.append((time.process_time() - t) / system.n_steps * 1e6)
     mono.append(ml.run(ml.EXAMPLE, stop)[1] / system.n_steps * 1e6)
-print(json.dumps({"cosim": cosim, "mono": mono}))
+floor = []
+if sys.argv[4] == "1":  # the floor: the same calls on do-nothing FMUs, CPU time by difference
+    for _ in range(pairs):  # of a long and a 10-step run (the null FMU's build cancels)
+        cpu = []
+        for s in (stop, 0.01):
+            t = time.process_time()
+            bench_master.bench_accessor_floor(s)
+            cpu.append(time.process_time() - t)
+        floor.append((cpu[0] - cpu[1]) / (system.n_steps - 10) * 1e6)
+print(json.dumps({"cosim": cosim, "mono": mono, "floor": floor}))
 """
 
 
@@ -89,11 +101,12 @@ def main(argv=None):
     args = ap.parse_args(argv)
     versions = [export(rev, args.scratch) for rev in args.revs]
     load0 = os.getloadavg()
-    got = {sha: {"cosim": [], "mono": []} for sha, _ in versions}
+    got = {sha: {"cosim": [], "mono": [], "floor": []} for sha, _ in versions}
     for r in range(args.rounds):
         for sha, folder in versions[r % len(versions):] + versions[:r % len(versions)]:
             out = subprocess.run([sys.executable, "-c", CHILD, str(folder / "benchmarks"),
-                                  str(args.stop), str(args.pairs)], env=_env(folder),
+                                  str(args.stop), str(args.pairs),
+                                  "1" if sha == versions[-1][0] else "0"], env=_env(folder),
                                  check=True, capture_output=True, text=True, cwd=folder)
             for key, values in json.loads(out.stdout.splitlines()[-1]).items():
                 got[sha][key].extend(values)
@@ -106,6 +119,13 @@ def main(argv=None):
         spread = f"{min(got[sha]['cosim']):.2f}-{max(got[sha]['cosim']):.2f}"
         print(f"  {rev:<12} {sha}: FMU loop {c:7.2f} (range {spread}), monolithic "
               f"{m:7.2f}, ratio {c / m:5.2f} x")
+    sha = versions[-1][0]
+    f, c = statistics.median(got[sha]["floor"]), statistics.median(got[sha]["cosim"])
+    m = statistics.median(got[sha]["mono"])
+    print(f"  floor (the same calls on benchmarks/null_fmu's do-nothing FMUs, compiled loop, "
+          f"empty doSteps): {f:.2f} us/step; best possible ratio (monolithic + floor) / "
+          f"monolithic {(m + f) / m:.2f} x; FMU loop - monolithic = {c - m:.2f} us/step = "
+          f"{(c - m) / f:.2f} x the floor")
 
 
 if __name__ == "__main__":
