@@ -10,8 +10,12 @@ h = 1e-3 (10 000 steps), in one process, best of N repeats, initialisation exclu
     functions called directly, with the co-simulation's exact semantics (bit for bit the
     same trajectory: tests/cosim/test_monolithic_equivalence.py);
 
-printed in us/step with the ratio (a)/(b). Where the difference goes is measured by two
-more runs without a profiler, each removing one layer:
+printed in us/step with the ratio (a)/(b) (best of N each, and the median and range of
+the ratios of the rounds' pairs, (a) and (b) taken in the same round); and the floor that
+pythonfmu's dispatch leaves: the loop's FMI calls made by the compiled loop on the
+do-nothing FMUs of ``benchmarks/null_fmu`` (``bench_master.bench_accessor_floor``, empty
+doSteps), with the best ratio an FMU loop could reach, ((b) + floor) / (b). Where the
+difference goes is measured by two more runs without a profiler, each removing one layer:
 
 (c) the four slave classes (``fmus/*/*_fmu.py`` on ``fmus/runtime/fmi2.py``, pythonfmu's
     Python ``Fmi2Slave``) instantiated in this interpreter and driven by a Python loop
