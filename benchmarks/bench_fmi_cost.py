@@ -335,6 +335,19 @@ def table(stats, top):
                      for line in lines[start:] if line.strip())
 
 
+def _print_pairs_and_floor(cosim, mono, floor):
+    """The ratio of each round's pair (a_i / b_i) and the floor of the dispatch [us/step]."""
+    a, b, f = min(cosim), min(mono), min(floor)
+    pairs = sorted(x / y for x, y in zip(cosim, mono, strict=True))
+    print(f"  paired rounds (a_i / b_i)                      : median {median(pairs):.2f} x "
+          f"(range {pairs[0]:.2f}-{pairs[-1]:.2f}); medians (a) {median(cosim):.2f}, "
+          f"(b) {median(mono):.2f} us/step")
+    print(f"  floor: pythonfmu's dispatch on do-nothing FMUs (benchmarks/null_fmu), the same "
+          f"calls (compiled loop, empty doSteps): {f:.2f} us/step")
+    print(f"    best possible ratio (b + floor) / b          : {(b + f) / b:8.2f} x; "
+          f"(a) - (b) = {a - b:.2f} us/step = {(a - b) / f:.2f} x the floor")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop", type=float, default=10.0)
@@ -373,15 +386,7 @@ def main(argv=None):
           f"(Python loop {a_py / b:.2f} x)")
     print(f"  (c) slave classes driven without FMI          : {c:8.2f} us/step "
           f"(driver glue {g:.2f}; final robot.x equal to (b): {x_direct == x_mono})")
-    pairs = sorted(x / y for x, y in zip(cosim, mono, strict=True))
-    print(f"  paired rounds (a_i / b_i)                      : median {median(pairs):.2f} x "
-          f"(range {pairs[0]:.2f}-{pairs[-1]:.2f}); medians (a) {median(cosim):.2f}, "
-          f"(b) {median(mono):.2f} us/step")
-    f = min(floor)
-    print(f"  floor: pythonfmu's dispatch on do-nothing FMUs (benchmarks/null_fmu), the same "
-          f"calls (compiled loop, empty doSteps): {f:.2f} us/step")
-    print(f"    best possible ratio (b + floor) / b          : {(b + f) / b:8.2f} x; "
-          f"(a) - (b) = {a - b:.2f} us/step = {(a - b) / f:.2f} x the floor")
+    _print_pairs_and_floor(cosim, mono, floor)
     print(f"  (d) master's own code                         : {d_nat:8.2f} us/step "
           f"(compiled loop, C-timed); Python loop with empty fmi2* calls {d:.2f} "
           f"({raw_per_step:.0f} raw fmi2* calls per step)")

@@ -357,6 +357,12 @@ def advance(t: float, theta: float, theta_dot: float, h: float, p: Params,
         if h == 0.0:
             return theta, theta_dot, h_try if h_try else 0.0
         raise ValueError(f"negative communication step h={h!r} s")
+    return _integrate(t, theta, theta_dot, h, p, tolerance, wall_margin, h_try, a_start,
+                      a_end)
+
+
+def _integrate(t, theta, theta_dot, h, p, tolerance, wall_margin, h_try, a_start, a_end):
+    """:func:`advance`'s adaptive Dormand-Prince loop, for h > 0 (see there)."""
     wall = math.pi - wall_margin
     t_end = t + h
     dt_prop = h if not h_try or h_try <= 0.0 else h_try
