@@ -10,8 +10,12 @@ h = 1e-3 (10 000 steps), in one process, best of N repeats, initialisation exclu
     functions called directly, with the co-simulation's exact semantics (bit for bit the
     same trajectory: tests/cosim/test_monolithic_equivalence.py);
 
-printed in us/step with the ratio (a)/(b). Where the difference goes is measured by two
-more runs without a profiler, each removing one layer:
+printed in us/step with the ratio (a)/(b) (best of N each, and the median and range of
+the ratios of the rounds' pairs, (a) and (b) taken in the same round); and the floor that
+pythonfmu's dispatch leaves: the loop's FMI calls made by the compiled loop on the
+do-nothing FMUs of ``benchmarks/null_fmu`` (``bench_master.bench_accessor_floor``, empty
+doSteps), with the best ratio an FMU loop could reach, ((b) + floor) / (b). Where the
+difference goes is measured by two more runs without a profiler, each removing one layer:
 
 (c) the four slave classes (``fmus/*/*_fmu.py`` on ``fmus/runtime/fmi2.py``, pythonfmu's
     Python ``Fmi2Slave``) instantiated in this interpreter and driven by a Python loop
@@ -48,6 +52,7 @@ import pstats
 import sys
 import time
 from pathlib import Path
+from statistics import median
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))  # benchmarks/ is not a package
@@ -330,6 +335,19 @@ def table(stats, top):
                      for line in lines[start:] if line.strip())
 
 
+def _print_pairs_and_floor(cosim, mono, floor):
+    """The ratio of each round's pair (a_i / b_i) and the floor of the dispatch [us/step]."""
+    a, b, f = min(cosim), min(mono), min(floor)
+    pairs = sorted(x / y for x, y in zip(cosim, mono, strict=True))
+    print(f"  paired rounds (a_i / b_i)                      : median {median(pairs):.2f} x "
+          f"(range {pairs[0]:.2f}-{pairs[-1]:.2f}); medians (a) {median(cosim):.2f}, "
+          f"(b) {median(mono):.2f} us/step")
+    print(f"  floor: pythonfmu's dispatch on do-nothing FMUs (benchmarks/null_fmu), the same "
+          f"calls (compiled loop, empty doSteps): {f:.2f} us/step")
+    print(f"    best possible ratio (b + floor) / b          : {(b + f) / b:8.2f} x; "
+          f"(a) - (b) = {a - b:.2f} us/step = {(a - b) / f:.2f} x the floor")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop", type=float, default=10.0)
@@ -339,9 +357,12 @@ def main(argv=None):
     load0 = os.getloadavg()
     system = bench_master.load(args.stop)
     cosim, cosim_py, own_native, mono, direct, glue, master_py = [], [], [], [], [], [], []
+    floor = []
     x_mono = x_direct = None
     for _ in range(args.repeat):
         cosim.append(bench_cosim(args.stop))
+        getset, dostep, _calls = bench_master.bench_accessor_floor(args.stop)
+        floor.append(getset + dostep)
         cosim_py.append(bench_cosim(args.stop, native=False))
         own_native.append(bench_native_own(args.stop))
         us, cols = bench_mono(args.stop)
@@ -365,6 +386,7 @@ def main(argv=None):
           f"(Python loop {a_py / b:.2f} x)")
     print(f"  (c) slave classes driven without FMI          : {c:8.2f} us/step "
           f"(driver glue {g:.2f}; final robot.x equal to (b): {x_direct == x_mono})")
+    _print_pairs_and_floor(cosim, mono, floor)
     print(f"  (d) master's own code                         : {d_nat:8.2f} us/step "
           f"(compiled loop, C-timed); Python loop with empty fmi2* calls {d:.2f} "
           f"({raw_per_step:.0f} raw fmi2* calls per step)")

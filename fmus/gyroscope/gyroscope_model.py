@@ -168,7 +168,8 @@ def rhs(t: float, state, p: Params) -> tuple[float, float]:
     return theta_dot, acceleration(t, theta, theta_dot, p)
 
 
-def jerk(t: float, theta: float, theta_dot: float, p: Params) -> float:
+def jerk(t: float, theta: float, theta_dot: float, p: Params,
+         theta_ddot: float | None = None) -> float:
     """theta''' along the flow (time derivative of eq 2 along a solution)::
 
         theta''' = -g'(theta) theta' - (c1 + 3 c2 theta'^2) theta''
@@ -184,6 +185,8 @@ def jerk(t: float, theta: float, theta_dot: float, p: Params) -> float:
         Angular velocity [rad/s].
     p : Params
         The physical parameters (:func:`params`).
+    theta_ddot : float, optional
+        :func:`acceleration` at this point [rad/s2], if known (else computed).
 
     Returns
     -------
@@ -191,7 +194,8 @@ def jerk(t: float, theta: float, theta_dot: float, p: Params) -> float:
         theta''' [rad/s3].
     """
     a2, b1, c1, c2, f, w = p
-    theta_ddot = acceleration(t, theta, theta_dot, p)
+    if theta_ddot is None:
+        theta_ddot = acceleration(t, theta, theta_dot, p)
     return (-force_derivative(theta, a2, b1) * theta_dot
             - (c1 + 3.0 * c2 * theta_dot * theta_dot) * theta_ddot
             + f * w * math.cos(w * t) * math.sin(theta)
@@ -218,7 +222,8 @@ def outputs(t: float, theta: float, theta_dot: float, p: Params) -> tuple[float,
     tuple of float
         (theta [rad], theta_dot [rad/s], theta_ddot [rad/s2], theta_dddot [rad/s3]).
     """
-    return theta, theta_dot, acceleration(t, theta, theta_dot, p), jerk(t, theta, theta_dot, p)
+    theta_ddot = acceleration(t, theta, theta_dot, p)
+    return theta, theta_dot, theta_ddot, jerk(t, theta, theta_dot, p, theta_ddot)
 
 
 def check_state(t: float, theta: float, theta_dot: float, wall_margin: float) -> None:
@@ -298,7 +303,8 @@ def _trial_step(t, x, xd, k1x, k1v, dt, p, tolerance):
 def advance(t: float, theta: float, theta_dot: float, h: float, p: Params,
             tolerance: float = DEFAULTS["tolerance"],
             wall_margin: float = DEFAULTS["wall_margin"],
-            h_try: float | None = None) -> tuple[float, float, float]:
+            h_try: float | None = None, a_start: float | None = None,
+            a_end: list | None = None) -> tuple[float, float, float]:
     """Integrate eq 2 from absolute time t [s] to t + h [s] (one communication step).
 
     Parameters
@@ -315,6 +321,13 @@ def advance(t: float, theta: float, theta_dot: float, h: float, p: Params,
         Distance to +-pi that counts as reaching the wall [rad].
     h_try : float, optional
         First inner step to try [s] (None: h).
+    a_start : float, optional
+        ``acceleration(t, theta, theta_dot, p)`` [rad/s2] if the caller knows it (the
+        outputs of the previous step, when it ended at t exactly); else computed.
+    a_end : list, optional
+        If given, receives ``acceleration(t + h, theta(t + h), theta_dot(t + h), p)``
+        [rad/s2] when the last inner stage was evaluated at exactly t + h (else nothing):
+        see :func:`step_outputs`.
 
     Returns
     -------
@@ -344,11 +357,17 @@ def advance(t: float, theta: float, theta_dot: float, h: float, p: Params,
         if h == 0.0:
             return theta, theta_dot, h_try if h_try else 0.0
         raise ValueError(f"negative communication step h={h!r} s")
+    return _integrate(t, theta, theta_dot, h, p, tolerance, wall_margin, h_try, a_start,
+                      a_end)
+
+
+def _integrate(t, theta, theta_dot, h, p, tolerance, wall_margin, h_try, a_start, a_end):
+    """:func:`advance`'s adaptive Dormand-Prince loop, for h > 0 (see there)."""
     wall = math.pi - wall_margin
     t_end = t + h
     dt_prop = h if not h_try or h_try <= 0.0 else h_try
     x, xd = theta, theta_dot
-    k1x, k1v = xd, acceleration(t, x, xd, p)
+    k1x, k1v = xd, acceleration(t, x, xd, p) if a_start is None else a_start
     n = 0
     while True:
         n += 1
@@ -360,13 +379,15 @@ def advance(t: float, theta: float, theta_dot: float, h: float, p: Params,
         dt = remaining if last else dt_prop
         xn, vn, k7x, k7v, err = _trial_step(t, x, xd, k1x, k1v, dt, p, tolerance)
         if err <= 1.0:  # accept (a NaN error compares False: rejected)
-            t = t_end if last else t + dt
+            t_old, t = t, t_end if last else t + dt
             x, xd = xn, vn
             k1x, k1v = k7x, k7v
             if abs(x) >= wall or not math.isfinite(xd):
                 check_state(t, x, xd, wall_margin)
             dt_next = dt * (5.0 if err == 0.0 else min(5.0, 0.9 * err ** -0.2))
             if last:  # a step shortened to hit t_end says nothing against dt_prop
+                if a_end is not None and t_old + dt == t_end:  # stage 7 was at t_end
+                    a_end.append(k1v)
                 return x, xd, max(dt_next, dt_prop) if dt < dt_prop else dt_next
             dt_prop = dt_next
         else:
@@ -375,3 +396,37 @@ def advance(t: float, theta: float, theta_dot: float, h: float, p: Params,
                 raise WallError(f"step size underflow ({dt_prop:.3g} s) at t={t:.9g} s with "
                                 f"theta={x:.12g} rad, theta_dot={xd:.6g} rad/s: the motion "
                                 f"cannot be resolved (approaching the wall at +-pi?)")
+
+
+def step_outputs(t: float, theta: float, theta_dot: float, h: float, p: Params,
+                 tolerance: float, wall_margin: float, h_try: float | None,
+                 a_start: float | None = None):
+    """:func:`advance` then :func:`outputs` at t + h, with the stage evaluations of eq 2
+    that they share done once (the same values, bit for bit).
+
+    Parameters
+    ----------
+    t, theta, theta_dot, h, p, tolerance, wall_margin, h_try
+        As for :func:`advance`.
+    a_start : float, optional
+        ``acceleration(t, theta, theta_dot, p)`` [rad/s2], if known: the outputs' theta''
+        of a previous step that ended at t exactly.
+
+    Returns
+    -------
+    theta, theta_dot, h_next : float
+        As :func:`advance` returns them.
+    outputs : tuple of float
+        :func:`outputs` at t + h.
+
+    Raises
+    ------
+    WallError, ValueError
+        As :func:`advance`.
+    """
+    a_end = []
+    x, xd, h_next = advance(t, theta, theta_dot, h, p, tolerance, wall_margin, h_try,
+                            a_start, a_end)
+    t1 = t + h
+    a = a_end[0] if a_end else acceleration(t1, x, xd, p)
+    return x, xd, h_next, (x, xd, a, jerk(t1, x, xd, p, a))
