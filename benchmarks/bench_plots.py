@@ -19,7 +19,8 @@ Usage::
     gyrobot run experiments/paper_table1.yaml --out /tmp/plot_runs/table1 --overwrite
     python benchmarks/bench_plots.py /tmp/plot_runs/table1 [--repeat 5] [--baseline 7fb99c0]
 
-(a folder without the stored cases gets them run first; ``--stop 0.2``: a quick check).
+(a folder without the stored cases gets them run first; ``--stop 0.2 --only table1``: a
+quick check).
 """
 
 from __future__ import annotations
@@ -93,11 +94,13 @@ def main(argv=None) -> int:
     ap.add_argument("--baseline", default=BASELINE, help="commit of the old plots")
     ap.add_argument("--stop", type=float, default=None,
                     help="a shorter horizon [s] (a quick check; default the experiment's)")
+    ap.add_argument("--only", action="append", metavar="PLOT",
+                    help="time only this plot (repeatable; a quick check) [default: all three]")
     args = ap.parse_args(argv)
     from orchestrator.results.plots import PLOTS
 
     res = stored_result(args.folder, args.stop)
-    names = list(res.experiment.plots)
+    names = [n for n in res.experiment.plots if not args.only or n in args.only]
     rows = {"new": time_plots(PLOTS, res, names, args.repeat)}
     old = old_plots(args.baseline)
     if old is not None:

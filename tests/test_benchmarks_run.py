@@ -41,7 +41,8 @@ def test_bench_fmi_cost_prints_every_figure():
 
 @pytest.mark.slow
 def test_bench_plots_prints_every_figure(tmp_path):
-    out = _run("bench_plots.py", str(tmp_path / "table1"), "--stop", "0.2", "--repeat", "1")
+    out = _run("bench_plots.py", str(tmp_path / "table1"), "--stop", "0.2", "--repeat", "1",
+               "--only", "table1")
     for line in ("paper_table1 plots, median of 1 [s]", "new wall", "new cpu",
                  "old (7fb99c0) wall", "old / new:"):
         assert line in out, (line, out)

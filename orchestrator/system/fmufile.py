@@ -18,6 +18,24 @@ from pathlib import Path, PurePosixPath
 from orchestrator.errors import FMUArchiveError
 from orchestrator.system.modelinfo import ModelInfo, read_model_info
 
+#: (FMU path, sha256 of its bytes, what) -> the result of :func:`read_model` or
+#: :func:`fmpy_problems`: each is a function of the file's content, computed once per
+#: process (fmpy's validation of one FMU takes about 0.25 s)
+_BY_CONTENT: dict[tuple[str, str, str], object] = {}
+
+
+def _by_content(path, what: str, compute):
+    """``compute()`` once per content of the file ``path`` (not cached if unreadable)."""
+    from orchestrator.system.provenance import fmu_sha256
+
+    try:
+        key = (str(Path(path).resolve()), fmu_sha256(path), what)
+    except OSError:
+        return compute()
+    if key not in _BY_CONTENT:
+        _BY_CONTENT[key] = compute()
+    return _BY_CONTENT[key]
+
 
 def unsafe_entries(path) -> list[str]:
     """The entries of a zip archive that would land outside its folder.
@@ -196,8 +214,13 @@ def read_model(path) -> tuple[ModelInfo | None, str | None]:
         Its model, or None when it cannot be used.
     problem : str or None
         Why not: an unsafe archive, an FMI version other than 2.0 / 3.0, no Co-Simulation
-        interface, no binary for this platform, an unreadable modelDescription.
+        interface, no binary for this platform, an unreadable modelDescription. Read once
+        per content of the file and process (the same ModelInfo, not to be changed).
     """
+    return _by_content(path, "model", lambda: _read_model(path))
+
+
+def _read_model(path) -> tuple[ModelInfo | None, str | None]:
     try:
         check_archive(path)  # path traversal: refused before anything is read or extracted
         version = fmi_version(path)
@@ -225,11 +248,15 @@ def fmpy_problems(path) -> list[str]:
     -------
     list of str
         The problems ``fmpy.validation.validate_fmu`` reports (``[]``: valid), or the
-        message of the exception it raised. Never raises.
+        message of the exception it raised; computed once per content of the file and
+        process. Never raises.
     """
-    from fmpy.validation import validate_fmu
+    def validate() -> list[str]:
+        from fmpy.validation import validate_fmu
 
-    try:
-        return [str(p) for p in validate_fmu(str(path))]
-    except Exception as exc:  # pragma: no cover - fmpy reports problems as a list
-        return [str(exc)]
+        try:
+            return [str(p) for p in validate_fmu(str(path))]
+        except Exception as exc:  # pragma: no cover - fmpy reports problems as a list
+            return [str(exc)]
+
+    return list(_by_content(path, "fmpy", validate))
