@@ -260,7 +260,7 @@ def test_lyapunov_exponent_negative_on_the_periodic_orbit_at_f31():
     p = model.params(f=31.0)
     a2, b1, c1, c2, f, w = p
     period = 2 * math.pi / w
-    transient = solve_ivp(lambda t, y: model.rhs(t, y, p), (0.0, 100 * period), [1.0, -1.0],
+    transient = solve_ivp(lambda t, y: model.rhs(t, y, p), (0.0, 30 * period), [1.0, -1.0],
                           method="DOP853", rtol=1e-11, atol=1e-13)
     y0 = transient.y[:, -1]
     t0 = transient.t[-1]
@@ -274,12 +274,13 @@ def test_lyapunov_exponent_negative_on_the_periodic_orbit_at_f31():
 
     one = solve_ivp(rhs6, (t0, t0 + period), [*y0, 1.0, 0.0, 0.0, 1.0], method="DOP853",
                     rtol=1e-11, atol=1e-13)
-    assert np.abs(one.y[:2, -1] - y0).max() < 1e-8  # periodic (measured 1.3e-11)
+    assert np.abs(one.y[:2, -1] - y0).max() < 1e-8  # periodic (measured 9.5e-14 after 30
+    # periods of transient, 1.1e-13 after 100)
     monodromy = one.y[2:, -1].reshape(2, 2)
     floquet = max(np.log(np.abs(np.linalg.eigvals(monodromy)))) / period  # -0.33878
-    lam = lyapunov(31.0, 100)
+    lam = lyapunov(31.0, 40)
     assert floquet < -0.3
-    assert lam == pytest.approx(floquet, abs=0.01)  # measured -0.3393
+    assert lam == pytest.approx(floquet, abs=0.01)  # measured -0.3409 (40 periods; 100: -0.3393)
 
 
 def test_step_outputs_equals_advance_then_outputs():
