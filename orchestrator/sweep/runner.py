@@ -13,6 +13,7 @@ executor (:mod:`orchestrator.sweep.executors`), stores each as it finishes
 from __future__ import annotations
 
 import contextlib
+import logging
 import math
 import os
 import socket
@@ -385,7 +386,10 @@ def _plot(result: ExperimentResult, folder: Path) -> None:
     from orchestrator.results.plots import PLOTS
 
     folder.mkdir(parents=True, exist_ok=True)
-    for name in result.experiment.plots:
+    names = result.experiment.plots
+    logging.getLogger("gyrobot.sweep").info(  # a second or more: say so (cli shows it)
+        "drawing %d plot(s) into %s: %s ...", len(names), folder, ", ".join(names))
+    for name in names:
         try:
             result.paths += [Path(p) for p in PLOTS[name](result, folder)]
         except Exception as exc:  # a broken plot must not lose the results written
