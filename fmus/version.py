@@ -6,11 +6,14 @@ digest; the orchestrator records it with every result.
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 
 
+@functools.cache
 def gyrobot_version() -> str:
-    """The installed gyrobot distribution's version.
+    """The installed gyrobot distribution's version, read once per process (a metadata
+    lookup scans every folder of ``sys.path``: about 10 ms).
 
     Returns
     -------

@@ -27,14 +27,13 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from fmpy.validation import validate_fmu
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from orchestrator import ConfigError, load_experiment, load_system, read_parquet_metadata
 from orchestrator.cli.main import main
 from orchestrator.errors import FMUArchiveError, GyrobotError, OutputError
-from orchestrator.system.fmufile import safe_extract
+from orchestrator.system.fmufile import fmpy_problems, safe_extract
 from tests.systems import loop_system as loop
 
 # -- helpers -----------------------------------------------------------------------------------
@@ -86,7 +85,7 @@ def rewrite_fmu(src, dst, md_edit=None, drop=lambda n: False, extra=()) -> Path:
 @pytest.fixture(scope="module")
 def gyroscope_fmu(built_fmu):
     path = built_fmu("gyroscope")
-    assert validate_fmu(str(path)) == []
+    assert fmpy_problems(path) == []
     return path
 
 

@@ -5,7 +5,8 @@ from pathlib import Path
 
 import pytest
 import yaml
-from fmpy.validation import validate_fmu
+
+from orchestrator.system.fmufile import fmpy_problems
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "experiments" / "closed_loop_circle.yaml"
 
@@ -15,7 +16,7 @@ def circle_config(built_fmu):
     cfg = yaml.safe_load(EXAMPLE.read_text())
     for name, comp in cfg["components"].items():
         path = built_fmu(comp["fmu"])
-        assert validate_fmu(str(path)) == [], name
+        assert fmpy_problems(path) == [], name
         comp["fmu"] = str(path)
     cfg["simulation"]["stop"] = 2.0
     return cfg

@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from fmpy.validation import validate_fmu
 
 from orchestrator import ConfigError, load_system, run_system
+from orchestrator.system.fmufile import fmpy_problems
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLE = REPO / "experiments" / "closed_loop_circle.yaml"
@@ -38,7 +38,7 @@ def circle(fmi3=(), stop=1.0, **sim):
 def run_fmi2(fmu_dir, built_fmu):
     """The all-FMI-2.0 run of the shortened circle per algorithm (computed once)."""
     for name in ALL:
-        assert validate_fmu(str(built_fmu(name))) == [], name
+        assert fmpy_problems(built_fmu(name)) == [], name
     done = {}
 
     def run(algorithm):
@@ -58,7 +58,7 @@ def test_at_fmi3_names_the_fmi3_build_with_the_same_structure(fmu_dir):
     s3 = load_system(circle(ALL), fmu_dir=fmu_dir)
     for name in ALL:
         c2, c3 = s2.components[name], s3.components[name]
-        assert validate_fmu(str(c3.fmu)) == [], name
+        assert fmpy_problems(c3.fmu) == [], name
         assert (c2.model.fmi_version, c3.model.fmi_version) == ("2.0", "3.0")
         assert c3.fmu.parent == Path(fmu_dir) / "fmi3" and c3.fmu.name == c2.fmu.name
         assert c3.builtin == name
@@ -204,7 +204,7 @@ def parity_fmu(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("parity3")
     path = Path(FmuBuilder.build_FMU(FIXTURES / "parity3.py", dest=out))
-    assert validate_fmu(str(path)) == []
+    assert fmpy_problems(path) == []
     return path
 
 

@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from fmpy.validation import validate_fmu
 
 from orchestrator import load_system, run_system
+from orchestrator.system.fmufile import fmpy_problems
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "experiments" / "closed_loop_circle.yaml"
@@ -44,7 +44,7 @@ def fmu_paths(built_fmu):
     paths = {}
     for name in ("reference", "gyroscope", "robot", "controller"):
         path = built_fmu(name)
-        assert validate_fmu(str(path)) == [], name
+        assert fmpy_problems(path) == [], name
         paths[name] = str(path)
     return paths
 

@@ -23,7 +23,11 @@ def test_not_installed_gives_the_placeholder(monkeypatch):
         raise importlib.metadata.PackageNotFoundError(name)
 
     monkeypatch.setattr(importlib.metadata, "version", missing)
-    assert version.gyrobot_version() == "0+unknown"
+    version.gyrobot_version.cache_clear()  # read once per process: read it again here
+    try:
+        assert version.gyrobot_version() == "0+unknown"
+    finally:
+        version.gyrobot_version.cache_clear()
 
 
 def test_importable_without_pythonfmu():

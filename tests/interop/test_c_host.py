@@ -31,10 +31,10 @@ import pytest
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
-from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
 
 from orchestrator.host_env import host_environment
+from orchestrator.system.fmufile import fmpy_problems
 
 C_SOURCE = Path(__file__).resolve().parent / "c_host" / "fmi2_host.c"
 FMI_HEADERS = Path(fmpy.__file__).resolve().parent / "c-code"
@@ -89,7 +89,7 @@ def extracted(built_fmu, tmp_path_factory):
     def get(name):
         if name not in cache:
             path = built_fmu(name)
-            assert validate_fmu(str(path)) == []
+            assert fmpy_problems(path) == []
             cache[name] = Extracted(path, root / name)
         return cache[name]
 

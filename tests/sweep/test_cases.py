@@ -18,13 +18,13 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from fmpy.validation import validate_fmu
 from scipy.integrate import trapezoid
 
 from fmus import COMPONENTS
 from orchestrator import ConfigError, load_experiment, run_experiment
 from orchestrator.cli.main import main
 from orchestrator.sweep.cases import case_id
+from orchestrator.system.fmufile import fmpy_problems
 from tests.systems import loop_system
 
 FIXTURES = Path(__file__).parents[1] / "fixtures" / "experiments"
@@ -35,7 +35,7 @@ def gyro_fmus(built_fmu):
     paths = {}
     for name in COMPONENTS:
         path = built_fmu(name)
-        assert validate_fmu(str(path)) == [], name
+        assert fmpy_problems(path) == [], name
         paths[name] = str(path)
     return paths
 

@@ -9,11 +9,11 @@ from pathlib import Path
 
 import pytest
 from fmpy import read_model_description
-from fmpy.validation import validate_fmu
 
 from fmus import COMPONENTS
 from fmus.builder.build import BuildError, build_fmu, default_out_dir, source_digest
 from fmus.builder.model_description import UNITS, load_slave_class
+from orchestrator.system.fmufile import fmpy_problems
 from tests.fmus.builder.test_build import assert_self_contained
 
 NAMES = list(COMPONENTS)
@@ -23,7 +23,7 @@ REPO = Path(__file__).resolve().parents[3]
 @pytest.mark.parametrize("name", NAMES)
 def test_fmi3_fmu_validates_clean(built_fmu3, name):
     path = built_fmu3(name)
-    assert validate_fmu(str(path)) == []
+    assert fmpy_problems(path) == []
     md = read_model_description(str(path))
     assert md.fmiVersion == "3.0" and md.coSimulation is not None
     assert md.coSimulation.modelIdentifier == md.modelName == COMPONENTS[name]
@@ -118,4 +118,4 @@ def test_command_line_builds_only_the_robot(tmp_path):
     assert "FMI 3.0" in proc.stdout
     assert sorted(p.name for p in out.iterdir()) == ["Robot.fmu", "Robot.fmu.sha256"]
     assert read_model_description(str(out / "Robot.fmu")).fmiVersion == "3.0"
-    assert validate_fmu(str(out / "Robot.fmu")) == []
+    assert fmpy_problems(out / "Robot.fmu") == []

@@ -6,19 +6,19 @@ from xml.etree import ElementTree as ET
 
 import pytest
 from fmpy import read_model_description
-from fmpy.validation import validate_fmu
 
 from fmus import COMPONENTS
 from fmus.builder.errors import BuildError
 from fmus.builder.model_description import UNITS, complete_model_description, load_slave_class
 from fmus.runtime.core import Var
+from orchestrator.system.fmufile import fmpy_problems
 
 NAMES = list(COMPONENTS)
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_fmu_validates_clean(built_fmu, name):
-    assert validate_fmu(str(built_fmu(name))) == []
+    assert fmpy_problems(built_fmu(name)) == []
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -55,9 +55,9 @@ def _fmu_run(path, t0, h, n, start=None, log=None):
 
 
 def test_built_fmu_validates(built_fmu):
-    from fmpy.validation import validate_fmu
+    from orchestrator.system.fmufile import fmpy_problems
 
-    assert validate_fmu(str(built_fmu("gyroscope"))) == []
+    assert fmpy_problems(built_fmu("gyroscope")) == []
 
 
 @pytest.mark.parametrize("t0, over", [
@@ -66,10 +66,10 @@ def test_built_fmu_validates(built_fmu):
     (0.0, {"f": 31.0, "theta_start": -0.5, "theta_dot_start": 4.0, "omega": 1.7}),
 ])
 def test_built_fmu_equals_model_and_solve_ivp(built_fmu, t0, over):
-    from fmpy.validation import validate_fmu
+    from orchestrator.system.fmufile import fmpy_problems
 
     path = built_fmu("gyroscope")
-    assert validate_fmu(str(path)) == []
+    assert fmpy_problems(path) == []
     h, n = 1e-3, 1000
     rows, fmu, _ = _fmu_run(path, t0, h, n, over)
     fmu.terminate()

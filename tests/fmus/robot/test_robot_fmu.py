@@ -138,10 +138,11 @@ def test_readme_table_matches_interface():
 @pytest.fixture(scope="module")
 def robot_fmu(built_fmu):
     from fmpy import extract, read_model_description
-    from fmpy.validation import validate_fmu
+
+    from orchestrator.system.fmufile import fmpy_problems
 
     path = built_fmu("robot")
-    assert validate_fmu(str(path)) == []
+    assert fmpy_problems(path) == []
     md = read_model_description(str(path))
     return md, extract(str(path))
 
