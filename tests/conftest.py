@@ -54,6 +54,18 @@ def fmu3_dir():
 
 
 @pytest.fixture(scope="session")
+def dask_cluster():
+    """One local Dask cluster (2 worker processes, 1 thread each) shared by the session's
+    Dask tests: starting one costs seconds of CPU (a scheduler and two interpreters that
+    import gyrobot)."""
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        yield cluster
+
+
+@pytest.fixture(scope="session")
 def built_fmu(fmu_dir):
     """``built_fmu("gyroscope")`` -> path of that component's FMU, built on first use."""
 

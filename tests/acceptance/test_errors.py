@@ -503,11 +503,15 @@ def test_signal_during_a_sweep(fixture_fmu, tmp_path, signum, expected):
 @pytest.mark.parametrize("executor", ["processes", "dask"])
 @pytest.mark.parametrize("signum, expected", [(signal.SIGINT, 130)])  # SIGTERM: serial test
 def test_signal_during_a_parallel_sweep_then_resume(fixture_fmu, tmp_path, signum, expected,
-                                                    executor):
-    """The default executor (processes, 2 workers) and dask (a local cluster of 2), Ctrl-C
-    as a terminal sends it (to the whole process group, workers included) once a case of
-    8 is done: gyrobot exits with 130 leaving only complete files; --resume then runs only
-    the cases not finished, and the finished ones' files are not touched."""
+                                                    executor, request):
+    """The default executor (processes, 2 workers) and dask (the session's cluster of 2,
+    ``--scheduler``; that gyrobot's own local cluster's workers ignore Ctrl-C:
+    tests/sweep/test_executors.py), Ctrl-C as a terminal sends it (to the whole process
+    group, workers included) once a case of 8 is done: gyrobot exits with 130 leaving only
+    complete files; --resume then runs only the cases not finished, and the finished
+    ones' files are not touched."""
+    where = ["--workers", "2"] if executor == "processes" else \
+        ["--scheduler", request.getfixturevalue("dask_cluster").scheduler_address]
     system = loop(fixture_fmu, stop=20.0, step=1e-3, record={"interval": 0.5})
     doc = {"name": "psweep", "system": system,
            "cases": [{"name": f"c{i}", "set": {"g.k": -1.0 - 0.01 * i}} for i in range(8)],
@@ -515,7 +519,7 @@ def test_signal_during_a_parallel_sweep_then_resume(fixture_fmu, tmp_path, signu
     path = dump(tmp_path, doc, "psweep.yaml")
     out = tmp_path / "out"
     code, err, latency = _gyrobot_until(
-        ["run", path, "--out", out, "--executor", executor, "--workers", "2"], "1/8",
+        ["run", path, "--out", out, "--executor", executor, *where], "1/8",
         tmp_path, delay=0.2, signum=signum, group=True)
     assert code == expected, err
     assert latency < 30 and "Traceback" not in err
@@ -528,7 +532,7 @@ def test_signal_during_a_parallel_sweep_then_resume(fixture_fmu, tmp_path, signu
         assert len(pd.read_parquet(out / "cases" / f"{cid}.parquet")) == 41
     exe = os.path.join(os.path.dirname(sys.executable), "gyrobot")
     again = subprocess.run([exe, "run", str(path), "--out", str(out), "--executor",
-                            executor, "--workers", "2", "--resume", "--quiet"],
+                            executor, *where, "--resume", "--quiet"],
                            cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
     summary = pd.read_parquet(out / "summary.parquet")

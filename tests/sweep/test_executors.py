@@ -17,18 +17,14 @@ from orchestrator.sweep.executors import Executor, SerialExecutor
 from tests.sweep.conftest import dataset, mass_experiment, without_wall
 
 
-def test_same_seed_same_cases_and_results_on_every_executor(loop_file, tmp_path):
-    from distributed import LocalCluster
-
+def test_same_seed_same_cases_and_results_on_every_executor(loop_file, tmp_path, dask_cluster):
     exp = load_experiment(mass_experiment(loop_file, samples=3))
     serial = run_experiment(exp, out_dir=tmp_path / "serial", executor="serial")
     procs = run_experiment(load_experiment(mass_experiment(loop_file, samples=3)),
                            out_dir=tmp_path / "processes", executor="processes", workers=2)
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster:
-        dask = run_experiment(load_experiment(mass_experiment(loop_file, samples=3)),
-                              out_dir=tmp_path / "dask", executor="dask",
-                              scheduler=cluster.scheduler_address)
+    dask = run_experiment(load_experiment(mass_experiment(loop_file, samples=3)),
+                          out_dir=tmp_path / "dask", executor="dask",
+                          scheduler=dask_cluster.scheduler_address)
     assert dask.executor.startswith("dask (tcp://127.0.0.1:") and "2 worker(s)" in dask.executor
     assert serial.ok and procs.ok and dask.ok
     ids = [c.id for c in exp.cases]
