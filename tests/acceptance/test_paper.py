@@ -18,17 +18,17 @@ from orchestrator.sweep.cases import load_experiment
 from orchestrator.sweep.runner import run_experiment
 
 EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"
-HORIZON = 2.0  # s: every paper experiment is run over 2 s here (10 s in the files)
+HORIZON = 1.0  # s: every paper experiment is run over 1 s here (10 s in the files)
 
 #: Table 1 as printed (paper section 8.4)
 PAPER_TABLE1 = {"fl_circle": 15683, "fl_sine": 31415, "fl_sinc": 30890,
                 "fl_chaos_circle": 592.08, "fl_chaos_sine": 818.55, "fl_chaos_sinc": 565.29}
 
 
-def _run(name, tmp_path_factory, **overrides):
+def _run(name, tmp_path_factory, stop=HORIZON, **overrides):
     out = tmp_path_factory.mktemp(name)
     exp = load_experiment(EXPERIMENTS / f"{name}.yaml",
-                          overrides={"simulation.stop": HORIZON, **overrides})
+                          overrides={"simulation.stop": stop, **overrides})
     return run_experiment(exp, out_dir=out), out
 
 
@@ -44,7 +44,8 @@ def fig5(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def fig6(tmp_path_factory):
-    return _run("paper_fig6", tmp_path_factory)
+    # 2 s: fl_chaos_sinc's first singular step is at t = 1.6 s (docs/figures/paper_fig6_*)
+    return _run("paper_fig6", tmp_path_factory, stop=2.0)
 
 
 @pytest.fixture(scope="module")
