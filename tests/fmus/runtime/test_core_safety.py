@@ -5,7 +5,8 @@ releasing the GIL state, and a later garbage collection in the host segfaulted (
 pytest at random places, e.g. inside sympy); pythonfmu3 0.3.4 released objects twice in
 fmi3FreeInstance after one. The slave bases therefore never raise (fmus/runtime/core.py).
 
-Each case runs in its own Python process, so that a crash fails the test instead of killing
+The cases run in a Python process of their own (one per FMI version, the three
+components one after the other), so that a crash fails the tests instead of killing
 pytest: ROUNDS (8) rounds of instantiating a built FMU with a bad parameter, exiting initialisation
 (must return OK, having logged the rejection at error level), one doStep (must be refused
 with Discard), terminate, freeInstance, then gc.collect() and allocation-heavy work (sympy
@@ -37,11 +38,7 @@ import sympy as sp
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 
-path, fmi, variable, value, rounds = sys.argv[1], int(sys.argv[2]), sys.argv[3], \
-    json.loads(sys.argv[4]), int(sys.argv[5])
-md = read_model_description(path)
-unzipped = extract(path)
-vr = {v.name: v.valueReference for v in md.modelVariables}
+fmi, cases, rounds = int(sys.argv[1]), json.loads(sys.argv[2]), int(sys.argv[3])
 errors = []
 
 
@@ -69,40 +66,45 @@ else:
     from fmpy.fmi3 import FMU3Slave as Slave
 
 x, y = sp.symbols("x y")
-for k in range(rounds):
-    fmu = Slave(guid=md.guid, unzipDirectory=unzipped, instanceName=f"bad{k}",
-                modelIdentifier=md.coSimulation.modelIdentifier)
-    if fmi == 2:
-        fmu.instantiate(callbacks=callbacks, loggingOn=True)
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-    else:
-        fmu.instantiate(loggingOn=True, logMessage=logger3)
-        fmu.enterInitializationMode(startTime=0.0)
-    if isinstance(value, str):
-        fmu.setString([vr[variable]], [value])
-    elif fmi == 2:
-        fmu.setReal([vr[variable]], [value])
-    else:
-        fmu.setFloat64([vr[variable]], [value])
-    fmu.exitInitializationMode()  # fmpy raises FMICallException for any status but OK
-    try:
-        fmu.doStep(0.0, 1e-3)
-    except FMICallException as exc:
-        refused = exc.status
-    else:
-        refused = 0
-    fmu.terminate()
-    fmu.freeInstance()
-    del fmu
-    gc.collect()
-    churn = {i: (str(i) * 3, [i] * 4) for i in range(50_000)}  # allocation-heavy work
-    del churn
-    expr = sp.expand((x + (k + 2) * y + 1) ** 12)  # 91 terms, new every round
-    gc.collect()
-    print(f"round {k} refused {refused} errors {len(errors)} terms {len(expr.args)}",
-          flush=True)
-print(json.dumps(errors[:2]))
+for path, variable, value in cases:  # one after the other in this one process
+    md = read_model_description(path)
+    unzipped = extract(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    errors.clear()
+    for k in range(rounds):
+        fmu = Slave(guid=md.guid, unzipDirectory=unzipped, instanceName=f"bad{k}",
+                    modelIdentifier=md.coSimulation.modelIdentifier)
+        if fmi == 2:
+            fmu.instantiate(callbacks=callbacks, loggingOn=True)
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+        else:
+            fmu.instantiate(loggingOn=True, logMessage=logger3)
+            fmu.enterInitializationMode(startTime=0.0)
+        if isinstance(value, str):
+            fmu.setString([vr[variable]], [value])
+        elif fmi == 2:
+            fmu.setReal([vr[variable]], [value])
+        else:
+            fmu.setFloat64([vr[variable]], [value])
+        fmu.exitInitializationMode()  # fmpy raises FMICallException for any status but OK
+        try:
+            fmu.doStep(0.0, 1e-3)
+        except FMICallException as exc:
+            refused = exc.status
+        else:
+            refused = 0
+        fmu.terminate()
+        fmu.freeInstance()
+        del fmu
+        gc.collect()
+        churn = {i: (str(i) * 3, [i] * 4) for i in range(50_000)}  # allocation-heavy work
+        del churn
+        expr = sp.expand((x + (k + 2) * y + 1) ** 12)  # 91 terms, new every round
+        gc.collect()
+        print(f"round {k} refused {refused} errors {len(errors)} terms {len(expr.args)}",
+              flush=True)
+    print(json.dumps(errors[:2]), flush=True)
 """
 
 #: (component, variable, bad value, the reason the rejection names)
@@ -114,17 +116,28 @@ CASES = [
 ]
 
 
+@pytest.fixture(scope="module")
+def runs(built_fmu, fmu3_dir):
+    """FMI version -> the stdout lines of each case (ROUNDS + 1 lines each), from ONE
+    process per version running the three cases one after the other."""
+    out = {}
+    for fmi in (2, 3):
+        cases = [[str(built_fmu(n) if fmi == 2 else build_fmu(n, fmu3_dir, fmi=3)), v, x]
+                 for n, v, x, _ in CASES]
+        run = subprocess.run([sys.executable, "-c", SCRIPT, str(fmi), json.dumps(cases),
+                              str(ROUNDS)], capture_output=True, text=True, timeout=300)
+        lines = run.stdout.splitlines()
+        out[fmi] = (run, [lines[i:i + ROUNDS + 1] for i in range(0, len(lines), ROUNDS + 1)])
+    return out
+
+
 @pytest.mark.parametrize("fmi", [2, 3])
-@pytest.mark.parametrize("name, variable, value, rejected", CASES)
-def test_rejected_initialisation_leaves_the_host_interpreter_intact(built_fmu, fmu3_dir, fmi,
-                                                                    name, variable, value,
-                                                                    rejected):
-    path = built_fmu(name) if fmi == 2 else build_fmu(name, fmu3_dir, fmi=3)
-    run = subprocess.run([sys.executable, "-c", SCRIPT, str(path), str(fmi), variable,
-                          json.dumps(value), str(ROUNDS)],
-                         capture_output=True, text=True, timeout=300)
+@pytest.mark.parametrize("case", range(len(CASES)), ids=[c[0] for c in CASES])
+def test_rejected_initialisation_leaves_the_host_interpreter_intact(runs, fmi, case):
+    name, _, _, rejected = CASES[case]
+    run, sections = runs[fmi]
     assert run.returncode == 0, (run.returncode, run.stderr[-3000:])
-    lines = run.stdout.splitlines()
+    lines = sections[case]
     rounds = [line.split() for line in lines[:-1]]
     assert len(rounds) == ROUNDS
     for k, words in enumerate(rounds):
