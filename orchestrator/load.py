@@ -12,10 +12,29 @@ from pathlib import Path
 from orchestrator.errors import ConfigError
 
 
-def _is_experiment_file(path: Path) -> bool:
-    """A YAML mapping with a ``system:`` key, or with ``metrics:`` (a system file run as
-    a one-case experiment); decided here so that a system never imports the sweep layer."""
+def is_experiment_file(path) -> bool:
+    """Whether a file is an experiment (decided here, so that a system never imports the
+    sweep layer).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A YAML, ``.ssp`` or ``.ssd`` file.
+
+    Returns
+    -------
+    bool
+        True for a YAML mapping with a ``system:`` key, or with ``metrics:`` (a system file
+        run as a one-case experiment).
+
+    Raises
+    ------
+    ConfigError
+        The file cannot be read as YAML.
+    """
     from orchestrator.system.yamlio import read_yaml
+
+    path = Path(path)
 
     if path.suffix.lower() in (".ssp", ".ssd"):
         return False
@@ -52,7 +71,7 @@ def load(path, overrides: dict | None = None, validate_fmus: bool | None = None,
         :class:`~orchestrator.sweep.cases.ExperimentError` for an experiment).
     """
     path = Path(path)
-    if _is_experiment_file(path):
+    if is_experiment_file(path):
         from orchestrator.sweep.cases import load_experiment
 
         return load_experiment(path, overrides=overrides, validate_fmus=validate_fmus,
@@ -115,7 +134,7 @@ def load_for_export(path, case: str | None = None, overrides: dict | None = None
     """
     path = Path(path)
     loaded = load(path, overrides=overrides, validate_fmus=validate_fmus) \
-        if case is None or _is_experiment_file(path) else None
+        if case is None or is_experiment_file(path) else None
     if loaded is None or not hasattr(loaded, "cases"):
         if case is not None:
             raise ConfigError([("--case", "a system file has no cases (an experiment file "

@@ -3,6 +3,7 @@ terminal summary)."""
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from pathlib import Path
 
@@ -73,14 +74,16 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
              f"'gyrobot simulate {file}' (--set, --stop, --input ...)")
         sys.exit(EXIT_INVALID)
     overrides = parse_set(sets)
-    try:
-        loaded = load(file, overrides=overrides, validate_fmus=False if no_validate else None)
-    except ConfigError as exc:
-        invalid(exc)
-    if hasattr(loaded, "cases"):
-        _run_experiment(file, _selected(loaded, cases, limit, samples), out_dir, fmt, quiet,
-                        executor=executor, workers=workers, scheduler=scheduler,
-                        resume=resume, overwrite=overwrite)
+    with _started_pool(file, executor, workers) as pool:  # starts while the file loads
+        try:
+            loaded = load(file, overrides=overrides,
+                          validate_fmus=False if no_validate else None)
+        except ConfigError as exc:
+            invalid(exc)
+        if hasattr(loaded, "cases"):
+            _run_experiment(file, _selected(loaded, cases, limit, samples), out_dir, fmt,
+                            quiet, executor=pool or executor, workers=workers,
+                            scheduler=scheduler, resume=resume, overwrite=overwrite)
     if cases or limit is not None or samples is not None:
         err(f"error: {file}: --case, --limit and --samples select cases of an experiment; "
              f"this is a system file (one run)")
@@ -127,6 +130,30 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
         if result.metadata.get("loop") == "python" and not native.available():
             err(f"note: the compiled stepping loop is not available "
                  f"({native.unavailable_reason()}); the Python loop ran (same results)")
+
+
+@contextlib.contextmanager
+def _started_pool(file: Path, executor: str, workers):
+    """For an experiment file run on ``processes``: its process pool, already starting
+    (:meth:`~orchestrator.sweep.executors.ProcessExecutor.warm_up`), closed on the way
+    out; else None."""
+    from orchestrator.load import is_experiment_file
+
+    try:
+        start = executor == "processes" and file.is_file() and is_experiment_file(file)
+    except ConfigError:  # load() reports it
+        start = False
+    if not start:
+        yield None
+        return
+    from orchestrator.sweep.executors import ProcessExecutor
+
+    pool = ProcessExecutor(workers)
+    pool.warm_up()
+    try:
+        yield pool
+    finally:
+        pool.close()
 
 
 #: an experiment with more cases prints its counts, not its summary table

@@ -176,6 +176,21 @@ class ProcessExecutor(Executor):
             for fut in futures:
                 fut.cancel()
 
+    def warm_up(self) -> None:
+        """Start the ``workers`` processes now, from a background thread, so that they
+        start (the forkserver and each worker import gyrobot: about a second) while the
+        caller loads the cases; :meth:`map_unordered` then runs on them."""
+        import threading
+        from concurrent.futures import ProcessPoolExecutor
+
+        if self._pool is not None:
+            return
+        pool = self._pool = ProcessPoolExecutor(max_workers=self.workers,
+                                                mp_context=_mp_context(),
+                                                initializer=_ignore_sigint)
+        threading.Thread(target=lambda: [pool.submit(os.getpid) for _ in range(self.workers)],
+                         daemon=True).start()
+
     def close(self):
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)

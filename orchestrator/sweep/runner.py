@@ -362,7 +362,8 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
         memory, paths, ran = _run_pending(exp, pending, ex, store, prints, rows, bar)
     finally:
         bar.close()
-        described = ex.describe() if isinstance(ex, Executor) else f"{ex} (nothing to run)"
+        described = ex.describe() if isinstance(ex, Executor) and pending else \
+            f"{getattr(ex, 'name', ex)} (nothing to run)"
         if own and isinstance(ex, Executor):
             ex.close()
     summary = _summary_frame([rows[c.id] for c in exp.cases if c.id in rows])

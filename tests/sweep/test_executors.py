@@ -104,3 +104,22 @@ def test_workers_of_both_parallel_executors_ignore_sigint():
         (_, in_task), = ex.map_unordered(signal.getsignal, [(signal.SIGINT,)])
     assert list(handlers.values()) == [signal.SIG_IGN]
     assert in_task == signal.SIG_IGN
+
+
+def test_a_warmed_up_pool_starts_its_workers_before_the_first_task():
+    """ProcessExecutor.warm_up: the workers start from a background thread (while the CLI
+    loads the experiment) and the cases then run on those same processes."""
+    import os
+    import time
+
+    from orchestrator.sweep.executors import ProcessExecutor
+
+    with ProcessExecutor(2) as ex:
+        ex.warm_up()
+        deadline = time.monotonic() + 60
+        while len(ex._pool._processes) < 2 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        started = set(ex._pool._processes)
+        assert len(started) == 2
+        pids = {pid for _, pid in ex.map_unordered(os.getpid, [()] * 6)}
+        assert pids <= started and os.getpid() not in pids
