@@ -49,12 +49,20 @@ class SignalsSlave(Slave):
         self.bind([], None, [], None, [], None, [], None)
 
     def _evaluate(self, t: float) -> None:
-        """Every column's value at ``t`` [s] into :attr:`_now`."""
+        """Every column's value at ``t`` [s] into :attr:`_now`. fmpy's interpolation
+        returns the first row at the first time, whatever follows: a table of one row,
+        or an event at its first time (two rows of that time), take the last row of the
+        first time there, as at any other event."""
         self.time = t
+        times = self.signals.time
+        first = int(np.searchsorted(times, times[0], side="right")) - 1
         for held, names, table in self._groups:
-            values, _ = self._interpolate(time=t, t=self.signals.time, table=table,
-                                          discrete=held, after_event=True)
-            self._now.update(zip(names, values.tolist(), strict=True))
+            if t <= times[0] or times.size < 2:  # the value after the first time's event
+                values = table[:, first]
+            else:
+                values, _ = self._interpolate(time=t, t=times, table=table,
+                                              discrete=held, after_event=True)
+            self._now.update(zip(names, np.asarray(values).tolist(), strict=True))
 
     def setup_experiment(self, start, stop):
         """Evaluate the table at ``start`` [s]; ``stop`` [s] is the last grid point."""

@@ -103,7 +103,7 @@ def read_table(path: Path, loc: str) -> tuple[SignalsTable | None, list[tuple[st
         number or decreases.
     """
     try:
-        with open(path, newline="", encoding="utf-8") as f:
+        with open(path, newline="", encoding="utf-8-sig") as f:  # Excel's BOM too
             rows = [[c.strip() for c in r] for r in csv.reader(f)]
     except FileNotFoundError:
         return None, [(loc, f"signals file not found: {path} (a CSV file, relative to the "

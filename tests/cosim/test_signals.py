@@ -41,3 +41,31 @@ def test_nothing_can_be_set():
     with pytest.raises(SlaveError, match="'u': a signals component's outputs come from its "
                                          "table and cannot be set"):
         slave(False).set_value("u", 1.0)
+
+
+def _one_column(time, values, held=False):
+    model = ModelInfo("signals", "g", "gyrobot", "none",
+                      {"u": Variable("u", 0, "Real", "output", "continuous")}, {"u": ()})
+    s = SignalsSlave("s", model, Signals(None, np.array(time), {"u": np.array(values)},
+                                         {"u": held}))
+    buf = np.zeros(1)
+    s.bind(["u"], buf, [], None, [], None, [], None)
+    s.setup_experiment(0.0, 1.0)
+    s.pull()
+    seen = [buf[0]]
+    for k in range(2):
+        s.do_step(0.5 * k, 0.5)
+        s.pull()
+        seen.append(buf[0])
+    return seen
+
+
+@pytest.mark.parametrize("held", [False, True])
+def test_a_table_of_one_row_is_a_constant(held):
+    assert _one_column([0.0], [3.0], held) == [3.0, 3.0, 3.0]
+
+
+@pytest.mark.parametrize("held, expected", [(False, [5.0, 5.0, 5.0]), (True, [5.0, 5.0, 5.0])])
+def test_an_event_at_the_first_time_gives_the_value_after_it(held, expected):
+    # rows (0, 1), (0, 5), (1, 5): at t = 0 the second row of time 0, as at any event
+    assert _one_column([0.0, 0.0, 1.0], [1.0, 5.0, 5.0], held) == expected

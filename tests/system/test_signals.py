@@ -164,3 +164,10 @@ def test_an_experiment_runs_a_system_with_signals(tmp_path):
     assert lin["ft.Float64_continuous_output"].tolist() == [0.0] + LINEAR[:-1]
     fast = res.runs["fast"].dataframe  # t = 0, 0.5, 1, 1.5
     assert fast["u.Float64_continuous_input"].tolist() == [0.0, 1.0, 2.0, 2.0]
+
+
+def test_a_utf8_byte_order_mark_is_not_part_of_the_header(tmp_path):
+    """Excel writes 'UTF-8 CSV' with a byte-order mark before 'time'."""
+    s = load(tmp_path, system(tmp_path, table="\ufeff" + TABLE))  # written as UTF-8
+    assert (tmp_path / "u.csv").read_bytes().startswith(b"\xef\xbb\xbftime,")
+    assert run_system(s).dataframe["u.Float64_continuous_input"].tolist() == LINEAR
