@@ -82,6 +82,10 @@ def test_the_robot_against_its_closed_form(tmp_path, capsys):
     np.testing.assert_allclose(df["Robot.x"], 0.5 + t * np.cos(0.3), rtol=0, atol=1e-12)
     np.testing.assert_allclose(df["Robot.y"], t * np.sin(0.3), rtol=0, atol=1e-12)
     assert (df["Robot.theta"] == 0.3).all()
+    from orchestrator.results.writers import read_parquet_metadata
+
+    assert read_parquet_metadata(out)["overrides"] == {
+        "command_line": {"v_cmd": 1, "x_start": 0.5, "theta_start": 0.3}}  # the --set values
     code, _, err = gyrobot(capsys, "simulate", "robot", "--stop", "1", "--out", out)
     assert code == 2 and "--overwrite" in err  # an existing result is refused
 

@@ -29,7 +29,8 @@ _PATH = click.Path(dir_okay=False, path_type=Path)
 @click.option("--interpolation", type=click.Choice(["linear", "hold"]), default="linear",
               show_default=True, help="--input's Real columns of continuous inputs")
 @click.option("--output-variables", "outputs", multiple=True, metavar="NAME",
-              help="record it (wildcards; repeatable) [default: every output, the inputs]")
+              help="record it (wildcards; repeatable) [default: every output, and the "
+                   "--input columns]")
 @click.option("--out", type=_PATH, help=".parquet or .csv [default: results/<model>.parquet]")
 @click.option("--overwrite", is_flag=True, help="replace an existing result file")
 @click.option("--plot", "draw", is_flag=True,
@@ -51,8 +52,9 @@ def simulate(fmu, sets, start, stop, step, signals, interpolation, outputs, out,
 
     if out is not None and out.suffix.lower() not in RESULT_FORMATS:
         raise click.BadParameter(f"{str(out)!r}: not .parquet or .csv", param_hint="--out")
+    overrides = parse_set(sets)
     try:
-        system = single_fmu_system(fmu, parse_set(sets), start, stop, step, signals,
+        system = single_fmu_system(fmu, overrides, start, stop, step, signals,
                                    interpolation, list(outputs) or None,
                                    int(fmi) if fmi else None, not no_validate)
         out = Path("results") / f"{system.config.name}.parquet" if out is None else out
@@ -64,6 +66,7 @@ def simulate(fmu, sets, start, stop, step, signals, interpolation, outputs, out,
         sys.exit(exc.exit_code)
     with handle_signals():
         result = run_system(system, progress=None if quiet else Progress(desc=fmu))
+        result.metadata["overrides"] = {"command_line": overrides}  # the --set values
         paths = _write_simulated(result, out, RESULT_FORMATS[out.suffix.lower()])
     if draw and result.rows:
         from orchestrator.results.varplot import plot_variables

@@ -55,6 +55,9 @@ class RunResult:
         res.__dict__["dataframe"] = frame
         return res
 
+    def __getstate__(self):  # a worker sends the arrays once, not the frame beside them
+        return {k: v for k, v in self.__dict__.items() if k != "dataframe"}
+
     @functools.cached_property
     def dataframe(self):
         """The rows recorded, as a pandas.DataFrame (the columns in order)."""

@@ -243,6 +243,8 @@ def _arrow(values):
     import pyarrow as pa
 
     values = np.ascontiguousarray(values)
+    if not values.dtype.isnative:  # Arrow's buffers are little-endian here
+        values = values.astype(values.dtype.newbyteorder("="))
     if values.dtype == np.bool_:
         bits = np.packbits(values, bitorder="little")
         return pa.Array.from_buffers(pa.bool_(), len(values), [None, pa.py_buffer(bits)])

@@ -258,7 +258,7 @@ class ResultStore:
         paths = []
         ts = self.timeseries_path(case_id)
         legacy = self.out / CASES / f"{case_id}.parquet"
-        if len(result.dataframe):
+        if result.rows:
             paths.append(write_parquet(result, ts))
             if self.fmt in ("parquet", "both"):
                 paths.append(_link_or_copy(ts, legacy))

@@ -18,9 +18,12 @@ from orchestrator.system.builtin import suggest
 #: where the caller's overrides are located in problems: ``overrides.<key>`` (the CLI
 #: shows it as ``--set <key>``)
 OVERRIDES = "overrides"
+#: the keys of a signals component an override may set (orchestrator.system.signals)
+SIGNALS_KEYS = ("signals", "interpolation")
 #: a system problem's location -> the override key that set it
 _COMPONENT_KEY = re.compile(r"^components\.([^.]+)\.(?:parameters|start)\.(.+)$")
 _SETTING_KEY = re.compile(r"^((?:simulation|record)\.[A-Za-z_]+)")
+_SIGNALS_KEY = re.compile(r"^components\.([^.]+)\.(signals|interpolation)$")
 
 
 def _set_one(data: dict, key, value) -> list[tuple[str, str]]:
@@ -35,6 +38,13 @@ def _set_one(data: dict, key, value) -> list[tuple[str, str]]:
         comp = comps[head]
         if not isinstance(comp, dict):
             return []  # the schema reports the component's own type problem
+        if "signals" in comp:  # a time table: its two keys, no parameters
+            if rest not in SIGNALS_KEYS:
+                return [(f"{OVERRIDES}.{key}", f"{head} is a signals component (a time "
+                                               f"table): only {' and '.join(SIGNALS_KEYS)} "
+                                               f"can be set")]
+            comp[rest] = value
+            return []
         starts = comp.get("start")
         section = "start" if isinstance(starts, dict) and rest in starts else "parameters"
         if isinstance(comp.setdefault(section, {}), dict):
@@ -126,7 +136,7 @@ def override_key(loc: str) -> str | None:
     str or None
         ``robot.m``, ``simulation.step``; None for a location no override sets.
     """
-    m = _COMPONENT_KEY.match(loc)
+    m = _COMPONENT_KEY.match(loc) or _SIGNALS_KEY.match(loc)
     if m:
         return f"{m.group(1)}.{m.group(2)}"
     m = _SETTING_KEY.match(loc)

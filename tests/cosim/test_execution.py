@@ -165,3 +165,21 @@ def test_cleanup_frees_everything_and_skips_terminate_after_fatal():
     cleanup(slaves, "dead")  # raises nothing
     assert dead.calls == ["free"]
     assert stubborn.calls == other.calls == fine.calls == ["terminate", "free"]
+
+
+def test_a_result_pickles_its_rows_once():
+    """A sweep worker sends a RunResult to the parent: the arrays, not also the DataFrame
+    made from them (which the unpickled result makes again on first use)."""
+    import pickle
+
+    import numpy as np
+
+    from orchestrator.cosim.execution import RunResult
+
+    res = RunResult(status="ok", columns={"time": np.arange(1001.0), "x": np.ones(1001)},
+                    failure=None)
+    before = len(pickle.dumps(res))
+    assert res.dataframe.shape == (1001, 2)
+    assert len(pickle.dumps(res)) == before
+    again = pickle.loads(pickle.dumps(res))
+    assert again.rows == 1001 and again.dataframe["x"].sum() == 1001.0

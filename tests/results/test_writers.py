@@ -162,3 +162,29 @@ def test_a_system_run_records_its_set_values(fixture_fmu, tmp_path, capsys):
     assert meta["units"] == {"time": "s", "a.y": "", "a.count": "", "g.y": "", "g.echo": ""}
     assert json.loads((out / "loop.meta.json").read_text()) == meta
     capsys.readouterr()
+
+
+@pytest.mark.parametrize("n", [0, 1, 9, 10])
+def test_columns_table_is_what_pyarrow_makes_of_the_same_dataframe(n):
+    """The pandas-free path of a run's Parquet file (columns_table, _arrow) against the
+    independent reference pa.Table.from_pandas: bools bit-packed, int32, float64 from a
+    strided view and from a big-endian array, every length."""
+    import numpy as np
+    import pandas as pd
+    import pyarrow as pa
+
+    from orchestrator.results.writers import columns_table
+
+    rng = np.random.default_rng(n)
+    cols = {"time": np.arange(n, dtype=float),
+            "b": rng.random(n) > 0.5,
+            "i": rng.integers(-5, 5, n).astype(np.int32),
+            "strided": np.arange(2.0 * n)[::2],
+            "big": np.arange(n, dtype=">f8") * 0.5}
+    table = columns_table(cols, None)
+    reference = pa.Table.from_pandas(pd.DataFrame(cols).astype({"big": "<f8"}),
+                                     preserve_index=False)
+    assert table.column_names == reference.column_names
+    for name in cols:
+        assert table.column(name).to_pylist() == reference.column(name).to_pylist(), name
+        assert table.column(name).type == reference.column(name).type, name

@@ -79,6 +79,7 @@ def test_layers_later_wins_and_problems_are_located():
     ("components.robot.start.x", "robot.x"),
     ("simulation.step", "simulation.step"),
     ("record.interval", "record.interval"),
+    ("components.u.interpolation", "u.interpolation"),  # a signals component's key
     ("components.robot.fmu", None),
     ("connections[2]", None),
 ])

@@ -171,3 +171,19 @@ def test_a_utf8_byte_order_mark_is_not_part_of_the_header(tmp_path):
     s = load(tmp_path, system(tmp_path, table="\ufeff" + TABLE))  # written as UTF-8
     assert (tmp_path / "u.csv").read_bytes().startswith(b"\xef\xbb\xbftime,")
     assert run_system(s).dataframe["u.Float64_continuous_input"].tolist() == LINEAR
+
+
+def test_set_on_a_signals_component(tmp_path):
+    from orchestrator import ConfigError
+
+    path = tmp_path / "sys.yaml"
+    path.write_text(yaml.safe_dump(system(tmp_path)))
+    held = load_system(path, overrides={"u.interpolation": "hold"})
+    assert run_system(held).dataframe["u.Float64_continuous_input"].tolist() == HOLD
+    with pytest.raises(ConfigError) as info:
+        load_system(path, overrides={"u.x": 1.0})
+    assert info.value.problems == [("overrides.u.x", "u is a signals component (a time "
+                                    "table): only signals and interpolation can be set")]
+    with pytest.raises(ConfigError) as info:  # a bad value: located at the override too
+        load_system(path, overrides={"u.interpolation": "cubic"})
+    assert [loc for loc, _ in info.value.problems] == ["overrides.u.interpolation"]
