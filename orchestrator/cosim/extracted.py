@@ -22,6 +22,7 @@ from pathlib import Path
 
 _CACHE: dict[tuple[str, str], str] = {}  # (path, sha256) -> unzip dir
 _ROOT: str | None = None
+_CLEANUP_REGISTERED = False  # clear() at exit: registered once per process
 
 
 def clear() -> None:
@@ -55,7 +56,7 @@ def extracted_dir(path) -> str:
         If an archive entry would land outside the folder
         (:func:`orchestrator.system.fmufile.safe_extract`).
     """
-    global _ROOT
+    global _ROOT, _CLEANUP_REGISTERED
     from orchestrator.system.fmufile import safe_extract
     from orchestrator.system.provenance import fmu_sha256
 
@@ -64,6 +65,8 @@ def extracted_dir(path) -> str:
     if key not in _CACHE:
         if _ROOT is None:
             _ROOT = tempfile.mkdtemp(prefix=f"gyrobot_{os.getpid()}_")
+        if not _CLEANUP_REGISTERED:
+            _CLEANUP_REGISTERED = True
             atexit.register(clear)
             with contextlib.suppress(Exception):  # multiprocessing children skip atexit
                 from multiprocessing import util

@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fmus.controller.controller_model import DEFAULTS as CONTROLLER_DEFAULTS
 from orchestrator.results import plot_data as pd_
 from orchestrator.results.figure import (
     MAX_POINTS,
@@ -379,7 +380,8 @@ def plot_sync(result, folder) -> list[Path]:
     for i, case in enumerate(cases):
         df = result.runs[case.id].dataframe
         t = df["time"].to_numpy(float)
-        alpha = float(pd_.param(result, case, "controller", "alpha", 0.01))
+        alpha = float(pd_.param(result, case, "controller", "alpha",
+                                CONTROLLER_DEFAULTS["alpha"]))
         mask, count = _singular_title(df, spec)
         first = SYNC_LAWS[pd_.law(result, case)]
         for j, (col, gyro) in enumerate(((first, "gyroscope.theta"),

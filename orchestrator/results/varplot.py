@@ -14,7 +14,6 @@ the controller's counter of regularised steps, those samples do not set it.
 
 from __future__ import annotations
 
-import difflib
 import fnmatch
 from pathlib import Path
 
@@ -30,6 +29,7 @@ from orchestrator.results.figure import (
     ticks,
 )
 from orchestrator.results.result_files import PLOT_MARK_KEY, PLOT_SOFTWARE
+from orchestrator.system.builtin import suggest
 
 #: the most panels in one figure
 MAX_PANELS = 8
@@ -43,11 +43,6 @@ UNKNOWN_UNIT = "(unit unknown)"
 MAX_LEGEND_RUNS = 12
 #: the suffixes plot_variables writes
 FORMATS = (".png", ".svg")
-
-
-def _near(name: str, names) -> str:
-    close = difflib.get_close_matches(name, list(names), n=3, cutoff=0.6)
-    return f" (did you mean {', '.join(close)}?)" if close else ""
 
 
 def select_variables(columns, patterns=None) -> list[str]:
@@ -80,7 +75,7 @@ def select_variables(columns, patterns=None) -> list[str]:
         hits = [c for c in columns if fnmatch.fnmatchcase(c, p)] if any(
             ch in p for ch in "*?[") else [p] if p in columns else []
         if not hits:
-            problems.append(f"{p!r}: no such recorded variable{_near(p, columns)}")
+            problems.append(f"{p!r}: no such recorded variable{suggest(p, columns)}")
         out += [h for h in hits if h not in out]
     if problems:
         raise ValueError("; ".join(problems) + f" ({len(columns)} recorded: "
