@@ -110,6 +110,11 @@ class SerialExecutor(Executor):
 def _mp_context():
     import multiprocessing
 
+    # The forkserver is started as `python -c ...`, which puts the current folder first on
+    # its sys.path (CPython 3.11 ignores the parent's sys.path there): from a folder that
+    # holds another checkout's orchestrator/ or fmus/, the workers would import that
+    # code. PYTHONSAFEPATH (Python >= 3.11) keeps the current folder off the path.
+    os.environ.setdefault("PYTHONSAFEPATH", "1")
     methods = multiprocessing.get_all_start_methods()
     if "forkserver" in methods:
         ctx = multiprocessing.get_context("forkserver")

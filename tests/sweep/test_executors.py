@@ -123,3 +123,24 @@ def test_a_warmed_up_pool_starts_its_workers_before_the_first_task():
         assert len(started) == 2
         pids = {pid for _, pid in ex.map_unordered(os.getpid, [()] * 6)}
         assert pids <= started and os.getpid() not in pids
+
+
+def test_workers_do_not_import_a_package_of_the_current_folder(loop_file, tmp_path):
+    """Run from a folder holding another `orchestrator` package (another checkout, say):
+    the processes' workers still import the installed gyrobot (the forkserver is started
+    with `python -c`, which would put the current folder first on its path)."""
+    import subprocess
+    import sys
+
+    shadow = tmp_path / "orchestrator"
+    shadow.mkdir()
+    (shadow / "__init__.py").write_text("raise ImportError('the shadow package was imported')\n")
+    path = tmp_path / "mc.yaml"
+    path.write_text(yaml.safe_dump(mass_experiment(loop_file, samples=1, stop=0.02)))
+    exe = Path(sys.executable).with_name("gyrobot")
+    done = subprocess.run([str(exe), "run", str(path), "--out", str(tmp_path / "out"),
+                           "--executor", "processes", "--workers", "2", "-q"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    summary = pd.read_parquet(tmp_path / "out" / "summary.parquet")
+    assert list(summary["status"]) == ["ok", "ok"]
