@@ -129,18 +129,22 @@ def test_workers_do_not_import_a_package_of_the_current_folder(loop_file, tmp_pa
     """Run from a folder holding another `orchestrator` package (another checkout, say):
     the processes' workers still import the installed gyrobot (the forkserver is started
     with `python -c`, which would put the current folder first on its path)."""
+    import os
     import subprocess
     import sys
 
-    shadow = tmp_path / "orchestrator"
+    shadow, marker = tmp_path / "orchestrator", tmp_path / "shadow_imported"
     shadow.mkdir()
-    (shadow / "__init__.py").write_text("raise ImportError('the shadow package was imported')\n")
+    (shadow / "__init__.py").write_text(f"open({str(marker)!r}, 'a').write('x')\n"
+                                        "raise ImportError('the shadow package')\n")
     path = tmp_path / "mc.yaml"
     path.write_text(yaml.safe_dump(mass_experiment(loop_file, samples=1, stop=0.02)))
     exe = Path(sys.executable).with_name("gyrobot")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONSAFEPATH"}  # gyrobot's own
     done = subprocess.run([str(exe), "run", str(path), "--out", str(tmp_path / "out"),
                            "--executor", "processes", "--workers", "2", "-q"],
-                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
+                          cwd=tmp_path, capture_output=True, text=True, timeout=120, env=env)
     assert done.returncode == 0, done.stderr
     summary = pd.read_parquet(tmp_path / "out" / "summary.parquet")
     assert list(summary["status"]) == ["ok", "ok"]
+    assert not marker.exists()  # (it was imported, by the forkserver, before the fix)
