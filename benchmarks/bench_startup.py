@@ -9,7 +9,9 @@ stepping, writing, plots):
 - ``table1``: the README's main job, ``gyrobot run experiments/paper_table1.yaml``
   (FMUs already built; one warm-up run first, not counted, builds them if needed).
 
-Each job runs ``--repeat`` times per ``gyrobot`` executable; the median wall time and the
+Each job runs ``--repeat`` times per ``gyrobot`` executable, from a temporary folder (from
+a checkout's folder, an older gyrobot's workers could import that checkout's code); the
+median wall time and the
 median CPU time (user + system, of the process and its children) are printed. With
 several ``--gyrobot LABEL=PATH`` (e.g. the executable of a checkout of an earlier commit),
 the runs alternate between them in one sitting and each is given as a ratio to the first.
@@ -43,7 +45,7 @@ def run_once(exe: str, args: list[str], out: Path) -> tuple[float, float]:
     before = os.times()
     t = time.perf_counter()
     done = subprocess.run([exe, *args, "--out", str(out), "--overwrite", "-q"],
-                          capture_output=True, text=True)
+                          capture_output=True, text=True, cwd=out.parent)  # not a checkout
     wall = time.perf_counter() - t
     after = os.times()
     if done.returncode != 0:
