@@ -203,7 +203,8 @@ def write_parquet(result, path) -> Path:
         JSON back.
     """
     columns = getattr(result, "columns", None)
-    if isinstance(columns, dict):  # a RunResult: its arrays, pandas not needed
+    if isinstance(columns, dict) and "dataframe" not in vars(result):
+        # a RunResult whose frame was never made: its arrays, pandas not needed
         return write_table(columns_table(columns, result.metadata), path)
     return write_table(arrow_table(result.dataframe, result.metadata), path)
 

@@ -258,7 +258,8 @@ class ResultStore:
         paths = []
         ts = self.timeseries_path(case_id)
         legacy = self.out / CASES / f"{case_id}.parquet"
-        if result.rows:
+        rows = result.rows if hasattr(result, "rows") else len(result.dataframe)
+        if rows:
             paths.append(write_parquet(result, ts))
             if self.fmt in ("parquet", "both"):
                 paths.append(_link_or_copy(ts, legacy))
