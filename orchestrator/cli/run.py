@@ -108,18 +108,13 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
             err(f"error: cannot write the result to {out_dir}: {exc} (the run's "
                  f"{result.rows} rows are lost; no half-written file is left)")
             sys.exit(EXIT_RUN_FAILED)
-    if result.status == "interrupted":
-        err(f"error: {file}: {result.message}")
+    if not result.ok:  # interrupted (SIGINT/SIGTERM) or failed: what was recorded is kept
+        interrupted = result.status == "interrupted"
+        err(f"error: {file}: {'' if interrupted else 'the run failed: '}{result.message}")
         err(f"partial result ({result.rows} rows, up to t="
-             f"{result.columns['time'][-1] if result.rows else system.t0:.9g}"
-             f" s) written to: " + ", ".join(map(str, paths)))
-        sys.exit(exit_code_for_signal(requested()))
-    if not result.ok:
-        err(f"error: {file}: the run failed: {result.message}")
-        err(f"partial result ({result.rows} rows, up to "
-             f"t={result.columns['time'][-1] if result.rows else system.t0:.9g}"
-             f" s) written to: " + ", ".join(map(str, paths)))
-        sys.exit(EXIT_RUN_FAILED)
+            f"{result.columns['time'][-1] if result.rows else system.t0:.9g}"
+            f" s) written to: " + ", ".join(map(str, paths)))
+        sys.exit(exit_code_for_signal(requested()) if interrupted else EXIT_RUN_FAILED)
     if not quiet:
         click.echo(f"{file}: ok, {system.n_steps} steps of {system.h:g} s "
                    f"({system.algorithm}, {result.metadata.get('loop')} loop) in "

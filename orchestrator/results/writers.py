@@ -78,8 +78,6 @@ def metadata_json(meta) -> str:
     return json.dumps(meta, indent=2, sort_keys=True, default=str)
 
 
-_json = metadata_json
-
 
 def write_csv(result, path) -> Path:
     """Write a run's record as CSV and its metadata as JSON beside it, both atomically.
@@ -101,7 +99,7 @@ def write_csv(result, path) -> Path:
     with atomic_file(path, "w") as f:
         result.dataframe.to_csv(f, index=False, float_format="%.17g")
     with atomic_file(path.with_name(path.stem + ".meta.json"), "w") as f:
-        f.write(_json(result.metadata))
+        f.write(metadata_json(result.metadata))
     return path
 
 
@@ -133,7 +131,7 @@ def with_metadata(table, meta: dict | None, extra: dict | None = None):
         units = meta.get("units") or {}
         fields = [f.with_metadata({**(f.metadata or {}), UNIT_KEY: str(
             units.get(f.name, "")).encode("utf-8")}) for f in fields]
-        schema_meta[METADATA_KEY] = _json(meta).encode("utf-8")
+        schema_meta[METADATA_KEY] = metadata_json(meta).encode("utf-8")
     return pa.Table.from_arrays(table.columns, schema=pa.schema(fields, metadata=schema_meta))
 
 
@@ -157,7 +155,7 @@ def arrow_table(df, meta: dict | None):
 
     if meta is not None:
         df = df.copy(deep=False)  # the caller's frame keeps its attrs
-        df.attrs = {METADATA_KEY.decode(): json.loads(_json(meta))}
+        df.attrs = {METADATA_KEY.decode(): json.loads(metadata_json(meta))}
     return with_metadata(pa.Table.from_pandas(df, preserve_index=False), meta)
 
 
@@ -229,8 +227,8 @@ def columns_table(columns: dict, meta: dict | None):
 
     extra = None
     if meta is not None:
-        extra = {PANDAS_ATTRS: json.dumps({METADATA_KEY.decode(): json.loads(_json(meta))})
-                 .encode("utf-8")}
+        attrs = {METADATA_KEY.decode(): json.loads(metadata_json(meta))}
+        extra = {PANDAS_ATTRS: json.dumps(attrs).encode("utf-8")}
     names = list(columns)
     return with_metadata(pa.Table.from_arrays([_arrow(columns[c]) for c in names], names),
                          meta, extra)

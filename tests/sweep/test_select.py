@@ -3,8 +3,10 @@
 (same ids, draws and fingerprints), that --resume keeps the cases a subset did not run,
 and the terminal output within 100 columns (paper_table1 and a Monte Carlo subset)."""
 
+import zlib
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 import yaml
@@ -33,14 +35,17 @@ def mc(mc_file):
     return load_experiment(mc_file)
 
 
-def test_samples_are_the_first_samples_of_the_full_draw(mc):
+def test_samples_are_the_first_samples_of_the_full_draw(mc, mc_file):
     full = [c.id for c in mc.cases]
     sub = select_cases(mc, samples=2)
     assert [c.id for c in sub.cases] == full[0:2] + full[6:8]  # both laws, samples 0 and 1
-    assert [c.overrides["robot.m"] for c in sub.cases] == \
-        [mc.cases[i].overrides["robot.m"] for i in (0, 1, 6, 7)]
+    # the documented recipe (docs/experiments.md, Monte Carlo): one vectorised draw from
+    # default_rng([seed, crc32(key)]), the 6 samples of the file; its first two
+    drawn = np.random.default_rng([7, zlib.crc32(b"robot.m")]).uniform(7.0, 13.0, 6)
+    assert [c.overrides["robot.m"] for c in sub.cases] == [*drawn[:2], *drawn[:2]]
+    again = load_experiment(mc_file)  # another load: the full run's own cases
     assert [fingerprint(c, sub.metrics) for c in sub.cases] == \
-        [fingerprint(mc.cases[i], mc.metrics) for i in (0, 1, 6, 7)]
+        [fingerprint(again.cases[i], again.metrics) for i in (0, 1, 6, 7)]
     assert sub.selection == {"of": 12, "selected": 4, "case": [], "limit": None,
                              "samples": 2}
     assert sub.excluded == [c for c in full if c not in {x.id for x in sub.cases}]
