@@ -16,6 +16,11 @@ median CPU time (user + system, of the process and its children) are printed. Wi
 several ``--gyrobot LABEL=PATH`` (e.g. the executable of a checkout of an earlier commit),
 the runs alternate between them in one sitting and each is given as a ratio to the first.
 
+The processes run with Python's default bytecode cache: ``PYTHONDONTWRITEBYTECODE``
+(which this project's sandbox sets, and a user's machine does not) is removed from their
+environment, so after the warm-up run each imports gyrobot's compiled ``.pyc`` files as a
+user's second run does, instead of compiling every module again (about 0.1 s a run).
+
 Usage::
 
     python benchmarks/bench_startup.py [--repeat 5] [--job 1-step|table1 ...]
@@ -40,12 +45,16 @@ JOBS = {
 }
 
 
+#: the environment of the timed processes: this one's, with Python's bytecode cache on
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def run_once(exe: str, args: list[str], out: Path) -> tuple[float, float]:
     """``(wall, cpu)`` [s] of one ``exe args --out out --overwrite -q`` process."""
     before = os.times()
     t = time.perf_counter()
     done = subprocess.run([exe, *args, "--out", str(out), "--overwrite", "-q"],
-                          capture_output=True, text=True, cwd=out.parent)  # not a checkout
+                          capture_output=True, text=True, cwd=out.parent, env=ENV)  # not a checkout
     wall = time.perf_counter() - t
     after = os.times()
     if done.returncode != 0:

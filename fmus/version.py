@@ -1,4 +1,5 @@
-"""gyrobot's version, in one place (standard library only: importable without pythonfmu).
+"""gyrobot's version and its FMU tools' versions, in one place (standard library only:
+importable without pythonfmu).
 
 The builder writes it into every FMU's modelDescription.xml and into each FMU's source
 digest; the orchestrator records it with every result.
@@ -25,3 +26,27 @@ def gyrobot_version() -> str:
         return importlib.metadata.version("gyrobot")
     except importlib.metadata.PackageNotFoundError:
         return "0+unknown"
+
+
+@functools.cache
+def distribution_version(name: str) -> str:
+    """The installed version of distribution ``name`` (``"pythonfmu"``, ``"pythonfmu3"``),
+    read from its metadata once per process: the package's own ``__version__``, without
+    importing it (importing pythonfmu costs a run 20-40 ms of CPU for a string).
+
+    Parameters
+    ----------
+    name : str
+        A distribution name.
+
+    Returns
+    -------
+    str
+        Its version.
+
+    Raises
+    ------
+    importlib.metadata.PackageNotFoundError
+        When it is not installed.
+    """
+    return importlib.metadata.version(name)

@@ -40,7 +40,7 @@ from fmus import COMPONENTS
 from fmus.builder import fmi3
 from fmus.builder.errors import BuildError
 from fmus.builder.model_description import rewrite_model_description
-from fmus.version import gyrobot_version
+from fmus.version import distribution_version, gyrobot_version
 
 #: announces each build as it starts (a build takes seconds): ``gyrobot`` shows the
 #: ``gyrobot`` loggers' INFO lines on stderr
@@ -154,14 +154,12 @@ def source_digest(name: str, fmi: int = 2) -> str:
     BuildError
         As :func:`source_files`.
     """
-    import pythonfmu
-
     h = hashlib.sha256()
     for staged, path in sorted(source_files(name, fmi).items()):
         h.update(staged.encode() + b"\0" + path.read_bytes() + b"\0")
     for path in _BUILDER_FILES:
         h.update(path.read_bytes())
-    h.update(f"pythonfmu {pythonfmu.__version__} gyrobot {gyrobot_version()}".encode())
+    h.update(f"pythonfmu {distribution_version('pythonfmu')} gyrobot {gyrobot_version()}".encode())
     if fmi == 3:
         h.update(Path(fmi3.__file__).read_bytes() + fmi3.tool_versions().encode())
     return h.hexdigest()

@@ -30,6 +30,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from fmus import COMPONENTS
+from fmus.version import distribution_version
 
 #: capability flags set on the CoSimulation element (pythonfmu3 0.3.4 writes
 #: canHandleVariableCommunicationStepSize from the wrong loop variable: "false")
@@ -148,6 +149,4 @@ def tool_versions() -> str:
     str
         ``"pythonfmu3 <version>"``.
     """
-    import pythonfmu3
-
-    return f"pythonfmu3 {pythonfmu3.__version__}"
+    return f"pythonfmu3 {distribution_version('pythonfmu3')}"

@@ -18,7 +18,12 @@ class _DuplicateKey(yaml.YAMLError):
         self.problem, self.problem_mark = str(self), mark
 
 
-class StrictLoader(yaml.SafeLoader):
+#: libyaml's parser where PyYAML has it (5-10x faster on a system file; the same
+#: constructor, so the same data, marks and checks), else the pure-Python one
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class StrictLoader(_SAFE_LOADER):
     """``yaml.SafeLoader`` that refuses a key given twice in one mapping (e.g. two
     instances of the same name: plain YAML silently keeps the last). Like SafeLoader it
     constructs no Python objects: a tag such as ``!!python/object`` is an error."""
