@@ -50,7 +50,8 @@ LOG = logging.getLogger("gyrobot.build")
 PACKAGE_DIR = Path(__file__).resolve().parents[1]
 #: the builder's own files: part of every FMU's source digest
 _BUILDER_FILES = (Path(__file__).resolve(),
-                  Path(__file__).resolve().with_name("model_description.py"))
+                  Path(__file__).resolve().with_name("model_description.py"),
+                  Path(__file__).resolve().with_name("bytecode.py"))
 
 #: FMI major version -> (environment variable, folder name) of the default output folder
 _OUT_DIRS = {2: ("GYROBOT_FMU_DIR", "fmus"), 3: ("GYROBOT_FMU3_DIR", "fmus3")}

@@ -15,6 +15,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from fmus import COMPONENTS
+from fmus.builder.bytecode import bytecode_for
 from fmus.builder.errors import BuildError
 from fmus.version import gyrobot_version
 
@@ -151,7 +152,8 @@ def _write_model_structure(structure, slave_class, spec, index, fmi3):
 
 
 def rewrite_model_description(src: Path, dst: Path, name: str) -> None:
-    """Copy the FMU archive ``src`` to ``dst`` with its modelDescription.xml completed.
+    """Copy the FMU archive ``src`` to ``dst`` with its modelDescription.xml completed and
+    each Python module's bytecode added (:mod:`fmus.builder.bytecode`).
 
     Parameters
     ----------
@@ -176,3 +178,6 @@ def rewrite_model_description(src: Path, dst: Path, name: str) -> None:
                 ET.indent(root)
                 data = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
             zout.writestr(item.filename, data)
+            compiled = bytecode_for(item.filename, data)
+            if compiled is not None:
+                zout.writestr(*compiled)
