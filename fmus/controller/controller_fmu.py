@@ -48,18 +48,18 @@ INPUT_SPEC = {
 
 
 class Controller(GyrobotSlave):
-    """Tracking controller of the unicycle robot: law fl, fl_chaos, torque_fl or
-    torque_fl_chaos (derivations.md 3a-3d); see README.md."""
+    """Tracking controller of the unicycle robot: law fl, fl_chaos, torque_fl,
+    torque_fl_chaos (derivations.md 3a-3d), dfl or dfl_chaos (3e); see README.md."""
 
     description = ("Feedback-linearising tracking controller of a unicycle robot, optionally "
                    "synchronised with a chaotic gyroscope (laws fl, fl_chaos, torque_fl, "
-                   "torque_fl_chaos).")
+                   "torque_fl_chaos, dfl, dfl_chaos).")
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
 
     INTERFACE = (
         choice("law", D["law"], model.LAWS,
-               "control law: fl, fl_chaos (kinematic: v_cmd, omega_cmd), torque_fl, "
-               "torque_fl_chaos (dynamic: tau1, tau2)"),
+               "control law: fl, fl_chaos, dfl, dfl_chaos (kinematic: v_cmd, omega_cmd), "
+               "torque_fl, torque_fl_chaos (dynamic: tau1, tau2)"),
         parameter("pole1", "1/s", D["pole1"], "first closed-loop pole of every output channel "
                   "(real, < 0); k_d = -(pole1 + pole2), k_p = pole1 pole2"),
         parameter("pole2", "1/s", D["pole2"], "second closed-loop pole (real, < 0)"),
@@ -71,7 +71,8 @@ class Controller(GyrobotSlave):
         parameter("r", "m", D["r"], "nominal wheel radius (> 0; torque laws)"),
         parameter("eps", None, D["eps"], "regularisation floor (> 0) of the denominators xi "
                   "[m/s], eta [rad/s], cos(theta) [1]"),
-        parameter("xi_start", "m/s", D["xi_start"], "fl: extension state xi(t0); 0 = auto: "
+        parameter("xi_start", "m/s", D["xi_start"], "fl, dfl, dfl_chaos: extension state "
+                  "xi(t0); 0 = auto: "
                   "v_r(t0), or +-1 m/s if abs(v_r(t0)) <= eps"),
         parameter("eta_start", "rad/s", D["eta_start"], "fl_chaos: extension state eta(t0); "
                   "0 = auto: omega_r(t0), or +-1 rad/s if abs(omega_r(t0)) <= eps"),

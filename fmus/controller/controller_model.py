@@ -1,37 +1,25 @@
-"""Controller: the four feedback-linearising tracking laws of Zarabadipour & Yaghoubi (2019).
+"""Controller: the tracking laws of Zarabadipour & Yaghoubi (2019) and the dynamic
+feedback linearisation pair beyond the paper (docs/derivations.md section 3, corrected
+forms, each erratum named where it is used; the laws' table: README.md).
 
 Plain functions, standard library ``math`` only (this module runs inside the FMU, in any
-host Python). SI units throughout, angles in radians. The corrected forms of
-``docs/derivations.md`` section 3 are implemented; each erratum is named where it is used.
-
-Laws (``law``):
-
-- ``fl`` (3a, paper section 5, eqs 20-23): outputs (x, y) track (x_r, y_r); dynamic
-  extension xi (= v). Kinematic commands v_cmd, omega_cmd.
-- ``fl_chaos`` (3b, section 6, eqs 25-27): outputs (e_y, e_theta) track
-  alpha (theta_g, theta_g'); dynamic extension eta (= omega). Kinematic commands.
-- ``torque_fl`` (3c, section 7, eq 28): outputs (x, theta) track (x_r, theta_r) on the
-  dynamic model (eq 9). Wheel torques tau1, tau2.
-- ``torque_fl_chaos`` (3d, section 7, eq 29): outputs (e_x, e_theta) track
-  alpha (theta_g, theta_g') on the dynamic model. Wheel torques.
-
-Every output channel is placed by :func:`pole_placement` with the gains of :func:`gains`
-(two strictly negative poles), so its tracking error obeys ``e'' + k_d e' + k_p e = 0``.
-
-Singular denominators (xi, eta, cos theta) are regularised ``d -> sign(d) max(|d|, eps)``
-with ``sign(0) = +1`` (see :func:`regularise`); the laws return whether that happened.
+host Python). SI units, angles in radians. Every output channel is placed by
+:func:`pole_placement` with the gains of :func:`gains` (two strictly negative poles), so
+its tracking error obeys ``e'' + k_d e' + k_p e = 0``. Singular denominators (xi, eta,
+cos theta) are regularised ``d -> sign(d) max(|d|, eps)``, ``sign(0) = +1``
+(:func:`regularise`); the laws return whether that happened.
 """
 
 import math
 
-LAWS = ("fl", "fl_chaos", "torque_fl", "torque_fl_chaos")
+LAWS = ("fl", "fl_chaos", "torque_fl", "torque_fl_chaos", "dfl", "dfl_chaos")
+#: the laws that are fl_law on a desired (x, y) with the extension xi = v (3a, 3e)
+XY_LAWS = ("fl", "dfl", "dfl_chaos")
 
 #: inclusive range of the synchronisation ratio alpha (paper section 6: 1e-10 <= alpha <= 1)
-ALPHA_MIN = 1e-10
-ALPHA_MAX = 1.0
-
-#: magnitude of the dynamic-extension start value when the "auto" rule finds the
-#: reference's v_r(t0) (fl, in m/s) or omega_r(t0) (fl_chaos, in rad/s) within eps of 0
+ALPHA_MIN, ALPHA_MAX = 1e-10, 1.0
+#: |start| of the extension state [m/s or rad/s] when the "auto" rule's reference value
+#: (v_r(t0) or omega_r(t0)) is within eps of 0 (initial_extension)
 EXT_FALLBACK = 1.0
 
 ROBOT_INPUTS = ("x", "y", "theta", "v", "omega")
@@ -62,18 +50,18 @@ DEFAULTS = {
 _ERRORS_XY = ("x", "y", "theta", "x_r", "y_r")
 _ERRORS = _ERRORS_XY + ("theta_r",)
 _REF_RATES = ("v_r", "omega_r", "v_r_dot", "omega_r_dot")
+_FL = ("x", "y", "theta", "x_r", "y_r", "x_r_dot", "y_r_dot", "x_r_ddot", "y_r_ddot")
 
 #: law -> output -> the inputs the output depends on directly (given the controller
 #: state); outputs not listed are constant (0) or functions of the state only
 DEPENDENCIES = {
     law: {"e_x": _ERRORS_XY, "e_y": _ERRORS_XY, "e_theta": ("theta", "theta_r"), **extra}
     for law, extra in {
-        "fl": {"omega_cmd": ("x", "y", "theta", "x_r", "y_r", "x_r_dot", "y_r_dot",
-                             "x_r_ddot", "y_r_ddot")},
+        "fl": {"omega_cmd": _FL}, "dfl": {"omega_cmd": _FL},
+        "dfl_chaos": {"omega_cmd": _FL + GYRO_INPUTS},
         "fl_chaos": {"v_cmd": _ERRORS + _REF_RATES + GYRO_INPUTS},
-        "torque_fl": dict.fromkeys(("tau1", "tau2"),
-                                   ("x", "theta", "v", "omega", "x_r", "x_r_dot", "x_r_ddot",
-                                    "theta_r", "omega_r", "omega_r_dot")),
+        "torque_fl": dict.fromkeys(("tau1", "tau2"), ("x", "theta", "v", "omega", "x_r",
+                                   "x_r_dot", "x_r_ddot", "theta_r", "omega_r", "omega_r_dot")),
         "torque_fl_chaos": dict.fromkeys(("tau1", "tau2"),
                                          _ERRORS + ("v", "omega") + _REF_RATES + GYRO_INPUTS),
     }.items()
@@ -111,12 +99,10 @@ def law_parameters(pole1, pole2, alpha, m, I, b, r, eps):
 
     Parameters
     ----------
-    pole1, pole2, alpha : float
+    pole1, pole2, alpha, m, I, b, r, eps : float
         Closed-loop poles [1/s] (:func:`gains`); synchronisation scale [1], in
-        [ALPHA_MIN, ALPHA_MAX].
-    m, I, b, r, eps : float
-        Nominal mass [kg], inertia [kg m^2], wheel separation [m], wheel radius [m];
-        regularisation floor, > 0, in each denominator's unit (m/s, rad/s or 1).
+        [ALPHA_MIN, ALPHA_MAX]; nominal mass [kg], inertia [kg m^2], wheel separation [m],
+        wheel radius [m]; regularisation floor, > 0, in each denominator's unit.
 
     Returns
     -------
@@ -162,10 +148,9 @@ def frame_errors(c, s, x, y, theta, x_r, y_r, theta_r):
 
     Parameters
     ----------
-    c, s, x, y, theta : float
-        cos theta, sin theta [1] (computed once a step); the robot pose [m, m, rad].
-    x_r, y_r, theta_r : float
-        Reference pose [m, m, rad].
+    c, s, x, y, theta, x_r, y_r, theta_r : float
+        cos theta, sin theta [1] (computed once a step); the robot pose and the reference
+        pose [m, m, rad].
 
     Returns
     -------
@@ -181,11 +166,9 @@ def pole_placement(yd, yd_dot, yd_ddot, y, y_dot, k_d, k_p):
 
     Parameters
     ----------
-    yd, yd_dot, yd_ddot, y, y_dot : float
+    yd, yd_dot, yd_ddot, y, y_dot, k_d, k_p : float
         The desired trajectory and its derivatives [u, u/s, u/s^2] (u: the output's
-        unit), the output and its derivative [u, u/s].
-    k_d, k_p : float
-        Gains [1/s, 1/s^2] (:func:`gains`).
+        unit), the output and its derivative [u, u/s]; gains [1/s, 1/s^2] (:func:`gains`).
 
     Returns
     -------
@@ -213,7 +196,7 @@ def torques(v_dot, omega_dot, m, I, b, r):
     return a + c, a - c
 
 
-# -- the four laws -------------------------------------------------------------------------
+# -- the laws ------------------------------------------------------------------------------
 def fl_law(xi, x, y, c, s, x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot, k_d, k_p, eps):
     """Dynamic feedback linearisation on (x, y) (docs/derivations.md 3a, eqs 20-23).
 
@@ -222,7 +205,8 @@ def fl_law(xi, x, y, c, s, x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot, k_d, 
     xi, x, y, c, s : float
         The extension state (= v) [m/s]; robot position [m]; cos, sin of its heading [1].
     x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot : float
-        Reference position [m] and its derivatives [m/s, m/s^2].
+        Desired position [m] and its derivatives [m/s, m/s^2]: the reference's (fl, dfl)
+        or :func:`synchronised_desired`'s (dfl_chaos).
     k_d, k_p, eps : float
         Gains [1/s, 1/s^2] (:func:`gains`); regularisation floor (:func:`regularise`).
 
@@ -237,6 +221,25 @@ def fl_law(xi, x, y, c, s, x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot, k_d, 
     V2 = pole_placement(y_r, y_r_dot, y_r_ddot, y, xi * s, k_d, k_p)
     d, acted = regularise(xi, eps)
     return V1 * c + V2 * s, xi, (V2 * c - V1 * s) / d, acted
+
+
+def synchronised_desired(x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot, g0, g1, g2, g3,
+                         alpha):
+    """dfl_chaos's desired (x, y) = (x_r, y_r) - alpha (theta_g, theta_g') (3e).
+
+    Parameters
+    ----------
+    x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot, g0, g1, g2, g3, alpha : float
+        Reference position [m] and its derivatives [m/s, m/s^2]; theta_g [rad] and its
+        derivatives [rad/s, rad/s^2, rad/s^3]; the scale [1].
+
+    Returns
+    -------
+    tuple of float
+        fl_law's desired arguments ``(x_d, y_d, x_d', y_d', x_d'', y_d'')`` [m, m/s, m/s^2].
+    """
+    return (x_r - alpha * g0, y_r - alpha * g1, x_r_dot - alpha * g1, y_r_dot - alpha * g2,
+            x_r_ddot - alpha * g2, y_r_ddot - alpha * g3)
 
 
 def fl_chaos_law(eta, e_x, e_y, e_theta, ce, se, v_r, omega_r, v_r_dot, omega_r_dot,
@@ -283,12 +286,10 @@ def torque_fl_law(x, theta, c, s, v, omega, x_r, x_r_dot, x_r_ddot, theta_r, ome
 
     Parameters
     ----------
-    x, theta, c, s, v, omega : float
+    x, theta, c, s, v, omega, x_r, x_r_dot, x_r_ddot, theta_r, omega_r, omega_r_dot : float
         Robot position [m], heading [rad], its cos and sin [1], speed [m/s], turn rate
-        [rad/s].
-    x_r, x_r_dot, x_r_ddot, theta_r, omega_r, omega_r_dot : float
-        Reference position [m] and its derivatives [m/s, m/s^2]; desired heading [rad]
-        and its derivatives [rad/s, rad/s^2].
+        [rad/s]; reference position [m] and its derivatives [m/s, m/s^2]; desired heading
+        [rad] and its derivatives [rad/s, rad/s^2].
     k_d, k_p, m, I, b, r, eps : float
         Gains [1/s, 1/s^2] (:func:`gains`); nominal mass [kg], inertia [kg m^2], wheel
         separation [m], wheel radius [m]; regularisation floor (:func:`regularise`).
@@ -357,13 +358,13 @@ def initial_extension(law, v_r, omega_r, xi_start, eta_start, eps):
         One of :data:`LAWS`.
     v_r, omega_r, xi_start, eta_start, eps : float
         The reference's speed [m/s] and turn rate [rad/s] at t0; the start of xi [m/s]
-        (``fl``) and of eta [rad/s] (``fl_chaos``), 0 meaning auto; the auto start's
+        (:data:`XY_LAWS`) and of eta [rad/s] (``fl_chaos``), 0 meaning auto; the auto start's
         threshold on |reference value| (see Notes).
 
     Returns
     -------
     float
-        xi [m/s] for ``fl``, eta [rad/s] for ``fl_chaos``, 0.0 for the torque laws.
+        xi [m/s] for :data:`XY_LAWS`, eta [rad/s] for ``fl_chaos``, 0.0 for the torque laws.
 
     Raises
     ------
@@ -372,15 +373,13 @@ def initial_extension(law, v_r, omega_r, xi_start, eta_start, eps):
 
     Notes
     -----
-    A non-zero start is used as given. 0 means auto: the reference's v_r(t0) (fl) or
-    omega_r(t0) (fl_chaos), so the law starts on the reference's feed-forward; if that is
-    within eps of 0 (|.| <= eps), then ``sign * EXT_FALLBACK`` (1 m/s or 1 rad/s) with the
-    sign of the reference value (sign(0) = +1).
+    A non-zero start is used as given; 0 means auto: v_r(t0) (xi) or omega_r(t0) (eta),
+    or ``+-EXT_FALLBACK`` with its sign (sign(0) = +1) if that is within eps of 0.
     """
     for name, value in (("xi_start", xi_start), ("eta_start", eta_start)):
         if not math.isfinite(value):
             raise ValueError(f"{name}={value!r} is not allowed: it must be finite")
-    if law == "fl":
+    if law in XY_LAWS:
         start, ref = xi_start, v_r
     elif law == "fl_chaos":
         start, ref = eta_start, omega_r
@@ -396,7 +395,7 @@ def initial_extension(law, v_r, omega_r, xi_start, eta_start, eps):
 def advance_extension(s, s_dot, k_d, h):
     """Exact solution at t + h of the extension state's equation under held inputs.
 
-    For ``fl`` and ``fl_chaos`` the state equation is ``s' = c - k_d s`` with c constant
+    For :data:`XY_LAWS` and ``fl_chaos`` the state equation is ``s' = c - k_d s`` with c constant
     while the inputs are held, so ``s(t+h) = s + s'(t) (1 - exp(-k_d h)) / k_d``.
 
     Parameters
@@ -418,21 +417,19 @@ def evaluate(law, ext, inp, par):
 
     Parameters
     ----------
-    law : str
-        One of :data:`LAWS`.
+    law, par : str, dict
+        One of :data:`LAWS`; the parameters from :func:`law_parameters`.
     ext : float
-        The extension state xi [m/s] (``fl``) or eta [rad/s] (``fl_chaos``), else unused.
+        The extension state xi [m/s] (:data:`XY_LAWS`) or eta [rad/s] (``fl_chaos``), else
+        unused.
     inp : mapping of str to float
         Every name of :data:`INPUTS`, SI units.
-    par : dict
-        From :func:`law_parameters`.
 
     Returns
     -------
     dict
-        v_cmd [m/s], omega_cmd [rad/s] (0 for the torque laws), tau1, tau2 [N m] (0 for the
-        kinematic laws), e_x, e_y [m], e_theta [rad] (eq 7), ext_dot (the extension state's
-        derivative, 0 for the torque laws), regularised (bool).
+        v_cmd [m/s], omega_cmd [rad/s], tau1, tau2 [N m] (0 where the law has none), e_x,
+        e_y [m], e_theta [rad] (eq 7), ext_dot (0 for the torque laws), regularised (bool).
 
     Raises
     ------
@@ -478,9 +475,11 @@ def evaluate_values(law, ext, values, par, fr=None):
             fr = c, s, e_x, e_y, e_th, None, None
     c, s, e_x, e_y, e_th, ce, se = fr
     k_d, k_p, eps = par["k_d"], par["k_p"], par["eps"]
-    if law == "fl":
-        xi_dot, v_c, w_c, acted = fl_law(ext, x, y, c, s, x_r, y_r, x_r_dot, y_r_dot,
-                                         x_r_ddot, y_r_ddot, k_d, k_p, eps)
+    if law in XY_LAWS:
+        d = (x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot)
+        if law == "dfl_chaos":
+            d = synchronised_desired(*d, g0, g1, g2, g3, par["alpha"])
+        xi_dot, v_c, w_c, acted = fl_law(ext, x, y, c, s, *d, k_d, k_p, eps)
         return (v_c, w_c, 0.0, 0.0, e_x, e_y, e_th), xi_dot, acted, fr
     if law == "fl_chaos":
         eta_dot, v_c, w_c, acted = fl_chaos_law(ext, e_x, e_y, e_th, ce, se, v_r, omega_r,
