@@ -476,10 +476,11 @@ def evaluate_values(law, ext, values, par, fr=None):
     c, s, e_x, e_y, e_th, ce, se = fr
     k_d, k_p, eps = par["k_d"], par["k_p"], par["eps"]
     if law in XY_LAWS:
-        d = (x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot)
-        if law == "dfl_chaos":
-            d = synchronised_desired(*d, g0, g1, g2, g3, par["alpha"])
-        xi_dot, v_c, w_c, acted = fl_law(ext, x, y, c, s, *d, k_d, k_p, eps)
+        if law == "dfl_chaos":  # the desired trajectory replaces the reference (3e)
+            x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot = synchronised_desired(
+                x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot, g0, g1, g2, g3, par["alpha"])
+        xi_dot, v_c, w_c, acted = fl_law(ext, x, y, c, s, x_r, y_r, x_r_dot, y_r_dot,
+                                         x_r_ddot, y_r_ddot, k_d, k_p, eps)
         return (v_c, w_c, 0.0, 0.0, e_x, e_y, e_th), xi_dot, acted, fr
     if law == "fl_chaos":
         eta_dot, v_c, w_c, acted = fl_chaos_law(ext, e_x, e_y, e_th, ce, se, v_r, omega_r,

@@ -2,6 +2,8 @@
 
 import math
 
+import numpy as np
+
 from fmus.controller import controller_model as model
 
 LAWS = ("fl", "fl_chaos", "torque_fl", "torque_fl_chaos")
@@ -28,3 +30,16 @@ def frame_errors_test(x, y, th, r):
     dx, dy = r["x_r"] - x, r["y_r"] - y
     return (math.cos(th) * dx + math.sin(th) * dy, -math.sin(th) * dx + math.cos(th) * dy,
             r["theta_r"] - th)
+
+
+def assert_decays_as_analytic(err, analytic, label):
+    """Each channel's tracked error (2, n) follows the analytic second-order solution to a
+    relative 1e-6 of its peak, and really decays (end below 5 % of the peak)."""
+    for i in range(2):
+        scale = np.max(np.abs(analytic[i]))
+        dev = np.max(np.abs(err[i] - analytic[i])) / scale
+        print(f"{label}: channel {i + 1} |e0| {abs(err[i, 0]):.3g}, max|e| {scale:.3g}, "
+              f"max deviation / max|e| = {dev:.2e}")
+        assert dev < 1e-6
+        # and it really decays: the end error is the analytic one, far below the start
+        assert abs(err[i, -1]) < 0.05 * scale

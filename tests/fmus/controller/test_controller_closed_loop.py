@@ -13,7 +13,16 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from fmus.controller import controller_model as model
-from tests.fmus.controller.conftest import EPS, I_, KINEMATIC, B, M, R, frame_errors_test
+from tests.fmus.controller.conftest import (
+    EPS,
+    I_,
+    KINEMATIC,
+    B,
+    M,
+    R,
+    assert_decays_as_analytic,
+    frame_errors_test,
+)
 
 # == exact closed loop (no co-simulation) ====================================================
 T = sp.Symbol("t", real=True)
@@ -184,14 +193,7 @@ SMALL = (0.03, -0.02, 0.04)       # for the paper's fast poles (see below)
 def test_closed_loop_error_decays_as_the_poles_say(law, curve, gyro, poles, horizon, offset):
     t, err, analytic, acted = closed_loop(law, curve, gyro, poles, horizon, offset)
     assert not acted, "the regularisation must not act on this non-singular run"
-    for i in range(2):
-        scale = np.max(np.abs(analytic[i]))
-        dev = np.max(np.abs(err[i] - analytic[i])) / scale
-        print(f"{law} {curve} {gyro} {poles}: channel {i + 1} |e0| {abs(err[i, 0]):.3g}, "
-              f"max deviation / max|e| = {dev:.2e}")
-        assert dev < 1e-6
-        # and it really decays: the end error is the analytic one, far below the start
-        assert abs(err[i, -1]) < 0.05 * scale
+    assert_decays_as_analytic(err, analytic, f"{law} {curve} {gyro} {poles}")
 
 
 def test_fl_chaos_with_the_papers_fast_poles_reaches_eta_zero():

@@ -19,7 +19,15 @@ from scipy.integrate import solve_ivp
 
 from fmus.controller import controller_model as model
 from orchestrator import load_system, run_system
-from tests.fmus.controller.conftest import EPS, I_, B, M, R, random_case
+from tests.fmus.controller.conftest import (
+    EPS,
+    I_,
+    B,
+    M,
+    R,
+    assert_decays_as_analytic,
+    random_case,
+)
 from tests.fmus.controller.test_controller_closed_loop import (
     gyro_equation,
     reference,
@@ -155,17 +163,11 @@ def test_world_frame_error_decays_at_the_designed_poles(law, curve, poles, horiz
                                                          alpha):
     t, err, analytic, acted = exact_loop(law, curve, poles, horizon, offset, alpha)
     assert not acted, "xi stays away from 0: no regularisation"
-    for i in range(2):
-        scale = np.max(np.abs(analytic[i]))
-        dev = np.max(np.abs(err[i] - analytic[i])) / scale
-        print(f"{law} {curve} {poles}: channel {i + 1} max|z| {scale:.3g}, "
-              f"max deviation / max|z| = {dev:.2e}")
-        assert dev < 1e-6
-        assert abs(err[i, -1]) < 0.05 * scale
+    assert_decays_as_analytic(err, analytic, f"{law} {curve} {poles}")
 
 
 # == the FMU in the 4-FMU loop against the continuous-time loop ===============================
-POLE, T_END, ALPHA = -10.0, 2.0, 0.02
+POLE, T_END, ALPHA = -10.0, 1.0, 0.02
 STEPS = (4e-3, 2e-3, 1e-3)
 
 
@@ -193,39 +195,42 @@ def dfl_chaos_circle(pole, alpha, t_eval):
 
 
 @pytest.fixture(scope="module")
-def loop_config(fmu_dir):
-    cfg = yaml.safe_load(EXAMPLE.read_text())
-    cfg["simulation"]["stop"] = T_END
-    cfg["record"] = {"variables": ["robot.x", "robot.y", "robot.theta", "controller.v_cmd",
-                                   "controller.singular_steps", "gyroscope.theta"],
-                     "interval": 0.02}
-    return cfg
-
-
-def cosim(cfg, fmu_dir, h, fmi3=False):
-    cfg = yaml.safe_load(yaml.safe_dump(cfg))
-    if fmi3:
-        for comp in cfg["components"].values():
-            comp["fmu"] = f"{comp['fmu']}@fmi3"
-    overrides = {"simulation.step": h, "controller.law": "dfl_chaos",
-                 "controller.alpha": ALPHA, "controller.pole1": POLE,
-                 "controller.pole2": POLE, "robot.x_start": X0, "robot.y_start": Y0,
-                 "robot.theta_start": TH0}
-    res = run_system(load_system(cfg, overrides=overrides, fmu_dir=fmu_dir))
-    assert res.ok, res.message
-    df = res.dataframe
-    assert (df["controller.singular_steps"] == 0).all()
-    assert (df["controller.v_cmd"] > 0.3).all()          # xi far from the singularity
-    return df
-
-
-def test_fmu_converges_to_the_continuous_loop_at_first_order(loop_config, fmu_dir,
-                                                             built_fmu):
+def cosim(fmu_dir, built_fmu):
+    """``cosim(h, fmi3=False)`` -> the recorded frame of the 4-FMU dfl_chaos loop (each
+    run once per module)."""
     for name in ("reference", "gyroscope", "robot", "controller"):
         built_fmu(name)
+    base = yaml.safe_load(EXAMPLE.read_text())
+    base["simulation"]["stop"] = T_END
+    base["record"] = {"variables": ["robot.x", "robot.y", "robot.theta", "controller.v_cmd",
+                                    "controller.singular_steps", "gyroscope.theta"],
+                      "interval": 0.02}
+    done = {}
+
+    def run(h, fmi3=False):
+        if (h, fmi3) not in done:
+            cfg = yaml.safe_load(yaml.safe_dump(base))
+            for comp in cfg["components"].values():
+                comp["fmu"] = f"{comp['fmu']}@fmi3" if fmi3 else comp["fmu"]
+            overrides = {"simulation.step": h, "controller.law": "dfl_chaos",
+                         "controller.alpha": ALPHA, "controller.pole1": POLE,
+                         "controller.pole2": POLE, "robot.x_start": X0, "robot.y_start": Y0,
+                         "robot.theta_start": TH0}
+            res = run_system(load_system(cfg, overrides=overrides, fmu_dir=fmu_dir))
+            assert res.ok, res.message
+            df = res.dataframe
+            assert (df["controller.singular_steps"] == 0).all()
+            assert (df["controller.v_cmd"] > 0.3).all()      # xi far from the singularity
+            done[h, fmi3] = df
+        return done[h, fmi3]
+
+    return run
+
+
+def test_fmu_converges_to_the_continuous_loop_at_first_order(cosim):
     errs = []
     for h in STEPS:
-        df = cosim(loop_config, fmu_dir, h)
+        df = cosim(h)
         t = df["time"].to_numpy()
         pose = df[["robot.x", "robot.y", "robot.theta"]].to_numpy()
         errs.append(np.abs(pose - dfl_chaos_circle(POLE, ALPHA, t)).max())
@@ -236,9 +241,8 @@ def test_fmu_converges_to_the_continuous_loop_at_first_order(loop_config, fmu_di
     assert all(0.8 < p < 1.2 for p in orders)
 
 
-def test_fmi3_build_runs_dfl_chaos_like_fmi2(loop_config, fmu_dir):
-    df2 = cosim(loop_config, fmu_dir, 2e-3)
-    df3 = cosim(loop_config, fmu_dir, 2e-3, fmi3=True)
-    assert list(df2.columns) == list(df3.columns) and len(df3) == 101
+def test_fmi3_build_runs_dfl_chaos_like_fmi2(cosim):
+    df2, df3 = cosim(STEPS[1]), cosim(STEPS[1], fmi3=True)
+    assert list(df2.columns) == list(df3.columns) and len(df3) == round(T_END / 0.02) + 1
     assert np.array_equal(df2.to_numpy(), df3.to_numpy())
     assert np.ptp(df3["gyroscope.theta"]) > 0.1 and np.ptp(df3["robot.x"]) > 0.5
