@@ -8,6 +8,7 @@ from fmus.controller import controller_model as model
 
 LAWS = ("fl", "fl_chaos", "torque_fl", "torque_fl_chaos")
 KINEMATIC = ("fl", "fl_chaos")
+DFL_LAWS = ("dfl", "dfl_chaos")          # beyond the paper (derivations.md 3e; test_dfl.py)
 EPS = 1e-3
 M, I_, B, R = 10.0, 1.25, 1.0, 0.1      # the paper's section 8.3 values, written here
 

@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 
 from fmus.controller import controller_model as model
 from fmus.controller.controller_fmu import Controller
-from tests.fmus.controller.conftest import EPS, KINEMATIC, LAWS, random_case
+from tests.fmus.controller.conftest import DFL_LAWS, EPS, KINEMATIC, LAWS, random_case
 
 README = Path(model.__file__).with_name("README.md")
 
@@ -80,7 +80,7 @@ def test_fmu_validates(fmu_file):
     assert deps["singular_steps"] == set()
 
 
-@pytest.mark.parametrize("law", LAWS)
+@pytest.mark.parametrize("law", LAWS + DFL_LAWS)
 def test_fmu_equals_model_with_direct_feedthrough(fmu_file, fmu_unzipped, law):
     rng = random.Random(f"fmu-{law}")
     inp, _, par = random_case(rng, law)
@@ -103,16 +103,18 @@ def test_fmu_equals_model_with_direct_feedthrough(fmu_file, fmu_unzipped, law):
         for n in model.OUTPUTS:
             assert got2[n] == pytest.approx(want2[n], rel=1e-14, abs=1e-14), n
         feedthrough = {"fl": ("omega_cmd",), "fl_chaos": ("v_cmd",),
-                       "torque_fl": ("tau1", "tau2"), "torque_fl_chaos": ("tau1", "tau2")}[law]
+                       "torque_fl": ("tau1", "tau2"), "torque_fl_chaos": ("tau1", "tau2"),
+                       "dfl": ("omega_cmd",), "dfl_chaos": ("omega_cmd",)}[law]
         for n in ("e_x", "e_y", "e_theta", *feedthrough):
             assert got2[n] != got[n], n
-        state_only = {"fl": "v_cmd", "fl_chaos": "omega_cmd"}.get(law)
+        state_only = {"fl": "v_cmd", "fl_chaos": "omega_cmd", "dfl": "v_cmd",
+                      "dfl_chaos": "v_cmd"}.get(law)
         if state_only:
             assert got2[state_only] == got[state_only] == ext
         # one step with the inputs held: the state by solve_ivp, the outputs for it
         h = 0.02
         c.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=h)
-        if law in KINEMATIC:
+        if law in KINEMATIC + DFL_LAWS:
             ext = solve_ivp(lambda t, s: [model.evaluate(law, s[0], inp2, par)["ext_dot"]],
                             (0.0, h), [ext], rtol=1e-12, atol=1e-14).y[0, -1]
         want3 = model.evaluate(law, ext, inp2, par)

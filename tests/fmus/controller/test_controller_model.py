@@ -22,6 +22,7 @@ from scipy.integrate import solve_ivp
 from fmus.controller import controller_model as model
 from fmus.controller.controller_fmu import Controller
 from tests.fmus.controller.conftest import (
+    DFL_LAWS,
     EPS,
     I_,
     KINEMATIC,
@@ -181,7 +182,7 @@ def test_law_parameters_reject(name, value):
         model.law_parameters(**kwargs)
 
 
-@pytest.mark.parametrize("law", LAWS)
+@pytest.mark.parametrize("law", LAWS + DFL_LAWS)
 def test_evaluate_values_reuses_its_ext_independent_part(law):
     """evaluate_values with the part an evaluation at another ext returned gives, bit for
     bit, what it gives on its own (the slave's second evaluation of a step reuses it); and
@@ -202,7 +203,7 @@ def test_evaluate_values_reuses_its_ext_independent_part(law):
         assert alone[0][4:6] == pytest.approx((c * dx + s * dy, c * dy - s * dx), abs=1e-12)
 
 
-@pytest.mark.parametrize("law", KINEMATIC)
+@pytest.mark.parametrize("law", KINEMATIC + DFL_LAWS)
 def test_extension_rate_is_linear_with_slope_minus_k_d(law):
     """Under held inputs s' = c - k_d s: the premise of the exact integration."""
     rng = random.Random(f"lin-{law}")
@@ -214,7 +215,7 @@ def test_extension_rate_is_linear_with_slope_minus_k_d(law):
         assert (r[2] - r[0]) / (s[2] - s[0]) == pytest.approx(-par["k_d"], rel=1e-9)
 
 
-@pytest.mark.parametrize("law", KINEMATIC)
+@pytest.mark.parametrize("law", KINEMATIC + DFL_LAWS)
 @pytest.mark.parametrize("h", [1e-3, 0.05, 1.0])
 def test_advance_extension_against_solve_ivp(law, h):
     inp, ext, par = random_case(random.Random(f"adv-{law}"), law)
@@ -225,7 +226,7 @@ def test_advance_extension_against_solve_ivp(law, h):
     assert got == pytest.approx(sol.y[0, -1], rel=1e-10, abs=1e-12)
 
 
-@pytest.mark.parametrize("law", LAWS)
+@pytest.mark.parametrize("law", LAWS + DFL_LAWS)
 def test_declared_dependencies_match_perturbations(law):
     """An output changes when an input is perturbed iff the input is declared for it."""
     rng = random.Random(f"dep-{law}")
