@@ -1,11 +1,12 @@
 """The energy ratio dfl_chaos / dfl over alpha, the initial error and the poles.
 
-Usage (after running the four experiments into ``RESULTS/<experiment name>``)::
+Usage (after running the five experiments into ``RESULTS/<experiment name>``)::
 
     gyrobot run experiments/dfl_table1.yaml --out RESULTS/dfl_table1
     gyrobot run experiments/dfl_sweep_alpha.yaml --out RESULTS/dfl_sweep_alpha
     gyrobot run experiments/dfl_sweep_initial_error.yaml --out RESULTS/dfl_sweep_initial_error
     gyrobot run experiments/dfl_sweep_poles.yaml --out RESULTS/dfl_sweep_poles
+    gyrobot run experiments/dfl_sweep_gyro_start.yaml --out RESULTS/dfl_sweep_gyro_start
     python experiments/analysis/dfl_ratio_map.py RESULTS [--png docs/figures/dfl_ratio_map.png]
 
 Each dfl_chaos case is paired with the dfl case of the same reference and swept value
@@ -42,6 +43,7 @@ SWEEPS = {
     "dfl_sweep_alpha": ("alpha", lambda r: r["controller.alpha"]),
     "dfl_sweep_initial_error": ("e0 = x(0) - x_r(0) [m]", lambda r: r["robot.x_start"] - 1.0),
     "dfl_sweep_poles": ("|p| [1/s]", lambda r: -r["controller.pole1"]),
+    "dfl_sweep_gyro_start": ("theta_g(0) [rad]", lambda r: r["gyroscope.theta_start"]),
 }
 
 
@@ -104,10 +106,12 @@ def draw(tables: dict, png: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    names = [n for n in ("dfl_sweep_alpha", "dfl_sweep_initial_error", "dfl_sweep_poles")
-             if n in tables]
-    fig, axes = plt.subplots(1, len(names), figsize=(4.0 * len(names), 3.4), squeeze=False)
-    for ax, name in zip(axes[0], names, strict=True):
+    names = [n for n in ("dfl_sweep_alpha", "dfl_sweep_initial_error", "dfl_sweep_poles",
+                         "dfl_sweep_gyro_start") if n in tables]
+    ncols = 2 if len(names) == 4 else len(names)
+    nrows = math.ceil(len(names) / ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 3.4 * nrows), squeeze=False)
+    for ax, name in zip(axes.flat, names, strict=False):
         t = tables[name]
         label = SWEEPS[name][0]
         groups = t.groupby(t["case"].str.extract(r"_(circle|sine|sinc)", expand=False)
@@ -137,8 +141,8 @@ def draw(tables: dict, png: Path) -> None:
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3, which="both")
         ax.set_title(name, fontsize=9)
-        ax.legend(fontsize=6, loc="lower right" if name == "dfl_sweep_initial_error"
-                  else "upper left")
+        ax.legend(fontsize=6, loc="upper left" if name in ("dfl_sweep_alpha", "dfl_sweep_poles")
+                  else "lower right")
     fig.suptitle("Anti-control with a well-posed law: energy of dfl_chaos relative to dfl "
                  "(below 1 = saves energy)", fontsize=9)
     fig.tight_layout()
@@ -150,7 +154,7 @@ def draw(tables: dict, png: Path) -> None:
 def main(argv=None) -> int:
     """Print the tables; draw the map with ``--png``."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("results", type=Path, help="folder holding the four result folders")
+    parser.add_argument("results", type=Path, help="folder holding the five result folders")
     parser.add_argument("--png", type=Path, help="write the ratio map here")
     args = parser.parse_args(argv)
     tables = {}
