@@ -172,7 +172,7 @@ def initialised(system, slaves: dict[str, Slave] | None = None, observers=()):
 
 
 def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
-               native: bool | None = None) -> RunResult:
+               native: bool | None = None, observers=()) -> RunResult:
     """Run ``system`` and return its result; a failure during the run does not raise.
 
     Parameters
@@ -187,6 +187,10 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
         The stepping loop, as :func:`orchestrator.cosim.loop.run_loop` (None: the
         compiled loop whenever it can run the system, False: the reference loop);
         ``result.metadata["loop"]`` says which one ran.
+    observers : sequence of Observer
+        Observers of the loop besides the run's own Recorder (e.g. a
+        :class:`~orchestrator.cosim.observers.StepRecorder` for the metrics), attached at
+        the initialisation; what they hold after a failure stays.
 
     Returns
     -------
@@ -213,13 +217,14 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
                 f"are kept"))
 
     try:
-        initialise(p, *_values(system), [recorder])
+        observers = [recorder, *observers]
+        initialise(p, *_values(system), observers)
         t_loop = _time.perf_counter()
         if progress is not None:
             progress.start(p.n_steps)
         tick(0)
         chunk = max(1, min(p.n_steps // 200, _interrupt.CHECK_EVERY))
-        run_loop(p, [recorder], progress=tick, chunk=chunk, native=native)
+        run_loop(p, observers, progress=tick, chunk=chunk, native=native)
     except RunFailedError as exc:
         failure = exc.failure
     finally:

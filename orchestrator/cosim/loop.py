@@ -166,7 +166,8 @@ def run_loop(p, observers=(), progress=None, chunk: int = 0, native: bool | None
         Steps between two progress calls (0: only at the end).
     native : bool or None
         None: the compiled loop whenever it can (built, not switched off by
-        ``GYROBOT_NATIVE=0``, every slave an FMU, at most a Recorder observing, no
+        ``GYROBOT_NATIVE=0``, every slave an FMU, at most a Recorder and a StepRecorder
+        observing, no
         refresh before a Gauss-Seidel slot), else the reference loop; True: the compiled
         loop; False: the reference loop.
 
@@ -191,7 +192,8 @@ def run_loop(p, observers=(), progress=None, chunk: int = 0, native: bool | None
         if native:
             raise ValueError("the native loop cannot run this plan: "
                              + (unavailable_reason() or "not every slave is an FMU, an "
-                                "observer other than a Recorder, or the coupling needs a "
+                                "observer other than a Recorder and a StepRecorder, or the "
+                                "coupling needs a "
                                 "refresh before a slot"))
     p.loop = "python"
     run_reference(p, observers, progress, chunk)

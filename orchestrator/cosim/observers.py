@@ -7,9 +7,12 @@ recorded-only outputs are read on the steps some observer observes (and, for an 
 with a step multiple m, at the end of its own step if an observed count falls before
 its next one), so an observer sees every output the plan reads.
 
-:class:`Recorder` keeps rows of the recorded variables and gives the DataFrame. The
-compiled loop records natively into a Recorder's buffers; with any other observer the run
-uses the reference loop (:func:`orchestrator.cosim.loop.run_loop`).
+:class:`Recorder` keeps rows of the recorded variables and gives the DataFrame;
+:class:`StepRecorder` keeps rows of a few variables at EVERY communication step, whatever
+the record interval (the experiment's metrics are computed from it: the record interval
+decides only what is stored). The compiled loop records natively into the buffers of one
+Recorder and one StepRecorder; with any other observer the run uses the reference loop
+(:func:`orchestrator.cosim.loop.run_loop`).
 """
 
 from __future__ import annotations
@@ -137,3 +140,36 @@ class Recorder(Observer):
         import pandas as pd
 
         return pd.DataFrame(self.columns())
+
+
+class StepRecorder(Recorder):
+    """Rows of a few variables at every communication step (``every`` = 1), t0 included.
+
+    The variables of the experiment's metrics (:mod:`orchestrator.results.metrics`), so
+    that the metrics see every step whatever the record interval. Those not in the plan's
+    stores (neither connected nor recorded) are left out, as a Recorder does.
+
+    Parameters
+    ----------
+    record : list of (str, str)
+        The ``(instance, variable)`` pairs, in the order of the columns.
+    """
+
+    def __init__(self, record):
+        super().__init__(record, every=1)
+
+    @classmethod
+    def of_names(cls, names) -> StepRecorder:
+        """The step recorder of ``instance.variable`` names (split at the first dot).
+
+        Parameters
+        ----------
+        names : iterable of str
+            E.g. ``["robot.v", "robot.omega"]``; duplicates are kept once.
+
+        Returns
+        -------
+        StepRecorder
+        """
+        pairs = [tuple(n.split(".", 1)) for n in dict.fromkeys(names) if "." in n]
+        return cls(pairs)

@@ -1,16 +1,19 @@
-"""Per-run metrics of an experiment: plain numpy functions on the recorded DataFrame.
+"""Per-run metrics of an experiment: plain numpy functions on a run's columns.
 
-The DataFrame is a run's ``result.dataframe``: a ``time`` column [s] and one
-``instance.variable`` column per recorded variable, one row per RECORDED sample (every
-``record.interval`` seconds, t0 included). Which columns are the velocity pair, the
-torques, the position and the reference is the experiment's ``metrics:`` section
-(:class:`MetricSpec`). :func:`compute` returns every metric of :data:`METRICS`, NaN where
-it cannot be computed (a variable not given, no sample, a failed run's empty record).
+The columns are those of a :class:`~orchestrator.cosim.observers.StepRecorder` run beside
+the record (:func:`orchestrator.sweep.runner.run_case`): a ``time`` column [s] and one
+``instance.variable`` column per variable the metrics read (:func:`step_variables`), one
+row per COMMUNICATION STEP (t0 included), whatever the record interval: the record
+interval decides only what is stored, never a metric. Which columns are the velocity
+pair, the torques, the position and the reference is the experiment's ``metrics:``
+section (:class:`MetricSpec`). :func:`compute` returns every metric of :data:`METRICS`,
+NaN where it cannot be computed (a variable not given, no sample, a failed run's empty
+record).
 
-The paper's energy (eq 30) is the PLAIN SUM over the recorded samples of v^2 + w^2: its
-value depends on the record interval (halve the interval and the sum doubles), so the
-summary also gives ``record_interval``, ``horizon``, ``n_samples`` and the dt-weighted
-integral, which does not.
+The paper's energy (eq 30) is the PLAIN SUM over the steps of v^2 + w^2: its value
+depends on the communication step (halve the step and the sum doubles), so the summary
+also gives ``horizon``, ``n_samples`` (the steps' grid points summed) and the dt-weighted
+integral, which does not (up to the discretisation error).
 """
 
 from __future__ import annotations
@@ -78,6 +81,25 @@ class MetricSpec(BaseModel):
         return out
 
 
+def step_variables(spec: MetricSpec | None) -> list[str]:
+    """The ``instance.variable`` names the metrics read at every step.
+
+    Parameters
+    ----------
+    spec : MetricSpec or None
+        The experiment's metrics.
+
+    Returns
+    -------
+    list of str
+        :meth:`MetricSpec.variables`' names, then ``singular`` (without a spec: the
+        default ``singular`` alone).
+    """
+    if spec is None:
+        return [MetricSpec().singular]
+    return [*spec.variables().values(), spec.singular]
+
+
 def windows(spec: MetricSpec | None, t0: float, stop: float) -> dict:
     """The time windows the metrics are computed over (for the result files' metadata).
 
@@ -142,14 +164,15 @@ def energy_sum(a: np.ndarray, b: np.ndarray) -> float:
     Parameters
     ----------
     a, b : array_like
-        The pair at the recorded samples, of equal length: (v [m/s], omega [rad/s]) or
-        the torques (tau1, tau2) [N m].
+        The pair at the samples, of equal length (in :func:`compute`: every
+        communication step, t0 included): (v [m/s], omega [rad/s]) or the torques
+        (tau1, tau2) [N m].
 
     Returns
     -------
     float
-        ``sum_k a_k^2 + b_k^2``, per sample and not per second (halve the record interval
-        and it doubles): m^2/s^2 + rad^2/s^2 for (v, omega), N^2 m^2 for torques. NaN when
+        ``sum_k a_k^2 + b_k^2``, per sample and not per second (halve the step and it
+        doubles): m^2/s^2 + rad^2/s^2 for (v, omega), N^2 m^2 for torques. NaN when
         there is no sample.
     """
     a, b = np.asarray(a, float), np.asarray(b, float)
@@ -159,7 +182,7 @@ def energy_sum(a: np.ndarray, b: np.ndarray) -> float:
 def energy_integral(t: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     """The integral of ``a^2 + b^2`` over time, by the trapezoidal rule.
 
-    Unlike :func:`energy_sum` it does not depend on the record interval, up to the
+    Unlike :func:`energy_sum` it does not scale with the sampling step, up to the
     trapezoidal rule's error (``(t_end - t0) h^2 f'' / 12`` on a uniform grid of step h).
 
     Parameters
@@ -234,13 +257,15 @@ def peak_abs(a: np.ndarray) -> float:
 
 def compute(df, spec: MetricSpec | None, record_interval: float = math.nan,
             horizon: float = math.nan) -> dict[str, float]:
-    """Every metric of :data:`METRICS` for one run's recorded DataFrame.
+    """Every metric of :data:`METRICS` for one run's columns.
 
     Parameters
     ----------
-    df : pandas.DataFrame
-        The run's record: a ``time`` column [s] and one ``instance.variable`` column per
-        recorded variable (may be empty: a run that failed before its first sample).
+    df : pandas.DataFrame or mapping of str to array_like
+        A ``time`` column [s] and one ``instance.variable`` column per variable, one row
+        per sample: every communication step (a StepRecorder's ``columns()``, as the
+        sweeps pass), or a run's record (may be empty: a run that failed before its
+        first sample).
     spec : MetricSpec or None
         Which columns are the velocity and torque pairs, the position and the reference;
         None: only the counts, times and ``singular_steps`` (default column) are given.
@@ -264,34 +289,38 @@ def compute(df, spec: MetricSpec | None, record_interval: float = math.nan,
         - ``peak_v`` [m/s], ``peak_omega`` [rad/s]: :func:`peak_abs` of the velocity pair;
         - ``singular_steps``: the last recorded value of ``spec.singular`` (an Integer
           count);
-        - ``n_samples``: recorded rows; ``record_interval`` [s] and ``horizon`` [s] as
-          given; ``t_end`` [s]: the last recorded time (< t0 + horizon for a failed run).
+        - ``n_samples``: the rows the metrics saw (``n_steps + 1`` for a finished run
+          with every step); ``record_interval`` [s] (what was stored) and ``horizon`` [s]
+          as given; ``t_end`` [s]: the last time (< t0 + horizon for a failed run).
     """
     out = dict.fromkeys(METRICS, math.nan)
-    cols = set(df.columns)
-    t = df["time"].to_numpy(float) if "time" in cols else np.zeros(0)
-    out.update(n_samples=len(df), record_interval=float(record_interval),
+    cols = {c: np.asarray(df[c]) for c in df}
+    t = cols["time"].astype(float) if "time" in cols else np.zeros(0)
+    out.update(n_samples=len(t), record_interval=float(record_interval),
                horizon=float(horizon), t_end=float(t[-1]) if len(t) else math.nan)
     singular = spec.singular if spec is not None else MetricSpec().singular
-    if singular in cols and len(df):
-        out["singular_steps"] = float(df[singular].iloc[-1])
+    if singular in cols and len(t):
+        out["singular_steps"] = float(cols[singular][-1])
     if spec is None:
         return out
 
     def has(pair):
         return pair is not None and all(c in cols for c in pair)
 
+    def col(c):
+        return cols[c].astype(float)
+
     if has(spec.velocity):
-        v, w = (df[c].to_numpy(float) for c in spec.velocity)
+        v, w = (col(c) for c in spec.velocity)
         out.update(energy_sum=energy_sum(v, w), energy_integral=energy_integral(t, v, w),
                    peak_v=peak_abs(v), peak_omega=peak_abs(w))
     if has(spec.torque):
-        a, b = (df[c].to_numpy(float) for c in spec.torque)
+        a, b = (col(c) for c in spec.torque)
         out.update(torque_energy_sum=energy_sum(a, b),
                    torque_energy_integral=energy_integral(t, a, b))
     if has(spec.position) and has(spec.reference):
-        x, y = (df[c].to_numpy(float) for c in spec.position)
-        xr, yr = (df[c].to_numpy(float) for c in spec.reference)
+        x, y = (col(c) for c in spec.position)
+        xr, yr = (col(c) for c in spec.reference)
         rms, mx = position_errors(t, x, y, xr, yr, float(spec.transient))
         out.update(rms_position_error=rms, max_position_error=mx)
     return out

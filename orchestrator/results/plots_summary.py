@@ -141,14 +141,16 @@ def _sweep_axis(result) -> tuple[str, dict]:
 
 def _sweep_metrics(summary) -> tuple[list[str], str]:
     """The sweep plot's metrics, and the note on one left out: energy_integral is
-    energy_sum times the record interval when every case has the same interval."""
+    energy_sum times the communication step (the metrics' sampling step, horizon /
+    (n_samples - 1)) when every case has the same step."""
     metrics = [m for m in SWEEP_METRICS if m in summary and summary[m].notna().any()]
-    if {"energy_sum", "energy_integral"} <= set(metrics) and "record_interval" in summary \
-            and summary["record_interval"].nunique() <= 1:
-        metrics.remove("energy_integral")
-        dt = summary["record_interval"].iloc[0]
-        return metrics, f"energy_integral ~ energy_sum x {dt:g} s (one record interval): " \
-                        f"not drawn"
+    if {"energy_sum", "energy_integral"} <= set(metrics) and \
+            {"horizon", "n_samples"} <= set(summary):
+        steps = (summary["horizon"] / (summary["n_samples"] - 1)).round(12)
+        if steps.nunique() == 1:
+            metrics.remove("energy_integral")
+            return metrics, f"energy_integral ~ energy_sum x {steps.iloc[0]:g} s (one " \
+                            f"communication step): not drawn"
     return metrics, ""
 
 

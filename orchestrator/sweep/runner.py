@@ -28,6 +28,7 @@ import pandas as pd
 
 from orchestrator import interrupt as _interrupt
 from orchestrator.cosim.execution import RunResult, make_slaves
+from orchestrator.cosim.observers import StepRecorder
 from orchestrator.results import metrics as _metrics
 from orchestrator.results import summary as _summary
 from orchestrator.sweep.cases import Case, Experiment
@@ -74,7 +75,8 @@ class CaseOutcome:
     worker: str
 
 
-def summary_row(case: Case, res: RunResult, message: str, spec, wall: float) -> dict:
+def summary_row(case: Case, res: RunResult, message: str, spec, wall: float,
+                steps: Mapping | None = None) -> dict:
     """The summary row of a finished case.
 
     Parameters
@@ -88,6 +90,10 @@ def summary_row(case: Case, res: RunResult, message: str, spec, wall: float) -> 
         The experiment's metrics (:mod:`orchestrator.results.metrics`).
     wall : float
         The case's wall time [s].
+    steps : mapping of str to numpy.ndarray, optional
+        The metrics' variables at every communication step (a
+        :class:`~orchestrator.cosim.observers.StepRecorder`'s ``columns()``), which the
+        metrics are computed from; None: from the recorded rows (``res.columns``).
 
     Returns
     -------
@@ -96,8 +102,8 @@ def summary_row(case: Case, res: RunResult, message: str, spec, wall: float) -> 
         message, wall_time_s.
     """
     s = case.system
-    values = _metrics.compute(res.dataframe, spec, record_interval=s.h * s.record_every,
-                              horizon=s.stop - s.t0)
+    values = _metrics.compute(res.columns if steps is None else steps, spec,
+                              record_interval=s.h * s.record_every, horizon=s.stop - s.t0)
     sample = {} if case.sample is None else {"sample": case.sample}
     return {"case": case.id, "name": case.name, **sample, **case.overrides, **values,
             "status": res.status, "message": message, "wall_time_s": wall}
@@ -127,9 +133,10 @@ def run_case(case, spec) -> CaseOutcome:
 
     t = _time.perf_counter()
     slaves = {}
+    steps = StepRecorder.of_names(_metrics.step_variables(spec))  # every step's metrics
     try:
         slaves = make_slaves(case.system)
-        res = run_system(case.system, slaves=slaves)
+        res = run_system(case.system, slaves=slaves, observers=[steps])
         cleanup(slaves, res.failure.instance if res.failure else None)
         message = res.message
     except Exception as exc:  # run_system reports run failures; anything else lands here
@@ -138,7 +145,8 @@ def run_case(case, spec) -> CaseOutcome:
         res = _failed_run()
         message = f"{type(exc).__name__}: {exc}"
     wall = _time.perf_counter() - t
-    row = summary_row(case, res, message, spec, wall)
+    row = summary_row(case, res, message, spec, wall,
+                      steps.columns() if steps.real is not None else None)
     return CaseOutcome(case.id, row, res, f"{socket.gethostname()}:{os.getpid()}")
 
 

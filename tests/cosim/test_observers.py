@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pandas as pd
 
-from orchestrator.cosim.observers import Recorder
+from orchestrator.cosim.observers import Recorder, StepRecorder
 
 
 def _plan():
@@ -47,3 +47,22 @@ def test_the_dataframe_holds_the_rows_recorded_so_far():
     df = rec.to_dataframe()
     assert len(df) == 1 and df["time"].tolist() == [0.5] and df["a.x"].tolist() == [4.0]
     assert np.isnan(rec.real[1:]).all()  # rows not reached stay NaN
+
+
+def test_a_step_recorder_keeps_every_step_of_its_variables():
+    """StepRecorder.of_names: split at the first dot, duplicates once, names outside the
+    stores left out; a row at every count 0 .. n_steps, the grid t0 + n h."""
+    p = _plan()
+    rec = StepRecorder.of_names(["a.x", "a.n", "a.x", "a.missing", "nodot"])
+    assert rec.every == 1 and rec.record == [("a", "x"), ("a", "n"), ("a", "missing")]
+    rec.attach(p)
+    assert rec.real.shape == (7, 1) and rec.int.shape == (7, 1)
+    for n in range(7):
+        p.real_store[:] = (0.0, 10.0 + n)
+        p.int_store[:] = (n, 0)
+        rec.observe(n)
+    cols = rec.columns()
+    assert list(cols) == ["time", "a.x", "a.n"]
+    np.testing.assert_allclose(cols["time"], 0.5 + 0.1 * np.arange(7), rtol=0, atol=1e-15)
+    assert cols["time"][-1] == 1.1 and list(cols["a.x"]) == [10.0 + n for n in range(7)]
+    assert list(cols["a.n"]) == list(range(7))

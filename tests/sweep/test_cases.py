@@ -174,16 +174,25 @@ def test_case_id_rules():
 # -- metrics ------------------------------------------------------------------------------
 
 def test_metrics_equal_a_recomputation_from_the_saved_cases(exp_dir, tmp_path):
+    """The metrics of the grid (recorded every 0.01 s) recomputed from the saved cases of
+    the same grid recorded every step (1e-3 s): the metrics see every step whatever the
+    record interval (issue 18), so both summaries agree but for record_interval."""
     exp = load_experiment(exp_dir / "grid.yaml")
-    res = run_experiment(exp, out_dir=tmp_path / "out")
-    assert res.ok and list(res.summary["case"]) == GRID_IDS
+    res = run_experiment(exp, out_dir=tmp_path / "coarse")
+    fine = run_experiment(load_experiment(exp_dir / "grid.yaml",
+                                          overrides={"record.interval": 1e-3}),
+                          out_dir=tmp_path / "out")
+    assert res.ok and fine.ok and list(res.summary["case"]) == GRID_IDS
+    pd.testing.assert_frame_equal(
+        res.summary.drop(columns=["wall_time_s", "record_interval"]),
+        fine.summary.drop(columns=["wall_time_s", "record_interval"]))
     saved = pd.read_parquet(tmp_path / "out" / "summary.parquet")
     csv = pd.read_csv(tmp_path / "out" / "summary.csv")
     for cid in GRID_IDS:
         df = pd.read_parquet(tmp_path / "out" / "cases" / f"{cid}.parquet")
         row = saved.set_index("case").loc[cid]
         t = df["time"].to_numpy()
-        assert len(t) == 21 and t[-1] == pytest.approx(0.2, abs=1e-15)
+        assert len(t) == 201 and t[-1] == pytest.approx(0.2, abs=1e-15)
         v, w = df["controller.v_cmd"].to_numpy(), df["controller.omega_cmd"].to_numpy()
         tau1, tau2 = df["controller.tau1"].to_numpy(), df["controller.tau2"].to_numpy()
         assert row["energy_sum"] == np.sum(v ** 2 + w ** 2)  # eq 30, exactly
@@ -193,7 +202,7 @@ def test_metrics_equal_a_recomputation_from_the_saved_cases(exp_dir, tmp_path):
         assert row["torque_energy_integral"] == pytest.approx(
             trapezoid(tau1 ** 2 + tau2 ** 2, t), rel=1e-13, abs=1e-300)
         late = t >= 0.05 - 1e-12  # transient 0.05 s
-        assert late.sum() == 16
+        assert late.sum() == 151
         dist = [math.hypot(x - math.cos(s), y - math.sin(s))  # the unit circle, by hand
                 for s, x, y in zip(t[late], df["robot.x"][late], df["robot.y"][late],
                                    strict=True)]
@@ -202,7 +211,7 @@ def test_metrics_equal_a_recomputation_from_the_saved_cases(exp_dir, tmp_path):
         assert row["max_position_error"] == pytest.approx(max(dist), rel=1e-9)
         assert row["peak_v"] == np.abs(v).max() and row["peak_omega"] == np.abs(w).max()
         assert row["singular_steps"] == df["controller.singular_steps"].iloc[-1] == 0
-        assert (row["n_samples"], row["record_interval"], row["horizon"]) == (21, 0.01, 0.2)
+        assert (row["n_samples"], row["record_interval"], row["horizon"]) == (201, 1e-3, 0.2)
         assert row["status"] == "ok" and row["message"] == ""
         for col in ("energy_sum", "energy_integral", "rms_position_error"):
             assert csv.set_index("case").loc[cid, col] == row[col]  # %.17g round trip
@@ -214,10 +223,11 @@ def test_metrics_equal_a_recomputation_from_the_saved_cases(exp_dir, tmp_path):
 
 def test_metrics_closed_form_reference_only(exp_dir):
     """Unit circle: v_r = omega_r = 1, so energy_sum = 2 N and the integral 2 T; x_r^2 +
-    y_r^2 = 1 (N, T); |(cos t, sin t) - (-sin t, cos t)| = sqrt 2 at every t."""
+    y_r^2 = 1 (N, T); |(cos t, sin t) - (-sin t, cos t)| = sqrt 2 at every t. N counts
+    every step (0.01 s), not the rows recorded every 0.02 s (issue 18)."""
     res = run_experiment(load_experiment(exp_dir / "reference_only.yaml"))
     row = res.summary.iloc[0]
-    n, T = 26, 0.5  # t = 0, 0.02, ..., 0.5
+    n, T = 51, 0.5  # t = 0, 0.01, ..., 0.5
     assert res.ok and row["case"] == "reference_only" and row["n_samples"] == n
     assert row["energy_sum"] == pytest.approx(2 * n, rel=1e-14)
     assert row["energy_integral"] == pytest.approx(2 * T, rel=1e-14)
@@ -275,7 +285,8 @@ def test_failing_case_is_recorded_and_the_others_complete(exp_dir, tmp_path):
     assert "fmi2ExitInitializationMode" in msg and "m=-1.0" in msg
     assert s.loc["bad_mass", "n_samples"] == 0 and math.isnan(s.loc["bad_mass", "energy_sum"])
     for cid in ("fl_fast", "fl_slow"):
-        assert s.loc[cid, "n_samples"] == 21 and np.isfinite(s.loc[cid, "energy_sum"])
+        # every step of 0.2 s at 1e-3 s (issue 18), whatever the 0.01 s record
+        assert s.loc[cid, "n_samples"] == 201 and np.isfinite(s.loc[cid, "energy_sum"])
     # poles -100 track better after 0.1 s than poles -50
     assert s.loc["fl_fast", "rms_position_error"] < 1e-4
     assert s.loc["fl_fast", "rms_position_error"] < s.loc["fl_slow", "rms_position_error"]

@@ -50,7 +50,10 @@ def test_same_seed_same_cases_and_results_on_every_executor(loop_file, tmp_path,
         assert alone.ok
         mine = frames[frames["case"] == case.id].drop(columns="case").reset_index(drop=True)
         pd.testing.assert_frame_equal(mine, alone.dataframe[mine.columns])
-        tau = alone.dataframe[["controller.tau1", "controller.tau2"]].to_numpy()
+        # the metrics see every step (issue 18): the reference records every step
+        fine = run_system(load_system(loop_file, overrides={**case.applied,
+                                                            "record.interval": 1e-3}))
+        tau = fine.dataframe[["controller.tau1", "controller.tau2"]].to_numpy()
         assert s.loc[case.id, "torque_energy_sum"] == pytest.approx((tau ** 2).sum(), rel=1e-12)
         assert s.loc[case.id, "robot.m"] == case.applied["robot.m"]
     # the mass matters: three masses, three torque energies per law

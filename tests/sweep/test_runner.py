@@ -3,9 +3,11 @@
 - a sweep killed (SIGKILL, the whole process group) after a few cases resumes without
   running a finished case again, and ends with the summary of an uninterrupted run;
 - a failing case is recorded and the others complete; an executor's failure is recorded
-  but not stored, so --resume retries it.
+  but not stored, so --resume retries it;
+- the metrics see every communication step whatever the record interval (issue 18).
 """
 
+import math
 import os
 import signal
 import subprocess
@@ -13,13 +15,17 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 import yaml
+from scipy.integrate import trapezoid
 
 from orchestrator import load_experiment, run_experiment
+from orchestrator.results.metrics import METRICS
 from orchestrator.sweep.executors import SerialExecutor
+from orchestrator.sweep.runner import run_case
 from tests.sweep.conftest import dataset, mass_experiment, without_wall
 
 
@@ -94,7 +100,8 @@ def test_a_failing_case_is_recorded_and_the_others_complete(loop_file, tmp_path)
     assert (s.loc[bad, "status"] == "failed").all()
     assert s.drop(index=bad)["status"].eq("ok").all()
     assert all("fmi2ExitInitializationMode" in m and "m=-1.0" in m for m in s.loc[bad, "message"])
-    assert (s.drop(index=bad)["n_samples"] == 11).all() and (s.loc[bad, "n_samples"] == 0).all()
+    # the metrics' samples: every step of 0.1 s at 1e-3 s (issue 18), not the 11 rows stored
+    assert (s.drop(index=bad)["n_samples"] == 101).all() and (s.loc[bad, "n_samples"] == 0).all()
     assert sorted(dataset(tmp_path)["case"].unique()) == sorted(set(s.index) - set(bad))
     assert sorted(_parts(tmp_path)) == sorted(s.index)  # failed cases are finished too
     # an executor failure is recorded, not stored: --resume runs that case again
@@ -189,3 +196,36 @@ def test_a_transient_longer_than_the_horizon_is_warned(loop_file, tmp_path):
     assert _gyrobot_meta(tmp_path / "summary.parquet")[0]["warnings"] == [text]
     assert _gyrobot_meta(tmp_path / "cases" / f"{res.summary['case'][0]}.parquet")[0][
         "warnings"] == [text]
+
+
+def test_every_metric_is_the_same_at_record_intervals_of_1_10_and_100_steps(loop_file):
+    """Issue 18: the metrics see every communication step whatever the record interval.
+    torque_fl at m = 10 kg (the controller's nominal mass) spikes near t = 0.026 s (its
+    cos(theta) = 0 singularity): the summary rows at record intervals of 1, 10 and 100
+    steps are equal, and equal to numpy/scipy sums over the every-step record; the
+    coarse records' own samples miss the spike by orders of magnitude."""
+    data = mass_experiment(loop_file, stop=0.2)
+    del data["montecarlo"]
+    data["cases"] = data["cases"][:1]
+    data["set"]["robot.m"] = 10.0
+    outcomes = {}
+    for every in (1, 10, 100):
+        data["set"]["record.interval"] = every * 1e-3
+        exp = load_experiment(data)
+        outcomes[every] = run_case(exp.cases[0], exp.metrics)
+    rows = {e: {k: o.row[k] for k in METRICS if k != "record_interval"}
+            for e, o in outcomes.items()}
+    assert rows[1] == rows[10] == rows[100]  # bit for bit (no metric is NaN here)
+    assert [o.row["record_interval"] for o in outcomes.values()] == [1e-3, 1e-2, 1e-1]
+    df = outcomes[1].result.dataframe  # every step recorded: the reference
+    t, v, w = (df[c].to_numpy() for c in ("time", "robot.v", "robot.omega"))
+    tau = df["controller.tau1"].to_numpy() ** 2 + df["controller.tau2"].to_numpy() ** 2
+    row = outcomes[100].row
+    assert row["n_samples"] == len(t) == 201 and row["t_end"] == t[-1] == 0.2
+    assert row["energy_sum"] == pytest.approx(math.fsum(v * v + w * w), rel=1e-13)
+    assert row["energy_integral"] == pytest.approx(trapezoid(v * v + w * w, t), rel=1e-13)
+    assert row["torque_energy_integral"] == pytest.approx(trapezoid(tau, t), rel=1e-13)
+    assert row["peak_v"] == np.abs(v).max() > 1000  # the spike, m/s
+    coarse = outcomes[100].result.dataframe
+    assert len(coarse) == 3 and np.abs(coarse["robot.v"]).max() < 2.0  # missed by the record
+    assert np.abs(outcomes[10].result.dataframe["robot.v"]).max() < 0.2 * row["peak_v"]

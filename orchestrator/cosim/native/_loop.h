@@ -89,6 +89,7 @@ static long long GYRO_FN(run_steps)(gyro_plan *p, gyro_timers *tm, long long k0,
         int st;
 #define STARTS(s) (k % (s)->m == 0) /* the slot steps from t_k */
 #define ENDS(s) (n % (s)->m == 0)   /* its step ends at t_{k+1} */
+#define DUE(e, s) (((e) - n % (e)) % (e) < (s)->m) /* count e*j in n .. n+m-1 */
         if (p->jacobi) { /* every input from t_k: all set, all step, all read */
             for (long long i = 0; i < p->n_seq; i++)
                 if (STARTS(&p->seq[i]) && GYRO_FN(set_inputs)(p, tm, &p->seq[i], k) < 0)
@@ -114,23 +115,22 @@ static long long GYRO_FN(run_steps)(gyro_plan *p, gyro_timers *tm, long long k0,
                 return -1;
         for (long long i = 0; i < p->n_seq; i++) { /* recorded-only reads */
             const gyro_slot *s = &p->seq[i];
-            /* due: its step ends now and a recorded count falls before its next one */
-            if (s->n_rec && ENDS(s) && (p->every - n % p->every) % p->every < s->m &&
+            /* due: its step ends now and a recorded count (of either recording) falls
+             * before its next one */
+            if (s->n_rec && ENDS(s) && (DUE(p->every, s) || DUE(p->every2, s)) &&
                 (st = GYRO_FN(calls)(tm, s, s->rec, s->n_rec)) > 1)
                 return fail(p, GYRO_RECORDED, st, s->index, k);
         }
         for (long long j = 0; j < p->n_rs; j++) /* NaN check */
             if (!isfinite(p->rs[j]))
                 return fail(p, GYRO_NONFINITE, 0, -1, k);
-        if (n % p->every == 0) { /* observe: the recorder's row */
-            double *rr = p->rec_real + p->rows * p->n_rec_real;
-            int *ri = p->rec_int + p->rows * p->n_rec_int;
-            for (long long j = 0; j < p->n_rec_real; j++)
-                rr[j] = p->rs[p->rec_real_idx[j]];
-            for (long long j = 0; j < p->n_rec_int; j++)
-                ri[j] = p->ints[p->rec_int_idx[j]];
-            p->rows++;
-        }
+        if (n % p->every == 0) /* observe: the recorder's row */
+            record_row(p, p->n_rec_real, p->rec_real_idx, p->rec_real, p->n_rec_int,
+                       p->rec_int_idx, p->rec_int, &p->rows);
+        if (n % p->every2 == 0) /* and the second recording's */
+            record_row(p, p->n_rec2_real, p->rec2_real_idx, p->rec2_real, p->n_rec2_int,
+                       p->rec2_int_idx, p->rec2_int, &p->rows2);
+#undef DUE
 #undef STARTS
 #undef ENDS
     }

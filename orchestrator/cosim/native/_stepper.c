@@ -136,6 +136,16 @@ typedef struct {
     long long fail_slot; /* index of the slave */
     long long fail_k;    /* the step */
     long long fail_seen; /* GYRO_STEP_FLAGS: the slave's messages before that step */
+    /* the second recording (a StepRecorder: the metrics' variables, every step), laid
+     * out as the first; every2 = n_steps + 1 without one */
+    long long every2;
+    long long n_rec2_real;
+    const long long *rec2_real_idx;
+    double *rec2_real;
+    long long n_rec2_int;
+    const long long *rec2_int_idx;
+    int *rec2_int;
+    long long rows2;
 } gyro_plan;
 
 /* what gyro_run_timed measures (benchmarks) */
@@ -175,6 +185,10 @@ static const gyro_field_t gyro_fields[] = {
     GYRO_F(gyro_plan, rec_int_idx), GYRO_F(gyro_plan, rec_int), GYRO_F(gyro_plan, rows),
     GYRO_F(gyro_plan, fail_where), GYRO_F(gyro_plan, fail_status),
     GYRO_F(gyro_plan, fail_slot), GYRO_F(gyro_plan, fail_k), GYRO_F(gyro_plan, fail_seen),
+    GYRO_F(gyro_plan, every2), GYRO_F(gyro_plan, n_rec2_real),
+    GYRO_F(gyro_plan, rec2_real_idx), GYRO_F(gyro_plan, rec2_real),
+    GYRO_F(gyro_plan, n_rec2_int), GYRO_F(gyro_plan, rec2_int_idx),
+    GYRO_F(gyro_plan, rec2_int), GYRO_F(gyro_plan, rows2),
     GYRO_SIZE(gyro_timers), GYRO_F(gyro_timers, t_step), GYRO_F(gyro_timers, t_xfer),
     GYRO_F(gyro_timers, n_xfer),
 };
@@ -221,6 +235,20 @@ static void gather(const gyro_plan *p, const gyro_slot *s)
         s->real_in_buf[j] = p->rs[s->real_in_idx[j]];
     for (long long j = 0; j < s->n_int_in; j++)
         s->int_in_buf[j] = p->ints[s->int_in_idx[j]];
+}
+
+/* one row of a recording: the stores' values at its indices, into row *rows */
+static void record_row(const gyro_plan *p, long long n_real, const long long *real_idx,
+                       double *real, long long n_int, const long long *int_idx, int *ints,
+                       long long *rows)
+{
+    double *rr = real + *rows * n_real;
+    int *ri = ints + *rows * n_int;
+    for (long long j = 0; j < n_real; j++)
+        rr[j] = p->rs[real_idx[j]];
+    for (long long j = 0; j < n_int; j++)
+        ri[j] = p->ints[int_idx[j]];
+    (*rows)++;
 }
 
 static int step_call(const gyro_slot *s, double t)

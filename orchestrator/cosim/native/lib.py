@@ -48,7 +48,8 @@ class Slot(ctypes.Structure):
 
 
 class CPlan(ctypes.Structure):
-    """``gyro_plan``: the compiled plan, the recorder's buffers and the failure report."""
+    """``gyro_plan``: the compiled plan, the recorder's buffers, the failure report and
+    the second recording's buffers (a StepRecorder's)."""
 
     _fields_ = [("n_seq", _c_ll), ("seq", ctypes.POINTER(Slot)),
                 ("n_refresh", _c_ll), ("refresh", ctypes.POINTER(Slot)),
@@ -62,7 +63,11 @@ class CPlan(ctypes.Structure):
                 ("rec_int", ctypes.c_void_p),
                 ("rows", _c_ll),
                 ("fail_where", ctypes.c_int), ("fail_status", ctypes.c_int),
-                ("fail_slot", _c_ll), ("fail_k", _c_ll), ("fail_seen", _c_ll)]
+                ("fail_slot", _c_ll), ("fail_k", _c_ll), ("fail_seen", _c_ll),
+                ("every2", _c_ll), ("n_rec2_real", _c_ll),
+                ("rec2_real_idx", ctypes.c_void_p), ("rec2_real", ctypes.c_void_p),
+                ("n_rec2_int", _c_ll), ("rec2_int_idx", ctypes.c_void_p),
+                ("rec2_int", ctypes.c_void_p), ("rows2", _c_ll)]
 
 
 class Timers(ctypes.Structure):

@@ -7,7 +7,8 @@ call, time and message (``tests/cosim/native/test_loop.py``).
 It runs a plan when every slave is an FMU -- FMI 2.0 or 3.0, mixed as they come -- whose
 bound calls were not replaced after ``bind()``, the coupling needs no Gauss-Seidel
 refresh before a slot, and the observers are at most one
-:class:`~orchestrator.cosim.observers.Recorder` (recorded natively into its buffers);
+:class:`~orchestrator.cosim.observers.Recorder` and one
+:class:`~orchestrator.cosim.observers.StepRecorder` (recorded natively into their buffers);
 :func:`compile_plan` returns None otherwise, and the reference loop runs.
 """
 
@@ -19,7 +20,7 @@ import numpy as np
 
 from orchestrator.cosim import failures
 from orchestrator.cosim.native.lib import Call, CPlan, Slot, Timers, load
-from orchestrator.cosim.observers import Recorder
+from orchestrator.cosim.observers import Recorder, StepRecorder
 
 #: gyro_plan.fail_where -> (the call as the reference loop names it, time is t_k or
 #: t_{k+1}); NONFINITE (a non-finite value in the store after the step) is reported by
@@ -36,9 +37,10 @@ class NativeLoop:
     the C structures point to. ``timers`` (a :class:`~orchestrator.cosim.native.lib.Timers`)
     when compiled with ``timed=True``, else None."""
 
-    def __init__(self, plan_struct, keep, recorder, timers=None):
+    def __init__(self, plan_struct, keep, recorder, timers=None, steps=None):
         self.c = plan_struct
         self.recorder = recorder
+        self.steps = steps  # the StepRecorder, or None
         self.timers = timers
         self._keep = keep
         lib = load()
@@ -70,7 +72,8 @@ def compile_plan(p, observers=(), timed: bool = False) -> NativeLoop | None:
     p : Plan
         The plan, initialised.
     observers : sequence of Observer
-        At most one :class:`~orchestrator.cosim.observers.Recorder` (attached to ``p``).
+        At most one :class:`~orchestrator.cosim.observers.Recorder` and one
+        :class:`~orchestrator.cosim.observers.StepRecorder` (attached to ``p``).
     timed : bool
         Run ``gyro_run_timed`` (benchmarks): the time inside the DoStep and get/set calls
         in ``loop.timers``.
@@ -82,10 +85,11 @@ def compile_plan(p, observers=(), timed: bool = False) -> NativeLoop | None:
     """
     if load() is None or any(p.pre.get(i) for i in p.order):
         return None
-    observers = list(observers)
-    if len(observers) > 1 or any(type(o) is not Recorder for o in observers):
+    recs, steps = _split(observers)
+    if recs is None:
         return None
-    rec = observers[0] if observers else None
+    rec = recs[0] if recs else None
+    step_rec = steps[0] if steps else None
     natives = [getattr(s, "native_calls", lambda: None)() for s in p.slaves]
     if any(n is None for n in natives):
         return None
@@ -117,7 +121,7 @@ def compile_plan(p, observers=(), timed: bool = False) -> NativeLoop | None:
         s.int_in_buf = _ptr(sp.in_int_buf)
         s.n_push, s.push = call_array(nat["push"])
         s.n_pull, s.pull = call_array(nat["pull"])
-        s.n_rec, s.rec = call_array(nat["pull_recorded"] if rec is not None else [])
+        s.n_rec, s.rec = call_array(nat["pull_recorded"] if recs or steps else [])
         return s
 
     seq = (Slot * max(1, len(p.order)))(*[slot(i) for i in p.order])
@@ -126,14 +130,30 @@ def compile_plan(p, observers=(), timed: bool = False) -> NativeLoop | None:
     c = CPlan(n_seq=len(p.order), seq=seq, n_refresh=len(p.refresh), refresh=refresh,
               jacobi=int(p.algorithm in ("jacobi", "jacobi-libcosim")),
               t0=p.t0, h=p.h, rs=_ptr(p.real_store), n_rs=p.real_store.size,
-              ints=_ptr(p.int_store), every=p.n_steps + 1)
+              ints=_ptr(p.int_store), every=p.n_steps + 1, every2=p.n_steps + 1)
     if rec is not None:
         c.every, c.rows = rec.every, rec.rows
         c.n_rec_real, c.rec_real_idx = idx(rec.real_idx)
         c.n_rec_int, c.rec_int_idx = idx(rec.int_idx)
         c.rec_real, c.rec_int = _ptr(rec.real), _ptr(rec.int)
+    if step_rec is not None:
+        c.every2, c.rows2 = step_rec.every, step_rec.rows
+        c.n_rec2_real, c.rec2_real_idx = idx(step_rec.real_idx)
+        c.n_rec2_int, c.rec2_int_idx = idx(step_rec.int_idx)
+        c.rec2_real, c.rec2_int = _ptr(step_rec.real), _ptr(step_rec.int)
     keep.append(p)  # the numpy buffers the structure points into
-    return NativeLoop(c, keep, rec, Timers() if timed else None)
+    return NativeLoop(c, keep, rec, Timers() if timed else None, step_rec)
+
+
+def _split(observers):
+    """``(recorders, step_recorders)`` of ``observers``, at most one of each; ``(None,
+    None)`` if there is another observer or more than one of either kind."""
+    observers = list(observers)
+    recs = [o for o in observers if type(o) is Recorder]
+    steps = [o for o in observers if type(o) is StepRecorder]
+    if len(recs) > 1 or len(steps) > 1 or len(recs) + len(steps) < len(observers):
+        return None, None
+    return recs, steps
 
 
 def _ptr(a) -> int | None:
@@ -169,6 +189,8 @@ def run_native(p, loop: NativeLoop, progress=None, chunk: int = 0) -> None:
         reached = loop.run(k, end)
         if rec is not None:
             rec.rows = loop.c.rows
+        if loop.steps is not None:
+            loop.steps.rows = loop.c.rows2
         if reached < 0:
             _raise_failure(p, loop.c)
         k = end

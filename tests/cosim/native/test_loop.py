@@ -27,7 +27,7 @@ from orchestrator.cosim.fmi2 import FMUSlave
 from orchestrator.cosim.loop import run_loop
 from orchestrator.cosim.native import lib as native
 from orchestrator.cosim.native.loop import compile_plan, run_native
-from orchestrator.cosim.observers import Observer, Recorder
+from orchestrator.cosim.observers import Observer, Recorder, StepRecorder
 from orchestrator.cosim.slave import SIDES
 from orchestrator.errors import RunFailedError
 from tests import mocks
@@ -819,3 +819,38 @@ def test_an_unknown_observer_runs_the_reference_loop(fmu_dir):
         assert run_loop(p, [rec2, counter]) == "python"
         assert [n for n, _ in counter.seen] == list(range(0, system.n_steps + 1, 4))
         assert_same_records(alone, recorded(rec2))
+
+
+@pytest.mark.parametrize("multiples", [None, DECIMATED])
+def test_a_step_recorder_beside_the_recorder_bit_identical(fmu_dir, multiples):
+    """Issue 18: a StepRecorder (every step) beside the Recorder (every 10th): the
+    compiled loop runs both; each recording is bit for bit the reference loop's; the
+    StepRecorder's rows at the recorded counts are the Recorder's own values; the
+    recorded-only outputs (controller.e_x, the Integer singular_steps) are read at every
+    step (the get/set calls counted as by the documented semantics, every = 1)."""
+    system = load_system(circle(multiples=multiples), fmu_dir=fmu_dir)
+    names = ["robot.x", "controller.e_x", "controller.singular_steps", "robot.nothing"]
+    runs = {}
+    for native_loop in (True, False):
+        rec, steps = Recorder.of(system), StepRecorder.of_names(names)
+        with initialised(system, observers=[rec, steps]) as p:
+            if native_loop:
+                loop = compile_plan(p, [rec, steps], timed=True)
+                assert loop is not None and loop.steps is steps
+                run_native(p, loop)
+                assert loop.timers.n_xfer == _expected_xfer(p, steps)
+            else:
+                assert run_loop(p, [rec, steps], native=False) == "python"
+            runs[native_loop] = (recorded(rec), recorded(steps), rec.columns(),
+                                 steps.columns())
+    nat, py = runs[True], runs[False]
+    assert_same_records(nat[0], py[0])
+    assert_same_records(nat[1], py[1])
+    cols, stored = nat[3], nat[2]
+    assert list(cols) == ["time", "robot.x", "controller.e_x", "controller.singular_steps"]
+    assert len(cols["time"]) == system.n_steps + 1 == 241 and cols["time"][-1] == 0.24
+    m = (multiples or {}).get("controller", 1)  # read at the end of each of its steps
+    assert np.unique(cols["controller.e_x"]).size == system.n_steps // m + 1
+    every = system.record_every
+    for name in names[:3]:
+        assert cols[name][::every].tobytes() == stored[name].tobytes(), name
