@@ -12,9 +12,10 @@
 #     (4 min 20 s measured on 2026-12-17 with nothing else running)
 #     (gyrobot run ... --executor processes --workers 2). 4 s includes torque_fl's second
 #     cos(theta) = 0 crossing of the circle (t ~ pi s), the event that decides its error;
-#   - record interval 0.01 s (every 10th step; ~80 kB per case on disk), so the energies
-#     reported are the interval-independent integrals (energy_integral,
-#     torque_energy_integral), not eq 30's plain sums;
+#   - record interval 0.01 s (every 10th step stored; ~80 kB per case on disk). The
+#     metrics are computed on EVERY step all the same (issue 18: a 0.01 s record misses
+#     torque_fl's singular spikes, which last a few steps); the energies reported are
+#     the integrals (energy_integral, torque_energy_integral), not eq 30's plain sums;
 #   - tracking error (rms/max_position_error) taken over t >= 1 s.
 # Results: docs/reproduction.md, section "Monte Carlo over the plant mass".
 name: mass_montecarlo

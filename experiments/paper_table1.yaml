@@ -5,9 +5,10 @@
 # The paper states only the poles (-100 for fl, section 8.1; -150 for fl_chaos, 8.2) and
 # the curves. Everything else is OUR choice, stated here and identical for both laws:
 #   - horizon 10 s, communication step 1e-3 s, Gauss-Seidel (the base system's);
-#   - record.interval = step: eq 30 is a PLAIN SUM over the recorded samples, so it scales
-#     with 1/interval (a 1e-2 s record gives a sum 10x smaller); energy_integral, the
-#     dt-weighted integral, is printed beside it and does not depend on the interval;
+#   - record.interval = step (every step stored). The metrics see every step whatever
+#     the interval (docs/experiments.md, "Metrics"): eq 30 is a PLAIN SUM over the
+#     steps, so it scales with 1/step (h = 2e-3 gives about half); energy_integral, the
+#     dt-weighted integral, is printed beside it and does not scale with the step;
 #   - alpha = 0.01 (the controller's default; the paper gives only 1e-10 <= alpha <= 1);
 #   - the robot starts ON the reference's start pose (zero initial error), so the plain
 #     sum is not dominated by an arbitrary start transient: circle (1, 0, pi/2), sine

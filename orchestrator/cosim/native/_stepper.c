@@ -137,7 +137,7 @@ typedef struct {
     long long fail_k;    /* the step */
     long long fail_seen; /* GYRO_STEP_FLAGS: the slave's messages before that step */
     /* the second recording (a StepRecorder: the metrics' variables, every step), laid
-     * out as the first; every2 = n_steps + 1 without one */
+     * out as the first; every2 = 2^62 without one (never due) */
     long long every2;
     long long n_rec2_real;
     const long long *rec2_real_idx;

@@ -30,6 +30,8 @@ WHERE = {1: (failures.SET_INPUTS, 0), 2: (failures.DO_STEP, 0),
          5: (failures.GET_REFRESH, 1), 6: (failures.GET_RECORDED, 1)}
 NONFINITE = 7
 STEP_FLAGS = 8  # fmi3DoStep set terminateSimulation or earlyReturn: the slave decides
+NEVER = 1 << 62  # gyro_plan.every2 without a StepRecorder: no count is its multiple, and
+# none falls within a step multiple of it (its recorded-only reads are never due)
 
 
 class NativeLoop:
@@ -130,7 +132,7 @@ def compile_plan(p, observers=(), timed: bool = False) -> NativeLoop | None:
     c = CPlan(n_seq=len(p.order), seq=seq, n_refresh=len(p.refresh), refresh=refresh,
               jacobi=int(p.algorithm in ("jacobi", "jacobi-libcosim")),
               t0=p.t0, h=p.h, rs=_ptr(p.real_store), n_rs=p.real_store.size,
-              ints=_ptr(p.int_store), every=p.n_steps + 1, every2=p.n_steps + 1)
+              ints=_ptr(p.int_store), every=p.n_steps + 1, every2=NEVER)
     if rec is not None:
         c.every, c.rows = rec.every, rec.rows
         c.n_rec_real, c.rec_real_idx = idx(rec.real_idx)
