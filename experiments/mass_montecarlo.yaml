@@ -9,7 +9,9 @@
 # Everything else is paper_fig7.yaml's setting (start 0.1 m / 0.1 rad off the circle,
 # poles -100 / -150, alpha = 0.01, eps = 1e-3), except:
 #   - horizon 4 s (instead of 10 s), so that 1000 cases run in under 5 minutes on 2 cores
-#     (4 min 20 s measured on 2026-12-17 with nothing else running)
+#     (4 min 20 s measured on 2026-12-17 with nothing else running, before the metrics
+#     ran on every step; 38 min 24 s with them on a machine loaded 4-5x, not re-measured
+#     idle)
 #     (gyrobot run ... --executor processes --workers 2). 4 s includes torque_fl's second
 #     cos(theta) = 0 crossing of the circle (t ~ pi s), the event that decides its error;
 #   - record interval 0.01 s (every 10th step stored; ~80 kB per case on disk). The
