@@ -189,12 +189,15 @@ def test_montecarlo_marks_the_nominal_mass_and_drops_a_repeated_metric(drawn, tm
     assert fig.axes[n + 1].get_ylabel() == "torque_energy_integral [(N.m)^2.s]"
 
 
-def test_sweep_leaves_out_energy_integral_when_one_record_interval(drawn, tmp_path):
+def test_sweep_leaves_out_energy_integral_when_one_communication_step(drawn, tmp_path):
+    """The metrics' step is horizon / (n_samples - 1) (issue 18: the metrics see every
+    step; the record interval, 1e-2 here, no longer decides it)."""
     res = _result(law="fl")
     res.experiment.cases[0].overrides = {"controller.alpha": 0.1}
     res.summary = pd.DataFrame({"case": ["c1"], "name": ["c1"], "energy_sum": [2.0],
                                 "energy_integral": [0.002], "max_position_error": [0.1],
-                                "record_interval": [1e-3], "status": ["ok"]})
+                                "record_interval": [1e-2], "horizon": [1.0],
+                                "n_samples": [1001], "status": ["ok"]})
     plots_summary.plot_sweep(res, tmp_path)
     fig = drawn["sweep"]
     assert [ax.get_title() for ax in fig.axes] == ["energy_sum", "max_position_error"]
