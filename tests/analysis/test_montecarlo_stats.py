@@ -19,7 +19,8 @@ def _summary():
         rows.append({"name": "torque_fl_chaos", "sample": i, "robot.m": m, "status": "ok",
                      "singular_steps": 0, "rms_position_error": 0.1 + 0.001 * m,
                      "max_position_error": 0.1 + 0.001 * m,
-                     "torque_energy_integral": m, "energy_integral": 1.0, "peak_v": 5.0})
+                     "torque_energy_integral": m, "energy_integral": 1.0 + 0.01 * m,
+                     "peak_v": 5.0 + 0.1 * m})
     return pd.DataFrame(rows)
 
 
