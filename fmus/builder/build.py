@@ -13,8 +13,10 @@ Steps for one component:
 1. stage ``<name>_model.py``, ``<name>_fmu.py``, the runtime's ``runtime/fmi2.py``
    (FMI 3.0: ``runtime/fmi3.py``; renamed ``<name>_slavebase.py``), ``runtime/core.py``
    (renamed ``<name>_slavecore.py``, the part of the base shared by both FMI versions)
-   and ``runtime/variables.py`` (renamed ``<name>_slavevars.py``) in a temporary
-   folder, and build with pythonfmu (FMI 3.0: pythonfmu3, see :mod:`fmus.builder.fmi3`).
+   ``runtime/variables.py`` (renamed ``<name>_slavevars.py``) and ``runtime/state.py``
+   (renamed ``<name>_slavestate.py``) in a temporary folder, and build with pythonfmu
+   (FMI 3.0: pythonfmu3, see :mod:`fmus.builder.fmi3`), declaring the FMU state
+   capabilities (:data:`STATE_OPTIONS`).
    Each FMU so carries its own copy of the runtime under its own module names: two
    gyrobot FMUs (even from different gyrobot versions, or the FMI 2.0 and the FMI 3.0
    FMU of one component) never share one in a host's single Python interpreter;
@@ -51,6 +53,11 @@ PACKAGE_DIR = Path(__file__).resolve().parents[1]
 #: the builder's own files: part of every FMU's source digest
 _BUILDER_FILES = (Path(__file__).resolve(),
                   Path(__file__).resolve().with_name("model_description.py"))
+
+#: the FMU state capabilities every gyrobot FMU declares and honours (fmus.runtime.state),
+#: by FMI major version (FMI 3.0 spells them "FMUState")
+STATE_OPTIONS = {2: {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True},
+                 3: {"canGetAndSetFMUState": True, "canSerializeFMUState": True}}
 
 #: FMI major version -> (environment variable, folder name) of the default output folder
 _OUT_DIRS = {2: ("GYROBOT_FMU_DIR", "fmus"), 3: ("GYROBOT_FMU3_DIR", "fmus3")}
@@ -106,7 +113,8 @@ def source_files(name: str, fmi: int = 2) -> dict[str, Path]:
     -------
     dict of str to pathlib.Path
         Staged file name (``<name>_fmu.py``, ``<name>_model.py``, ``<name>_slavebase.py``,
-        ``<name>_slavecore.py``, ``<name>_slavevars.py``, ``README.md``) -> its source.
+        ``<name>_slavecore.py``, ``<name>_slavevars.py``, ``<name>_slavestate.py``,
+        ``README.md``) -> its source.
 
     Raises
     ------
@@ -125,6 +133,7 @@ def source_files(name: str, fmi: int = 2) -> dict[str, Path]:
         f"{name}_slavebase.py": runtime / base,
         f"{name}_slavecore.py": runtime / "core.py",
         f"{name}_slavevars.py": runtime / "variables.py",
+        f"{name}_slavestate.py": runtime / "state.py",
         "README.md": src / "README.md",
     }
     missing = [str(p) for p in files.values() if not p.is_file()]
@@ -308,11 +317,12 @@ def _pythonfmu_build(name: str, tmp: Path, fmi: int = 2) -> Path:
     for staged, path in files.items():
         shutil.copy2(path, (doc if staged == "README.md" else stage) / staged)
     modules = [Path(f).stem for f in files if f.endswith(".py")]
-    options = {}
+    options = dict(STATE_OPTIONS[fmi])
     if fmi == 3:  # pythonfmu3 with an entry module, see fmus/builder/fmi3.py
         script, project, extra_modules = fmi3.prepare_stage(name, stage)
         modules += extra_modules
-        FmuBuilder, tool, options = fmi3.builder(), "pythonfmu3", fmi3.COSIMULATION_OPTIONS
+        FmuBuilder, tool = fmi3.builder(), "pythonfmu3"
+        options.update(fmi3.COSIMULATION_OPTIONS)
     else:
         from pythonfmu.builder import FmuBuilder
 

@@ -3,9 +3,8 @@
 The shared steps (digest, staging, modelDescription completion, validation, atomic
 move) stay in :mod:`fmus.builder.build`; this module only prepares the staged folder for
 pythonfmu3 and calls it. What it adds to the staged files of the FMI 2.0 build
-(``<name>_fmu.py``, ``<name>_model.py``, ``<name>_slavecore.py`` and
-``<name>_slavevars.py`` unchanged,
-``runtime/fmi3.py`` as ``<name>_slavebase.py``):
+(``<name>_fmu.py``, ``<name>_model.py``, ``<name>_slavecore.py``, ``<name>_slavevars.py``
+and ``<name>_slavestate.py`` unchanged, ``runtime/fmi3.py`` as ``<name>_slavebase.py``):
 
 - ``<name>_fmi3.py``, the entry module pythonfmu3 loads (named in
   ``resources/slavemodule.txt``). pythonfmu3 finds the slave class by a regular
@@ -13,9 +12,10 @@ pythonfmu3 and calls it. What it adds to the staged files of the FMI 2.0 build
   (``class Gyroscope(GyrobotSlave):``) do not match; and an FMI 2.0 and an FMI 3.0
   build of one component loaded into one host interpreter would share the modules
   ``<name>_fmu``, ``<name>_slavebase``, ``<name>_slavecore`` and ``<name>_slavevars`` by
-  name (``sys.modules``). The entry module executes the five staged files under private
-  names (``<name>_fmi3_fmu`` ...; the declarations and the core first, as
-  ``<name>_fmi3_slavevars`` and ``<name>_fmi3_slavecore``, where the core and the base
+  name (``sys.modules``). The entry module executes the six staged files under private
+  names (``<name>_fmi3_fmu`` ...; the declarations, the FMU state and the core first, as
+  ``<name>_fmi3_slavevars``, ``<name>_fmi3_slavestate`` and ``<name>_fmi3_slavecore``,
+  where the core and the base
   ``<name>_fmi3_slavebase`` look for them), binding the slave file's imports of
   ``<name>_slavebase`` and ``<name>_model`` to this FMU's copies only while it runs, and
   declares ``class X(<slave>, Fmi3Slave)``.
@@ -59,6 +59,7 @@ def _load(alias, file_name):
 
 
 _load("{entry}_slavevars", "{name}_slavevars.py")  # imported by the core, by this name
+_load("{entry}_slavestate", "{name}_slavestate.py")  # imported by the core, by this name
 _load("{entry}_slavecore", "{name}_slavecore.py")  # imported by the base, by this name
 _bound = {{
     "{name}_slavebase": _load("{entry}_slavebase", "{name}_slavebase.py"),
@@ -123,7 +124,8 @@ def prepare_stage(name: str, stage: Path) -> tuple[Path, list[Path], list[str]]:
     script.write_text(ENTRY_TEMPLATE.format(name=name, cls=COMPONENTS[name], entry=entry))
     project = sorted(p for p in stage.iterdir() if p != script)
     modules = [entry] + [f"{entry}_{part}"
-                         for part in ("slavevars", "slavecore", "slavebase", "model", "fmu")]
+                         for part in ("slavevars", "slavestate", "slavecore", "slavebase",
+                                      "model", "fmu")]
     return script, project, modules
 
 

@@ -29,13 +29,12 @@ any other ``"internal error: ..."``) and any non-finite Real output: it logs at 
 level, restores the outputs of the last good step and returns False (Discard).
 
 Shipping: :mod:`fmus.builder.build` copies this file into each FMU as
-``<name>_slavecore.py``, next to the base as ``<name>_slavebase.py`` and the declarations
-as ``<name>_slavevars.py``. In the package they import each other as ``fmus.runtime.*``;
-inside an FMU by their own module names (``robot_slavebase`` -> ``robot_slavecore`` ->
-``robot_slavevars``; FMI 3.0, loaded under private names by the entry module:
-``robot_fmi3_slavebase`` -> ``robot_fmi3_slavecore`` -> ``robot_fmi3_slavevars``), so each
-FMU uses its own copy, even with an FMI 2.0 and an FMI 3.0 FMU of one component in one
-interpreter.
+``<name>_slavecore.py``, next to the base (``<name>_slavebase.py``), the declarations
+(``<name>_slavevars.py``) and the FMU state (``<name>_slavestate.py``). In the package they
+import each other as ``fmus.runtime.*``; inside an FMU by their own module names
+(``robot_slavebase`` -> ``robot_slavecore`` -> ``robot_slavevars``, ``robot_slavestate``;
+FMI 3.0, loaded under private names by the entry module: ``robot_fmi3_slavecore`` ...),
+so each FMU uses its own copy, even with both FMI versions of one component in one host.
 """
 
 from __future__ import annotations
@@ -43,16 +42,17 @@ from __future__ import annotations
 import importlib
 import math
 
-try:  # part of the gyrobot package: fmus.runtime.variables
+try:  # part of the gyrobot package: fmus.runtime.variables and .state
+    from . import state as _state
     from . import variables as _variables
-except ImportError:  # inside an FMU: <prefix>slavecore -> <prefix>slavevars (see above)
-    _variables = importlib.import_module(__name__.rsplit("slavecore", 1)[0] + "slavevars")
+except ImportError:  # inside an FMU: <prefix>slavecore -> <prefix>slavevars, ...slavestate
+    _variables, _state = (importlib.import_module(__name__.rsplit("slavecore", 1)[0] + m)
+                          for m in ("slavevars", "slavestate"))
 
 #: the declarations, re-exported for the bases (see fmus.runtime.variables)
-Var, DomainError = _variables.Var, _variables.DomainError
-parameter, choice = _variables.parameter, _variables.choice
-real_input, real_output = _variables.real_input, _variables.real_output
-integer_output = _variables.integer_output
+_v = _variables
+Var, DomainError, parameter, choice = _v.Var, _v.DomainError, _v.parameter, _v.choice
+real_input, real_output, integer_output = _v.real_input, _v.real_output, _v.integer_output
 
 #: value-reference sequences whose names an instance keeps resolved (get_real / set_real)
 _ACCESS_CACHE = 64
@@ -110,10 +110,10 @@ def _plain_or_stored(cls, name):
     return isinstance(getattr(cls, name, None), (_Stored, type(None)))
 
 
-class SlaveCore:
-    """Version-independent behaviour of ``GyrobotSlave`` (a mixin placed before the
-    pythonfmu slave class). The base sets ``ERROR`` and ``WARNING`` to its pythonfmu's
-    log statuses and calls :meth:`_declare_interface` from ``__init__``.
+class SlaveCore(_state.FmuState):
+    """Version-independent behaviour of ``GyrobotSlave`` (a mixin before the pythonfmu slave
+    class; FMU state: :class:`~fmus.runtime.state.FmuState`). The base sets ``ERROR`` and
+    ``WARNING`` to its log statuses and calls :meth:`_declare_interface` from ``__init__``.
 
     Subclasses (the slaves) set ``INTERFACE`` (tuple of :class:`Var`),
     ``OUTPUT_DEPENDENCIES`` (output name -> names of the inputs it depends on directly;

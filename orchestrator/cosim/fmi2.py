@@ -21,6 +21,7 @@ import tempfile
 import numpy as np
 
 from orchestrator.cosim import fmulog
+from orchestrator.cosim.fmustate import FMUState
 from orchestrator.cosim.native.lib import FMI2
 from orchestrator.cosim.slave import ERROR, FATAL, OK, SIDES, WARNING, Slave, ok
 from orchestrator.errors import SlaveError
@@ -73,12 +74,13 @@ def raw_function(dll, name: str, prototypes: dict):
     return fn
 
 
-class FMUInstance(Slave):
+class FMUInstance(FMUState, Slave):
     """What the FMI 2.0 and FMI 3.0 slaves (:class:`FMUSlave`,
     :class:`~orchestrator.cosim.fmi3.FMU3Slave`) share: loading (version check,
     extraction, the message sink), the raw functions (:meth:`_raw`),
-    ``exitInitializationMode``, ``terminate``, ``free``, ``mark_fatal`` and the stepping
-    side's :meth:`bind`. A subclass sets ``FMI`` (the function-name prefix),
+    ``exitInitializationMode``, ``terminate``, ``free``, ``mark_fatal``, the stepping
+    side's :meth:`bind` and the FMU state (:class:`~orchestrator.cosim.fmustate.FMUState`).
+    A subclass sets ``FMI`` (the function-name prefix),
     ``VERSION``/``VERSION_PREFIX`` (the model descriptions it loads), ``PROTOTYPES``, and
     provides ``instantiate`` (which sets ``_fmu`` and ``_handle``), ``_check``, ``_call``
     (one bound get/set call) and ``_make_do_step``.

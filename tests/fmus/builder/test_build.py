@@ -41,18 +41,20 @@ def assert_self_contained(files, runtime):
 def test_fmu_python_code_needs_only_the_standard_library(built_fmu, name):
     """An FMU must run in any host Python without gyrobot or numpy: the modules it ships
     import only the standard library, pythonfmu (shipped inside) and each other. The slave
-    base, its version-independent core and the declarations travel as <name>_slavebase /
-    <name>_slavecore / <name>_slavevars."""
+    base, its version-independent core, the declarations and the FMU state travel as
+    <name>_slavebase / <name>_slavecore / <name>_slavevars / <name>_slavestate."""
     with zipfile.ZipFile(built_fmu(name)) as z:
         files = {n: z.read(n) for n in z.namelist()}
     assert "resources/pythonfmu/fmi2slave.py" in files
     shipped = assert_self_contained(files, "pythonfmu")
     assert shipped == {f"{name}_{part}"
-                       for part in ("model", "fmu", "slavebase", "slavecore", "slavevars")}
+                       for part in ("model", "fmu", "slavebase", "slavecore", "slavevars",
+                                    "slavestate")}
     runtime = Path(fmus.__file__).parent / "runtime"
     assert files[f"resources/{name}_slavebase.py"] == (runtime / "fmi2.py").read_bytes()
     assert files[f"resources/{name}_slavecore.py"] == (runtime / "core.py").read_bytes()
     assert files[f"resources/{name}_slavevars.py"] == (runtime / "variables.py").read_bytes()
+    assert files[f"resources/{name}_slavestate.py"] == (runtime / "state.py").read_bytes()
 
 
 def test_rebuild_only_when_sources_change(tmp_path):

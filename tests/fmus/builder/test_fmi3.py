@@ -89,12 +89,14 @@ def test_fmu3_ships_its_own_runtime_and_the_unchanged_sources(built_fmu3, name):
     assert files[f"resources/{name}_slavecore.py"] == (src / "runtime" / "core.py").read_bytes()
     assert files[f"resources/{name}_slavevars.py"] == (
         src / "runtime" / "variables.py").read_bytes()
+    assert files[f"resources/{name}_slavestate.py"] == (src / "runtime" / "state.py").read_bytes()
     assert files["resources/slavemodule.txt"].decode() == f"{name}_fmi3"
     assert "resources/pythonfmu3/fmi3slave.py" in files
     assert not [n for n in files if n.startswith("resources/pythonfmu/")]
     shipped = assert_self_contained(files, "pythonfmu3")
     assert shipped == {f"{name}_{part}" for part in ("fmi3", "model", "fmu", "slavebase",
-                                                      "slavecore", "slavevars")}
+                                                      "slavecore", "slavevars",
+                                                      "slavestate")}
 
 
 def test_fmi3_has_its_own_folder_and_digest(monkeypatch, tmp_path):
