@@ -29,6 +29,7 @@ from orchestrator.cosim.observers import Recorder
 from orchestrator.cosim.plan import plan
 from orchestrator.cosim.slave import Slave
 from orchestrator.errors import Failure, RunFailedError, SlaveError
+from orchestrator.system.interface import MODEL_EXCHANGE, chosen_interface
 
 
 @dataclass
@@ -91,7 +92,8 @@ def make_slaves(system) -> dict[str, Slave]:
     -------
     dict of str to Slave
         One :class:`~orchestrator.cosim.fmi2.FMUSlave` (FMI 2.0),
-        :class:`~orchestrator.cosim.fmi3.FMU3Slave` (FMI 3.0) or
+        :class:`~orchestrator.cosim.fmi3.FMU3Slave` (FMI 3.0), a Model Exchange slave
+        (:func:`orchestrator.cosim.me.me_slave`, for a ``model-exchange`` component) or
         :class:`~orchestrator.cosim.signals.SignalsSlave` per component, by name; the
         FMUs on this process's extracted copies
         (:func:`orchestrator.cosim.extracted.extracted_dir`: once per file and process).
@@ -103,6 +105,13 @@ def make_slaves(system) -> dict[str, Slave]:
     for name, comp in system.components.items():
         if comp.signals is not None:  # a time table, no FMU
             slaves[name] = SignalsSlave(name, comp.model, comp.signals)
+            continue
+        cc = system.config.components.get(name)
+        if chosen_interface(getattr(cc, "interface", None), comp.model)[0] == MODEL_EXCHANGE:
+            from orchestrator.cosim.me import me_slave  # scipy/SUNDIALS only when needed
+
+            slaves[name] = me_slave(name, str(comp.fmu), comp.model,
+                                    unzip_dir=extracted_dir(comp.fmu), solver=cc.solver)
             continue
         cls = FMU3Slave if str(comp.model.fmi_version).startswith("3.") else FMUSlave
         slaves[name] = cls(name, str(comp.fmu), comp.model,

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from orchestrator.system.builtin import builtin_choices, builtin_fmu, builtin_spec, suggest
 from orchestrator.system.fmufile import fmpy_problems, read_model
+from orchestrator.system.interface import chosen_interface
 from orchestrator.system.resolved import ResolvedComponent
 from orchestrator.system.schema import SignalsConfig
 from orchestrator.system.values import a, check_value
@@ -200,6 +201,10 @@ def resolve_components(config, base_dir, validate_fmus, fmu_dir, models, cache):
             if found is None:
                 continue
             path, builtin, info = found
+        _interface, problem = chosen_interface(cc.interface, info)
+        if problem:
+            problems.append((f"components.{name}.interface", problem))
+            continue
         comps[name] = ResolvedComponent(name, path, builtin, info, dict(cc.parameters),
                                         dict(cc.start), cc.step_multiple, validated)
         problems += check_values(name, comps[name])

@@ -194,10 +194,10 @@ def platform_problem(path, fmi_version: str, model_identifier: str | None) -> st
 def _model_problem(path, info: ModelInfo) -> str | None:
     if info.fmi_version not in ("2.0", "3.0"):
         return f"{path} is an FMI {info.fmi_version} FMU; FMI 2.0 and 3.0 are supported"
-    if "modelIdentifier" not in info.capabilities:
-        return (f"{path} has no Co-Simulation interface (a Model Exchange-only FMU? gyrobot "
-                f"runs Co-Simulation FMUs)")
-    return platform_problem(path, info.fmi_version, info.capabilities["modelIdentifier"])
+    identifier = (info.capabilities or info.model_exchange).get("modelIdentifier")
+    if identifier is None:
+        return f"{path} has neither a Co-Simulation nor a Model Exchange interface"
+    return platform_problem(path, info.fmi_version, identifier)
 
 
 def read_model(path) -> tuple[ModelInfo | None, str | None]:

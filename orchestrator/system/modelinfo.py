@@ -54,6 +54,10 @@ class ModelInfo:
     dependencies: dict[str, tuple[str, ...] | None]
     capabilities: dict[str, object] = field(default_factory=dict)
     default_experiment: dict[str, float | None] = field(default_factory=dict)
+    #: the Model Exchange interface, empty if the FMU has none: ``modelIdentifier``,
+    #: ``needsCompletedIntegratorStep``, ``canGetAndSetFMUstate``, ``numberOfContinuousStates``,
+    #: ``numberOfEventIndicators`` (orchestrator.cosim.me runs it)
+    model_exchange: dict[str, object] = field(default_factory=dict)
 
     def feedthrough_inputs(self, output: str) -> tuple[str, ...]:
         """The inputs an output depends on directly (its direct feedthrough).
@@ -135,9 +139,16 @@ def read_model_info(path: str) -> ModelInfo:
     default_experiment = {} if de is None else {
         "startTime": de.startTime, "stopTime": de.stopTime, "tolerance": de.tolerance,
         "stepSize": de.stepSize}
+    me = {} if md.modelExchange is None else {
+        "modelIdentifier": md.modelExchange.modelIdentifier,
+        "needsCompletedIntegratorStep": bool(md.modelExchange.needsCompletedIntegratorStep),
+        "canGetAndSetFMUstate": bool(md.modelExchange.canGetAndSetFMUstate),
+        "numberOfContinuousStates": int(md.numberOfContinuousStates or 0),
+        "numberOfEventIndicators": int(md.numberOfEventIndicators or 0)}
     return ModelInfo(model_name=md.modelName, guid=md.guid, generation_tool=md.generationTool,
                      fmi_version=md.fmiVersion, variables=variables, dependencies=deps,
-                     capabilities=caps, default_experiment=default_experiment)
+                     capabilities=caps, default_experiment=default_experiment,
+                     model_exchange=me)
 
 
 

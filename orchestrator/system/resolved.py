@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from orchestrator.system.modelinfo import ModelInfo
-from orchestrator.system.schema import SystemConfig
+from orchestrator.system.schema import SolverConfig, SystemConfig
 
 
 @dataclass(frozen=True)
@@ -62,6 +62,12 @@ class ResolvedSystem:
     def resolved_dict(self) -> dict:
         """The configuration with defaults filled in and paths resolved (for metadata)."""
         d = self.config.model_dump(mode="json", by_alias=True)
+        default_solver = SolverConfig().model_dump(mode="json")
+        for cd in d["components"].values():  # keys at their defaults stay out: a system
+            if cd.get("interface", "") is None:  # without them keeps its fingerprint
+                del cd["interface"]
+            if cd.get("solver") == default_solver:
+                del cd["solver"]
         for name, comp in self.components.items():
             d["components"][name]["signals_path" if comp.signals else "fmu_path"] = \
                 str(comp.fmu)

@@ -55,6 +55,26 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+#: the FMI interfaces a component may run through (``interface:``)
+INTERFACES = ("co-simulation", "model-exchange")
+#: the integrators of a Model Exchange component (``solver.method``): CVODE (BDF, fmpy's
+#: SUNDIALS; stiff problems) and scipy's explicit Runge-Kutta pairs
+ME_METHODS = ("cvode", "rk45", "dop853")
+
+
+class SolverConfig(_Strict):
+    """The integrator of a Model Exchange component (orchestrator.cosim.me)."""
+
+    method: Literal[ME_METHODS] = Field(ME_METHODS[0], description="cvode (stiff), rk45, "
+                                        "dop853 (explicit)")
+    rtol: StrictFloat | StrictInt = Field(1e-6, gt=0, description="relative tolerance")
+    atol: StrictFloat | StrictInt | None = Field(None, gt=0, description="absolute "
+                                                 "tolerance; default rtol x each state's "
+                                                 "nominal value")
+    max_step: StrictFloat | StrictInt | None = Field(None, gt=0, description="largest "
+                                                     "internal step [s]; default: none")
+
+
 class ComponentConfig(_Strict):
     """One instance: an FMU and the values set on it before initialisation."""
 
@@ -69,6 +89,11 @@ class ComponentConfig(_Strict):
                                                     "with step n*h (decimation)")
     validate_fmu: bool = Field(True, alias="validate",
                                description="check the FMU with fmpy.validation first")
+    interface: Literal[INTERFACES] | None = Field(None, description="co-simulation or "
+                                                  "model-exchange; default: co-simulation "
+                                                  "where the FMU has it, else model-exchange")
+    solver: SolverConfig = Field(default_factory=SolverConfig, description="the integrator "
+                                 "of a model-exchange component")
 
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
 
