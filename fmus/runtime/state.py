@@ -17,7 +17,8 @@ reached only through properties, the refusal in ``failure``...).
 adds private state is covered without a line of its own. Restoring copies again, so one
 state may be set any number of times, and a step after a restore repeats, bit for bit,
 the step after the save. The bytes are JSON with tuples and dicts tagged (so they come
-back as tuples and dicts) and every float written by ``repr`` (exact round trip, also
+back as tuples and dicts; a namedtuple as a namedtuple of its name and fields) and every
+float written by ``repr`` (exact round trip, also
 inf and NaN); no code is ever run to decode them.
 
 Safety contract (as :mod:`fmus.runtime.core`): none of these methods raises into
@@ -27,7 +28,9 @@ a state that cannot be set leaves the slave refusing every step (``failure``).
 
 from __future__ import annotations
 
+import collections
 import copy
+import functools
 import json
 
 #: instance attributes that are not part of the state: pythonfmu's and pythonfmu3's own
@@ -40,12 +43,41 @@ NOT_STATE = frozenset({
     "_real_at", "_int_names", "_writable", "_real_getters", "_real_setters", "_get_memo",
     "_set_memo", "_feedthrough",
 })
-_TUPLE, _DICT = "__tuple__", "__dict__"
+_TUPLE, _DICT, _NAMED = "__tuple__", "__dict__", "__namedtuple__"
+
+
+@functools.lru_cache(maxsize=64)
+def _named(name, fields):
+    """A namedtuple class of that name and fields (for a state read back from bytes)."""
+    return collections.namedtuple(name, fields)
+_ATOMIC = frozenset({float, int, bool, str, type(None)})
+
+
+def _copied(value):
+    """A deep copy of a state value: containers copied, immutable atoms shared (several
+    times faster than ``copy.deepcopy``, which the rest falls back to)."""
+    kind = type(value)
+    if kind in _ATOMIC:
+        return value
+    if kind is list:
+        return [v if type(v) in _ATOMIC else _copied(v) for v in value]
+    if isinstance(value, tuple):  # a namedtuple too: immutable, shared if its items are
+        if all(type(v) in _ATOMIC for v in value):
+            return value
+        items = [_copied(v) for v in value]
+        return kind(*items) if hasattr(value, "_fields") else tuple(items)
+    if kind is dict:
+        return {k: v if type(v) in _ATOMIC else _copied(v) for k, v in value.items()}
+    return copy.deepcopy(value)
 
 
 def _tagged(value):
-    """``value`` with every tuple and dict tagged, for JSON (lists stay lists)."""
+    """``value`` with every tuple and dict tagged, for JSON (lists stay lists; a namedtuple
+    keeps its type name and fields)."""
     if isinstance(value, tuple):
+        if hasattr(value, "_fields"):
+            return {_NAMED: [type(value).__name__, list(value._fields),
+                             [_tagged(v) for v in value]]}
         return {_TUPLE: [_tagged(v) for v in value]}
     if isinstance(value, list):
         return [_tagged(v) for v in value]
@@ -61,6 +93,9 @@ def _untagged(value):
     if isinstance(value, dict):
         if _TUPLE in value:
             return tuple(_untagged(v) for v in value[_TUPLE])
+        if _NAMED in value:
+            name, fields, items = value[_NAMED]
+            return _named(name, tuple(fields))(*(_untagged(v) for v in items))
         return {_untagged(k): _untagged(v) for k, v in value[_DICT]}
     return value
 
@@ -117,7 +152,7 @@ class FmuState:
         """fmiGetFMUstate: a deep copy of the instance's state attributes (never raises;
         None after logging, if the state cannot be copied)."""
         try:
-            return copy.deepcopy({k: v for k, v in self.__dict__.items() if k not in NOT_STATE})
+            return {k: _copied(v) for k, v in self.__dict__.items() if k not in NOT_STATE}
         except Exception as exc:  # never raise into pythonfmu
             self._state_error("get", exc)
             return None
@@ -128,7 +163,7 @@ class FmuState:
         try:
             if not isinstance(state, dict):
                 raise TypeError(f"not a gyrobot FMU state: {type(state).__name__}")
-            self.__dict__.update(copy.deepcopy(state))
+            self.__dict__.update({k: _copied(v) for k, v in state.items()})
         except Exception as exc:  # never raise into pythonfmu
             self._state_error("set", exc)
             self.failure = f"{type(self).__name__} '{self.instance_name}': FMU state not set"

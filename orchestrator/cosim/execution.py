@@ -28,6 +28,7 @@ from orchestrator.cosim.loop import run_loop
 from orchestrator.cosim.observers import Recorder
 from orchestrator.cosim.plan import plan
 from orchestrator.cosim.slave import Slave
+from orchestrator.cosim.stepcontrol import StepController, StepRecorder
 from orchestrator.errors import Failure, RunFailedError, SlaveError
 from orchestrator.system.interface import MODEL_EXCHANGE, chosen_interface
 
@@ -205,7 +206,10 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
     own = slaves is None
     slaves = make_slaves(system) if own else slaves
     p = plan(slaves, system)
-    recorder = Recorder.of(system)
+    control = getattr(getattr(getattr(system, "config", None), "simulation", None),
+                      "step_control", None)
+    stepper = None
+    recorder = Recorder.of(system) if control is None else StepRecorder.of(system)
     failure = None
     t_start = _time.perf_counter()
     t_loop = t_start
@@ -228,7 +232,12 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
             progress.start(p.n_steps)
         tick(0)
         chunk = max(1, min(p.n_steps // 200, _interrupt.CHECK_EVERY))
-        run_loop(p, [recorder], progress=tick, chunk=chunk, native=native)
+        if control is None:
+            run_loop(p, [recorder], progress=tick, chunk=chunk, native=native)
+        else:  # a variable step: the reference loop's steps, error-controlled
+            p.loop = "python"
+            stepper = StepController(p, system, control, recorder, tick)
+            stepper.run()
     except RunFailedError as exc:
         failure = exc.failure
     finally:
@@ -242,6 +251,8 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
     status = "ok" if failure is None else \
         "interrupted" if failure.status == "interrupted" else "failed"
     meta = metadata(system, slaves, status, failure, wall, loop=p.loop)
+    if stepper is not None:
+        meta["step_control"] = dict(stepper.stats)
     return RunResult(status=status, columns=columns, failure=failure, metadata=meta,
                      wall_time=wall, loop_time=loop,
                      messages={n: list(s.messages) for n, s in slaves.items()})

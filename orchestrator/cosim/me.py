@@ -89,6 +89,8 @@ class ModelExchange:
         self._next_event = math.inf
         #: the times [s] of the state and time events handled, in order
         self.events = []
+        self._now = 0.0  # the time the FMU stands at [s]
+        self._state_times = {}  # FMU state address -> (its time, next event time)
 
     # -- life cycle ----------------------------------------------------------------------
     def exit_initialization_mode(self) -> None:
@@ -138,7 +140,7 @@ class ModelExchange:
         """The communication step from ``t`` to ``t + h`` [s], inputs held (see the module
         docstring); the FMI status."""
         end = t + h
-        now = t
+        now = self._now = t
         try:
             while not _close(now, end) and now < end:
                 target = min(end, self._next_event)
@@ -156,11 +158,32 @@ class ModelExchange:
                     self._fmu.enterEventMode()
                     self._event_iteration()
                     self._integrator.restart(now)
+                self._now = now
         except SlaveError as exc:
             return self._fail(now, exc.message or str(exc))
         except Exception as exc:
             return self._fail(now, self.last_error() or f"{type(exc).__name__}: {exc}")
         return OK
+
+    # -- rollback: the FMU's state, and the integrator restarted from it ------------------
+    def get_state(self):
+        """The FMU state (as the Co-Simulation slaves'), with the time and the next event
+        time it was taken at (kept here, by the state's address)."""
+        state = super().get_state()
+        self._state_times[state.value] = (self._now, self._next_event)
+        return state
+
+    def set_state(self, state) -> None:
+        """Restore the FMU state and restart the integrator from it (CVODE re-initialised
+        at the state's time from the FMU's continuous states)."""
+        super().set_state(state)
+        self._now, self._next_event = self._state_times[state.value]
+        self._fmu.setTime(self._now)
+        self._integrator.restart(self._now)
+
+    def free_state(self, state) -> None:
+        self._state_times.pop(state.value, None)
+        super().free_state(state)
 
     def _fail(self, t: float, text: str) -> int:
         self.messages.append((ERROR, "integrator", f"t={t:.9g} s: {text}"))

@@ -309,6 +309,10 @@ def resolve(config: SystemConfig, raw: dict | None = None, source: str = "<dict>
     problems += found
     order, found = check_order(config, dependency_order)
     problems += found
+    if config.simulation.step_control is not None:  # orchestrator.cosim.stepcontrol
+        problems += [(f"components.{n}", "simulation.step_control needs every component to "
+                      "step every step (step_multiple 1) and no signals table")
+                     for n, c in comps.items() if c.signals is not None or c.step_multiple != 1]
     if problems:
         raise ConfigError(problems, source)
     return ResolvedSystem(config=config, raw=raw if raw is not None else {}, source=source,

@@ -68,6 +68,8 @@ class ResolvedSystem:
                 del cd["interface"]
             if cd.get("solver") == default_solver:
                 del cd["solver"]
+        if d["simulation"].get("step_control", "") is None:
+            del d["simulation"]["step_control"]
         for name, comp in self.components.items():
             d["components"][name]["signals_path" if comp.signals else "fmu_path"] = \
                 str(comp.fmu)

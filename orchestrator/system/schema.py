@@ -128,6 +128,22 @@ Component = Annotated[Annotated[ComponentConfig, Tag("fmu-component")]
                       Discriminator(_component_kind)]
 
 
+class StepControlConfig(_Strict):
+    """An error-controlled communication step (orchestrator.cosim.stepcontrol): step
+    doubling with rollback; defaults of the steps there."""
+
+    tolerance: StrictFloat | StrictInt = Field(1e-4, gt=0, description="local error "
+                                               "allowed per step, relative to 1 + |y|")
+    min_step: StrictFloat | StrictInt | None = Field(None, gt=0, description="[s]; default "
+                                                     "simulation.step / 1000")
+    max_step: StrictFloat | StrictInt | None = Field(None, gt=0, description="[s]; default "
+                                                     "(stop - start) / 10")
+    initial_step: StrictFloat | StrictInt | None = Field(None, gt=0, description="[s]; "
+                                                         "default simulation.step")
+    output: Literal["steps", "grid"] = Field("steps", description="rows at the steps taken, "
+                                             "or on the fixed grid of record.interval")
+
+
 class SimulationConfig(_Strict):
     start: StrictFloat | StrictInt = 0.0
     stop: StrictFloat | StrictInt
@@ -135,6 +151,8 @@ class SimulationConfig(_Strict):
     algorithm: Literal["jacobi-libcosim", "gauss-seidel", "jacobi"] = "gauss-seidel"
     order: list[str] | None = Field(None, description="Gauss-Seidel stepping order "
                                                       "(default: from the connection graph)")
+    step_control: StepControlConfig | None = Field(None, description="a variable, "
+                                                   "error-controlled step (default: fixed)")
 
 
 class RecordConfig(_Strict):

@@ -52,7 +52,7 @@ def test_not_a_mapping():
 
 def test_allowed_keys_of_a_nested_mapping():
     assert allowed_keys(SystemConfig, ("simulation", "stpe")) == [
-        "start", "stop", "step", "algorithm", "order"]
+        "start", "stop", "step", "algorithm", "order", "step_control"]
     assert allowed_keys(SystemConfig, ("components", "a", "paramters")) == [
         "fmu", "parameters", "start", "step_multiple", "validate", "interface", "solver"]
     assert allowed_keys(SystemConfig, ("nowhere", "x", "y")) == []

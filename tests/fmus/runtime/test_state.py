@@ -2,6 +2,7 @@
 built FMU's serialisation: a state taken, serialised to bytes, read back and set gives
 the same next steps bit for bit, and a bad state never raises into pythonfmu."""
 
+import collections
 import math
 
 import pytest
@@ -72,6 +73,9 @@ def test_bytes_keep_tuples_dicts_and_every_float():
     back = fmustate.state_from_bytes(fmustate.state_to_bytes(state))
     assert back == state and isinstance(back["a"][2], tuple)
     assert math.copysign(1.0, back["a"][2][1]) == -1.0
+    point = collections.namedtuple("Point", "x y")(0.5, [1.0])
+    back = fmustate.state_from_bytes(fmustate.state_to_bytes({"p": point}))["p"]
+    assert (back.x, back.y, type(back).__name__) == (0.5, [1.0], "Point")
     nan = fmustate.state_from_bytes(fmustate.state_to_bytes({"n": math.nan}))["n"]
     assert math.isnan(nan)
 
