@@ -230,13 +230,17 @@ class FMUSlave(FMUInstance):
         if status is not None and status > WARNING:
             raise SlaveError(self.name, call, status, self.last_error())
 
+    #: the fmpy class loading the library (orchestrator.cosim.me: "FMU2Model")
+    FMPY_CLASS = "FMU2Slave"
+
     def instantiate(self) -> None:
-        from fmpy.fmi2 import FMU2Slave
+        import fmpy.fmi2
 
         try:  # loads the shared library: a missing or foreign binary fails here
-            self._fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=self.unzip_dir,
-                                  modelIdentifier=self.model.capabilities["modelIdentifier"],
-                                  instanceName=self.name)
+            self._fmu = getattr(fmpy.fmi2, self.FMPY_CLASS)(
+                guid=self.model.guid, unzipDirectory=self.unzip_dir,
+                modelIdentifier=self.model.capabilities["modelIdentifier"],
+                instanceName=self.name)
         except Exception as exc:
             raise SlaveError(self.name, "load the FMU's shared library", FATAL,
                              f"{type(exc).__name__}: {exc}") from None

@@ -328,25 +328,7 @@ class _RungeKutta(_Integrator):
 class ME2Slave(ModelExchange, FMUSlave):
     """One instance of an FMI 2.0 Model Exchange FMU (parameters: :class:`ModelExchange`)."""
 
-    def instantiate(self) -> None:
-        from fmpy.fmi2 import FMU2Model
-
-        try:
-            self._fmu = FMU2Model(guid=self.model.guid, unzipDirectory=self.unzip_dir,
-                                  modelIdentifier=self.model.capabilities["modelIdentifier"],
-                                  instanceName=self.name)
-        except Exception as exc:
-            raise SlaveError(self.name, "load the FMU's shared library", FATAL,
-                             f"{type(exc).__name__}: {exc}") from None
-        self._callbacks = fmulog.fmi2_callbacks(self._key)
-        try:
-            self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
-        except Exception as exc:
-            raise SlaveError(self.name, "fmi2Instantiate", FATAL,
-                             self.last_error() or str(exc)) from None
-        self._handle = self._fmu.component
-        self._state = "instantiated"
-        self.bind([], None, [], None, [], None, [], None)
+    FMPY_CLASS = "FMU2Model"  # FMUSlave.instantiate: fmi2Instantiate(fmi2ModelExchange)
 
     def setup_experiment(self, start: float, stop: float) -> None:
         self._t0 = float(start)
