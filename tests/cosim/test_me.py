@@ -175,3 +175,25 @@ def test_an_me_only_fmu_is_accepted_and_runs_as_model_exchange(tmp_path):
     with pytest.raises(ConfigError, match=r"components\.m\.interface.*no co-simulation "
                                           r"interface \(it has: model-exchange\)"):
         system(dst, 1.0, 0.01, interface="co-simulation")
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_an_me_component_gets_its_inputs_as_a_co_simulation_one(fmi):
+    """VanDerPol (Co-Simulation) -> Feedthrough (no states; Model Exchange or
+    Co-Simulation): the inputs set before each step are held and read back through the
+    ME interface exactly as through the CS one (same rows, bit for bit)."""
+    def runs(interface):
+        return run_system(load_system({
+            "components": {
+                "v": {"fmu": str(REF / f"fmi{fmi}" / "VanDerPol.fmu")},
+                "f": {"fmu": str(REF / f"fmi{fmi}" / "Feedthrough.fmu"),
+                      "interface": interface}},
+            "connections": ["v.x0 -> f.Float64_continuous_input"],
+            "simulation": {"stop": 1.0, "step": 0.01},
+            "record": {"variables": ["v.x0", "f.Float64_continuous_output"]}}))
+
+    me, cs = runs("model-exchange"), runs("co-simulation")
+    assert me.ok and cs.ok, (me.message, cs.message)
+    out = me.columns["f.Float64_continuous_output"]
+    np.testing.assert_array_equal(out, cs.columns["f.Float64_continuous_output"])
+    assert np.ptp(out) > 0.1  # it moves with x0

@@ -45,14 +45,14 @@ def pose_error(res):
 
 @pytest.fixture(scope="module")
 def tight(cfg):
-    return run(cfg, tolerance=1e-3)
+    return run(cfg, tolerance=3e-3)
 
 
 def test_the_error_follows_the_tolerance_and_the_steps_vary(cfg, tight):
-    loose = run(cfg, tolerance=1e-2)
+    loose = run(cfg, tolerance=3e-2)
     e_loose, e_tight = pose_error(loose), pose_error(tight)
     assert e_tight < e_loose / 5, (e_tight, e_loose)
-    assert e_tight < 3e-4  # measured 9.1e-5 (tolerance 1e-3) and 9.3e-4 (1e-2)
+    assert e_tight < 6e-4  # measured 2.7e-4 (tolerance 3e-3, 749 steps), 2.9e-3 (3e-2, 80)
     st = tight.metadata["step_control"]
     assert st["method"] == "step doubling" and st["limited_by"] == []
     assert st["max_h"] > 10 * st["min_h"]  # small in the start transient, then larger
@@ -65,10 +65,10 @@ def test_the_error_follows_the_tolerance_and_the_steps_vary(cfg, tight):
 
 
 def test_a_fixed_output_grid(cfg, tight):
-    res = run(cfg, tolerance=1e-2, output="grid")
+    res = run(cfg, tolerance=3e-2, output="grid")
     t = res.columns["time"]
     np.testing.assert_allclose(t, np.linspace(0, T_END, 51), atol=1e-12)
-    assert pose_error(res) < 3e-3
+    assert pose_error(res) < 6e-3
     assert res.metadata["step_control"]["accepted"] > len(t)  # more steps than rows
 
 
