@@ -46,3 +46,14 @@ def test_bench_plots_prints_every_figure(tmp_path):
     for line in ("paper_table1 plots, median of 1 [s]", "new wall", "new cpu",
                  "old (7fb99c0) wall", "old / new:"):
         assert line in out, (line, out)
+
+
+@pytest.mark.slow
+def test_bench_step_control_prints_every_figure(tmp_path):
+    out = _run("bench_step_control.py", "--stop", "0.05", "--steps", "1e-3",
+               "--tolerances", "0.1", "--plot", str(tmp_path / "wp.png"),
+               "--csv", str(tmp_path / "wp.csv"))
+    assert "fixed    h=0.001" in out and "(native loop)" in out, out
+    assert "variable tol=0.1" in out and "(python loop)" in out, out
+    assert (tmp_path / "wp.png").stat().st_size > 0
+    assert (tmp_path / "wp.csv").read_text().startswith("kind,parameter,wall_s,pose_error")
