@@ -161,8 +161,8 @@ class ModelExchange:
                 self._now = now
         except SlaveError as exc:
             return self._fail(now, exc.message or str(exc))
-        except Exception as exc:
-            return self._fail(now, self.last_error() or f"{type(exc).__name__}: {exc}")
+        except Exception as exc:  # the integrator's or fmpy's words (the FMU's own are kept)
+            return self._fail(now, f"{type(exc).__name__}: {exc}")
         return OK
 
     # -- rollback: the FMU's state, and the integrator restarted from it ------------------

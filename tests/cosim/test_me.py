@@ -197,3 +197,25 @@ def test_an_me_component_gets_its_inputs_as_a_co_simulation_one(fmi):
     out = me.columns["f.Float64_continuous_output"]
     np.testing.assert_array_equal(out, cs.columns["f.Float64_continuous_output"])
     assert np.ptp(out) > 0.1  # it moves with x0
+
+
+def test_an_integrator_failure_fails_the_run_and_keeps_the_rows(monkeypatch):
+    """The integrator raising mid-run: doStep's status is error, the failure names the
+    instance, the time and the integrator's message, the rows before it stay."""
+    from orchestrator.cosim import me
+
+    calls = {"n": 0}
+    advance = me._RungeKutta.advance
+
+    def failing(self, t, target):
+        calls["n"] += 1
+        if calls["n"] > 20:
+            raise RuntimeError("step size too small (test)")
+        return advance(self, t, target)
+
+    monkeypatch.setattr(me._RungeKutta, "advance", failing)
+    res = run_system(system(REF / "fmi2" / "Dahlquist.fmu", 10.0, 0.1, method="rk45"))
+    assert res.status == "failed"
+    assert res.failure.instance == "m" and res.failure.time == pytest.approx(2.0)
+    assert "step size too small (test)" in res.message
+    assert res.rows == 21 and np.abs(res.columns["m.x"] - np.exp(-res.columns["time"])).max() < 1e-5
