@@ -372,14 +372,10 @@ def me_slave(name: str, path: str, model, unzip_dir=None, solver=None):
 
     Parameters
     ----------
-    name : str
-        The instance name.
-    path : str
-        The ``.fmu`` file.
+    name, path, unzip_dir
+        As :class:`~orchestrator.cosim.fmi2.FMUInstance`.
     model : ModelInfo
-        Its model (with a ``model_exchange`` interface).
-    unzip_dir : str, optional
-        Where it is extracted already.
+        The FMU's model, with a ``model_exchange`` interface.
     solver : SolverConfig
         The integrator and its tolerances.
 
