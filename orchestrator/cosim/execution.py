@@ -25,10 +25,12 @@ from orchestrator.cosim.fmi2 import FMUSlave
 from orchestrator.cosim.fmi3 import FMU3Slave
 from orchestrator.cosim.initialise import initialise
 from orchestrator.cosim.loop import run_loop
-from orchestrator.cosim.observers import Recorder
+from orchestrator.cosim.observers import Recorder, StepRecorder
 from orchestrator.cosim.plan import plan
 from orchestrator.cosim.slave import Slave
+from orchestrator.cosim.stepcontrol import StepController, TimedRecorder
 from orchestrator.errors import Failure, RunFailedError, SlaveError
+from orchestrator.system.interface import MODEL_EXCHANGE, chosen_interface
 
 
 @dataclass
@@ -46,6 +48,7 @@ class RunResult:
     wall_time: float = 0.0  # initialisation and loop, seconds
     loop_time: float = 0.0  # the stepping loop alone, seconds
     messages: dict = field(default_factory=dict)  # instance -> [(status, category, text)]
+    steps: dict | None = None  # step_variables at every step, by column (run_system)
 
     @classmethod
     def of_frame(cls, frame, **fields) -> RunResult:
@@ -91,7 +94,8 @@ def make_slaves(system) -> dict[str, Slave]:
     -------
     dict of str to Slave
         One :class:`~orchestrator.cosim.fmi2.FMUSlave` (FMI 2.0),
-        :class:`~orchestrator.cosim.fmi3.FMU3Slave` (FMI 3.0) or
+        :class:`~orchestrator.cosim.fmi3.FMU3Slave` (FMI 3.0), a Model Exchange slave
+        (:func:`orchestrator.cosim.me.me_slave`, for a ``model-exchange`` component) or
         :class:`~orchestrator.cosim.signals.SignalsSlave` per component, by name; the
         FMUs on this process's extracted copies
         (:func:`orchestrator.cosim.extracted.extracted_dir`: once per file and process).
@@ -103,6 +107,13 @@ def make_slaves(system) -> dict[str, Slave]:
     for name, comp in system.components.items():
         if comp.signals is not None:  # a time table, no FMU
             slaves[name] = SignalsSlave(name, comp.model, comp.signals)
+            continue
+        cc = system.config.components.get(name)
+        if chosen_interface(getattr(cc, "interface", None), comp.model)[0] == MODEL_EXCHANGE:
+            from orchestrator.cosim.me import me_slave  # scipy/SUNDIALS only when needed
+
+            slaves[name] = me_slave(name, str(comp.fmu), comp.model,
+                                    unzip_dir=extracted_dir(comp.fmu), solver=cc.solver)
             continue
         cls = FMU3Slave if str(comp.model.fmi_version).startswith("3.") else FMUSlave
         slaves[name] = cls(name, str(comp.fmu), comp.model,
@@ -172,7 +183,7 @@ def initialised(system, slaves: dict[str, Slave] | None = None, observers=()):
 
 
 def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
-               native: bool | None = None, observers=()) -> RunResult:
+               native: bool | None = None, step_variables=()) -> RunResult:
     """Run ``system`` and return its result; a failure during the run does not raise.
 
     Parameters
@@ -187,10 +198,12 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
         The stepping loop, as :func:`orchestrator.cosim.loop.run_loop` (None: the
         compiled loop whenever it can run the system, False: the reference loop);
         ``result.metadata["loop"]`` says which one ran.
-    observers : sequence of Observer
-        Observers of the loop besides the run's own Recorder (e.g. a
-        :class:`~orchestrator.cosim.observers.StepRecorder` for the metrics), attached at
-        the initialisation; what they hold after a failure stays.
+    step_variables : sequence of str
+        ``instance.variable`` names recorded at EVERY step besides the record, whatever
+        its interval (the metrics' variables, :func:`orchestrator.results.metrics.\
+step_variables`): at each communication step (a
+        :class:`~orchestrator.cosim.observers.StepRecorder`), or at each accepted step of
+        a variable step; ``result.steps`` holds them (those before a failure included).
 
     Returns
     -------
@@ -200,7 +213,13 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
     own = slaves is None
     slaves = make_slaves(system) if own else slaves
     p = plan(slaves, system)
-    recorder = Recorder.of(system)
+    control = getattr(getattr(getattr(system, "config", None), "simulation", None),
+                      "step_control", None)
+    stepper = None
+    recorder = Recorder.of(system) if control is None else TimedRecorder.of(system)
+    steps = StepRecorder.of_names(step_variables) if step_variables else None
+    if steps is not None and control is not None:  # a row at each accepted step
+        steps = TimedRecorder(steps.record)
     failure = None
     t_start = _time.perf_counter()
     t_loop = t_start
@@ -217,14 +236,19 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
                 f"are kept"))
 
     try:
-        observers = [recorder, *observers]
+        observers = [recorder, *([steps] if steps is not None else [])]
         initialise(p, *_values(system), observers)
         t_loop = _time.perf_counter()
         if progress is not None:
             progress.start(p.n_steps)
         tick(0)
         chunk = max(1, min(p.n_steps // 200, _interrupt.CHECK_EVERY))
-        run_loop(p, observers, progress=tick, chunk=chunk, native=native)
+        if control is None:
+            run_loop(p, observers, progress=tick, chunk=chunk, native=native)
+        else:  # a variable step: the reference loop's steps, error-controlled
+            p.loop = "python"
+            stepper = StepController(p, system, control, recorder, tick, steps=steps)
+            stepper.run()
     except RunFailedError as exc:
         failure = exc.failure
     finally:
@@ -238,9 +262,13 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
     status = "ok" if failure is None else \
         "interrupted" if failure.status == "interrupted" else "failed"
     meta = metadata(system, slaves, status, failure, wall, loop=p.loop)
+    if stepper is not None:
+        meta["step_control"] = dict(stepper.stats)
     return RunResult(status=status, columns=columns, failure=failure, metadata=meta,
                      wall_time=wall, loop_time=loop,
-                     messages={n: list(s.messages) for n, s in slaves.items()})
+                     messages={n: list(s.messages) for n, s in slaves.items()},
+                     steps=steps.columns() if steps is not None and steps.real is not None
+                     else None)
 
 
 def metadata(system, slaves, status, failure, wall, loop=None) -> dict:

@@ -21,6 +21,7 @@ import tempfile
 import numpy as np
 
 from orchestrator.cosim import fmulog
+from orchestrator.cosim.fmustate import FMUState
 from orchestrator.cosim.native.lib import FMI2
 from orchestrator.cosim.slave import ERROR, FATAL, OK, SIDES, WARNING, Slave, ok
 from orchestrator.errors import SlaveError
@@ -73,12 +74,13 @@ def raw_function(dll, name: str, prototypes: dict):
     return fn
 
 
-class FMUInstance(Slave):
+class FMUInstance(FMUState, Slave):
     """What the FMI 2.0 and FMI 3.0 slaves (:class:`FMUSlave`,
     :class:`~orchestrator.cosim.fmi3.FMU3Slave`) share: loading (version check,
     extraction, the message sink), the raw functions (:meth:`_raw`),
-    ``exitInitializationMode``, ``terminate``, ``free``, ``mark_fatal`` and the stepping
-    side's :meth:`bind`. A subclass sets ``FMI`` (the function-name prefix),
+    ``exitInitializationMode``, ``terminate``, ``free``, ``mark_fatal``, the stepping
+    side's :meth:`bind` and the FMU state (:class:`~orchestrator.cosim.fmustate.FMUState`).
+    A subclass sets ``FMI`` (the function-name prefix),
     ``VERSION``/``VERSION_PREFIX`` (the model descriptions it loads), ``PROTOTYPES``, and
     provides ``instantiate`` (which sets ``_fmu`` and ``_handle``), ``_check``, ``_call``
     (one bound get/set call) and ``_make_do_step``.
@@ -228,13 +230,17 @@ class FMUSlave(FMUInstance):
         if status is not None and status > WARNING:
             raise SlaveError(self.name, call, status, self.last_error())
 
+    #: the fmpy class loading the library (orchestrator.cosim.me: "FMU2Model")
+    FMPY_CLASS = "FMU2Slave"
+
     def instantiate(self) -> None:
-        from fmpy.fmi2 import FMU2Slave
+        import fmpy.fmi2
 
         try:  # loads the shared library: a missing or foreign binary fails here
-            self._fmu = FMU2Slave(guid=self.model.guid, unzipDirectory=self.unzip_dir,
-                                  modelIdentifier=self.model.capabilities["modelIdentifier"],
-                                  instanceName=self.name)
+            self._fmu = getattr(fmpy.fmi2, self.FMPY_CLASS)(
+                guid=self.model.guid, unzipDirectory=self.unzip_dir,
+                modelIdentifier=self.model.capabilities["modelIdentifier"],
+                instanceName=self.name)
         except Exception as exc:
             raise SlaveError(self.name, "load the FMU's shared library", FATAL,
                              f"{type(exc).__name__}: {exc}") from None

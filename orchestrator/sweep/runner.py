@@ -28,7 +28,6 @@ import pandas as pd
 
 from orchestrator import interrupt as _interrupt
 from orchestrator.cosim.execution import RunResult, make_slaves
-from orchestrator.cosim.observers import StepRecorder
 from orchestrator.results import metrics as _metrics
 from orchestrator.results import summary as _summary
 from orchestrator.sweep.cases import Case, Experiment
@@ -133,10 +132,10 @@ def run_case(case, spec) -> CaseOutcome:
 
     t = _time.perf_counter()
     slaves = {}
-    steps = StepRecorder.of_names(_metrics.step_variables(spec))  # every step's metrics
     try:
         slaves = make_slaves(case.system)
-        res = run_system(case.system, slaves=slaves, observers=[steps])
+        res = run_system(case.system, slaves=slaves,  # the metrics' variables every step
+                         step_variables=_metrics.step_variables(spec))
         cleanup(slaves, res.failure.instance if res.failure else None)
         message = res.message
     except Exception as exc:  # run_system reports run failures; anything else lands here
@@ -145,8 +144,8 @@ def run_case(case, spec) -> CaseOutcome:
         res = _failed_run()
         message = f"{type(exc).__name__}: {exc}"
     wall = _time.perf_counter() - t
-    row = summary_row(case, res, message, spec, wall,
-                      steps.columns() if steps.real is not None else None)
+    row = summary_row(case, res, message, spec, wall, res.steps)
+    res.steps = None  # used: the summary row holds the metrics; the result goes on without
     return CaseOutcome(case.id, row, res, f"{socket.gethostname()}:{os.getpid()}")
 
 
