@@ -97,6 +97,31 @@ class Faulty(MockSlave):
         return None
 
 
+class Stopper(MockSlave):
+    """Ramp y = t that asks to end the run (FMI 2.0 style: Discard, then the terminated
+    flag) in the step starting at ``stop_at``, having computed up to ``t + part * h``;
+    ``error``: it also logs an error-level message (a rejected step, not a request)."""
+
+    VARIABLES = (("y", "Real", "output", 0.0),)
+
+    def __init__(self, name, stop_at, part=1.0, error=False):
+        super().__init__(name)
+        self.stop_at, self.part, self.error, self._asked = stop_at, part, error, None
+
+    def step(self, t, h):
+        self.y = t + self.part * h
+        if t >= self.stop_at - 1e-12:
+            self._asked = t + self.part * h
+            if self.error:
+                self.messages.append((ERROR, "logStatusError", f"rejected at t={t:g}"))
+            return DISCARD
+        self.y = t + h
+        return None
+
+    def end_requested(self, t, h):
+        return self._asked
+
+
 def run(components: dict, connections, algorithm="gauss-seidel", order=None, stop=1.0,
         step=0.1, start=0.0, record=None, interval=None, multiples=None):
     """Run mock slaves ``components`` (name -> MockSlave) wired by ``connections``."""

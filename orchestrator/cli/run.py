@@ -118,8 +118,9 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
     if not quiet:
         click.echo(f"{file}: ok, {system.n_steps} steps of {system.h:g} s "
                    f"({system.algorithm}, {result.metadata.get('loop')} loop) in "
-                   f"{result.wall_time:.2f} s; {result.rows} rows -> "
-                   + ", ".join(map(str, paths)))
+                   f"{result.wall_time:.2f} s; "
+                   + (f"{result.ended}; " if result.ended is not None else "")
+                   + f"{result.rows} rows -> " + ", ".join(map(str, paths)))
         from orchestrator.cosim.native import lib as native
 
         if result.metadata.get("loop") == "python" and not native.available():

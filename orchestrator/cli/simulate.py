@@ -81,7 +81,8 @@ def simulate(fmu, sets, start, stop, step, signals, interpolation, outputs, out,
     if not quiet:
         click.echo("\n  ".join(textwrap.wrap(  # a path is never broken
             f"{fmu}: ok, {system.n_steps} steps of {system.h:g} s ({result.metadata['loop']} "
-            f"loop) in {result.wall_time:.2f} s; {rows}", WIDTH - 2,
+            f"loop) in {result.wall_time:.2f} s; "
+            + (f"{result.ended}; " if result.ended is not None else "") + rows, WIDTH - 2,
             break_long_words=False, break_on_hyphens=False)))
 
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 from fmus.version import gyrobot_version
 from orchestrator import interrupt as _interrupt
+from orchestrator.cosim.ending import Ended
 from orchestrator.cosim.fmi2 import FMUSlave
 from orchestrator.cosim.fmi3 import FMU3Slave
 from orchestrator.cosim.initialise import initialise
@@ -46,6 +47,7 @@ class RunResult:
     wall_time: float = 0.0  # initialisation and loop, seconds
     loop_time: float = 0.0  # the stepping loop alone, seconds
     messages: dict = field(default_factory=dict)  # instance -> [(status, category, text)]
+    ended: Ended | None = None  # an FMU-requested end (status "ok"): who, when
 
     @classmethod
     def of_frame(cls, frame, **fields) -> RunResult:
@@ -76,7 +78,9 @@ class RunResult:
 
     @property
     def message(self) -> str:
-        return "" if self.failure is None else str(self.failure)
+        """The failure, or the FMU-requested end of an "ok" run, else ""."""
+        return str(self.failure) if self.failure is not None else \
+            str(self.ended) if self.ended is not None else ""
 
 
 def make_slaves(system) -> dict[str, Slave]:
@@ -232,13 +236,14 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
     columns = recorder.columns()
     status = "ok" if failure is None else \
         "interrupted" if failure.status == "interrupted" else "failed"
-    meta = metadata(system, slaves, status, failure, wall, loop=p.loop)
+    ended = p.ended if failure is None else None
+    meta = metadata(system, slaves, status, failure, wall, loop=p.loop, ended=ended)
     return RunResult(status=status, columns=columns, failure=failure, metadata=meta,
                      wall_time=wall, loop_time=loop,
-                     messages={n: list(s.messages) for n, s in slaves.items()})
+                     messages={n: list(s.messages) for n, s in slaves.items()}, ended=ended)
 
 
-def metadata(system, slaves, status, failure, wall, loop=None) -> dict:
+def metadata(system, slaves, status, failure, wall, loop=None, ended=None) -> dict:
     """The run's metadata (the Parquet file's ``gyrobot`` key; docs/experiments.md, "What
     every result file carries").
 
@@ -258,13 +263,16 @@ def metadata(system, slaves, status, failure, wall, loop=None) -> dict:
     loop : str or None
         The stepping loop that ran, "native" (compiled) or "python"; None if the run
         never got to it.
+    ended : Ended, optional
+        The FMU-requested end of an "ok" run (:mod:`orchestrator.cosim.ending`).
 
     Returns
     -------
     dict
         ``gyrobot_version``, ``source``, ``config``, ``fmus`` (each with its file's
         ``sha256``), the algorithm, order and time grid, ``status``, ``message``,
-        ``failure``, ``wall_time_s``, ``loop``, ``units`` (column -> unit of the record:
+        ``failure``, ``ended_by`` (the instance, call and time of an FMU-requested end,
+        else None), ``wall_time_s``, ``loop``, ``units`` (column -> unit of the record:
         ``time`` and every recorded variable), ``versions`` (Python and the packages of
         :data:`orchestrator.system.provenance.PACKAGES`), ``started_utc`` (ISO 8601) and
         ``overrides`` (empty here: the caller adds the values it changed).
@@ -291,10 +299,11 @@ def metadata(system, slaves, status, failure, wall, loop=None) -> dict:
         "start": system.t0, "stop": system.stop, "step": system.h,
         "n_steps": system.n_steps, "record_every": system.record_every,
         "status": status,
-        "message": "" if failure is None else str(failure),
+        "message": str(failure) if failure is not None else str(ended) if ended else "",
         "failure": None if failure is None else {
             "instance": failure.instance, "call": failure.call, "time": failure.time,
             "status": failure.status, "message": failure.message},
+        "ended_by": None if ended is None else ended.as_dict(),
         "wall_time_s": wall,
         "loop": loop,
         "units": provenance.column_units(system, columns),

@@ -37,11 +37,17 @@ FMI2_PROTOTYPES = {
     "fmi2Terminate": (_st, [_comp]),
     "fmi2FreeInstance": (None, [_comp]),
     "fmi2DoStep": (_st, [_comp, _c.c_double, _c.c_double, _c.c_int]),
+    "fmi2GetBooleanStatus": (_st, [_comp, _c.c_int, _P(_c.c_int)]),
+    "fmi2GetRealStatus": (_st, [_comp, _c.c_int, _P(_c.c_double)]),
     **{f"fmi2{verb}{typ}": (_st, [_comp, _vr, _c.c_size_t, _P(ctype)])
        for verb in ("Get", "Set")
        for typ, ctype in (("Real", _c.c_double), ("Integer", _c.c_int),
                           ("Boolean", _c.c_int), ("String", _c.c_char_p))},
 }
+
+
+#: fmi2StatusKind values of fmi2GetBooleanStatus / fmi2GetRealStatus (fmi2FunctionTypes.h)
+FMI2_LAST_SUCCESSFUL_TIME, FMI2_TERMINATED = 2, 3
 
 
 def raw_function(dll, name: str, prototypes: dict):
@@ -337,6 +343,20 @@ class FMUSlave(FMUInstance):
     # -- the stepping side ---------------------------------------------------------------------
     def _make_do_step(self):
         return functools.partial(self._raw("fmi2DoStep"), self._handle)
+
+    def end_requested(self, t: float, h: float) -> float | None:
+        """After fmi2DoStep returned fmi2Discard: ``fmi2LastSuccessfulTime`` [s] if
+        ``fmi2GetBooleanStatus(fmi2Terminated)`` is true (the FMU asks to end the run),
+        else None; a failed status query (an FMU without it) is None, and an unreadable
+        last successful time is the step's end ``t + h``."""
+        flag, last = ctypes.c_int(0), ctypes.c_double(t + h)
+        if self._raw("fmi2GetBooleanStatus")(self._handle, FMI2_TERMINATED,
+                                             ctypes.byref(flag)) > WARNING or not flag.value:
+            return None
+        if self._raw("fmi2GetRealStatus")(self._handle, FMI2_LAST_SUCCESSFUL_TIME,
+                                          ctypes.byref(last)) > WARNING:
+            return t + h
+        return last.value
 
     def _call(self, side, verb, typ, vrs, buf, keep):
         """One bound fmi2Get*/fmi2Set* call of ``vrs`` on the numpy ``buf`` (int32 for

@@ -278,6 +278,11 @@ class FMU3Slave(FMUInstance):
 
         return do_step
 
+    def end_requested(self, t: float, h: float) -> float | None:
+        """After a step that returned Discard: ``t + h`` [s] if fmi3DoStep set
+        terminateSimulation (without earlyReturn), else None."""
+        return t + h if self._terminate.value and not self._early.value else None
+
     def step_flags_status(self, st: int, t: float, h: float, seen: int) -> int:
         """The status of a step after which fmi3DoStep set terminateSimulation or
         earlyReturn: the run ends at this step.

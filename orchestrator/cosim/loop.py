@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 
+from orchestrator.cosim.ending import EndNow, end_request
 from orchestrator.cosim.failures import (
     DO_STEP,
     GET_OUTPUTS,
@@ -40,9 +41,11 @@ from orchestrator.cosim.failures import (
     SET_REFRESH,
     check_finite,
     check_status,
+    fail_at,
 )
 from orchestrator.cosim.native.lib import enabled, unavailable_reason
 from orchestrator.cosim.native.loop import compile_plan, run_native
+from orchestrator.cosim.slave import WARNING
 
 JACOBI = ("jacobi", "jacobi-libcosim")
 
@@ -55,9 +58,21 @@ def set_inputs(p, sp, t: float, call: str = SET_INPUTS) -> None:
     check_status(p, sp.index, call, p.transfer(sp), t)
 
 
-def step(p, sp, t: float) -> None:
-    """Step: ``sp``'s doStep from ``t`` [s] over ``sp.m * p.h``."""
-    check_status(p, sp.index, DO_STEP, sp.slave.do_step(t, sp.m * p.h, 1), t)
+def step(p, sp, t: float, k: int) -> None:
+    """Step: ``sp``'s doStep from ``t`` = t_k [s] over ``sp.m * p.h``; an FMU-requested
+    end (:func:`orchestrator.cosim.ending.end_request`) is kept in ``p.ended`` (the first
+    of the run), and one inside the step raises :class:`~orchestrator.cosim.ending.EndNow`."""
+    seen = len(sp.slave.messages)
+    h = sp.m * p.h
+    st = sp.slave.do_step(t, h, 1)
+    if st > WARNING:
+        ended = end_request(p, sp.index, st, t, h, p.time(k + sp.m), seen)
+        if ended is None:
+            raise fail_at(p, sp.index, DO_STEP, st, t)
+        if p.ended is None:
+            p.ended = ended
+        if not ended.complete:
+            raise EndNow
 
 
 def get_outputs(p, sp, t: float, call: str = GET_OUTPUTS) -> None:
@@ -77,7 +92,7 @@ def observed_within(observers, n: int, m: int) -> bool:
     return any(-n % o.every < m for o in observers)
 
 
-def do_step(p, k: int, observers=()) -> None:
+def do_step(p, k: int, observers=(), after: int = -1) -> None:
     """Step ``k`` of the plan ``p``, from t_k to t_{k+1} (see the module docstring).
 
     Parameters
@@ -88,6 +103,10 @@ def do_step(p, k: int, observers=()) -> None:
         The step index, 0 .. ``p.n_steps - 1``: t_k = t0 + k h [s].
     observers : sequence of Observer
         Those whose ``every`` divides ``k + 1`` observe step count ``k + 1`` at the end.
+    after : int
+        -1: the whole step; else the rest of a step in which ``p.sequence[after]`` has
+        just stepped (the compiled loop stopped there for an FMU-requested end): the
+        slots before it and its own inputs and step are not made again.
 
     Raises
     ------
@@ -98,21 +117,22 @@ def do_step(p, k: int, observers=()) -> None:
     h, t, n = p.h, p.time(k), k + 1
     slots = p.sequence
     if p.algorithm in JACOBI:  # every input from t_k: all set, all step, all read
-        starting = [sp for sp in slots if k % sp.m == 0]
-        for sp in starting:
+        starting = [sp for sp in slots[after + 1:] if k % sp.m == 0]
+        for sp in starting if after < 0 else ():
             set_inputs(p, sp, t)
         for sp in starting:
-            step(p, sp, t)
+            step(p, sp, t, k)
         for sp in slots:
             if n % sp.m == 0:
                 get_outputs(p, sp, t + h)
     else:  # Gauss-Seidel: one slot after the other
-        for sp in slots:
-            if k % sp.m == 0:
+        for sp in slots[max(after, 0):]:
+            if k % sp.m == 0 and after < 0:
                 for j in p.pre[sp.index]:
                     refresh(p, p.slave_plans[j], t)
                 set_inputs(p, sp, t)
-                step(p, sp, t)
+                step(p, sp, t, k)
+            after = -1
             if n % sp.m == 0:
                 get_outputs(p, sp, t + h)
     for i in p.refresh:  # feedthrough refresh at the end of the step
@@ -146,6 +166,8 @@ def run_reference(p, observers=(), progress=None, chunk: int = 0) -> None:
     for k in range(p.n_steps):
         do_step(p, k, observers)
         n = k + 1
+        if p.ended is not None:  # an FMU-requested end: this step was the last
+            break
         if progress is not None and (n % chunk == 0 or n == p.n_steps):
             progress(n)
 
@@ -173,7 +195,9 @@ def run_loop(p, observers=(), progress=None, chunk: int = 0, native: bool | None
     Returns
     -------
     str
-        The loop that ran, ``"native"`` or ``"python"`` (also ``p.loop``).
+        The loop that ran, ``"native"`` or ``"python"`` (also ``p.loop``); after an
+        FMU-requested end (:mod:`orchestrator.cosim.ending`) ``p.ended`` says which FMU
+        ended the run and when.
 
     Raises
     ------
@@ -182,11 +206,20 @@ def run_loop(p, observers=(), progress=None, chunk: int = 0, native: bool | None
     ValueError
         ``native=True`` and the compiled loop cannot run this plan.
     """
+    try:
+        return _run_loop(p, observers, progress, chunk, native)
+    except EndNow:  # an FMU ended the run inside a step: the rows up to t_k stay
+        return p.loop
+
+
+def _run_loop(p, observers, progress, chunk, native) -> str:
     if native is not False:
         loop = compile_plan(p, observers) if native or enabled() else None
         if loop is not None:
             p.loop = "native"
-            run_native(p, loop, progress, chunk)
+            k = run_native(p, loop, progress, chunk)
+            if k is not None:  # stopped after slot k[1] of step k[0] stepped: finish it
+                do_step(p, k[0], observers, k[1])
             return "native"
         if native:
             raise ValueError("the native loop cannot run this plan: "

@@ -61,6 +61,7 @@ class Plan:
     int_index: dict[tuple[str, str], int] = field(default_factory=dict)
     slave_plans: list[SlavePlan] = field(default_factory=list)
     loop: str | None = None  # the loop that stepped it: "native" or "python" (run_loop)
+    ended: object = None  # an FMU-requested end (orchestrator.cosim.ending.Ended), if any
 
     @functools.cached_property
     def sequence(self) -> list[SlavePlan]:

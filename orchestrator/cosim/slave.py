@@ -166,6 +166,13 @@ class Slave:
         """
         return OK
 
+    def end_requested(self, t: float, h: float) -> float | None:
+        """After a :meth:`do_step` from ``t`` over ``h`` [s] that returned :data:`DISCARD`:
+        the time [s] up to which the FMU computed if it asks the run to end there (FMI
+        2.0 ``fmi2Terminated``, FMI 3.0 ``terminateSimulation``), else None
+        (:mod:`orchestrator.cosim.ending`). This one never asks."""
+        return None
+
     def last_error(self) -> str:
         """The most recent message of level warning or worse, else the last message."""
         for status, _category, text in reversed(self.messages):

@@ -43,7 +43,9 @@ static long long GYRO_FN(set_inputs)(gyro_plan *p, gyro_timers *tm, const gyro_s
 }
 
 /* step: fmi2DoStep / fmi3DoStep from t; a set terminateSimulation or earlyReturn of an
- * FMI 3.0 step stops the loop (GYRO_STEP_FLAGS, its status in fail_status) */
+ * FMI 3.0 step stops the loop (GYRO_STEP_FLAGS, its status in fail_status); either stop
+ * keeps the length of the slave's message list before the step in fail_seen (Python
+ * decides whether it is an FMU-requested end: orchestrator/cosim/ending.py) */
 static long long GYRO_FN(step)(gyro_plan *p, gyro_timers *tm, const gyro_slot *s, double t,
                                long long k)
 {
@@ -55,7 +57,11 @@ static long long GYRO_FN(step)(gyro_plan *p, gyro_timers *tm, const gyro_slot *s
         p->fail_seen = seen;
         return fail(p, GYRO_STEP_FLAGS, st, s->index, k);
     }
-    return st > 1 ? fail(p, GYRO_STEP, st, s->index, k) : 0;
+    if (st > 1) {
+        p->fail_seen = seen;
+        return fail(p, GYRO_STEP, st, s->index, k);
+    }
+    return 0;
 }
 
 /* get outputs: the slot's pull calls */

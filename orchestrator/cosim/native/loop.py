@@ -17,7 +17,7 @@ import ctypes
 
 import numpy as np
 
-from orchestrator.cosim import failures
+from orchestrator.cosim import ending, failures
 from orchestrator.cosim.native.lib import Call, CPlan, Slot, Timers, load
 from orchestrator.cosim.observers import Recorder
 
@@ -27,7 +27,7 @@ from orchestrator.cosim.observers import Recorder
 WHERE = {1: (failures.SET_INPUTS, 0), 2: (failures.DO_STEP, 0),
          3: (failures.GET_OUTPUTS, 1), 4: (failures.SET_REFRESH, 1),
          5: (failures.GET_REFRESH, 1), 6: (failures.GET_RECORDED, 1)}
-NONFINITE = 7
+STEP, NONFINITE = 2, 7
 STEP_FLAGS = 8  # fmi3DoStep set terminateSimulation or earlyReturn: the slave decides
 
 
@@ -107,10 +107,10 @@ def compile_plan(p, observers=(), timed: bool = False) -> NativeLoop | None:
         sp = p.slave_plans[i]
         nat = natives[i]
         s = Slot(index=i, m=sp.m, hm=sp.m * p.h, comp=nat["comp"], step=nat["do_step"])
-        if nat.get("fmi3"):  # fmi3DoStep's output flags and the slave's messages
+        s.messages = p.slaves[i].messages  # its length before a step: fail_seen
+        if nat.get("fmi3"):  # fmi3DoStep's output flags
             s.fmi3 = 1
             s.event, s.terminate, s.early, s.last = nat["flags"]
-            s.messages = nat["messages"]
         s.n_real_in, s.real_in_idx = idx(sp.in_real_idx)
         s.real_in_buf = _ptr(sp.in_real_buf)
         s.n_int_in, s.int_in_idx = idx(sp.in_int_idx)
@@ -140,7 +140,7 @@ def _ptr(a) -> int | None:
     return None if a is None else a.ctypes.data
 
 
-def run_native(p, loop: NativeLoop, progress=None, chunk: int = 0) -> None:
+def run_native(p, loop: NativeLoop, progress=None, chunk: int = 0) -> tuple | None:
     """The steps of the reference loop on ``p`` by its compiled ``loop``.
 
     Parameters
@@ -155,10 +155,19 @@ def run_native(p, loop: NativeLoop, progress=None, chunk: int = 0) -> None:
     chunk : int
         Steps per call into C (0: all at once).
 
+    Returns
+    -------
+    tuple or None
+        None after the last step; ``(k, j)`` when an FMU asked to end the run in step
+        ``k`` after the slot ``p.sequence[j]`` stepped (``p.ended`` set): the caller
+        finishes that step (:func:`orchestrator.cosim.loop.do_step` with ``after=j``).
+
     Raises
     ------
     RunFailedError
         The failure the reference loop raises; the rows recorded before it stay.
+    EndNow
+        An FMU ended the run inside its step (the rows up to t_k stay).
     """
     N = p.n_steps
     chunk = chunk or N
@@ -170,24 +179,35 @@ def run_native(p, loop: NativeLoop, progress=None, chunk: int = 0) -> None:
         if rec is not None:
             rec.rows = loop.c.rows
         if reached < 0:
-            _raise_failure(p, loop.c)
+            return _stopped(p, loop.c)
         k = end
         if progress is not None:
             progress(k)
+    return None
 
 
-def _raise_failure(p, c) -> None:
+def _stopped(p, c) -> tuple:
+    """Where the C loop stopped: an FMU-requested end (:func:`run_native`'s return value),
+    else the failure the reference loop raises."""
     kf = c.fail_k
     if c.fail_where == NONFINITE:  # the reference loop's check: same time and message
         failures.check_finite(p, p.time(kf + 1))
         raise RuntimeError("native loop: a non-finite value that the Python check "
                            "does not find")
     t = p.time(kf)
-    if c.fail_where == STEP_FLAGS:  # the status the slave's do_step would return
+    if c.fail_where in (STEP_FLAGS, STEP):
         sp = p.slave_plans[int(c.fail_slot)]
-        st = sp.slave.step_flags_status(int(c.fail_status), t, sp.m * p.h,
-                                        int(c.fail_seen))
-        raise failures.fail_at(p, sp.index, failures.DO_STEP, st, t)
+        st = int(c.fail_status)
+        if c.fail_where == STEP_FLAGS:  # the status the slave's do_step would return
+            st = sp.slave.step_flags_status(st, t, sp.m * p.h, int(c.fail_seen))
+        ended = ending.end_request(p, sp.index, st, t, sp.m * p.h, p.time(kf + sp.m),
+                                   int(c.fail_seen))
+        if ended is None:
+            raise failures.fail_at(p, sp.index, failures.DO_STEP, st, t)
+        p.ended = ended
+        if not ended.complete:
+            raise ending.EndNow
+        return kf, p.order.index(sp.index)
     call, later = WHERE[c.fail_where]
     raise failures.fail_at(p, int(c.fail_slot), call, int(c.fail_status),
                            t + p.h if later else t)

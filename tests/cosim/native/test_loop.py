@@ -22,6 +22,7 @@ import pytest
 import yaml
 
 from orchestrator import load_experiment, load_system, run_system
+from orchestrator.cosim.ending import Ended
 from orchestrator.cosim.execution import initialised
 from orchestrator.cosim.fmi2 import FMUSlave
 from orchestrator.cosim.loop import run_loop
@@ -86,6 +87,7 @@ def run_both(system):
     assert nat.status == py.status, (nat.message, py.message)
     assert failure_fields(nat) == failure_fields(py)
     assert nat.metadata["failure"] == py.metadata["failure"]
+    assert nat.ended == py.ended
     assert_bit_identical(nat.dataframe, py.dataframe)
     assert nat.messages == py.messages
     return nat, py
@@ -566,20 +568,32 @@ def test_fmi3_int32_and_boolean_channels_bit_identical(fixture_fmu, parity3_fmu,
     assert df["q.not_b"].nunique() == 2 and df["q.n_out"].max() > 0
 
 
-def test_fmi3_terminate_flag_same_in_both_loops(fixture_fmu, parity3_fmu):
-    """fmi3DoStep returns fmi3OK with terminateSimulation set and logs nothing: the
-    compiled loop stops at that step and the slave decides the status and message
-    (FMU3Slave._flags, from the messages logged during the step, counted in the slave's
-    own list), as in the Python loop. (pythonfmu3 cannot set earlyReturn; that flag takes
-    the same path in the compiled loop.)"""
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_fmi3_terminate_flag_ends_the_run_in_both_loops(fixture_fmu, parity3_fmu, algorithm):
+    """fmi3DoStep returns fmi3OK with terminateSimulation set and logs nothing: an
+    FMU-requested end (issue 15; before, a failure). The compiled loop stops after p's
+    step, the Python loop finishes that step (q, which ends its decimated step there, and
+    the reads and the row at t_9 = 0.009 s), and the run ends "ok" at t_9: the rows are
+    bit for bit those of the same system stopped at 0.009 s without the request (but the
+    time of the last row), in both loops. (pythonfmu3 cannot set earlyReturn; that flag
+    takes the failure path.)"""
+    plain = run_system(load_system(parity3_system(fixture_fmu, parity3_fmu, stop=0.009,
+                                                  algorithm=algorithm)))
     for warn_at in (-1.0, 0.003):  # a warning of an earlier step is not this step's reason
-        system = load_system(parity3_system(fixture_fmu, parity3_fmu, terminate_at=0.007,
-                                            warn_at=warn_at))
-        nat, _ = run_both(system)
-        f = nat.failure
-        assert (f.instance, f.call, f.time, f.status) == ("p", "fmi3DoStep", 0.007, "discard")
-        assert f.message == "fmi3DoStep at t=0.007 s set terminateSimulation"
-        assert len(nat.dataframe) == 8
+        system = load_system(parity3_system(fixture_fmu, parity3_fmu, terminate_at=0.008,
+                                            warn_at=warn_at, algorithm=algorithm))
+        nat, py = run_both(system)
+        assert nat.ok and nat.failure is None
+        t9 = 9 * 0.001  # t0 + k h, k = 9 (the plain run's last row is its stop, 0.009)
+        assert nat.ended == py.ended == Ended("p", "fmi3DoStep", t9)
+        assert nat.metadata["ended_by"] == {"instance": "p", "call": "fmi3DoStep",
+                                            "time": t9, "complete": True}
+        assert nat.message == nat.metadata["message"] == (
+            "ended by p at t=0.009 s (fmi3DoStep requested the end of the simulation)")
+        assert len(nat.dataframe) == 10 and nat.columns["time"][-1] == t9
+        assert_bit_identical(nat.dataframe.iloc[:, 1:], plain.dataframe.iloc[:, 1:])
+        assert nat.messages["p"][-1] == (2, "gyrobot",  # 2: discard, below error
+                                         "fmi3DoStep at t=0.008 s set terminateSimulation")
         assert any("fixture warning" in m[2] for m in nat.messages["p"]) == (warn_at > 0)
 
 
