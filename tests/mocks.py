@@ -97,6 +97,27 @@ class Faulty(MockSlave):
         return None
 
 
+class Affine(MockSlave):
+    """y = k u + c (1 + t), direct feedthrough (t the slave's time); two of them wired in a
+    cycle are a linear algebraic loop with the fixed point of :func:`affine_loop`."""
+
+    VARIABLES = (("k", "Real", "parameter", 0.5), ("c", "Real", "parameter", 1.0),
+                 ("u", "Real", "input", 0.0), ("y", "Real", "output", 0.0))
+    DEPENDENCIES = {"y": ("u",)}
+
+    def compute(self):
+        self.y = self.k * self.u + self.c * (1.0 + self.time)
+
+    def step(self, t, h):
+        pass
+
+
+def affine_loop(ka, ca, kb, cb, t):
+    """The fixed point of a.y = ka b.y + ca (1 + t), b.y = kb a.y + cb (1 + t)."""
+    ya = (ka * cb + ca) * (1.0 + t) / (1.0 - ka * kb)
+    return ya, kb * ya + cb * (1.0 + t)
+
+
 class Stopper(MockSlave):
     """Ramp y = t that asks to end the run (FMI 2.0 style: Discard, then the terminated
     flag) in the step starting at ``stop_at``, having computed up to ``t + part * h``;
@@ -123,7 +144,7 @@ class Stopper(MockSlave):
 
 
 def run(components: dict, connections, algorithm="gauss-seidel", order=None, stop=1.0,
-        step=0.1, start=0.0, record=None, interval=None, multiples=None):
+        step=0.1, start=0.0, record=None, interval=None, multiples=None, **extra):
     """Run mock slaves ``components`` (name -> MockSlave) wired by ``connections``."""
     multiples = multiples or {}
     cfg = {
@@ -135,6 +156,7 @@ def run(components: dict, connections, algorithm="gauss-seidel", order=None, sto
                        **({"order": order} if order else {})},
         "record": {**({"variables": record} if record else {}),
                    **({"interval": interval} if interval else {})},
+        **extra,
     }
     system = load_system(cfg, models={n: s.model for n, s in components.items()})
     result = run_system(system, slaves=components)

@@ -238,6 +238,8 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
         "interrupted" if failure.status == "interrupted" else "failed"
     ended = p.ended if failure is None else None
     meta = metadata(system, slaves, status, failure, wall, loop=p.loop, ended=ended)
+    if p.loops:  # each algebraic loop's inputs, solves and iterations
+        meta["loops"] = [s.stats() for s in {id(s): s for s in p.loops.values()}.values()]
     return RunResult(status=status, columns=columns, failure=failure, metadata=meta,
                      wall_time=wall, loop_time=loop,
                      messages={n: list(s.messages) for n, s in slaves.items()}, ended=ended)

@@ -67,9 +67,29 @@ def initialise(p, parameters: dict[str, dict], start: dict[str, dict],
         initialise_libcosim(p, guarded)
     else:
         _initialise_to_fixed_point(p, guarded)
+    if p.loops:  # algebraic loops solved at t0, then what they feed brought up to date
+        _solve_loops(p)
     check_finite(p, t0)
     for o in observers:
         o.observe(0)
+
+
+def _solve_loops(p) -> None:
+    """After the initialisation: every algebraic loop solved at t0 and each other FMU's
+    inputs set and outputs read again, in dependency order."""
+    done = set()
+    for i in p.dep_order:
+        solver = p.loops.get(i)
+        if solver is None:
+            check_status(p, i, "fmi2Set* (after the loops)", p.transfer(p.slave_plans[i]),
+                         p.t0)
+            check_status(p, i, "fmi2Get* (after the loops)", _pull_all(p.slaves[i]), p.t0)
+        elif id(solver) not in done:
+            done.add(id(solver))
+            solver.solve(p, p.t0)
+            for sp in solver.members:  # the recorded-only outputs of the t0 row
+                check_status(p, sp.index, "fmi2Get* (after the loops)",
+                             sp.slave.pull_recorded(), p.t0)
 
 
 def _initialise_to_fixed_point(p, guarded) -> None:

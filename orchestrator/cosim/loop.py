@@ -21,6 +21,9 @@ computed, never accumulated, and the last grid point is ``stop`` exactly. Inputs
 - **Decimation**: an FMU with ``step_multiple = m`` steps at the k with ``k % m == 0``
   from ``t_k`` with step ``m h``; its outputs are read when the step count reaches a
   multiple of m and hold their previous values in between.
+- **Algebraic loops** (reference loop only): wherever the refresh would refresh an FMU
+  of a loop (at the end of the step, Gauss-Seidel's ``pre``), the whole loop is solved
+  instead (:mod:`orchestrator.cosim.loops`), once per refresh pass.
 - **Recorded-only outputs** (recorded, connected to nothing) are read at the end of a
   step some observer observes, after every other read of that step (an FMU with
   ``m > 1``: at the end of its own step if an observed count falls before its next one).
@@ -86,6 +89,20 @@ def refresh(p, sp, t: float) -> None:
     get_outputs(p, sp, t, GET_REFRESH)
 
 
+def refresh_all(p, indices, t: float) -> None:
+    """Feedthrough refresh of the slaves ``indices`` in order, where the plan has
+    algebraic loops: the first FMU of a loop met solves that loop
+    (:meth:`~orchestrator.cosim.loops.LoopSolver.solve`), its other FMUs are skipped."""
+    done = set()
+    for i in indices:
+        solver = p.loops.get(i)
+        if solver is None:
+            refresh(p, p.slave_plans[i], t)
+        elif id(solver) not in done:
+            done.add(id(solver))
+            solver.solve(p, t)
+
+
 def observed_within(observers, n: int, m: int) -> bool:
     """Whether some observer observes a step count in ``n .. n+m-1`` (each observes the
     multiples of its ``every``)."""
@@ -128,14 +145,19 @@ def do_step(p, k: int, observers=(), after: int = -1) -> None:
     else:  # Gauss-Seidel: one slot after the other
         for sp in slots[max(after, 0):]:
             if k % sp.m == 0 and after < 0:
-                for j in p.pre[sp.index]:
-                    refresh(p, p.slave_plans[j], t)
+                if p.loops:
+                    refresh_all(p, p.pre[sp.index], t)
+                else:
+                    for j in p.pre[sp.index]:
+                        refresh(p, p.slave_plans[j], t)
                 set_inputs(p, sp, t)
                 step(p, sp, t, k)
             after = -1
             if n % sp.m == 0:
                 get_outputs(p, sp, t + h)
-    for i in p.refresh:  # feedthrough refresh at the end of the step
+    if p.loops:  # feedthrough refresh at the end of the step, algebraic loops solved
+        refresh_all(p, [i for i in p.refresh if n % p.slave_plans[i].m == 0], t + h)
+    for i in p.refresh if not p.loops else ():  # feedthrough refresh at the end of the step
         sp = p.slave_plans[i]
         if n % sp.m == 0:
             refresh(p, sp, t + h)

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from orchestrator.cosim.loops import loop_solvers
 from orchestrator.cosim.slave import Slave
 
 
@@ -62,6 +63,7 @@ class Plan:
     slave_plans: list[SlavePlan] = field(default_factory=list)
     loop: str | None = None  # the loop that stepped it: "native" or "python" (run_loop)
     ended: object = None  # an FMU-requested end (orchestrator.cosim.ending.Ended), if any
+    loops: dict = field(default_factory=dict)  # slave index -> its algebraic loop's solver
 
     @functools.cached_property
     def sequence(self) -> list[SlavePlan]:
@@ -133,12 +135,14 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
     order = [index[n] for n in system.order]
     dep_order = [index[n] for n in system.dependency_order]
     refresh, pre = _refreshes(system, names, order, dep_order, m)
-    return Plan(slaves=[slaves[n] for n in names], names=names, algorithm=system.algorithm,
-                t0=system.t0, stop=system.stop, h=system.h, n_steps=system.n_steps,
-                order=order, dep_order=dep_order, refresh=refresh, pre=pre,
-                real_store=real_store, int_store=int_store, real_owner=real_owner,
-                int_owner=int_owner, real_index=real_pos, int_index=int_pos,
-                slave_plans=slave_plans)
+    p = Plan(slaves=[slaves[n] for n in names], names=names, algorithm=system.algorithm,
+             t0=system.t0, stop=system.stop, h=system.h, n_steps=system.n_steps,
+             order=order, dep_order=dep_order, refresh=refresh, pre=pre,
+             real_store=real_store, int_store=int_store, real_owner=real_owner,
+             int_owner=int_owner, real_index=real_pos, int_index=int_pos,
+             slave_plans=slave_plans)
+    p.loops = loop_solvers(p, system)
+    return p
 
 
 def _store_layout(slaves, names, system):

@@ -87,13 +87,15 @@ def _outputs(model) -> list[str]:
     return [v.name for v in model.variables.values() if v.causality == "output"]
 
 
-def feedthrough_inputs(models: dict) -> dict[str, set[str]]:
+def feedthrough_inputs(models: dict, none=frozenset()) -> dict[str, set[str]]:
     """The inputs of each instance that some output of it depends on directly.
 
     Parameters
     ----------
     models : dict
         Instance -> :class:`~orchestrator.system.modelinfo.ModelInfo`.
+    none : set of str
+        Instances asserted to have no direct feedthrough (``feedthrough: false``).
 
     Returns
     -------
@@ -102,12 +104,12 @@ def feedthrough_inputs(models: dict) -> dict[str, set[str]]:
     """
     out = {n: set() for n in models}
     for n, model in models.items():
-        for o in _outputs(model):
+        for o in _outputs(model) if n not in none else ():
             out[n].update(model.feedthrough_inputs(o))
     return out
 
 
-def variable_edges(models: dict, connections) -> dict[str, set[str]]:
+def variable_edges(models: dict, connections, none=frozenset()) -> dict[str, set[str]]:
     """The variable graph: ``src.out -> dst.in`` per connection, ``n.in -> n.out`` per
     direct feedthrough.
 
@@ -116,7 +118,9 @@ def variable_edges(models: dict, connections) -> dict[str, set[str]]:
     models : dict
         Instance -> :class:`~orchestrator.system.modelinfo.ModelInfo`.
     connections : list of Connection
-        The checked connections.
+        The checked connections (a delayed one, ``c.delay`` > 0, feeds nothing at once).
+    none : set of str
+        As :func:`feedthrough_inputs`.
 
     Returns
     -------
@@ -125,9 +129,10 @@ def variable_edges(models: dict, connections) -> dict[str, set[str]]:
     """
     edges: dict[str, set[str]] = {}
     for c in connections:
-        edges.setdefault(f"{c.src}.{c.src_var}", set()).add(f"{c.dst}.{c.dst_var}")
+        if not getattr(c, "delay", 0):
+            edges.setdefault(f"{c.src}.{c.src_var}", set()).add(f"{c.dst}.{c.dst_var}")
     for n, model in models.items():
-        for o in _outputs(model):
+        for o in _outputs(model) if n not in none else ():
             for inp in model.feedthrough_inputs(o):
                 edges.setdefault(f"{n}.{inp}", set()).add(f"{n}.{o}")
     return edges
@@ -152,6 +157,124 @@ def fmu_edges(names, connections, feedthrough) -> dict[str, set[str]]:
     """
     edges: dict[str, set[str]] = {n: set() for n in names}
     for c in connections:
-        if c.dst_var in feedthrough.get(c.dst, ()) and c.src != c.dst:
+        if c.dst_var in feedthrough.get(c.dst, ()) and c.src != c.dst and \
+                not getattr(c, "delay", 0):
             edges[c.src].add(c.dst)
     return edges
+
+
+def strong_components(edges, nodes) -> list[list]:
+    """The strongly connected components of a directed graph that hold a cycle (more
+    than one node, or a node pointing to itself), by Tarjan's algorithm.
+
+    Parameters
+    ----------
+    edges : dict
+        Node -> the nodes it points to.
+    nodes : iterable
+        Every node (searched in sorted order: the result is stable).
+
+    Returns
+    -------
+    list of list
+        Each cyclic component, its nodes sorted; the components in order of their
+        smallest node.
+    """
+    index, low, on, stack, out = {}, {}, set(), [], []
+
+    def visit(root):  # iterative Tarjan: (node, iterator over its successors)
+        work = [(root, iter(sorted(edges.get(root, ()))))]
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        on.add(root)
+        while work:
+            n, it = work[-1]
+            for m in it:
+                if m not in index:
+                    index[m] = low[m] = len(index)
+                    stack.append(m)
+                    on.add(m)
+                    work.append((m, iter(sorted(edges.get(m, ())))))
+                    break
+                if m in on:
+                    low[n] = min(low[n], index[m])
+            else:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[n])
+                if low[n] == index[n]:
+                    comp = []
+                    while True:
+                        m = stack.pop()
+                        on.discard(m)
+                        comp.append(m)
+                        if m == n:
+                            break
+                    if len(comp) > 1 or n in edges.get(n, ()):
+                        out.append(sorted(comp))
+
+    for n in sorted(nodes):
+        if n not in index:
+            visit(n)
+    return sorted(out)
+
+
+def algebraic_loops(var_edges) -> list[tuple[list[str], list[str]]]:
+    """The algebraic loops of a variable graph, merged by instance.
+
+    Parameters
+    ----------
+    var_edges : dict
+        From :func:`variable_edges` (``"instance.variable"`` nodes).
+
+    Returns
+    -------
+    list of (list of str, list of str)
+        Per loop: its instances and the ``"instance.variable"`` inputs and outputs on its
+        cycles (sorted); loops sharing an instance are one loop.
+    """
+    nodes = set(var_edges) | {b for bs in var_edges.values() for b in bs}
+    groups: list[tuple[set, set]] = []
+    for comp in strong_components(var_edges, nodes):
+        insts = {v.split(".", 1)[0] for v in comp}
+        vars_ = set(comp)
+        for g in [g for g in groups if g[0] & insts]:
+            insts |= g[0]
+            vars_ |= g[1]
+            groups.remove(g)
+        groups.append((insts, vars_))
+    return sorted((sorted(i), sorted(v)) for i, v in groups)
+
+
+def condensed_order(names, edges, loops, priority) -> tuple[list, list]:
+    """A topological order of the FMU graph with each algebraic loop as one node (its
+    instances consecutive, in ``priority`` order).
+
+    Parameters
+    ----------
+    names : list of str
+        The instances.
+    edges : dict
+        From :func:`fmu_edges`.
+    loops : list of list of str
+        The instances of each loop (:func:`algebraic_loops`).
+    priority : callable
+        Instance -> sort key.
+
+    Returns
+    -------
+    order, leftover : list, list
+        As :func:`topological`, on the instances.
+    """
+    group = {n: n for n in names}
+    for insts in loops:
+        for n in insts:
+            group[n] = min(insts, key=priority)
+    members: dict = {}
+    for n in names:
+        members.setdefault(group[n], []).append(n)
+    g_edges = {g: {group[b] for a in ms for b in edges.get(a, ()) if group[b] != g}
+               for g, ms in members.items()}
+    order, left = topological(list(members), g_edges, priority)
+    expand = [n for g in order for n in sorted(members[g], key=priority)]
+    return expand, [n for g in left for n in members[g]]

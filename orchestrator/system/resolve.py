@@ -26,10 +26,10 @@ from orchestrator.errors import ConfigError
 from orchestrator.system.builtin import suggest
 from orchestrator.system.components import ResolveCache, resolve_components
 from orchestrator.system.graph import (
+    algebraic_loops,
+    condensed_order,
     feedthrough_inputs,
-    find_cycle,
     fmu_edges,
-    topological,
     variable_edges,
 )
 from orchestrator.system.modelinfo import NUMERIC_TYPES, ModelInfo
@@ -180,29 +180,54 @@ def check_graph(config: SystemConfig, comps: dict, connections) -> tuple[tuple, 
 
     Returns
     -------
-    (feedthrough, dependency_order) : (dict, list)
-        Instance -> the inputs fed through; a topological order of the FMU graph (ties in
-        the order of ``components``).
+    (feedthrough, dependency_order, loops) : (dict, list, list)
+        Instance -> the inputs fed through (none for a ``feedthrough: false``
+        component); a topological order of the FMU graph with each algebraic loop as one
+        node (ties in the order of ``components``); the loops
+        (:func:`~orchestrator.system.graph.algebraic_loops`), solved by the master
+        (docs/system.md, "Algebraic loops").
     problems : list of (str, str)
-        At ``connections``: an algebraic loop of variables, or a loop at the FMU level.
+        At ``connections``: a loop through a non-Real connection, a decimated FMU or a
+        signals component, or a loop at the FMU level (not between variables).
     """
     models = {n: c.model for n, c in comps.items()}
     prio = {n: i for i, n in enumerate(config.components)}.get
-    feedthrough = feedthrough_inputs(models)
-    cycle = find_cycle(var_edges := variable_edges(models, connections), list(var_edges))
-    if cycle:
-        return (feedthrough, list(comps)), [
-            ("connections", "algebraic loop of direct feedthrough: " + " -> ".join(cycle)
-             + " (break it with an FMU without direct feedthrough)")]
-    if not comps:
-        return (feedthrough, []), []
-    order, left = topological(list(comps), fmu_edges(comps, connections, feedthrough), prio)
+    none = {n for n, cc in config.components.items()
+            if getattr(cc, "feedthrough", None) is False}
+    feedthrough = feedthrough_inputs(models, none)
+    loops = algebraic_loops(variable_edges(models, connections, none))
+    problems = [("connections", p) for p in loop_problems(loops, comps, connections)]
+    if not comps or problems:
+        return (feedthrough, list(comps), loops), problems
+    order, left = condensed_order(list(comps), fmu_edges(comps, connections, feedthrough),
+                                  [insts for insts, _v in loops], prio)
     if left:
-        return (feedthrough, list(comps)), [
+        return (feedthrough, list(comps), loops), [
             ("connections", "the FMUs " + ", ".join(left) + " form a loop of direct "
              "feedthrough at the FMU level (not between variables); give simulation.order "
              "explicitly")]
-    return (feedthrough, order), []
+    return (feedthrough, order, loops), []
+
+
+def loop_problems(loops, comps: dict, connections) -> list[str]:
+    """What the master cannot iterate in the algebraic ``loops``: a connection of another
+    type than Real on a cycle, a decimated FMU (``step_multiple`` > 1) or a signals
+    component in one."""
+    out = []
+    for insts, variables in loops:
+        on = set(variables)
+        bad = [str(c) for c in connections if c.type != "Real"
+               and f"{c.src}.{c.src_var}" in on and f"{c.dst}.{c.dst_var}" in on]
+        odd = [n for n in insts if comps[n].step_multiple != 1 or comps[n].signals is not None]
+        cycle = ", ".join(variables)
+        if bad:
+            out.append(f"the algebraic loop of {cycle} goes through the connection {bad[0]!r}, "
+                       f"which is not Real: only Real loops are iterated (break it with "
+                       f"'delay: 1')")
+        if odd:
+            out.append(f"the algebraic loop of {cycle} holds {odd[0]}, which is decimated or a "
+                       f"signals component: only FMUs with step_multiple 1 are iterated")
+    return out
 
 
 def check_order(config: SystemConfig, dependency_order: list) -> tuple[list, list]:
@@ -303,8 +328,9 @@ def resolve(config: SystemConfig, raw: dict | None = None, source: str = "<dict>
     record, found = cache.get(("record", shape, None if patterns is None else tuple(patterns)),
                               lambda: check_record(config, comps))
     problems += found + record_size_problem(n_steps, record_every, record)
-    (feedthrough, dependency_order), found = cache.get(
-        ("graph", shape, tuple(config.connections)),
+    (feedthrough, dependency_order, loops), found = cache.get(
+        ("graph", shape, tuple(config.connections),
+         tuple(getattr(cc, "feedthrough", None) for cc in config.components.values())),
         lambda: check_graph(config, comps, connections))
     problems += found
     order, found = check_order(config, dependency_order)
@@ -317,7 +343,8 @@ def resolve(config: SystemConfig, raw: dict | None = None, source: str = "<dict>
                           algorithm=config.simulation.algorithm, order=order,
                           dependency_order=list(dependency_order), record=list(record),
                           record_every=record_every,
-                          feedthrough={n: set(s) for n, s in feedthrough.items()})
+                          feedthrough={n: set(s) for n, s in feedthrough.items()},
+                          loops=list(loops))
 
 
 def unconnected_inputs(system: ResolvedSystem) -> list[tuple[str, str]]:

@@ -18,6 +18,7 @@ class Connection:
     dst: str
     dst_var: str
     type: str
+    delay: int = 0  # communication points: 1 = the source's value at t_k all through step k
 
     def __str__(self):
         return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
@@ -58,10 +59,17 @@ class ResolvedSystem:
     record: list[tuple[str, str]]  # (instance, variable)
     record_every: int
     feedthrough: dict[str, set[str]] = field(default_factory=dict)  # instance -> inputs
+    #: the algebraic loops: (instances, "instance.variable" on its cycles) each
+    loops: list[tuple[list[str], list[str]]] = field(default_factory=list)
 
     def resolved_dict(self) -> dict:
         """The configuration with defaults filled in and paths resolved (for metadata)."""
         d = self.config.model_dump(mode="json", by_alias=True)
+        if "loops" not in self.config.model_fields_set:  # the issue-15 keys only when given
+            d.pop("loops", None)
+        for name, cc in self.config.components.items():
+            if getattr(cc, "feedthrough", True) is None:
+                d["components"][name].pop("feedthrough", None)
         for name, comp in self.components.items():
             d["components"][name]["signals_path" if comp.signals else "fmu_path"] = \
                 str(comp.fmu)

@@ -69,6 +69,8 @@ class ComponentConfig(_Strict):
                                                     "with step n*h (decimation)")
     validate_fmu: bool = Field(True, alias="validate",
                                description="check the FMU with fmpy.validation first")
+    feedthrough: bool | None = Field(None, description="false: assert that no output depends "
+                                     "directly on an input (overrides the model description)")
 
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
 
@@ -119,6 +121,23 @@ class RecordConfig(_Strict):
                                                      "multiple of the step; default: the step")
 
 
+#: the defaults of ``loops:`` (docs/system.md, "Algebraic loops")
+LOOP_TOLERANCE, LOOP_MAX_ITERATIONS, LOOP_ACCELERATIONS = 1e-10, 100, ("aitken", "none")
+
+
+class LoopsConfig(_Strict):
+    """How algebraic loops are solved at each communication point."""
+
+    tolerance: StrictFloat | StrictInt = Field(
+        LOOP_TOLERANCE, gt=0, description="converged when every loop input changes by at "
+                                          "most tolerance * (1 + |value|)")
+    max_iterations: int = Field(LOOP_MAX_ITERATIONS, ge=1,
+                                description="fixed-point iterations before the run fails")
+    acceleration: Literal[LOOP_ACCELERATIONS] = Field(
+        LOOP_ACCELERATIONS[0], description="aitken (dynamic relaxation) or none (plain "
+                                           "fixed-point iteration)")
+
+
 class SystemConfig(_Strict):
     """A whole system: the schema's root."""
 
@@ -128,6 +147,7 @@ class SystemConfig(_Strict):
     connections: list[Connection] = Field(default_factory=list)
     simulation: SimulationConfig
     record: RecordConfig = Field(default_factory=RecordConfig)
+    loops: LoopsConfig = Field(default_factory=LoopsConfig)
 
 
 def _loc(loc) -> str:

@@ -117,6 +117,14 @@ def _conn(*connections):
     return make
 
 
+def _decimated_loop(fx):
+    """An algebraic loop (solved since issue 15) through a decimated FMU: refused."""
+    doc = loop(fx)
+    doc["connections"] = ["g.y -> g.u"]
+    doc["components"]["g"]["step_multiple"] = 2
+    return yaml.safe_dump(doc)
+
+
 YAML_CASES = [  # (case, document maker, location, message fragments)
     ("not YAML", lambda fx: "components: [\n  a: 1\n", "line 3, column 1",
      ["not valid YAML"]),
@@ -133,8 +141,9 @@ YAML_CASES = [  # (case, document maker, location, message fragments)
      ["g (Gain) has no variable 'uu' (did you mean u?)"]),
     ("output connected to output", _conn("a.y -> g.echo", "g.y -> a.u"), "connections[0]",
      ["the target g.echo is an output, not an input"]),
-    ("algebraic loop", _conn("g.y -> g.u"), "connections",
-     ["algebraic loop of direct feedthrough: g.u -> g.y -> g.u"]),
+    ("algebraic loop through a decimated FMU", _decimated_loop, "connections",
+     ["the algebraic loop of g.u, g.y holds g, which is decimated or a signals component: "
+      "only FMUs with step_multiple 1 are iterated"]),
     ("step larger than the horizon", _edit(simulation__step=2.0), "simulation.step",
      ["the step 2.0 is larger than the horizon stop - start = 1.0 s"]),
     ("step not dividing the horizon", _edit(simulation__step=0.3), "simulation.step",

@@ -166,9 +166,6 @@ def test_start_time_dropped_by_pythonfmu3_shows_only_before_the_first_step(fmu_d
                                                 "variable"),
     ({"components.gyroscope.fmu": "gyro@fmi3"}, "unknown built-in component 'gyro'"),
     ({"components.gyroscope.fmu": "gyroscope@fmi4"}, "FMI 4 is not built"),
-    ({"connections": ["controller.tau1 -> controller.v"]},
-     "algebraic loop of direct feedthrough: controller.tau1 -> controller.v -> "
-     "controller.tau1"),
 ])
 def test_fmi3_system_problems(fmu_dir, change, expected):
     cfg = {"components": {"robot": {"fmu": "robot@fmi3"},
@@ -188,13 +185,18 @@ def test_fmi3_system_problems(fmu_dir, change, expected):
 
 def test_fmi3_dependencies_are_read_not_assumed(fmu_dir):
     """controller.v_cmd does not depend on the input v (its ModelStructure says so): the
-    self-connection is no loop, while tau1 -> v (tau1 depends on v) is one (above)."""
+    self-connection is no loop, while tau1 -> v (tau1 depends on v) is one."""
     cfg = {"components": {"controller": {"fmu": "controller@fmi3"}},
            "connections": ["controller.v_cmd -> controller.v"],
            "simulation": {"stop": 1.0, "step": 0.01}}
     system = load_system(cfg, fmu_dir=fmu_dir)
     assert "v" not in system.components["controller"].model.dependencies["v_cmd"]
     assert "v" in system.components["controller"].model.dependencies["tau1"]
+    assert system.loops == []
+    # tau1 -> v is an algebraic loop (refused before issue 15, solved by the master now)
+    cfg["connections"] = ["controller.tau1 -> controller.v"]
+    assert load_system(cfg, fmu_dir=fmu_dir).loops == [
+        (["controller"], ["controller.tau1", "controller.v"])]
 
 
 # -- Int32 and Boolean channels, Fatal ------------------------------------------------------

@@ -2,9 +2,10 @@
 one description are reported at once in one ConfigError (orchestrator.system.resolve; a
 component's own checks: tests/system/test_components.py)."""
 
+import numpy as np
 import pytest
 
-from orchestrator import load_system
+from orchestrator import load_system, run_system
 
 
 def test_base_is_valid(base, problems_of):
@@ -52,13 +53,18 @@ def test_semantic_errors(base, problems_of, edit, loc, words):
     assert words in text
 
 
-def test_algebraic_loop(base, problems_of):
-    # g.y depends directly on g.u: g.y -> g.u is a loop of direct feedthrough
+def test_algebraic_loop_is_accepted_and_solved(base):
+    """g.y depends directly on g.u: g.y -> g.u is a loop of direct feedthrough. Refused
+    before issue 15; now the master solves it: y = -y at every point, so y = 0 (plain
+    iteration would oscillate forever on the slope -1; Aitken's secant step solves it)."""
     base["connections"] = ["g.y -> g.u"]
-    problems, _ = problems_of(base)
-    assert problems == [("connections", "algebraic loop of direct feedthrough: g.u -> g.y "
-                                        "-> g.u (break it with an FMU without direct "
-                                        "feedthrough)")]
+    base["components"]["g"]["start"] = {"u": 3.0}
+    system = load_system(base)
+    assert system.loops == [(["g"], ["g.u", "g.y"])]
+    res = run_system(system)
+    assert res.ok and res.metadata["loop"] == "python", res.message
+    np.testing.assert_array_equal(res.columns["g.y"], 0.0)
+    assert res.metadata["loops"][0]["inputs"] == ["g.u"]
 
 
 def test_all_problems_at_once(base, problems_of):

@@ -54,7 +54,7 @@ def test_allowed_keys_of_a_nested_mapping():
     assert allowed_keys(SystemConfig, ("simulation", "stpe")) == [
         "start", "stop", "step", "algorithm", "order"]
     assert allowed_keys(SystemConfig, ("components", "a", "paramters")) == [
-        "fmu", "parameters", "start", "step_multiple", "validate"]
+        "fmu", "parameters", "start", "step_multiple", "validate", "feedthrough"]
     assert allowed_keys(SystemConfig, ("nowhere", "x", "y")) == []
 
 

@@ -1,0 +1,140 @@
+"""Algebraic loops solved at each communication point (orchestrator.cosim.loops), on mock
+slaves with a closed-form fixed point (tests/mocks.py: Affine, affine_loop)."""
+
+import numpy as np
+import pytest
+
+from orchestrator import load_system
+from orchestrator.errors import ConfigError
+from tests import mocks
+
+LOOP = ["a.y -> b.u", "b.y -> a.u"]
+
+
+def affine(ka, ca, kb, cb):
+    return {"a": mocks.Affine("a", k=ka, c=ca), "b": mocks.Affine("b", k=kb, c=cb)}
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize(("ka", "kb"), [(0.5, -1.5), (2.0, 0.9)], ids=["contracting", "expanding"])
+def test_a_linear_loop_is_at_its_fixed_point_at_every_row(algorithm, ka, kb):
+    """a.y = ka b.y + (1 + t), b.y = kb a.y + 2 (1 + t): every row, t0 included, holds the
+    analytic fixed point. ka kb = 1.8 diverges under plain iteration; Aitken's secant step
+    solves a loop of one input in 3 iterations."""
+    system, res = mocks.run(affine(ka, 1.0, kb, 2.0), LOOP, algorithm=algorithm, stop=0.5)
+    assert res.ok, res.message
+    assert res.metadata["loop"] == "python"
+    assert [tuple(x) for x, _v in system.loops] == [("a", "b")]
+    t = res.columns["time"]
+    ya, yb = mocks.affine_loop(ka, 1.0, kb, 2.0, t)
+    np.testing.assert_allclose(res.columns["a.y"], ya, rtol=1e-9, atol=0)
+    np.testing.assert_allclose(res.columns["b.y"], yb, rtol=1e-9, atol=0)
+    stats = res.metadata["loops"][0]
+    assert stats["inputs"] == ["a.u"] and stats["solves"] >= len(t)
+    assert stats["max_iterations_used"] <= 4
+
+
+def test_plain_iteration_of_an_expanding_loop_fails_naming_the_loop():
+    system, res = mocks.run(affine(2.0, 1.0, 0.9, 2.0), LOOP,
+                            loops={"acceleration": "none", "max_iterations": 30})
+    assert not res.ok and res.rows == 0  # fails at t0, in the initialisation
+    f = res.failure
+    assert (f.instance, f.call, f.status, f.time) == ("master", "algebraic loop",
+                                                      "not converged", 0.0)
+    assert f.message.startswith("the loop of a.u did not converge in 30 iterations: "
+                                "residual max |G(u) - u| = ")
+    assert "loops.tolerance" in f.message
+
+
+def test_plain_iteration_of_a_contracting_loop_converges_to_the_tolerance():
+    _, res = mocks.run(affine(0.5, 1.0, -0.5, 2.0), LOOP, stop=0.2,
+                       loops={"acceleration": "none", "tolerance": 1e-12})
+    assert res.ok
+    ya, _ = mocks.affine_loop(0.5, 1.0, -0.5, 2.0, res.columns["time"])
+    np.testing.assert_allclose(res.columns["a.y"], ya, rtol=1e-11)
+    # |ka kb| = 0.25 per iteration: about log(1e-12)/log(0.25) = 20 iterations
+    assert 15 <= res.metadata["loops"][0]["max_iterations_used"] <= 25
+
+
+def test_feedthrough_false_breaks_the_loop():
+    """b asserted without direct feedthrough: no loop, the dependency order a after b; b's
+    output read after its (empty) step is its value at the previous refresh."""
+    comps = affine(0.5, 1.0, -1.5, 2.0)
+    cfg = {"components": {"a": {"fmu": "mock"}, "b": {"fmu": "mock", "feedthrough": False}},
+           "connections": LOOP, "simulation": {"stop": 0.2, "step": 0.1}}
+    system = load_system(cfg, models={n: s.model for n, s in comps.items()})
+    assert system.loops == [] and system.feedthrough["b"] == set()
+    assert system.dependency_order == ["b", "a"]
+
+
+def test_a_loop_through_a_decimated_fmu_is_refused():
+    comps = affine(0.5, 1.0, -1.5, 2.0)
+    cfg = {"components": {"a": {"fmu": "mock"}, "b": {"fmu": "mock", "step_multiple": 2}},
+           "connections": LOOP, "simulation": {"stop": 0.2, "step": 0.1}}
+    with pytest.raises(ConfigError, match="the algebraic loop of a.u, a.y, b.u, b.y holds b, "
+                                          "which is decimated"):
+        load_system(cfg, models={n: s.model for n, s in comps.items()})
+
+
+def undeclared(slave):
+    """The slave's model as an exporter that declares no output dependencies writes it
+    (FMI: every output then depends on every input)."""
+    for o in slave.model.dependencies:
+        slave.model.dependencies[o] = None
+    return slave
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_outputs_without_declared_dependencies_form_a_loop_that_runs(algorithm):
+    """libcosim's demo system: two integrators x1' = x2, x2' = -x1 whose model descriptions
+    declare no output dependencies, so the FMI rule makes a loop of them. It is solved at
+    every point (one iteration: the outputs do not really depend on the inputs) and the
+    rows equal those of the same system with ``feedthrough: false`` asserted on both,
+    which has no loop."""
+    def comps(mark):
+        a, b = mocks.Euler("a", x0=1.0), mocks.Euler("b", x0=0.0)
+        return {"a": mark(a), "b": mark(b)}
+
+    wiring = ["a.y -> b.u", "b.y -> a.u"]
+    system, res = mocks.run(comps(undeclared), wiring, algorithm=algorithm, stop=0.5)
+    assert system.loops and res.ok, res.message
+    assert res.metadata["loops"][0]["max_iterations_used"] == 1
+    cfg = {"components": {"a": {"fmu": "mock", "feedthrough": False},
+                          "b": {"fmu": "mock", "feedthrough": False}},
+           "connections": wiring,
+           "simulation": {"stop": 0.5, "step": 0.1, "algorithm": algorithm}}
+    plain = comps(lambda s: s)
+    from orchestrator import run_system
+
+    ref = run_system(load_system(cfg, models={n: s.model for n, s in plain.items()}),
+                     slaves=plain)
+    assert res.dataframe.equals(ref.dataframe)
+    # the scheme is the known one: x_a' = x_b, x_b' = x_a by Euler, b using a's new value
+    # (Gauss-Seidel) or its old one (Jacobi)
+    m = np.array([[1.0, 0.1], [0.1, 1.01]]) if algorithm == "gauss-seidel" else \
+        np.array([[1.0, 0.1], [0.1, 1.0]])
+    x = np.linalg.matrix_power(m, 5) @ [1.0, 0.0]
+    np.testing.assert_allclose([res.columns["a.y"][-1], res.columns["b.y"][-1]], x,
+                               rtol=1e-12)
+
+
+class IntEcho(mocks.MockSlave):
+    """n_out = n_in + 1, direct feedthrough (an Integer loop)."""
+
+    VARIABLES = (("n_in", "Integer", "input", 0), ("n_out", "Integer", "output", 0))
+    DEPENDENCIES = {"n_out": ("n_in",)}
+
+    def compute(self):
+        self.n_out = self.n_in + 1
+
+    def step(self, t, h):
+        pass
+
+
+def test_an_integer_loop_is_refused_naming_the_connection():
+    e = IntEcho("e")
+    cfg = {"components": {"e": {"fmu": "mock"}}, "connections": ["e.n_out -> e.n_in"],
+           "simulation": {"stop": 0.2, "step": 0.1}}
+    with pytest.raises(ConfigError, match=r"the connection 'e.n_out -> e.n_in', which is not "
+                                          r"Real: only Real loops are iterated"):
+        load_system(cfg, models={"e": e.model})
