@@ -96,6 +96,8 @@ def _initialise_to_fixed_point(p, guarded) -> None:
     t0 = p.t0
 
     def propagate(mode):
+        if p.delays is not None:  # a delayed input sees its source's latest value at t0
+            p.hold_delayed()
         for i in p.dep_order:
             check_status(p, i, f"fmi2Set* ({mode})", p.transfer(p.slave_plans[i]), t0)
             check_status(p, i, f"fmi2Get* ({mode})", _pull_all(p.slaves[i]), t0)
@@ -106,6 +108,8 @@ def _initialise_to_fixed_point(p, guarded) -> None:
         if np.array_equal(before[0], p.real_store, equal_nan=True) and \
                 np.array_equal(before[1], p.int_store):
             break
+    if p.delays is not None:
+        p.hold_delayed()
     for i in p.dep_order:
         check_status(p, i, "fmi2Set* (before exitInitializationMode)",
                      p.transfer(p.slave_plans[i]), t0)
@@ -139,6 +143,8 @@ def initialise_libcosim(p, guarded) -> None:
             check_status(p, i, f"fmi2Get* ({mode})", _pull_all(p.slaves[i]), t0)
 
     def take_all():  # every input from the same snapshot of outputs (Jacobi)
+        if p.delays is not None:
+            p.hold_delayed()
         for sp in p.slave_plans:
             if sp.in_real_idx is not None:
                 np.take(p.real_store, sp.in_real_idx, out=sp.in_real_buf)

@@ -21,6 +21,9 @@ computed, never accumulated, and the last grid point is ``stop`` exactly. Inputs
 - **Decimation**: an FMU with ``step_multiple = m`` steps at the k with ``k % m == 0``
   from ``t_k`` with step ``m h``; its outputs are read when the step count reaches a
   multiple of m and hold their previous values in between.
+- **Delayed connections** (``delay: 1``, reference loop only): at the start of step k the
+  source's value at t_k is copied into a slot of the store the input gathers from, so the
+  input holds it all through step k (refreshes included); it is no feedthrough edge.
 - **Algebraic loops** (reference loop only): wherever the refresh would refresh an FMU
   of a loop (at the end of the step, Gauss-Seidel's ``pre``), the whole loop is solved
   instead (:mod:`orchestrator.cosim.loops`), once per refresh pass.
@@ -133,6 +136,8 @@ def do_step(p, k: int, observers=(), after: int = -1) -> None:
     """
     h, t, n = p.h, p.time(k), k + 1
     slots = p.sequence
+    if p.delays is not None and after < 0:  # delayed inputs: their sources at t_k
+        p.hold_delayed()
     if p.algorithm in JACOBI:  # every input from t_k: all set, all step, all read
         starting = [sp for sp in slots[after + 1:] if k % sp.m == 0]
         for sp in starting if after < 0 else ():

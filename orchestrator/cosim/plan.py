@@ -64,6 +64,15 @@ class Plan:
     loop: str | None = None  # the loop that stepped it: "native" or "python" (run_loop)
     ended: object = None  # an FMU-requested end (orchestrator.cosim.ending.Ended), if any
     loops: dict = field(default_factory=dict)  # slave index -> its algebraic loop's solver
+    #: delayed connections: (store, source indices, held indices) per store, or None
+    delays: tuple | None = None
+
+    def hold_delayed(self) -> None:
+        """Copy the sources of the delayed connections into the slots their inputs read
+        (at the start of each step, and in the initialisation): such an input holds its
+        source's value at t_k all through step k."""
+        for store, src, dst in self.delays:
+            store[dst] = store[src]
 
     @functools.cached_property
     def sequence(self) -> list[SlavePlan]:
@@ -126,12 +135,14 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
     names = list(slaves)
     index = {n: i for i, n in enumerate(names)}
     per_slave, real_owner, int_owner, real_pos, int_pos = _store_layout(slaves, names, system)
+    held = _held_slots(system, real_owner, int_owner, real_pos, int_pos)
     real_store = np.zeros(len(real_owner), dtype=np.float64)
     int_store = np.zeros(len(int_owner), dtype=np.int32)
     m = {n: system.components[n].step_multiple if hasattr(system, "components")
          and n in system.components else 1 for n in names}
     slave_plans = [_slave_plan(i, n, slaves[n], m[n], per_slave[i], system, real_store,
-                               int_store, real_pos, int_pos) for i, n in enumerate(names)]
+                               int_store, {**real_pos, **held[0]}, {**int_pos, **held[1]})
+                   for i, n in enumerate(names)]
     order = [index[n] for n in system.order]
     dep_order = [index[n] for n in system.dependency_order]
     refresh, pre = _refreshes(system, names, order, dep_order, m)
@@ -142,7 +153,30 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
              int_owner=int_owner, real_index=real_pos, int_index=int_pos,
              slave_plans=slave_plans)
     p.loops = loop_solvers(p, system)
+    if held[0] or held[1]:
+        p.delays = tuple((store, np.array(src, dtype=np.intp), np.array(dst, dtype=np.intp))
+                         for store, src, dst in ((real_store, *held[2]), (int_store, *held[3]))
+                         if src)
     return p
+
+
+def _held_slots(system, real_owner, int_owner, real_pos, int_pos):
+    """One more store slot per delayed connection, holding its source's value for its
+    input (appended to the owners): the input's key -> slot, per store, and the (source,
+    slot) index lists per store."""
+    held_r, held_i, pairs_r, pairs_i = {}, {}, ([], []), ([], [])
+    for c in system.connections:
+        if not getattr(c, "delay", 0):
+            continue
+        real = c.type == "Real"
+        owner, pos, held, pairs = (real_owner, real_pos, held_r, pairs_r) if real else \
+            (int_owner, int_pos, held_i, pairs_i)
+        src = pos[(c.src, c.src_var)]
+        held[(f"{c.dst}.{c.dst_var}", "held")] = len(owner)
+        pairs[0].append(src)
+        pairs[1].append(len(owner))
+        owner.append(owner[src])
+    return held_r, held_i, pairs_r, pairs_i
 
 
 def _store_layout(slaves, names, system):
@@ -200,12 +234,10 @@ def _slave_plan(i, n, slave, m, groups, system, real_store, int_store, real_pos,
               [c for c in ins if c.type == "Boolean"]
     sp = SlavePlan(i, slave, m)
     if in_reals:
-        sp.in_real_idx = np.array([real_pos[(c.src, c.src_var)] for c in in_reals],
-                                  dtype=np.intp)
+        sp.in_real_idx = np.array([real_pos[_source_key(c)] for c in in_reals], dtype=np.intp)
         sp.in_real_buf = np.zeros(len(in_reals), dtype=np.float64)
     if in_ints:
-        sp.in_int_idx = np.array([int_pos[(c.src, c.src_var)] for c in in_ints],
-                                 dtype=np.intp)
+        sp.in_int_idx = np.array([int_pos[_source_key(c)] for c in in_ints], dtype=np.intp)
         sp.in_int_buf = np.zeros(len(in_ints), dtype=np.int32)
     sp.bind_args = (reals, real_store[r0:r0 + len(reals)] if reals else None,
                     ints, int_store[i0:i0 + len(ints)] if ints else None,
@@ -217,6 +249,11 @@ def _slave_plan(i, n, slave, m, groups, system, real_store, int_store, real_pos,
     return sp
 
 
+def _source_key(c):
+    """The store key an input gathers from: its source, or its held slot if delayed."""
+    return (f"{c.dst}.{c.dst_var}", "held") if getattr(c, "delay", 0) else (c.src, c.src_var)
+
+
 def _refreshes(system, names, order, dep_order, m):
     """The feedthrough FMUs refreshed at the end of each step (``refresh``, in dependency
     order) and, for Gauss-Seidel, before each slot (``pre``)."""
@@ -226,7 +263,8 @@ def _refreshes(system, names, order, dep_order, m):
     held = {n for n, c in getattr(system, "components", {}).items()
             if getattr(c, "signals", None) is not None}  # signals: held over each step
     for c in system.connections:
-        if c.dst_var in system.feedthrough.get(c.dst, ()) and c.src not in held:
+        if c.dst_var in system.feedthrough.get(c.dst, ()) and c.src not in held and \
+                not getattr(c, "delay", 0):  # a delayed input holds its value over the step
             ft_src[c.dst].add(c.src)
     pos = {i: p for p, i in enumerate(order)}
     if system.algorithm == "jacobi":

@@ -11,7 +11,7 @@ from pathlib import Path
 from orchestrator.system.builtin import builtin_choices, builtin_fmu, builtin_spec, suggest
 from orchestrator.system.fmufile import fmpy_problems, read_model
 from orchestrator.system.resolved import ResolvedComponent
-from orchestrator.system.schema import SignalsConfig
+from orchestrator.system.schema import SignalsConfig, connection_text
 from orchestrator.system.values import a, check_value
 
 
@@ -248,7 +248,7 @@ def signals_component(name, cc, config, base_dir, comps, cache):
     table, problems = cache.get(("signals", path), lambda: read_table(path, loc))
     if table is None:
         return None, [(loc, msg) for _, msg in problems]
-    targets = column_targets(name, config.connections,
+    targets = column_targets(name, [connection_text(c) for c in config.connections],
                              {n: c.model for n, c in comps.items()})
     model, signals, problems = signals_model(name, table, cc.interpolation, targets, loc)
     if problems:

@@ -35,7 +35,14 @@ from orchestrator.system.graph import (
 from orchestrator.system.modelinfo import NUMERIC_TYPES, ModelInfo
 from orchestrator.system.record import check_record, check_record_interval, record_size_problem
 from orchestrator.system.resolved import Connection, ResolvedSystem
-from orchestrator.system.schema import CONNECTION, SignalsConfig, SystemConfig, parse_config
+from orchestrator.system.schema import (
+    CONNECTION,
+    SignalsConfig,
+    SystemConfig,
+    connection_delay,
+    connection_text,
+    parse_config,
+)
 from orchestrator.system.values import a, finite, whole_steps
 from orchestrator.system.yamlio import read_yaml
 
@@ -89,8 +96,8 @@ def check_connections(config: SystemConfig, comps: dict) -> tuple[list, list]:
         target connected twice.
     """
     connections, problems, targets = [], [], {}
-    for i, text in enumerate(config.connections):
-        loc = f"connections[{i}]"
+    for i, item in enumerate(config.connections):
+        loc, text = f"connections[{i}]", connection_text(item)
         src, sv, dst, dv = CONNECTION.match(text).groups()
         ok, ends = True, []
         for role, inst, var, want in (("source", src, sv, "output"),
@@ -108,13 +115,15 @@ def check_connections(config: SystemConfig, comps: dict) -> tuple[list, list]:
         if (dst, dv) in targets:
             j = targets[(dst, dv)]
             problems.append((loc, f"{text!r}: the target {dst}.{dv} is already connected by "
-                                  f"connections[{j}] ({config.connections[j]!r}); an input "
+                                  f"connections[{j}] "
+                                  f"({connection_text(config.connections[j])!r}); an input "
                                   f"takes one source"))
             ok = False
         else:
             targets[(dst, dv)] = i
         if ok:
-            connections.append(Connection(src, sv, dst, dv, ends[0].type))
+            connections.append(Connection(src, sv, dst, dv, ends[0].type,
+                                          connection_delay(item)))
     return connections, problems
 
 

@@ -51,6 +51,35 @@ def _connection_syntax(text: str) -> str:
 Connection = Annotated[str, AfterValidator(_connection_syntax)]
 
 
+class DelayedConnection(BaseModel):
+    """A connection with a delay: ``{connection: "a.y -> b.u", delay: 1}`` (the input holds
+    its source's value at t_k all through step k, so it breaks an algebraic loop)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    connection: Connection
+    delay: Literal[0, 1] = Field(1, description="communication points of delay (0 or 1)")
+
+
+def connection_text(item) -> str:
+    """The ``"source.output -> target.input"`` of a connection entry (text or mapping)."""
+    return item.connection if isinstance(item, DelayedConnection) else item
+
+
+def connection_delay(item) -> int:
+    """The delay of a connection entry (0 for a plain one)."""
+    return item.delay if isinstance(item, DelayedConnection) else 0
+
+
+#: the tags of the two forms of a connection entry (left out of error locations)
+CONNECTION_KINDS = ("connection-text", "delayed-connection")
+
+#: one entry of ``connections``: the text, or a mapping with ``connection`` and ``delay``
+ConnectionEntry = Annotated[
+    Annotated[Connection, Tag(CONNECTION_KINDS[0])]
+    | Annotated[DelayedConnection, Tag(CONNECTION_KINDS[1])],
+    Discriminator(lambda v: CONNECTION_KINDS[isinstance(v, dict | DelayedConnection)])]
+
+
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -144,7 +173,7 @@ class SystemConfig(_Strict):
     name: str | None = None
     description: str | None = None
     components: dict[Name, Component] = Field(min_length=1)
-    connections: list[Connection] = Field(default_factory=list)
+    connections: list[ConnectionEntry] = Field(default_factory=list)
     simulation: SimulationConfig
     record: RecordConfig = Field(default_factory=RecordConfig)
     loops: LoopsConfig = Field(default_factory=LoopsConfig)
@@ -162,7 +191,8 @@ def _loc(loc) -> str:
 
 def _untagged(loc) -> tuple:
     """``loc`` without the component-kind tags pydantic inserts (:data:`COMPONENT_KINDS`)."""
-    return tuple(part for part in loc if part not in COMPONENT_KINDS)
+    return tuple(part for part in loc if part not in COMPONENT_KINDS
+                 and part not in CONNECTION_KINDS)
 
 
 def _step_type(tp, part):

@@ -138,3 +138,39 @@ def test_an_integer_loop_is_refused_naming_the_connection():
     with pytest.raises(ConfigError, match=r"the connection 'e.n_out -> e.n_in', which is not "
                                           r"Real: only Real loops are iterated"):
         load_system(cfg, models={"e": e.model})
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_a_delayed_connection_breaks_the_loop(algorithm):
+    """``{connection: b.y -> a.u, delay: 1}``: no loop left (the compiled loop would not
+    run it either); a.u holds b.y at t_k all through step k, so at every row after t0
+    a.y(t_{k+1}) = ka b.y(t_k) + ca (1 + t_{k+1}) and b.y = kb a.y + cb (1 + t)."""
+    ka, ca, kb, cb = 2.0, 1.0, 0.9, 2.0
+    system, res = mocks.run(affine(ka, ca, kb, cb),
+                            ["a.y -> b.u", {"connection": "b.y -> a.u", "delay": 1}],
+                            algorithm=algorithm, stop=0.5)
+    assert system.loops == [] and res.ok, res.message
+    assert [c.delay for c in system.connections] == [0, 1]
+    t, ya, yb = (res.columns[k] for k in ("time", "a.y", "b.y"))
+    np.testing.assert_allclose(ya[1:], ka * yb[:-1] + ca * (1 + t[1:]), rtol=1e-14)
+    np.testing.assert_allclose(yb, kb * ya + cb * (1 + t), rtol=1e-14)
+    assert "loops" not in res.metadata
+    assert system.resolved_dict()["connections"][1] == {"connection": "b.y -> a.u",
+                                                        "delay": 1}
+
+
+def test_fmu_systems_with_a_loop_or_a_delay_run_in_the_reference_loop(fixture_fmu):
+    """The compiled loop runs neither (compile_plan returns None). In the loop x' = -x of
+    tests/systems.py (Gauss-Seidel, a before g) a.u already sees g.y at t_k during step k,
+    so delaying g.y -> a.u changes nothing: a.y_k = 0.95^k (h = 0.05) in both."""
+    from orchestrator import run_system
+    from tests.systems import loop_system
+
+    cfg = loop_system(fixture_fmu, stop=0.2)
+    plain = run_system(load_system(cfg))
+    cfg["connections"][1] = {"connection": cfg["connections"][1], "delay": 1}
+    res = run_system(load_system(cfg))
+    assert plain.metadata["loop"] == "native" and res.metadata["loop"] == "python"
+    assert res.ok, res.message
+    np.testing.assert_allclose(res.columns["a.y"], 0.95 ** np.arange(5), rtol=1e-14)
+    np.testing.assert_array_equal(res.columns["a.y"], plain.columns["a.y"])
