@@ -267,12 +267,17 @@ def export_ssp(system, out, name: str | None = None) -> Path:
     Raises
     ------
     ValueError
-        The system has a signals component (SSP 1.0 describes FMUs only).
+        The system has a signals component (SSP 1.0 describes FMUs only), or a delayed
+        connection (SSP 1.0 has no delay).
     """
     signals = [n for n, c in system.components.items() if getattr(c, "signals", None)]
     if signals:
         raise ValueError(f"the signals component(s) {', '.join(signals)} cannot be "
                          f"exported (an SSP 1.0 system holds FMUs only)")
+    delayed = [str(c) for c in system.connections if getattr(c, "delay", 0)]
+    if delayed:
+        raise ValueError(f"the delayed connection(s) {', '.join(delayed)} cannot be "
+                         f"exported (SSP 1.0 has no connection delay)")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     resources = _resources(system)

@@ -174,3 +174,15 @@ def test_fmu_systems_with_a_loop_or_a_delay_run_in_the_reference_loop(fixture_fm
     assert res.ok, res.message
     np.testing.assert_allclose(res.columns["a.y"], 0.95 ** np.arange(5), rtol=1e-14)
     np.testing.assert_array_equal(res.columns["a.y"], plain.columns["a.y"])
+
+
+def test_a_delayed_connection_is_not_exported_to_ssp(fixture_fmu, tmp_path):
+    from orchestrator.ssp.write import export_ssp
+    from tests.systems import loop_system
+
+    cfg = loop_system(fixture_fmu, stop=0.2)
+    cfg["connections"][1] = {"connection": cfg["connections"][1], "delay": 1}
+    with pytest.raises(ValueError, match=r"the delayed connection\(s\) g.y -> a.u cannot be "
+                                         r"exported \(SSP 1.0 has no connection delay\)"):
+        export_ssp(load_system(cfg), tmp_path / "x.ssp")
+    assert not (tmp_path / "x.ssp").exists()
