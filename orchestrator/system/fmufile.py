@@ -194,6 +194,11 @@ def platform_problem(path, fmi_version: str, model_identifier: str | None) -> st
 def _model_problem(path, info: ModelInfo) -> str | None:
     if info.fmi_version not in ("2.0", "3.0"):
         return f"{path} is an FMI {info.fmi_version} FMU; FMI 2.0 and 3.0 are supported"
+    if "modelIdentifier" not in info.capabilities and \
+            "ScheduledExecution" in info.capabilities.get("interfaces", ()):
+        return (f"{path} provides FMI 3.0 Scheduled Execution only (clocked model "
+                f"partitions the importer activates), which gyrobot does not support: it "
+                f"runs Co-Simulation FMUs")
     if "modelIdentifier" not in info.capabilities:
         return (f"{path} has no Co-Simulation interface (a Model Exchange-only FMU? gyrobot "
                 f"runs Co-Simulation FMUs)")

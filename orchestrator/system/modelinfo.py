@@ -105,6 +105,8 @@ def read_model_info(path: str) -> ModelInfo:
     types = FMI3_CHANNELS if str(md.fmiVersion).startswith("3.") else {"Enumeration": "Integer"}
     for v in md.modelVariables:
         vtype = types.get(v.type, v.type)
+        if getattr(v, "dimensions", None):  # an FMI 3.0 array: never a master channel
+            vtype = f"{v.type} array"
         variables[v.name] = Variable(
             name=v.name, vr=int(v.valueReference), type=vtype, causality=v.causality,
             variability=v.variability, initial=v.initial, start=v.start, unit=v.unit,
@@ -121,7 +123,10 @@ def read_model_info(path: str) -> ModelInfo:
         if v.causality == "output" and v.name not in deps:
             deps[v.name] = None
     cs = md.coSimulation
-    caps = {}
+    # the FMI interfaces the FMU provides (FMI 3.0 adds ScheduledExecution)
+    caps = {"interfaces": tuple(name for name, attr in (
+        ("ModelExchange", "modelExchange"), ("CoSimulation", "coSimulation"),
+        ("ScheduledExecution", "scheduledExecution")) if getattr(md, attr, None) is not None)}
     if cs is not None:
         for key in ("modelIdentifier", "needsExecutionTool",
                     "canHandleVariableCommunicationStepSize",

@@ -98,8 +98,13 @@ def check_record(config: SystemConfig, comps: dict) -> tuple[list, list]:
         failed_fmu = (inst_pat in config.components and inst_pat not in comps) or \
             (wild and len(comps) < len(config.components))
         if not hits and not found and not failed_fmu:
+            skipped = [f"{n}.{v.name} ({v.type})" for n, c in comps.items()
+                       if fnmatch.fnmatchcase(n, inst_pat) for v in c.model.variables.values()
+                       if v.causality == "output" and v.type not in NUMERIC_TYPES
+                       and fnmatch.fnmatchcase(v.name, var_pat)]
             problems.append((f"record.variables[{i}]", f"{pat!r} matches no variable "
-                                                       f"(wildcards match outputs only)"))
+                                                       f"(wildcards match outputs only)"
+                             + (f"; not recordable: {', '.join(skipped)}" if skipped else "")))
         record += [hit for hit in hits if hit not in record]
     return record, problems
 
