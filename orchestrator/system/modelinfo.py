@@ -76,6 +76,50 @@ class ModelInfo:
 
 
 # -- reading a model description ---------------------------------------------------------------
+#: the capability flags of ``gyrobot info``, as it words them (``capability_lines``)
+CAPABILITY_WORDS = {
+    "needsExecutionTool": "needs an execution tool",
+    "canHandleVariableCommunicationStepSize": "handles a variable communication step size",
+    "canInterpolateInputs": "interpolates inputs",
+    "canRunAsynchronuously": "runs asynchronously",
+    "canBeInstantiatedOnlyOncePerProcess": "can be instantiated only once per process",
+    "canNotUseMemoryManagementFunctions": "cannot use memory management functions",
+    "canGetAndSetFMUstate": "gets and sets its FMU state",
+    "canSerializeFMUstate": "serializes its FMU state",
+    "providesDirectionalDerivative": "provides directional derivatives",
+}
+
+
+def capability_lines(model: ModelInfo) -> list[str]:
+    """The model's interfaces and Co-Simulation capabilities as readable lines.
+
+    Parameters
+    ----------
+    model : ModelInfo
+        From :func:`read_model_info`.
+
+    Returns
+    -------
+    list of str
+        ``interfaces: ...``, then ``Co-Simulation (modelIdentifier X): yes: ...``, ``no:
+        ...`` and the other values (e.g. the maximum output derivative order).
+    """
+    caps = model.capabilities
+    spaced = {"ModelExchange": "Model Exchange", "CoSimulation": "Co-Simulation",
+              "ScheduledExecution": "Scheduled Execution"}
+    out = ["interfaces: " + (", ".join(spaced.get(i, i) for i in caps.get("interfaces", ()))
+                             or "none")]
+    if "modelIdentifier" not in caps:
+        return out
+    yes = [w for k, w in CAPABILITY_WORDS.items() if caps.get(k) is True]
+    no = [w for k, w in CAPABILITY_WORDS.items() if caps.get(k) is False]
+    other = [f"{k}={v}" for k, v in caps.items()
+             if k not in CAPABILITY_WORDS and k not in ("interfaces", "modelIdentifier")]
+    out.append(f"Co-Simulation (modelIdentifier {caps['modelIdentifier']}):")
+    out += [f"  yes: {', '.join(yes) or '-'}", f"  no: {', '.join(no) or '-'}"]
+    return out + ([f"  {', '.join(other)}"] if other else [])
+
+
 def read_model_info(path: str) -> ModelInfo:
     """Read an FMU's modelDescription.xml (with fmpy; nothing is run).
 
@@ -109,7 +153,8 @@ def read_model_info(path: str) -> ModelInfo:
             vtype = f"{v.type} array"
         variables[v.name] = Variable(
             name=v.name, vr=int(v.valueReference), type=vtype, causality=v.causality,
-            variability=v.variability, initial=v.initial, start=v.start, unit=v.unit,
+            variability=v.variability, initial=v.initial, start=v.start,
+            unit=v.unit or getattr(v.declaredType, "unit", None),  # declaredType's unit
             description=v.description, min=_bound(getattr(v, "min", None)),
             max=_bound(getattr(v, "max", None)))
     deps = {}

@@ -218,6 +218,24 @@ def check_graph(config: SystemConfig, comps: dict, connections) -> tuple[tuple, 
     return (feedthrough, order, loops), []
 
 
+def once_per_process_problems(comps: dict) -> list[tuple[str, str]]:
+    """Components sharing an FMU (its GUID) whose model says
+    ``canBeInstantiatedOnlyOncePerProcess`` (the run instantiates every component in one
+    process): one problem per extra one."""
+    first, out = {}, []
+    for name, c in comps.items():
+        if c.signals is None and c.model.capabilities.get("canBeInstantiatedOnlyOncePerProcess"):
+            key = c.model.guid
+            if key in first:
+                out.append((f"components.{name}.fmu",
+                            f"{Path(str(c.fmu)).name} can be instantiated only once per process "
+                            f"(canBeInstantiatedOnlyOncePerProcess) and {first[key]} already "
+                            f"instantiates it"))
+            else:
+                first[key] = name
+    return out
+
+
 def loop_problems(loops, comps: dict, connections) -> list[str]:
     """What the master cannot iterate in the algebraic ``loops``: a connection of another
     type than Real on a cycle, a decimated FMU (``step_multiple`` > 1) or a signals
@@ -324,6 +342,7 @@ def resolve(config: SystemConfig, raw: dict | None = None, source: str = "<dict>
     cache = cache if cache is not None else ResolveCache()
     comps, problems = resolve_components(config, base_dir, validate_fmus, fmu_dir,
                                            models, cache)
+    problems += once_per_process_problems(comps)
     shape = (tuple(config.components), tuple((n, str(c.fmu), id(c.model))
                                              for n, c in comps.items()))
     connections, found = cache.get(("wiring", shape, tuple(config.connections)),

@@ -124,7 +124,10 @@ def test_cli_validate_and_errors(fixture_fmu, tmp_path, capsys):
 def test_cli_info(fixture_fmu, capsys):
     assert main(["info", str(fixture_fmu("gain.py"))]) == 0
     out = capsys.readouterr().out
-    assert "model Gain, FMI 2.0" in out and "canGetAndSetFMUstate=False" in out
+    assert "model Gain, FMI 2.0" in out and "interfaces: Co-Simulation" in out
+    flat = " ".join(out.split())  # issue 15: the flags in words, wrapped
+    assert "no: interpolates inputs, runs asynchronously, can be instantiated only once per " \
+           "process, gets and sets its FMU state" in flat
     line = next(s for s in out.splitlines() if s.split()[:1] == ["y"])
     assert line.split()[1:4] == ["Real", "output", "continuous"] and line.endswith("u")
     assert main(["info", "no_such.fmu"]) == 2

@@ -90,3 +90,23 @@ def test_unconnected_inputs_are_warned_about(base):
                                  "set: it keeps the FMU's start value 0")]
     base["components"]["a"]["start"] = {"u": 0.5}
     assert unconnected_inputs(load_system(base)) == []
+
+
+def test_an_fmu_instantiable_once_per_process_is_refused_twice():
+    """canBeInstantiatedOnlyOncePerProcess: a second component on the same FMU file is
+    refused, naming both (the run instantiates all of them in one process)."""
+    from orchestrator.errors import ConfigError
+    from tests import mocks
+
+    a, b = mocks.Gain("a"), mocks.Gain("b")
+    a.model.capabilities["canBeInstantiatedOnlyOncePerProcess"] = True
+    cfg = {"components": {"a": {"fmu": "mock"}, "b": {"fmu": "mock"}},
+           "simulation": {"stop": 0.2, "step": 0.1}}
+    models = {"a": a.model, "b": a.model}
+    with pytest.raises(ConfigError) as info:
+        load_system(cfg, models=models)
+    assert info.value.problems == [(
+        "components.b.fmu", "<mock b> can be instantiated only once per process "
+        "(canBeInstantiatedOnlyOncePerProcess) and a already instantiates it")]
+    b.model.guid = "another"  # another FMU: allowed
+    assert load_system(cfg, models={"a": a.model, "b": b.model}).components
