@@ -145,6 +145,8 @@ def initialise_libcosim(p, guarded) -> None:
     def take_all():  # every input from the same snapshot of outputs (Jacobi)
         if p.delays is not None:
             p.hold_delayed()
+        if p.conversions is not None:
+            p.convert()
         for sp in p.slave_plans:
             if sp.in_real_idx is not None:
                 np.take(p.real_store, sp.in_real_idx, out=sp.in_real_buf)

@@ -79,6 +79,8 @@ class LoopSolver:
         """``G(u)``: the loop's FMUs one after the other, each with its inputs from the
         stores (so from the FMUs before it in this pass) but the tear inputs, set to
         ``u``, and its outputs read at once; the tear inputs gathered again."""
+        if p.conversions is not None:
+            p.convert()
         for sp, (pos, part) in zip(self.members, self._where, strict=True):
             if sp.in_real_idx is not None:
                 np.take(p.real_store, sp.in_real_idx, out=sp.in_real_buf)

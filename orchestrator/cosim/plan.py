@@ -64,15 +64,23 @@ class Plan:
     loop: str | None = None  # the loop that stepped it: "native" or "python" (run_loop)
     ended: object = None  # an FMU-requested end (orchestrator.cosim.ending.Ended), if any
     loops: dict = field(default_factory=dict)  # slave index -> its algebraic loop's solver
-    #: delayed connections: (store, source indices, held indices) per store, or None
+    #: delayed / converted connections: (dst store, src store, source indices, slot
+    #: indices) each, or None (``_held_slots``)
     delays: tuple | None = None
+    conversions: tuple | None = None
 
     def hold_delayed(self) -> None:
         """Copy the sources of the delayed connections into the slots their inputs read
         (at the start of each step, and in the initialisation): such an input holds its
         source's value at t_k all through step k."""
-        for store, src, dst in self.delays:
-            store[dst] = store[src]
+        for dst_store, src_store, src, dst in self.delays:
+            dst_store[dst] = src_store[src]
+
+    def convert(self) -> None:
+        """Copy the sources of the converted connections (Integer/Boolean -> Real) into the
+        slots their inputs read, as floats (before each gather)."""
+        for dst_store, src_store, src, dst in self.conversions:
+            dst_store[dst] = src_store[src]
 
     @functools.cached_property
     def sequence(self) -> list[SlavePlan]:
@@ -107,6 +115,8 @@ class Plan:
         int
             The FMI status of the ``push``.
         """
+        if self.conversions is not None:
+            self.convert()
         if sp.in_real_idx is not None:
             np.take(self.real_store, sp.in_real_idx, out=sp.in_real_buf)
         if sp.in_int_idx is not None:
@@ -153,30 +163,43 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
              int_owner=int_owner, real_index=real_pos, int_index=int_pos,
              slave_plans=slave_plans)
     p.loops = loop_solvers(p, system)
-    if held[0] or held[1]:
-        p.delays = tuple((store, np.array(src, dtype=np.intp), np.array(dst, dtype=np.intp))
-                         for store, src, dst in ((real_store, *held[2]), (int_store, *held[3]))
-                         if src)
+    p.delays = _copies(held[2][0], real_store, int_store)
+    p.conversions = _copies(held[2][1], real_store, int_store)
     return p
 
 
 def _held_slots(system, real_owner, int_owner, real_pos, int_pos):
-    """One more store slot per delayed connection, holding its source's value for its
-    input (appended to the owners): the input's key -> slot, per store, and the (source,
-    slot) index lists per store."""
-    held_r, held_i, pairs_r, pairs_i = {}, {}, ([], []), ([], [])
+    """One more store slot per delayed or converted connection, holding its source's value
+    for its input (appended to the owners). Returns the input's key -> slot per store
+    (real, int) and the copies that fill the slots: at each step's start (delayed) and
+    before each gather (converted, not delayed), each as ``{(dst store, src store):
+    ([source indices], [slot indices])}`` with the stores named "real" / "int"."""
+    held = {"real": {}, "int": {}}
+    copies = ({}, {})  # at the step's start, at each transfer
+    owners, positions = {"real": real_owner, "int": int_owner}, {"real": real_pos,
+                                                                  "int": int_pos}
     for c in system.connections:
-        if not getattr(c, "delay", 0):
+        delay, convert = getattr(c, "delay", 0), getattr(c, "convert", None)
+        if not (delay or convert):
             continue
-        real = c.type == "Real"
-        owner, pos, held, pairs = (real_owner, real_pos, held_r, pairs_r) if real else \
-            (int_owner, int_pos, held_i, pairs_i)
-        src = pos[(c.src, c.src_var)]
-        held[(f"{c.dst}.{c.dst_var}", "held")] = len(owner)
-        pairs[0].append(src)
-        pairs[1].append(len(owner))
-        owner.append(owner[src])
-    return held_r, held_i, pairs_r, pairs_i
+        dst = "real" if c.type == "Real" else "int"
+        src = "int" if convert else dst
+        i = positions[src][(c.src, c.src_var)]
+        held[dst][(f"{c.dst}.{c.dst_var}", "held")] = len(owners[dst])
+        pair = copies[0 if delay else 1].setdefault((dst, src), ([], []))
+        pair[0].append(i)
+        pair[1].append(len(owners[dst]))
+        owners[dst].append(owners[src][i])
+    return held["real"], held["int"], copies
+
+
+def _copies(spec, real_store, int_store):
+    """The copies of :func:`_held_slots` on the stores: a tuple of (dst store, src store,
+    source indices, slot indices), or None."""
+    stores = {"real": real_store, "int": int_store}
+    out = tuple((stores[d], stores[s], np.array(src, dtype=np.intp),
+                 np.array(dst, dtype=np.intp)) for (d, s), (src, dst) in spec.items())
+    return out or None
 
 
 def _store_layout(slaves, names, system):
@@ -250,8 +273,10 @@ def _slave_plan(i, n, slave, m, groups, system, real_store, int_store, real_pos,
 
 
 def _source_key(c):
-    """The store key an input gathers from: its source, or its held slot if delayed."""
-    return (f"{c.dst}.{c.dst_var}", "held") if getattr(c, "delay", 0) else (c.src, c.src_var)
+    """The store key an input gathers from: its source, or its held slot if delayed or
+    converted."""
+    held = getattr(c, "delay", 0) or getattr(c, "convert", None)
+    return (f"{c.dst}.{c.dst_var}", "held") if held else (c.src, c.src_var)
 
 
 def _refreshes(system, names, order, dep_order, m):

@@ -39,6 +39,7 @@ from orchestrator.system.schema import (
     CONNECTION,
     SignalsConfig,
     SystemConfig,
+    connection_convert,
     connection_delay,
     connection_text,
     parse_config,
@@ -67,8 +68,13 @@ def _connection_end(config, comps, text, role, inst, var, want):
     return v, [], True
 
 
-def _types_problem(text, src, sv, dst, dv, ends) -> str | None:
+def _types_problem(text, src, sv, dst, dv, ends, convert=None) -> str | None:
     x, y = ends
+    if convert == "Real":
+        if x.type in ("Integer", "Boolean") and y.type == "Real":
+            return None
+        return (f"{text!r}: convert: Real takes an Integer or Boolean source to a Real "
+                f"target; {src}.{sv} is {x.type}, {dst}.{dv} is {y.type}")
     if x.type != y.type:
         return f"{text!r}: type mismatch: {src}.{sv} is {x.type}, {dst}.{dv} is {y.type}"
     if x.type not in NUMERIC_TYPES:
@@ -108,7 +114,7 @@ def check_connections(config: SystemConfig, comps: dict) -> tuple[list, list]:
             if v is not None:
                 ends.append(v)
         if ok and len(ends) == 2:
-            msg = _types_problem(text, src, sv, dst, dv, ends)
+            msg = _types_problem(text, src, sv, dst, dv, ends, connection_convert(item))
             if msg:
                 problems.append((loc, msg))
                 ok = False
@@ -122,8 +128,8 @@ def check_connections(config: SystemConfig, comps: dict) -> tuple[list, list]:
         else:
             targets[(dst, dv)] = i
         if ok:
-            connections.append(Connection(src, sv, dst, dv, ends[0].type,
-                                          connection_delay(item)))
+            connections.append(Connection(src, sv, dst, dv, ends[1].type,
+                                          connection_delay(item), connection_convert(item)))
     return connections, problems
 
 
@@ -243,7 +249,7 @@ def loop_problems(loops, comps: dict, connections) -> list[str]:
     out = []
     for insts, variables in loops:
         on = set(variables)
-        bad = [str(c) for c in connections if c.type != "Real"
+        bad = [str(c) for c in connections if (c.type != "Real" or c.convert)
                and f"{c.src}.{c.src_var}" in on and f"{c.dst}.{c.dst_var}" in on]
         odd = [n for n in insts if comps[n].step_multiple != 1 or comps[n].signals is not None]
         cycle = ", ".join(variables)

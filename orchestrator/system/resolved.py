@@ -19,6 +19,7 @@ class Connection:
     dst_var: str
     type: str
     delay: int = 0  # communication points: 1 = the source's value at t_k all through step k
+    convert: str | None = None  # "Real": an Integer/Boolean source to a Real input (type)
 
     def __str__(self):
         return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"

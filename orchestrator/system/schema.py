@@ -51,33 +51,41 @@ def _connection_syntax(text: str) -> str:
 Connection = Annotated[str, AfterValidator(_connection_syntax)]
 
 
-class DelayedConnection(BaseModel):
-    """A connection with a delay: ``{connection: "a.y -> b.u", delay: 1}`` (the input holds
-    its source's value at t_k all through step k, so it breaks an algebraic loop)."""
+class ConnectionOptions(BaseModel):
+    """A connection with options: ``{connection: "a.y -> b.u", delay: 1}`` (the input holds
+    its source's value at t_k all through step k, so it breaks an algebraic loop),
+    ``convert: Real`` (an Integer or Boolean source feeds a Real input)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
     connection: Connection
-    delay: Literal[0, 1] = Field(1, description="communication points of delay (0 or 1)")
+    delay: Literal[0, 1] = Field(0, description="communication points of delay (0 or 1)")
+    convert: Literal["Real"] | None = Field(None, description="Real: an Integer or Boolean "
+                                            "source's value, as a float, to a Real input")
 
 
 def connection_text(item) -> str:
     """The ``"source.output -> target.input"`` of a connection entry (text or mapping)."""
-    return item.connection if isinstance(item, DelayedConnection) else item
+    return item.connection if isinstance(item, ConnectionOptions) else item
 
 
 def connection_delay(item) -> int:
     """The delay of a connection entry (0 for a plain one)."""
-    return item.delay if isinstance(item, DelayedConnection) else 0
+    return item.delay if isinstance(item, ConnectionOptions) else 0
+
+
+def connection_convert(item) -> str | None:
+    """The conversion a connection entry asks for (None for a plain one)."""
+    return item.convert if isinstance(item, ConnectionOptions) else None
 
 
 #: the tags of the two forms of a connection entry (left out of error locations)
-CONNECTION_KINDS = ("connection-text", "delayed-connection")
+CONNECTION_KINDS = ("connection-text", "connection-options")
 
-#: one entry of ``connections``: the text, or a mapping with ``connection`` and ``delay``
+#: one entry of ``connections``: the text, or a mapping with ``connection`` and options
 ConnectionEntry = Annotated[
     Annotated[Connection, Tag(CONNECTION_KINDS[0])]
-    | Annotated[DelayedConnection, Tag(CONNECTION_KINDS[1])],
-    Discriminator(lambda v: CONNECTION_KINDS[isinstance(v, dict | DelayedConnection)])]
+    | Annotated[ConnectionOptions, Tag(CONNECTION_KINDS[1])],
+    Discriminator(lambda v: CONNECTION_KINDS[isinstance(v, dict | ConnectionOptions)])]
 
 
 class _Strict(BaseModel):

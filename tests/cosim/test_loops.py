@@ -155,7 +155,7 @@ def test_a_delayed_connection_breaks_the_loop(algorithm):
     np.testing.assert_allclose(ya[1:], ka * yb[:-1] + ca * (1 + t[1:]), rtol=1e-14)
     np.testing.assert_allclose(yb, kb * ya + cb * (1 + t), rtol=1e-14)
     assert "loops" not in res.metadata
-    assert system.resolved_dict()["connections"][1] == {"connection": "b.y -> a.u",
+    assert system.resolved_dict()["connections"][1] == {"connection": "b.y -> a.u", "convert": None,
                                                         "delay": 1}
 
 
@@ -186,3 +186,29 @@ def test_a_delayed_connection_is_not_exported_to_ssp(fixture_fmu, tmp_path):
                                          r"exported \(SSP 1.0 has no connection delay\)"):
         export_ssp(load_system(cfg), tmp_path / "x.ssp")
     assert not (tmp_path / "x.ssp").exists()
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_convert_real_feeds_an_integer_output_to_a_real_input(algorithm):
+    """``{connection: c.n -> g.u, convert: Real}``: the counter's n (Integer, k after k
+    steps) reaches the gain (y = 2 u) as a float: g.y = 2 k (Gauss-Seidel: the counter
+    first; Jacobi: the feedthrough refresh brings g up to date at t_{k+1} too)."""
+    _, res = mocks.run({"c": mocks.Counter("c"), "g": mocks.Gain("g")},
+                       [{"connection": "c.n -> g.u", "convert": "Real"}],
+                       algorithm=algorithm, stop=0.5)
+    assert res.ok, res.message
+    np.testing.assert_array_equal(res.columns["g.y"], 2.0 * np.arange(6))
+    assert res.columns["g.y"].dtype == np.float64
+
+
+def test_a_type_mismatch_names_the_conversion_key():
+    comps = {"c": mocks.Counter("c"), "g": mocks.Gain("g")}
+    models = {n: s.model for n, s in comps.items()}
+    cfg = {"components": {"c": {"fmu": "mock"}, "g": {"fmu": "mock"}},
+           "connections": ["c.n -> g.u"], "simulation": {"stop": 0.2, "step": 0.1}}
+    with pytest.raises(ConfigError, match="type mismatch: c.n is Integer, g.u is Real"):
+        load_system(cfg, models=models)
+    cfg["connections"] = [{"connection": "g.y -> g.u", "convert": "Real"}]
+    with pytest.raises(ConfigError, match="convert: Real takes an Integer or Boolean source "
+                                          "to a Real target; g.y is Real, g.u is Real"):
+        load_system(cfg, models=models)

@@ -6,7 +6,7 @@ call, time and message (``tests/cosim/native/test_loop.py``).
 
 It runs a plan when every slave is an FMU -- FMI 2.0 or 3.0, mixed as they come -- whose
 bound calls were not replaced after ``bind()``, the coupling needs no Gauss-Seidel
-refresh before a slot and has no algebraic loop to solve nor a delayed connection, and
+refresh before a slot and has no algebraic loop, delayed or converted connection, and
 the observers are at most one :class:`~orchestrator.cosim.observers.Recorder` (recorded
 natively into its buffers); :func:`compile_plan` returns None otherwise, and the
 reference loop runs.
@@ -81,7 +81,8 @@ def compile_plan(p, observers=(), timed: bool = False) -> NativeLoop | None:
     NativeLoop or None
         None if the compiled loop cannot run this plan (see the module docstring).
     """
-    if load() is None or any(p.pre.get(i) for i in p.order) or p.loops or p.delays:
+    if load() is None or any(p.pre.get(i) for i in p.order) or p.loops or p.delays or \
+            p.conversions:
         return None
     observers = list(observers)
     if len(observers) > 1 or any(type(o) is not Recorder for o in observers):
