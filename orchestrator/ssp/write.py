@@ -126,12 +126,17 @@ def _connectors(el: ET.Element, comp, used_units: set) -> None:
         ET.SubElement(conn, _q("ssc", v.type), tattrs)
 
 
+#: the name of every component's ssv:ParameterSet: one name for all (a tool that applies
+#: one named set, such as ecos, then applies every component's values)
+PARAMETER_SET = "parameters"
+
+
 def _parameter_values(el: ET.Element, inst: str, comp, values: dict) -> None:
     bindings = ET.SubElement(el, _q("ssd", "ParameterBindings"))
     binding = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
     pvalues = ET.SubElement(binding, _q("ssd", "ParameterValues"))
     pset = ET.SubElement(pvalues, _q("ssv", "ParameterSet"),
-                         {"version": "1.0", "name": f"{inst}_values"})
+                         {"version": "1.0", "name": PARAMETER_SET})
     params = ET.SubElement(pset, _q("ssv", "Parameters"))
     for key, value in values.items():
         var = comp.model.variables[key]

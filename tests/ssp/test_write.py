@@ -138,6 +138,8 @@ def test_connections_parameters_experiment_match_yaml(circle_ssp):
             kind, text = etree.QName(typ).localname, typ.get("value")
             params[p.get("name")] = float(text) if kind == "Real" else text
         assert params == comp.get("parameters", {}), name
+    names = {s.get("name") for s in doc.findall(".//ssv:ParameterSet", NS)}
+    assert names == {"parameters"}  # issue 15: one set name for all components (ecos)
     exp = doc.find("ssd:DefaultExperiment", NS)
     assert float(exp.get("startTime")) == raw["simulation"]["start"]
     assert float(exp.get("stopTime")) == SHORT["simulation.stop"]
