@@ -67,15 +67,37 @@ def initialise(p, parameters: dict[str, dict], start: dict[str, dict],
         initialise_libcosim(p, guarded)
     else:
         _initialise_to_fixed_point(p, guarded)
+    if p.loops:  # algebraic loops solved at t0, then what they feed brought up to date
+        _solve_loops(p)
     check_finite(p, t0)
     for o in observers:
         o.observe(0)
+
+
+def _solve_loops(p) -> None:
+    """After the initialisation: every algebraic loop solved at t0 and each other FMU's
+    inputs set and outputs read again, in dependency order."""
+    done = set()
+    for i in p.dep_order:
+        solver = p.loops.get(i)
+        if solver is None:
+            check_status(p, i, "fmi2Set* (after the loops)", p.transfer(p.slave_plans[i]),
+                         p.t0)
+            check_status(p, i, "fmi2Get* (after the loops)", _pull_all(p.slaves[i]), p.t0)
+        elif id(solver) not in done:
+            done.add(id(solver))
+            solver.solve(p, p.t0)
+            for sp in solver.members:  # the recorded-only outputs of the t0 row
+                check_status(p, sp.index, "fmi2Get* (after the loops)",
+                             sp.slave.pull_recorded(), p.t0)
 
 
 def _initialise_to_fixed_point(p, guarded) -> None:
     t0 = p.t0
 
     def propagate(mode):
+        if p.delays is not None:  # a delayed input sees its source's latest value at t0
+            p.hold_delayed()
         for i in p.dep_order:
             check_status(p, i, f"fmi2Set* ({mode})", p.transfer(p.slave_plans[i]), t0)
             check_status(p, i, f"fmi2Get* ({mode})", _pull_all(p.slaves[i]), t0)
@@ -86,6 +108,8 @@ def _initialise_to_fixed_point(p, guarded) -> None:
         if np.array_equal(before[0], p.real_store, equal_nan=True) and \
                 np.array_equal(before[1], p.int_store):
             break
+    if p.delays is not None:
+        p.hold_delayed()
     for i in p.dep_order:
         check_status(p, i, "fmi2Set* (before exitInitializationMode)",
                      p.transfer(p.slave_plans[i]), t0)
@@ -119,6 +143,10 @@ def initialise_libcosim(p, guarded) -> None:
             check_status(p, i, f"fmi2Get* ({mode})", _pull_all(p.slaves[i]), t0)
 
     def take_all():  # every input from the same snapshot of outputs (Jacobi)
+        if p.delays is not None:
+            p.hold_delayed()
+        if p.conversions is not None:
+            p.convert()
         for sp in p.slave_plans:
             if sp.in_real_idx is not None:
                 np.take(p.real_store, sp.in_real_idx, out=sp.in_real_buf)

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from orchestrator.cosim.loops import loop_solvers
 from orchestrator.cosim.slave import Slave
 
 
@@ -61,6 +62,25 @@ class Plan:
     int_index: dict[tuple[str, str], int] = field(default_factory=dict)
     slave_plans: list[SlavePlan] = field(default_factory=list)
     loop: str | None = None  # the loop that stepped it: "native" or "python" (run_loop)
+    ended: object = None  # an FMU-requested end (orchestrator.cosim.ending.Ended), if any
+    loops: dict = field(default_factory=dict)  # slave index -> its algebraic loop's solver
+    #: delayed / converted connections: (dst store, src store, source indices, slot
+    #: indices) each, or None (``_held_slots``)
+    delays: tuple | None = None
+    conversions: tuple | None = None
+
+    def hold_delayed(self) -> None:
+        """Copy the sources of the delayed connections into the slots their inputs read
+        (at the start of each step, and in the initialisation): such an input holds its
+        source's value at t_k all through step k."""
+        for dst_store, src_store, src, dst in self.delays:
+            dst_store[dst] = src_store[src]
+
+    def convert(self) -> None:
+        """Copy the sources of the converted connections (Integer/Boolean -> Real) into the
+        slots their inputs read, as floats (before each gather)."""
+        for dst_store, src_store, src, dst in self.conversions:
+            dst_store[dst] = src_store[src]
 
     @functools.cached_property
     def sequence(self) -> list[SlavePlan]:
@@ -95,6 +115,8 @@ class Plan:
         int
             The FMI status of the ``push``.
         """
+        if self.conversions is not None:
+            self.convert()
         if sp.in_real_idx is not None:
             np.take(self.real_store, sp.in_real_idx, out=sp.in_real_buf)
         if sp.in_int_idx is not None:
@@ -123,21 +145,61 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
     names = list(slaves)
     index = {n: i for i, n in enumerate(names)}
     per_slave, real_owner, int_owner, real_pos, int_pos = _store_layout(slaves, names, system)
+    held = _held_slots(system, real_owner, int_owner, real_pos, int_pos)
     real_store = np.zeros(len(real_owner), dtype=np.float64)
     int_store = np.zeros(len(int_owner), dtype=np.int32)
     m = {n: system.components[n].step_multiple if hasattr(system, "components")
          and n in system.components else 1 for n in names}
     slave_plans = [_slave_plan(i, n, slaves[n], m[n], per_slave[i], system, real_store,
-                               int_store, real_pos, int_pos) for i, n in enumerate(names)]
+                               int_store, {**real_pos, **held[0]}, {**int_pos, **held[1]})
+                   for i, n in enumerate(names)]
     order = [index[n] for n in system.order]
     dep_order = [index[n] for n in system.dependency_order]
     refresh, pre = _refreshes(system, names, order, dep_order, m)
-    return Plan(slaves=[slaves[n] for n in names], names=names, algorithm=system.algorithm,
-                t0=system.t0, stop=system.stop, h=system.h, n_steps=system.n_steps,
-                order=order, dep_order=dep_order, refresh=refresh, pre=pre,
-                real_store=real_store, int_store=int_store, real_owner=real_owner,
-                int_owner=int_owner, real_index=real_pos, int_index=int_pos,
-                slave_plans=slave_plans)
+    p = Plan(slaves=[slaves[n] for n in names], names=names, algorithm=system.algorithm,
+             t0=system.t0, stop=system.stop, h=system.h, n_steps=system.n_steps,
+             order=order, dep_order=dep_order, refresh=refresh, pre=pre,
+             real_store=real_store, int_store=int_store, real_owner=real_owner,
+             int_owner=int_owner, real_index=real_pos, int_index=int_pos,
+             slave_plans=slave_plans)
+    p.loops = loop_solvers(p, system)
+    p.delays = _copies(held[2][0], real_store, int_store)
+    p.conversions = _copies(held[2][1], real_store, int_store)
+    return p
+
+
+def _held_slots(system, real_owner, int_owner, real_pos, int_pos):
+    """One more store slot per delayed or converted connection, holding its source's value
+    for its input (appended to the owners). Returns the input's key -> slot per store
+    (real, int) and the copies that fill the slots: at each step's start (delayed) and
+    before each gather (converted, not delayed), each as ``{(dst store, src store):
+    ([source indices], [slot indices])}`` with the stores named "real" / "int"."""
+    held = {"real": {}, "int": {}}
+    copies = ({}, {})  # at the step's start, at each transfer
+    owners, positions = {"real": real_owner, "int": int_owner}, {"real": real_pos,
+                                                                  "int": int_pos}
+    for c in system.connections:
+        delay, convert = getattr(c, "delay", 0), getattr(c, "convert", None)
+        if not (delay or convert):
+            continue
+        dst = "real" if c.type == "Real" else "int"
+        src = "int" if convert else dst
+        i = positions[src][(c.src, c.src_var)]
+        held[dst][(f"{c.dst}.{c.dst_var}", "held")] = len(owners[dst])
+        pair = copies[0 if delay else 1].setdefault((dst, src), ([], []))
+        pair[0].append(i)
+        pair[1].append(len(owners[dst]))
+        owners[dst].append(owners[src][i])
+    return held["real"], held["int"], copies
+
+
+def _copies(spec, real_store, int_store):
+    """The copies of :func:`_held_slots` on the stores: a tuple of (dst store, src store,
+    source indices, slot indices), or None."""
+    stores = {"real": real_store, "int": int_store}
+    out = tuple((stores[d], stores[s], np.array(src, dtype=np.intp),
+                 np.array(dst, dtype=np.intp)) for (d, s), (src, dst) in spec.items())
+    return out or None
 
 
 def _store_layout(slaves, names, system):
@@ -195,12 +257,10 @@ def _slave_plan(i, n, slave, m, groups, system, real_store, int_store, real_pos,
               [c for c in ins if c.type == "Boolean"]
     sp = SlavePlan(i, slave, m)
     if in_reals:
-        sp.in_real_idx = np.array([real_pos[(c.src, c.src_var)] for c in in_reals],
-                                  dtype=np.intp)
+        sp.in_real_idx = np.array([real_pos[_source_key(c)] for c in in_reals], dtype=np.intp)
         sp.in_real_buf = np.zeros(len(in_reals), dtype=np.float64)
     if in_ints:
-        sp.in_int_idx = np.array([int_pos[(c.src, c.src_var)] for c in in_ints],
-                                 dtype=np.intp)
+        sp.in_int_idx = np.array([int_pos[_source_key(c)] for c in in_ints], dtype=np.intp)
         sp.in_int_buf = np.zeros(len(in_ints), dtype=np.int32)
     sp.bind_args = (reals, real_store[r0:r0 + len(reals)] if reals else None,
                     ints, int_store[i0:i0 + len(ints)] if ints else None,
@@ -212,6 +272,13 @@ def _slave_plan(i, n, slave, m, groups, system, real_store, int_store, real_pos,
     return sp
 
 
+def _source_key(c):
+    """The store key an input gathers from: its source, or its held slot if delayed or
+    converted."""
+    held = getattr(c, "delay", 0) or getattr(c, "convert", None)
+    return (f"{c.dst}.{c.dst_var}", "held") if held else (c.src, c.src_var)
+
+
 def _refreshes(system, names, order, dep_order, m):
     """The feedthrough FMUs refreshed at the end of each step (``refresh``, in dependency
     order) and, for Gauss-Seidel, before each slot (``pre``)."""
@@ -221,7 +288,8 @@ def _refreshes(system, names, order, dep_order, m):
     held = {n for n, c in getattr(system, "components", {}).items()
             if getattr(c, "signals", None) is not None}  # signals: held over each step
     for c in system.connections:
-        if c.dst_var in system.feedthrough.get(c.dst, ()) and c.src not in held:
+        if c.dst_var in system.feedthrough.get(c.dst, ()) and c.src not in held and \
+                not getattr(c, "delay", 0):  # a delayed input holds its value over the step
             ft_src[c.dst].add(c.src)
     pos = {i: p for p, i in enumerate(order)}
     if system.algorithm == "jacobi":

@@ -126,12 +126,17 @@ def _connectors(el: ET.Element, comp, used_units: set) -> None:
         ET.SubElement(conn, _q("ssc", v.type), tattrs)
 
 
+#: the name of every component's ssv:ParameterSet: one name for all (a tool that applies
+#: one named set, such as ecos, then applies every component's values)
+PARAMETER_SET = "parameters"
+
+
 def _parameter_values(el: ET.Element, inst: str, comp, values: dict) -> None:
     bindings = ET.SubElement(el, _q("ssd", "ParameterBindings"))
     binding = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
     pvalues = ET.SubElement(binding, _q("ssd", "ParameterValues"))
     pset = ET.SubElement(pvalues, _q("ssv", "ParameterSet"),
-                         {"version": "1.0", "name": f"{inst}_values"})
+                         {"version": "1.0", "name": PARAMETER_SET})
     params = ET.SubElement(pset, _q("ssv", "Parameters"))
     for key, value in values.items():
         var = comp.model.variables[key]
@@ -267,12 +272,17 @@ def export_ssp(system, out, name: str | None = None) -> Path:
     Raises
     ------
     ValueError
-        The system has a signals component (SSP 1.0 describes FMUs only).
+        The system has a signals component (SSP 1.0 describes FMUs only), or a delayed
+        connection (SSP 1.0 has no delay).
     """
     signals = [n for n, c in system.components.items() if getattr(c, "signals", None)]
     if signals:
         raise ValueError(f"the signals component(s) {', '.join(signals)} cannot be "
                          f"exported (an SSP 1.0 system holds FMUs only)")
+    delayed = [str(c) for c in system.connections if getattr(c, "delay", 0)]
+    if delayed:
+        raise ValueError(f"the delayed connection(s) {', '.join(delayed)} cannot be "
+                         f"exported (SSP 1.0 has no connection delay)")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     resources = _resources(system)

@@ -194,7 +194,12 @@ def platform_problem(path, fmi_version: str, model_identifier: str | None) -> st
 def _model_problem(path, info: ModelInfo) -> str | None:
     if info.fmi_version not in ("2.0", "3.0"):
         return f"{path} is an FMI {info.fmi_version} FMU; FMI 2.0 and 3.0 are supported"
-    identifier = (info.capabilities or info.model_exchange).get("modelIdentifier")
+    identifier = info.capabilities.get("modelIdentifier") or \
+        info.model_exchange.get("modelIdentifier")
+    if identifier is None and "ScheduledExecution" in info.capabilities.get("interfaces", ()):
+        return (f"{path} provides FMI 3.0 Scheduled Execution only (clocked model "
+                f"partitions the importer activates), which gyrobot does not support: it "
+                f"runs Co-Simulation and Model Exchange FMUs")
     if identifier is None:
         return f"{path} has neither a Co-Simulation nor a Model Exchange interface"
     return platform_problem(path, info.fmi_version, identifier)

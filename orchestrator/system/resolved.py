@@ -18,6 +18,8 @@ class Connection:
     dst: str
     dst_var: str
     type: str
+    delay: int = 0  # communication points: 1 = the source's value at t_k all through step k
+    convert: str | None = None  # "Real": an Integer/Boolean source to a Real input (type)
 
     def __str__(self):
         return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
@@ -58,6 +60,8 @@ class ResolvedSystem:
     record: list[tuple[str, str]]  # (instance, variable)
     record_every: int
     feedthrough: dict[str, set[str]] = field(default_factory=dict)  # instance -> inputs
+    #: the algebraic loops: (instances, "instance.variable" on its cycles) each
+    loops: list[tuple[list[str], list[str]]] = field(default_factory=list)
 
     def resolved_dict(self) -> dict:
         """The configuration with defaults filled in and paths resolved (for metadata)."""
@@ -68,8 +72,12 @@ class ResolvedSystem:
                 del cd["interface"]
             if cd.get("solver") == default_solver:
                 del cd["solver"]
+            if cd.get("feedthrough", True) is None:
+                del cd["feedthrough"]
         if d["simulation"].get("step_control", "") is None:
             del d["simulation"]["step_control"]
+        if "loops" not in self.config.model_fields_set:  # the issue-15 keys only when given
+            d.pop("loops", None)
         for name, comp in self.components.items():
             d["components"][name]["signals_path" if comp.signals else "fmu_path"] = \
                 str(comp.fmu)

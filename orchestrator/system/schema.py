@@ -51,6 +51,43 @@ def _connection_syntax(text: str) -> str:
 Connection = Annotated[str, AfterValidator(_connection_syntax)]
 
 
+class ConnectionOptions(BaseModel):
+    """A connection with options: ``{connection: "a.y -> b.u", delay: 1}`` (the input holds
+    its source's value at t_k all through step k, so it breaks an algebraic loop),
+    ``convert: Real`` (an Integer or Boolean source feeds a Real input)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    connection: Connection
+    delay: Literal[0, 1] = Field(0, description="communication points of delay (0 or 1)")
+    convert: Literal["Real"] | None = Field(None, description="Real: an Integer or Boolean "
+                                            "source's value, as a float, to a Real input")
+
+
+def connection_text(item) -> str:
+    """The ``"source.output -> target.input"`` of a connection entry (text or mapping)."""
+    return item.connection if isinstance(item, ConnectionOptions) else item
+
+
+def connection_delay(item) -> int:
+    """The delay of a connection entry (0 for a plain one)."""
+    return item.delay if isinstance(item, ConnectionOptions) else 0
+
+
+def connection_convert(item) -> str | None:
+    """The conversion a connection entry asks for (None for a plain one)."""
+    return item.convert if isinstance(item, ConnectionOptions) else None
+
+
+#: the tags of the two forms of a connection entry (left out of error locations)
+CONNECTION_KINDS = ("connection-text", "connection-options")
+
+#: one entry of ``connections``: the text, or a mapping with ``connection`` and options
+ConnectionEntry = Annotated[
+    Annotated[Connection, Tag(CONNECTION_KINDS[0])]
+    | Annotated[ConnectionOptions, Tag(CONNECTION_KINDS[1])],
+    Discriminator(lambda v: CONNECTION_KINDS[isinstance(v, dict | ConnectionOptions)])]
+
+
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -94,6 +131,8 @@ class ComponentConfig(_Strict):
                                                   "where the FMU has it, else model-exchange")
     solver: SolverConfig = Field(default_factory=SolverConfig, description="the integrator "
                                  "of a model-exchange component")
+    feedthrough: bool | None = Field(None, description="false: assert that no output depends "
+                                     "directly on an input (overrides the model description)")
 
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
 
@@ -162,15 +201,33 @@ class RecordConfig(_Strict):
                                                      "multiple of the step; default: the step")
 
 
+#: the defaults of ``loops:`` (docs/system.md, "Algebraic loops")
+LOOP_TOLERANCE, LOOP_MAX_ITERATIONS, LOOP_ACCELERATIONS = 1e-10, 100, ("aitken", "none")
+
+
+class LoopsConfig(_Strict):
+    """How algebraic loops are solved at each communication point."""
+
+    tolerance: StrictFloat | StrictInt = Field(
+        LOOP_TOLERANCE, gt=0, description="converged when every loop input changes by at "
+                                          "most tolerance * (1 + |value|)")
+    max_iterations: int = Field(LOOP_MAX_ITERATIONS, ge=1,
+                                description="fixed-point iterations before the run fails")
+    acceleration: Literal[LOOP_ACCELERATIONS] = Field(
+        LOOP_ACCELERATIONS[0], description="aitken (dynamic relaxation) or none (plain "
+                                           "fixed-point iteration)")
+
+
 class SystemConfig(_Strict):
     """A whole system: the schema's root."""
 
     name: str | None = None
     description: str | None = None
     components: dict[Name, Component] = Field(min_length=1)
-    connections: list[Connection] = Field(default_factory=list)
+    connections: list[ConnectionEntry] = Field(default_factory=list)
     simulation: SimulationConfig
     record: RecordConfig = Field(default_factory=RecordConfig)
+    loops: LoopsConfig = Field(default_factory=LoopsConfig)
 
 
 def _loc(loc) -> str:
@@ -185,7 +242,8 @@ def _loc(loc) -> str:
 
 def _untagged(loc) -> tuple:
     """``loc`` without the component-kind tags pydantic inserts (:data:`COMPONENT_KINDS`)."""
-    return tuple(part for part in loc if part not in COMPONENT_KINDS)
+    return tuple(part for part in loc if part not in COMPONENT_KINDS
+                 and part not in CONNECTION_KINDS)
 
 
 def _step_type(tp, part):

@@ -166,7 +166,8 @@ def test_an_me_only_fmu_is_accepted_and_runs_as_model_exchange(tmp_path):
             if item.filename == "modelDescription.xml":
                 data = re.sub(rb"<CoSimulation.*?</CoSimulation>", b"", data, flags=re.S)
             zout.writestr(item, data)
-    assert read_model_info(str(dst)).capabilities == {}
+    caps = read_model_info(str(dst)).capabilities
+    assert "modelIdentifier" not in caps and caps["interfaces"] == ("ModelExchange",)
     me_only = run(dst, 1.0, 0.01, interface=None)
     both = run(src, 1.0, 0.01)
     assert np.array_equal(me_only["m.x0"], both["m.x0"])

@@ -2,9 +2,10 @@
 one description are reported at once in one ConfigError (orchestrator.system.resolve; a
 component's own checks: tests/system/test_components.py)."""
 
+import numpy as np
 import pytest
 
-from orchestrator import load_system
+from orchestrator import load_system, run_system
 
 
 def test_base_is_valid(base, problems_of):
@@ -52,13 +53,18 @@ def test_semantic_errors(base, problems_of, edit, loc, words):
     assert words in text
 
 
-def test_algebraic_loop(base, problems_of):
-    # g.y depends directly on g.u: g.y -> g.u is a loop of direct feedthrough
+def test_algebraic_loop_is_accepted_and_solved(base):
+    """g.y depends directly on g.u: g.y -> g.u is a loop of direct feedthrough. Refused
+    before issue 15; now the master solves it: y = -y at every point, so y = 0 (plain
+    iteration would oscillate forever on the slope -1; Aitken's secant step solves it)."""
     base["connections"] = ["g.y -> g.u"]
-    problems, _ = problems_of(base)
-    assert problems == [("connections", "algebraic loop of direct feedthrough: g.u -> g.y "
-                                        "-> g.u (break it with an FMU without direct "
-                                        "feedthrough)")]
+    base["components"]["g"]["start"] = {"u": 3.0}
+    system = load_system(base)
+    assert system.loops == [(["g"], ["g.u", "g.y"])]
+    res = run_system(system)
+    assert res.ok and res.metadata["loop"] == "python", res.message
+    np.testing.assert_array_equal(res.columns["g.y"], 0.0)
+    assert res.metadata["loops"][0]["inputs"] == ["g.u"]
 
 
 def test_all_problems_at_once(base, problems_of):
@@ -84,3 +90,23 @@ def test_unconnected_inputs_are_warned_about(base):
                                  "set: it keeps the FMU's start value 0")]
     base["components"]["a"]["start"] = {"u": 0.5}
     assert unconnected_inputs(load_system(base)) == []
+
+
+def test_an_fmu_instantiable_once_per_process_is_refused_twice():
+    """canBeInstantiatedOnlyOncePerProcess: a second component on the same FMU file is
+    refused, naming both (the run instantiates all of them in one process)."""
+    from orchestrator.errors import ConfigError
+    from tests import mocks
+
+    a, b = mocks.Gain("a"), mocks.Gain("b")
+    a.model.capabilities["canBeInstantiatedOnlyOncePerProcess"] = True
+    cfg = {"components": {"a": {"fmu": "mock"}, "b": {"fmu": "mock"}},
+           "simulation": {"stop": 0.2, "step": 0.1}}
+    models = {"a": a.model, "b": a.model}
+    with pytest.raises(ConfigError) as info:
+        load_system(cfg, models=models)
+    assert info.value.problems == [(
+        "components.b.fmu", "<mock b> can be instantiated only once per process "
+        "(canBeInstantiatedOnlyOncePerProcess) and a already instantiates it")]
+    b.model.guid = "another"  # another FMU: allowed
+    assert load_system(cfg, models={"a": a.model, "b": b.model}).components

@@ -54,7 +54,8 @@ def test_allowed_keys_of_a_nested_mapping():
     assert allowed_keys(SystemConfig, ("simulation", "stpe")) == [
         "start", "stop", "step", "algorithm", "order", "step_control"]
     assert allowed_keys(SystemConfig, ("components", "a", "paramters")) == [
-        "fmu", "parameters", "start", "step_multiple", "validate", "interface", "solver"]
+        "fmu", "parameters", "start", "step_multiple", "validate", "interface", "solver",
+        "feedthrough"]
     assert allowed_keys(SystemConfig, ("nowhere", "x", "y")) == []
 
 

@@ -8,7 +8,6 @@ import zipfile
 
 import pytest
 
-from fmus import COMPONENTS
 from fmus.builder.bytecode import bytecode_for
 
 #: PEP 552: the flags word of a hash-based .pyc, bit 0 "hash-based", bit 1 "checked"
