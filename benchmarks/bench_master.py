@@ -108,6 +108,7 @@ def bench_accessor_floor(stop, work=0):
     from orchestrator.cosim.execution import initialised
     from orchestrator.cosim.fmi2 import FMUSlave
     from orchestrator.cosim.native import lib
+    from orchestrator.cosim.native.loop import NEVER
     from orchestrator.system.modelinfo import read_model_info
 
     system = load(stop)
@@ -152,7 +153,8 @@ def bench_accessor_floor(stop, work=0):
             plan = lib.CPlan(n_seq=len(slots), seq=seq, refresh=(lib.Slot * 1)(),
                              t0=0.0, h=system.h, rs=store.ctypes.data,
                              ints=store.ctypes.data, every=system.n_steps + 1,
-                             rec_real=store.ctypes.data, rec_int=store.ctypes.data)
+                             every2=NEVER, rec_real=store.ctypes.data,
+                             rec_int=store.ctypes.data)
             c = lib.Timers()
             n = system.n_steps
             assert lib.load().gyro_run_timed(ctypes.byref(plan), ctypes.byref(c), 0, n) == n
