@@ -140,6 +140,8 @@ class Failure:
         if self.status == "interrupted":  # orchestrator.interrupt: call = the signal's name
             return (f"interrupted by {self.call} at t={self.time:.9g} s"
                     + (f": {self.message}" if self.message else ""))
+        if self.status in ("crashed", "timeout"):  # orchestrator.cosim.isolated
+            return f"{self.instance}: {self.call} at t={self.time:.9g} s: {self.message}"
         return (f"{self.instance}: {self.call} at t={self.time:.9g} s returned {self.status}"
                 + (f": {self.message}" if self.message else ""))
 

@@ -27,6 +27,10 @@ import threading
 
 #: the master polls for a signal at least every this many steps
 CHECK_EVERY = 1000
+#: the defaults [s] of ``simulation.step_timeout`` / ``case_timeout`` and of ``gyrobot run
+#: --step-timeout`` / ``--case-timeout`` (orchestrator.cosim.supervise): how long one FMI
+#: call, and one run, may take before its process is killed; 0: no limit
+STEP_TIMEOUT, CASE_TIMEOUT = 60.0, 0.0
 
 _pending: int | None = None
 
@@ -106,4 +110,5 @@ def clear() -> None:
     _pending = None
 
 
-__all__ = ["CHECK_EVERY", "clear", "handle_signals", "requested", "signal_name"]
+__all__ = ["CASE_TIMEOUT", "CHECK_EVERY", "STEP_TIMEOUT", "clear", "handle_signals",
+           "requested", "signal_name"]

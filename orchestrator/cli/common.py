@@ -93,3 +93,31 @@ def show_phases(quiet: bool = False) -> None:
         log.addHandler(Stderr())
         log.propagate = False
     log.setLevel(logging.WARNING if quiet else logging.INFO)
+
+
+def supervision_options(fn):
+    """``--in-process``, ``--step-timeout`` and ``--case-timeout`` (``gyrobot run``,
+    ``gyrobot simulate``); :func:`supervision_of` makes their
+    :class:`~orchestrator.cosim.isolated.Supervision`."""
+    from orchestrator.interrupt import CASE_TIMEOUT, STEP_TIMEOUT
+
+    fn = click.option("--case-timeout", type=click.FloatRange(min=0), default=None,
+                      metavar="SECONDS",
+                      help=f"stop a run (a case) that takes longer; 0: no limit [default: "
+                           f"simulation.case_timeout, else {CASE_TIMEOUT:g}]")(fn)
+    fn = click.option("--step-timeout", type=click.FloatRange(min=0), default=None,
+                      metavar="SECONDS",
+                      help=f"stop a run when one FMI call does not return within this; 0: "
+                           f"no limit [default: simulation.step_timeout, else "
+                           f"{STEP_TIMEOUT:g}]")(fn)
+    return click.option("--in-process", is_flag=True,
+                        help="run the FMUs in this process, not in a supervised child "
+                             "(debugging: a crashing FMU then takes gyrobot down)")(fn)
+
+
+def supervision_of(in_process: bool, step_timeout, case_timeout):
+    """The :class:`~orchestrator.cosim.isolated.Supervision` of the options of
+    :func:`supervision_options`."""
+    from orchestrator.cosim.isolated import Supervision
+
+    return Supervision(in_process, step_timeout, case_timeout)

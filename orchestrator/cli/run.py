@@ -9,7 +9,16 @@ from pathlib import Path
 
 import click
 
-from orchestrator.cli.common import Progress, cli, err, invalid, parse_set, show_phases
+from orchestrator.cli.common import (
+    Progress,
+    cli,
+    err,
+    invalid,
+    parse_set,
+    show_phases,
+    supervision_of,
+    supervision_options,
+)
 from orchestrator.errors import (
     EXIT_INVALID,
     EXIT_OK,
@@ -53,15 +62,22 @@ from orchestrator.errors import (
 @click.option("--samples", type=click.IntRange(min=1), default=None, metavar="N",
               help="Monte Carlo: run only the first N samples (the same draws as the full "
                    "run)")
+@click.option("--retry-failed", is_flag=True,
+              help="with --resume: run the cases that failed again (crashed, timed out or "
+                   "failed); without it only those stopped by the environment are retried")
+@supervision_options
 def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, scheduler, resume,
-        overwrite, cases, limit, samples):
+        overwrite, cases, limit, samples, retry_failed, in_process, step_timeout,
+        case_timeout):
     """Run the system FILE.yaml and write its result to DIR/<name>.{csv,parquet}; or run
     the experiment FILE.yaml (it has a `system:` key, see docs/experiments.md): every case
     to DIR/cases/, the summary to DIR/summary.{csv,parquet,md}. Results already in DIR
-    are refused unless --overwrite (or --resume). Ctrl-C or SIGTERM stops the run at the
-    next check (at most 1000 steps; between cases): what was recorded is written, exit
-    code 130 / 143 (docs/errors.md)."""
-    from orchestrator.cosim.execution import run_system
+    are refused unless --overwrite (or --resume). Every run steps its FMUs in a
+    supervised child process: a crash, an exit() or a hang of an FMU fails that run (or
+    case), naming the instance, the call and the time. Ctrl-C or SIGTERM stops the run
+    at the next check (at most 1000 steps; between cases; within about 1 s whatever an
+    FMU does): what was recorded is written, exit code 130 / 143 (docs/errors.md)."""
+    from orchestrator.cosim.isolated import run_supervised
     from orchestrator.interrupt import handle_signals, requested
     from orchestrator.load import load
 
@@ -74,6 +90,7 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
              f"'gyrobot simulate {file}' (--set, --stop, --input ...)")
         sys.exit(EXIT_INVALID)
     overrides = parse_set(sets)
+    supervision = supervision_of(in_process, step_timeout, case_timeout)
     with _started_pool(file, executor, workers) as pool:  # starts while the file loads
         try:
             loaded = load(file, overrides=overrides,
@@ -83,7 +100,8 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
         if hasattr(loaded, "cases"):
             _run_experiment(file, _selected(loaded, cases, limit, samples), out_dir, fmt,
                             quiet, executor=pool or executor, workers=workers,
-                            scheduler=scheduler, resume=resume, overwrite=overwrite)
+                            scheduler=scheduler, resume=resume, overwrite=overwrite,
+                            retry_failed=retry_failed, supervision=supervision)
     if cases or limit is not None or samples is not None:
         err(f"error: {file}: --case, --limit and --samples select cases of an experiment; "
              f"this is a system file (one run)")
@@ -100,7 +118,7 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
         sys.exit(exc.exit_code)
     progress = None if quiet else Progress(desc=stem)
     with handle_signals():  # SIGINT/SIGTERM stop the loop cleanly (orchestrator.interrupt)
-        result = run_system(system, progress=progress)
+        result = run_supervised(system, supervision, progress=progress)
         result.metadata["overrides"] = {"command_line": overrides}  # the --set values
         try:
             paths = write_result(result, out_dir, stem, fmt)
@@ -156,7 +174,8 @@ MAX_PRINTED_CASES = 40
 
 
 def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", workers=None,
-                    scheduler=None, resume=False, overwrite=False):
+                    scheduler=None, resume=False, overwrite=False, retry_failed=False,
+                    supervision=None):
     """``gyrobot run EXPERIMENT.yaml`` of the loaded experiment ``exp``: exits 0, or 1 when
     a case (or a plot) failed, or 130 / 143 when interrupted (the cases recorded and their
     summary are written)."""
@@ -179,7 +198,8 @@ def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", worker
         try:
             res = run_experiment(exp, out_dir=out_dir, progress=not quiet, fmt=fmt,
                                  executor=executor, workers=workers, scheduler=scheduler,
-                                 resume=resume)
+                                 resume=resume, retry_failed=retry_failed,
+                                 supervision=supervision)
         except OSError as exc:
             err(f"error: cannot write the results to {out_dir}: {exc}")
             sys.exit(EXIT_RUN_FAILED)

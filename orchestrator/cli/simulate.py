@@ -7,7 +7,15 @@ from pathlib import Path
 
 import click
 
-from orchestrator.cli.common import WIDTH, Progress, cli, err, parse_set
+from orchestrator.cli.common import (
+    WIDTH,
+    Progress,
+    cli,
+    err,
+    parse_set,
+    supervision_of,
+    supervision_options,
+)
 from orchestrator.errors import (
     EXIT_RUN_FAILED,
     GyrobotError,
@@ -38,14 +46,15 @@ _PATH = click.Path(dir_okay=False, path_type=Path)
 @click.option("--fmi", type=click.Choice(["2", "3"]), help="a built-in component's FMI version")
 @click.option("--no-validate", is_flag=True, help="skip fmpy's validation of the FMU")
 @click.option("--quiet", "-q", is_flag=True, help="no progress bar, no summary")
+@supervision_options
 def simulate(fmu, sets, start, stop, step, signals, interpolation, outputs, out, overwrite,
-             draw, fmi, no_validate, quiet):
+             draw, fmi, no_validate, quiet, in_process, step_timeout, case_timeout):
     """Run one FMI 2.0 / 3.0 Co-Simulation FMU (an .fmu file or a built-in component:
     robot, robot@fmi3, ...) without a system file, with `gyrobot run`'s checks, loop,
     result files and metadata; --input drives its inputs from a time table."""
     import textwrap
 
-    from orchestrator.cosim.execution import run_system
+    from orchestrator.cosim.isolated import run_supervised
     from orchestrator.interrupt import handle_signals, requested
     from orchestrator.results.output import check_writable, refuse_existing
     from orchestrator.system.single import RESULT_FORMATS, single_fmu_system
@@ -65,7 +74,8 @@ def simulate(fmu, sets, start, stop, step, signals, interpolation, outputs, out,
         err(f"error: {exc}")
         sys.exit(exc.exit_code)
     with handle_signals():
-        result = run_system(system, progress=None if quiet else Progress(desc=fmu))
+        result = run_supervised(system, supervision_of(in_process, step_timeout, case_timeout),
+                                progress=None if quiet else Progress(desc=fmu))
         result.metadata["overrides"] = {"command_line": overrides}  # the --set values
         paths = _write_simulated(result, out, RESULT_FORMATS[out.suffix.lower()])
     if draw and result.rows:

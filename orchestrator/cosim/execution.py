@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 from fmus.version import gyrobot_version
 from orchestrator import interrupt as _interrupt
+from orchestrator.cosim import where as _where
 from orchestrator.cosim.fmi2 import FMUSlave
 from orchestrator.cosim.fmi3 import FMU3Slave
 from orchestrator.cosim.initialise import initialise
@@ -100,7 +101,8 @@ def make_slaves(system) -> dict[str, Slave]:
     from orchestrator.cosim.signals import SignalsSlave
 
     slaves = {}
-    for name, comp in system.components.items():
+    for i, (name, comp) in enumerate(system.components.items()):
+        _where.mark(i, _where.LOAD, system.t0)  # the supervision record
         if comp.signals is not None:  # a time table, no FMU
             slaves[name] = SignalsSlave(name, comp.model, comp.signals)
             continue
@@ -110,8 +112,9 @@ def make_slaves(system) -> dict[str, Slave]:
     return slaves
 
 
-def cleanup(slaves: dict[str, Slave], failed: str | None) -> None:
-    """Terminate and free every slave; never raises.
+def cleanup(slaves: dict[str, Slave], failed: str | None, t: float = 0.0) -> None:
+    """Terminate and free every slave; never raises (a supervised run reports a crash or
+    a hang in these calls at ``t``).
 
     Parameters
     ----------
@@ -120,14 +123,18 @@ def cleanup(slaves: dict[str, Slave], failed: str | None) -> None:
         ``terminate`` and any exception of ``free`` are ignored).
     failed : str or None
         The instance that failed: not terminated if it is in the fatal state.
+    t : float
+        The time [s] the run ended at (the supervision record's).
     """
-    for name, s in slaves.items():
+    for i, (name, s) in enumerate(slaves.items()):
         try:
             if name != failed or getattr(s, "_state", "") != "fatal":
+                _where.mark(i, _where.TERMINATE, t)
                 s.terminate()
         except SlaveError:
             pass
         with contextlib.suppress(Exception):  # nothing useful to do about it
+            _where.mark(i, _where.FREE, t)
             s.free()
 
 
@@ -172,7 +179,7 @@ def initialised(system, slaves: dict[str, Slave] | None = None, observers=()):
 
 
 def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
-               native: bool | None = None) -> RunResult:
+               native: bool | None = None, stream=None) -> RunResult:
     """Run ``system`` and return its result; a failure during the run does not raise.
 
     Parameters
@@ -187,6 +194,10 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
         The stepping loop, as :func:`orchestrator.cosim.loop.run_loop` (None: the
         compiled loop whenever it can run the system, False: the reference loop);
         ``result.metadata["loop"]`` says which one ran.
+    stream : callable, optional
+        ``stream(k, recorder, slaves)`` after every chunk of steps (``k`` the steps
+        done): a supervised run's child sends the new rows and messages to its parent
+        (:mod:`orchestrator.cosim.isolated`).
 
     Returns
     -------
@@ -204,6 +215,8 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
     def tick(k):  # between chunks of steps: progress, and SIGINT/SIGTERM (interrupt)
         if progress is not None:
             progress.update(k)
+        if stream is not None:
+            stream(k, recorder, slaves)
         signum = _interrupt.requested()
         if signum is not None and k < p.n_steps:  # a finished run is kept as finished
             t = p.time(k)
@@ -213,6 +226,7 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
                 f"are kept"))
 
     try:
+        _where.mark(-1, _where.INITIALISE, system.t0)
         initialise(p, *_values(system), [recorder])
         t_loop = _time.perf_counter()
         if progress is not None:
@@ -228,7 +242,8 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
         t_end = _time.perf_counter()
         wall, loop = t_end - t_start, t_end - t_loop
         if own:
-            cleanup(slaves, failure.instance if failure else None)
+            cleanup(slaves, failure.instance if failure else None,
+                    failure.time if failure else system.stop)
     columns = recorder.columns()
     status = "ok" if failure is None else \
         "interrupted" if failure.status == "interrupted" else "failed"

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from orchestrator.cosim import where as _where
 from orchestrator.cosim.failures import check_finite, check_status, fail_at
 from orchestrator.errors import SlaveError
 
@@ -46,6 +47,7 @@ def initialise(p, parameters: dict[str, dict], start: dict[str, dict],
         o.attach(p)
 
     def guarded(i, fn, *args):
+        _where.mark(i, _where.INITIALISE, t0)  # the supervision record
         try:
             return fn(*args)
         except SlaveError as exc:

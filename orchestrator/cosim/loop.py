@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 
+from orchestrator.cosim import where as _where
 from orchestrator.cosim.failures import (
     DO_STEP,
     GET_OUTPUTS,
@@ -52,16 +53,19 @@ JACOBI = ("jacobi", "jacobi-libcosim")
 # warning (orchestrator.cosim.failures).
 def set_inputs(p, sp, t: float, call: str = SET_INPUTS) -> None:
     """Set inputs: gather ``sp``'s inputs from the stores and set them."""
+    _where.mark(sp.index, _where.CODE_OF[call], t)  # the supervision record
     check_status(p, sp.index, call, p.transfer(sp), t)
 
 
 def step(p, sp, t: float) -> None:
     """Step: ``sp``'s doStep from ``t`` [s] over ``sp.m * p.h``."""
+    _where.mark(sp.index, _where.STEP, t)
     check_status(p, sp.index, DO_STEP, sp.slave.do_step(t, sp.m * p.h, 1), t)
 
 
 def get_outputs(p, sp, t: float, call: str = GET_OUTPUTS) -> None:
     """Get outputs: read ``sp``'s connected outputs into the stores."""
+    _where.mark(sp.index, _where.CODE_OF[call], t)
     check_status(p, sp.index, call, sp.slave.pull(), t)
 
 

@@ -114,20 +114,20 @@ class Recorder(Observer):
         t[-1] = p.stop
         return t
 
-    def columns(self) -> dict[str, np.ndarray]:
-        """The rows recorded so far, by column: ``time`` [s] and one ``instance.variable``
-        array per recorded variable, in ``record`` order (Integer columns int32, Boolean
-        ones bool). Precondition: attached."""
+    def columns(self, start: int = 0) -> dict[str, np.ndarray]:
+        """The rows recorded so far (from row ``start`` on), by column: ``time`` [s] and
+        one ``instance.variable`` array per recorded variable, in ``record`` order
+        (Integer columns int32, Boolean ones bool). Precondition: attached."""
         n = self.rows
-        columns = {"time": self.times()[:n]}
+        columns = {"time": self.times()[start:n]}
         real_col = {name: j for j, name in enumerate(self.real_names)}
         int_col = {name: j for j, name in enumerate(self.int_names)}
         for inst, var in self.record:
             key = f"{inst}.{var}"
             if key in real_col:
-                columns[key] = self.real[:n, real_col[key]].copy()
+                columns[key] = self.real[start:n, real_col[key]].copy()
             elif key in int_col:
-                values = self.int[:n, int_col[key]].copy()
+                values = self.int[start:n, int_col[key]].copy()
                 vtype = self.p.slaves[self.p.names.index(inst)].model.variables[var].type
                 columns[key] = values.astype(bool) if vtype == "Boolean" else values
         return columns

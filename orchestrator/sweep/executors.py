@@ -128,12 +128,24 @@ def _mp_context():
 def _ignore_sigint() -> None:
     """Workers ignore Ctrl-C (sent to the whole process group): a KeyboardInterrupt must
     not be raised inside an FMU's Python code; the parent stops the sweep instead. (Only
-    the main thread may set a handler; elsewhere this does nothing.)"""
+    the main thread may set a handler; elsewhere this does nothing.) On Linux a worker
+    dies with its parent (``PR_SET_PDEATHSIG``), and its case's child with it."""
     import signal
     import threading
 
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_parent()
+
+
+def _die_with_parent() -> None:
+    import ctypes
+    import signal
+    import sys
+
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(Exception):
+            ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
 
 
 def _dask_ignore_sigint_plugin():
@@ -197,9 +209,26 @@ class ProcessExecutor(Executor):
                          daemon=True).start()
 
     def close(self):
+        """Release the workers; after an interrupt, kill those still running a case
+        (its child dies with its worker) instead of waiting for it."""
+        from orchestrator import interrupt
+
         if self._pool is not None:
+            if interrupt.requested() is not None:
+                for proc in list(getattr(self._pool, "_processes", {}).values()):
+                    with contextlib.suppress(Exception):
+                        proc.kill()
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+
+
+def _task_error(fut) -> BaseException:
+    """The exception of a Dask future that did not finish (cancelled: a lost worker)."""
+    try:
+        exc = fut.exception()
+    except BaseException as lost:  # noqa: BLE001 - CancelledError and the like
+        exc = lost
+    return exc if isinstance(exc, BaseException) else RuntimeError(f"task {fut.status}")
 
 
 class DaskExecutor(Executor):
@@ -240,8 +269,13 @@ class DaskExecutor(Executor):
         futures = [self._client.submit(fn, *task, pure=False) for task in tasks]
         index = {f.key: i for i, f in enumerate(futures)}
         try:
-            for fut, result in as_completed(futures, with_results=True, raise_errors=False):
-                yield index[fut.key], result
+            for fut in as_completed(futures):
+                # a failed task (a lost worker, an exception): its exception, never the
+                # (type, exception, traceback) tuple as_completed(with_results) gives
+                if fut.status == "finished":
+                    yield index[fut.key], fut.result()
+                else:
+                    yield index[fut.key], _task_error(fut)
         finally:
             self._client.cancel([f for f in futures if not f.done()])
 

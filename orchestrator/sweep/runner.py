@@ -13,6 +13,7 @@ executor (:mod:`orchestrator.sweep.executors`), stores each as it finishes
 from __future__ import annotations
 
 import contextlib
+import errno
 import logging
 import math
 import os
@@ -31,6 +32,7 @@ from orchestrator.cosim.execution import RunResult, make_slaves
 from orchestrator.results import metrics as _metrics
 from orchestrator.results import summary as _summary
 from orchestrator.sweep.cases import Case, Experiment
+from orchestrator.sweep.store import ENVIRONMENT_FAILURE
 
 
 @dataclass
@@ -108,7 +110,17 @@ def _failed_run() -> RunResult:
                      failure=None)
 
 
-def run_case(case, spec) -> CaseOutcome:
+#: errno values of an environment failure (a full disk, no memory): the case is not
+#: recorded as finished, --resume runs it again
+_ENVIRONMENT_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.ENOMEM, errno.EMFILE, errno.ENFILE}
+
+
+def _environment_failure(exc: BaseException) -> bool:
+    return isinstance(exc, MemoryError) or (isinstance(exc, OSError)
+                                            and exc.errno in _ENVIRONMENT_ERRNOS)
+
+
+def run_case(case, spec, supervision=None) -> CaseOutcome:
     """Run one case (on this process's extracted FMUs) and compute its summary row.
 
     Parameters
@@ -116,27 +128,36 @@ def run_case(case, spec) -> CaseOutcome:
     case : Case
     spec : MetricSpec or None
         The experiment's metrics.
+    supervision : Supervision, optional
+        :class:`orchestrator.cosim.isolated.Supervision`: by default the case runs in a
+        supervised child process (a crash or a hang of an FMU is this case's failure).
 
     Returns
     -------
     CaseOutcome
-        Never raises: whatever goes wrong is the case's ``failed`` status and message;
-        ``wall_time_s`` covers instantiation to free.
+        Never raises: whatever goes wrong is the case's ``failed`` status and message
+        (an environment failure -- a full disk, MemoryError -- starts with
+        :data:`ENVIRONMENT_FAILURE`); ``wall_time_s`` covers instantiation to free.
     """
     from orchestrator.cosim.execution import cleanup, run_system
+    from orchestrator.cosim.isolated import run_supervised
 
     t = _time.perf_counter()
     slaves = {}
     try:
-        slaves = make_slaves(case.system)
-        res = run_system(case.system, slaves=slaves)
-        cleanup(slaves, res.failure.instance if res.failure else None)
+        if supervision is None or not supervision.in_process:
+            res = run_supervised(case.system, supervision)
+        else:
+            slaves = make_slaves(case.system)
+            res = run_system(case.system, slaves=slaves)
+            cleanup(slaves, res.failure.instance if res.failure else None)
         message = res.message
     except Exception as exc:  # run_system reports run failures; anything else lands here
         with contextlib.suppress(Exception):
             cleanup(slaves, None)
         res = _failed_run()
-        message = f"{type(exc).__name__}: {exc}"
+        message = (ENVIRONMENT_FAILURE if _environment_failure(exc) else "") + \
+            f"{type(exc).__name__}: {exc}"
     wall = _time.perf_counter() - t
     row = summary_row(case, res, message, spec, wall)
     return CaseOutcome(case.id, row, res, f"{socket.gethostname()}:{os.getpid()}")
@@ -259,13 +280,13 @@ def summary_metadata(exp: Experiment, summary: pd.DataFrame, started: str,
     }
 
 
-def _run_pending(exp, pending, ex, store, prints, rows, bar):
+def _run_pending(exp, pending, ex, store, prints, rows, bar, supervision=None):
     """Run the pending cases on ``ex``, storing each; ``(memory runs, paths, ran ids)``."""
     memory, paths, ran = {}, [], []
     failed = sum(r.get("status") != "ok" for r in rows.values())
     bar.set_postfix(failed=failed)
-    for i, outcome in (ex.map_unordered(run_case, [(c, exp.metrics) for c in pending])
-                       if pending else ()):
+    tasks = [(c, exp.metrics, supervision) for c in pending]
+    for i, outcome in (ex.map_unordered(run_case, tasks) if pending else ()):
         case = pending[i]
         if isinstance(outcome, BaseException):
             # the executor failed (a worker died), not the case: nothing is stored, so
@@ -297,7 +318,8 @@ def _run_pending(exp, pending, ex, store, prints, rows, bar):
 def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
                    fmt: str = "parquet", plots: bool = True, executor="serial",
                    workers: int | None = None, scheduler: str | None = None,
-                   resume: bool = False) -> ExperimentResult:
+                   resume: bool = False, retry_failed: bool = False,
+                   supervision=None) -> ExperimentResult:
     """Run every case of an experiment; a failed case is recorded and the others still run.
 
     Parameters
@@ -325,7 +347,14 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
         For dask, the cluster's address (default: a local cluster).
     resume : bool, optional
         The cases already finished in ``out_dir`` (same id, same configuration) are not
-        run again; their rows are read back.
+        run again; their rows are read back. A case that failed (crashed, timed out)
+        is finished too, unless ``retry_failed``; one stopped by its environment
+        (:data:`ENVIRONMENT_FAILURE`, a lost worker) is not.
+    retry_failed : bool, optional
+        With ``resume``: run the failed cases again.
+    supervision : Supervision, optional
+        How each case runs (:class:`orchestrator.cosim.isolated.Supervision`; default:
+        in a supervised child process, the systems' own timeouts).
 
     Returns
     -------
@@ -351,7 +380,8 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
         raise ValueError("resume needs the output folder of the interrupted run (out_dir)")
     store = ResultStore(out, fmt) if out is not None else None
     prints = {c.id: fingerprint(c, exp.metrics) for c in exp.cases} if store else {}
-    rows = store.prepare(prints, resume, keep=exp.excluded) if store else {}
+    rows = store.prepare(prints, resume, keep=exp.excluded, retry_failed=retry_failed) \
+        if store else {}
     resumed = [c.id for c in exp.cases if c.id in rows]
     pending = [c for c in exp.cases if c.id not in rows]
     own = not isinstance(executor, Executor)
@@ -359,7 +389,8 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
     bar = tqdm(total=len(exp.cases), initial=len(resumed), unit="case", file=sys.stderr,
                disable=not progress, dynamic_ncols=True, leave=False, desc=exp.name)
     try:
-        memory, paths, ran = _run_pending(exp, pending, ex, store, prints, rows, bar)
+        memory, paths, ran = _run_pending(exp, pending, ex, store, prints, rows, bar,
+                                          supervision)
     finally:
         bar.close()
         described = ex.describe() if isinstance(ex, Executor) and pending else \

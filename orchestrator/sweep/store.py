@@ -49,6 +49,8 @@ from orchestrator.results.writers import (
 FINGERPRINT_KEY = b"gyrobot_fingerprint"
 TIMESERIES, PARTS, CASES = "timeseries", "summary_parts", "cases"
 PART_FILE = "part-0.parquet"
+#: the message start of a case stopped by its environment (orchestrator.sweep.runner)
+ENVIRONMENT_FAILURE = "environment error: "
 
 
 def fingerprint(case, spec) -> str:
@@ -65,12 +67,17 @@ def fingerprint(case, spec) -> str:
     Returns
     -------
     str
-        The SHA-1, 40 hex digits, of the configuration and the spec as JSON with sorted
-        keys: equal for the same configuration and spec, whatever the key order;
-        different when any value changes.
+        The SHA-1, 40 hex digits, of the configuration, the spec and the SHA-256 of
+        every FMU's content, as JSON with sorted keys: equal for the same
+        configuration, spec and FMU files, whatever the key order; different when any
+        value or any FMU's bytes change.
     """
+    from orchestrator.system.provenance import fmu_digests
+
     payload = {"system": case.system.resolved_dict() if case.system is not None else None,
                "metrics": spec.model_dump(mode="json") if spec is not None else None}
+    if case.system is not None and hasattr(case.system, "components"):
+        payload["fmu_sha256"] = fmu_digests(case.system)  # a rebuilt FMU is another case
     text = json.dumps(payload, sort_keys=True, default=str)
     return hashlib.sha1(text.encode("utf-8")).hexdigest()
 
@@ -158,7 +165,7 @@ class ResultStore:
 
     # -- before the run ----------------------------------------------------------------------
     def prepare(self, fingerprints: dict[str, str], resume: bool,
-                keep=()) -> dict[str, dict]:
+                keep=(), retry_failed: bool = False) -> dict[str, dict]:
         """Make the folder ready for a run: drop what does not belong to it.
 
         Parameters
@@ -172,6 +179,11 @@ class ResultStore:
         keep : iterable of str, optional
             With ``resume``: ids of cases of the experiment that this (subset) run does
             not run; their stored files are left as they are (neither read nor removed).
+        retry_failed : bool, optional
+            With ``resume``: a failed case is not finished (it runs again). Without it
+            only a case stopped by its environment (a message starting with
+            ``environment error:``, :data:`orchestrator.sweep.runner.ENVIRONMENT_FAILURE`)
+            is run again.
 
         Returns
         -------
@@ -186,7 +198,8 @@ class ResultStore:
             cid = path.stem
             if cid in keep:
                 continue
-            row = self._read_part(path, fingerprints.get(cid)) if resume else None
+            row = self._read_part(path, fingerprints.get(cid), retry_failed) \
+                if resume else None
             if row is None:
                 self._drop(cid)
             else:
@@ -204,7 +217,8 @@ class ResultStore:
                 tmp.unlink(missing_ok=True)
         return finished
 
-    def _read_part(self, path: Path, expected: str | None) -> dict | None:
+    def _read_part(self, path: Path, expected: str | None,
+                   retry_failed: bool = False) -> dict | None:
         import pyarrow.parquet as pq
 
         if expected is None:
@@ -218,6 +232,9 @@ class ResultStore:
             return None
         row = table.to_pylist()[0]
         if row.get("status") == "interrupted":  # stopped by Ctrl-C/SIGTERM: not finished
+            return None
+        if row.get("status") != "ok" and (retry_failed or str(
+                row.get("message") or "").startswith(ENVIRONMENT_FAILURE)):
             return None
         return row
 

@@ -30,6 +30,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from orchestrator.errors import ConfigError
+from orchestrator.interrupt import CASE_TIMEOUT, STEP_TIMEOUT
 
 Value = StrictBool | StrictInt | StrictFloat | StrictStr
 Name = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")]
@@ -110,6 +111,10 @@ class SimulationConfig(_Strict):
     algorithm: Literal["jacobi-libcosim", "gauss-seidel", "jacobi"] = "gauss-seidel"
     order: list[str] | None = Field(None, description="Gauss-Seidel stepping order "
                                                       "(default: from the connection graph)")
+    step_timeout: StrictFloat | StrictInt = Field(
+        STEP_TIMEOUT, ge=0, description="seconds one FMI call may take (0: no limit)")
+    case_timeout: StrictFloat | StrictInt = Field(
+        CASE_TIMEOUT, ge=0, description="seconds a whole run may take (0: no limit)")
 
 
 class RecordConfig(_Strict):

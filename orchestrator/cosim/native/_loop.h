@@ -17,6 +17,13 @@
 #define GYRO_COUNT() ((void)tm)
 #endif
 
+#ifndef GYRO_MARK
+/* the supervision record: slot s is about to make call c in step kk */
+#define GYRO_MARK(p, c, s, kk)                                                 \
+    ((p)->where->k = (kk), (p)->where->slot = (s)->index, (p)->where->call = (c), \
+     (p)->where->seq++)
+#endif
+
 /* the worst status of the calls c[0 .. n-1] */
 static int GYRO_FN(calls)(gyro_timers *tm, const gyro_slot *s, const gyro_call *c,
                           long long n)
@@ -37,6 +44,7 @@ static long long GYRO_FN(set_inputs)(gyro_plan *p, gyro_timers *tm, const gyro_s
                                      long long k)
 {
     int st;
+    GYRO_MARK(p, GYRO_PUSH, s, k);
     gather(p, s);
     st = GYRO_FN(calls)(tm, s, s->push, s->n_push);
     return st > 1 ? fail(p, GYRO_PUSH, st, s->index, k) : 0;
@@ -50,6 +58,7 @@ static long long GYRO_FN(step)(gyro_plan *p, gyro_timers *tm, const gyro_slot *s
     int st;
     long long seen = s->messages ? (long long)PyList_GET_SIZE(s->messages) : 0;
     (void)tm; /* unused when not timed */
+    GYRO_MARK(p, GYRO_STEP, s, k);
     GYRO_TIME(t_step, st = step_call(s, t));
     if (s->fmi3 && (*s->terminate || *s->early)) {
         p->fail_seen = seen;
@@ -62,7 +71,9 @@ static long long GYRO_FN(step)(gyro_plan *p, gyro_timers *tm, const gyro_slot *s
 static long long GYRO_FN(get_outputs)(gyro_plan *p, gyro_timers *tm, const gyro_slot *s,
                                       long long k)
 {
-    int st = GYRO_FN(calls)(tm, s, s->pull, s->n_pull);
+    int st;
+    GYRO_MARK(p, GYRO_PULL, s, k);
+    st = GYRO_FN(calls)(tm, s, s->pull, s->n_pull);
     return st > 1 ? fail(p, GYRO_PULL, st, s->index, k) : 0;
 }
 
@@ -71,6 +82,7 @@ static long long GYRO_FN(refresh)(gyro_plan *p, gyro_timers *tm, const gyro_slot
                                   long long k)
 {
     int st;
+    GYRO_MARK(p, GYRO_REFRESH_SET, s, k);
     gather(p, s);
     if ((st = GYRO_FN(calls)(tm, s, s->push, s->n_push)) > 1)
         return fail(p, GYRO_REFRESH_SET, st, s->index, k);
@@ -116,7 +128,8 @@ static long long GYRO_FN(run_steps)(gyro_plan *p, gyro_timers *tm, long long k0,
             const gyro_slot *s = &p->seq[i];
             /* due: its step ends now and a recorded count falls before its next one */
             if (s->n_rec && ENDS(s) && (p->every - n % p->every) % p->every < s->m &&
-                (st = GYRO_FN(calls)(tm, s, s->rec, s->n_rec)) > 1)
+                (GYRO_MARK(p, GYRO_RECORDED, s, k),
+                 st = GYRO_FN(calls)(tm, s, s->rec, s->n_rec)) > 1)
                 return fail(p, GYRO_RECORDED, st, s->index, k);
         }
         for (long long j = 0; j < p->n_rs; j++) /* NaN check */

@@ -16,6 +16,6 @@
 
 /* the version of the entry points (orchestrator/cosim/native/lib.py: ABI); the structures'
  * layout is checked field by field (gyro_field) */
-#define GYRO_ABI 6
+#define GYRO_ABI 7
 
 #endif

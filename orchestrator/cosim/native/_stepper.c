@@ -112,6 +112,17 @@ enum {
     GYRO_STEP_FLAGS = 8    /* fmi3DoStep set terminateSimulation or earlyReturn, at t_k */
 };
 
+/* the supervision record: the call about to be made, written before each one (a
+ * supervising parent reads it from shared memory when the process dies or hangs;
+ * orchestrator/cosim/where.py) */
+typedef struct {
+    long long seq;  /* incremented at every mark */
+    long long k;    /* the step */
+    long long slot; /* the slave's index in the Plan */
+    long long call; /* GYRO_PUSH ... GYRO_RECORDED */
+    double t;       /* unused here (the Python marks' time) */
+} gyro_where;
+
 typedef struct {
     long long n_seq;
     const gyro_slot *seq;
@@ -136,6 +147,7 @@ typedef struct {
     long long fail_slot; /* index of the slave */
     long long fail_k;    /* the step */
     long long fail_seen; /* GYRO_STEP_FLAGS: the slave's messages before that step */
+    gyro_where *where; /* the call about to be made (orchestrator/cosim/where.py) */
 } gyro_plan;
 
 /* what gyro_run_timed measures (benchmarks) */
@@ -175,6 +187,9 @@ static const gyro_field_t gyro_fields[] = {
     GYRO_F(gyro_plan, rec_int_idx), GYRO_F(gyro_plan, rec_int), GYRO_F(gyro_plan, rows),
     GYRO_F(gyro_plan, fail_where), GYRO_F(gyro_plan, fail_status),
     GYRO_F(gyro_plan, fail_slot), GYRO_F(gyro_plan, fail_k), GYRO_F(gyro_plan, fail_seen),
+    GYRO_F(gyro_plan, where),
+    GYRO_SIZE(gyro_where), GYRO_F(gyro_where, seq), GYRO_F(gyro_where, k),
+    GYRO_F(gyro_where, slot), GYRO_F(gyro_where, call), GYRO_F(gyro_where, t),
     GYRO_SIZE(gyro_timers), GYRO_F(gyro_timers, t_step), GYRO_F(gyro_timers, t_xfer),
     GYRO_F(gyro_timers, n_xfer),
 };

@@ -17,7 +17,7 @@ import os
 
 _c_ll = ctypes.c_longlong
 #: GYRO_ABI of orchestrator/cosim/native/_native.h this module is written for
-ABI = 6
+ABI = 7
 
 #: gyro_call.kind: how a bound call passes its values (orchestrator/cosim/native/_stepper.c)
 FMI2, FMI3, FMI3_SET_BOOLEAN, FMI3_GET_BOOLEAN = range(4)
@@ -62,7 +62,16 @@ class CPlan(ctypes.Structure):
                 ("rec_int", ctypes.c_void_p),
                 ("rows", _c_ll),
                 ("fail_where", ctypes.c_int), ("fail_status", ctypes.c_int),
-                ("fail_slot", _c_ll), ("fail_k", _c_ll), ("fail_seen", _c_ll)]
+                ("fail_slot", _c_ll), ("fail_k", _c_ll), ("fail_seen", _c_ll),
+                ("where", ctypes.c_void_p)]
+
+
+class Where(ctypes.Structure):
+    """``gyro_where``: the supervision record, the call about to be made
+    (:mod:`orchestrator.cosim.where`)."""
+
+    _fields_ = [("seq", _c_ll), ("k", _c_ll), ("slot", _c_ll), ("call", _c_ll),
+                ("t", ctypes.c_double)]
 
 
 class Timers(ctypes.Structure):
@@ -73,7 +82,8 @@ class Timers(ctypes.Structure):
 
 
 #: the C structure each ctypes mirror stands for
-MIRRORS = {"gyro_call": Call, "gyro_slot": Slot, "gyro_plan": CPlan, "gyro_timers": Timers}
+MIRRORS = {"gyro_call": Call, "gyro_slot": Slot, "gyro_plan": CPlan, "gyro_timers": Timers,
+           "gyro_where": Where}
 
 
 def c_layout(lib) -> dict[str, dict[str, int]]:

@@ -17,7 +17,7 @@ import ctypes
 
 import numpy as np
 
-from orchestrator.cosim import failures
+from orchestrator.cosim import failures, where
 from orchestrator.cosim.native.lib import Call, CPlan, Slot, Timers, load
 from orchestrator.cosim.observers import Recorder
 
@@ -126,7 +126,7 @@ def compile_plan(p, observers=(), timed: bool = False) -> NativeLoop | None:
     c = CPlan(n_seq=len(p.order), seq=seq, n_refresh=len(p.refresh), refresh=refresh,
               jacobi=int(p.algorithm in ("jacobi", "jacobi-libcosim")),
               t0=p.t0, h=p.h, rs=_ptr(p.real_store), n_rs=p.real_store.size,
-              ints=_ptr(p.int_store), every=p.n_steps + 1)
+              ints=_ptr(p.int_store), every=p.n_steps + 1, where=where.address())
     if rec is not None:
         c.every, c.rows = rec.every, rec.rows
         c.n_rec_real, c.rec_real_idx = idx(rec.real_idx)

@@ -1,0 +1,235 @@
+"""A function run in a supervised child process: what the child sends comes back as it
+runs; its death, a hang or a timeout is reported, never suffered.
+
+:func:`run_child` forks this process (after every import: the child starts in
+milliseconds with gyrobot, numpy and the loaded system already in memory) and runs
+``work(send)`` in the child. ``send(obj)`` pickles ``obj`` onto a pipe; the parent hands
+each object to ``on_message`` as it arrives. Meanwhile the parent watches:
+
+- the child's end: a normal exit after its last message, a signal (``SIGSEGV``,
+  ``SIGABRT``, ...) or an exit status of its own (an ``exit()`` inside an FMU);
+- the supervision record (:mod:`orchestrator.cosim.where`, in memory shared with the
+  child): a call that has not returned within ``step_timeout`` seconds, a child that has
+  not finished within ``case_timeout``: the child is killed (SIGKILL);
+- SIGINT / SIGTERM recorded by :mod:`orchestrator.interrupt`: forwarded to the child as
+  SIGTERM, which the child records and acts on at its next check; if it has not ended
+  :data:`GRACE` seconds later (an FMU that does not return) it is killed.
+
+The child ignores SIGINT (the parent decides), dies with its parent (Linux
+``PR_SET_PDEATHSIG``; elsewhere it checks its parent between messages) and leaves by
+``os._exit``: none of the parent's exit handlers (the extracted FMUs' clean-up) runs in
+it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import mmap
+import os
+import pickle
+import select
+import signal
+import struct
+import sys
+import time as _time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from orchestrator import interrupt as _interrupt
+from orchestrator.cosim import where as _where
+from orchestrator.cosim.native.lib import Where
+
+#: seconds between a forwarded SIGTERM and SIGKILL when the child does not end
+GRACE = 0.5
+#: seconds between two looks at the child
+POLL = 0.05
+_HEADER = struct.Struct("<Q")
+_DONE = ("__done__",)  # the child's last message: work returned
+
+
+@dataclass
+class ChildEnd:
+    """How a supervised child ended.
+
+    ``kind``: "ok" (exited 0 after ``work`` returned), "died" (a signal), "exited" (an
+    exit status of its own before ``work`` returned), "step-timeout", "case-timeout",
+    "interrupted" (killed after the grace period of a forwarded signal); ``text``: the
+    words of a report; ``record``: a copy of the supervision record at the end;
+    "error": ``work`` raised ``error`` (sent to the parent).
+    """
+
+    kind: str
+    text: str
+    record: Where
+    error: BaseException | None = None  # kind "error": what work raised
+
+
+def _die_with_parent(parent: int) -> None:
+    """Linux: SIGKILL this process when its parent dies (and if it already did, exit)."""
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(Exception):
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:
+        os._exit(1)
+
+
+def _child(work, write_fd: int, record: Where, parent: int) -> None:
+    """The child's side: never returns."""
+    code = 0
+    try:
+        _die_with_parent(parent)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, _interrupt._record)
+        _interrupt.clear()
+        _where.use(record)
+        out = os.fdopen(write_fd, "wb", buffering=0)
+
+        def send(obj) -> None:
+            data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+            out.write(_HEADER.pack(len(data)) + data)
+
+        work(send)
+        send(_DONE)
+    except BaseException as exc:  # noqa: BLE001 - reported to the parent, then exit
+        code = 70
+        with contextlib.suppress(Exception):
+            try:
+                send(("error", exc))
+            except Exception:  # not picklable
+                send(("error", RuntimeError(f"{type(exc).__name__}: {exc}")))
+    finally:
+        os._exit(code)
+
+
+def _shared_record() -> tuple[mmap.mmap, Where]:
+    buf = mmap.mmap(-1, max(mmap.PAGESIZE, ctypes.sizeof(Where)))  # MAP_SHARED|ANONYMOUS
+    rec = Where.from_buffer(buf)
+    rec.k, rec.slot = -1, -1
+    return buf, rec
+
+
+def _fork() -> int:
+    with warnings.catch_warnings():  # a thread of the parent (a pool's feeder) is not
+        warnings.simplefilter("ignore", DeprecationWarning)  # the child's concern
+        return os.fork()
+
+
+def run_child(work: Callable, on_message: Callable, step_timeout: float = 0.0,
+              case_timeout: float = 0.0) -> ChildEnd:
+    """Run ``work(send)`` in a forked child and supervise it.
+
+    Parameters
+    ----------
+    work : callable
+        ``work(send)``, run in the child; ``send(obj)`` hands a picklable object to the
+        parent.
+    on_message : callable
+        ``on_message(obj)``, called in the parent for each object, in order.
+    step_timeout : float
+        Seconds one marked call may take (:mod:`orchestrator.cosim.where`); 0: no limit.
+    case_timeout : float
+        Seconds the whole child may take; 0: no limit.
+
+    Returns
+    -------
+    ChildEnd
+        How the child ended (see there); every message sent before was delivered.
+    """
+    buf, shared = _shared_record()
+    read_fd, write_fd = os.pipe()
+    pid = _fork()
+    if pid == 0:  # pragma: no cover - the child (its outcome is what the tests check)
+        os.close(read_fd)
+        _child(work, write_fd, shared, os.getppid())
+    os.close(write_fd)
+    try:
+        end = _watch(pid, read_fd, shared, on_message, step_timeout, case_timeout)
+    finally:
+        os.close(read_fd)
+        with contextlib.suppress(ChildProcessError, ProcessLookupError):
+            if os.waitpid(pid, os.WNOHANG) == (0, 0):  # still there (an exception here)
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+    end.record = Where.from_buffer_copy(shared)
+    del shared
+    buf.close()
+    return end
+
+
+def _watch(pid, fd, record, on_message, step_timeout, case_timeout) -> ChildEnd:
+    """The parent's side: deliver the messages, watch the clocks; return at the end."""
+    pending = bytearray()
+    start = last = _time.monotonic()
+    seq = record.seq
+    killed = None  # why the parent killed the child
+    forwarded = None  # when a signal was forwarded
+    got_error, done = None, False
+    while True:
+        ready, _, _ = select.select([fd], [], [], POLL)
+        if ready:
+            chunk = os.read(fd, 1 << 20)
+            if not chunk:
+                break
+            pending += chunk
+            for obj in _frames(pending):
+                if obj == _DONE:
+                    done = True
+                elif isinstance(obj, tuple) and obj and obj[0] == "error":
+                    got_error = obj[1]
+                else:
+                    on_message(obj)
+        now = _time.monotonic()
+        if record.seq != seq:
+            seq, last = record.seq, now
+        if killed is not None:
+            continue
+        if _interrupt.requested() is not None and forwarded is None:
+            forwarded = now
+            _signal(pid, signal.SIGTERM)
+        if forwarded is not None and now - forwarded > GRACE:
+            killed = ("interrupted", f"did not return within {GRACE:g} s of the interrupt; "
+                                     f"the process was killed")
+        elif step_timeout and now - last > step_timeout:
+            killed = ("step-timeout", f"no return within the step timeout "
+                                      f"({step_timeout:g} s); the process was killed")
+        elif case_timeout and now - start > case_timeout:
+            killed = ("case-timeout", f"the case did not end within the case timeout "
+                                      f"({case_timeout:g} s); the process was killed")
+        if killed is not None:
+            _signal(pid, signal.SIGKILL)
+    _, status = os.waitpid(pid, 0)
+    empty = Where()
+    if killed is not None:
+        return ChildEnd(killed[0], killed[1], empty)
+    if os.WIFSIGNALED(status):
+        return ChildEnd("died", f"the process died ({_interrupt.signal_name(os.WTERMSIG(status))})",
+                        empty)
+    code = os.WEXITSTATUS(status)
+    if got_error is not None:
+        return ChildEnd("error", f"{type(got_error).__name__}: {got_error}", empty,
+                        got_error)
+    if code == 0 and done:
+        return ChildEnd("ok", "", empty)
+    return ChildEnd("exited", f"the process exited (status {code}) before the run ended",
+                    empty)
+
+
+def _signal(pid: int, signum: int) -> None:
+    with contextlib.suppress(ProcessLookupError):
+        os.kill(pid, signum)
+
+
+def _frames(pending: bytearray):
+    """The complete pickled objects at the front of ``pending`` (consumed)."""
+    while len(pending) >= _HEADER.size:
+        (n,) = _HEADER.unpack_from(pending)
+        if len(pending) < _HEADER.size + n:
+            return
+        data = bytes(pending[_HEADER.size:_HEADER.size + n])
+        del pending[:_HEADER.size + n]
+        yield pickle.loads(data)
+
+
+__all__ = ["GRACE", "ChildEnd", "run_child"]
