@@ -106,7 +106,7 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
         err(f"error: {file}: --case, --limit and --samples select cases of an experiment; "
              f"this is a system file (one run)")
         sys.exit(EXIT_INVALID)
-    out_dir = Path("results") if out_dir is None else out_dir
+    out_dir = (Path("results") if out_dir is None else out_dir).absolute()  # before any load
     system = loaded
     try:
         stem = system.config.name or file.stem
@@ -117,15 +117,24 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
         err(f"error: {exc}")
         sys.exit(exc.exit_code)
     progress = None if quiet else Progress(desc=stem)
+    from orchestrator.results.partial import SUFFIX, PartialFile
+
+    partial = PartialFile(out_dir / f"{stem}{SUFFIX}")  # the rows while the run runs
     with handle_signals():  # SIGINT/SIGTERM stop the loop cleanly (orchestrator.interrupt)
-        result = run_supervised(system, supervision, progress=progress)
+        try:
+            result = run_supervised(system, supervision, progress=progress, sink=partial)
+        finally:
+            partial.close()
         result.metadata["overrides"] = {"command_line": overrides}  # the --set values
         try:
             paths = write_result(result, out_dir, stem, fmt)
         except OSError as exc:
+            kept = f"the rows streamed so far are in {partial.path}" \
+                if partial.path.exists() else "no half-written file is left"
             err(f"error: cannot write the result to {out_dir}: {exc} (the run's "
-                 f"{result.rows} rows are lost; no half-written file is left)")
+                 f"{result.rows} rows are not written; {kept})")
             sys.exit(EXIT_RUN_FAILED)
+        partial.remove()  # written first, removed after
     if not result.ok:  # interrupted (SIGINT/SIGTERM) or failed: what was recorded is kept
         interrupted = result.status == "interrupted"
         err(f"error: {file}: {'' if interrupted else 'the run failed: '}{result.message}")
@@ -186,7 +195,7 @@ def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", worker
 
     if scheduler and executor != "dask":
         raise click.BadParameter("needs --executor dask", param_hint="--scheduler")
-    out_dir = Path("results") / exp.name if out_dir is None else out_dir
+    out_dir = (Path("results") / exp.name if out_dir is None else out_dir).absolute()
     try:
         if not (overwrite or resume):
             refuse_existing(experiment_targets(out_dir), "--overwrite (or --resume)")

@@ -80,6 +80,9 @@ def _child(work, write_fd: int, record: Where, parent: int) -> None:
     code = 0
     try:
         _die_with_parent(parent)
+        import faulthandler
+
+        faulthandler.disable()  # the parent reports the crash, not a traceback dump
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, _interrupt._record)
         _interrupt.clear()

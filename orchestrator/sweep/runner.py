@@ -120,7 +120,7 @@ def _environment_failure(exc: BaseException) -> bool:
                                             and exc.errno in _ENVIRONMENT_ERRNOS)
 
 
-def run_case(case, spec, supervision=None) -> CaseOutcome:
+def run_case(case, spec, supervision=None, partial=None) -> CaseOutcome:
     """Run one case (on this process's extracted FMUs) and compute its summary row.
 
     Parameters
@@ -131,6 +131,10 @@ def run_case(case, spec, supervision=None) -> CaseOutcome:
     supervision : Supervision, optional
         :class:`orchestrator.cosim.isolated.Supervision`: by default the case runs in a
         supervised child process (a crash or a hang of an FMU is this case's failure).
+    partial : str, optional
+        A file the rows are streamed to while the case runs
+        (:class:`orchestrator.results.partial.PartialFile`; the caller removes it once
+        the case is stored).
 
     Returns
     -------
@@ -146,7 +150,14 @@ def run_case(case, spec, supervision=None) -> CaseOutcome:
     slaves = {}
     try:
         if supervision is None or not supervision.in_process:
-            res = run_supervised(case.system, supervision)
+            from orchestrator.results.partial import PartialFile
+
+            sink = PartialFile(partial) if partial else None
+            try:
+                res = run_supervised(case.system, supervision, sink=sink)
+            finally:
+                if sink is not None:
+                    sink.close()
         else:
             slaves = make_slaves(case.system)
             res = run_system(case.system, slaves=slaves)
@@ -285,7 +296,8 @@ def _run_pending(exp, pending, ex, store, prints, rows, bar, supervision=None):
     memory, paths, ran = {}, [], []
     failed = sum(r.get("status") != "ok" for r in rows.values())
     bar.set_postfix(failed=failed)
-    tasks = [(c, exp.metrics, supervision) for c in pending]
+    tasks = [(c, exp.metrics, supervision,
+              str(store.partial_path(c.id)) if store is not None else None) for c in pending]
     for i, outcome in (ex.map_unordered(run_case, tasks) if pending else ()):
         case = pending[i]
         if isinstance(outcome, BaseException):
@@ -303,6 +315,7 @@ def _run_pending(exp, pending, ex, store, prints, rows, bar, supervision=None):
                 units = _summary.summary_units(row, case.system)
                 paths += store.write(case.id, outcome.result, row, prints[case.id],
                                      part_meta={**meta, "units": units})
+                store.partial_path(case.id).unlink(missing_ok=True)  # stored: not needed
             else:
                 memory[case.id] = outcome.result
         rows[case.id] = row

@@ -148,6 +148,13 @@ class ResultStore:
         """
         return self.out / TIMESERIES / f"case={case_id}" / PART_FILE
 
+    def partial_path(self, case_id: str) -> Path:
+        """``DIR/cases/<case id>.partial.arrows``: the case's rows while it runs (the
+        folder is created; :mod:`orchestrator.results.partial`)."""
+        folder = self.out / CASES
+        folder.mkdir(parents=True, exist_ok=True)
+        return folder / f"{case_id}.partial.arrows"
+
     def part_path(self, case_id: str) -> Path:
         """Where a case's summary row is stored.
 

@@ -129,6 +129,13 @@ def test_cli_sigterm_and_sigkill_during_a_hang(faulty_system, tmp_path):
     while _alive(child) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not _alive(child), "the supervised child outlived its SIGKILLed parent"
+    # the rows streamed before the kill are on disk, under a name that says partial
+    from orchestrator.results.partial import read_partial
+
+    table = read_partial(tmp_path / "out2" / "faulty.partial.arrows")
+    np.testing.assert_allclose(table.column("time").to_numpy(), 0.05 * np.arange(8),
+                               atol=1e-12)
+    assert not (tmp_path / "out" / "faulty.partial.arrows").exists()  # written, removed
 
 
 def _children(pid: int) -> list[int]:

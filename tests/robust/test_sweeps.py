@@ -1,0 +1,105 @@
+"""Sweeps of the faulty FMU (orchestrator.sweep): a crashing or hanging case is recorded
+as that case's failure, naming it, and the sweep goes on, on every executor; --resume
+does not rerun it unless --retry-failed; the fingerprint covers the FMU's bytes; a Dask
+task that raises comes back as its exception (it crashed the runner: 'tuple' object has
+no attribute 'row')."""
+
+from __future__ import annotations
+
+import shutil
+import textwrap
+
+import pytest
+
+from orchestrator import load_experiment, run_experiment
+from orchestrator.cosim.isolated import Supervision
+from orchestrator.sweep.store import fingerprint
+from tests.robust.conftest import MODES
+
+CASES = ("none", "segfault", "hang_step", "exit")
+EXPECTED = {"none": ("ok", ""),
+            "segfault": ("failed", "robot: fmi2DoStep at t=0.35 s: the process died (SIGSEGV)"),
+            "hang_step": ("failed", "robot: fmi2DoStep at t=0.35 s: no return within the "
+                                    "step timeout (0.5 s); the process was killed"),
+            "exit": ("failed", "robot: fmi2DoStep at t=0.35 s: the process exited (status 0) "
+                               "before the run ended")}
+
+
+def _experiment(faulty_system, tmp_path):
+    system = faulty_system("none", extra="")
+    path = tmp_path / "exp.yaml"
+    cases = "\n".join(f"  - name: {m}\n    set: {{robot.mode: {MODES[m]}}}" for m in CASES)
+    path.write_text(textwrap.dedent(f"""\
+        name: faulty_sweep
+        system: {system}
+        set: {{simulation.step_timeout: 0.5}}
+        cases:
+        """) + cases + "\n")
+    return path
+
+
+def _check(res):
+    rows = {r.name: (r.status, r.message) for r in res.summary.itertuples()}
+    assert rows == EXPECTED
+
+
+@pytest.mark.parametrize("executor", ["serial", "processes", "dask"])
+def test_a_crashing_case_is_recorded_and_the_sweep_goes_on(faulty_system, tmp_path, executor,
+                                                           request):
+    path = _experiment(faulty_system, tmp_path)
+    kw = {"workers": 2}
+    if executor == "dask":
+        kw = {"scheduler": request.getfixturevalue("dask_cluster").scheduler_address}
+    out = tmp_path / "out"
+    res = run_experiment(load_experiment(path), out_dir=out, executor=executor, plots=False,
+                         **kw)
+    _check(res)
+    assert sorted(res.ran) == sorted(c.id for c in res.experiment.cases)
+    again = run_experiment(load_experiment(path), out_dir=out, executor=executor, plots=False,
+                           resume=True, **kw)
+    assert again.ran == [] and len(again.resumed) == 4  # nothing re-run, crashers included
+    _check(again)
+    if executor == "serial":
+        retried = run_experiment(load_experiment(path), out_dir=out, executor=executor,
+                                 plots=False, resume=True, retry_failed=True)
+        assert len(retried.ran) == 3 and len(retried.resumed) == 1
+        _check(retried)
+
+
+def test_an_in_process_sweep_and_environment_failures(faulty_system, tmp_path):
+    path = _experiment(faulty_system, tmp_path)
+    exp = load_experiment(path)
+    exp.cases[:] = [c for c in exp.cases if c.name == "none"]
+    res = run_experiment(exp, out_dir=tmp_path / "o", plots=False,
+                         supervision=Supervision(in_process=True))
+    assert res.ok
+
+
+def test_the_fingerprint_covers_the_fmus_content(faulty_system, faulty_fmu, tmp_path):
+    copy = tmp_path / "copy.fmu"
+    shutil.copy(faulty_fmu, copy)
+    path = _experiment(faulty_system, tmp_path)
+    path.write_text(path.read_text())
+    text = (tmp_path / "faulty.yaml").read_text().replace(str(faulty_fmu), str(copy))
+    (tmp_path / "faulty.yaml").write_text(text)
+    exp = load_experiment(path)
+    before = fingerprint(exp.cases[0], exp.metrics)
+    with open(copy, "ab") as f:  # another FMU at the same path (a rebuilt one)
+        f.write(b"\0")
+    exp = load_experiment(path)
+    assert fingerprint(exp.cases[0], exp.metrics) != before
+
+
+def test_a_dask_task_that_raises_comes_back_as_its_exception(dask_cluster):
+    from orchestrator.sweep.executors import DaskExecutor
+
+    ex = DaskExecutor(scheduler=dask_cluster.scheduler_address)
+    try:
+        got = dict(ex.map_unordered(_fails_on_two, [(1,), (2,)]))
+    finally:
+        ex.close()
+    assert got[0] == 1 and isinstance(got[1], ZeroDivisionError)
+
+
+def _fails_on_two(x):
+    return x if x != 2 else 1 / 0
