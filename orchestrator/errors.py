@@ -67,6 +67,10 @@ class GyrobotError(Exception):
     exit_code = EXIT_RUN_FAILED
 
 
+#: a ConfigError's message lists at most this many problems (then their count)
+MAX_PROBLEMS = 50
+
+
 class ConfigError(GyrobotError, ValueError):
     """Every problem found in a system description; ``problems`` is a list of
     ``(location, message)`` pairs, ``source`` the file (or ``"<dict>"``)."""
@@ -77,7 +81,9 @@ class ConfigError(GyrobotError, ValueError):
         self.problems = list(problems)
         self.source = source
         lines = [f"{source}: {len(self.problems)} problem(s) in the system description:"]
-        lines += [f"  {loc or '<top>'}: {msg}" for loc, msg in self.problems]
+        lines += [f"  {loc or '<top>'}: {msg}" for loc, msg in self.problems[:MAX_PROBLEMS]]
+        if len(self.problems) > MAX_PROBLEMS:  # 3 M problems must not be 400 MB of stderr
+            lines.append(f"  ... and {len(self.problems) - MAX_PROBLEMS} more problem(s)")
         super().__init__("\n".join(lines))
 
 

@@ -9,6 +9,7 @@ import click
 
 from orchestrator.cli.common import cli, err, invalid, parse_set
 from orchestrator.errors import (
+    EXIT_INVALID,
     EXIT_RUN_FAILED,
     ConfigError,
 )
@@ -23,7 +24,9 @@ from orchestrator.errors import (
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE",
               help="override a value before exporting (repeatable)")
 @click.option("--no-validate", is_flag=True, help="skip fmpy's validation of every FMU")
-def export_ssp_command(file, case, out, sets, no_validate):
+@click.option("--overwrite", is_flag=True,
+              help="replace an existing file at --out (never one of the export's inputs)")
+def export_ssp_command(file, case, out, sets, no_validate, overwrite):
     """Write the system FILE.yaml (or a case of an experiment file) as an SSP 1.0
     archive: SystemStructure.ssd plus the FMUs under resources/ (docs/interop.md)."""
     from orchestrator.load import load_for_export
@@ -34,6 +37,7 @@ def export_ssp_command(file, case, out, sets, no_validate):
                                        validate_fmus=False if no_validate else None)
     except ConfigError as exc:
         invalid(exc)
+    _refuse_target(out, file, system, overwrite)
     try:
         path = export_ssp(system, out, name=name)
     except (OSError, ValueError) as exc:
@@ -44,3 +48,23 @@ def export_ssp_command(file, case, out, sets, no_validate):
                f"{system.h:g} s ({system.algorithm}) -> {path}")
 
 
+
+
+def _refuse_target(out: Path, file: Path, system, overwrite: bool) -> None:
+    """Exit 2 if ``out`` is an input of the export (the file, its system, an FMU), or
+    exists and ``overwrite`` is not given."""
+    target = out.resolve()
+    inputs = {file.resolve()}
+    if getattr(system, "source", None):
+        inputs.add(Path(system.source).resolve())
+    for comp in system.components.values():
+        if getattr(comp, "fmu", None) is not None:
+            inputs.add(Path(comp.fmu).resolve())
+    if target in inputs:
+        err(f"error: -o {out}: refused, it is an input of this export (the description "
+             f"or one of its FMUs); choose another file")
+        sys.exit(EXIT_INVALID)
+    if out.exists() and not overwrite:
+        err(f"error: -o {out} exists: pass --overwrite to replace it, or choose another "
+             f"file")
+        sys.exit(EXIT_INVALID)

@@ -82,7 +82,12 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
     from orchestrator.load import load
 
     show_phases(quiet)
-    from orchestrator.results.output import check_writable, refuse_existing, system_targets
+    from orchestrator.results.output import (
+        check_writable,
+        lock,
+        refuse_existing,
+        system_targets,
+    )
     from orchestrator.results.writers import write_result
 
     if file.suffix.lower() == ".fmu":  # one FMU: gyrobot simulate runs it without a YAML
@@ -110,9 +115,10 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
     system = loaded
     try:
         stem = system.config.name or file.stem
+        check_writable(out_dir)
+        lock(out_dir)  # a second run on the folder is refused
         if not overwrite:
             refuse_existing(system_targets(out_dir, stem, fmt))
-        check_writable(out_dir)
     except GyrobotError as exc:  # OutputError: nothing run, nothing written
         err(f"error: {exc}")
         sys.exit(exc.exit_code)
@@ -120,6 +126,9 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
     from orchestrator.results.partial import SUFFIX, PartialFile
 
     partial = PartialFile(out_dir / f"{stem}{SUFFIX}")  # the rows while the run runs
+    from orchestrator.cosim import fmulog
+
+    fmulog.spill_to(out_dir / f"{stem}.log")  # FMU messages beyond the caps
     with handle_signals():  # SIGINT/SIGTERM stop the loop cleanly (orchestrator.interrupt)
         try:
             result = run_supervised(system, supervision, progress=progress, sink=partial)
@@ -189,7 +198,12 @@ def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", worker
     a case (or a plot) failed, or 130 / 143 when interrupted (the cases recorded and their
     summary are written)."""
     from orchestrator.interrupt import handle_signals, requested
-    from orchestrator.results.output import check_writable, experiment_targets, refuse_existing
+    from orchestrator.results.output import (
+        check_writable,
+        experiment_targets,
+        lock,
+        refuse_existing,
+    )
     from orchestrator.results.terminal import wrap
     from orchestrator.sweep.runner import run_experiment
 
@@ -200,6 +214,7 @@ def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", worker
         if not (overwrite or resume):
             refuse_existing(experiment_targets(out_dir), "--overwrite (or --resume)")
         check_writable(out_dir)
+        lock(out_dir)  # a second run on the folder is refused
     except GyrobotError as exc:  # nothing run, nothing written
         err(f"error: {exc}")
         sys.exit(exc.exit_code)

@@ -51,15 +51,65 @@ def drop_sink(key: int) -> None:
     SINKS.pop(key, None)
 
 
+#: the caps of what an instance's message list keeps in memory (and the result's
+#: metadata): characters of one message, messages of one instance in one run; the whole
+#: text of a longer message and every message past the count go to the spill file
+MAX_MESSAGE_CHARS, MAX_MESSAGES = 8192, 500
+#: the most characters the spill file takes in one process (a flood must not fill a disk)
+MAX_SPILL_CHARS = 256 * 2**20
+_SPILL: dict = {"path": None, "file": None, "chars": 0}
+
+
+def spill_to(path) -> None:
+    """Write what the caps leave out to ``path`` (appended; None: nowhere, only counted).
+
+    Parameters
+    ----------
+    path : str or os.PathLike or None
+        The log file beside the result (``DIR/<name>.log``).
+    """
+    if _SPILL["file"] is not None:
+        _SPILL["file"].close()
+    _SPILL.update(path=None if path is None else str(path), file=None, chars=0)
+
+
+def _spill(status, cat, text) -> None:
+    if _SPILL["path"] is None or _SPILL["chars"] > MAX_SPILL_CHARS:
+        return
+    if _SPILL["file"] is None:
+        _SPILL["file"] = open(_SPILL["path"], "a", encoding="utf-8")  # noqa: SIM115
+    line = f"[{status_name(status)}] {cat}: {text}\n"
+    _SPILL["chars"] += len(line)
+    if _SPILL["chars"] > MAX_SPILL_CHARS:
+        line = f"... (more than {MAX_SPILL_CHARS} characters: the rest is not kept)\n"
+    _SPILL["file"].write(line)
+    _SPILL["file"].flush()
+
+
+def _capped(sink: list, status: int, cat: str, text: str) -> None:
+    """Append ``(status, cat, text)`` to ``sink`` within the caps; spill the rest."""
+    where = f"; all of it in {_SPILL['path']}" if _SPILL["path"] else ""
+    if len(sink) >= MAX_MESSAGES:
+        if len(sink) == MAX_MESSAGES:
+            sink.append((status, "gyrobot", f"more than {MAX_MESSAGES} messages: the "
+                                            f"further ones are not kept here{where}"))
+        _spill(status, cat, text)
+        return
+    if len(text) > MAX_MESSAGE_CHARS:
+        _spill(status, cat, text)
+        text = f"{text[:MAX_MESSAGE_CHARS]}... (cut: {len(text)} characters{where})"
+    sink.append((status, cat, text))
+
+
 def _append(env, status, category, message, unknown=None):
     sink = SINKS.get(env or 0)
     text = message.decode("utf-8", "replace") if message else ""
     if sink is None:
         if unknown is not None:
-            unknown(status, text)
+            unknown(status, text[:MAX_MESSAGE_CHARS])
         return
     cat = category.decode("utf-8", "replace") if category else ""
-    sink.append((int(status), cat, text))
+    _capped(sink, int(status), cat, text)
 
 
 def _print_foreign(status, text):  # an FMU instantiated by someone else (fmpy's callbacks)

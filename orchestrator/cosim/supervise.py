@@ -11,12 +11,13 @@ each object to ``on_message`` as it arrives. Meanwhile the parent watches:
 - the supervision record (:mod:`orchestrator.cosim.where`, in memory shared with the
   child): a call that has not returned within ``step_timeout`` seconds, a child that has
   not finished within ``case_timeout``: the child is killed (SIGKILL);
-- SIGINT / SIGTERM recorded by :mod:`orchestrator.interrupt`: forwarded to the child as
-  SIGTERM, which the child records and acts on at its next check; if it has not ended
-  :data:`GRACE` seconds later (an FMU that does not return) it is killed.
+- SIGINT / SIGTERM recorded by :mod:`orchestrator.interrupt`: forwarded to the child,
+  which records it and acts on at its next check; if it starts no new FMI call for
+  :data:`GRACE` seconds meanwhile (an FMU that does not return) it is killed.
 
-The child ignores SIGINT (the parent decides), dies with its parent (Linux
-``PR_SET_PDEATHSIG``; elsewhere it checks its parent between messages) and leaves by
+The child records SIGINT and SIGTERM as :mod:`orchestrator.interrupt` does (it ignores
+SIGINT where its parent does: a sweep's worker), dies with its parent (Linux
+``PR_SET_PDEATHSIG``) and leaves by
 ``os._exit``: none of the parent's exit handlers (the extracted FMUs' clean-up) runs in
 it.
 """
@@ -41,7 +42,9 @@ from orchestrator import interrupt as _interrupt
 from orchestrator.cosim import where as _where
 from orchestrator.cosim.native.lib import Where
 
-#: seconds between a forwarded SIGTERM and SIGKILL when the child does not end
+#: seconds a child may go without starting a new FMI call after a forwarded signal
+#: before it is killed (a call that does not return; a child making calls reaches its
+#: next check)
 GRACE = 0.5
 #: seconds between two looks at the child
 POLL = 0.05
@@ -83,7 +86,8 @@ def _child(work, write_fd: int, record: Where, parent: int) -> None:
         import faulthandler
 
         faulthandler.disable()  # the parent reports the crash, not a traceback dump
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:  # a sweep's worker's
+            signal.signal(signal.SIGINT, _interrupt._record)        # child ignores it too
         signal.signal(signal.SIGTERM, _interrupt._record)
         _interrupt.clear()
         _where.use(record)
@@ -190,8 +194,8 @@ def _watch(pid, fd, record, on_message, step_timeout, case_timeout) -> ChildEnd:
             continue
         if _interrupt.requested() is not None and forwarded is None:
             forwarded = now
-            _signal(pid, signal.SIGTERM)
-        if forwarded is not None and now - forwarded > GRACE:
+            _signal(pid, _interrupt.requested())  # the child stops at its next check
+        if forwarded is not None and now - max(forwarded, last) > GRACE:  # no progress
             killed = ("interrupted", f"did not return within {GRACE:g} s of the interrupt; "
                                      f"the process was killed")
         elif step_timeout and now - last > step_timeout:

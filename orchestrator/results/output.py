@@ -147,5 +147,41 @@ def refuse_existing(paths, flag: str = "--overwrite") -> None:
                           f"{shown}; pass {flag} to replace them, or choose another --out")
 
 
-__all__ = ["check_writable", "existing", "experiment_targets", "refuse_existing",
+_LOCKS: dict[str, int] = {}  # folder -> its open descriptor, locked (this process)
+
+
+def lock(out_dir) -> None:
+    """Take the output folder for this process: a second gyrobot run on it is refused.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The output folder (created if needed).
+
+    Raises
+    ------
+    OutputError
+        Another process holds it: "another gyrobot run is writing to DIR: wait for it to
+        end, or choose another --out". The lock is an ``flock`` on the folder itself (no
+        file is left in it), released when this process and its children end, however
+        they end.
+    """
+    import fcntl
+
+    out = Path(out_dir).absolute()
+    key = str(out)
+    if key in _LOCKS:
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    fd = os.open(out, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise OutputError(f"another gyrobot run is writing to {out}: wait for it to end, "
+                          f"or choose another --out") from None
+    _LOCKS[key] = fd
+
+
+__all__ = ["check_writable", "existing", "experiment_targets", "lock", "refuse_existing",
            "system_targets"]

@@ -23,6 +23,13 @@ UNIT_KEY = b"unit"
 PANDAS_ATTRS = b"PANDAS_ATTRS"
 
 
+def _umask() -> int:
+    """The process's umask (read by setting it and setting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 @contextlib.contextmanager
 def atomic_file(path, mode="wb"):
     """Write ``path`` atomically: a temporary file beside it, moved over it on success.
@@ -51,6 +58,7 @@ def atomic_file(path, mode="wb"):
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes it 0600: the umask's, as open()
         with os.fdopen(fd, mode) as f:
             yield f
             f.flush()
@@ -295,11 +303,26 @@ def write_result(result, out_dir, stem: str, fmt: str = "parquet") -> list[Path]
     -------
     list of pathlib.Path
         The CSV and/or Parquet files written (not the ``.meta.json``).
+
+    Raises
+    ------
+    OSError
+        A file could not be written: then none of the set is (they are written into a
+        temporary folder beside them and moved into place only when all are complete).
     """
+    import shutil
+
     out = Path(out_dir)
-    paths = []
-    if fmt in ("csv", "both"):
-        paths.append(write_csv(result, out / f"{stem}.csv"))
-    if fmt in ("parquet", "both"):
-        paths.append(write_parquet(result, out / f"{stem}.parquet"))
-    return paths
+    out.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".gyrobot-set-", suffix=".tmp", dir=out))
+    try:
+        staged = []
+        if fmt in ("csv", "both"):
+            staged.append(write_csv(result, staging / f"{stem}.csv"))
+        if fmt in ("parquet", "both"):
+            staged.append(write_parquet(result, staging / f"{stem}.parquet"))
+        for f in sorted(staging.iterdir()):  # the whole set is written: move it in
+            os.replace(f, out / f.name)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return [out / p.name for p in staged]

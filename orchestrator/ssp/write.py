@@ -279,6 +279,9 @@ def export_ssp(system, out, name: str | None = None) -> Path:
     root = build_ssd(system, resources, name or system.config.name or out.stem)
     data = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", dir=out.parent)
+    mask = os.umask(0o022)  # the umask's permissions, as open() gives (mkstemp: 0600)
+    os.umask(mask)
+    os.fchmod(fd, 0o666 & ~mask)
     os.close(fd)
     try:
         with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:

@@ -215,8 +215,11 @@ class ResultStore:
         for folder in sorted(ts.glob("case=*")) if ts.is_dir() else ():
             cid = folder.name.removeprefix("case=")
             if cid not in finished and cid not in keep:
-                shutil.rmtree(folder, ignore_errors=True)
-        leftovers = [*self.out.glob(".*.tmp")]  # temporary files of a killed run
+                _remove_ours(folder / PART_FILE)
+        # temporary files a killed run of gyrobot left (atomic_file's ".<name>.<random>.tmp"
+        # of the files it writes at the top: summary.*, comparison.*), never others
+        leftovers = [p for p in self.out.glob(".*.tmp")
+                     if p.name.startswith((".summary.", ".comparison."))]
         for sub in (TIMESERIES, PARTS, CASES):
             leftovers += (self.out / sub).rglob(".*")
         for tmp in leftovers:
@@ -246,9 +249,9 @@ class ResultStore:
         return row
 
     def _drop(self, cid: str) -> None:
-        with contextlib.suppress(FileNotFoundError):
-            self.part_path(cid).unlink()
-        shutil.rmtree(self.timeseries_path(cid).parent, ignore_errors=True)
+        """Remove a case's summary part and time series -- if gyrobot wrote them."""
+        _remove_ours(self.part_path(cid))
+        _remove_ours(self.timeseries_path(cid))
 
     # -- one finished case -------------------------------------------------------------------
     def write(self, case_id: str, result, row: dict, fp: str,
@@ -297,6 +300,33 @@ class ResultStore:
                               result.metadata if part_meta is None else part_meta,
                               {FINGERPRINT_KEY: fp.encode()})
         return paths + [write_table(table, self.part_path(case_id))]
+
+
+def written_by_gyrobot(path: Path) -> bool:
+    """Whether ``path`` is a Parquet file gyrobot wrote: its schema carries gyrobot's
+    metadata (the run's, under ``gyrobot``, or a summary part's fingerprint). This is the
+    folder's manifest: ``--overwrite`` and a fresh run remove such files only, never a
+    file the user put into ``timeseries/`` or ``summary_parts/``."""
+    import pyarrow.parquet as pq
+
+    try:
+        meta = pq.read_schema(path).metadata or {}
+    except Exception:  # not Parquet, unreadable: not ours
+        return False
+    return FINGERPRINT_KEY in meta or b"gyrobot" in meta
+
+
+def _remove_ours(path: Path) -> None:
+    """Remove ``path`` if gyrobot wrote it (:func:`written_by_gyrobot`), then its folder
+    under ``timeseries/`` if that is left empty."""
+    if path.is_file() and written_by_gyrobot(path):
+        path.unlink(missing_ok=True)
+    folder = path.parent
+    if folder.name.startswith("case=") and folder.is_dir():
+        for tmp in folder.glob(".*.tmp"):  # a killed run's temporary of this file
+            tmp.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            folder.rmdir()  # only when empty
 
 
 def _link_or_copy(src: Path, dst: Path) -> Path:

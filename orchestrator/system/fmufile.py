@@ -63,8 +63,43 @@ def unsafe_entries(path) -> list[str]:
     return bad
 
 
+#: the largest modelDescription.xml gyrobot reads, and the most an FMU may extract to
+#: [bytes, uncompressed] (gyrobot's own FMUs: 20 kB and 150 kB; a zip bomb: gigabytes)
+MAX_MODEL_DESCRIPTION = 64 * 2**20
+MAX_EXTRACTED = 2**30
+
+
+def size_problem(path) -> str | None:
+    """Whether an archive is too large once uncompressed (read from its directory).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A zip archive (an FMU).
+
+    Returns
+    -------
+    str or None
+        The reason it is refused: a modelDescription.xml over
+        :data:`MAX_MODEL_DESCRIPTION`, or entries over :data:`MAX_EXTRACTED` in all;
+        None when neither.
+    """
+    with zipfile.ZipFile(path) as z:
+        infos = z.infolist()
+    md = sum(i.file_size for i in infos if i.filename == "modelDescription.xml")
+    if md > MAX_MODEL_DESCRIPTION:
+        return (f"{path}: refused, its modelDescription.xml is {md} bytes uncompressed, more "
+                f"than the {MAX_MODEL_DESCRIPTION // 2**20} MiB gyrobot reads")
+    total = sum(i.file_size for i in infos)
+    if total > MAX_EXTRACTED:
+        return (f"{path}: refused, the archive would extract to {total} bytes, more than "
+                f"the {MAX_EXTRACTED // 2**30} GiB gyrobot extracts")
+    return None
+
+
 def check_archive(path) -> None:
-    """Refuse an archive with an entry outside its folder (path traversal).
+    """Refuse an archive with an entry outside its folder (path traversal), or too large
+    once uncompressed (:func:`size_problem`).
 
     Parameters
     ----------
@@ -74,8 +109,11 @@ def check_archive(path) -> None:
     Raises
     ------
     FMUArchiveError
-        Naming up to five of the entries (:func:`unsafe_entries`).
+        Naming up to five of the entries (:func:`unsafe_entries`), or the size.
     """
+    too_large = size_problem(path)
+    if too_large:
+        raise FMUArchiveError(too_large)
     bad = unsafe_entries(path)
     if bad:
         shown = ", ".join(map(repr, bad[:5])) + (" ..." if len(bad) > 5 else "")
@@ -197,6 +235,10 @@ def _model_problem(path, info: ModelInfo) -> str | None:
     if "modelIdentifier" not in info.capabilities:
         return (f"{path} has no Co-Simulation interface (a Model Exchange-only FMU? gyrobot "
                 f"runs Co-Simulation FMUs)")
+    ident = str(info.capabilities["modelIdentifier"])
+    if any(c in ident for c in "/\\\0:") or ident in ("", ".", ".."):
+        return (f"{path}: refused, its modelIdentifier {ident[:80]!r} is not a file name "
+                f"(a path would load a library from outside the FMU)")
     return platform_problem(path, info.fmi_version, info.capabilities["modelIdentifier"])
 
 

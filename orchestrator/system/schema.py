@@ -52,6 +52,31 @@ def _connection_syntax(text: str) -> str:
 Connection = Annotated[str, AfterValidator(_connection_syntax)]
 
 
+def _file_stem(text: str) -> str:
+    """A system's ``name`` names its result files: a file stem, never a path."""
+    if not text or text in (".", "..") or any(c in text for c in "/\\\0") or \
+            (len(text) > 1 and text[1] == ":"):
+        raise PydanticCustomError(
+            "file_stem", "{text} is not a file name: the name of the result files must not "
+            "hold a path separator, be '.' or '..', or be a path", {"text": repr(text[:80])})
+    return text
+
+
+#: a system's name: the stem of its result files
+FileStem = Annotated[str, AfterValidator(_file_stem)]
+
+#: the most characters of a given value a problem message repeats
+MAX_SHOWN = 200
+
+
+def shown(value) -> str:
+    """``repr(value)``, cut to :data:`MAX_SHOWN` characters (a message never prints an
+    unbounded input: a YAML alias bomb expands to megabytes)."""
+    text = repr(value)
+    return text if len(text) <= MAX_SHOWN else \
+        f"{text[:MAX_SHOWN]}... ({len(text)} characters)"
+
+
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -127,7 +152,7 @@ class RecordConfig(_Strict):
 class SystemConfig(_Strict):
     """A whole system: the schema's root."""
 
-    name: str | None = None
+    name: FileStem | None = None
     description: str | None = None
     components: dict[Name, Component] = Field(min_length=1)
     connections: list[Connection] = Field(default_factory=list)
@@ -275,9 +300,9 @@ def pydantic_problems(exc: ValidationError, prefix: str = "",
         elif err["type"] == "value_error":  # a validator's own words, not "Value error, ..."
             msg = str(err.get("ctx", {}).get("error", msg))
         if "input" in err and err["type"] not in ("missing", "extra_forbidden",
-                                                  CONNECTION_SYNTAX) \
+                                                  CONNECTION_SYNTAX, "file_stem") \
                 and not isinstance(given, dict):  # a mapping: the location names it
-            msg += f" (got {err['input']!r})"
+            msg += f" (got {shown(err['input'])})"
         problems.append((prefix + loc, msg))
     # a union of strict types reports one line per member: keep one per location
     seen, unique = set(), []

@@ -3,7 +3,9 @@
 
 from __future__ import annotations
 
+import os
 import re
+import stat
 from pathlib import Path
 
 import yaml
@@ -104,6 +106,26 @@ def load_yaml_text(text: str, source: str = "<string>"):
         raise ConfigError([("", "not valid YAML: nested too deeply")], source) from None
 
 
+#: the largest YAML file gyrobot reads [bytes] (a system is a few kB)
+MAX_YAML_BYTES = 16 * 1024 * 1024
+
+
+def _read_bounded(path: Path) -> str:
+    """The text of a regular file of at most :data:`MAX_YAML_BYTES` (a directory, a FIFO
+    or ``/dev/zero`` is refused before it is opened for reading)."""
+    st = os.stat(path)
+    if not stat.S_ISREG(st.st_mode):
+        what = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file (a FIFO, " \
+            "a device, a socket)"
+        raise ConfigError([("", f"{what}: a system or experiment is a YAML file")], str(path))
+    if st.st_size > MAX_YAML_BYTES:
+        raise ConfigError([("", f"the file is {st.st_size} bytes, more than the "
+                                f"{MAX_YAML_BYTES // 2**20} MiB gyrobot reads as YAML")],
+                          str(path))
+    with open(path, encoding="utf-8") as f:
+        return f.read(MAX_YAML_BYTES + 1)
+
+
 def read_yaml(path) -> dict:
     """Read a YAML file (:func:`load_yaml_text`), or the system mapping of an SSP file.
 
@@ -130,7 +152,7 @@ def read_yaml(path) -> dict:
 
         return read_ssd(path)[0]
     try:
-        text = path.read_text(encoding="utf-8")
+        text = _read_bounded(path)
     except OSError as exc:
         raise ConfigError([("", f"cannot read the file: {exc.strerror or exc}")],
                           str(path)) from None

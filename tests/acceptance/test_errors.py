@@ -569,8 +569,13 @@ def test_permission_denied_when_writing(fixture_fmu, tmp_path, capsys, monkeypat
     code, err = cli(capsys, "run", dump(tmp_path, loop(fixture_fmu)), "--out", out, "--quiet")
     assert code == 1
     assert f"error: cannot write the result to {out}: [Errno 13] Permission denied" in err
-    assert "the run's 21 rows are lost; no half-written file is left" in err
-    assert files_under(out) == []
+    # issue 14: the rows streamed during the run stay, under a name that says partial
+    assert f"the run's 21 rows are not written; the rows streamed so far are in " \
+           f"{out / 'loop.partial.arrows'}" in err
+    assert files_under(out) == ["loop.partial.arrows"]
+    from orchestrator.results.partial import read_partial
+
+    assert read_partial(out / "loop.partial.arrows").num_rows == 21
 
 
 def test_disk_full(fixture_fmu, tmp_path, capsys, monkeypatch):
@@ -585,7 +590,8 @@ def test_disk_full(fixture_fmu, tmp_path, capsys, monkeypatch):
                     "--format", "both", "--quiet")
     assert code == 1
     assert f"cannot write the result to {out}: [Errno 28] No space left on device" in err
-    assert files_under(out) == []  # the temporary file removed, no half file
+    # the temporary file removed, no half file; the streamed rows kept (issue 14)
+    assert files_under(out) == ["loop.partial.arrows"]
 
 
 def test_existing_result_needs_overwrite(fixture_fmu, tmp_path, capsys):

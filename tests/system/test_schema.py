@@ -51,8 +51,8 @@ def test_not_a_mapping():
 
 
 def test_allowed_keys_of_a_nested_mapping():
-    assert allowed_keys(SystemConfig, ("simulation", "stpe")) == [
-        "start", "stop", "step", "algorithm", "order"]
+    assert allowed_keys(SystemConfig, ("simulation", "stpe")) == [  # issue 14: timeouts
+        "start", "stop", "step", "algorithm", "order", "step_timeout", "case_timeout"]
     assert allowed_keys(SystemConfig, ("components", "a", "paramters")) == [
         "fmu", "parameters", "start", "step_multiple", "validate"]
     assert allowed_keys(SystemConfig, ("nowhere", "x", "y")) == []

@@ -275,9 +275,14 @@ GYRO_EXPORT double gyro_timer_bias(long long n)
 #include "_loop.h"
 #undef GYRO_TIMED
 
+/* the supervision record of a plan built without one (a benchmark's own plan) */
+static gyro_where gyro_no_where;
+
 /* Steps k0 .. k1-1. Returns k1, or -1 with the fail_* fields set. */
 GYRO_EXPORT long long gyro_run(gyro_plan *p, long long k0, long long k1)
 {
+    if (!p->where)
+        p->where = &gyro_no_where;
     return run_steps(p, NULL, k0, k1);
 }
 
@@ -285,5 +290,7 @@ GYRO_EXPORT long long gyro_run(gyro_plan *p, long long k0, long long k1)
 GYRO_EXPORT long long gyro_run_timed(gyro_plan *p, gyro_timers *tm, long long k0,
                                      long long k1)
 {
+    if (!p->where)
+        p->where = &gyro_no_where;
     return run_steps_timed(p, tm, k0, k1);
 }
