@@ -138,6 +138,9 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
         try:
             paths = write_result(result, out_dir, stem, fmt)
         except OSError as exc:
+            with contextlib.suppress(OSError):  # what was received, if the disk takes it
+                partial.flush(force=True)
+                partial.close()
             kept = f"the rows streamed so far are in {partial.path}" \
                 if partial.path.exists() else "no half-written file is left"
             err(f"error: cannot write the result to {out_dir}: {exc} (the run's "

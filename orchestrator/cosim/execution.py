@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import os
 import time as _time
 from dataclasses import dataclass, field
 
@@ -225,9 +226,14 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
                 f"stopped after {k} of {p.n_steps} steps; the rows recorded up to then "
                 f"are kept"))
 
+    cwd = os.getcwd()  # fmpy changes it while it loads a library, and not back on failure
     try:
         _where.mark(-1, _where.INITIALISE, system.t0)
-        initialise(p, *_values(system), [recorder])
+        try:
+            initialise(p, *_values(system), [recorder])
+        finally:
+            if os.getcwd() != cwd:
+                os.chdir(cwd)
         t_loop = _time.perf_counter()
         if progress is not None:
             progress.start(p.n_steps)

@@ -3,11 +3,13 @@ libcosim's (algorithm ``jacobi-libcosim``); docs/system.md."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from orchestrator.cosim import where as _where
 from orchestrator.cosim.failures import check_finite, check_status, fail_at
-from orchestrator.errors import SlaveError
+from orchestrator.errors import RunFailedError, SlaveError
 
 
 def _pull_all(s) -> int:
@@ -51,7 +53,11 @@ def initialise(p, parameters: dict[str, dict], start: dict[str, dict],
         try:
             return fn(*args)
         except SlaveError as exc:
-            raise fail_at(p, i, exc.call, exc.status, t0) from None
+            error = fail_at(p, i, exc.call, exc.status, t0)
+            if not error.failure.message and exc.message:  # the FMU logged nothing: the
+                # call's own reason (the OS's, when the shared library did not load)
+                error = RunFailedError(replace(error.failure, message=exc.message))
+            raise error from None
 
     for i, s in enumerate(p.slaves):
         guarded(i, s.instantiate)

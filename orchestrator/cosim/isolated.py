@@ -163,7 +163,8 @@ def run_isolated(system, progress=None, native: bool | None = None,
     step_timeout, case_timeout : float
         Seconds one FMI call, and the whole run, may take; 0: no limit.
     sink : callable, optional
-        ``sink(columns)`` with every chunk of rows as it arrives (a partial file).
+        ``sink(columns)`` with every chunk of rows as it arrives (a partial file); its
+        ``flush()``, if it has one, is called while the parent waits.
 
     Returns
     -------
@@ -195,7 +196,8 @@ def run_isolated(system, progress=None, native: bool | None = None,
 
     t = _time.perf_counter()
     try:
-        end = run_child(work, got, step_timeout, case_timeout)
+        end = run_child(work, got, step_timeout, case_timeout,
+                        on_poll=getattr(sink, "flush", None))
     finally:
         if progress is not None:
             progress.close()

@@ -124,7 +124,7 @@ def _fork() -> int:
 
 
 def run_child(work: Callable, on_message: Callable, step_timeout: float = 0.0,
-              case_timeout: float = 0.0) -> ChildEnd:
+              case_timeout: float = 0.0, on_poll: Callable | None = None) -> ChildEnd:
     """Run ``work(send)`` in a forked child and supervise it.
 
     Parameters
@@ -138,6 +138,8 @@ def run_child(work: Callable, on_message: Callable, step_timeout: float = 0.0,
         Seconds one marked call may take (:mod:`orchestrator.cosim.where`); 0: no limit.
     case_timeout : float
         Seconds the whole child may take; 0: no limit.
+    on_poll : callable, optional
+        ``on_poll()``, called in the parent every :data:`POLL` seconds while it waits.
 
     Returns
     -------
@@ -152,7 +154,8 @@ def run_child(work: Callable, on_message: Callable, step_timeout: float = 0.0,
         _child(work, write_fd, shared, os.getppid())
     os.close(write_fd)
     try:
-        end = _watch(pid, read_fd, shared, on_message, step_timeout, case_timeout)
+        end = _watch(pid, read_fd, shared, on_message, step_timeout, case_timeout,
+                     on_poll)
     finally:
         os.close(read_fd)
         with contextlib.suppress(ChildProcessError, ProcessLookupError):
@@ -165,7 +168,7 @@ def run_child(work: Callable, on_message: Callable, step_timeout: float = 0.0,
     return end
 
 
-def _watch(pid, fd, record, on_message, step_timeout, case_timeout) -> ChildEnd:
+def _watch(pid, fd, record, on_message, step_timeout, case_timeout, on_poll) -> ChildEnd:
     """The parent's side: deliver the messages, watch the clocks; return at the end."""
     pending = bytearray()
     start = last = _time.monotonic()
@@ -187,6 +190,8 @@ def _watch(pid, fd, record, on_message, step_timeout, case_timeout) -> ChildEnd:
                     got_error = obj[1]
                 else:
                     on_message(obj)
+        if on_poll is not None:
+            on_poll()
         now = _time.monotonic()
         if record.seq != seq:
             seq, last = record.seq, now

@@ -1,6 +1,7 @@
 """A run's rows on disk while it runs: ``<stem>.partial.arrows``, an Arrow IPC stream
 that gets one record batch per chunk of rows as the supervised run
-(:func:`orchestrator.cosim.isolated.run_isolated`) receives them.
+(:func:`orchestrator.cosim.isolated.run_isolated`) receives them, from the moment the
+run has lasted :data:`DELAY` seconds (what a run killed sooner loses is less than that).
 
 The file is removed once the result itself is written; it stays when the process that
 writes it is killed (SIGKILL) or the result cannot be written. It is readable then, up
@@ -14,36 +15,58 @@ from __future__ import annotations
 
 import contextlib
 import os
+import time
 from pathlib import Path
 
 #: the suffix of a partial file (its stem is the result's)
 SUFFIX = ".partial.arrows"
 
 
+#: seconds a run lasts before its partial file is started (a shorter run costs nothing)
+DELAY = 1.0
+
+
 class PartialFile:
-    """Appends chunks of rows to ``path`` (created on the first chunk).
+    """Appends chunks of rows to ``path``, created once the run has lasted ``delay``
+    seconds (with every chunk received until then).
 
     Parameters
     ----------
     path : str or os.PathLike
         The file (``DIR/<stem>.partial.arrows``).
+    delay : float, optional
+        Seconds [s] from this object's creation before the file is written
+        (:data:`DELAY`; 0: from the first chunk).
     """
 
-    def __init__(self, path):
+    def __init__(self, path, delay: float = DELAY):
         self.path = Path(path)
         self._file = self._writer = None
+        self._waiting: list[dict] = []
+        self._start = time.monotonic() + delay
 
     def __call__(self, columns: dict) -> None:
         """Append one chunk (column name -> numpy array, equal lengths)."""
+        self._waiting.append(columns)
+        self.flush()
+
+    def flush(self, force: bool = False) -> None:
+        """Write the chunks received so far, once the delay has passed (or ``force``);
+        a supervised run calls it while it waits (:func:`~orchestrator.cosim.supervise.run_child`'s
+        ``on_poll``), so a run that stops sending is on disk all the same."""
+        if not self._waiting or (not force and time.monotonic() < self._start):
+            return
         import pyarrow as pa
 
         from orchestrator.results.writers import columns_table
 
-        table = columns_table(columns, None)  # pandas-free (pa.array would import it)
-        if self._writer is None:
-            self._file = open(self.path, "wb")  # noqa: SIM115 - kept open across chunks
-            self._writer = pa.ipc.new_stream(self._file, table.schema)
-        self._writer.write_table(table)
+        for chunk in self._waiting:
+            table = columns_table(chunk, None)  # pandas-free (pa.array would import it)
+            if self._writer is None:
+                self._file = open(self.path, "wb")  # noqa: SIM115 - open across chunks
+                self._writer = pa.ipc.new_stream(self._file, table.schema)
+            self._writer.write_table(table)
+        self._waiting.clear()
         self._file.flush()
 
     def close(self) -> None:

@@ -61,6 +61,9 @@ def _locate(name: str, fmu: str, base_dir: Path, fmu_dir):
     path = Path(fmu).expanduser()
     if not path.is_absolute():
         path = (base_dir / path).resolve()
+    if path.exists() and not path.is_file():  # a directory, a FIFO, /dev/zero: never read
+        what = "a directory" if path.is_dir() else "not a regular file (a FIFO, a device)"
+        return None, [(loc, f"{path} is {what}: an FMU is a zip file")]
     if not path.is_file():
         return None, [(loc, f"FMU file not found: {path} (a path relative to the system "
                             f"file, or a built-in component: {', '.join(COMPONENTS)}; "

@@ -57,16 +57,17 @@ def faulty_fmu(tmp_path_factory) -> Path:
 @pytest.fixture
 def faulty_system(faulty_fmu, tmp_path):
     """``faulty_system(mode, at=0.35, stop=1.0, step=0.05)`` -> a system YAML of the
-    faulty FMU alone (instance ``robot``, its output recorded) in ``tmp_path``."""
+    faulty FMU alone (instance ``robot``, its output recorded) in ``tmp_path``; ``fmu``:
+    another build of it."""
 
     def make(mode: str, at: float = 0.35, stop: float = 1.0, step: float = 0.05,
-             name: str = "faulty", extra: str = "") -> Path:
+             name: str = "faulty", extra: str = "", fmu: Path | None = None) -> Path:
         path = tmp_path / f"{name}.yaml"
         path.write_text(textwrap.dedent(f"""\
             name: {name}
             components:
               robot:
-                fmu: {faulty_fmu}
+                fmu: {fmu or faulty_fmu}
                 parameters: {{mode: {MODES[mode]}, at: {at}}}
             simulation: {{start: 0.0, stop: {stop}, step: {step}}}
             record: {{variables: ["robot.y"]}}

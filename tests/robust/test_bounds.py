@@ -249,3 +249,79 @@ def test_overwrite_removes_only_what_gyrobot_wrote(faulty_system, tmp_path):
     assert (out / "timeseries" / "case=mine" / "part-0.parquet").read_bytes() == b"not gyrobot's"
     assert (out / "summary_parts" / "mine.parquet").is_file()
     assert (out / "timeseries" / f"case={cid}" / "notes.txt").read_text() == "the user's"
+
+
+def test_a_library_that_cannot_load_keeps_the_os_reason_and_the_cwd(faulty_system, tmp_path,
+                                                                     monkeypatch):
+    """The FMU's binary needs a library that is not there: the message carries the
+    dynamic loader's reason; fmpy's chdir into the binaries folder is undone."""
+    from orchestrator import load_system, run_system
+    from tests.robust.conftest import FMI_HEADERS, HERE
+
+    lib_dir = tmp_path / "lib"
+    lib_dir.mkdir()
+    (lib_dir / "m.c").write_text("int gyro_missing_fn(void) { return 1; }\n")
+    subprocess.run(["cc", "-shared", "-fPIC", "-o", str(lib_dir / "libgyromissing.so"),
+                    str(lib_dir / "m.c")], check=True)
+    so = tmp_path / "faulty.so"
+    subprocess.run(["cc", "-std=c99", "-D_DEFAULT_SOURCE", "-shared", "-fPIC", "-I",
+                    str(FMI_HEADERS), "-o", str(so), str(HERE / "faulty.c"),
+                    "-Wl,--no-as-needed", f"-L{lib_dir}", "-lgyromissing"], check=True)
+    (lib_dir / "libgyromissing.so").unlink()
+    fmu = tmp_path / "missing.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.write(HERE / "modelDescription.xml", "modelDescription.xml")
+        z.write(so, "binaries/linux64/faulty.so")
+    from orchestrator.cosim.isolated import run_isolated
+
+    path = faulty_system("none", fmu=fmu)
+    monkeypatch.chdir(tmp_path)
+    for run in (run_system, run_isolated):
+        res = run(load_system(path))
+        assert res.status == "failed" and res.message.startswith(
+            "robot: load the FMU's shared library at t=0 s returned fatal: Exception: Failed "
+            "to load shared library ")
+        assert res.message.endswith("libgyromissing.so: cannot open shared object file: No "
+                                    "such file or directory")
+        assert os.getcwd() == str(tmp_path)
+
+
+def test_an_environment_failure_is_run_again_by_resume(faulty_system, tmp_path, monkeypatch):
+    import errno
+
+    from orchestrator import load_experiment, run_experiment
+    from orchestrator.cosim import isolated
+    from tests.robust.test_sweeps import _experiment
+
+    path = _experiment(faulty_system, tmp_path)
+
+    def full_disk(*args, **kw):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    def first():
+        exp = load_experiment(path)
+        exp.cases[:] = exp.cases[:2]
+        return exp
+
+    with monkeypatch.context() as m:
+        m.setattr(isolated, "run_supervised", full_disk)
+        res = run_experiment(first(), out_dir=tmp_path / "o", executor="serial", plots=False)
+    assert list(res.summary["message"]) == [
+        "environment error: OSError: [Errno 28] No space left on device"] * 2
+    again = run_experiment(first(), out_dir=tmp_path / "o", executor="serial", plots=False,
+                           resume=True)
+    assert len(again.ran) == 2 and list(again.summary["status"]) == ["ok", "failed"]
+
+
+def test_non_regular_files_named_as_fmu_are_refused(tmp_path):
+    from orchestrator import load_system
+
+    fifo = tmp_path / "f.fmu"
+    os.mkfifo(fifo)
+    for fmu, what in [("/dev/zero", "not a regular file (a FIFO, a device)"),
+                      (str(fifo), "not a regular file (a FIFO, a device)"),
+                      (str(tmp_path), "a directory")]:
+        with pytest.raises(ConfigError) as info:
+            load_system({**_SYSTEM, "components": {"r": {"fmu": fmu}}})
+        assert info.value.problems == [("components.r.fmu",
+                                        f"{fmu} is {what}: an FMU is a zip file")]

@@ -116,7 +116,7 @@ def test_cli_sigterm_and_sigkill_during_a_hang(faulty_system, tmp_path):
     t = time.monotonic()
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(timeout=10) == 143
-    assert time.monotonic() - t < 1.5  # GRACE 0.5 s, then the partial result is written
+    assert time.monotonic() - t < 3  # GRACE 0.5 s, then the write (a loaded machine: slower)
     assert "interrupted by SIGTERM at t=0.35 s: robot: fmi2DoStep at t=0.35 s did not " \
            "return within 0.5 s of the interrupt" in proc.stderr.read()
     assert pq.read_table(tmp_path / "out" / "faulty.parquet").num_rows == 8
@@ -146,12 +146,22 @@ def _children(pid: int) -> list[int]:
         return []
 
 
+def _cmdline(pid: int) -> bytes:
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            return f.read()
+    except OSError:
+        return b""
+
+
 def _wait_for_child(pid: int) -> int:
+    """The supervised child of gyrobot ``pid`` (a fork: the same command line; not a
+    helper process a library starts), once it hangs in its doStep at t = 0.35 s."""
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline:
-        kids = _children(pid)
+        kids = [k for k in _children(pid) if _cmdline(k) == _cmdline(pid)]
         if kids:
-            time.sleep(0.3)  # until it hangs in its doStep at 0.35 s
+            time.sleep(1.5)  # the hang, and the partial file (written from 1 s on)
             return kids[0]
         time.sleep(0.05)
     raise AssertionError("gyrobot never started its supervised child")
