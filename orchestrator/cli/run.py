@@ -77,8 +77,7 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
     case), naming the instance, the call and the time. Ctrl-C or SIGTERM stops the run
     at the next check (at most 1000 steps; between cases; within about 1 s whatever an
     FMU does): what was recorded is written, exit code 130 / 143 (docs/errors.md)."""
-    from orchestrator.cosim.isolated import run_supervised
-    from orchestrator.interrupt import handle_signals, requested
+    from orchestrator.interrupt import requested
     from orchestrator.load import load
 
     show_phases(quiet)
@@ -88,7 +87,6 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
         refuse_existing,
         system_targets,
     )
-    from orchestrator.results.writers import write_result
 
     if file.suffix.lower() == ".fmu":  # one FMU: gyrobot simulate runs it without a YAML
         err(f"error: {file} is an FMU, not a system or experiment file: run it with "
@@ -122,12 +120,40 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
     except GyrobotError as exc:  # OutputError: nothing run, nothing written
         err(f"error: {exc}")
         sys.exit(exc.exit_code)
-    progress = None if quiet else Progress(desc=stem)
-    from orchestrator.results.partial import SUFFIX, PartialFile
+    result, paths = _run_and_write(system, supervision, out_dir, stem, fmt, quiet,
+                                   overrides)
+    if not result.ok:  # interrupted (SIGINT/SIGTERM) or failed: what was recorded is kept
+        interrupted = result.status == "interrupted"
+        err(f"error: {file}: {'' if interrupted else 'the run failed: '}{result.message}")
+        err(f"partial result ({result.rows} rows, up to t="
+            f"{result.columns['time'][-1] if result.rows else system.t0:.9g}"
+            f" s) written to: " + ", ".join(map(str, paths)))
+        sys.exit(exit_code_for_signal(requested()) if interrupted else EXIT_RUN_FAILED)
+    if not quiet:
+        click.echo(f"{file}: ok, {system.n_steps} steps of {system.h:g} s "
+                   f"({system.algorithm}, {result.metadata.get('loop')} loop) in "
+                   f"{result.wall_time:.2f} s; {result.rows} rows -> "
+                   + ", ".join(map(str, paths)))
+        from orchestrator.cosim.native import lib as native
 
-    partial = PartialFile(out_dir / f"{stem}{SUFFIX}")  # the rows while the run runs
+        if result.metadata.get("loop") == "python" and not native.available():
+            err(f"note: the compiled stepping loop is not available "
+                 f"({native.unavailable_reason()}); the Python loop ran (same results)")
+
+
+def _run_and_write(system, supervision, out_dir: Path, stem: str, fmt: str, quiet: bool,
+                   overrides: dict):
+    """``gyrobot run SYSTEM.yaml``'s run (supervised, its rows streamed to
+    ``<stem>.partial.arrows``, the FMU messages beyond the caps to ``<stem>.log``) and
+    its result files: ``(result, paths)``; exit 1 if the result cannot be written."""
     from orchestrator.cosim import fmulog
+    from orchestrator.cosim.isolated import run_supervised
+    from orchestrator.interrupt import handle_signals
+    from orchestrator.results.partial import SUFFIX, PartialFile
+    from orchestrator.results.writers import write_result
 
+    progress = None if quiet else Progress(desc=stem)
+    partial = PartialFile(out_dir / f"{stem}{SUFFIX}")  # the rows while the run runs
     fmulog.spill_to(out_dir / f"{stem}.log")  # FMU messages beyond the caps
     with handle_signals():  # SIGINT/SIGTERM stop the loop cleanly (orchestrator.interrupt)
         try:
@@ -147,23 +173,7 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
                  f"{result.rows} rows are not written; {kept})")
             sys.exit(EXIT_RUN_FAILED)
         partial.remove()  # written first, removed after
-    if not result.ok:  # interrupted (SIGINT/SIGTERM) or failed: what was recorded is kept
-        interrupted = result.status == "interrupted"
-        err(f"error: {file}: {'' if interrupted else 'the run failed: '}{result.message}")
-        err(f"partial result ({result.rows} rows, up to t="
-            f"{result.columns['time'][-1] if result.rows else system.t0:.9g}"
-            f" s) written to: " + ", ".join(map(str, paths)))
-        sys.exit(exit_code_for_signal(requested()) if interrupted else EXIT_RUN_FAILED)
-    if not quiet:
-        click.echo(f"{file}: ok, {system.n_steps} steps of {system.h:g} s "
-                   f"({system.algorithm}, {result.metadata.get('loop')} loop) in "
-                   f"{result.wall_time:.2f} s; {result.rows} rows -> "
-                   + ", ".join(map(str, paths)))
-        from orchestrator.cosim.native import lib as native
-
-        if result.metadata.get("loop") == "python" and not native.available():
-            err(f"note: the compiled stepping loop is not available "
-                 f"({native.unavailable_reason()}); the Python loop ran (same results)")
+    return result, paths
 
 
 @contextlib.contextmanager

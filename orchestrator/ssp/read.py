@@ -161,7 +161,8 @@ def _component(el, ssd_dir: Path, problems) -> dict | None:
         if ann.get("type") == OSP_TYPE:
             hint = ann.find(_q("osp", "StepSizeHint"))
             if hint is not None:
-                comp["_step_hint"] = float(hint.get("value"))
+                comp["_step_hint"] = _number(hint, "value", f"{loc}: osp:StepSizeHint",
+                                             problems)
         elif ann.get("type") == GYROBOT_TYPE:
             g = ann.find(_q("gyrobot", "Component"))
             if g is not None and g.get("validate") == "false":
@@ -186,20 +187,31 @@ def _connections(system, problems) -> list[str]:
     return connections
 
 
-def _settings(root) -> tuple[dict, dict]:
+def _number(el: ET.Element, attr: str, where: str, problems) -> float | None:
+    """The float of ``el``'s attribute ``attr``; a malformed one is a problem naming it
+    (exit 2, not an internal error)."""
+    text = el.get(attr)
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        problems.append((f"{where}@{attr}", f"{str(text)[:80]!r} is not a number"))
+        return None
+
+
+def _settings(root, problems) -> tuple[dict, dict]:
     """``(simulation, record)`` mappings from the DefaultExperiment and gyrobot's
-    annotation."""
+    annotation; a malformed number is a problem naming its attribute."""
     sim: dict = {}
     exp = root.find(_q("ssd", "DefaultExperiment"))
     if exp is not None:
-        if exp.get("startTime") is not None:
-            sim["start"] = float(exp.get("startTime"))
-        if exp.get("stopTime") is not None:
-            sim["stop"] = float(exp.get("stopTime"))
+        for attr, key in (("startTime", "start"), ("stopTime", "stop")):
+            if exp.get(attr) is not None:
+                sim[key] = _number(exp, attr, "ssd:DefaultExperiment", problems)
         for ann in exp.iterfind(f"{_q('ssd', 'Annotations')}/{_q('ssc', 'Annotation')}"):
             fixed = ann.find(f"{_q('osp', 'Algorithm')}/{_q('osp', 'FixedStepAlgorithm')}")
             if ann.get("type") == OSP_TYPE and fixed is not None:
-                sim["step"] = float(fixed.get("baseStepSize"))
+                sim["step"] = _number(fixed, "baseStepSize", "osp:FixedStepAlgorithm",
+                                      problems)
                 sim["algorithm"] = "jacobi-libcosim"  # libcosim's scheme, unless gyrobot's says
     record: dict = {}
     for ann in root.iterfind(f"{_q('ssd', 'Annotations')}/{_q('ssc', 'Annotation')}"):
@@ -213,7 +225,7 @@ def _settings(root) -> tuple[dict, dict]:
         r = g.find(_q("gyrobot", "Record"))
         if r is not None:
             if r.get("interval") is not None:
-                record["interval"] = float(r.get("interval"))
+                record["interval"] = _number(r, "interval", "gyrobot:Record", problems)
             names = [v.get("name") for v in r.iterfind(_q("gyrobot", "Variable"))]
             if names:
                 record["variables"] = names
@@ -259,7 +271,7 @@ def read_ssd(path) -> tuple[dict, Path]:
             components[el.get("name", "?")] = comp
     data["components"] = components
     data["connections"] = _connections(system, problems)
-    sim, record = _settings(root)
+    sim, record = _settings(root, problems)
     for comp in components.values():  # libcosim's step-size hint -> gyrobot's decimation
         hint = comp.pop("_step_hint", None)
         if hint is not None and sim.get("step"):

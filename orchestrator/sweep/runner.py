@@ -384,17 +384,13 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
 
     from orchestrator.sweep.executors import Executor, make_executor
     from orchestrator.sweep.notes import comparison_notes, summary_notes
-    from orchestrator.sweep.store import ResultStore, StoredRuns, fingerprint
     from orchestrator.system.provenance import utc_timestamp
 
     started = utc_timestamp()
     out = Path(out_dir) if out_dir is not None else None
     if resume and out is None:
         raise ValueError("resume needs the output folder of the interrupted run (out_dir)")
-    store = ResultStore(out, fmt) if out is not None else None
-    prints = {c.id: fingerprint(c, exp.metrics) for c in exp.cases} if store else {}
-    rows = store.prepare(prints, resume, keep=exp.excluded, retry_failed=retry_failed) \
-        if store else {}
+    store, prints, rows = _prepared(exp, out, fmt, resume, retry_failed)
     resumed = [c.id for c in exp.cases if c.id in rows]
     pending = [c for c in exp.cases if c.id not in rows]
     own = not isinstance(executor, Executor)
@@ -410,21 +406,42 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
             f"{getattr(ex, 'name', ex)} (nothing to run)"
         if own and isinstance(ex, Executor):
             ex.close()
-    summary = _summary_frame([rows[c.id] for c in exp.cases if c.id in rows])
-    table = _summary.comparison(exp.cases, summary)
-    runs = StoredRuns([c.id for c in exp.cases if c.id in rows], out, memory)
-    warnings = _warnings(exp)
-    result = ExperimentResult(exp, summary, runs, table, paths, ran=ran, resumed=resumed,
-                              executor=described, warnings=warnings,
-                              metadata=summary_metadata(exp, summary, started, warnings))
+    result = _result(exp, rows, out, memory, paths, ran, resumed, described, started)
     if out is not None:
-        paths += _summary.write_summary(out, summary, table, exp.name, exp.description,
-                                        metadata=result.metadata,
-                                        notes=summary_notes(exp, warnings),
+        paths += _summary.write_summary(out, result.summary, result.comparison, exp.name,
+                                        exp.description, metadata=result.metadata,
+                                        notes=summary_notes(exp, result.warnings),
                                         comparison_notes=comparison_notes(exp))
         if plots and exp.plots:
             _plot(result, out / "plots")
     return result
+
+
+def _result(exp, rows, out, memory, paths, ran, resumed, described, started):
+    """The :class:`ExperimentResult` of the cases in ``rows`` (summary, comparison,
+    runs read back from ``out`` or kept in ``memory``, metadata)."""
+    from orchestrator.sweep.store import StoredRuns
+
+    summary = _summary_frame([rows[c.id] for c in exp.cases if c.id in rows])
+    table = _summary.comparison(exp.cases, summary)
+    runs = StoredRuns([c.id for c in exp.cases if c.id in rows], out, memory)
+    warnings = _warnings(exp)
+    return ExperimentResult(exp, summary, runs, table, paths, ran=ran, resumed=resumed,
+                            executor=described, warnings=warnings,
+                            metadata=summary_metadata(exp, summary, started, warnings))
+
+
+def _prepared(exp, out, fmt, resume, retry_failed):
+    """``(store, fingerprints, finished rows)`` of an experiment's output folder (or
+    ``(None, {}, {})`` without one; :meth:`~orchestrator.sweep.store.ResultStore.prepare`)."""
+    from orchestrator.sweep.store import ResultStore, fingerprint
+
+    if out is None:
+        return None, {}, {}
+    store = ResultStore(out, fmt)
+    prints = {c.id: fingerprint(c, exp.metrics) for c in exp.cases}
+    return store, prints, store.prepare(prints, resume, keep=exp.excluded,
+                                        retry_failed=retry_failed)
 
 
 def _plot(result: ExperimentResult, folder: Path) -> None:

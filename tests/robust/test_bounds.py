@@ -325,3 +325,20 @@ def test_non_regular_files_named_as_fmu_are_refused(tmp_path):
             load_system({**_SYSTEM, "components": {"r": {"fmu": fmu}}})
         assert info.value.problems == [("components.r.fmu",
                                         f"{fmu} is {what}: an FMU is a zip file")]
+
+
+def test_malformed_ssp_numbers_exit_2_naming_the_attribute(faulty_system, tmp_path, capsys):
+    out = tmp_path / "x.ssp"
+    assert main(["export-ssp", str(faulty_system("none")), "-o", str(out)]) == 0
+    with zipfile.ZipFile(out) as z:
+        entries = {n: z.read(n) for n in z.namelist()}
+    ssd = entries["SystemStructure.ssd"].decode()
+    assert 'stopTime="1.0"' in ssd
+    entries["SystemStructure.ssd"] = ssd.replace('stopTime="1.0"', 'stopTime="1,0e"').encode()
+    bad = tmp_path / "bad.ssp"
+    with zipfile.ZipFile(bad, "w") as z:
+        for name, data in entries.items():
+            z.writestr(name, data)
+    capsys.readouterr()
+    assert main(["validate", str(bad)]) == 2
+    assert "ssd:DefaultExperiment@stopTime: '1,0e' is not a number" in capsys.readouterr().err

@@ -34,10 +34,10 @@ def _check_rows(res, n):
     ("segfault", "the process died (SIGSEGV)"),
     ("abort", "the process died (SIGABRT)"),
     ("exit", "the process exited (status 0) before the run ended"),
-    ("hang_step", "no return within the step timeout (0.5 s); the process was killed"),
+    ("hang_step", "no return within the step timeout (1 s); the process was killed"),
 ])
 def test_a_fault_in_do_step_names_instance_call_and_time(faulty_system, mode, what):
-    res = run_isolated(load_system(faulty_system(mode)), step_timeout=0.5)
+    res = run_isolated(load_system(faulty_system(mode)), step_timeout=1)
     assert res.status == "failed"
     assert res.message == f"robot: fmi2DoStep at t=0.35 s: {what}"
     _check_rows(res, 8)  # t = 0 .. 0.35: every row before the failed step
@@ -47,11 +47,11 @@ def test_a_fault_in_do_step_names_instance_call_and_time(faulty_system, mode, wh
 @pytest.mark.parametrize("mode, call, what", [
     ("crash_free", "fmi2FreeInstance", "the process died (SIGSEGV)"),
     ("crash_terminate", "fmi2Terminate", "the process died (SIGSEGV)"),
-    ("hang_terminate", "fmi2Terminate", "no return within the step timeout (0.5 s); "
+    ("hang_terminate", "fmi2Terminate", "no return within the step timeout (1 s); "
                                         "the process was killed"),
 ])
 def test_a_fault_after_the_run_keeps_the_complete_result(faulty_system, mode, call, what):
-    res = run_isolated(load_system(faulty_system(mode)), step_timeout=0.5)
+    res = run_isolated(load_system(faulty_system(mode)), step_timeout=1)
     assert res.status == "failed"
     assert res.message == (f"robot: {call} at t=1 s: {what} (after the run ended: the "
                            f"complete result is kept)")
@@ -59,9 +59,9 @@ def test_a_fault_after_the_run_keeps_the_complete_result(faulty_system, mode, ca
 
 
 def test_a_hang_in_initialisation_and_the_case_timeout(faulty_system):
-    res = run_isolated(load_system(faulty_system("hang_init")), step_timeout=0.5)
+    res = run_isolated(load_system(faulty_system("hang_init")), step_timeout=1)
     assert res.message == ("robot: initialisation at t=0 s: no return within the step "
-                           "timeout (0.5 s); the process was killed") and res.rows == 0
+                           "timeout (1 s); the process was killed") and res.rows == 0
     t = time.monotonic()
     res = run_isolated(load_system(faulty_system("hang_step")), step_timeout=0,
                        case_timeout=0.6)

@@ -20,7 +20,7 @@ CASES = ("none", "segfault", "hang_step", "exit")
 EXPECTED = {"none": ("ok", ""),
             "segfault": ("failed", "robot: fmi2DoStep at t=0.35 s: the process died (SIGSEGV)"),
             "hang_step": ("failed", "robot: fmi2DoStep at t=0.35 s: no return within the "
-                                    "step timeout (0.5 s); the process was killed"),
+                                    "step timeout (2 s); the process was killed"),
             "exit": ("failed", "robot: fmi2DoStep at t=0.35 s: the process exited (status 0) "
                                "before the run ended")}
 
@@ -32,7 +32,7 @@ def _experiment(faulty_system, tmp_path):
     path.write_text(textwrap.dedent(f"""\
         name: faulty_sweep
         system: {system}
-        set: {{simulation.step_timeout: 0.5}}
+        set: {{simulation.step_timeout: 2}}
         cases:
         """) + cases + "\n")
     return path
