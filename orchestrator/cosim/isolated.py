@@ -81,22 +81,53 @@ def run_supervised(system, supervision: Supervision | None = None, progress=None
 
 class _Stream:
     """The child's ``stream`` of run_system: the rows and messages new since the last
-    chunk, sent to the parent."""
+    chunk, sent to the parent as the recorder's two blocks (float64 and int32 rows: two
+    arrays to pickle, not one per column); first the layout that names their columns
+    (:func:`_layout`)."""
 
     def __init__(self, send):
-        self.send, self.rows, self.seen = send, 0, {}
+        self.send, self.rows, self.seen, self.started = send, 0, {}, False
 
     def __call__(self, k, recorder, slaves):
-        rows = recorder.rows
-        cols = recorder.columns(self.rows) if rows > self.rows else None
-        self.rows = rows
+        if not self.started:
+            self.started = True
+            self.send(("layout", _layout(recorder)))
+        a, b = self.rows, recorder.rows
+        blocks = (recorder.real[a:b].copy(), recorder.int[a:b].copy()) if b > a else None
+        self.rows = b
         new = {}
         for name, s in slaves.items():
             msgs = s.messages
             if len(msgs) > self.seen.get(name, 0):
                 new[name] = list(msgs[self.seen.get(name, 0):])
                 self.seen[name] = len(msgs)
-        self.send(("rows", k, cols, new))
+        self.send(("rows", k, a, blocks, new))
+
+
+def _layout(recorder) -> dict:
+    """How the recorder's blocks make its columns (as ``Recorder.columns`` makes them):
+    the time grid, and per column in record order its block ("real" / "int" / "bool",
+    a Boolean's int32 made bool) and its index there."""
+    real = {name: j for j, name in enumerate(recorder.real_names)}
+    ints = {name: j for j, name in enumerate(recorder.int_names)}
+    p, columns = recorder.p, []
+    for inst, var in recorder.record:
+        key = f"{inst}.{var}"
+        if key in real:
+            columns.append((key, "real", real[key]))
+        elif key in ints:
+            vtype = p.slaves[p.names.index(inst)].model.variables[var].type
+            columns.append((key, "bool" if vtype == "Boolean" else "int", ints[key]))
+    return {"times": recorder.times(), "columns": columns}
+
+
+def _columns(layout: dict, start: int, real, ints) -> dict:
+    """The columns of the rows ``start ..`` in the blocks ``real``, ``ints``."""
+    out = {"time": layout["times"][start:start + len(real)]}
+    for key, kind, j in layout["columns"]:
+        block = real if kind == "real" else ints
+        out[key] = block[:, j].astype(bool) if kind == "bool" else block[:, j].copy()
+    return out
 
 
 class _Progress:
@@ -121,18 +152,20 @@ class _Received:
     def __init__(self, progress, sink):
         self.progress, self.sink = progress, sink
         self.parts, self.messages, self.k = [], {}, 0
-        self.result = None
+        self.layout = self.result = None
 
     def __call__(self, obj):
         kind = obj[0]
         if kind == "start" and self.progress is not None:
             self.progress.start(obj[1])
+        elif kind == "layout":
+            self.layout = obj[1]
         elif kind == "rows":
-            _, self.k, cols, new = obj
-            if cols is not None:
-                self.parts.append(cols)
+            _, self.k, start, blocks, new = obj
+            if blocks is not None:
+                self.parts.append(_columns(self.layout, start, *blocks))
                 if self.sink is not None:
-                    self.sink(cols)
+                    self.sink(self.parts[-1])
             for name, msgs in new.items():
                 self.messages.setdefault(name, []).extend(msgs)
             if self.progress is not None:

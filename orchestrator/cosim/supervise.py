@@ -50,6 +50,7 @@ GRACE = 0.5
 POLL = 0.05
 _HEADER = struct.Struct("<Q")
 _DONE = ("__done__",)  # the child's last message: work returned
+_PARENT = [0]  # the pid that forks (the child keeps the parent's objects frozen)
 
 
 @dataclass
@@ -118,9 +119,16 @@ def _shared_record() -> tuple[mmap.mmap, Where]:
 
 
 def _fork() -> int:
-    with warnings.catch_warnings():  # a thread of the parent (a pool's feeder) is not
-        warnings.simplefilter("ignore", DeprecationWarning)  # the child's concern
-        return os.fork()
+    import gc
+
+    gc.freeze()  # the child's collector leaves the parent's objects alone: fewer pages
+    try:        # copied on write (the parent's are not collected while it forks)
+        with warnings.catch_warnings():  # a thread of the parent (a pool's feeder) is
+            warnings.simplefilter("ignore", DeprecationWarning)  # not the child's concern
+            return os.fork()
+    finally:
+        if os.getpid() == _PARENT[0]:
+            gc.unfreeze()
 
 
 def run_child(work: Callable, on_message: Callable, step_timeout: float = 0.0,
@@ -148,6 +156,7 @@ def run_child(work: Callable, on_message: Callable, step_timeout: float = 0.0,
     """
     buf, shared = _shared_record()
     read_fd, write_fd = os.pipe()
+    _PARENT[0] = os.getpid()
     pid = _fork()
     if pid == 0:  # pragma: no cover - the child (its outcome is what the tests check)
         os.close(read_fd)

@@ -1,7 +1,8 @@
 """A run's rows on disk while it runs: ``<stem>.partial.arrows``, an Arrow IPC stream
-that gets one record batch per chunk of rows as the supervised run
-(:func:`orchestrator.cosim.isolated.run_isolated`) receives them, from the moment the
-run has lasted :data:`DELAY` seconds (what a run killed sooner loses is less than that).
+that gets the chunks of rows the supervised run
+(:func:`orchestrator.cosim.isolated.run_isolated`) receives, as one record batch per
+:data:`EVERY` seconds, from the moment the run has lasted :data:`DELAY` seconds (a run
+killed sooner, or between two batches, loses less than that of its rows on disk).
 
 The file is removed once the result itself is written; it stays when the process that
 writes it is killed (SIGKILL) or the result cannot be written. It is readable then, up
@@ -22,8 +23,9 @@ from pathlib import Path
 SUFFIX = ".partial.arrows"
 
 
-#: seconds a run lasts before its partial file is started (a shorter run costs nothing)
-DELAY = 1.0
+#: seconds a run lasts before its partial file is started (a shorter run costs nothing),
+#: and between two batches written to it (the chunks received meanwhile, as one batch)
+DELAY = EVERY = 1.0
 
 
 class PartialFile:
@@ -54,19 +56,23 @@ class PartialFile:
         """Write the chunks received so far, once the delay has passed (or ``force``);
         a supervised run calls it while it waits (:func:`~orchestrator.cosim.supervise.run_child`'s
         ``on_poll``), so a run that stops sending is on disk all the same."""
-        if not self._waiting or (not force and time.monotonic() < self._start):
+        now = time.monotonic()
+        if not self._waiting or (not force and now < self._start):
             return
+        import numpy as np
         import pyarrow as pa
 
         from orchestrator.results.writers import columns_table
 
-        for chunk in self._waiting:
-            table = columns_table(chunk, None)  # pandas-free (pa.array would import it)
-            if self._writer is None:
-                self._file = open(self.path, "wb")  # noqa: SIM115 - open across chunks
-                self._writer = pa.ipc.new_stream(self._file, table.schema)
-            self._writer.write_table(table)
-        self._waiting.clear()
+        self._start = now + EVERY  # one batch per EVERY seconds, whatever the chunks
+        chunks, self._waiting = self._waiting, []
+        merged = chunks[0] if len(chunks) == 1 else \
+            {c: np.concatenate([ch[c] for ch in chunks]) for c in chunks[0]}
+        table = columns_table(merged, None)  # pandas-free (pa.array would import it)
+        if self._writer is None:
+            self._file = open(self.path, "wb")  # noqa: SIM115 - open across flushes
+            self._writer = pa.ipc.new_stream(self._file, table.schema)
+        self._writer.write_table(table)
         self._file.flush()
 
     def close(self) -> None:

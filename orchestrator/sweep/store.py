@@ -20,7 +20,9 @@ Layout of the output folder ``DIR`` (every file written atomically,
   ``gyrobot_fingerprint`` is the SHA-1 of the
   case's resolved configuration and metric spec. A case is *finished* when its part
   exists with the fingerprint of the case as now configured: ``--resume`` skips exactly
-  those (a failed case is finished too: it is recorded, not retried). A subset run
+  those (a failed case is finished too: it is recorded, not retried, unless
+  ``--retry-failed``; a case stopped by its environment -- a message starting
+  ``environment error:`` -- is not finished). The fingerprint covers the FMUs' SHA-256. A subset run
   (:mod:`orchestrator.sweep.select`) resumed leaves the other cases' files alone.
 
 :class:`ResultStore` writes them; :class:`StoredRuns` reads the runs back on demand

@@ -173,3 +173,21 @@ def _alive(pid: int) -> bool:
             return f.read().split(")")[-1].split()[0] != "Z"
     except OSError:
         return False
+
+
+def test_the_rows_of_a_crashed_run_have_the_columns_of_a_whole_one(faulty_system, tmp_path):
+    """The chunks are sent as the recorder's float and int blocks; rebuilt in the parent
+    they give the columns, names, order and dtypes run_system gives."""
+    extra = 'record: {variables: ["robot.y", "robot.mode"]}\n'
+    whole = faulty_system("none", name="whole")
+    whole.write_text(whole.read_text().replace('record: {variables: ["robot.y"]}\n', extra))
+    crash = faulty_system("segfault", name="crash")
+    crash.write_text(crash.read_text().replace('record: {variables: ["robot.y"]}\n', extra))
+    ref = run_system(load_system(whole))
+    res = run_isolated(load_system(crash))
+    assert res.message == "robot: fmi2DoStep at t=0.35 s: the process died (SIGSEGV)"
+    assert list(res.columns) == list(ref.columns) == ["time", "robot.y", "robot.mode"]
+    for c in ref.columns:
+        assert res.columns[c].dtype == ref.columns[c].dtype
+        np.testing.assert_array_equal(res.columns[c], ref.columns[c][:8] if c != "robot.mode"
+                                      else np.full(8, 1, dtype=np.int32))
