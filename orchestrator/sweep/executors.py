@@ -148,6 +148,28 @@ def _die_with_parent() -> None:
             ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
 
 
+def _worker_init(main_pid: int) -> None:
+    """A ``processes`` worker: :func:`_ignore_sigint`, and a thread that ends the worker
+    within a second of the process that started the sweep (its parent is the forkserver,
+    which outlives a SIGKILLed sweep): the case's supervised child dies with it."""
+    import threading
+    import time
+
+    _ignore_sigint()
+
+    def watch():
+        while True:
+            time.sleep(0.5)
+            try:
+                os.kill(main_pid, 0)
+            except ProcessLookupError:
+                os._exit(1)
+            except OSError:  # not ours to signal: it exists
+                pass
+
+    threading.Thread(target=watch, daemon=True, name="gyrobot-parent-watch").start()
+
+
 def _dask_ignore_sigint_plugin():
     """A Dask worker plugin that makes every worker process of a local cluster -- also
     one restarted by its nanny -- ignore SIGINT, as the ``processes`` workers do: without
@@ -183,7 +205,8 @@ class ProcessExecutor(Executor):
         if self._pool is None:
             self._pool = ProcessPoolExecutor(max_workers=min(self.workers, len(tasks)),
                                              mp_context=_mp_context(),
-                                             initializer=_ignore_sigint)
+                                             initializer=_worker_init,
+                                             initargs=(os.getpid(),))
         futures = {self._pool.submit(fn, *task): i for i, task in enumerate(tasks)}
         try:
             for fut in as_completed(futures):
@@ -204,7 +227,8 @@ class ProcessExecutor(Executor):
             return
         pool = self._pool = ProcessPoolExecutor(max_workers=self.workers,
                                                 mp_context=_mp_context(),
-                                                initializer=_ignore_sigint)
+                                                initializer=_worker_init,
+                                                initargs=(os.getpid(),))
         threading.Thread(target=lambda: [pool.submit(os.getpid) for _ in range(self.workers)],
                          daemon=True).start()
 

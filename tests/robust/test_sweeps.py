@@ -103,3 +103,42 @@ def test_a_dask_task_that_raises_comes_back_as_its_exception(dask_cluster):
 
 def _fails_on_two(x):
     return x if x != 2 else 1 / 0
+
+
+def test_no_worker_or_child_outlives_a_sigkilled_sweep(faulty_system, tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from tests.robust.test_isolation import _alive, _children
+
+    path = _experiment(faulty_system, tmp_path)
+    path.write_text(path.read_text().replace("simulation.step_timeout: 2",
+                                             "simulation.step_timeout: 0")
+                    .replace(f"robot.mode: {MODES['none']}", f"robot.mode: {MODES['hang_step']}"))
+    exe = os.path.join(os.path.dirname(sys.executable), "gyrobot")
+    proc = subprocess.Popen([exe, "run", str(path), "--out", str(tmp_path / "o"), "-q",
+                             "--workers", "2"], stderr=subprocess.DEVNULL)
+
+    def tree(pid):
+        out = []
+        for kid in _children(pid):
+            out += [kid, *tree(kid)]
+        return out
+
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:  # two workers, each with a hanging case's child
+        if len(tree(proc.pid)) >= 6:  # tracker, forkserver, 2 workers, their 2 children
+            break
+        time.sleep(0.2)
+    time.sleep(0.5)
+    found = tree(proc.pid)
+    assert len(found) >= 6, found
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    deadline = time.monotonic() + 5
+    while any(_alive(p) for p in found) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert [p for p in found if _alive(p)] == []
