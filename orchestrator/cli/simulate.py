@@ -73,6 +73,9 @@ def simulate(fmu, sets, start, stop, step, signals, interpolation, outputs, out,
     except GyrobotError as exc:  # ConfigError, OutputError: nothing run, nothing written
         err(f"error: {exc}")
         sys.exit(exc.exit_code)
+    from orchestrator.cosim import fmulog
+
+    fmulog.spill_to(out.with_suffix(".log"))  # FMU messages beyond the caps
     with handle_signals():
         result = run_supervised(system, supervision_of(in_process, step_timeout, case_timeout),
                                 progress=None if quiet else Progress(desc=fmu))

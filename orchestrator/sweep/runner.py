@@ -150,12 +150,16 @@ def run_case(case, spec, supervision=None, partial=None) -> CaseOutcome:
     slaves = {}
     try:
         if supervision is None or not supervision.in_process:
+            from orchestrator.cosim import fmulog
             from orchestrator.results.partial import PartialFile
 
             sink = PartialFile(partial) if partial else None
+            if partial:  # FMU messages beyond the caps: cases/<id>.log
+                fmulog.spill_to(Path(partial).with_name(f"{case.id}.log"))
             try:
                 res = run_supervised(case.system, supervision, sink=sink)
             finally:
+                fmulog.spill_to(None)
                 if sink is not None:
                     sink.close()
         else:

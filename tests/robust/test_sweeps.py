@@ -142,3 +142,16 @@ def test_no_worker_or_child_outlives_a_sigkilled_sweep(faulty_system, tmp_path):
     while any(_alive(p) for p in found) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert [p for p in found if _alive(p)] == []
+
+
+def test_a_flooding_case_spills_beside_its_files(faulty_system, tmp_path):
+    path = _experiment(faulty_system, tmp_path)
+    path.write_text(path.read_text().replace(f"robot.mode: {MODES['none']}",
+                                             f"robot.mode: {MODES['flood']}, robot.at: 0.9"))
+    exp = load_experiment(path)
+    exp.cases[:] = exp.cases[:1]
+    res = run_experiment(exp, out_dir=tmp_path / "o", executor="serial", plots=False)
+    assert res.ok
+    log = tmp_path / "o" / "cases" / f"{exp.cases[0].id}.log"
+    assert log.stat().st_size > 2**20  # the 1 MiB messages of t = 0.9 and 0.95
+    assert not (tmp_path / "o" / "cases" / f"{exp.cases[0].id}.partial.arrows").exists()
