@@ -9,7 +9,16 @@ from pathlib import Path
 
 import click
 
-from orchestrator.cli.common import Progress, cli, err, invalid, parse_set, show_phases
+from orchestrator.cli.common import (
+    Progress,
+    cli,
+    err,
+    invalid,
+    parse_set,
+    show_phases,
+    supervision_of,
+    supervision_options,
+)
 from orchestrator.errors import (
     EXIT_INVALID,
     EXIT_OK,
@@ -53,27 +62,38 @@ from orchestrator.errors import (
 @click.option("--samples", type=click.IntRange(min=1), default=None, metavar="N",
               help="Monte Carlo: run only the first N samples (the same draws as the full "
                    "run)")
+@click.option("--retry-failed", is_flag=True,
+              help="with --resume: run the cases that failed again (crashed, timed out or "
+                   "failed); without it only those stopped by the environment are retried")
+@supervision_options
 def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, scheduler, resume,
-        overwrite, cases, limit, samples):
+        overwrite, cases, limit, samples, retry_failed, in_process, step_timeout,
+        case_timeout):
     """Run the system FILE.yaml and write its result to DIR/<name>.{csv,parquet}; or run
     the experiment FILE.yaml (it has a `system:` key, see docs/experiments.md): every case
     to DIR/cases/, the summary to DIR/summary.{csv,parquet,md}. Results already in DIR
-    are refused unless --overwrite (or --resume). Ctrl-C or SIGTERM stops the run at the
-    next check (at most 1000 steps; between cases): what was recorded is written, exit
-    code 130 / 143 (docs/errors.md)."""
-    from orchestrator.cosim.execution import run_system
-    from orchestrator.interrupt import handle_signals, requested
+    are refused unless --overwrite (or --resume). Every run steps its FMUs in a
+    supervised child process: a crash, an exit() or a hang of an FMU fails that run (or
+    case), naming the instance, the call and the time. Ctrl-C or SIGTERM stops the run
+    at the next check (at most 1000 steps; between cases; within about 1 s whatever an
+    FMU does): what was recorded is written, exit code 130 / 143 (docs/errors.md)."""
+    from orchestrator.interrupt import requested
     from orchestrator.load import load
 
     show_phases(quiet)
-    from orchestrator.results.output import check_writable, refuse_existing, system_targets
-    from orchestrator.results.writers import write_result
+    from orchestrator.results.output import (
+        check_writable,
+        lock,
+        refuse_existing,
+        system_targets,
+    )
 
     if file.suffix.lower() == ".fmu":  # one FMU: gyrobot simulate runs it without a YAML
         err(f"error: {file} is an FMU, not a system or experiment file: run it with "
              f"'gyrobot simulate {file}' (--set, --stop, --input ...)")
         sys.exit(EXIT_INVALID)
     overrides = parse_set(sets)
+    supervision = supervision_of(in_process, step_timeout, case_timeout)
     with _started_pool(file, executor, workers) as pool:  # starts while the file loads
         try:
             loaded = load(file, overrides=overrides,
@@ -83,31 +103,25 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
         if hasattr(loaded, "cases"):
             _run_experiment(file, _selected(loaded, cases, limit, samples), out_dir, fmt,
                             quiet, executor=pool or executor, workers=workers,
-                            scheduler=scheduler, resume=resume, overwrite=overwrite)
+                            scheduler=scheduler, resume=resume, overwrite=overwrite,
+                            retry_failed=retry_failed, supervision=supervision)
     if cases or limit is not None or samples is not None:
         err(f"error: {file}: --case, --limit and --samples select cases of an experiment; "
              f"this is a system file (one run)")
         sys.exit(EXIT_INVALID)
-    out_dir = Path("results") if out_dir is None else out_dir
+    out_dir = (Path("results") if out_dir is None else out_dir).absolute()  # before any load
     system = loaded
     try:
         stem = system.config.name or file.stem
+        check_writable(out_dir)
+        lock(out_dir)  # a second run on the folder is refused
         if not overwrite:
             refuse_existing(system_targets(out_dir, stem, fmt))
-        check_writable(out_dir)
     except GyrobotError as exc:  # OutputError: nothing run, nothing written
         err(f"error: {exc}")
         sys.exit(exc.exit_code)
-    progress = None if quiet else Progress(desc=stem)
-    with handle_signals():  # SIGINT/SIGTERM stop the loop cleanly (orchestrator.interrupt)
-        result = run_system(system, progress=progress)
-        result.metadata["overrides"] = {"command_line": overrides}  # the --set values
-        try:
-            paths = write_result(result, out_dir, stem, fmt)
-        except OSError as exc:
-            err(f"error: cannot write the result to {out_dir}: {exc} (the run's "
-                 f"{result.rows} rows are lost; no half-written file is left)")
-            sys.exit(EXIT_RUN_FAILED)
+    result, paths = _run_and_write(system, supervision, out_dir, stem, fmt, quiet,
+                                   overrides)
     if not result.ok:  # interrupted (SIGINT/SIGTERM) or failed: what was recorded is kept
         interrupted = result.status == "interrupted"
         err(f"error: {file}: {'' if interrupted else 'the run failed: '}{result.message}")
@@ -126,6 +140,41 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
         if result.metadata.get("loop") == "python" and not native.available():
             err(f"note: the compiled stepping loop is not available "
                  f"({native.unavailable_reason()}); the Python loop ran (same results)")
+
+
+def _run_and_write(system, supervision, out_dir: Path, stem: str, fmt: str, quiet: bool,
+                   overrides: dict):
+    """``gyrobot run SYSTEM.yaml``'s run (supervised, its rows streamed to
+    ``<stem>.partial.arrows``, the FMU messages beyond the caps to ``<stem>.log``) and
+    its result files: ``(result, paths)``; exit 1 if the result cannot be written."""
+    from orchestrator.cosim import fmulog
+    from orchestrator.cosim.isolated import run_supervised
+    from orchestrator.interrupt import handle_signals
+    from orchestrator.results.partial import SUFFIX, PartialFile
+    from orchestrator.results.writers import write_result
+
+    progress = None if quiet else Progress(desc=stem)
+    partial = PartialFile(out_dir / f"{stem}{SUFFIX}")  # the rows while the run runs
+    fmulog.spill_to(out_dir / f"{stem}.log")  # FMU messages beyond the caps
+    with handle_signals():  # SIGINT/SIGTERM stop the loop cleanly (orchestrator.interrupt)
+        try:
+            result = run_supervised(system, supervision, progress=progress, sink=partial)
+        finally:
+            partial.close()
+        result.metadata["overrides"] = {"command_line": overrides}  # the --set values
+        try:
+            paths = write_result(result, out_dir, stem, fmt)
+        except OSError as exc:
+            with contextlib.suppress(OSError):  # what was received, if the disk takes it
+                partial.flush(force=True)
+                partial.close()
+            kept = f"the rows streamed so far are in {partial.path}" \
+                if partial.path.exists() else "no half-written file is left"
+            err(f"error: cannot write the result to {out_dir}: {exc} (the run's "
+                 f"{result.rows} rows are not written; {kept})")
+            sys.exit(EXIT_RUN_FAILED)
+        partial.remove()  # written first, removed after
+    return result, paths
 
 
 @contextlib.contextmanager
@@ -157,22 +206,29 @@ MAX_PRINTED_CASES = 40
 
 
 def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", workers=None,
-                    scheduler=None, resume=False, overwrite=False):
+                    scheduler=None, resume=False, overwrite=False, retry_failed=False,
+                    supervision=None):
     """``gyrobot run EXPERIMENT.yaml`` of the loaded experiment ``exp``: exits 0, or 1 when
     a case (or a plot) failed, or 130 / 143 when interrupted (the cases recorded and their
     summary are written)."""
     from orchestrator.interrupt import handle_signals, requested
-    from orchestrator.results.output import check_writable, experiment_targets, refuse_existing
+    from orchestrator.results.output import (
+        check_writable,
+        experiment_targets,
+        lock,
+        refuse_existing,
+    )
     from orchestrator.results.terminal import wrap
     from orchestrator.sweep.runner import run_experiment
 
     if scheduler and executor != "dask":
         raise click.BadParameter("needs --executor dask", param_hint="--scheduler")
-    out_dir = Path("results") / exp.name if out_dir is None else out_dir
+    out_dir = (Path("results") / exp.name if out_dir is None else out_dir).absolute()
     try:
         if not (overwrite or resume):
             refuse_existing(experiment_targets(out_dir), "--overwrite (or --resume)")
         check_writable(out_dir)
+        lock(out_dir)  # a second run on the folder is refused
     except GyrobotError as exc:  # nothing run, nothing written
         err(f"error: {exc}")
         sys.exit(exc.exit_code)
@@ -180,7 +236,8 @@ def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", worker
         try:
             res = run_experiment(exp, out_dir=out_dir, progress=not quiet, fmt=fmt,
                                  executor=executor, workers=workers, scheduler=scheduler,
-                                 resume=resume)
+                                 resume=resume, retry_failed=retry_failed,
+                                 supervision=supervision)
         except OSError as exc:
             err(f"error: cannot write the results to {out_dir}: {exc}")
             sys.exit(EXIT_RUN_FAILED)

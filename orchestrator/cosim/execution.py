@@ -16,11 +16,13 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import os
 import time as _time
 from dataclasses import dataclass, field
 
 from fmus.version import gyrobot_version
 from orchestrator import interrupt as _interrupt
+from orchestrator.cosim import where as _where
 from orchestrator.cosim.ending import Ended
 from orchestrator.cosim.fmi2 import FMUSlave
 from orchestrator.cosim.fmi3 import FMU3Slave
@@ -108,7 +110,8 @@ def make_slaves(system) -> dict[str, Slave]:
     from orchestrator.cosim.signals import SignalsSlave
 
     slaves = {}
-    for name, comp in system.components.items():
+    for i, (name, comp) in enumerate(system.components.items()):
+        _where.mark(i, _where.LOAD, system.t0)  # the supervision record
         if comp.signals is not None:  # a time table, no FMU
             slaves[name] = SignalsSlave(name, comp.model, comp.signals)
             continue
@@ -125,8 +128,9 @@ def make_slaves(system) -> dict[str, Slave]:
     return slaves
 
 
-def cleanup(slaves: dict[str, Slave], failed: str | None) -> None:
-    """Terminate and free every slave; never raises.
+def cleanup(slaves: dict[str, Slave], failed: str | None, t: float = 0.0) -> None:
+    """Terminate and free every slave; never raises (a supervised run reports a crash or
+    a hang in these calls at ``t``).
 
     Parameters
     ----------
@@ -135,14 +139,18 @@ def cleanup(slaves: dict[str, Slave], failed: str | None) -> None:
         ``terminate`` and any exception of ``free`` are ignored).
     failed : str or None
         The instance that failed: not terminated if it is in the fatal state.
+    t : float
+        The time [s] the run ended at (the supervision record's).
     """
-    for name, s in slaves.items():
+    for i, (name, s) in enumerate(slaves.items()):
         try:
             if name != failed or getattr(s, "_state", "") != "fatal":
+                _where.mark(i, _where.TERMINATE, t)
                 s.terminate()
         except SlaveError:
             pass
         with contextlib.suppress(Exception):  # nothing useful to do about it
+            _where.mark(i, _where.FREE, t)
             s.free()
 
 
@@ -187,7 +195,7 @@ def initialised(system, slaves: dict[str, Slave] | None = None, observers=()):
 
 
 def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
-               native: bool | None = None, step_variables=()) -> RunResult:
+               native: bool | None = None, step_variables=(), stream=None) -> RunResult:
     """Run ``system`` and return its result; a failure during the run does not raise.
 
     Parameters
@@ -208,6 +216,10 @@ def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
 step_variables`): at each communication step (a
         :class:`~orchestrator.cosim.observers.StepRecorder`), or at each accepted step of
         a variable step; ``result.steps`` holds them (those before a failure included).
+    stream : callable, optional
+        ``stream(k, recorder, slaves)`` after every chunk of steps (``k`` the steps
+        done): a supervised run's child sends the new rows and messages to its parent
+        (:mod:`orchestrator.cosim.isolated`).
 
     Returns
     -------
@@ -224,6 +236,7 @@ step_variables`): at each communication step (a
     steps = StepRecorder.of_names(step_variables) if step_variables else None
     if steps is not None and control is not None:  # a row at each accepted step
         steps = TimedRecorder(steps.record)
+    observers = [recorder, *([steps] if steps is not None else [])]
     failure = None
     t_start = _time.perf_counter()
     t_loop = t_start
@@ -231,6 +244,8 @@ step_variables`): at each communication step (a
     def tick(k):  # between chunks of steps: progress, and SIGINT/SIGTERM (interrupt)
         if progress is not None:
             progress.update(k)
+        if stream is not None:
+            stream(k, recorder, slaves)
         signum = _interrupt.requested()
         if signum is not None and k < p.n_steps:  # a finished run is kept as finished
             t = p.time(k)
@@ -239,9 +254,14 @@ step_variables`): at each communication step (a
                 f"stopped after {k} of {p.n_steps} steps; the rows recorded up to then "
                 f"are kept"))
 
+    cwd = os.getcwd()  # fmpy changes it while it loads a library, and not back on failure
     try:
-        observers = [recorder, *([steps] if steps is not None else [])]
-        initialise(p, *_values(system), observers)
+        _where.mark(-1, _where.INITIALISE, system.t0)
+        try:
+            initialise(p, *_values(system), observers)
+        finally:
+            if os.getcwd() != cwd:
+                os.chdir(cwd)
         t_loop = _time.perf_counter()
         if progress is not None:
             progress.start(p.n_steps)
@@ -261,7 +281,8 @@ step_variables`): at each communication step (a
         t_end = _time.perf_counter()
         wall, loop = t_end - t_start, t_end - t_loop
         if own:
-            cleanup(slaves, failure.instance if failure else None)
+            cleanup(slaves, failure.instance if failure else None,
+                    failure.time if failure else system.stop)
     columns = recorder.columns()
     status = "ok" if failure is None else \
         "interrupted" if failure.status == "interrupted" else "failed"

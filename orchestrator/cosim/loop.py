@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 
+from orchestrator.cosim import where as _where
 from orchestrator.cosim.ending import EndNow, end_request
 from orchestrator.cosim.failures import (
     DO_STEP,
@@ -61,6 +62,7 @@ JACOBI = ("jacobi", "jacobi-libcosim")
 # warning (orchestrator.cosim.failures).
 def set_inputs(p, sp, t: float, call: str = SET_INPUTS) -> None:
     """Set inputs: gather ``sp``'s inputs from the stores and set them."""
+    _where.mark(sp.index, _where.CODE_OF[call], t)  # the supervision record
     check_status(p, sp.index, call, p.transfer(sp), t)
 
 
@@ -70,6 +72,7 @@ def step(p, sp, t: float, k: int) -> None:
     of the run), and one inside the step raises :class:`~orchestrator.cosim.ending.EndNow`."""
     seen = len(sp.slave.messages)
     h = sp.m * p.h
+    _where.mark(sp.index, _where.STEP, t)
     st = sp.slave.do_step(t, h, 1)
     if st > WARNING:
         ended = end_request(p, sp.index, st, t, h, p.time(k + sp.m), seen)
@@ -83,6 +86,7 @@ def step(p, sp, t: float, k: int) -> None:
 
 def get_outputs(p, sp, t: float, call: str = GET_OUTPUTS) -> None:
     """Get outputs: read ``sp``'s connected outputs into the stores."""
+    _where.mark(sp.index, _where.CODE_OF[call], t)
     check_status(p, sp.index, call, sp.slave.pull(), t)
 
 

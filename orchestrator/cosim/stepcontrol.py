@@ -74,27 +74,23 @@ class _Every(Observer):
 
 class TimedRecorder(Recorder):
     """A :class:`~orchestrator.cosim.observers.Recorder` whose rows are taken at any time
-    (``now`` [s], set before each ``observe``)."""
+    (``now`` [s], set before each ``observe``): its row arrays grow as needed (a variable
+    step may take more steps than the fixed grid has points)."""
 
     def attach(self, p) -> None:
         super().attach(p)
-        self._rows, self._ints, self._times = [], [], []
+        self._times = []
         self.now = p.t0
 
     def observe(self, n: int) -> None:
-        self._rows.append(np.take(self.p.real_store, self.real_idx))
-        self._ints.append(np.take(self.p.int_store, self.int_idx))
+        if self.rows == len(self.real):  # full: double the rows
+            self.real = np.concatenate([self.real, np.full_like(self.real, np.nan)])
+            self.int = np.concatenate([self.int, np.zeros_like(self.int)])
+        super().observe(n)
         self._times.append(self.now)
-        self.rows = len(self._times)
 
     def times(self) -> np.ndarray:
         return np.array(self._times, dtype=np.float64)
-
-    def columns(self) -> dict:
-        n = len(self._times)
-        self.real = np.array(self._rows, dtype=np.float64).reshape(n, len(self.real_idx))
-        self.int = np.array(self._ints, dtype=np.int32).reshape(n, len(self.int_idx))
-        return super().columns()
 
 
 def limits(control, system) -> tuple[float, float, float]:

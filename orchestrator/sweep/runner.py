@@ -13,6 +13,7 @@ executor (:mod:`orchestrator.sweep.executors`), stores each as it finishes
 from __future__ import annotations
 
 import contextlib
+import errno
 import logging
 import math
 import os
@@ -31,6 +32,7 @@ from orchestrator.cosim.execution import RunResult, make_slaves
 from orchestrator.results import metrics as _metrics
 from orchestrator.results import summary as _summary
 from orchestrator.sweep.cases import Case, Experiment
+from orchestrator.sweep.store import ENVIRONMENT_FAILURE
 
 
 @dataclass
@@ -113,7 +115,17 @@ def _failed_run() -> RunResult:
                      failure=None)
 
 
-def run_case(case, spec) -> CaseOutcome:
+#: errno values of an environment failure (a full disk, no memory): the case is not
+#: recorded as finished, --resume runs it again
+_ENVIRONMENT_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.ENOMEM, errno.EMFILE, errno.ENFILE}
+
+
+def _environment_failure(exc: BaseException) -> bool:
+    return isinstance(exc, MemoryError) or (isinstance(exc, OSError)
+                                            and exc.errno in _ENVIRONMENT_ERRNOS)
+
+
+def run_case(case, spec, supervision=None, partial=None) -> CaseOutcome:
     """Run one case (on this process's extracted FMUs) and compute its summary row.
 
     Parameters
@@ -121,28 +133,52 @@ def run_case(case, spec) -> CaseOutcome:
     case : Case
     spec : MetricSpec or None
         The experiment's metrics.
+    supervision : Supervision, optional
+        :class:`orchestrator.cosim.isolated.Supervision`: by default the case runs in a
+        supervised child process (a crash or a hang of an FMU is this case's failure).
+    partial : str, optional
+        A file the rows are streamed to while the case runs
+        (:class:`orchestrator.results.partial.PartialFile`; the caller removes it once
+        the case is stored).
 
     Returns
     -------
     CaseOutcome
-        Never raises: whatever goes wrong is the case's ``failed`` status and message;
-        ``wall_time_s`` covers instantiation to free.
+        Never raises: whatever goes wrong is the case's ``failed`` status and message
+        (an environment failure -- a full disk, MemoryError -- starts with
+        :data:`ENVIRONMENT_FAILURE`); ``wall_time_s`` covers instantiation to free.
     """
     from orchestrator.cosim.execution import cleanup, run_system
+    from orchestrator.cosim.isolated import run_supervised
 
     t = _time.perf_counter()
     slaves = {}
+    steps = _metrics.step_variables(spec)  # recorded at every step, for the metrics
     try:
-        slaves = make_slaves(case.system)
-        res = run_system(case.system, slaves=slaves,  # the metrics' variables every step
-                         step_variables=_metrics.step_variables(spec))
-        cleanup(slaves, res.failure.instance if res.failure else None)
+        if supervision is None or not supervision.in_process:
+            from orchestrator.cosim import fmulog
+            from orchestrator.results.partial import PartialFile
+
+            sink = PartialFile(partial) if partial else None
+            if partial:  # FMU messages beyond the caps: cases/<id>.log
+                fmulog.spill_to(Path(partial).with_name(f"{case.id}.log"))
+            try:
+                res = run_supervised(case.system, supervision, sink=sink, step_variables=steps)
+            finally:
+                fmulog.spill_to(None)
+                if sink is not None:
+                    sink.close()
+        else:
+            slaves = make_slaves(case.system)
+            res = run_system(case.system, slaves=slaves, step_variables=steps)
+            cleanup(slaves, res.failure.instance if res.failure else None)
         message = res.message
     except Exception as exc:  # run_system reports run failures; anything else lands here
         with contextlib.suppress(Exception):
             cleanup(slaves, None)
         res = _failed_run()
-        message = f"{type(exc).__name__}: {exc}"
+        message = (ENVIRONMENT_FAILURE if _environment_failure(exc) else "") + \
+            f"{type(exc).__name__}: {exc}"
     wall = _time.perf_counter() - t
     row = summary_row(case, res, message, spec, wall, res.steps)
     res.steps = None  # used: the summary row holds the metrics; the result goes on without
@@ -266,13 +302,14 @@ def summary_metadata(exp: Experiment, summary: pd.DataFrame, started: str,
     }
 
 
-def _run_pending(exp, pending, ex, store, prints, rows, bar):
+def _run_pending(exp, pending, ex, store, prints, rows, bar, supervision=None):
     """Run the pending cases on ``ex``, storing each; ``(memory runs, paths, ran ids)``."""
     memory, paths, ran = {}, [], []
     failed = sum(r.get("status") != "ok" for r in rows.values())
     bar.set_postfix(failed=failed)
-    for i, outcome in (ex.map_unordered(run_case, [(c, exp.metrics) for c in pending])
-                       if pending else ()):
+    tasks = [(c, exp.metrics, supervision,
+              str(store.partial_path(c.id)) if store is not None else None) for c in pending]
+    for i, outcome in (ex.map_unordered(run_case, tasks) if pending else ()):
         case = pending[i]
         if isinstance(outcome, BaseException):
             # the executor failed (a worker died), not the case: nothing is stored, so
@@ -289,6 +326,7 @@ def _run_pending(exp, pending, ex, store, prints, rows, bar):
                 units = _summary.summary_units(row, case.system)
                 paths += store.write(case.id, outcome.result, row, prints[case.id],
                                      part_meta={**meta, "units": units})
+                store.partial_path(case.id).unlink(missing_ok=True)  # stored: not needed
             else:
                 memory[case.id] = outcome.result
         rows[case.id] = row
@@ -304,7 +342,8 @@ def _run_pending(exp, pending, ex, store, prints, rows, bar):
 def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
                    fmt: str = "parquet", plots: bool = True, executor="serial",
                    workers: int | None = None, scheduler: str | None = None,
-                   resume: bool = False) -> ExperimentResult:
+                   resume: bool = False, retry_failed: bool = False,
+                   supervision=None) -> ExperimentResult:
     """Run every case of an experiment; a failed case is recorded and the others still run.
 
     Parameters
@@ -332,7 +371,14 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
         For dask, the cluster's address (default: a local cluster).
     resume : bool, optional
         The cases already finished in ``out_dir`` (same id, same configuration) are not
-        run again; their rows are read back.
+        run again; their rows are read back. A case that failed (crashed, timed out)
+        is finished too, unless ``retry_failed``; one stopped by its environment
+        (:data:`ENVIRONMENT_FAILURE`, a lost worker) is not.
+    retry_failed : bool, optional
+        With ``resume``: run the failed cases again.
+    supervision : Supervision, optional
+        How each case runs (:class:`orchestrator.cosim.isolated.Supervision`; default:
+        in a supervised child process, the systems' own timeouts).
 
     Returns
     -------
@@ -349,16 +395,13 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
 
     from orchestrator.sweep.executors import Executor, make_executor
     from orchestrator.sweep.notes import comparison_notes, summary_notes
-    from orchestrator.sweep.store import ResultStore, StoredRuns, fingerprint
     from orchestrator.system.provenance import utc_timestamp
 
     started = utc_timestamp()
     out = Path(out_dir) if out_dir is not None else None
     if resume and out is None:
         raise ValueError("resume needs the output folder of the interrupted run (out_dir)")
-    store = ResultStore(out, fmt) if out is not None else None
-    prints = {c.id: fingerprint(c, exp.metrics) for c in exp.cases} if store else {}
-    rows = store.prepare(prints, resume, keep=exp.excluded) if store else {}
+    store, prints, rows = _prepared(exp, out, fmt, resume, retry_failed)
     resumed = [c.id for c in exp.cases if c.id in rows]
     pending = [c for c in exp.cases if c.id not in rows]
     own = not isinstance(executor, Executor)
@@ -366,28 +409,50 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
     bar = tqdm(total=len(exp.cases), initial=len(resumed), unit="case", file=sys.stderr,
                disable=not progress, dynamic_ncols=True, leave=False, desc=exp.name)
     try:
-        memory, paths, ran = _run_pending(exp, pending, ex, store, prints, rows, bar)
+        memory, paths, ran = _run_pending(exp, pending, ex, store, prints, rows, bar,
+                                          supervision)
     finally:
         bar.close()
         described = ex.describe() if isinstance(ex, Executor) and pending else \
             f"{getattr(ex, 'name', ex)} (nothing to run)"
         if own and isinstance(ex, Executor):
             ex.close()
-    summary = _summary_frame([rows[c.id] for c in exp.cases if c.id in rows])
-    table = _summary.comparison(exp.cases, summary)
-    runs = StoredRuns([c.id for c in exp.cases if c.id in rows], out, memory)
-    warnings = _warnings(exp)
-    result = ExperimentResult(exp, summary, runs, table, paths, ran=ran, resumed=resumed,
-                              executor=described, warnings=warnings,
-                              metadata=summary_metadata(exp, summary, started, warnings))
+    result = _result(exp, rows, out, memory, paths, ran, resumed, described, started)
     if out is not None:
-        paths += _summary.write_summary(out, summary, table, exp.name, exp.description,
-                                        metadata=result.metadata,
-                                        notes=summary_notes(exp, warnings),
+        paths += _summary.write_summary(out, result.summary, result.comparison, exp.name,
+                                        exp.description, metadata=result.metadata,
+                                        notes=summary_notes(exp, result.warnings),
                                         comparison_notes=comparison_notes(exp))
         if plots and exp.plots:
             _plot(result, out / "plots")
     return result
+
+
+def _result(exp, rows, out, memory, paths, ran, resumed, described, started):
+    """The :class:`ExperimentResult` of the cases in ``rows`` (summary, comparison,
+    runs read back from ``out`` or kept in ``memory``, metadata)."""
+    from orchestrator.sweep.store import StoredRuns
+
+    summary = _summary_frame([rows[c.id] for c in exp.cases if c.id in rows])
+    table = _summary.comparison(exp.cases, summary)
+    runs = StoredRuns([c.id for c in exp.cases if c.id in rows], out, memory)
+    warnings = _warnings(exp)
+    return ExperimentResult(exp, summary, runs, table, paths, ran=ran, resumed=resumed,
+                            executor=described, warnings=warnings,
+                            metadata=summary_metadata(exp, summary, started, warnings))
+
+
+def _prepared(exp, out, fmt, resume, retry_failed):
+    """``(store, fingerprints, finished rows)`` of an experiment's output folder (or
+    ``(None, {}, {})`` without one; :meth:`~orchestrator.sweep.store.ResultStore.prepare`)."""
+    from orchestrator.sweep.store import ResultStore, fingerprint
+
+    if out is None:
+        return None, {}, {}
+    store = ResultStore(out, fmt)
+    prints = {c.id: fingerprint(c, exp.metrics) for c in exp.cases}
+    return store, prints, store.prepare(prints, resume, keep=exp.excluded,
+                                        retry_failed=retry_failed)
 
 
 def _plot(result: ExperimentResult, folder: Path) -> None:

@@ -20,7 +20,9 @@ Layout of the output folder ``DIR`` (every file written atomically,
   ``gyrobot_fingerprint`` is the SHA-1 of the
   case's resolved configuration and metric spec. A case is *finished* when its part
   exists with the fingerprint of the case as now configured: ``--resume`` skips exactly
-  those (a failed case is finished too: it is recorded, not retried). A subset run
+  those (a failed case is finished too: it is recorded, not retried, unless
+  ``--retry-failed``; a case stopped by its environment -- a message starting
+  ``environment error:`` -- is not finished). The fingerprint covers the FMUs' SHA-256. A subset run
   (:mod:`orchestrator.sweep.select`) resumed leaves the other cases' files alone.
 
 :class:`ResultStore` writes them; :class:`StoredRuns` reads the runs back on demand
@@ -49,6 +51,8 @@ from orchestrator.results.writers import (
 FINGERPRINT_KEY = b"gyrobot_fingerprint"
 TIMESERIES, PARTS, CASES = "timeseries", "summary_parts", "cases"
 PART_FILE = "part-0.parquet"
+#: the message start of a case stopped by its environment (orchestrator.sweep.runner)
+ENVIRONMENT_FAILURE = "environment error: "
 
 
 def fingerprint(case, spec) -> str:
@@ -65,12 +69,17 @@ def fingerprint(case, spec) -> str:
     Returns
     -------
     str
-        The SHA-1, 40 hex digits, of the configuration and the spec as JSON with sorted
-        keys: equal for the same configuration and spec, whatever the key order;
-        different when any value changes.
+        The SHA-1, 40 hex digits, of the configuration, the spec and the SHA-256 of
+        every FMU's content, as JSON with sorted keys: equal for the same
+        configuration, spec and FMU files, whatever the key order; different when any
+        value or any FMU's bytes change.
     """
+    from orchestrator.system.provenance import fmu_digests
+
     payload = {"system": case.system.resolved_dict() if case.system is not None else None,
                "metrics": spec.model_dump(mode="json") if spec is not None else None}
+    if case.system is not None and hasattr(case.system, "components"):
+        payload["fmu_sha256"] = fmu_digests(case.system)  # a rebuilt FMU is another case
     text = json.dumps(payload, sort_keys=True, default=str)
     return hashlib.sha1(text.encode("utf-8")).hexdigest()
 
@@ -141,6 +150,13 @@ class ResultStore:
         """
         return self.out / TIMESERIES / f"case={case_id}" / PART_FILE
 
+    def partial_path(self, case_id: str) -> Path:
+        """``DIR/cases/<case id>.partial.arrows``: the case's rows while it runs (the
+        folder is created; :mod:`orchestrator.results.partial`)."""
+        folder = self.out / CASES
+        folder.mkdir(parents=True, exist_ok=True)
+        return folder / f"{case_id}.partial.arrows"
+
     def part_path(self, case_id: str) -> Path:
         """Where a case's summary row is stored.
 
@@ -158,7 +174,7 @@ class ResultStore:
 
     # -- before the run ----------------------------------------------------------------------
     def prepare(self, fingerprints: dict[str, str], resume: bool,
-                keep=()) -> dict[str, dict]:
+                keep=(), retry_failed: bool = False) -> dict[str, dict]:
         """Make the folder ready for a run: drop what does not belong to it.
 
         Parameters
@@ -172,6 +188,11 @@ class ResultStore:
         keep : iterable of str, optional
             With ``resume``: ids of cases of the experiment that this (subset) run does
             not run; their stored files are left as they are (neither read nor removed).
+        retry_failed : bool, optional
+            With ``resume``: a failed case is not finished (it runs again). Without it
+            only a case stopped by its environment (a message starting with
+            ``environment error:``, :data:`orchestrator.sweep.runner.ENVIRONMENT_FAILURE`)
+            is run again.
 
         Returns
         -------
@@ -186,7 +207,8 @@ class ResultStore:
             cid = path.stem
             if cid in keep:
                 continue
-            row = self._read_part(path, fingerprints.get(cid)) if resume else None
+            row = self._read_part(path, fingerprints.get(cid), retry_failed) \
+                if resume else None
             if row is None:
                 self._drop(cid)
             else:
@@ -195,8 +217,11 @@ class ResultStore:
         for folder in sorted(ts.glob("case=*")) if ts.is_dir() else ():
             cid = folder.name.removeprefix("case=")
             if cid not in finished and cid not in keep:
-                shutil.rmtree(folder, ignore_errors=True)
-        leftovers = [*self.out.glob(".*.tmp")]  # temporary files of a killed run
+                _remove_ours(folder / PART_FILE)
+        # temporary files a killed run of gyrobot left (atomic_file's ".<name>.<random>.tmp"
+        # of the files it writes at the top: summary.*, comparison.*), never others
+        leftovers = [p for p in self.out.glob(".*.tmp")
+                     if p.name.startswith((".summary.", ".comparison."))]
         for sub in (TIMESERIES, PARTS, CASES):
             leftovers += (self.out / sub).rglob(".*")
         for tmp in leftovers:
@@ -204,7 +229,8 @@ class ResultStore:
                 tmp.unlink(missing_ok=True)
         return finished
 
-    def _read_part(self, path: Path, expected: str | None) -> dict | None:
+    def _read_part(self, path: Path, expected: str | None,
+                   retry_failed: bool = False) -> dict | None:
         import pyarrow.parquet as pq
 
         if expected is None:
@@ -219,12 +245,15 @@ class ResultStore:
         row = table.to_pylist()[0]
         if row.get("status") == "interrupted":  # stopped by Ctrl-C/SIGTERM: not finished
             return None
+        if row.get("status") != "ok" and (retry_failed or str(
+                row.get("message") or "").startswith(ENVIRONMENT_FAILURE)):
+            return None
         return row
 
     def _drop(self, cid: str) -> None:
-        with contextlib.suppress(FileNotFoundError):
-            self.part_path(cid).unlink()
-        shutil.rmtree(self.timeseries_path(cid).parent, ignore_errors=True)
+        """Remove a case's summary part and time series -- if gyrobot wrote them."""
+        _remove_ours(self.part_path(cid))
+        _remove_ours(self.timeseries_path(cid))
 
     # -- one finished case -------------------------------------------------------------------
     def write(self, case_id: str, result, row: dict, fp: str,
@@ -273,6 +302,33 @@ class ResultStore:
                               result.metadata if part_meta is None else part_meta,
                               {FINGERPRINT_KEY: fp.encode()})
         return paths + [write_table(table, self.part_path(case_id))]
+
+
+def written_by_gyrobot(path: Path) -> bool:
+    """Whether ``path`` is a Parquet file gyrobot wrote: its schema carries gyrobot's
+    metadata (the run's, under ``gyrobot``, or a summary part's fingerprint). This is the
+    folder's manifest: ``--overwrite`` and a fresh run remove such files only, never a
+    file the user put into ``timeseries/`` or ``summary_parts/``."""
+    import pyarrow.parquet as pq
+
+    try:
+        meta = pq.read_schema(path).metadata or {}
+    except Exception:  # not Parquet, unreadable: not ours
+        return False
+    return FINGERPRINT_KEY in meta or b"gyrobot" in meta
+
+
+def _remove_ours(path: Path) -> None:
+    """Remove ``path`` if gyrobot wrote it (:func:`written_by_gyrobot`), then its folder
+    under ``timeseries/`` if that is left empty."""
+    if path.is_file() and written_by_gyrobot(path):
+        path.unlink(missing_ok=True)
+    folder = path.parent
+    if folder.name.startswith("case=") and folder.is_dir():
+        for tmp in folder.glob(".*.tmp"):  # a killed run's temporary of this file
+            tmp.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            folder.rmdir()  # only when empty
 
 
 def _link_or_copy(src: Path, dst: Path) -> Path:

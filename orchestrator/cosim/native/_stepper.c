@@ -112,6 +112,17 @@ enum {
     GYRO_STEP_FLAGS = 8    /* fmi3DoStep set terminateSimulation or earlyReturn, at t_k */
 };
 
+/* the supervision record: the call about to be made, written before each one (a
+ * supervising parent reads it from shared memory when the process dies or hangs;
+ * orchestrator/cosim/where.py) */
+typedef struct {
+    long long seq;  /* incremented at every mark */
+    long long k;    /* the step */
+    long long slot; /* the slave's index in the Plan */
+    long long call; /* GYRO_PUSH ... GYRO_RECORDED */
+    double t;       /* unused here (the Python marks' time) */
+} gyro_where;
+
 typedef struct {
     long long n_seq;
     const gyro_slot *seq;
@@ -146,6 +157,7 @@ typedef struct {
     const long long *rec2_int_idx;
     int *rec2_int;
     long long rows2;
+    gyro_where *where; /* the call about to be made (orchestrator/cosim/where.py) */
 } gyro_plan;
 
 /* what gyro_run_timed measures (benchmarks) */
@@ -189,6 +201,9 @@ static const gyro_field_t gyro_fields[] = {
     GYRO_F(gyro_plan, rec2_real_idx), GYRO_F(gyro_plan, rec2_real),
     GYRO_F(gyro_plan, n_rec2_int), GYRO_F(gyro_plan, rec2_int_idx),
     GYRO_F(gyro_plan, rec2_int), GYRO_F(gyro_plan, rows2),
+    GYRO_F(gyro_plan, where),
+    GYRO_SIZE(gyro_where), GYRO_F(gyro_where, seq), GYRO_F(gyro_where, k),
+    GYRO_F(gyro_where, slot), GYRO_F(gyro_where, call), GYRO_F(gyro_where, t),
     GYRO_SIZE(gyro_timers), GYRO_F(gyro_timers, t_step), GYRO_F(gyro_timers, t_xfer),
     GYRO_F(gyro_timers, n_xfer),
 };
@@ -288,9 +303,23 @@ GYRO_EXPORT double gyro_timer_bias(long long n)
 #include "_loop.h"
 #undef GYRO_TIMED
 
+/* the supervision record of a plan built without one (a benchmark's own plan) */
+static gyro_where gyro_no_where;
+
+/* the defaults of a plan built without them (a benchmark's own plan): a supervision
+ * record, and no second recording (every2 = 0 would divide by zero) */
+static void defaults(gyro_plan *p)
+{
+    if (!p->where)
+        p->where = &gyro_no_where;
+    if (p->every2 <= 0)
+        p->every2 = 1LL << 62;
+}
+
 /* Steps k0 .. k1-1. Returns k1, or -1 with the fail_* fields set. */
 GYRO_EXPORT long long gyro_run(gyro_plan *p, long long k0, long long k1)
 {
+    defaults(p);
     return run_steps(p, NULL, k0, k1);
 }
 
@@ -298,5 +327,6 @@ GYRO_EXPORT long long gyro_run(gyro_plan *p, long long k0, long long k1)
 GYRO_EXPORT long long gyro_run_timed(gyro_plan *p, gyro_timers *tm, long long k0,
                                      long long k1)
 {
+    defaults(p);
     return run_steps_timed(p, tm, k0, k1);
 }

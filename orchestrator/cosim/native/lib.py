@@ -17,7 +17,7 @@ import os
 
 _c_ll = ctypes.c_longlong
 #: GYRO_ABI of orchestrator/cosim/native/_native.h this module is written for
-ABI = 6
+ABI = 7
 
 #: gyro_call.kind: how a bound call passes its values (orchestrator/cosim/native/_stepper.c)
 FMI2, FMI3, FMI3_SET_BOOLEAN, FMI3_GET_BOOLEAN = range(4)
@@ -67,7 +67,16 @@ class CPlan(ctypes.Structure):
                 ("every2", _c_ll), ("n_rec2_real", _c_ll),
                 ("rec2_real_idx", ctypes.c_void_p), ("rec2_real", ctypes.c_void_p),
                 ("n_rec2_int", _c_ll), ("rec2_int_idx", ctypes.c_void_p),
-                ("rec2_int", ctypes.c_void_p), ("rows2", _c_ll)]
+                ("rec2_int", ctypes.c_void_p), ("rows2", _c_ll),
+                ("where", ctypes.c_void_p)]
+
+
+class Where(ctypes.Structure):
+    """``gyro_where``: the supervision record, the call about to be made
+    (:mod:`orchestrator.cosim.where`)."""
+
+    _fields_ = [("seq", _c_ll), ("k", _c_ll), ("slot", _c_ll), ("call", _c_ll),
+                ("t", ctypes.c_double)]
 
 
 class Timers(ctypes.Structure):
@@ -78,7 +87,8 @@ class Timers(ctypes.Structure):
 
 
 #: the C structure each ctypes mirror stands for
-MIRRORS = {"gyro_call": Call, "gyro_slot": Slot, "gyro_plan": CPlan, "gyro_timers": Timers}
+MIRRORS = {"gyro_call": Call, "gyro_slot": Slot, "gyro_plan": CPlan, "gyro_timers": Timers,
+           "gyro_where": Where}
 
 
 def c_layout(lib) -> dict[str, dict[str, int]]:
