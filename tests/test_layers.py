@@ -26,6 +26,7 @@ LAYERS = (
     ("orchestrator.host_env", 0),
     ("orchestrator.ssp.names", 0),
     ("orchestrator.ssp.read", 1),
+    ("orchestrator.ssp.strict", 0.5),  # between ssp.names and ssp.read
     ("orchestrator.system", 2),
     ("orchestrator.cosim", 3),
     ("orchestrator.results", 3),

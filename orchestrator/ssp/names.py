@@ -6,6 +6,7 @@ from xml.etree import ElementTree as ET
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+SSM_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"
 #: the namespace of libcosim's SSP annotations (libcosim matches the prefix ``osp:``)
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 #: gyrobot's own annotations (coupling scheme, order, record); ignored by other tools
@@ -15,9 +16,11 @@ GYROBOT_TYPE = "org.gyrobot"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 SSD_NAME = "SystemStructure.ssd"
 
-PREFIXES = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "osp": OSP_NS, "gyrobot": GYROBOT_NS}
+PREFIXES = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "ssm": SSM_NS, "osp": OSP_NS,
+            "gyrobot": GYROBOT_NS}
 for _prefix, _uri in PREFIXES.items():
     ET.register_namespace(_prefix, _uri)
+
 
 def _q(prefix: str, tag: str) -> str:
     return f"{{{PREFIXES[prefix]}}}{tag}"

@@ -19,6 +19,7 @@ from orchestrator.ssp.names import (
     SSV_NS,
     _q,
 )
+from orchestrator.ssp.strict import check_applied, prefixed
 
 # -- import -------------------------------------------------------------------------------------
 _EXTRACTED: list[str] = []
@@ -87,25 +88,69 @@ def _value(el: ET.Element, loc: str, problems):
     return None
 
 
-def _parameter_sets(comp: ET.Element, ssd_dir: Path, loc: str, problems):
+def _file_root(ssd_dir: Path, source: str, expected: str, loc: str, problems):
+    """The root element of an .ssv/.ssm file named by ``source``, checked (None when it
+    cannot be read or is not an ``expected`` element)."""
+    try:
+        root = ET.parse(ssd_dir / source).getroot()
+    except (OSError, ET.ParseError) as exc:
+        problems.append((loc, f"cannot read {source}: {exc}"))
+        return None
+    if root.tag != _q(*expected.split(":")):
+        problems.append((loc, f"{source} is not an {expected} (its root is "
+                              f"{prefixed(root.tag)})"))
+        return None
+    check_applied(root, source, problems)
+    return root
+
+
+def _mapping(binding: ET.Element, ssd_dir: Path, loc: str, problems) -> dict:
+    """A binding's ssm:ParameterMapping as {name in the set: name on the element}."""
+    el = binding.find(_q("ssd", "ParameterMapping"))
+    if el is None:
+        return {}
+    source = el.get("source")
+    root = (_file_root(ssd_dir, source, "ssm:ParameterMapping", loc, problems) if source
+            else el.find(_q("ssm", "ParameterMapping")))
+    if root is None:
+        return {}
+    return {e.get("source"): e.get("target")
+            for e in root.iterfind(_q("ssm", "MappingEntry"))}
+
+
+def _parameter_sets(owner: ET.Element, ssd_dir: Path, loc: str, problems):
+    """``(prefix, ssv:ParameterSet, mapping)`` of each ssd:ParameterBinding of ``owner`` (a
+    component or the system), in document order."""
     path = f"{_q('ssd', 'ParameterBindings')}/{_q('ssd', 'ParameterBinding')}"
-    for binding in comp.iterfind(path):
-        if binding.find(_q("ssd", "ParameterMapping")) is not None:
-            problems.append((loc, "parameter mappings (ssd:ParameterMapping) are not "
-                                  "supported"))
+    for binding in owner.iterfind(path):
         prefix = binding.get("prefix", "")
         source = binding.get("source")
         if source:
-            try:
-                pset = ET.parse(ssd_dir / source).getroot()
-            except (OSError, ET.ParseError) as exc:
-                problems.append((loc, f"cannot read the parameter set {source}: {exc}"))
+            pset = _file_root(ssd_dir, source, "ssv:ParameterSet", loc, problems)
+            if pset is None:
                 continue
         else:
             pset = binding.find(f"{_q('ssd', 'ParameterValues')}/{_q('ssv', 'ParameterSet')}")
             if pset is None:
                 continue
-        yield prefix, pset
+        yield prefix, pset, _mapping(binding, ssd_dir, loc, problems)
+
+
+def _bound_values(owner: ET.Element, ssd_dir: Path, loc: str, problems):
+    """``(name, value, unit)`` of every parameter bound to ``owner``: the binding's prefix
+    removed, then its mapping applied (an unmapped name stays as it is)."""
+    for prefix, pset, mapping in _parameter_sets(owner, ssd_dir, loc, problems):
+        for p in pset.iterfind(f"{_q('ssv', 'Parameters')}/{_q('ssv', 'Parameter')}"):
+            pname = p.get("name", "")
+            pname = mapping.get(pname, pname)
+            if prefix and pname.startswith(prefix):
+                pname = pname[len(prefix):]
+            typed = [c for c in p if c.tag.startswith(f"{{{SSV_NS}}}")
+                     and not c.tag.endswith("}Annotations")]
+            if not typed:
+                problems.append((f"{loc}.{pname}", "parameter without a value"))
+                continue
+            yield pname, _value(typed[0], f"{loc}.{pname}", problems), typed[0].get("unit")
 
 
 def _root(path: Path, ssd_path: Path):
@@ -123,21 +168,26 @@ def _root(path: Path, ssd_path: Path):
     return root
 
 
-def _parameters(el, comp: dict, kinds: dict, ssd_dir: Path, loc: str, problems) -> None:
-    """The component's parameter values into ``comp`` (inputs under ``start``)."""
-    for prefix, pset in _parameter_sets(el, ssd_dir, loc, problems):
-        for p in pset.iterfind(f"{_q('ssv', 'Parameters')}/{_q('ssv', 'Parameter')}"):
-            pname = p.get("name", "")
-            if prefix and pname.startswith(prefix):
-                pname = pname[len(prefix):]
-            typed = [c for c in p if c.tag.startswith(f"{{{SSV_NS}}}")
-                     and not c.tag.endswith("}Annotations")]
-            if not typed:
-                problems.append((f"{loc}.{pname}", "parameter without a value"))
-                continue
-            value = _value(typed[0], f"{loc}.{pname}", problems)
-            section = "start" if kinds.get(pname) == "input" else "parameters"
-            comp.setdefault(section, {})[pname] = value
+def _connectors(el: ET.Element) -> dict:
+    """Connector name -> (kind, unit or None) of a component."""
+    out = {}
+    for c in el.iterfind(f"{_q('ssd', 'Connectors')}/{_q('ssd', 'Connector')}"):
+        real = c.find(_q("ssc", "Real"))
+        out[c.get("name")] = (c.get("kind"), real.get("unit") if real is not None else None)
+    return out
+
+
+def _assign(comp: dict, connectors: dict, pname: str, value, unit, loc: str,
+            problems) -> None:
+    """One bound value into ``comp`` (inputs under ``start``), its ssv unit checked against
+    the connector's."""
+    kind, cunit = connectors.get(pname, (None, None))
+    if unit is not None and unit != cunit:
+        problems.append((f"{loc}.{pname}", f"the value's unit {unit!r} is not the "
+                         f"connector's ({cunit!r}): gyrobot applies a parameter's unit "
+                         "only when it is its connector's"))
+        return
+    comp.setdefault("start" if kind == "input" else "parameters", {})[pname] = value
 
 
 def _component(el, ssd_dir: Path, problems) -> dict | None:
@@ -146,17 +196,15 @@ def _component(el, ssd_dir: Path, problems) -> dict | None:
     name = el.get("name", "?")
     loc = f"ssd:Elements.{name}"
     if tag != "Component":
-        problems.append((loc, f"ssd:{tag} elements are not supported (only FMU "
-                              f"components, no nested systems)"))
-        return None
+        return None  # refused by check_applied (nested systems, signal dictionaries)
     ctype = el.get("type", FMU_TYPE)
     if ctype != FMU_TYPE:
         problems.append((loc, f"component type {ctype!r} is not supported ({FMU_TYPE})"))
         return None
     comp: dict = {"fmu": el.get("source", "")}
-    kinds = {c.get("name"): c.get("kind") for c in
-             el.iterfind(f"{_q('ssd', 'Connectors')}/{_q('ssd', 'Connector')}")}
-    _parameters(el, comp, kinds, ssd_dir, loc, problems)
+    connectors = _connectors(el)
+    for pname, value, unit in _bound_values(el, ssd_dir, loc, problems):
+        _assign(comp, connectors, pname, value, unit, loc, problems)
     for ann in el.iterfind(f"{_q('ssd', 'Annotations')}/{_q('ssc', 'Annotation')}"):
         if ann.get("type") == OSP_TYPE:
             hint = ann.find(_q("osp", "StepSizeHint"))
@@ -169,7 +217,9 @@ def _component(el, ssd_dir: Path, problems) -> dict | None:
     return comp
 
 
-def _connections(system, problems) -> list[str]:
+def _connections(system, connectors: dict, problems) -> list[str]:
+    """The connections as ``'a.y -> b.u'``; one between connectors of different units is
+    refused naming both."""
     connections = []
     for i, c in enumerate(system.iterfind(f"{_q('ssd', 'Connections')}/{_q('ssd', 'Connection')}")):
         start, end = c.get("startElement"), c.get("endElement")
@@ -177,13 +227,39 @@ def _connections(system, problems) -> list[str]:
             problems.append((f"ssd:Connections[{i}]", "connections to the system's own "
                                                       "connectors are not supported"))
             continue
-        if len(c) and any(not ch.tag.endswith(("}Annotations", "}ConnectionGeometry"))
-                          for ch in c):
-            problems.append((f"ssd:Connections[{i}]", "connection transformations are not "
-                                                      "supported"))
-        connections.append(f"{start}.{c.get('startConnector')} -> "
-                           f"{end}.{c.get('endConnector')}")
+        src, dst = f"{start}.{c.get('startConnector')}", f"{end}.{c.get('endConnector')}"
+        units = [connectors.get(e, {}).get(c.get(k), (None, None))[1]
+                 for e, k in ((start, "startConnector"), (end, "endConnector"))]
+        if units[0] != units[1]:
+            problems.append((f"ssd:Connections[{i}]", f"{src} [{units[0]}] -> {dst} "
+                             f"[{units[1]}]: the connectors' units differ (gyrobot connects "
+                             "connectors of one unit only)"))
+        connections.append(f"{src} -> {dst}")
     return connections
+
+
+def _system_parameters(system, components: dict, connectors: dict, ssd_dir: Path,
+                       problems) -> None:
+    """Apply the system-level ssd:ParameterBindings to the components.
+
+    A system-level parameter is named ``<component>.<connector>`` (the element's name, a
+    dot, its connector; as fmpy 0.3's ``fmpy/ssp/simulation.py`` ``set_parameters``
+    matches them). It is applied after the component's own bindings, so a system-level
+    value overrides a component-level one, and within one element a later binding
+    overrides an earlier one: the SSP 1.0 order in which a value bound higher in the
+    hierarchy wins (docs/interop.md, "What the import applies").
+    """
+    loc = "ssd:System/ssd:ParameterBindings"
+    for pname, value, unit in _bound_values(system, ssd_dir, loc, problems):
+        inst, _, var = pname.partition(".")
+        if inst not in components or not var:
+            problems.append((f"{loc}.{pname}", "a system-level parameter must name "
+                             "'<component>.<connector>' of one of the components ("
+                             f"{', '.join(components)}); system connectors are not "
+                             "supported"))
+            continue
+        _assign(components[inst], connectors[inst], var, value, unit,
+                f"{loc}.{inst}", problems)
 
 
 def _settings(root) -> tuple[dict, dict]:
@@ -238,8 +314,9 @@ def read_ssd(path) -> tuple[dict, Path]:
     Raises
     ------
     ConfigError
-        For a file that is not an SSD, or elements gyrobot does not support (nested
-        systems, connection transformations), every problem at once.
+        For a file that is not an SSD, or any element or attribute gyrobot does not
+        apply (orchestrator.ssp.strict: nested systems, system connectors, connection
+        transformations, connectors of different units, ...), every problem at once.
     """
     path = Path(path)
     ssd_path = extract_ssp(path) if path.suffix.lower() == ".ssp" else path
@@ -251,14 +328,18 @@ def read_ssd(path) -> tuple[dict, Path]:
     data: dict = {"name": root.get("name") or path.stem}
     if system.get("description"):
         data["description"] = system.get("description")
+    check_applied(root, "", problems)
     components: dict = {}
+    connectors: dict = {}
     elements = system.find(_q("ssd", "Elements"))
     for el in (list(elements) if elements is not None else []):
         comp = _component(el, ssd_path.parent, problems)
         if comp is not None:
             components[el.get("name", "?")] = comp
+            connectors[el.get("name", "?")] = _connectors(el)
+    _system_parameters(system, components, connectors, ssd_path.parent, problems)
     data["components"] = components
-    data["connections"] = _connections(system, problems)
+    data["connections"] = _connections(system, connectors, problems)
     sim, record = _settings(root)
     for comp in components.values():  # libcosim's step-size hint -> gyrobot's decimation
         hint = comp.pop("_step_hint", None)

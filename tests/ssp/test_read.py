@@ -28,8 +28,10 @@ def _system_connector(root):
 
 
 @pytest.mark.parametrize("edit, message", [
-    (_transformation, "connection transformations are not supported"),
-    (_nested, "ssd:System elements are not supported"),
+    (_transformation, r"ssd:Connection\[robot\.\w+ -> \w+\.\w+\]/ssc:LinearTransformation: "
+                      "ssc:LinearTransformation is not supported in ssd:Connection"),
+    (_nested, r"ssd:System\[inner\]: ssd:System is not supported in ssd:Elements \(supported: "
+              r"ssd:Component\)"),
     (_system_connector, "connections to the system's own connectors are not supported"),
 ])
 def test_unsupported_ssp_features_are_reported(edit, message, circle_ssp, tmp_path):
