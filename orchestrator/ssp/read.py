@@ -242,12 +242,15 @@ def _system_parameters(system, components: dict, connectors: dict, ssd_dir: Path
                        problems) -> None:
     """Apply the system-level ssd:ParameterBindings to the components.
 
-    A system-level parameter is named ``<component>.<connector>`` (the element's name, a
-    dot, its connector; as fmpy 0.3's ``fmpy/ssp/simulation.py`` ``set_parameters``
-    matches them). It is applied after the component's own bindings, so a system-level
-    value overrides a component-level one, and within one element a later binding
-    overrides an earlier one: the SSP 1.0 order in which a value bound higher in the
-    hierarchy wins (docs/interop.md, "What the import applies").
+    A system-level parameter is named ``<component>.<connector>``: its hierarchical name
+    inside the system (the SSP standard's ``docs/5___ssd.adoc``, modelica/ssp-standard
+    PR #27: a binding on component A names its parameter P, one on the system A.P; fmpy
+    0.3's ``fmpy/ssp/simulation.py`` ``set_parameters`` matches them so too). Within one
+    element a later ParameterBinding overrides an earlier one (the standard's text,
+    modelica/ssp-standard PR #10: "succeeding position in the element order taking
+    priority over prior sources at the same hierarchy level"); the system's bindings are
+    applied after the components' own, so a value bound higher in the hierarchy wins (as
+    OMSimulator issue #1305 / PR #1308 apply top-level values).
     """
     loc = "ssd:System/ssd:ParameterBindings"
     for pname, value, unit in _bound_values(system, ssd_dir, loc, problems):
