@@ -217,9 +217,68 @@ def _component(el, ssd_dir: Path, problems) -> dict | None:
     return comp
 
 
-def _connections(system, connectors: dict, problems) -> list[str]:
-    """The connections as ``'a.y -> b.u'``; one between connectors of different units is
-    refused naming both."""
+#: the SI base units of an ssc:BaseUnit's exponents, in the SSP 1.0 order
+SI_BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
+
+def unit_definitions(root, problems) -> dict:
+    """The SSD's ``ssd:Units``.
+
+    Parameters
+    ----------
+    root : xml.etree.ElementTree.Element
+        The ``ssd:SystemStructureDescription``.
+    problems : list of (str, str)
+        Where an unreadable ``ssc:BaseUnit`` is reported.
+
+    Returns
+    -------
+    dict
+        Unit name -> ``(exponents of SI_BASE, factor, offset)``: a value v in the unit is
+        ``factor * v + offset`` in SI units (SSP 1.0 ``ssc:BaseUnit``, as FMI's).
+    """
+    out = {}
+    for u in root.iterfind(f"{_q('ssd', 'Units')}/{_q('ssc', 'Unit')}"):
+        b = u.find(_q("ssc", "BaseUnit"))
+        attrs = b.attrib if b is not None else {}
+        try:
+            out[u.get("name")] = (tuple(int(attrs.get(k, 0)) for k in SI_BASE),
+                                  float(attrs.get("factor", 1)), float(attrs.get("offset", 0)))
+        except ValueError as exc:
+            problems.append((f"ssd:Units/ssc:Unit[{u.get('name')}]", f"not a valid "
+                             f"ssc:BaseUnit: {exc}"))
+    return out
+
+
+def _dimension(exponents) -> str:
+    """``'m s^-1'`` for the exponents of SI_BASE."""
+    return " ".join(f"{k}^{e}" if e != 1 else k
+                    for k, e in zip(SI_BASE, exponents, strict=True) if e) or "1"
+
+
+def _unit_problem(a, b, definitions: dict) -> str | None:
+    """Why a connection from unit ``a`` to unit ``b`` is refused (None: one unit, a side
+    without a unit, or two names of one definition)."""
+    if a == b or a is None or b is None:
+        return None
+    missing = [u for u in (a, b) if u not in definitions]
+    if missing:
+        return (f"the connectors' units differ and {missing[0]!r} is not defined in "
+                "ssd:Units: refused (gyrobot connects connectors of one unit)")
+    (da, fa, oa), (db, fb, ob) = definitions[a], definitions[b]
+    if da != db:
+        return (f"{a!r} ({_dimension(da)}) and {b!r} ({_dimension(db)}) are of different "
+                "dimensions: refused")
+    if (fa, oa) == (fb, ob):
+        return None
+    return (f"one dimension ({_dimension(da)}), but the value would have to be converted "
+            f"(x * {fa / fb:.12g} + {(oa - ob) / fb:.12g}), which gyrobot does not apply: "
+            "refused")
+
+
+def _connections(system, connectors: dict, definitions: dict, problems) -> list[str]:
+    """The connections as ``'a.y -> b.u'``; one between connectors of different units
+    (other than two names of one definition) is refused naming both."""
     connections = []
     for i, c in enumerate(system.iterfind(f"{_q('ssd', 'Connections')}/{_q('ssd', 'Connection')}")):
         start, end = c.get("startElement"), c.get("endElement")
@@ -230,10 +289,10 @@ def _connections(system, connectors: dict, problems) -> list[str]:
         src, dst = f"{start}.{c.get('startConnector')}", f"{end}.{c.get('endConnector')}"
         units = [connectors.get(e, {}).get(c.get(k), (None, None))[1]
                  for e, k in ((start, "startConnector"), (end, "endConnector"))]
-        if units[0] != units[1]:
+        msg = _unit_problem(*units, definitions)
+        if msg:
             problems.append((f"ssd:Connections[{i}]", f"{src} [{units[0]}] -> {dst} "
-                             f"[{units[1]}]: the connectors' units differ (gyrobot connects "
-                             "connectors of one unit only)"))
+                             f"[{units[1]}]: {msg}"))
         connections.append(f"{src} -> {dst}")
     return connections
 
@@ -342,7 +401,8 @@ def read_ssd(path) -> tuple[dict, Path]:
             connectors[el.get("name", "?")] = _connectors(el)
     _system_parameters(system, components, connectors, ssd_path.parent, problems)
     data["components"] = components
-    data["connections"] = _connections(system, connectors, problems)
+    data["connections"] = _connections(system, connectors, unit_definitions(root, problems),
+                                       problems)
     sim, record = _settings(root)
     for comp in components.values():  # libcosim's step-size hint -> gyrobot's decimation
         hint = comp.pop("_step_hint", None)

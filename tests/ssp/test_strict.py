@@ -67,7 +67,8 @@ def _suppress(root):
     (_system_connectors, r"ssd:Connectors is not supported in ssd:System"),
     (_inout, r"kind='inout' is not supported \(supported: calculatedParameter, input, "
              r"output, parameter\)"),
-    (_units_differ, r"-> \w+\.\w+ \[km\]: the connectors' units differ"),
+    (_units_differ, r"-> \w+\.\w+ \[km\]: the connectors. units differ and .km. is not "
+                    r"defined in ssd:Units"),
     (_suppress, r"suppressUnitConversion='true' is not supported"),
 ])
 def test_what_is_not_applied_is_refused(edit, message, circle_ssp, tmp_path):
