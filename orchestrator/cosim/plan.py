@@ -73,14 +73,15 @@ class Plan:
         """Copy the sources of the delayed connections into the slots their inputs read
         (at the start of each step, and in the initialisation): such an input holds its
         source's value at t_k all through step k."""
-        for dst_store, src_store, src, dst in self.delays:
+        for dst_store, src_store, src, dst, _, _ in self.delays:
             dst_store[dst] = src_store[src]
 
     def convert(self) -> None:
-        """Copy the sources of the converted connections (Integer/Boolean -> Real) into the
-        slots their inputs read, as floats (before each gather)."""
-        for dst_store, src_store, src, dst in self.conversions:
-            dst_store[dst] = src_store[src]
+        """Copy the sources of the converted connections (Integer/Boolean -> Real, and
+        factor * source + offset) into the slots their inputs read, as floats (before each
+        gather)."""
+        for dst_store, src_store, src, dst, factor, offset in self.conversions:
+            dst_store[dst] = src_store[src] * factor + offset
 
     @functools.cached_property
     def sequence(self) -> list[SlavePlan]:
@@ -180,25 +181,28 @@ def _held_slots(system, real_owner, int_owner, real_pos, int_pos):
                                                                   "int": int_pos}
     for c in system.connections:
         delay, convert = getattr(c, "delay", 0), getattr(c, "convert", None)
-        if not (delay or convert):
+        if not (delay or convert or getattr(c, "scaled", False)):
             continue
         dst = "real" if c.type == "Real" else "int"
         src = "int" if convert else dst
         i = positions[src][(c.src, c.src_var)]
         held[dst][(f"{c.dst}.{c.dst_var}", "held")] = len(owners[dst])
-        pair = copies[0 if delay else 1].setdefault((dst, src), ([], []))
+        pair = copies[0 if delay else 1].setdefault((dst, src), ([], [], [], []))
         pair[0].append(i)
         pair[1].append(len(owners[dst]))
+        pair[2].append(getattr(c, "factor", 1.0))
+        pair[3].append(getattr(c, "offset", 0.0))
         owners[dst].append(owners[src][i])
     return held["real"], held["int"], copies
 
 
 def _copies(spec, real_store, int_store):
     """The copies of :func:`_held_slots` on the stores: a tuple of (dst store, src store,
-    source indices, slot indices), or None."""
+    source indices, slot indices, factors, offsets), or None."""
     stores = {"real": real_store, "int": int_store}
     out = tuple((stores[d], stores[s], np.array(src, dtype=np.intp),
-                 np.array(dst, dtype=np.intp)) for (d, s), (src, dst) in spec.items())
+                 np.array(dst, dtype=np.intp), np.array(fac), np.array(off))
+                for (d, s), (src, dst, fac, off) in spec.items())
     return out or None
 
 
@@ -275,7 +279,7 @@ def _slave_plan(i, n, slave, m, groups, system, real_store, int_store, real_pos,
 def _source_key(c):
     """The store key an input gathers from: its source, or its held slot if delayed or
     converted."""
-    held = getattr(c, "delay", 0) or getattr(c, "convert", None)
+    held = getattr(c, "delay", 0) or getattr(c, "convert", None) or getattr(c, "scaled", False)
     return (f"{c.dst}.{c.dst_var}", "held") if held else (c.src, c.src_var)
 
 

@@ -265,20 +265,37 @@ def _unit_problem(a, b, definitions: dict) -> str | None:
     if missing:
         return (f"the connectors' units differ and {missing[0]!r} is not defined in "
                 "ssd:Units: refused (gyrobot connects connectors of one unit)")
-    (da, fa, oa), (db, fb, ob) = definitions[a], definitions[b]
+    (da, _, _), (db, _, _) = definitions[a], definitions[b]
     if da != db:
         return (f"{a!r} ({_dimension(da)}) and {b!r} ({_dimension(db)}) are of different "
                 "dimensions: refused")
-    if (fa, oa) == (fb, ob):
+    return None
+
+
+def unit_conversion(a, b, definitions: dict) -> tuple[float, float]:
+    """``(factor, offset)`` taking a value in unit ``a`` to unit ``b`` (one dimension):
+    SI = factor_a * x + offset_a = factor_b * y + offset_b, so
+    y = x * factor_a / factor_b + (offset_a - offset_b) / factor_b; (1, 0) when either
+    has no unit."""
+    if a == b or a is None or b is None:
+        return 1.0, 0.0
+    (_, fa, oa), (_, fb, ob) = definitions[a], definitions[b]
+    return fa / fb, (oa - ob) / fb
+
+
+def _transformation(c: ET.Element) -> tuple[float, float] | None:
+    """The ``(factor, offset)`` of a connection's ssc:LinearTransformation, if any."""
+    lin = c.find(_q("ssc", "LinearTransformation"))
+    if lin is None:
         return None
-    return (f"one dimension ({_dimension(da)}), but the value would have to be converted "
-            f"(x * {fa / fb:.12g} + {(oa - ob) / fb:.12g}), which gyrobot does not apply: "
-            "refused")
+    return float(lin.get("factor", 1)), float(lin.get("offset", 0))
 
 
 def _connections(system, connectors: dict, definitions: dict, problems) -> list[str]:
-    """The connections as ``'a.y -> b.u'``; one between connectors of different units
-    (other than two names of one definition) is refused naming both."""
+    """The connections as ``'a.y -> b.u'``, or ``{connection, factor, offset}`` for a
+    unit conversion (m -> km: factor 0.001) or an ssc:LinearTransformation; one between
+    units of different dimensions is refused naming both (``suppressUnitConversion``:
+    passed unconverted)."""
     connections = []
     for i, c in enumerate(system.iterfind(f"{_q('ssd', 'Connections')}/{_q('ssd', 'Connection')}")):
         start, end = c.get("startElement"), c.get("endElement")
@@ -289,11 +306,27 @@ def _connections(system, connectors: dict, definitions: dict, problems) -> list[
         src, dst = f"{start}.{c.get('startConnector')}", f"{end}.{c.get('endConnector')}"
         units = [connectors.get(e, {}).get(c.get(k), (None, None))[1]
                  for e, k in ((start, "startConnector"), (end, "endConnector"))]
-        msg = _unit_problem(*units, definitions)
+        suppress = c.get("suppressUnitConversion") == "true"
+        msg = None if suppress else _unit_problem(*units, definitions)
         if msg:
             problems.append((f"ssd:Connections[{i}]", f"{src} [{units[0]}] -> {dst} "
                              f"[{units[1]}]: {msg}"))
-        connections.append(f"{src} -> {dst}")
+            continue
+        try:
+            linear = _transformation(c)
+        except ValueError as exc:
+            problems.append((f"ssd:Connections[{i}]", f"ssc:LinearTransformation: {exc}"))
+            continue
+        factor, offset = (1.0, 0.0) if suppress else unit_conversion(*units, definitions)
+        if linear is not None and (factor, offset) != (1.0, 0.0):
+            problems.append((f"ssd:Connections[{i}]", f"{src} [{units[0]}] -> {dst} "
+                             f"[{units[1]}]: a LinearTransformation between two units is "
+                             "not supported (one of them, or units of one definition)"))
+            continue
+        factor, offset = linear or (factor, offset)
+        text = f"{src} -> {dst}"
+        connections.append(text if (factor, offset) == (1.0, 0.0) else
+                           {"connection": text, "factor": factor, "offset": offset})
     return connections
 
 

@@ -42,7 +42,8 @@ APPLIED: dict[str, tuple[set[str], set[str]]] = {
     "ssc:String": (set(), set()),
     "ssd:Connections": (set(), {"ssd:Connection"}),
     "ssd:Connection": ({"startElement", "startConnector", "endElement", "endConnector",
-                        "suppressUnitConversion"}, set()),
+                        "suppressUnitConversion"}, {"ssc:LinearTransformation"}),
+    "ssc:LinearTransformation": ({"factor", "offset"}, set()),
     "ssd:ParameterBindings": (set(), {"ssd:ParameterBinding"}),
     "ssd:ParameterBinding": ({"type", "source", "sourceBase", "prefix"},
                              {"ssd:ParameterValues", "ssd:ParameterMapping"}),
@@ -71,7 +72,7 @@ VALUES = {
     ("ssd:ParameterBinding", "sourceBase"): {"SSD"},
     ("ssd:ParameterMapping", "type"): {"application/x-ssp-parameter-mapping"},
     ("ssd:ParameterMapping", "sourceBase"): {"SSD"},
-    ("ssd:Connection", "suppressUnitConversion"): {"false"},
+    ("ssd:Connection", "suppressUnitConversion"): {"false", "true"},
 }
 _XSI = "{http://www.w3.org/2001/XMLSchema-instance}"
 _PREFIX_OF = {uri: prefix for prefix, uri in PREFIXES.items()}

@@ -239,9 +239,12 @@ def build_ssd(system, resources: dict[str, str] | None = None,
     used_units = _components(ssd_system, system, resources)
     conns = ET.SubElement(ssd_system, _q("ssd", "Connections"))
     for c in system.connections:
-        ET.SubElement(conns, _q("ssd", "Connection"), {
+        conn = ET.SubElement(conns, _q("ssd", "Connection"), {
             "startElement": c.src, "startConnector": c.src_var,
             "endElement": c.dst, "endConnector": c.dst_var})
+        if getattr(c, "scaled", False):  # factor/offset: SSP's LinearTransformation
+            ET.SubElement(conn, _q("ssc", "LinearTransformation"),
+                          {"factor": _real(c.factor), "offset": _real(c.offset)})
     if not system.connections:
         ssd_system.remove(conns)
     if used_units:

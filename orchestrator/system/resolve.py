@@ -41,6 +41,7 @@ from orchestrator.system.schema import (
     SystemConfig,
     connection_convert,
     connection_delay,
+    connection_linear,
     connection_text,
     parse_config,
 )
@@ -83,6 +84,17 @@ def _types_problem(text, src, sv, dst, dv, ends, convert=None) -> str | None:
     return None
 
 
+def _linear_problem(text, target, delay: int, linear) -> str | None:
+    """Why ``factor``/``offset`` cannot apply to a connection (a non-Real target, a delay)."""
+    if linear == (1.0, 0.0):
+        return None
+    if target.type != "Real":
+        return f"{text!r}: factor/offset apply to a Real input; the target is {target.type}"
+    if delay:
+        return f"{text!r}: factor/offset and delay cannot be combined on one connection"
+    return None
+
+
 def check_connections(config: SystemConfig, comps: dict) -> tuple[list, list]:
     """The connections, checked against the components' models.
 
@@ -114,7 +126,8 @@ def check_connections(config: SystemConfig, comps: dict) -> tuple[list, list]:
             if v is not None:
                 ends.append(v)
         if ok and len(ends) == 2:
-            msg = _types_problem(text, src, sv, dst, dv, ends, connection_convert(item))
+            msg = _types_problem(text, src, sv, dst, dv, ends, connection_convert(item)) or \
+                _linear_problem(text, ends[1], connection_delay(item), connection_linear(item))
             if msg:
                 problems.append((loc, msg))
                 ok = False
@@ -129,7 +142,8 @@ def check_connections(config: SystemConfig, comps: dict) -> tuple[list, list]:
             targets[(dst, dv)] = i
         if ok:
             connections.append(Connection(src, sv, dst, dv, ends[1].type,
-                                          connection_delay(item), connection_convert(item)))
+                                          connection_delay(item), connection_convert(item),
+                                          *connection_linear(item)))
     return connections, problems
 
 
@@ -251,6 +265,10 @@ def loop_problems(loops, comps: dict, connections) -> list[str]:
         on = set(variables)
         bad = [str(c) for c in connections if (c.type != "Real" or c.convert)
                and f"{c.src}.{c.src_var}" in on and f"{c.dst}.{c.dst_var}" in on]
+        out += [f"the algebraic loop of {', '.join(variables)} goes through the scaled "
+                f"connection {str(c)!r} (factor/offset), which is not iterated: break the "
+                f"loop on another connection with 'delay: 1'" for c in connections
+                if c.scaled and f"{c.src}.{c.src_var}" in on and f"{c.dst}.{c.dst_var}" in on]
         odd = [n for n in insts if comps[n].step_multiple != 1 or comps[n].signals is not None]
         cycle = ", ".join(variables)
         if bad:

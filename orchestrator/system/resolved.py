@@ -20,6 +20,14 @@ class Connection:
     type: str
     delay: int = 0  # communication points: 1 = the source's value at t_k all through step k
     convert: str | None = None  # "Real": an Integer/Boolean source to a Real input (type)
+    factor: float = 1.0  # the input gets factor * source + offset (a Real input)
+    offset: float = 0.0
+
+    @property
+    def scaled(self) -> bool:
+        """The input gets factor * source + offset with a factor other than 1 or an offset
+        other than 0."""
+        return self.factor != 1.0 or self.offset != 0.0
 
     def __str__(self):
         return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
@@ -71,6 +79,9 @@ class ResolvedSystem:
         for name, cc in self.config.components.items():
             if getattr(cc, "feedthrough", True) is None:
                 d["components"][name].pop("feedthrough", None)
+        for c in d["connections"]:  # factor/offset only on a scaled connection
+            if isinstance(c, dict) and (c.get("factor"), c.get("offset")) == (1.0, 0.0):
+                del c["factor"], c["offset"]
         for name, comp in self.components.items():
             d["components"][name]["signals_path" if comp.signals else "fmu_path"] = \
                 str(comp.fmu)

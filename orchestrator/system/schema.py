@@ -61,6 +61,9 @@ class ConnectionOptions(BaseModel):
     delay: Literal[0, 1] = Field(0, description="communication points of delay (0 or 1)")
     convert: Literal["Real"] | None = Field(None, description="Real: an Integer or Boolean "
                                             "source's value, as a float, to a Real input")
+    factor: float = Field(1.0, description="the Real input gets factor * source + offset "
+                          "(SSP's LinearTransformation, a unit conversion)")
+    offset: float = Field(0.0, description="added after the factor [the input's unit]")
 
 
 def connection_text(item) -> str:
@@ -76,6 +79,11 @@ def connection_delay(item) -> int:
 def connection_convert(item) -> str | None:
     """The conversion a connection entry asks for (None for a plain one)."""
     return item.convert if isinstance(item, ConnectionOptions) else None
+
+
+def connection_linear(item) -> tuple[float, float]:
+    """``(factor, offset)`` of a connection entry ((1.0, 0.0) for a plain one)."""
+    return (item.factor, item.offset) if isinstance(item, ConnectionOptions) else (1.0, 0.0)
 
 
 #: the tags of the two forms of a connection entry (left out of error locations)

@@ -18,6 +18,7 @@ TABLE1 = ROOT / "experiments" / "paper_table1.yaml"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+      "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
       "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
 SHORT = {"simulation.stop": 0.05}
 

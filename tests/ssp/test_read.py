@@ -15,7 +15,7 @@ from tests.ssp.conftest import NS, _edited
 
 def _transformation(root):
     conn = root.find(".//ssd:Connection", NS)
-    etree.SubElement(conn, f"{{{NS['ssc']}}}LinearTransformation", factor="2")
+    etree.SubElement(conn, f"{{{NS['ssc']}}}BooleanMappingTransformation")
 
 
 def _nested(root):
@@ -28,8 +28,9 @@ def _system_connector(root):
 
 
 @pytest.mark.parametrize("edit, message", [
-    (_transformation, r"ssd:Connection\[robot\.\w+ -> \w+\.\w+\]/ssc:LinearTransformation: "
-                      "ssc:LinearTransformation is not supported in ssd:Connection"),
+    (_transformation, r"ssd:Connection\[robot\.\w+ -> \w+\.\w+\]/ssc:BooleanMapping"
+                      r"Transformation: ssc:BooleanMappingTransformation is not supported in "
+                      r"ssd:Connection \(supported: ssc:LinearTransformation\)"),
     (_nested, r"ssd:System\[inner\]: ssd:System is not supported in ssd:Elements \(supported: "
               r"ssd:Component\)"),
     (_system_connector, "connections to the system's own connectors are not supported"),

@@ -52,8 +52,12 @@ def _units_differ(root):
     c.find("ssc:Real", NS).set("unit", "km")
 
 
-def _suppress(root):
-    root.find(".//ssd:Connection", NS).set("suppressUnitConversion", "true")
+def _mapping_transformation(root):
+    binding = root.find(".//ssd:Component[@name='robot']//ssd:ParameterBinding", NS)
+    m = etree.SubElement(binding, f"{{{NS['ssd']}}}ParameterMapping")
+    pm = etree.SubElement(m, _q("ssm", "ParameterMapping"))
+    e = etree.SubElement(pm, _q("ssm", "MappingEntry"), source="a", target="b")
+    etree.SubElement(e, _q("ssc", "LinearTransformation"), factor="2")
 
 
 @pytest.mark.parametrize("edit, message", [
@@ -69,7 +73,8 @@ def _suppress(root):
              r"output, parameter\)"),
     (_units_differ, r"-> \w+\.\w+ \[km\]: the connectors. units differ and .km. is not "
                     r"defined in ssd:Units"),
-    (_suppress, r"suppressUnitConversion='true' is not supported"),
+    (_mapping_transformation, r"ssm:MappingEntry/ssc:LinearTransformation: "
+                              r"ssc:LinearTransformation is not supported in ssm:MappingEntry"),
 ])
 def test_what_is_not_applied_is_refused(edit, message, circle_ssp, tmp_path):
     ssd = _edited(circle_ssp, tmp_path, edit)

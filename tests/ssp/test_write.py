@@ -177,3 +177,26 @@ def test_cli_export_experiment_case_and_run(tmp_path, capsys):
     assert main(["export-ssp", str(TABLE1), "--case", "nope", "-o",
                  str(tmp_path / "n.ssp")]) == 2
     assert "no case 'nope' (cases: fl_circle" in capsys.readouterr().err
+
+
+def test_a_scaled_connection_is_a_linear_transformation(schema, tmp_path):
+    """factor/offset on a connection: exported as ssc:LinearTransformation (valid SSD 1.0)
+    and read back as the same factor and offset."""
+    from orchestrator import load_system
+    from orchestrator.ssp.read import read_ssd
+    from orchestrator.ssp.write import export_ssp
+    from tests.systems import REFERENCE_FMUS
+
+    dq, ft = REFERENCE_FMUS / "fmi2" / "Dahlquist.fmu", REFERENCE_FMUS / "fmi2" / "Feedthrough.fmu"
+    if not (dq.is_file() and ft.is_file()):
+        pytest.skip(f"the Reference FMUs are not at {REFERENCE_FMUS}")
+    conn = {"connection": "a.x -> f.Float64_continuous_input", "factor": 0.001, "offset": 2.5}
+    system = load_system({"components": {"a": {"fmu": str(dq)}, "f": {"fmu": str(ft)}},
+                          "connections": [conn], "simulation": {"stop": 0.2, "step": 0.1}})
+    ssp = export_ssp(system, tmp_path / "c.ssp")
+    doc = _ssd(ssp)
+    assert schema.validate(doc), schema.error_log
+    lin = doc.find(".//ssd:Connection/ssc:LinearTransformation", NS)
+    assert (lin.get("factor"), lin.get("offset")) == ("0.001", "2.5")
+    data, _ = read_ssd(ssp)
+    assert data["connections"] == [conn]

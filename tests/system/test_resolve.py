@@ -110,3 +110,29 @@ def test_an_fmu_instantiable_once_per_process_is_refused_twice():
         "(canBeInstantiatedOnlyOncePerProcess) and a already instantiates it")]
     b.model.guid = "another"  # another FMU: allowed
     assert load_system(cfg, models={"a": a.model, "b": b.model}).components
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_factor_and_offset_scale_a_connection(algorithm):
+    """{connection, convert: Real, factor: 0.5, offset: 3}: the Gain's input is
+    0.5 n + 3 for the Counter's n = 0, 1, ..., so its output (2 u) is n + 6."""
+    from orchestrator.errors import ConfigError
+    from tests import mocks
+
+    conn = {"connection": "c.n -> g.u", "convert": "Real", "factor": 0.5, "offset": 3.0}
+    system, res = mocks.run({"c": mocks.Counter("c"), "g": mocks.Gain("g")}, [conn],
+                            algorithm=algorithm, stop=0.5)
+    assert res.ok, res.message
+    np.testing.assert_array_equal(res.columns["g.y"], np.arange(6) + 6.0)
+    assert system.resolved_dict()["connections"][0] == {**conn, "delay": 0}
+    comps = {"c": mocks.Counter("c"), "g": mocks.Gain("g")}
+    models = {n: s.model for n, s in comps.items()}
+    cfg = {"components": {"c": {"fmu": "mock"}, "g": {"fmu": "mock"}},
+           "connections": [{"connection": "g.y -> g.u", "factor": 2.0, "delay": 1}],
+           "simulation": {"stop": 0.2, "step": 0.1}}
+    with pytest.raises(ConfigError, match="factor/offset and delay cannot be combined"):
+        load_system(cfg, models=models)
+    cfg["connections"] = [{"connection": "g.y -> g.u", "factor": 2.0}]
+    with pytest.raises(ConfigError, match=r"the algebraic loop of .* goes through the scaled "
+                                          r"connection 'g.y -> g.u'"):
+        load_system(cfg, models=models)
