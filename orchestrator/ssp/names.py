@@ -15,6 +15,8 @@ OSP_TYPE = "com.opensimulationplatform"
 GYROBOT_TYPE = "org.gyrobot"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 SSD_NAME = "SystemStructure.ssd"
+#: the SI base units of a unit's exponents, in the order of SSP 1.0 and FMI (BaseUnit)
+SI_BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 PREFIXES = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "ssm": SSM_NS, "osp": OSP_NS,
             "gyrobot": GYROBOT_NS}

@@ -15,6 +15,7 @@ from orchestrator.ssp.names import (
     FMU_TYPE,
     GYROBOT_TYPE,
     OSP_TYPE,
+    SI_BASE,
     SSD_NAME,
     SSV_NS,
     _q,
@@ -217,10 +218,6 @@ def _component(el, ssd_dir: Path, problems) -> dict | None:
     return comp
 
 
-#: the SI base units of an ssc:BaseUnit's exponents, in the SSP 1.0 order
-SI_BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
-
-
 def unit_definitions(root, problems) -> dict:
     """The SSD's ``ssd:Units``.
 
@@ -256,15 +253,30 @@ def _dimension(exponents) -> str:
                     for k, e in zip(SI_BASE, exponents, strict=True) if e) or "1"
 
 
-def _unit_problem(a, b, definitions: dict) -> str | None:
-    """Why a connection from unit ``a`` to unit ``b`` is refused (None: one unit, a side
-    without a unit, or two names of one definition)."""
+def unit_problem(a, b, definitions: dict, where: str = "ssd:Units") -> str | None:
+    """Why a connection from unit ``a`` to unit ``b`` is refused.
+
+    Parameters
+    ----------
+    a, b : str or None
+        The source's and the target's unit.
+    definitions : dict
+        Unit name -> (SI exponents, factor, offset), as :func:`unit_definitions` returns.
+    where : str
+        Where the units are defined (for the message).
+
+    Returns
+    -------
+    str or None
+        The reason: different dimensions, or a unit not defined; None for one unit, a
+        side without a unit, or two units of one dimension (:func:`unit_conversion`).
+    """
     if a == b or a is None or b is None:
         return None
     missing = [u for u in (a, b) if u not in definitions]
     if missing:
-        return (f"the connectors' units differ and {missing[0]!r} is not defined in "
-                "ssd:Units: refused (gyrobot connects connectors of one unit)")
+        return (f"the units differ and {missing[0]!r} is not defined in {where}: refused "
+                "(it cannot be converted)")
     (da, _, _), (db, _, _) = definitions[a], definitions[b]
     if da != db:
         return (f"{a!r} ({_dimension(da)}) and {b!r} ({_dimension(db)}) are of different "
@@ -307,7 +319,7 @@ def _connections(system, connectors: dict, definitions: dict, problems) -> list[
         units = [connectors.get(e, {}).get(c.get(k), (None, None))[1]
                  for e, k in ((start, "startConnector"), (end, "endConnector"))]
         suppress = c.get("suppressUnitConversion") == "true"
-        msg = None if suppress else _unit_problem(*units, definitions)
+        msg = None if suppress else unit_problem(*units, definitions)
         if msg:
             problems.append((f"ssd:Connections[{i}]", f"{src} [{units[0]}] -> {dst} "
                              f"[{units[1]}]: {msg}"))

@@ -30,6 +30,15 @@ class Variable:
     max: float | None = None
 
 
+def _unit_definitions(md) -> dict:
+    """A modelDescription's UnitDefinitions as :attr:`ModelInfo.units`."""
+    from orchestrator.ssp.names import SI_BASE
+
+    return {u.name: (tuple(int(getattr(u.baseUnit, k, 0)) for k in SI_BASE),
+                     float(u.baseUnit.factor), float(u.baseUnit.offset))
+            for u in getattr(md, "unitDefinitions", None) or () if u.baseUnit is not None}
+
+
 def _bound(value) -> float | None:
     """A modelDescription ``min``/``max`` attribute as a number (None when absent)."""
     if value is None:
@@ -54,6 +63,9 @@ class ModelInfo:
     dependencies: dict[str, tuple[str, ...] | None]
     capabilities: dict[str, object] = field(default_factory=dict)
     default_experiment: dict[str, float | None] = field(default_factory=dict)
+    #: unit name -> (SI exponents in ssp.names.SI_BASE order, factor, offset): its
+    #: UnitDefinitions (SI = factor * value + offset)
+    units: dict[str, tuple] = field(default_factory=dict)
 
     def feedthrough_inputs(self, output: str) -> tuple[str, ...]:
         """The inputs an output depends on directly (its direct feedthrough).
@@ -187,7 +199,8 @@ def read_model_info(path: str) -> ModelInfo:
         "stepSize": de.stepSize}
     return ModelInfo(model_name=md.modelName, guid=md.guid, generation_tool=md.generationTool,
                      fmi_version=md.fmiVersion, variables=variables, dependencies=deps,
-                     capabilities=caps, default_experiment=default_experiment)
+                     capabilities=caps, default_experiment=default_experiment,
+                     units=_unit_definitions(md))
 
 
 

@@ -45,6 +45,7 @@ from orchestrator.system.schema import (
     connection_text,
     parse_config,
 )
+from orchestrator.system.units import connection_units
 from orchestrator.system.values import a, finite, whole_steps
 from orchestrator.system.yamlio import read_yaml
 
@@ -128,6 +129,10 @@ def check_connections(config: SystemConfig, comps: dict) -> tuple[list, list]:
         if ok and len(ends) == 2:
             msg = _types_problem(text, src, sv, dst, dv, ends, connection_convert(item)) or \
                 _linear_problem(text, ends[1], connection_delay(item), connection_linear(item))
+            linear = connection_linear(item)
+            if not msg and linear == (1.0, 0.0) and ends[0].type == ends[1].type == "Real":
+                linear, msg = connection_units(text, ends, (comps[src].model, comps[dst].model))
+                msg = msg or _linear_problem(text, ends[1], connection_delay(item), linear)
             if msg:
                 problems.append((loc, msg))
                 ok = False
@@ -143,7 +148,7 @@ def check_connections(config: SystemConfig, comps: dict) -> tuple[list, list]:
         if ok:
             connections.append(Connection(src, sv, dst, dv, ends[1].type,
                                           connection_delay(item), connection_convert(item),
-                                          *connection_linear(item)))
+                                          *linear))
     return connections, problems
 
 

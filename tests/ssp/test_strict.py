@@ -71,7 +71,7 @@ def _mapping_transformation(root):
     (_system_connectors, r"ssd:Connectors is not supported in ssd:System"),
     (_inout, r"kind='inout' is not supported \(supported: calculatedParameter, input, "
              r"output, parameter\)"),
-    (_units_differ, r"-> \w+\.\w+ \[km\]: the connectors. units differ and .km. is not "
+    (_units_differ, r"-> \w+\.\w+ \[km\]: the units differ and .km. is not "
                     r"defined in ssd:Units"),
     (_mapping_transformation, r"ssm:MappingEntry/ssc:LinearTransformation: "
                               r"ssc:LinearTransformation is not supported in ssm:MappingEntry"),

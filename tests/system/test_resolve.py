@@ -136,3 +136,46 @@ def test_factor_and_offset_scale_a_connection(algorithm):
     with pytest.raises(ConfigError, match=r"the algebraic loop of .* goes through the scaled "
                                           r"connection 'g.y -> g.u'"):
         load_system(cfg, models=models)
+
+
+def _with_units(slave, var: str, unit: str, units: dict):
+    """The mock ``slave`` with ``var`` in ``unit`` and the UnitDefinitions ``units``."""
+    import dataclasses
+
+    slave.model.variables[var] = dataclasses.replace(slave.model.variables[var], unit=unit)
+    slave.model.units = units
+    return slave
+
+
+M, KM, S = ((0, 1, 0, 0, 0, 0, 0, 0), 1.0, 0.0), ((0, 1, 0, 0, 0, 0, 0, 0), 1000.0, 0.0), \
+    ((0, 0, 1, 0, 0, 0, 0, 0), 1.0, 0.0)
+
+
+def test_a_yaml_connection_between_units_is_converted_or_refused():
+    """e.y [m] = 5 -> g.u [km]: the FMUs' UnitDefinitions give factor 0.001, so g.u is
+    0.005 and g.y (2 u) 0.01 at every row; [m] -> [s] and an undefined unit are refused
+    naming both units."""
+    from orchestrator.errors import ConfigError
+    from tests import mocks
+
+    def slaves(unit, units):
+        e = _with_units(mocks.Euler("e"), "y", "m", {"m": M})
+        return {"e": e, "g": _with_units(mocks.Gain("g"), "u", unit, units)}
+
+    comps = slaves("km", {"km": KM})
+    cfg = {"components": {"e": {"fmu": "mock", "parameters": {"x0": 5.0}},
+                          "g": {"fmu": "mock"}},
+           "connections": ["e.y -> g.u"], "simulation": {"stop": 0.3, "step": 0.1}}
+    system = load_system(cfg, models={n: s.model for n, s in comps.items()})
+    (c,) = system.connections
+    assert (c.factor, c.offset) == (0.001, 0.0)
+    res = run_system(system, slaves=comps)
+    assert res.ok, res.message
+    np.testing.assert_array_equal(res.columns["g.y"], np.full(4, 2 * 5.0 * 0.001))
+    for unit, units, message in (("s", {"s": S}, r"'e.y -> g.u': \[m\] -> \[s\]: 'm' \(m\) "
+                                  r"and 's' \(s\) are of different dimensions: refused"),
+                                 ("furlong", {}, r"'furlong' is not defined in the FMU's "
+                                  r"UnitDefinitions")):
+        comps = slaves(unit, units)
+        with pytest.raises(ConfigError, match=message):
+            load_system(cfg, models={n: s.model for n, s in comps.items()})
