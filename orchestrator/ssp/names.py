@@ -6,6 +6,7 @@ from xml.etree import ElementTree as ET
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+SSM_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"
 #: the namespace of libcosim's SSP annotations (libcosim matches the prefix ``osp:``)
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 #: gyrobot's own annotations (coupling scheme, order, record); ignored by other tools
@@ -14,10 +15,14 @@ OSP_TYPE = "com.opensimulationplatform"
 GYROBOT_TYPE = "org.gyrobot"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 SSD_NAME = "SystemStructure.ssd"
+#: the SI base units of a unit's exponents, in the order of SSP 1.0 and FMI (BaseUnit)
+SI_BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
-PREFIXES = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "osp": OSP_NS, "gyrobot": GYROBOT_NS}
+PREFIXES = {"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "ssm": SSM_NS, "osp": OSP_NS,
+            "gyrobot": GYROBOT_NS}
 for _prefix, _uri in PREFIXES.items():
     ET.register_namespace(_prefix, _uri)
+
 
 def _q(prefix: str, tag: str) -> str:
     return f"{{{PREFIXES[prefix]}}}{tag}"

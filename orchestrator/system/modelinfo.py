@@ -30,6 +30,15 @@ class Variable:
     max: float | None = None
 
 
+def _unit_definitions(md) -> dict:
+    """A modelDescription's UnitDefinitions as :attr:`ModelInfo.units`."""
+    from orchestrator.ssp.names import SI_BASE
+
+    return {u.name: (tuple(int(getattr(u.baseUnit, k, 0)) for k in SI_BASE),
+                     float(u.baseUnit.factor), float(u.baseUnit.offset))
+            for u in getattr(md, "unitDefinitions", None) or () if u.baseUnit is not None}
+
+
 def _bound(value) -> float | None:
     """A modelDescription ``min``/``max`` attribute as a number (None when absent)."""
     if value is None:
@@ -58,6 +67,9 @@ class ModelInfo:
     #: ``needsCompletedIntegratorStep``, ``canGetAndSetFMUstate``, ``numberOfContinuousStates``,
     #: ``numberOfEventIndicators`` (orchestrator.cosim.me runs it)
     model_exchange: dict[str, object] = field(default_factory=dict)
+    #: unit name -> (SI exponents in ssp.names.SI_BASE order, factor, offset): its
+    #: UnitDefinitions (SI = factor * value + offset)
+    units: dict[str, tuple] = field(default_factory=dict)
 
     def feedthrough_inputs(self, output: str) -> tuple[str, ...]:
         """The inputs an output depends on directly (its direct feedthrough).
@@ -198,7 +210,7 @@ def read_model_info(path: str) -> ModelInfo:
     return ModelInfo(model_name=md.modelName, guid=md.guid, generation_tool=md.generationTool,
                      fmi_version=md.fmiVersion, variables=variables, dependencies=deps,
                      capabilities=caps, default_experiment=default_experiment,
-                     model_exchange=me)
+                     model_exchange=me, units=_unit_definitions(md))
 
 
 

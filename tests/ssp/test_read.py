@@ -15,7 +15,7 @@ from tests.ssp.conftest import NS, _edited
 
 def _transformation(root):
     conn = root.find(".//ssd:Connection", NS)
-    etree.SubElement(conn, f"{{{NS['ssc']}}}LinearTransformation", factor="2")
+    etree.SubElement(conn, f"{{{NS['ssc']}}}BooleanMappingTransformation")
 
 
 def _nested(root):
@@ -28,8 +28,11 @@ def _system_connector(root):
 
 
 @pytest.mark.parametrize("edit, message", [
-    (_transformation, "connection transformations are not supported"),
-    (_nested, "ssd:System elements are not supported"),
+    (_transformation, r"ssd:Connection\[robot\.\w+ -> \w+\.\w+\]/ssc:BooleanMapping"
+                      r"Transformation: ssc:BooleanMappingTransformation is not supported in "
+                      r"ssd:Connection \(supported: ssc:LinearTransformation\)"),
+    (_nested, r"ssd:System\[inner\]: ssd:System is not supported in ssd:Elements \(supported: "
+              r"ssd:Component\)"),
     (_system_connector, "connections to the system's own connectors are not supported"),
 ])
 def test_unsupported_ssp_features_are_reported(edit, message, circle_ssp, tmp_path):

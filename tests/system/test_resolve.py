@@ -110,3 +110,72 @@ def test_an_fmu_instantiable_once_per_process_is_refused_twice():
         "(canBeInstantiatedOnlyOncePerProcess) and a already instantiates it")]
     b.model.guid = "another"  # another FMU: allowed
     assert load_system(cfg, models={"a": a.model, "b": b.model}).components
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_factor_and_offset_scale_a_connection(algorithm):
+    """{connection, convert: Real, factor: 0.5, offset: 3}: the Gain's input is
+    0.5 n + 3 for the Counter's n = 0, 1, ..., so its output (2 u) is n + 6."""
+    from orchestrator.errors import ConfigError
+    from tests import mocks
+
+    conn = {"connection": "c.n -> g.u", "convert": "Real", "factor": 0.5, "offset": 3.0}
+    system, res = mocks.run({"c": mocks.Counter("c"), "g": mocks.Gain("g")}, [conn],
+                            algorithm=algorithm, stop=0.5)
+    assert res.ok, res.message
+    np.testing.assert_array_equal(res.columns["g.y"], np.arange(6) + 6.0)
+    assert system.resolved_dict()["connections"][0] == {**conn, "delay": 0}
+    comps = {"c": mocks.Counter("c"), "g": mocks.Gain("g")}
+    models = {n: s.model for n, s in comps.items()}
+    cfg = {"components": {"c": {"fmu": "mock"}, "g": {"fmu": "mock"}},
+           "connections": [{"connection": "g.y -> g.u", "factor": 2.0, "delay": 1}],
+           "simulation": {"stop": 0.2, "step": 0.1}}
+    with pytest.raises(ConfigError, match="factor/offset and delay cannot be combined"):
+        load_system(cfg, models=models)
+    cfg["connections"] = [{"connection": "g.y -> g.u", "factor": 2.0}]
+    with pytest.raises(ConfigError, match=r"the algebraic loop of .* goes through the scaled "
+                                          r"connection 'g.y -> g.u'"):
+        load_system(cfg, models=models)
+
+
+def _with_units(slave, var: str, unit: str, units: dict):
+    """The mock ``slave`` with ``var`` in ``unit`` and the UnitDefinitions ``units``."""
+    import dataclasses
+
+    slave.model.variables[var] = dataclasses.replace(slave.model.variables[var], unit=unit)
+    slave.model.units = units
+    return slave
+
+
+M, KM, S = ((0, 1, 0, 0, 0, 0, 0, 0), 1.0, 0.0), ((0, 1, 0, 0, 0, 0, 0, 0), 1000.0, 0.0), \
+    ((0, 0, 1, 0, 0, 0, 0, 0), 1.0, 0.0)
+
+
+def test_a_yaml_connection_between_units_is_converted_or_refused():
+    """e.y [m] = 5 -> g.u [km]: the FMUs' UnitDefinitions give factor 0.001, so g.u is
+    0.005 and g.y (2 u) 0.01 at every row; [m] -> [s] and an undefined unit are refused
+    naming both units."""
+    from orchestrator.errors import ConfigError
+    from tests import mocks
+
+    def slaves(unit, units):
+        e = _with_units(mocks.Euler("e"), "y", "m", {"m": M})
+        return {"e": e, "g": _with_units(mocks.Gain("g"), "u", unit, units)}
+
+    comps = slaves("km", {"km": KM})
+    cfg = {"components": {"e": {"fmu": "mock", "parameters": {"x0": 5.0}},
+                          "g": {"fmu": "mock"}},
+           "connections": ["e.y -> g.u"], "simulation": {"stop": 0.3, "step": 0.1}}
+    system = load_system(cfg, models={n: s.model for n, s in comps.items()})
+    (c,) = system.connections
+    assert (c.factor, c.offset) == (0.001, 0.0)
+    res = run_system(system, slaves=comps)
+    assert res.ok, res.message
+    np.testing.assert_array_equal(res.columns["g.y"], np.full(4, 2 * 5.0 * 0.001))
+    for unit, units, message in (("s", {"s": S}, r"'e.y -> g.u': \[m\] -> \[s\]: 'm' \(m\) "
+                                  r"and 's' \(s\) are of different dimensions: refused"),
+                                 ("furlong", {}, r"'furlong' is not defined in the FMU's "
+                                  r"UnitDefinitions")):
+        comps = slaves(unit, units)
+        with pytest.raises(ConfigError, match=message):
+            load_system(cfg, models={n: s.model for n, s in comps.items()})
