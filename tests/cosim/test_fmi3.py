@@ -185,7 +185,8 @@ def test_fmi3_system_problems(fmu_dir, change, expected):
 
 def test_fmi3_dependencies_are_read_not_assumed(fmu_dir):
     """controller.v_cmd does not depend on the input v (its ModelStructure says so): the
-    self-connection is no loop, while tau1 -> v (tau1 depends on v) is one."""
+    self-connection is no loop, while e_x -> x (e_x depends on x; both in m, so the
+    connection passes the unit check) is one."""
     cfg = {"components": {"controller": {"fmu": "controller@fmi3"}},
            "connections": ["controller.v_cmd -> controller.v"],
            "simulation": {"stop": 1.0, "step": 0.01}}
@@ -193,10 +194,10 @@ def test_fmi3_dependencies_are_read_not_assumed(fmu_dir):
     assert "v" not in system.components["controller"].model.dependencies["v_cmd"]
     assert "v" in system.components["controller"].model.dependencies["tau1"]
     assert system.loops == []
-    # tau1 -> v is an algebraic loop (refused before issue 15, solved by the master now)
-    cfg["connections"] = ["controller.tau1 -> controller.v"]
+    # e_x -> x is an algebraic loop (refused before issue 15, solved by the master now)
+    cfg["connections"] = ["controller.e_x -> controller.x"]
     assert load_system(cfg, fmu_dir=fmu_dir).loops == [
-        (["controller"], ["controller.tau1", "controller.v"])]
+        (["controller"], ["controller.e_x", "controller.x"])]
 
 
 # -- Int32 and Boolean channels, Fatal ------------------------------------------------------
