@@ -187,3 +187,22 @@ def test_a_system_run_to_parquet_never_imports_pandas(fixture_fmu, tmp_path):
     df = pd.read_parquet(tmp_path / "o" / "loop.parquet")
     assert df["a.y"].tolist() == pytest.approx([0.95 ** k for k in range(3)], rel=1e-12)
     assert df.attrs["gyrobot"]["status"] == "ok"
+
+
+def test_a_variable_step_run_says_how_it_stepped(fixture_fmu, tmp_path, capsys):
+    """The ok line of a step-controlled run gives its accepted steps and their range, not
+    the fixed grid's count: one row per accepted step, t0 included."""
+    import re
+
+    cfg = loop_system(fixture_fmu, stop=1.0, step=0.05)
+    cfg["simulation"]["step_control"] = {"tolerance": 1e-2}
+    path = tmp_path / "loop.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    code, out, err = gyrobot(capsys, "run", path, "--out", tmp_path / "out", "--in-process")
+    assert code == 0, err
+    m = re.search(r"ok, (\d+) variable steps of (\S+) to (\S+) s \((\d+) rejected\).*; "
+                  r"(\d+) rows", out)
+    assert m, out
+    accepted, low, high, rows = int(m[1]), float(m[2]), float(m[3]), int(m[5])
+    assert rows == accepted + 1 and 0 < low <= high <= 1.0
+    assert "20 steps of 0.05 s" not in out

@@ -31,6 +31,16 @@ def invalid(exc: ConfigError):
     sys.exit(EXIT_INVALID)
 
 
+def steps_text(system, result) -> str:
+    """How a run stepped, for its ok line: ``"10000 steps of 0.001 s"``, or for a variable
+    step its accepted steps and their range (``result.metadata["step_control"]``)."""
+    sc = result.metadata.get("step_control")
+    if not sc:
+        return f"{system.n_steps} steps of {system.h:g} s"
+    return (f"{sc['accepted']} variable steps of {sc['min_h']:.3g} to {sc['max_h']:.3g} s "
+            f"({sc['rejected']} rejected)")
+
+
 def parse_set(values) -> dict:
     out = {}
     for item in values:

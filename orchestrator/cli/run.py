@@ -16,6 +16,7 @@ from orchestrator.cli.common import (
     invalid,
     parse_set,
     show_phases,
+    steps_text,
     supervision_of,
     supervision_options,
 )
@@ -130,7 +131,7 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
             f" s) written to: " + ", ".join(map(str, paths)))
         sys.exit(exit_code_for_signal(requested()) if interrupted else EXIT_RUN_FAILED)
     if not quiet:
-        click.echo(f"{file}: ok, {system.n_steps} steps of {system.h:g} s "
+        click.echo(f"{file}: ok, {steps_text(system, result)} "
                    f"({system.algorithm}, {result.metadata.get('loop')} loop) in "
                    f"{result.wall_time:.2f} s; "
                    + (f"{result.ended}; " if result.ended is not None else "")

@@ -13,6 +13,7 @@ from orchestrator.cli.common import (
     cli,
     err,
     parse_set,
+    steps_text,
     supervision_of,
     supervision_options,
 )
@@ -93,7 +94,7 @@ def simulate(fmu, sets, start, stop, step, signals, interpolation, outputs, out,
         sys.exit(exit_code_for_signal(requested()) if requested() else EXIT_RUN_FAILED)
     if not quiet:
         click.echo("\n  ".join(textwrap.wrap(  # a path is never broken
-            f"{fmu}: ok, {system.n_steps} steps of {system.h:g} s ({result.metadata['loop']} "
+            f"{fmu}: ok, {steps_text(system, result)} ({result.metadata['loop']} "
             f"loop) in {result.wall_time:.2f} s; "
             + (f"{result.ended}; " if result.ended is not None else "") + rows, WIDTH - 2,
             break_long_words=False, break_on_hyphens=False)))
