@@ -79,11 +79,34 @@ def _die_with_parent(parent: int) -> None:
         os._exit(1)
 
 
+#: the exit handler of :func:`_exit_at_once` (kept alive: libc holds only its address)
+_ON_EXIT = []
+
+
+def _exit_at_once() -> None:
+    """glibc: an ``exit()`` called inside an FMU leaves at once, with its status.
+
+    Without this, ``exit()`` runs every handler and library destructor registered before
+    (numpy's BLAS threads, pyarrow's allocator, ...) in a process still in the middle of a
+    call, and now and then one of them crashes: the same FMU was reported as "exited
+    (status 0)" or as "died (SIGSEGV)" from run to run. ``on_exit`` handlers run in the
+    reverse order of registration, so this one runs before everything loaded before it.
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    with contextlib.suppress(Exception):
+        handler = ctypes.CFUNCTYPE(None, ctypes.c_int, ctypes.c_void_p)(
+            lambda status, _arg: os._exit(status))
+        if ctypes.CDLL(None).on_exit(handler, None) == 0:
+            _ON_EXIT.append(handler)
+
+
 def _child(work, write_fd: int, record: Where, parent: int) -> None:
     """The child's side: never returns."""
     code = 0
     try:
         _die_with_parent(parent)
+        _exit_at_once()
         import faulthandler
 
         faulthandler.disable()  # the parent reports the crash, not a traceback dump
