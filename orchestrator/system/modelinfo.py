@@ -125,6 +125,7 @@ def capability_lines(model: ModelInfo) -> list[str]:
               "ScheduledExecution": "Scheduled Execution"}
     out = ["interfaces: " + (", ".join(spaced.get(i, i) for i in caps.get("interfaces", ()))
                              or "none")]
+    out += _model_exchange_lines(model.model_exchange)
     if "modelIdentifier" not in caps:
         return out
     yes = [w for k, w in CAPABILITY_WORDS.items() if caps.get(k) is True]
@@ -134,6 +135,21 @@ def capability_lines(model: ModelInfo) -> list[str]:
     out.append(f"Co-Simulation (modelIdentifier {caps['modelIdentifier']}):")
     out += [f"  yes: {', '.join(yes) or '-'}", f"  no: {', '.join(no) or '-'}"]
     return out + ([f"  {', '.join(other)}"] if other else [])
+
+
+def _model_exchange_lines(me: dict) -> list[str]:
+    """The Model Exchange interface in words (empty without one): what an integrator
+    driving it (``interface: model-exchange``, docs/system.md) has to handle."""
+    if not me:
+        return []
+    yes, no = [], []
+    for key, words in (("canGetAndSetFMUstate", "gets and sets its FMU state"),
+                       ("needsCompletedIntegratorStep", "needs completedIntegratorStep")):
+        (yes if me.get(key) else no).append(words)
+    return [f"Model Exchange (modelIdentifier {me['modelIdentifier']}): "
+            f"{me['numberOfContinuousStates']} continuous state(s), "
+            f"{me['numberOfEventIndicators']} event indicator(s):",
+            f"  yes: {', '.join(yes) or '-'}", f"  no: {', '.join(no) or '-'}"]
 
 
 def read_model_info(path: str) -> ModelInfo:

@@ -40,7 +40,55 @@ def test_declared_type_units_interfaces_and_capability_words():
     assert (mi.variables["h"].unit, mi.variables["v"].unit) == ("m", "m/s")
     lines = capability_lines(mi)
     assert lines[0] == "interfaces: Model Exchange, Co-Simulation"
+    # the Model Exchange interface, against the file's own XML (2 states h, v; 1 indicator)
+    me = _me_element(path)
+    assert lines[1] == (f"Model Exchange (modelIdentifier {me.get('modelIdentifier')}): "
+                        "2 continuous state(s), 1 event indicator(s):")
+    # FMI 2.0: completedIntegratorStepNotNeeded defaults to false, and this file leaves it out
+    assert me.get("canGetAndSetFMUstate") == "true"
+    assert me.get("completedIntegratorStepNotNeeded") is None
+    assert lines[2] == "  yes: gets and sets its FMU state, needs completedIntegratorStep"
+    assert lines[3] == "  no: -"
+    lines = lines[:1] + lines[4:]
     assert lines[1] == "Co-Simulation (modelIdentifier BouncingBall):"
     assert "gets and sets its FMU state" in lines[2] and lines[2].startswith("  yes: ")
     assert "needs an execution tool" in lines[3] and lines[3].startswith("  no: ")
     assert lines[4] == "  maxOutputDerivativeOrder=0"
+
+
+def _me_element(path):
+    """The <ModelExchange> element of an FMU's modelDescription.xml, read with the
+    standard library (not fmpy)."""
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    with zipfile.ZipFile(path) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    return root.find("ModelExchange")
+
+
+def test_model_exchange_only_fmu_has_no_co_simulation_lines(tmp_path):
+    """An FMU with its Co-Simulation interface removed (VanDerPol, FMI 3.0) shows only its
+    Model Exchange interface: 2 states, 0 event indicators, as its XML declares."""
+    import re
+    import zipfile
+
+    from orchestrator.system.modelinfo import capability_lines, read_model_info
+    from tests.systems import REFERENCE_FMUS
+
+    src = REFERENCE_FMUS / "fmi3" / "VanDerPol.fmu"
+    if not src.is_file():
+        pytest.skip(f"no Reference FMUs at {REFERENCE_FMUS}")
+    dst = tmp_path / "VanDerPolME.fmu"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "modelDescription.xml":
+                data = re.sub(rb"<CoSimulation.*?/>", b"", data, flags=re.S)
+            zout.writestr(item, data)
+    lines = capability_lines(read_model_info(dst))
+    assert lines == ["interfaces: Model Exchange",
+                     "Model Exchange (modelIdentifier VanDerPol): 2 continuous state(s), "
+                     "0 event indicator(s):",
+                     "  yes: gets and sets its FMU state",
+                     "  no: needs completedIntegratorStep"]
