@@ -119,7 +119,10 @@ FIXTURES = Path(__file__).parent / "fixtures"
 DEPENDENCIES = {
     "ramp_integrator.py": {"y": [], "count": []},
     "gain.py": {"y": ["u"], "echo": []},
+    "stepped_gain.py": {"y": ["u"]},
 }
+#: fixture script -> pythonfmu's model options it is built with
+OPTIONS = {"stepped_gain.py": {"canGetAndSetFMUstate": True}}
 
 
 def _declare_dependencies(fmu: Path, deps: dict) -> None:
@@ -147,7 +150,8 @@ def fixture_fmu(tmp_path_factory):
 
     def build(script):
         if script not in built:
-            path = Path(FmuBuilder.build_FMU(FIXTURES / script, dest=out / Path(script).stem))
+            path = Path(FmuBuilder.build_FMU(FIXTURES / script, dest=out / Path(script).stem,
+                                             **OPTIONS.get(script, {})))
             _declare_dependencies(path, DEPENDENCIES[script])
             built[script] = path
         return built[script]

@@ -112,6 +112,19 @@ class Affine(MockSlave):
         pass
 
 
+class SteppedAffine(MockSlave):
+    """y = k u + c (1 + t) computed in doStep only (as a pythonfmu slave computes its
+    outputs), with u the input held over the step and t its end: a refresh cannot see the
+    feedthrough; it saves and restores its state, so ``loops.method: redo-step`` can."""
+
+    VARIABLES = Affine.VARIABLES
+    DEPENDENCIES = Affine.DEPENDENCIES
+    CAN_GET_SET_STATE = True
+
+    def step(self, t, h):
+        self.y = self.k * self.u + self.c * (1.0 + t + h)
+
+
 def affine_loop(ka, ca, kb, cb, t):
     """The fixed point of a.y = ka b.y + ca (1 + t), b.y = kb a.y + cb (1 + t)."""
     ya = (ka * cb + ca) * (1.0 + t) / (1.0 - ka * kb)

@@ -26,7 +26,9 @@ computed, never accumulated, and the last grid point is ``stop`` exactly. Inputs
   input holds it all through step k (refreshes included); it is no feedthrough edge.
 - **Algebraic loops** (reference loop only): wherever the refresh would refresh an FMU
   of a loop (at the end of the step, Gauss-Seidel's ``pre``), the whole loop is solved
-  instead (:mod:`orchestrator.cosim.loops`), once per refresh pass.
+  instead (:mod:`orchestrator.cosim.loops`), once per refresh pass. A ``redo-step`` loop
+  is instead stepped as one slot where its first FMU would step (Jacobi: after the other
+  FMUs' inputs are set), redone until it converges; its FMUs are never refreshed.
 - **Recorded-only outputs** (recorded, connected to nothing) are read at the end of a
   step some observer observes, after every other read of that step (an FMU with
   ``m > 1``: at the end of its own step if an observed count falls before its next one).
@@ -99,15 +101,39 @@ def refresh(p, sp, t: float) -> None:
 def refresh_all(p, indices, t: float) -> None:
     """Feedthrough refresh of the slaves ``indices`` in order, where the plan has
     algebraic loops: the first FMU of a loop met solves that loop
-    (:meth:`~orchestrator.cosim.loops.LoopSolver.solve`), its other FMUs are skipped."""
+    (:meth:`~orchestrator.cosim.loops.LoopSolver.solve`), its other FMUs are skipped; the
+    FMUs of a ``redo-step`` loop are skipped (their outputs are those of their converged
+    step)."""
     done = set()
     for i in indices:
         solver = p.loops.get(i)
         if solver is None:
             refresh(p, p.slave_plans[i], t)
-        elif id(solver) not in done:
+        elif id(solver) not in done and not solver.redo:
             done.add(id(solver))
             solver.solve(p, t)
+
+
+def redo_loops(p, slots):
+    """The ``redo-step`` loop solvers among ``slots`` (in order, each once) and the slave
+    indices of their FMUs."""
+    solvers = {}
+    for sp in slots:
+        solver = p.loops.get(sp.index)
+        if solver is not None and solver.redo:
+            solvers.setdefault(id(solver), solver)
+    members = {m.index for s in solvers.values() for m in s.members}
+    return list(solvers.values()), members
+
+
+def step_redone(p, solver, k: int, t: float) -> None:
+    """A ``redo-step`` loop's step k (Gauss-Seidel: the stale feedthrough FMUs upstream of
+    its FMUs refreshed first), redone until it converges
+    (:meth:`~orchestrator.cosim.loops.LoopSolver.redo_step`)."""
+    own = {m.index for m in solver.members}
+    upstream = [j for m in solver.members for j in p.pre[m.index] if j not in own]
+    refresh_all(p, list(dict.fromkeys(upstream)), t)
+    solver.redo_step(p, k, step)
 
 
 def observed_within(observers, n: int, m: int) -> bool:
@@ -144,15 +170,26 @@ def do_step(p, k: int, observers=(), after: int = -1) -> None:
         p.hold_delayed()
     if p.algorithm in JACOBI:  # every input from t_k: all set, all step, all read
         starting = [sp for sp in slots[after + 1:] if k % sp.m == 0]
+        redone, members = redo_loops(p, starting) if p.loops else ((), ())
+        starting = [sp for sp in starting if sp.index not in members]
         for sp in starting if after < 0 else ():
             set_inputs(p, sp, t)
+        for solver in redone:  # a redo-step loop: stepped until it converges, outputs read
+            solver.redo_step(p, k, step)
         for sp in starting:
             step(p, sp, t, k)
         for sp in slots:
-            if n % sp.m == 0:
+            if n % sp.m == 0 and sp.index not in members:
                 get_outputs(p, sp, t + h)
     else:  # Gauss-Seidel: one slot after the other
+        redone = set()
         for sp in slots[max(after, 0):]:
+            solver = p.loops.get(sp.index) if p.loops else None
+            if solver is not None and solver.redo:  # its loop stepped at its first FMU
+                if id(solver) not in redone:
+                    redone.add(id(solver))
+                    step_redone(p, solver, k, t)
+                continue
             if k % sp.m == 0 and after < 0:
                 if p.loops:
                     refresh_all(p, p.pre[sp.index], t)

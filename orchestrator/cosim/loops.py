@@ -21,13 +21,29 @@ until ``|r_i| <= tolerance * (1 + |G(u_i)|)`` for every input, or the run fails 
 hold ``G(u_i)`` and the FMUs the inputs ``u_i`` (within the tolerance of each other).
 For a linear loop with one tear input, Aitken's step is the secant step: the third
 evaluation of ``G`` confirms the fixed point.
+
+``loops.method: redo-step`` (:meth:`LoopSolver.redo_step`) iterates the loop's *step*
+instead, for FMUs whose outputs change only in doStep (a refresh cannot see their
+feedthrough): the loop's FMUs save their state (fmi2GetFMUstate) at t_k; ``G(u)`` steps
+them one after the other from t_k with the tear inputs held at ``u`` (the other inputs
+gathered as in ``G`` above) and reads their outputs at t_{k+1}; between two evaluations
+they are rolled back (fmi2SetFMUstate). The same iteration and test as above, from
+``u_0`` = the tear inputs' sources at t_k; the step of the converged iterate is kept. So
+the inputs held over step k equal their sources at t_{k+1} (an implicit coupling).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from orchestrator.cosim.failures import GET_REFRESH, SET_REFRESH, check_status
+from orchestrator.cosim import where as _where
+from orchestrator.cosim.failures import (
+    GET_OUTPUTS,
+    GET_REFRESH,
+    SET_INPUTS,
+    SET_REFRESH,
+    check_status,
+)
 from orchestrator.errors import Failure, RunFailedError
 
 #: Failure.call and .status of a loop that did not converge
@@ -55,10 +71,12 @@ class LoopSolver:
         ``"aitken"`` or ``"none"``.
     """
 
-    def __init__(self, p, members, inputs, tolerance, max_iterations, acceleration):
+    def __init__(self, p, members, inputs, tolerance, max_iterations, acceleration,
+                 method="refresh"):
         self.members = [p.slave_plans[i] for i in members]
         self.tolerance, self.max_iterations = float(tolerance), int(max_iterations)
         self.aitken = acceleration == "aitken"
+        self.redo = method == "redo-step"  # iterate the step (redo_step), not a refresh
         #: per member: (its positions in its in_real_buf, their slice of the vector u)
         self._where = []
         src, self.names = [], []  # u's entries: their sources' store indices, their names
@@ -75,6 +93,14 @@ class LoopSolver:
         self._src = np.array(src, dtype=np.intp)
         self.solves = self.iterations = self.most = 0
 
+    def _gather(self, p, sp, pos, part, u) -> None:
+        """``sp``'s inputs from the stores, its tear inputs from ``u``."""
+        if sp.in_real_idx is not None:
+            np.take(p.real_store, sp.in_real_idx, out=sp.in_real_buf)
+            sp.in_real_buf[pos] = u[part]
+        if sp.in_int_idx is not None:
+            np.take(p.int_store, sp.in_int_idx, out=sp.in_int_buf)
+
     def _apply(self, p, u, t: float) -> np.ndarray:
         """``G(u)``: the loop's FMUs one after the other, each with its inputs from the
         stores (so from the FMUs before it in this pass) but the tear inputs, set to
@@ -82,14 +108,95 @@ class LoopSolver:
         if p.conversions is not None:
             p.convert()
         for sp, (pos, part) in zip(self.members, self._where, strict=True):
-            if sp.in_real_idx is not None:
-                np.take(p.real_store, sp.in_real_idx, out=sp.in_real_buf)
-                sp.in_real_buf[pos] = u[part]
-            if sp.in_int_idx is not None:
-                np.take(p.int_store, sp.in_int_idx, out=sp.in_int_buf)
+            self._gather(p, sp, pos, part, u)
             check_status(p, sp.index, SET_REFRESH, sp.slave.push(), t)
             check_status(p, sp.index, GET_REFRESH, sp.slave.pull(), t)
         return p.real_store[self._src]
+
+    def _stepped(self, p, u, t: float, k: int, step) -> np.ndarray:
+        """``G(u)`` of ``redo-step``: the loop's FMUs stepped from ``t`` = t_k one after the
+        other (``step(p, sp, t, k)``, :func:`orchestrator.cosim.loop.step`), each with its
+        tear inputs held at ``u``, and their outputs at t_{k+1} read."""
+        t1 = p.time(k + 1)
+        if p.conversions is not None:
+            p.convert()
+        for sp, (pos, part) in zip(self.members, self._where, strict=True):
+            self._gather(p, sp, pos, part, u)
+            _where.mark(sp.index, _where.CODE_OF[SET_INPUTS], t)
+            check_status(p, sp.index, SET_INPUTS, sp.slave.push(), t)
+            step(p, sp, t, k)
+            _where.mark(sp.index, _where.CODE_OF[GET_OUTPUTS], t1)
+            check_status(p, sp.index, GET_OUTPUTS, sp.slave.pull(), t1)
+        return p.real_store[self._src]
+
+    def redo_step(self, p, k: int, step) -> int:
+        """Step k of the loop's FMUs, redone until the loop converges (``redo-step``, see
+        the module docstring); afterwards they are at t_{k+1} with the converged inputs and
+        their outputs are in the stores.
+
+        Parameters
+        ----------
+        p : Plan
+            The plan, initialised.
+        k : int
+            The step index (from t_k = ``p.time(k)`` [s] to t_{k+1}).
+        step : callable
+            ``step(p, sp, t, k)``: one FMU's doStep (:func:`orchestrator.cosim.loop.step`).
+
+        Returns
+        -------
+        int
+            The iterations (steps of the loop) it took.
+
+        Raises
+        ------
+        RunFailedError
+            As :meth:`solve`, at t_k.
+        """
+        t = p.time(k)
+        states = [sp.slave.get_state() for sp in self.members]
+        try:
+            u = p.real_store[self._src]
+            w, r_prev = 1.0, None
+            for it in range(1, self.max_iterations + 1):
+                if it > 1:
+                    for sp, st in zip(self.members, states, strict=True):
+                        sp.slave.set_state(st)
+                g = self._stepped(p, u, t, k, step)
+                r = g - u
+                if not np.all(np.isfinite(r)):
+                    break
+                if np.all(np.abs(r) <= self.tolerance * (1.0 + np.abs(g))):
+                    return self._solved(it)
+                w, r_prev, u = self._next(w, r, r_prev, u)
+            raise self._not_converged(it, r, t)
+        finally:
+            for sp, st in zip(self.members, states, strict=True):
+                sp.slave.free_state(st)
+
+    def _solved(self, it: int) -> int:
+        self.solves += 1
+        self.iterations += it
+        self.most = max(self.most, it)
+        return it
+
+    def _next(self, w, r, r_prev, u):
+        """The next relaxation weight (Aitken), residual memory and iterate."""
+        if self.aitken and r_prev is not None:
+            dr = r - r_prev
+            den = float(dr @ dr)
+            if den > 0.0:
+                w = -w * float(r_prev @ dr) / den
+        return w, r, u + w * r
+
+    def _not_converged(self, it, r, t) -> RunFailedError:
+        worst = int(np.argmax(np.abs(r))) if np.all(np.isfinite(r)) else 0
+        return RunFailedError(Failure(
+            "master", LOOP_CALL, t, NOT_CONVERGED,
+            f"the loop of {', '.join(self.names)} did not converge in {it} iterations: "
+            f"residual max |G(u) - u| = {float(np.max(np.abs(r))):.3g} at {self.names[worst]} "
+            f"(tolerance {self.tolerance:g} x (1 + |u|); loops.tolerance, "
+            f"loops.max_iterations)"))
 
     def solve(self, p, t: float) -> int:
         """Solve the loop at ``t`` [s] (see the module docstring).
@@ -120,28 +227,15 @@ class LoopSolver:
             if not np.all(np.isfinite(r)):
                 break
             if np.all(np.abs(r) <= self.tolerance * (1.0 + np.abs(g))):
-                self.solves += 1
-                self.iterations += it
-                self.most = max(self.most, it)
-                return it
-            if self.aitken and r_prev is not None:
-                dr = r - r_prev
-                den = float(dr @ dr)
-                if den > 0.0:
-                    w = -w * float(r_prev @ dr) / den
-            u, r_prev = u + w * r, r
-        worst = int(np.argmax(np.abs(r))) if np.all(np.isfinite(r)) else 0
-        raise RunFailedError(Failure(
-            "master", LOOP_CALL, t, NOT_CONVERGED,
-            f"the loop of {', '.join(self.names)} did not converge in {it} iterations: "
-            f"residual max |G(u) - u| = {float(np.max(np.abs(r))):.3g} at {self.names[worst]} "
-            f"(tolerance {self.tolerance:g} x (1 + |u|); loops.tolerance, "
-            f"loops.max_iterations)"))
+                return self._solved(it)
+            w, r_prev, u = self._next(w, r, r_prev, u)
+        raise self._not_converged(it, r, t)
 
     def stats(self) -> dict:
-        """The metadata entry of this loop: its inputs, the solves, the iterations in all
-        and the most of one solve."""
-        return {"inputs": list(self.names), "solves": self.solves,
+        """The metadata entry of this loop: its method, its inputs, the solves, the
+        iterations in all and the most of one solve."""
+        return {"method": "redo-step" if self.redo else "refresh",
+                "inputs": list(self.names), "solves": self.solves,
                 "iterations": self.iterations, "max_iterations_used": self.most}
 
 
@@ -172,7 +266,7 @@ def loop_solvers(p, system) -> dict:
         inputs = [(index[c.dst], c.dst_var, index[c.src]) for c in system.connections
                   if f"{c.dst}.{c.dst_var}" in on and f"{c.src}.{c.src_var}" in on]
         solver = LoopSolver(p, members, sorted(inputs), cfg.tolerance, cfg.max_iterations,
-                            cfg.acceleration)
+                            cfg.acceleration, cfg.method)
         for i in members:
             out[i] = solver
     return out

@@ -27,6 +27,8 @@ class MockSlave(Slave):
     VARIABLES: tuple = ()
     DEPENDENCIES: dict = {}
     MODEL_NAME = "Mock"
+    #: whether it saves and restores its state (:meth:`get_state`, the variables and time)
+    CAN_GET_SET_STATE = False
 
     def __init__(self, name: str, **values):
         self.name = name
@@ -41,7 +43,8 @@ class MockSlave(Slave):
         deps = {n: tuple(self.DEPENDENCIES.get(n, ())) for n, v in variables.items()
                 if v.causality == "output"}
         self.model = ModelInfo(self.MODEL_NAME, f"mock-{type(self).__name__}", "mock", "2.0",
-                               variables, deps)
+                               variables, deps,
+                               capabilities={"canGetAndSetFMUstate": self.CAN_GET_SET_STATE})
         for k, val in values.items():
             setattr(self, k, val)
         self.calls = []
@@ -110,6 +113,35 @@ class MockSlave(Slave):
         """
         self.compute()
         return getattr(self, name)
+
+    @property
+    def can_get_set_state(self) -> bool:
+        """:data:`CAN_GET_SET_STATE`."""
+        return self.CAN_GET_SET_STATE
+
+    def get_state(self) -> dict:
+        """The values of every variable and ``time`` (a new dict; as FMUState.get_state).
+
+        Raises
+        ------
+        SlaveError
+            The class does not declare :data:`CAN_GET_SET_STATE`.
+        """
+        if not self.CAN_GET_SET_STATE:
+            raise SlaveError(self.name, "get the FMU state", ERROR, "no canGetAndSetFMUstate")
+        self.calls.append("get_state")
+        return {n: getattr(self, n) for n in (*self.model.variables, "time")
+                if hasattr(self, n)}
+
+    def set_state(self, state: dict) -> None:
+        """Restore a state of :meth:`get_state` (any number of times)."""
+        self.calls.append("set_state")
+        for n, v in state.items():
+            setattr(self, n, v)
+
+    def free_state(self, state) -> None:
+        """Release a state of :meth:`get_state` (nothing to release)."""
+        self.calls.append("free_state")
 
     def terminate(self):
         self.calls.append("terminate")

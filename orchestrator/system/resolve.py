@@ -32,6 +32,7 @@ from orchestrator.system.graph import (
     fmu_edges,
     variable_edges,
 )
+from orchestrator.system.interface import MODEL_EXCHANGE, chosen_interface
 from orchestrator.system.modelinfo import NUMERIC_TYPES, ModelInfo
 from orchestrator.system.record import check_record, check_record_interval, record_size_problem
 from orchestrator.system.resolved import Connection, ResolvedSystem
@@ -231,6 +232,7 @@ def check_graph(config: SystemConfig, comps: dict, connections) -> tuple[tuple, 
     feedthrough = feedthrough_inputs(models, none)
     loops = algebraic_loops(variable_edges(models, connections, none))
     problems = [("connections", p) for p in loop_problems(loops, comps, connections)]
+    problems += [("loops.method", p) for p in loop_rollback_problems(loops, comps, config)]
     if not comps or problems:
         return (feedthrough, list(comps), loops), problems
     order, left = condensed_order(list(comps), fmu_edges(comps, connections, feedthrough),
@@ -283,6 +285,26 @@ def loop_problems(loops, comps: dict, connections) -> list[str]:
         if odd:
             out.append(f"the algebraic loop of {cycle} holds {odd[0]}, which is decimated or a "
                        f"signals component: only FMUs with step_multiple 1 are iterated")
+    return out
+
+
+def loop_rollback_problems(loops, comps: dict, config: SystemConfig) -> list[str]:
+    """With ``loops.method: redo-step``: the FMUs of a loop that cannot roll a step back
+    (no canGetAndSetFMUstate on the interface they run through)."""
+    if config.loops.method != "redo-step":
+        return []
+    out = []
+    for insts, variables in loops:
+        for n in insts:
+            model = comps[n].model
+            interface, _ = chosen_interface(config.components[n].interface, model)
+            me = interface == MODEL_EXCHANGE and model.model_exchange
+            caps = model.model_exchange if me else model.capabilities
+            if not caps.get("canGetAndSetFMUstate"):
+                out.append(f"redo-step: {n}, on the algebraic loop of {', '.join(variables)}, "
+                           f"cannot roll a step back (its FMU does not declare "
+                           f"canGetAndSetFMUstate); use method: refresh, or break the loop "
+                           f"with 'delay: 1'")
     return out
 
 

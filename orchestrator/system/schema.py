@@ -241,6 +241,8 @@ class RecordConfig(_Strict):
 
 #: the defaults of ``loops:`` (docs/system.md, "Algebraic loops")
 LOOP_TOLERANCE, LOOP_MAX_ITERATIONS, LOOP_ACCELERATIONS = 1e-10, 100, ("aitken", "none")
+#: how a loop is iterated: refreshes at a communication point, or its step redone
+LOOP_METHODS = ("refresh", "redo-step")
 
 
 class LoopsConfig(_Strict):
@@ -254,6 +256,12 @@ class LoopsConfig(_Strict):
     acceleration: Literal[LOOP_ACCELERATIONS] = Field(
         LOOP_ACCELERATIONS[0], description="aitken (dynamic relaxation) or none (plain "
                                            "fixed-point iteration)")
+    method: Literal[LOOP_METHODS] = Field(
+        LOOP_METHODS[0], description="refresh (the loop's FMUs' inputs set and outputs read "
+                                     "again at each communication point, no step) or "
+                                     "redo-step (the loop's FMUs stepped, rolled back and "
+                                     "stepped again until the inputs held over the step equal "
+                                     "their sources at its end; needs canGetAndSetFMUstate)")
 
 
 class SystemConfig(_Strict):

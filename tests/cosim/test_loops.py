@@ -212,3 +212,98 @@ def test_a_type_mismatch_names_the_conversion_key():
     with pytest.raises(ConfigError, match="convert: Real takes an Integer or Boolean source "
                                           "to a Real target; g.y is Real, g.u is Real"):
         load_system(cfg, models=models)
+
+
+def stepped(ka, ca, kb, cb, can=True):
+    a, b = mocks.SteppedAffine("a", k=ka, c=ca), mocks.SteppedAffine("b", k=kb, c=cb)
+    if not can:
+        b.CAN_GET_SET_STATE = False
+        b.model.capabilities["canGetAndSetFMUstate"] = False
+    return {"a": a, "b": b}
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize(("ka", "kb"), [(0.5, -1.5), (2.0, 0.9)], ids=["contracting", "expanding"])
+def test_redo_step_puts_fmus_that_compute_in_dostep_at_the_fixed_point(algorithm, ka, kb):
+    """FMUs whose outputs change only in doStep (SteppedAffine): with ``method:
+    redo-step`` every row after t0 holds the analytic fixed point of the loop at its time
+    (the inputs held over step k equal their sources at t_{k+1}); the refresh method
+    cannot see the feedthrough and lags (its b.y follows a.y of the step before, as a
+    Gauss-Seidel sweep without iteration would)."""
+    ca, cb = 1.0, 2.0
+    system, res = mocks.run(stepped(ka, ca, kb, cb), LOOP, algorithm=algorithm, stop=0.5,
+                            loops={"method": "redo-step"})
+    assert res.ok, res.message
+    assert res.metadata["loop"] == "python"
+    t = res.columns["time"]
+    ya, yb = mocks.affine_loop(ka, ca, kb, cb, t)
+    np.testing.assert_allclose(res.columns["a.y"][1:], ya[1:], rtol=1e-9, atol=0)
+    np.testing.assert_allclose(res.columns["b.y"][1:], yb[1:], rtol=1e-9, atol=0)
+    assert (res.columns["a.y"][0], res.columns["b.y"][0]) == (0.0, 0.0)  # no step at t0
+    stats = res.metadata["loops"][0]
+    assert stats["method"] == "redo-step" and stats["inputs"] == ["a.u"]
+    # the t0 solve (by refresh, in the initialisation) and one redone step per step
+    assert stats["solves"] == len(t) and 2 <= stats["max_iterations_used"] <= 4
+    _, lag = mocks.run(stepped(ka, ca, kb, cb), LOOP, algorithm=algorithm, stop=0.5)
+    assert lag.ok and lag.metadata["loops"][0]["method"] == "refresh"
+    assert not np.allclose(lag.columns["a.y"][1:], ya[1:], rtol=1e-3)
+
+
+def test_redo_step_rolls_back_every_iteration_but_the_last():
+    comps = stepped(0.5, 1.0, -1.5, 2.0)
+    _, res = mocks.run(comps, LOOP, stop=0.3, loops={"method": "redo-step"})
+    assert res.ok, res.message
+    stats = res.metadata["loops"][0]
+    assert stats["solves"] == 4  # t0 (refresh, 1 iteration: the outputs do not move) + 3 steps
+    for s in comps.values():
+        assert s.calls.count("get_state") == s.calls.count("free_state") == 3
+        # rolled back before every evaluation but the first of each step
+        assert s.calls.count("set_state") == stats["iterations"] - 1 - 3
+
+
+def test_redo_step_that_does_not_converge_fails_naming_the_loop_at_t_k():
+    _, res = mocks.run(stepped(2.0, 1.0, 0.9, 2.0), LOOP, stop=0.3,
+                       loops={"method": "redo-step", "acceleration": "none",
+                              "max_iterations": 20})
+    assert not res.ok and res.rows == 1  # the t0 row (its loop is solved by refresh)
+    f = res.failure
+    assert (f.instance, f.call, f.status, f.time) == ("master", "algebraic loop",
+                                                      "not converged", 0.0)
+    assert f.message.startswith("the loop of a.u did not converge in 20 iterations")
+
+
+def test_redo_step_needs_every_fmu_of_the_loop_to_roll_back():
+    comps = stepped(0.5, 1.0, -1.5, 2.0, can=False)
+    cfg = {"components": {"a": {"fmu": "mock"}, "b": {"fmu": "mock"}}, "connections": LOOP,
+           "simulation": {"stop": 0.2, "step": 0.1}, "loops": {"method": "redo-step"}}
+    with pytest.raises(ConfigError, match=r"loops.method: redo-step: b, on the algebraic loop "
+                                          r"of a.u, a.y, b.u, b.y, cannot roll a step back \(its "
+                                          r"FMU does not declare canGetAndSetFMUstate\)"):
+        load_system(cfg, models={n: s.model for n, s in comps.items()})
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_redo_step_with_real_fmus_rolled_back_by_fmi2_get_set_fmustate(fixture_fmu, algorithm):
+    """Two pythonfmu FMUs (tests/fixtures/stepped_gain.py) computing y = k u + c (1 + t) in
+    doStep, in a cycle: with redo-step (fmi2GetFMUstate / fmi2SetFMUstate between the
+    iterations) every row after t0 is the analytic fixed point; with the default refresh
+    the loop lags."""
+    from orchestrator import run_system
+
+    ka, ca, kb, cb = 2.0, 1.0, 0.9, 2.0
+    path = str(fixture_fmu("stepped_gain.py"))
+    cfg = {"components": {n: {"fmu": path, "validate": False, "parameters": {"k": k, "c": c}}
+                          for n, k, c in (("a", ka, ca), ("b", kb, cb))},
+           "connections": LOOP,
+           "simulation": {"stop": 0.5, "step": 0.1, "algorithm": algorithm},
+           "loops": {"method": "redo-step"}}
+    res = run_system(load_system(cfg))
+    assert res.ok, res.message
+    t = res.columns["time"]
+    ya, yb = mocks.affine_loop(ka, ca, kb, cb, t)
+    np.testing.assert_allclose(res.columns["a.y"][1:], ya[1:], rtol=1e-9)
+    np.testing.assert_allclose(res.columns["b.y"][1:], yb[1:], rtol=1e-9)
+    assert res.metadata["loops"][0]["method"] == "redo-step"
+    del cfg["loops"]
+    lag = run_system(load_system(cfg))
+    assert lag.ok and not np.allclose(lag.columns["a.y"][1:], ya[1:], rtol=1e-3)
