@@ -115,7 +115,7 @@ def test_the_defaults_of_the_grid():
     assert (system.t0, system.stop, system.n_steps) == (0.0, 2.0, DEFAULT_STEPS)
     assert system.record == [("Feedthrough", v) for v in (
         "Float64_continuous_output", "Float64_discrete_output", "Int32_output",
-        "Boolean_output", "Enumeration_output")]
+        "Boolean_output", "String_output", "Enumeration_output")]
 
 
 FT = REFERENCE / "fmi2" / "Feedthrough.fmu"
@@ -154,19 +154,20 @@ def test_run_of_an_fmu_points_to_simulate(capsys):
                    f"'gyrobot simulate {FT}' (--set, --stop, --input ...)\n")
 
 
-def test_the_reference_table_of_fmi3_integer_types_is_refused_by_column(capsys, tmp_path):
-    """Feedthrough_in.csv drives FMI 3.0 Int8 ... UInt64 inputs: the master transfers
-    Float64, Int32 and Boolean only, so every other column is refused by name."""
+def test_the_reference_table_of_fmi3_integer_types_runs(capsys, tmp_path):
+    """Feedthrough_in.csv drives every FMI 3.0 Int8 ... UInt64 input (each type's minimum,
+    then its maximum): the CSV written holds the extremes exactly (the comparison with
+    fmpy at every row is tests/cosim/test_types.py)."""
     code, _, err = gyrobot(capsys, "simulate", REFERENCE / "fmi3" / "Feedthrough.fmu",
                            "--input", FIXTURES / "Feedthrough_in.csv", "--out",
                            tmp_path / "r.csv")
-    assert code == 2 and not (tmp_path / "r.csv").exists()
-    refused = [line for line in err.splitlines() if line.startswith("  --input: ")]
-    assert [line.split("'")[1] for line in refused] == [
-        f"signals.{t}_input -> Feedthrough.{t}_input"
-        for t in ("Int8", "UInt8", "Int16", "UInt16", "UInt32", "Int64", "UInt64")]
-    assert refused[0].endswith("Int8 variables cannot be connected (Real, Integer and "
-                               "Boolean can)")
+    assert code == 0, err
+    ours = pd.read_csv(tmp_path / "r.csv", dtype=str)
+    table = pd.read_csv(FIXTURES / "Feedthrough_in.csv", dtype=str)
+    for column in table.columns[1:]:
+        out = ours[f"Feedthrough.{column.replace('_input', '_output')}"]
+        assert out.iloc[-1] == table[column].iloc[-1], column
+        assert out.iloc[0] == table[column].iloc[0], column
 
 
 def test_its_int32_column_as_fmpy(tmp_path):

@@ -187,6 +187,14 @@ class FMUInstance(FMUState, Slave):
         self.do_step = self._make_do_step()
         self._bound_fns = self._stepping_fns()
 
+    def bind_values(self, *args) -> None:
+        """As :meth:`Slave.bind_values <orchestrator.cosim.slave.Slave.bind_values>`, by
+        raw calls (:func:`orchestrator.cosim.valuecalls.bound_value_calls`); the compiled
+        loop then does not run this instance (its bound calls are no C calls)."""
+        from orchestrator.cosim.valuecalls import bound_value_calls
+
+        self.add_calls(*bound_value_calls(self, *args))
+
     def _stepping_fns(self) -> tuple:
         return (*(getattr(self, side) for side in SIDES), self.do_step)
 

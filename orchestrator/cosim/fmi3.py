@@ -46,6 +46,13 @@ from orchestrator.cosim import fmulog
 from orchestrator.cosim.fmi2 import FMUInstance
 from orchestrator.cosim.native.lib import FMI3, FMI3_GET_BOOLEAN, FMI3_SET_BOOLEAN
 from orchestrator.cosim.slave import DISCARD, ERROR, FATAL, WARNING
+from orchestrator.cosim.valuecalls import (
+    FMI3_VALUE_TYPES,
+    as_value,
+    fmi3_value_prototypes,
+    raw_get,
+    raw_set,
+)
 from orchestrator.errors import SlaveError
 from orchestrator.system.modelinfo import ModelInfo
 
@@ -76,7 +83,8 @@ def _prototypes() -> dict:
         **{f"fmi3{verb}{typ}": (_st, [_inst, _vr, _c.c_size_t, _P(ctype), _c.c_size_t])
            for verb in ("Get", "Set")
            for typ, ctype in (("Float64", _c.c_double), ("Int32", _c.c_int32),
-                              ("Boolean", _b), ("String", _c.c_char_p))},
+                              ("Boolean", _b))},
+        **fmi3_value_prototypes(_inst, _vr, _st),  # String, Binary, Float32, Int8 ...
     }
 
 
@@ -164,16 +172,16 @@ class FMU3Slave(FMUInstance):
         ----------
         name : str
             The variable's name.
-        value : float, int, bool or str
-            Converted to the variable's type (``float``, ``int``, ``bool``, UTF-8 text).
+        value : float, int, bool, str or bytes
+            Converted to the variable's type (``float``, ``int``, ``bool``, UTF-8 text;
+            a Binary as bytes or hexadecimal text).
 
         Raises
         ------
         KeyError
             No variable ``name`` in the model description.
         SlaveError
-            A type other than Real, Integer, Boolean or String, or the FMU returned a
-            status above warning.
+            An array or Clock, or the FMU returned a status above warning.
         """
         var = self.model.variables[name]
         vr = (ctypes.c_uint * 1)(var.vr)
@@ -181,8 +189,11 @@ class FMU3Slave(FMUInstance):
             suffix, ctype = FMI3_TYPES[var.type]
             cast = float if var.type == "Real" else int if var.type == "Integer" else bool
             arr = (ctype * 1)(cast(value))
-        elif var.type == "String":
-            suffix, arr = "String", (ctypes.c_char_p * 1)(str(value).encode("utf-8"))
+        elif var.type in FMI3_VALUE_TYPES:
+            suffix = FMI3_VALUE_TYPES[var.type][0]
+            self._check(f"fmi3Set{suffix} ({name}={value!r})",
+                        raw_set(self, var.type, [var.vr], [as_value(var.type, value)]))
+            return
         else:
             raise SlaveError(self.name, f"set {name}", ERROR,
                              f"{var.type} variables cannot be set by the master")
@@ -199,31 +210,30 @@ class FMU3Slave(FMUInstance):
 
         Returns
         -------
-        float, int, bool or str
-            By the variable's type (a NULL String reads as ``""``).
+        float, int, bool, str or bytes
+            By the variable's type (a NULL String reads as ``""``, a Binary as bytes).
 
         Raises
         ------
         KeyError
             No variable ``name`` in the model description.
         SlaveError
-            A type other than Real, Integer, Boolean or String, or the FMU returned a
-            status above warning.
+            An array or Clock, or the FMU returned a status above warning.
         """
         var = self.model.variables[name]
         vr = (ctypes.c_uint * 1)(var.vr)
         if var.type in FMI3_TYPES:
             suffix, ctype = FMI3_TYPES[var.type]
             out = (ctype * 1)()
-        elif var.type == "String":
-            suffix, out = "String", (ctypes.c_char_p * 1)()
+        elif var.type in FMI3_VALUE_TYPES:
+            st, values = raw_get(self, var.type, [var.vr])
+            self._check(f"fmi3Get{FMI3_VALUE_TYPES[var.type][0]} ({name})", st)
+            return values[0]
         else:
             raise SlaveError(self.name, f"get {name}", ERROR,
                              f"{var.type} variables cannot be read by the master")
         self._check(f"fmi3Get{suffix} ({name})",
                     self._raw(f"fmi3Get{suffix}")(self._handle, vr, 1, out, 1))
-        if var.type == "String":
-            return (out[0] or b"").decode("utf-8")
         return {"Real": float, "Integer": int, "Boolean": bool}[var.type](out[0])
 
     # -- the stepping side ---------------------------------------------------------------------

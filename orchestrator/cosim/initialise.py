@@ -63,6 +63,8 @@ def initialise(p, parameters: dict[str, dict], start: dict[str, dict],
         guarded(i, s.instantiate)
     for i, s in enumerate(p.slaves):  # the buffers of the loop, bound once
         s.bind(*p.slave_plans[i].bind_args)
+        if p.slave_plans[i].value_args is not None:  # the value store's types
+            s.bind_values(*p.slave_plans[i].value_args)
     for i, s in enumerate(p.slaves):
         guarded(i, s.setup_experiment, t0, p.stop)
     for i, s in enumerate(p.slaves):
@@ -111,10 +113,10 @@ def _initialise_to_fixed_point(p, guarded) -> None:
             check_status(p, i, f"fmi2Get* ({mode})", _pull_all(p.slaves[i]), t0)
 
     for _ in range(len(p.slaves) + 1):  # to a fixed point (outputs may be placeholders now)
-        before = (p.real_store.copy(), p.int_store.copy())
+        before = (p.real_store.copy(), p.int_store.copy(), p.value_store.tolist())
         propagate("initialisation mode")
         if np.array_equal(before[0], p.real_store, equal_nan=True) and \
-                np.array_equal(before[1], p.int_store):
+                np.array_equal(before[1], p.int_store) and before[2] == p.value_store.tolist():
             break
     if p.delays is not None:
         p.hold_delayed()
@@ -156,10 +158,7 @@ def initialise_libcosim(p, guarded) -> None:
         if p.conversions is not None:
             p.convert()
         for sp in p.slave_plans:
-            if sp.in_real_idx is not None:
-                np.take(p.real_store, sp.in_real_idx, out=sp.in_real_buf)
-            if sp.in_int_idx is not None:
-                np.take(p.int_store, sp.in_int_idx, out=sp.in_int_buf)
+            p.gather(sp)
 
     def push(i, mode):
         check_status(p, i, f"fmi2Set* ({mode})", p.slaves[i].push(), t0)

@@ -82,11 +82,9 @@ class LoopSolver:
         if p.conversions is not None:
             p.convert()
         for sp, (pos, part) in zip(self.members, self._where, strict=True):
+            p.gather(sp)
             if sp.in_real_idx is not None:
-                np.take(p.real_store, sp.in_real_idx, out=sp.in_real_buf)
                 sp.in_real_buf[pos] = u[part]
-            if sp.in_int_idx is not None:
-                np.take(p.int_store, sp.in_int_idx, out=sp.in_int_buf)
             check_status(p, sp.index, SET_REFRESH, sp.slave.push(), t)
             check_status(p, sp.index, GET_REFRESH, sp.slave.pull(), t)
         return p.real_store[self._src]

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from orchestrator.system.modelinfo import VALUE_TYPES
+
 
 class Observer:
     """The protocol of an observer of the loop (a no-op one)."""
@@ -58,16 +60,16 @@ class Recorder(Observer):
 
     Attributes
     ----------
-    real, int : numpy.ndarray
-        The rows (float64, int32), allocated at :meth:`attach`: one per recorded grid
-        point, ``rows`` of them filled.
+    real, int, value : numpy.ndarray
+        The rows (float64, int32, object: the value store's Python values), allocated at
+        :meth:`attach`: one per recorded grid point, ``rows`` of them filled.
     """
 
     def __init__(self, record, every: int = 1):
         self.record = [tuple(r) for r in record]
         self.every = int(every)
         self.rows = 0
-        self.real = self.int = None
+        self.real = self.int = self.value = None
 
     @classmethod
     def of(cls, system) -> Recorder:
@@ -94,9 +96,14 @@ class Recorder(Observer):
         self.int_idx = np.array(ints, dtype=np.intp)
         self.real_names = [f"{i}.{v}" for i, v in self.record if (i, v) in p.real_index]
         self.int_names = [f"{i}.{v}" for i, v in self.record if (i, v) in p.int_index]
+        index = getattr(p, "value_index", {})
+        self.value_idx = np.array([index[r] for r in self.record if r in index],
+                                  dtype=np.intp)
+        self.value_names = [f"{i}.{v}" for i, v in self.record if (i, v) in index]
         n_rows = p.n_steps // self.every + 1
         self.real = np.full((n_rows, len(real)), np.nan)
         self.int = np.zeros((n_rows, len(ints)), dtype=np.int32)
+        self.value = np.empty((n_rows, len(self.value_idx)), dtype=object)
         self.rows = 0
 
     def observe(self, n: int) -> None:
@@ -105,6 +112,8 @@ class Recorder(Observer):
         np.take(self.p.real_store, self.real_idx, out=self.real[self.rows])
         if self.int_idx.size:
             np.take(self.p.int_store, self.int_idx, out=self.int[self.rows])
+        if self.value_idx.size:
+            self.value[self.rows] = self.p.value_store[self.value_idx]
         self.rows += 1
 
     def times(self) -> np.ndarray:
@@ -120,14 +129,23 @@ class Recorder(Observer):
     def columns(self, start: int = 0) -> dict[str, np.ndarray]:
         """The rows recorded so far (from row ``start`` on), by column: ``time`` [s] and
         one ``instance.variable`` array per recorded variable, in ``record`` order
-        (Integer columns int32, Boolean ones bool). Precondition: attached."""
+        (Integer columns int32, Boolean ones bool, the value store's types of their
+        :data:`~orchestrator.system.modelinfo.VALUE_TYPES` dtype: float32, int8 ...
+        uint64, Enumeration int64, String ``str`` and Binary ``bytes`` objects).
+        Precondition: attached."""
         n = self.rows
         columns = {"time": self.times()[start:n]}
         real_col = {name: j for j, name in enumerate(self.real_names)}
         int_col = {name: j for j, name in enumerate(self.int_names)}
+        value_col = {name: j for j, name in enumerate(self.value_names)}
         for inst, var in self.record:
             key = f"{inst}.{var}"
-            if key in real_col:
+            if key in value_col:
+                vtype = self.p.slaves[self.p.names.index(inst)].model.variables[var].type
+                cells = self.value[start:n, value_col[key]]
+                columns[key] = np.array(cells.tolist(), dtype=VALUE_TYPES[vtype]) \
+                    if VALUE_TYPES[vtype] is not object else cells.copy()
+            elif key in real_col:
                 columns[key] = self.real[start:n, real_col[key]].copy()
             elif key in int_col:
                 values = self.int[start:n, int_col[key]].copy()

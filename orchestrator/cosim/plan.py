@@ -3,7 +3,11 @@
 The master moves values through two *stores*, one float64 array of every output read
 (connected or recorded) and one int32 array of the Integer and Boolean ones; each slave
 reads its inputs from them (``np.take`` into its input buffer, which its raw ``fmi2Set*``
-reads) and writes its outputs into its slice of them. Each fmi2Get*/fmi2Set* names its
+reads) and writes its outputs into its slice of them. The variables of every other type
+(:data:`~orchestrator.system.modelinfo.VALUE_TYPES`: FMI 3.0 Float32, Int8 ... UInt64,
+Enumeration, Binary, and String) go through a third, the *value store*, an object array
+of Python values (float, int, str, bytes) that only the reference loop moves
+(:meth:`~orchestrator.cosim.slave.Slave.bind_values`). Each fmi2Get*/fmi2Set* names its
 variables in value-reference order, which lets an FMU that keeps consecutive variables
 together -- gyrobot's do -- serve the call as one block.
 
@@ -21,6 +25,7 @@ import numpy as np
 
 from orchestrator.cosim.loops import loop_solvers
 from orchestrator.cosim.slave import Slave
+from orchestrator.system.modelinfo import VALUE_TYPES
 
 
 @dataclass
@@ -37,6 +42,10 @@ class SlavePlan:
     in_int_buf: np.ndarray | None = None
     bind_args: tuple = ()
     has_recorded: bool = False  # recorded-only outputs, read by slave.pull_recorded()
+    in_val_idx: np.ndarray | None = None  # value-store inputs (VALUE_TYPES)
+    in_val_buf: np.ndarray | None = None
+    #: the arguments of its ``bind_values`` (None: it moves no value-store variable)
+    value_args: tuple | None = None
 
 
 @dataclass
@@ -61,6 +70,10 @@ class Plan:
     real_index: dict[tuple[str, str], int] = field(default_factory=dict)  # (inst, var) -> index
     int_index: dict[tuple[str, str], int] = field(default_factory=dict)
     slave_plans: list[SlavePlan] = field(default_factory=list)
+    #: the value store (object array) of the other types' variables, its owners, positions
+    value_store: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=object))
+    value_owner: list[tuple[int, str]] = field(default_factory=list)
+    value_index: dict[tuple[str, str], int] = field(default_factory=dict)
     loop: str | None = None  # the loop that stepped it: "native" or "python" (run_loop)
     ended: object = None  # an FMU-requested end (orchestrator.cosim.ending.Ended), if any
     loops: dict = field(default_factory=dict)  # slave index -> its algebraic loop's solver
@@ -103,6 +116,15 @@ class Plan:
         """
         return self.stop if n == self.n_steps else self.t0 + n * self.h
 
+    def gather(self, sp: SlavePlan) -> None:
+        """Gather ``sp``'s inputs from the stores into its input buffers (no FMI call)."""
+        if sp.in_real_idx is not None:
+            np.take(self.real_store, sp.in_real_idx, out=sp.in_real_buf)
+        if sp.in_int_idx is not None:
+            np.take(self.int_store, sp.in_int_idx, out=sp.in_int_buf)
+        if sp.in_val_idx is not None:
+            sp.in_val_buf[:] = self.value_store[sp.in_val_idx]
+
     def transfer(self, sp: SlavePlan) -> int:
         """Gather ``sp``'s inputs from the stores and set them (its ``push``).
 
@@ -118,10 +140,7 @@ class Plan:
         """
         if self.conversions is not None:
             self.convert()
-        if sp.in_real_idx is not None:
-            np.take(self.real_store, sp.in_real_idx, out=sp.in_real_buf)
-        if sp.in_int_idx is not None:
-            np.take(self.int_store, sp.in_int_idx, out=sp.in_int_buf)
+        self.gather(sp)
         return sp.slave.push()
 
 
@@ -145,14 +164,21 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
     """
     names = list(slaves)
     index = {n: i for i, n in enumerate(names)}
-    per_slave, real_owner, int_owner, real_pos, int_pos = _store_layout(slaves, names, system)
-    held = _held_slots(system, real_owner, int_owner, real_pos, int_pos)
+    per_slave, owners, positions = _store_layout(slaves, names, system)
+    (real_owner, int_owner, val_owner), (real_pos, int_pos, val_pos) = owners, positions
+    held = _held_slots(system, owners, positions)
     real_store = np.zeros(len(real_owner), dtype=np.float64)
     int_store = np.zeros(len(int_owner), dtype=np.int32)
+    val_store = np.empty(len(val_owner), dtype=object)
+    for j, (i, var) in enumerate(val_owner):  # each type's zero before the first read,
+        # as the float64 / int32 stores start at 0
+        val_store[j] = _ZERO.get(slaves[names[i]].model.variables[var].type, 0)
     m = {n: system.components[n].step_multiple if hasattr(system, "components")
          and n in system.components else 1 for n in names}
-    slave_plans = [_slave_plan(i, n, slaves[n], m[n], per_slave[i], system, real_store,
-                               int_store, {**real_pos, **held[0]}, {**int_pos, **held[1]})
+    stores = (real_store, int_store, val_store)
+    slave_plans = [_slave_plan(i, n, slaves[n], m[n], per_slave[i], system, stores,
+                               [{**pos, **more} for pos, more in zip(positions, held[:3],
+                                                                     strict=True)])
                    for i, n in enumerate(names)]
     order = [index[n] for n in system.order]
     dep_order = [index[n] for n in system.dependency_order]
@@ -162,29 +188,41 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
              order=order, dep_order=dep_order, refresh=refresh, pre=pre,
              real_store=real_store, int_store=int_store, real_owner=real_owner,
              int_owner=int_owner, real_index=real_pos, int_index=int_pos,
-             slave_plans=slave_plans)
+             slave_plans=slave_plans, value_store=val_store, value_owner=val_owner,
+             value_index=val_pos)
     p.loops = loop_solvers(p, system)
-    p.delays = _copies(held[2][0], real_store, int_store)
-    p.conversions = _copies(held[2][1], real_store, int_store)
+    p.delays = _copies(held[3][0], stores)
+    p.conversions = _copies(held[3][1], stores)
     return p
 
 
-def _held_slots(system, real_owner, int_owner, real_pos, int_pos):
+#: the value store's types whose value before the first read is not the int 0
+_ZERO = {"Float32": 0.0, "String": "", "Binary": b""}
+
+
+def _store_of(vtype: str) -> str:
+    """The store a variable of type ``vtype`` lives in: "real", "int" or "value"."""
+    return "real" if vtype == "Real" else "int" if vtype in ("Integer", "Boolean") \
+        else "value"
+
+
+def _held_slots(system, owners, positions):
     """One more store slot per delayed or converted connection, holding its source's value
     for its input (appended to the owners). Returns the input's key -> slot per store
-    (real, int) and the copies that fill the slots: at each step's start (delayed) and
-    before each gather (converted, not delayed), each as ``{(dst store, src store):
-    ([source indices], [slot indices])}`` with the stores named "real" / "int"."""
-    held = {"real": {}, "int": {}}
+    (real, int, value) and the copies that fill the slots: at each step's start (delayed)
+    and before each gather (converted, not delayed), each as ``{(dst store, src store):
+    ([source indices], [slot indices], [factors], [offsets])}`` with the stores named
+    "real" / "int" / "value"."""
+    held = {"real": {}, "int": {}, "value": {}}
     copies = ({}, {})  # at the step's start, at each transfer
-    owners, positions = {"real": real_owner, "int": int_owner}, {"real": real_pos,
-                                                                  "int": int_pos}
+    owners = dict(zip(("real", "int", "value"), owners, strict=True))
+    positions = dict(zip(("real", "int", "value"), positions, strict=True))
     for c in system.connections:
         delay, convert = getattr(c, "delay", 0), getattr(c, "convert", None)
         if not (delay or convert or getattr(c, "scaled", False)):
             continue
-        dst = "real" if c.type == "Real" else "int"
-        src = "int" if convert else dst
+        dst = _store_of(c.type)
+        src = _source_store(c, positions) if convert else dst
         i = positions[src][(c.src, c.src_var)]
         held[dst][(f"{c.dst}.{c.dst_var}", "held")] = len(owners[dst])
         pair = copies[0 if delay else 1].setdefault((dst, src), ([], [], [], []))
@@ -193,13 +231,19 @@ def _held_slots(system, real_owner, int_owner, real_pos, int_pos):
         pair[2].append(getattr(c, "factor", 1.0))
         pair[3].append(getattr(c, "offset", 0.0))
         owners[dst].append(owners[src][i])
-    return held["real"], held["int"], copies
+    return held["real"], held["int"], held["value"], copies
 
 
-def _copies(spec, real_store, int_store):
-    """The copies of :func:`_held_slots` on the stores: a tuple of (dst store, src store,
-    source indices, slot indices, factors, offsets), or None."""
-    stores = {"real": real_store, "int": int_store}
+def _source_store(c, positions) -> str:
+    """The store of a converted connection's source (int or value)."""
+    return "int" if (c.src, c.src_var) in positions["int"] else "value"
+
+
+def _copies(spec, stores):
+    """The copies of :func:`_held_slots` on the stores (real, int, value): a tuple of (dst
+    store, src store, source indices, slot indices, factors, offsets), or None. A copy
+    from the value store into the Real one converts each Python number to a float."""
+    stores = dict(zip(("real", "int", "value"), stores, strict=True))
     out = tuple((stores[d], stores[s], np.array(src, dtype=np.intp),
                  np.array(dst, dtype=np.intp), np.array(fac), np.array(off))
                 for (d, s), (src, dst, fac, off) in spec.items())
@@ -223,42 +267,46 @@ def _store_layout(slaves, names, system):
     connected = [set(pulled[i]) for i in range(len(names))]  # read after every step
     for inst, var in system.record:
         need(inst, var)
-    real_owner, int_owner = [], []
-    real_pos, int_pos = {}, {}
+    real_owner, int_owner, val_owner = [], [], []
+    real_pos, int_pos, val_pos = {}, {}, {}
     per_slave = []
     for i, n in enumerate(names):
         variables = slaves[n].model.variables
-        groups = []  # (connected, recorded-only): each Real then Integer+Boolean, contiguous
+        groups = []  # (connected, recorded-only): each Real, Integer+Boolean, other types
 
-        def of_type(names, vtype, variables=variables):  # in value-reference order
-            return sorted((v for v in names if variables[v].type == vtype),
+        def of_type(names, vtypes, variables=variables):  # in value-reference order
+            return sorted((v for v in names if variables[v].type in vtypes),
                           key=lambda v: variables[v].vr)
 
         for group in ([v for v in pulled[i] if v in connected[i]],
                       [v for v in pulled[i] if v not in connected[i]]):
-            reals = of_type(group, "Real")
-            ints = of_type(group, "Integer") + of_type(group, "Boolean")
-            r0, i0 = len(real_owner), len(int_owner)
-            for v in reals:
-                real_pos[(n, v)] = len(real_owner)
-                real_owner.append((i, v))
-            for v in ints:
-                int_pos[(n, v)] = len(int_owner)
-                int_owner.append((i, v))
-            groups.append((reals, r0, ints, i0))
+            reals = of_type(group, ("Real",))
+            ints = of_type(group, ("Integer",)) + of_type(group, ("Boolean",))
+            vals = of_type(group, VALUE_TYPES)
+            r0, i0, v0 = len(real_owner), len(int_owner), len(val_owner)
+            for names_, owner, pos in ((reals, real_owner, real_pos),
+                                       (ints, int_owner, int_pos),
+                                       (vals, val_owner, val_pos)):
+                for v in names_:
+                    pos[(n, v)] = len(owner)
+                    owner.append((i, v))
+            groups.append((reals, r0, ints, i0, vals, v0))
         per_slave.append(groups)
-    return per_slave, real_owner, int_owner, real_pos, int_pos
+    return per_slave, (real_owner, int_owner, val_owner), (real_pos, int_pos, val_pos)
 
 
-def _slave_plan(i, n, slave, m, groups, system, real_store, int_store, real_pos, int_pos):
+def _slave_plan(i, n, slave, m, groups, system, stores, positions):
     """Slave ``i``'s (instance ``n``) input gathers and bind arguments."""
-    (reals, r0, ints, i0), (rec_reals, q0, rec_ints, j0) = groups
+    (reals, r0, ints, i0, vals, v0), (rec_reals, q0, rec_ints, j0, rec_vals, w0) = groups
+    real_store, int_store, val_store = stores
+    real_pos, int_pos, val_pos = positions
     dst_vr = slave.model.variables
     ins = sorted((c for c in system.connections if c.dst == n),
                  key=lambda c, dst_vr=dst_vr: dst_vr[c.dst_var].vr)
     in_reals = [c for c in ins if c.type == "Real"]
     in_ints = [c for c in ins if c.type == "Integer"] + \
               [c for c in ins if c.type == "Boolean"]
+    in_vals = [c for c in ins if c.type in VALUE_TYPES]
     sp = SlavePlan(i, slave, m)
     if in_reals:
         sp.in_real_idx = np.array([real_pos[_source_key(c)] for c in in_reals], dtype=np.intp)
@@ -266,13 +314,19 @@ def _slave_plan(i, n, slave, m, groups, system, real_store, int_store, real_pos,
     if in_ints:
         sp.in_int_idx = np.array([int_pos[_source_key(c)] for c in in_ints], dtype=np.intp)
         sp.in_int_buf = np.zeros(len(in_ints), dtype=np.int32)
+    if in_vals:
+        sp.in_val_idx = np.array([val_pos[_source_key(c)] for c in in_vals], dtype=np.intp)
+        sp.in_val_buf = np.empty(len(in_vals), dtype=object)
     sp.bind_args = (reals, real_store[r0:r0 + len(reals)] if reals else None,
                     ints, int_store[i0:i0 + len(ints)] if ints else None,
                     [c.dst_var for c in in_reals], sp.in_real_buf,
                     [c.dst_var for c in in_ints], sp.in_int_buf,
                     rec_reals, real_store[q0:q0 + len(rec_reals)] if rec_reals else None,
                     rec_ints, int_store[j0:j0 + len(rec_ints)] if rec_ints else None)
-    sp.has_recorded = bool(rec_reals or rec_ints)
+    if vals or in_vals or rec_vals:  # views of the value store (object slices are views)
+        sp.value_args = (vals, val_store[v0:v0 + len(vals)], [c.dst_var for c in in_vals],
+                         sp.in_val_buf, rec_vals, val_store[w0:w0 + len(rec_vals)])
+    sp.has_recorded = bool(rec_reals or rec_ints or rec_vals)
     return sp
 
 

@@ -39,8 +39,11 @@ class SignalsSlave(Slave):
         self._interpolate = Input.interpolate
         columns = list(model.variables)
         self._groups = []  # (held, column names, table: one row per column)
+        numeric = [c for c in columns if signals.values[c].dtype != object]
+        #: the value store's columns: exact Python values, held (looked up by row)
+        self._exact = [c for c in columns if c not in numeric]
         for held in (False, True):
-            names = [c for c in columns if signals.held[c] == held]
+            names = [c for c in numeric if signals.held[c] == held]
             if names:
                 self._groups.append((held, names, np.stack([signals.values[c]
                                                             for c in names])))
@@ -63,6 +66,9 @@ class SignalsSlave(Slave):
                 values, _ = self._interpolate(time=t, t=times, table=table,
                                               discrete=held, after_event=True)
             self._now.update(zip(names, np.asarray(values).tolist(), strict=True))
+        if self._exact:  # held: the last row with time <= t (the first time's last row)
+            row = max(first, int(np.searchsorted(times, t, side="right")) - 1)
+            self._now.update((c, self.signals.values[c][row]) for c in self._exact)
 
     def setup_experiment(self, start, stop):
         """Evaluate the table at ``start`` [s]; ``stop`` [s] is the last grid point."""

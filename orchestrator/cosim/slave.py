@@ -133,6 +133,58 @@ class Slave:
             :meth:`pull_recorded` into ``rec_real_buf`` / ``rec_int_buf``.
         """
 
+    def bind_values(self, pull, pull_buf, push, push_buf, rec=(), rec_buf=None) -> None:
+        """Add the variables of the value store (types other than Real, Integer, Boolean:
+        :data:`~orchestrator.system.modelinfo.VALUE_TYPES`) to the calls :meth:`bind`
+        fixed. Precondition: bound. This default moves them one by one with
+        :meth:`get_value` / :meth:`set_value` (a :class:`~orchestrator.errors.SlaveError`
+        becomes its status and message); FMUs make raw calls instead.
+
+        Parameters
+        ----------
+        pull, push, rec : list of str
+            Connected outputs read by :meth:`pull`, inputs written by :meth:`push`,
+            recorded-only outputs read by :meth:`pull_recorded`.
+        pull_buf, push_buf, rec_buf : numpy.ndarray or None
+            Object arrays (views of the value store) of their Python values.
+        """
+        from orchestrator.errors import SlaveError
+
+        def guarded(fn):
+            def call():
+                try:
+                    return fn()
+                except SlaveError as exc:
+                    self.messages.append((exc.status, "gyrobot", exc.message))
+                    return exc.status
+            return call
+
+        def getter(names, buf):
+            def get():
+                for i, n in enumerate(names):
+                    buf[i] = self.get_value(n)
+                return OK
+            return guarded(get)
+
+        def setter(names, buf):
+            def put():
+                for i, n in enumerate(names):
+                    self.set_value(n, buf[i])
+                return OK
+            return guarded(put)
+
+        self.add_calls(getter(pull, pull_buf) if pull else None,
+                       setter(push, push_buf) if push else None,
+                       getter(rec, rec_buf) if rec else None)
+
+    def add_calls(self, pull=None, push=None, pull_recorded=None) -> None:
+        """Append one call to each of :meth:`pull`, :meth:`push`, :meth:`pull_recorded`
+        (None: that side unchanged); the side then returns the worst status of its
+        calls."""
+        for side, extra in (("pull", pull), ("push", push), ("pull_recorded", pull_recorded)):
+            if extra is not None:
+                setattr(self, side, _both(getattr(self, side), extra))
+
     # -- stepping side: set by bind() ----------------------------------------------------------
     def push(self) -> int:
         """Write the bound inputs from their buffers. Precondition: bound."""
@@ -179,6 +231,19 @@ class Slave:
             if status >= WARNING:
                 return text
         return self.messages[-1][2] if self.messages else ""
+
+
+def _both(first, second):
+    """One call making ``first`` then ``second``, returning the worse status."""
+    if first is ok:
+        return second
+
+    def run():
+        a = first()
+        b = second()
+        return a if a > b else b
+
+    return run
 
 
 __all__ = ["DISCARD", "ERROR", "FATAL", "OK", "PENDING", "SIDES", "WARNING", "Slave", "ok",

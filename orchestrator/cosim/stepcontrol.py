@@ -86,6 +86,7 @@ class TimedRecorder(Recorder):
         if self.rows == len(self.real):  # full: double the rows
             self.real = np.concatenate([self.real, np.full_like(self.real, np.nan)])
             self.int = np.concatenate([self.int, np.zeros_like(self.int)])
+            self.value = np.concatenate([self.value, np.empty_like(self.value)])
         super().observe(n)
         self._times.append(self.now)
 
@@ -142,14 +143,15 @@ class StepController:
 
     def _save(self):
         return ([s.get_state() for s in self.p.slaves], self.p.real_store.copy(),
-                self.p.int_store.copy())
+                self.p.int_store.copy(), self.p.value_store.copy())
 
     def _restore(self, saved) -> None:
-        states, real, ints = saved
+        states, real, ints, values = saved
         for s, st in zip(self.p.slaves, states, strict=True):
             s.set_state(st)
         self.p.real_store[:] = real
         self.p.int_store[:] = ints
+        self.p.value_store[:] = values
 
     def _free(self, saved) -> None:
         for s, st in zip(self.p.slaves, saved[0], strict=True):

@@ -101,11 +101,17 @@ def write_csv(result, path) -> Path:
     Returns
     -------
     pathlib.Path
-        ``path``. Floats are written with ``%.17g``: they read back bit for bit.
+        ``path``. Floats are written with ``%.17g``: they read back bit for bit; a Binary
+        column's bytes as hexadecimal text.
     """
     path = Path(path)
+    frame = result.dataframe
+    binary = [c for c in frame.columns if frame[c].dtype == object
+              and any(isinstance(x, bytes) for x in frame[c])]
+    if binary:  # Binary cells as hexadecimal text (as FMI 3.0 writes Binary start values)
+        frame = frame.assign(**{c: [x.hex() for x in frame[c]] for c in binary})
     with atomic_file(path, "w") as f:
-        result.dataframe.to_csv(f, index=False, float_format="%.17g")
+        frame.to_csv(f, index=False, float_format="%.17g")
     with atomic_file(path.with_name(path.stem + ".meta.json"), "w") as f:
         f.write(metadata_json(result.metadata))
     return path
@@ -243,12 +249,16 @@ def columns_table(columns: dict, meta: dict | None):
 
 
 def _arrow(values):
-    """A 1-D numpy array (float64, an integer type, bool) as a pyarrow Array on the same
-    memory (bools bit-packed, as Arrow stores them). ``pa.array`` would import pandas to
+    """A 1-D numpy array (float64, float32, an integer type, bool) as a pyarrow Array on
+    the same memory (bools bit-packed, as Arrow stores them); an object array of ``str``
+    (String) or ``bytes`` (Binary) as Arrow string / binary. ``pa.array`` would import pandas to
     ask whether it is a Series, which is most of a short run's start-up."""
     import numpy as np
     import pyarrow as pa
 
+    if values.dtype == object:  # String (str) or Binary (bytes) cells
+        kind = pa.binary() if any(isinstance(x, bytes) for x in values) else pa.string()
+        return pa.array(values.tolist(), type=kind)
     values = np.ascontiguousarray(values)
     if not values.dtype.isnative:  # Arrow's buffers are little-endian here
         values = values.astype(values.dtype.newbyteorder("="))

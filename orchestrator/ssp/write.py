@@ -5,7 +5,9 @@
 - ``SystemStructure.ssd`` (SSD 1.0): one ``ssd:Component`` per instance
   (``source="resources/<Model>.fmu"``, ``type="application/x-fmu-sharedlibrary"``) with an
   ``ssd:Connector`` per parameter, input and output of its FMU (``kind`` = the FMI
-  causality, type ``ssc:Real`` / ``ssc:Integer`` / ``ssc:Boolean`` / ``ssc:String``, the
+  causality, type ``ssc:Real`` / ``ssc:Integer`` / ``ssc:Boolean`` / ``ssc:String`` /
+  ``ssc:Binary`` (FMI 3.0 Float32 as ``ssc:Real``, its integer types and Enumeration as
+  ``ssc:Integer``: :data:`SSC_TYPE`), the
   FMU's unit, defined under ``ssd:Units``), its parameter values and input start values as
   an ``ssd:ParameterBinding`` holding an inline SSV 1.0 ``ssv:ParameterSet``, the
   ``ssd:Connections``, and ``ssd:DefaultExperiment`` (startTime, stopTime);
@@ -57,12 +59,21 @@ def _real(value) -> str:
     return repr(x)
 
 
+#: the master's types that SSP 1.0 names otherwise (its connector types are ssc:Real,
+#: Integer, Boolean, String, Enumeration, Binary): FMI 3.0 Float32 is an ssc:Real, the
+#: integer types ssc:Integer; an FMI 3.0 Enumeration is written as ssc:Integer (its value;
+#: ssc:Enumeration would need an ssd:Enumerations definition, which is not written)
+SSC_TYPE = {"Float32": "Real", "Int8": "Integer", "UInt8": "Integer", "Int16": "Integer",
+            "UInt16": "Integer", "UInt32": "Integer", "Int64": "Integer",
+            "UInt64": "Integer", "Enumeration": "Integer"}
+
+
 def _typed_value(vtype: str, value) -> str:
     if vtype == "Real":
         return _real(value)
     if vtype == "Boolean":
         return "true" if value else "false"
-    if vtype == "Integer":
+    if SSC_TYPE.get(vtype, vtype) == "Integer":
         return str(int(value))
     return str(value)
 
@@ -123,7 +134,7 @@ def _connectors(el: ET.Element, comp, used_units: set) -> None:
         if v.type == "Real" and v.unit:
             tattrs["unit"] = v.unit
             used_units.add(v.unit)
-        ET.SubElement(conn, _q("ssc", v.type), tattrs)
+        ET.SubElement(conn, _q("ssc", SSC_TYPE.get(v.type, v.type)), tattrs)
 
 
 #: the name of every component's ssv:ParameterSet: one name for all (a tool that applies
@@ -144,7 +155,7 @@ def _parameter_values(el: ET.Element, inst: str, comp, values: dict) -> None:
         vattrs = {"value": _typed_value(var.type, value)}
         if var.type == "Real" and var.unit:
             vattrs["unit"] = var.unit
-        ET.SubElement(p, _q("ssv", var.type), vattrs)
+        ET.SubElement(p, _q("ssv", SSC_TYPE.get(var.type, var.type)), vattrs)
 
 
 def _components(ssd_system: ET.Element, system, resources: dict) -> set[str]:

@@ -7,10 +7,55 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-#: variable types whose values the master transfers and records, with their numpy dtype
+#: the master's core channels, moved by both loops through its float64 / int32 stores, with
+#: their numpy dtype (FMI 2.0 Real / Integer / Boolean; FMI 3.0 Float64 / Int32 / Boolean)
 NUMERIC_TYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
-#: FMI 3.0 variable types -> the master's channels (orchestrator.cosim.fmi3)
+#: the other scalar types the master transfers and records (through its value store, in the
+#: reference loop: docs/system.md, "Types"), with the numpy dtype of a recorded column
+#: (``object``: Python ``str`` / ``bytes``); FMI 3.0 names, FMI 2.0 String
+VALUE_TYPES = {"Float32": np.float32, "Int8": np.int8, "UInt8": np.uint8, "Int16": np.int16,
+               "UInt16": np.uint16, "UInt32": np.uint32, "Int64": np.int64,
+               "UInt64": np.uint64, "Enumeration": np.int64, "String": object,
+               "Binary": object}
+#: every scalar type the master transfers and records
+TRANSFERRED_TYPES = {**NUMERIC_TYPES, **VALUE_TYPES}
+#: the inclusive range of each integer type (an FMI 3.0 Enumeration is an Int64)
+INT_RANGES = {"Integer": (-2**31, 2**31 - 1), "Int8": (-2**7, 2**7 - 1), "UInt8": (0, 2**8 - 1),
+              "Int16": (-2**15, 2**15 - 1), "UInt16": (0, 2**16 - 1),
+              "UInt32": (0, 2**32 - 1), "Int64": (-2**63, 2**63 - 1),
+              "UInt64": (0, 2**64 - 1), "Enumeration": (-2**63, 2**63 - 1)}
+#: the types ``convert: Real`` takes to a Real input (their value as a float)
+CONVERTIBLE_TO_REAL = ("Integer", "Boolean", "Float32", *(t for t in INT_RANGES
+                                                           if t != "Integer"))
+#: FMI 3.0 variable types -> the master's channels (orchestrator.cosim.fmi3); the others
+#: keep their FMI 3.0 name
 FMI3_CHANNELS = {"Float64": "Real", "Int32": "Integer"}
+
+
+def not_transferred(v) -> str | None:
+    """Why the master cannot move a variable's values (None when it can).
+
+    Parameters
+    ----------
+    v : Variable
+
+    Returns
+    -------
+    str or None
+        For an FMI 3.0 array (``"<type> array"``) or Clock, or any type outside
+        :data:`TRANSFERRED_TYPES`, a sentence naming the variable and its type.
+    """
+    if v.type in TRANSFERRED_TYPES:
+        return None
+    if v.type.endswith(" array"):
+        return (f"{v.name} is an FMI 3.0 array ({v.type}, dimensions {v.dimensions}): "
+                f"arrays are not transferred or recorded by the master; use scalar "
+                f"variables")
+    if v.type == "Clock":
+        return (f"{v.name} is an FMI 3.0 Clock: clocks need Scheduled Execution or event "
+                f"mode, which the master does not run; Clock variables are not "
+                f"transferred, recorded or set")
+    return f"{v.name} is of type {v.type}, which the master does not transfer"
 
 
 @dataclass(frozen=True)
@@ -19,7 +64,10 @@ class Variable:
 
     name: str
     vr: int
-    type: str  # Real, Integer, Boolean, String (Enumeration is mapped to Integer)
+    #: Real, Integer, Boolean, String; FMI 2.0 Enumeration is Integer; FMI 3.0: Float64 is
+    #: Real, Int32 Integer, the others keep their name (Float32, Int8 ... UInt64, Binary,
+    #: Enumeration, Clock; an array is "<type> array")
+    type: str
     causality: str  # parameter, calculatedParameter, input, output, local, independent
     variability: str  # constant, fixed, tunable, discrete, continuous
     initial: str | None = None
@@ -28,6 +76,7 @@ class Variable:
     description: str | None = None
     min: float | None = None  # the modelDescription's inclusive bounds (Real / Integer)
     max: float | None = None
+    dimensions: str | None = None  # an FMI 3.0 array's dimensions, as text
 
 
 def _unit_definitions(md) -> dict:
@@ -160,19 +209,22 @@ def read_model_info(path: str) -> ModelInfo:
 
     md = read_model_description(str(path), validate=False)
     variables = {}
-    # the master's channels: FMI 3.0 Float64 -> Real, Int32 -> Integer (FMI 3.0 Enumerations
-    # are Int64 and other FMI 3.0 types keep their name: neither is transferred)
+    # the master's channels: FMI 3.0 Float64 -> Real, Int32 -> Integer; the other FMI 3.0
+    # types keep their name (VALUE_TYPES; an FMI 3.0 Enumeration is an Int64)
     types = FMI3_CHANNELS if str(md.fmiVersion).startswith("3.") else {"Enumeration": "Integer"}
     for v in md.modelVariables:
         vtype = types.get(v.type, v.type)
+        dims = None
         if getattr(v, "dimensions", None):  # an FMI 3.0 array: never a master channel
             vtype = f"{v.type} array"
+            dims = "[" + ", ".join(str(d.start) if d.start is not None else
+                                   f"vr {d.valueReference}" for d in v.dimensions) + "]"
         variables[v.name] = Variable(
             name=v.name, vr=int(v.valueReference), type=vtype, causality=v.causality,
             variability=v.variability, initial=v.initial, start=v.start,
             unit=v.unit or getattr(v.declaredType, "unit", None),  # declaredType's unit
             description=v.description, min=_bound(getattr(v, "min", None)),
-            max=_bound(getattr(v, "max", None)))
+            max=_bound(getattr(v, "max", None)), dimensions=dims)
     deps = {}
     for u in md.outputs:
         if u.dependencies is None:

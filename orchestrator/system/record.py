@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import fnmatch
 
-from orchestrator.system.modelinfo import NUMERIC_TYPES
+from orchestrator.system.modelinfo import TRANSFERRED_TYPES, not_transferred
 from orchestrator.system.schema import SystemConfig
 from orchestrator.system.values import whole_steps
 
@@ -54,10 +54,9 @@ def _pattern_hits(i, pat, inst_pat, var_pat, comps):
             continue
         for v in comp.model.variables.values():
             exact = not wild and v.name == var_pat
-            if v.type not in NUMERIC_TYPES:
+            if v.type not in TRANSFERRED_TYPES:
                 if exact:
-                    problems.append((loc, f"{pat!r} is a {v.type}; only Real, Integer and "
-                                          f"Boolean are recorded"))
+                    problems.append((loc, f"{pat!r}: {not_transferred(v)}"))
             elif v.causality == "independent":  # FMI 3.0 time: the result's time column
                 if exact:
                     problems.append((loc, f"{pat!r} is the FMU's independent variable; the "
@@ -81,8 +80,9 @@ def check_record(config: SystemConfig, comps: dict) -> tuple[list, list]:
     record : list of (str, str)
         ``(instance, variable)`` in pattern order, each once (default: every output).
     problems : list of (str, str)
-        At ``record.variables[i]``: not ``instance.variable``, a String or the independent
-        variable named, a pattern that matches nothing (wildcards match outputs only).
+        At ``record.variables[i]``: not ``instance.variable``, an FMI 3.0 array or Clock
+        or the independent variable named, a pattern that matches nothing (wildcards
+        match outputs only).
     """
     record, problems = [], []
     patterns = config.record.variables if config.record.variables is not None else ["*"]
@@ -100,7 +100,7 @@ def check_record(config: SystemConfig, comps: dict) -> tuple[list, list]:
         if not hits and not found and not failed_fmu:
             skipped = [f"{n}.{v.name} ({v.type})" for n, c in comps.items()
                        if fnmatch.fnmatchcase(n, inst_pat) for v in c.model.variables.values()
-                       if v.causality == "output" and v.type not in NUMERIC_TYPES
+                       if v.causality == "output" and v.type not in TRANSFERRED_TYPES
                        and fnmatch.fnmatchcase(v.name, var_pat)]
             problems.append((f"record.variables[{i}]", f"{pat!r} matches no variable "
                                                        f"(wildcards match outputs only)"

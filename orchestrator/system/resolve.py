@@ -3,19 +3,18 @@
 
 :func:`resolve` takes a schema-valid :class:`~orchestrator.system.schema.SystemConfig`,
 finds and reads every FMU (building gyrobot's built-in components on demand), and checks
-what the schema cannot: unknown components and variables, a connection whose source is not
-an output or whose target is not an input, type mismatches, a target connected twice,
-values of the wrong type, outside min/max or not among a String's choices, a step that does
-not divide the horizon (a rational test), record patterns that match nothing, the stepping
-order, algebraic loops of direct feedthrough. Every problem is collected; one
-:class:`~orchestrator.errors.ConfigError` lists them all.
+what the schema cannot: unknown components and variables, a connection whose source is
+not an output or whose target is not an input, type mismatches, arrays and Clocks, a
+target connected twice, values of the wrong type, outside min/max or not among a String's
+choices, a step that does not divide the horizon (a rational test), record patterns that
+match nothing, the stepping order, algebraic loops of direct feedthrough. Every problem
+is collected; one :class:`~orchestrator.errors.ConfigError` lists them all.
 
 Resolve once: a :class:`ResolveCache` shared by several systems of one structure (the
 cases of an experiment) keeps what depends on the structure alone (the FMU files, their
-models and validation, the connections, the feedthrough graph, the recorded variables); each
-system then re-checks only its own values and time grid. The result is the same as a
-resolve without the cache.
-"""
+models and validation, the connections, the feedthrough graph, the recorded variables);
+each system then re-checks only its own values and time grid. The result is the same as a
+resolve without the cache."""
 
 from __future__ import annotations
 
@@ -32,7 +31,7 @@ from orchestrator.system.graph import (
     fmu_edges,
     variable_edges,
 )
-from orchestrator.system.modelinfo import NUMERIC_TYPES, ModelInfo
+from orchestrator.system.modelinfo import CONVERTIBLE_TO_REAL, ModelInfo, not_transferred
 from orchestrator.system.record import check_record, check_record_interval, record_size_problem
 from orchestrator.system.resolved import Connection, ResolvedSystem
 from orchestrator.system.schema import (
@@ -71,17 +70,28 @@ def _connection_end(config, comps, text, role, inst, var, want):
 
 
 def _types_problem(text, src, sv, dst, dv, ends, convert=None) -> str | None:
+    """Why the ends' types cannot be connected (None when they can): an end the master
+    does not transfer (an array, a Clock), a ``convert: Real`` on other types than it
+    takes, or a type mismatch (with the key to use when ``convert: Real`` would do)."""
     x, y = ends
+    for end, v in ((f"{src}.{sv}", x), (f"{dst}.{dv}", y)):
+        why = not_transferred(v)
+        if why:
+            return f"{text!r}: {end}: {why}"
     if convert == "Real":
-        if x.type in ("Integer", "Boolean") and y.type == "Real":
+        if x.type in CONVERTIBLE_TO_REAL and y.type == "Real":
             return None
-        return (f"{text!r}: convert: Real takes an Integer or Boolean source to a Real "
-                f"target; {src}.{sv} is {x.type}, {dst}.{dv} is {y.type}")
+        return (f"{text!r}: convert: Real takes a source of type "
+                f"{', '.join(CONVERTIBLE_TO_REAL)} to a Real target; {src}.{sv} is "
+                f"{x.type}, {dst}.{dv} is {y.type}")
     if x.type != y.type:
-        return f"{text!r}: type mismatch: {src}.{sv} is {x.type}, {dst}.{dv} is {y.type}"
-    if x.type not in NUMERIC_TYPES:
-        return f"{text!r}: {x.type} variables cannot be connected (Real, Integer and " \
-               f"Boolean can)"
+        hint = (f"; to pass the {x.type} value as a float, give the connection "
+                f"'convert: Real': {{connection: {text}, convert: Real}}"
+                if x.type in CONVERTIBLE_TO_REAL and y.type == "Real" else
+                "; only the same types connect (and convert: Real takes "
+                + ", ".join(CONVERTIBLE_TO_REAL) + " to Real)")
+        return f"{text!r}: type mismatch: {src}.{sv} is {x.type}, {dst}.{dv} is {y.type}" \
+            + hint
     return None
 
 
@@ -111,8 +121,8 @@ def check_connections(config: SystemConfig, comps: dict) -> tuple[list, list]:
         The valid ones.
     problems : list of (str, str)
         At ``connections[i]``: an unknown component or variable, a source that is not an
-        output, a target that is not an input, a type mismatch, a String connection, a
-        target connected twice.
+        output, a target that is not an input, a type mismatch, an end the master does not
+        transfer (an FMI 3.0 array or Clock), a target connected twice.
     """
     connections, problems, targets = [], [], {}
     for i, item in enumerate(config.connections):

@@ -3,15 +3,16 @@
 A signals component (``components.<name>.signals: file.csv``, docs/system.md) has one
 output per column of its table after ``time``. :func:`read_table` reads and checks the
 file; :func:`signals_model` gives each column the type of the input it is connected to
-(Real, Integer or Boolean) and decides how it is evaluated between rows, as fmpy's
-``fmpy.simulation.Input`` does: a Real column connected to a continuous input is
-interpolated per ``interpolation``; every other column is held (the value of the last
-row with time <= t). The slave that evaluates the table is
-:class:`orchestrator.cosim.signals.SignalsSlave`.
-"""
+(Real, Integer, Boolean, or any type of the value store: FMI 3.0 Float32, Int8 ...
+UInt64, Enumeration, String, Binary as hexadecimal text) and decides how it is evaluated
+between rows, as fmpy's ``fmpy.simulation.Input`` does: a Real column connected to a
+continuous input is interpolated per ``interpolation``; every other column is held (the
+value of the last row with time <= t). The slave that evaluates the table is
+:class:`orchestrator.cosim.signals.SignalsSlave`."""
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
 from dataclasses import dataclass, field
@@ -19,8 +20,15 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.system.modelinfo import NUMERIC_TYPES, ModelInfo, Variable
+from orchestrator.system.modelinfo import (
+    NUMERIC_TYPES,
+    VALUE_TYPES,
+    ModelInfo,
+    Variable,
+    not_transferred,
+)
 from orchestrator.system.schema import CONNECTION
+from orchestrator.system.values import check_value
 
 #: the name of the first column of a signals table
 TIME_COLUMN = "time"
@@ -152,6 +160,30 @@ def _column_values(table: SignalsTable, column: str, vtype: str) -> tuple[np.nda
     return np.array(values, dtype=np.float64), problems
 
 
+def _exact_values(table: SignalsTable, column: str, target: Variable) -> tuple[np.ndarray,
+                                                                             list]:
+    """One column of a value-store type (FMI 3.0 Float32, Int8 ... UInt64, Enumeration,
+    String, Binary) as an object array of exact Python values (an Int64 / UInt64 cell is
+    read as a whole number, never through a float), each checked as a start value would
+    be (:func:`orchestrator.system.values.check_value`)."""
+    values, problems = [], []
+    for text, line in zip(table.cells[column], table.lines, strict=True):
+        value: object = text
+        parse = float if target.type == "Float32" else None if target.type in (
+            "String", "Binary") else int
+        if parse is not None:
+            with contextlib.suppress(ValueError):
+                value = parse(text)
+        why = check_value(target, value)
+        if why:
+            problems.append(f"{table.path} line {line}, column {column!r}: {why} (the input "
+                            f"it drives is {target.type})")
+        values.append(bytes.fromhex(value) if target.type == "Binary" and not why else value)
+    out = np.empty(len(values), dtype=object)
+    out[:] = values
+    return out, problems
+
+
 def column_targets(name: str, connections, models: dict) -> dict[str, list[Variable]]:
     """The input variables each column of the signals component ``name`` drives.
 
@@ -216,10 +248,10 @@ def signals_model(name: str, table: SignalsTable, interpolation: str,
     Returns
     -------
     model : ModelInfo
-        One output per column, of the type of the inputs it drives (Real when none);
-        String when it drives a String input (the connection check refuses it).
+        One output per column, of the type of the inputs it drives (Real when none).
     signals : Signals
-        The times and the numeric columns' values, and which are held.
+        The times and the columns' values (float64; an object array of exact Python
+        values for the value store's types, always held), and which are held.
     problems : list of (str, str)
         A value that is not a finite number, not a whole number in range (Integer), not
         0 or 1 (Boolean); a column driving inputs of different types or kinds.
@@ -237,6 +269,13 @@ def signals_model(name: str, table: SignalsTable, interpolation: str,
             values, found = _column_values(table, column, vtype)
             problems += [(loc, p) for p in found]
             signals.values[column], signals.held[column] = values, held
+        elif vtype in VALUE_TYPES:  # exact Python values, held
+            values, found = _exact_values(table, column, targets[column][0])
+            problems += [(loc, p) for p in found]
+            signals.values[column], signals.held[column] = values, True
+        else:  # an array or a Clock: refused by the connection check, not read here
+            problems += [(loc, f"{table.path}: column {column!r} drives "
+                               f"{not_transferred(targets[column][0])}")]
         variables[column] = Variable(
             name=column, vr=vr, type=vtype, causality="output",
             variability="discrete" if held else "continuous",

@@ -1,11 +1,17 @@
 """Checks of single values against an FMU variable or the time grid: the type, finite,
-32-bit Integer, the modelDescription's min/max, a built-in String parameter's choices,
+in the range of its integer type (Integer 32 bits, FMI 3.0 Int8 ... UInt64), a Binary's
+hexadecimal text, the modelDescription's min/max, a built-in String parameter's choices,
 and whole numbers of steps (a rational test)."""
 
 from __future__ import annotations
 
 import math
 from fractions import Fraction
+
+from orchestrator.system.modelinfo import INT_RANGES, not_transferred
+
+#: the largest finite FMI 3.0 Float32
+FLOAT32_MAX = 3.4028234663852886e38
 
 #: relative tolerance of the "whole number of steps" test for values that are not short
 #: decimals (e.g. computed in Python: 0.1 + 0.2)
@@ -81,12 +87,30 @@ def whole_steps(span: float, h: float) -> tuple[int | None, float]:
     return None, r
 
 
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _is_hex(v) -> bool:
+    """A Binary value: hexadecimal text of whole bytes (as FMI 3.0 writes Binary starts)."""
+    try:
+        bytes.fromhex(v)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
 _TYPE_OK = {
-    "Real": lambda v: isinstance(v, (int, float)) and not isinstance(v, bool),
-    "Integer": lambda v: isinstance(v, int) and not isinstance(v, bool),
-    "Boolean": lambda v: isinstance(v, bool),
-    "String": lambda v: isinstance(v, str),
+    "Real": _is_number, "Float32": _is_number, "Boolean": lambda v: isinstance(v, bool),
+    "String": lambda v: isinstance(v, str), "Binary": _is_hex,
+    **{t: _is_int for t in INT_RANGES},
 }
+#: how each type's values are written in a system description, for messages
+_WRITTEN = {"Binary": "hexadecimal text of whole bytes, e.g. '00ff'"}
 
 
 def _range_problem(var, value) -> str | None:
@@ -117,14 +141,23 @@ def check_value(var, value, choices=None) -> str | None:
     str or None
         The message, or None when the value is valid.
     """
-    if not _TYPE_OK.get(var.type, lambda v: False)(value):
+    why = not_transferred(var)
+    if why:
+        return why
+    if not _TYPE_OK[var.type](value):
+        written = f" ({_WRITTEN[var.type]})" if var.type in _WRITTEN else ""
         return (f"{value!r} ({type(value).__name__}) is not a valid {var.type} value for "
-                f"{var.name}")
-    if var.type == "Real" and not math.isfinite(finite(value)):
-        return f"{var.name}={value!r} is not a finite Real value"
-    if var.type == "Integer" and not -2**31 <= value < 2**31:
-        return f"{var.name}={value!r} does not fit an FMI Integer (32 bits)"
-    if var.type in ("Real", "Integer"):
+                f"{var.name}{written}")
+    if var.type in ("Real", "Float32") and not math.isfinite(finite(value)):
+        return f"{var.name}={value!r} is not a finite {var.type} value"
+    if var.type == "Float32" and abs(value) > FLOAT32_MAX:
+        return f"{var.name}={value!r} does not fit an FMI 3.0 Float32 (|x| <= {FLOAT32_MAX:g})"
+    if var.type in INT_RANGES and not INT_RANGES[var.type][0] <= value <= INT_RANGES[var.type][1]:
+        lo, hi = INT_RANGES[var.type]
+        if var.type == "Integer":
+            return f"{var.name}={value!r} does not fit an FMI Integer (32 bits)"
+        return f"{var.name}={value!r} does not fit an FMI {var.type} ([{lo}, {hi}])"
+    if var.type in ("Real", "Integer", "Float32") or var.type in INT_RANGES:
         return _range_problem(var, value)
     if var.type == "String" and choices is not None and value not in choices:
         return (f"{var.name}={value!r} is not one of its allowed values "

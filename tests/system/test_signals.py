@@ -115,11 +115,14 @@ def test_an_integer_column_must_hold_whole_numbers(tmp_path):
                       f"drives is Integer)")]
 
 
-def test_a_string_input_cannot_be_driven(tmp_path):
-    found = problems(tmp_path, system(tmp_path, "time,s\n0,1\n", connections=[
-        "u.s -> ft.String_input"]))
-    assert found == [("connections[0]", "'u.s -> ft.String_input': String variables cannot "
-                                        "be connected (Real, Integer and Boolean can)")]
+def test_a_string_input_is_driven_by_the_cells_text(tmp_path):
+    """A String column: each cell's text, held (the Feedthrough echoes it one step on)."""
+    doc = system(tmp_path, "time,s\n0,grüß dich\n0.5,1e3\n", connections=[
+        "u.s -> ft.String_input"])
+    res = run_system(load(tmp_path, doc))
+    assert res.ok, res.message
+    assert res.dataframe["u.s"].tolist() == ["grüß dich"] * 2 + ["1e3"] * 5
+    assert res.dataframe["ft.String_output"].tolist() == ["grüß dich"] * 3 + ["1e3"] * 4
 
 
 def test_a_signals_component_steps_last(tmp_path):

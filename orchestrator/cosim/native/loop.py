@@ -6,7 +6,9 @@ call, time and message (``tests/cosim/native/test_loop.py``).
 
 It runs a plan when every slave is an FMU -- FMI 2.0 or 3.0, mixed as they come -- whose
 bound calls were not replaced after ``bind()``, the coupling needs no Gauss-Seidel
-refresh before a slot and has no algebraic loop, delayed or converted connection, and
+refresh before a slot and has no algebraic loop, delayed or converted connection, no
+variable of a type other than Real, Integer and Boolean is connected or recorded (the
+value store: FMI 3.0 Float32, Int8 ... UInt64, Enumeration, Binary, String), and
 the observers are at most one :class:`~orchestrator.cosim.observers.Recorder` and one
 :class:`~orchestrator.cosim.observers.StepRecorder` (recorded natively into their buffers);
 :func:`compile_plan` returns None otherwise, and the reference loop runs.
@@ -86,7 +88,7 @@ def compile_plan(p, observers=(), timed: bool = False) -> NativeLoop | None:
         None if the compiled loop cannot run this plan (see the module docstring).
     """
     if load() is None or any(p.pre.get(i) for i in p.order) or p.loops or p.delays or \
-            p.conversions:
+            p.conversions or p.value_owner:  # value_owner: a type of the value store
         return None
     recs, steps = _split(observers)
     if recs is None:
