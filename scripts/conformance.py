@@ -66,8 +66,9 @@ def _last_per_time(frame):
 
 def max_difference(ours, theirs, prefix: str) -> tuple[float, int, list]:
     """The largest |ours - theirs| over the columns both hold (``prefix.name`` in ours)
-    at the times both hold (to 1e-9 s), how many values were compared, and the columns of
-    ``theirs`` that ours does not hold."""
+    at the times both hold (to 1e-9 s; a String or Binary column: 0 if every value is
+    equal, else inf), how many values were compared, and the columns of ``theirs`` that
+    ours does not hold."""
     a, b = _last_per_time(ours), _last_per_time(theirs)
     ta, tb = a["time"].to_numpy(), b["time"].to_numpy()
     ia = np.searchsorted(ta, tb - 1e-9)
@@ -79,12 +80,22 @@ def max_difference(ours, theirs, prefix: str) -> tuple[float, int, list]:
             missing.append(col)
         if col == "time" or f"{prefix}.{col}" not in a.columns:
             continue
-        x = a[f"{prefix}.{col}"].to_numpy(dtype=float)[ia[hit]]
-        y = b[col].to_numpy(dtype=float)[hit]
+        x, y = a[f"{prefix}.{col}"].to_numpy()[ia[hit]], b[col].to_numpy()[hit]
+        if x.dtype.kind not in "biuf" or y.dtype.kind not in "biuf":  # String, Binary
+            same = [_text(p) == _text(q) for p, q in zip(x, y, strict=True)]
+            worst = max(worst, 0.0 if all(same) else np.inf)
+            n += len(same)
+            continue
+        x, y = x.astype(float), y.astype(float)
         if x.size:
             worst = max(worst, float(np.max(np.abs(x - y))))
             n += x.size
     return worst, n, missing
+
+
+def _text(value) -> str:
+    """A String / Binary cell as the reference CSVs write it (a Binary as hexadecimal)."""
+    return value.hex() if isinstance(value, bytes) else str(value)
 
 
 @dataclass

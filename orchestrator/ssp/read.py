@@ -64,7 +64,7 @@ def extract_ssp(path) -> Path:
 
 
 def _value(el: ET.Element, loc: str, problems):
-    """The Python value of an ssv:Real/Integer/Boolean/String element."""
+    """The Python value of an ssv:Real/Integer/Boolean/String/Binary element."""
     kind = el.tag.rpartition("}")[2]
     text = el.get("value")
     if text is None:
@@ -79,13 +79,13 @@ def _value(el: ET.Element, loc: str, problems):
             if text.strip() not in ("true", "false", "1", "0"):
                 raise ValueError(text)
             return text.strip() in ("true", "1")
-        if kind == "String":
+        if kind in ("String", "Binary"):  # a Binary: its xs:hexBinary text, as YAML takes it
             return text
     except ValueError:
         problems.append((loc, f"{text!r} is not a valid ssv:{kind} value"))
         return None
     problems.append((loc, f"ssv:{kind} parameters are not supported (Real, Integer, "
-                          f"Boolean, String are)"))
+                          f"Boolean, String, Binary are)"))
     return None
 
 

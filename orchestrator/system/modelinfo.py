@@ -217,8 +217,10 @@ def read_model_info(path: str) -> ModelInfo:
         dims = None
         if getattr(v, "dimensions", None):  # an FMI 3.0 array: never a master channel
             vtype = f"{v.type} array"
-            dims = "[" + ", ".join(str(d.start) if d.start is not None else
-                                   f"vr {d.valueReference}" for d in v.dimensions) + "]"
+            dims = "[" + ", ".join(  # a fixed size, or the structural parameter giving it
+                str(d.start) if d.start is not None else
+                getattr(getattr(d, "variable", None), "name", None) or
+                f"vr {d.valueReference}" for d in v.dimensions) + "]"
         variables[v.name] = Variable(
             name=v.name, vr=int(v.valueReference), type=vtype, causality=v.causality,
             variability=v.variability, initial=v.initial, start=v.start,

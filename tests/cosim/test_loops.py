@@ -206,9 +206,12 @@ def test_a_type_mismatch_names_the_conversion_key():
     models = {n: s.model for n, s in comps.items()}
     cfg = {"components": {"c": {"fmu": "mock"}, "g": {"fmu": "mock"}},
            "connections": ["c.n -> g.u"], "simulation": {"stop": 0.2, "step": 0.1}}
-    with pytest.raises(ConfigError, match="type mismatch: c.n is Integer, g.u is Real"):
+    with pytest.raises(ConfigError, match="type mismatch: c.n is Integer, g.u is Real; to "
+                                          "pass the Integer value as a float, give the "
+                                          "connection 'convert: Real'"):
         load_system(cfg, models=models)
     cfg["connections"] = [{"connection": "g.y -> g.u", "convert": "Real"}]
-    with pytest.raises(ConfigError, match="convert: Real takes an Integer or Boolean source "
-                                          "to a Real target; g.y is Real, g.u is Real"):
+    with pytest.raises(ConfigError, match="convert: Real takes a source of type Integer, "
+                                          "Boolean, Float32, .* to a Real target; g.y is Real, "
+                                          "g.u is Real"):
         load_system(cfg, models=models)

@@ -364,3 +364,46 @@ def test_feedthrough_in_csv_drives_every_integer_type_as_fmpy(native):
         lo, hi = (int(x) for x in table[c])
         assert df[f"Feedthrough.{out}"].tolist() == [lo] * 5 + [hi] * 4, c
     assert math.isclose(df["time"].iloc[-1], 2.0)
+
+
+def test_the_types_through_ssp_export_and_import(tmp_path):
+    """The FMI 3.0 chain exported as SSP 1.0 (Float32 as ssc:Real, Int8 ... UInt64 and
+    Enumeration as ssc:Integer, Binary as ssc:Binary: valid against the SSP 1.0 schema),
+    then read back with an ssc:Enumeration connector put in: the same run."""
+    import fmpy
+    from lxml import etree
+
+    from orchestrator.ssp.write import export_ssp
+    from tests.ssp.conftest import NS, _edited, _ssd
+
+    stems = ["Float32_discrete", "Int8", "UInt16", "Boolean", "String", "Binary",
+             "Enumeration"]
+    cfg = chain(3, stems)
+    cfg["components"]["a"]["start"]["UInt16_input"] = 65535
+    system = load_system(cfg)
+    ssp = export_ssp(system, tmp_path / "types.ssp")
+    doc = _ssd(ssp)
+    schema_dir = __import__("pathlib").Path(fmpy.__file__).parent / "ssp" / "schema"
+    wrapper = tmp_path / "ssp10.xsd"
+    wrapper.write_text('<xs:schema xmlns:xs="http://www.w3.org/2001/XMLSchema">' + "".join(
+        f'<xs:import namespace="{NS[p]}" schemaLocation="{(schema_dir / f).as_uri()}"/>'
+        for p, f in (("ssd", "SystemStructureDescription.xsd"),
+                     ("ssv", "SystemStructureParameterValues.xsd"))) + "</xs:schema>")
+    schema = etree.XMLSchema(etree.parse(str(wrapper)))
+    assert schema.validate(doc), schema.error_log
+    kinds = {c.get("name"): etree.QName(c[0]).localname
+             for c in doc.iterfind(".//ssd:Component[@name='b']/ssd:Connectors/ssd:Connector",
+                                   NS)}
+    assert [kinds[f"{s}_input"] for s in stems] == [
+        "Real", "Integer", "Integer", "Boolean", "String", "Binary", "Integer"]
+
+    def enumeration(root):
+        for c in root.iterfind(".//ssd:Connector[@name='Enumeration_input']", NS):
+            c.remove(c[0])
+            etree.SubElement(c, f"{{{NS['ssc']}}}Enumeration", name="Option")
+
+    back = load_system(_edited(ssp, tmp_path, enumeration))
+    ours, theirs = run_system(system), run_system(back)
+    assert ours.ok and theirs.ok, (ours.message, theirs.message)
+    assert ours.dataframe.equals(theirs.dataframe)
+    assert ours.dataframe["b.UInt16_output"].iloc[-1] == 65535

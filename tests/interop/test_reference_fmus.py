@@ -63,8 +63,9 @@ KNOWN = {
     "fmi3/Clocks.fmu": "refused: Clocks.fmu provides FMI 3.0 Scheduled Execution only",
     "fmi3/StateSpace.fmu": "not recordable: StateSpace.y (Float64 array)",
     "fmi3/Roberts.fmu": "not in gyrobot's result: h, v",  # the archive's CSV: other columns
+    # the FMI 2.0 archive carries the FMI 3.0 build's CSV: its Float32, Int8 ... columns
+    # are no variables of the FMI 2.0 FMU
     "fmi2/Feedthrough.fmu": "not in gyrobot's result: Float32_continuous_output",
-    "fmi3/Feedthrough.fmu": "not in gyrobot's result: Float32_continuous_output",
 }
 
 

@@ -67,7 +67,8 @@ def _mapping_transformation(root):
     (_unknown_attribute, r"ssd:Component\[robot\]: attribute foo='1' is not supported "
                          r"\(applied: implementation, name, source, type\)"),
     (_enumeration_parameter, r"ssv:Enumeration is not supported in ssv:Parameter "
-                             r"\(supported: ssv:Boolean, ssv:Integer, ssv:Real, ssv:String\)"),
+                             r"\(supported: ssv:Binary, ssv:Boolean, ssv:Integer, ssv:Real, "
+                             r"ssv:String\)"),
     (_system_connectors, r"ssd:Connectors is not supported in ssd:System"),
     (_inout, r"kind='inout' is not supported \(supported: calculatedParameter, input, "
              r"output, parameter\)"),
