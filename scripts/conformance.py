@@ -51,12 +51,44 @@ def fmus(folder: Path | None = None) -> list[Path]:
 
 
 def reference_csv(fmu: Path):
-    """The reference result the archive carries (None if it has none)."""
+    """The reference result the archive carries (None if it has none); an array column
+    (its cells the values separated by spaces, "1 2 3") as one column per element,
+    ``y[1]`` ..., as gyrobot records it."""
     import pandas as pd
 
     with zipfile.ZipFile(fmu) as z:
         names = [n for n in z.namelist() if n.endswith("_out.csv")]
-        return pd.read_csv(io.BytesIO(z.read(names[0]))) if names else None
+        if not names:
+            return None
+        frame = pd.read_csv(io.BytesIO(z.read(names[0])))
+    for col in list(frame.columns):
+        cells = frame[col].astype(str).str.split()
+        if not pd.api.types.is_numeric_dtype(frame[col]) and (cells.str.len() > 1).all():
+            try:
+                values = np.array(cells.tolist(), dtype=float)
+            except ValueError:
+                continue  # text with spaces (a String column)
+            at = list(frame.columns).index(col)
+            frame = frame.drop(columns=col)
+            for j in range(values.shape[1]):
+                frame.insert(at + j, f"{col}[{j + 1}]", values[:, j])
+    return frame
+
+
+def as_columns(result):
+    """fmpy.simulate_fmu's structured array as a DataFrame, an array field (shape (n,))
+    as one column per element, ``y[1]`` ..."""
+    import pandas as pd
+
+    columns = {}
+    for name in result.dtype.names:
+        values = result[name]
+        if values.ndim == 1:
+            columns[name] = values
+        else:
+            for j in range(values.shape[1]):
+                columns[f"{name}[{j + 1}]"] = values[:, j]
+    return pd.DataFrame(columns)
 
 
 def _last_per_time(frame):
@@ -150,9 +182,7 @@ def conform(fmu: Path) -> Row:
                                    start_time=grid.get("start"), stop_time=grid.get("stop"),
                                    step_size=grid.get("step"),
                                    output_interval=grid.get("step"))
-        import pandas as pd
-
-        ours_fmpy = max_difference(res.dataframe, pd.DataFrame(theirs), prefix)
+        ours_fmpy = max_difference(res.dataframe, as_columns(theirs), prefix)
         fm = _agreement(*ours_fmpy)
     except Exception as exc:  # fmpy's own failure is part of the record
         ours_fmpy, fm = (np.inf, 0, []), f"fmpy failed: {type(exc).__name__}: {exc}"

@@ -50,8 +50,10 @@ from orchestrator.cosim.valuecalls import (
     FMI3_VALUE_TYPES,
     as_value,
     fmi3_value_prototypes,
+    get_element,
     raw_get,
     raw_set,
+    set_elements,
 )
 from orchestrator.errors import SlaveError
 from orchestrator.system.modelinfo import ModelInfo
@@ -185,6 +187,12 @@ class FMU3Slave(FMUInstance):
         """
         var = self.model.variables[name]
         vr = (ctypes.c_uint * 1)(var.vr)
+        if var.element is not None:  # one element of an array: the array set whole
+            suffix = FMI3_VALUE_TYPES.get(var.type, FMI3_TYPES.get(var.type, ("?",)))[0]
+            self._check(f"fmi3Set{suffix} ({name}={value!r})", set_elements(
+                self, var.type, var.vr, var.element[1],
+                {var.element[0]: as_value(var.type, value)}))
+            return
         if var.type in FMI3_TYPES:
             suffix, ctype = FMI3_TYPES[var.type]
             cast = float if var.type == "Real" else int if var.type == "Integer" else bool
@@ -222,6 +230,11 @@ class FMU3Slave(FMUInstance):
         """
         var = self.model.variables[name]
         vr = (ctypes.c_uint * 1)(var.vr)
+        if var.element is not None:  # one element of an array: the array read whole
+            suffix = FMI3_VALUE_TYPES.get(var.type, FMI3_TYPES.get(var.type, ("?",)))[0]
+            st, value = get_element(self, var)
+            self._check(f"fmi3Get{suffix} ({name})", st)
+            return value
         if var.type in FMI3_TYPES:
             suffix, ctype = FMI3_TYPES[var.type]
             out = (ctype * 1)()

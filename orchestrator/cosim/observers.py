@@ -21,6 +21,10 @@ import numpy as np
 
 from orchestrator.system.modelinfo import VALUE_TYPES
 
+#: the dtype of a recorded column of the value store, by type (an array element of the
+#: core types included: Real float64, Integer int32, Boolean bool)
+COLUMN_DTYPES = {**VALUE_TYPES, "Real": np.float64, "Integer": np.int32, "Boolean": np.bool_}
+
 
 class Observer:
     """The protocol of an observer of the loop (a no-op one)."""
@@ -143,8 +147,9 @@ class Recorder(Observer):
             if key in value_col:
                 vtype = self.p.slaves[self.p.names.index(inst)].model.variables[var].type
                 cells = self.value[start:n, value_col[key]]
-                columns[key] = np.array(cells.tolist(), dtype=VALUE_TYPES[vtype]) \
-                    if VALUE_TYPES[vtype] is not object else cells.copy()
+                dtype = COLUMN_DTYPES[vtype]
+                columns[key] = np.array(cells.tolist(), dtype=dtype) \
+                    if dtype is not object else cells.copy()
             elif key in real_col:
                 columns[key] = self.real[start:n, real_col[key]].copy()
             elif key in int_col:

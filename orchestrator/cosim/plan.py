@@ -25,7 +25,7 @@ import numpy as np
 
 from orchestrator.cosim.loops import loop_solvers
 from orchestrator.cosim.slave import Slave
-from orchestrator.system.modelinfo import VALUE_TYPES
+from orchestrator.system.modelinfo import TRANSFERRED_TYPES, VALUE_TYPES
 
 
 @dataclass
@@ -166,7 +166,7 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
     index = {n: i for i, n in enumerate(names)}
     per_slave, owners, positions = _store_layout(slaves, names, system)
     (real_owner, int_owner, val_owner), (real_pos, int_pos, val_pos) = owners, positions
-    held = _held_slots(system, owners, positions)
+    held = _held_slots(system, owners, positions, {n: slaves[n].model.variables for n in names})
     real_store = np.zeros(len(real_owner), dtype=np.float64)
     int_store = np.zeros(len(int_owner), dtype=np.int32)
     val_store = np.empty(len(val_owner), dtype=object)
@@ -200,29 +200,35 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
 _ZERO = {"Float32": 0.0, "String": "", "Binary": b""}
 
 
-def _store_of(vtype: str) -> str:
-    """The store a variable of type ``vtype`` lives in: "real", "int" or "value"."""
-    return "real" if vtype == "Real" else "int" if vtype in ("Integer", "Boolean") \
-        else "value"
+def _store_of(v) -> str:
+    """The store a variable lives in: "real", "int" or "value" (the types of
+    :data:`~orchestrator.system.modelinfo.VALUE_TYPES`, and every element of an FMI 3.0
+    array: its FMI call moves the whole array)."""
+    if getattr(v, "element", None) is not None or v.type in VALUE_TYPES:
+        return "value"
+    return "real" if v.type == "Real" else "int"
 
 
-def _held_slots(system, owners, positions):
+def _held_slots(system, owners, positions, variables):
     """One more store slot per delayed or converted connection, holding its source's value
     for its input (appended to the owners). Returns the input's key -> slot per store
     (real, int, value) and the copies that fill the slots: at each step's start (delayed)
     and before each gather (converted, not delayed), each as ``{(dst store, src store):
     ([source indices], [slot indices], [factors], [offsets])}`` with the stores named
-    "real" / "int" / "value"."""
+    "real" / "int" / "value". A connection between two stores (an array element and a
+    scalar of its type) is copied like a converted one."""
     held = {"real": {}, "int": {}, "value": {}}
     copies = ({}, {})  # at the step's start, at each transfer
     owners = dict(zip(("real", "int", "value"), owners, strict=True))
     positions = dict(zip(("real", "int", "value"), positions, strict=True))
     for c in system.connections:
         delay, convert = getattr(c, "delay", 0), getattr(c, "convert", None)
-        if not (delay or convert or getattr(c, "scaled", False)):
+        dst = _store_of(variables[c.dst][c.dst_var]) if c.dst in variables else \
+            "real" if c.type == "Real" else "int" if c.type in ("Integer", "Boolean") \
+            else "value"
+        src = _source_store(c, positions)
+        if not (delay or convert or getattr(c, "scaled", False) or src != dst):
             continue
-        dst = _store_of(c.type)
-        src = _source_store(c, positions) if convert else dst
         i = positions[src][(c.src, c.src_var)]
         held[dst][(f"{c.dst}.{c.dst_var}", "held")] = len(owners[dst])
         pair = copies[0 if delay else 1].setdefault((dst, src), ([], [], [], []))
@@ -235,8 +241,8 @@ def _held_slots(system, owners, positions):
 
 
 def _source_store(c, positions) -> str:
-    """The store of a converted connection's source (int or value)."""
-    return "int" if (c.src, c.src_var) in positions["int"] else "value"
+    """The store of a connection's source."""
+    return next(k for k in ("real", "int", "value") if (c.src, c.src_var) in positions[k])
 
 
 def _copies(spec, stores):
@@ -274,15 +280,17 @@ def _store_layout(slaves, names, system):
         variables = slaves[n].model.variables
         groups = []  # (connected, recorded-only): each Real, Integer+Boolean, other types
 
-        def of_type(names, vtypes, variables=variables):  # in value-reference order
-            return sorted((v for v in names if variables[v].type in vtypes),
-                          key=lambda v: variables[v].vr)
+        def of_type(names, vtypes, store, variables=variables):  # in value-reference order
+            return sorted((v for v in names if variables[v].type in vtypes
+                           and _store_of(variables[v]) == store),
+                          key=lambda v: (variables[v].vr, variables[v].element or (0, 0)))
 
+        every = tuple(TRANSFERRED_TYPES)
         for group in ([v for v in pulled[i] if v in connected[i]],
                       [v for v in pulled[i] if v not in connected[i]]):
-            reals = of_type(group, ("Real",))
-            ints = of_type(group, ("Integer",)) + of_type(group, ("Boolean",))
-            vals = of_type(group, VALUE_TYPES)
+            reals = of_type(group, ("Real",), "real")
+            ints = of_type(group, ("Integer",), "int") + of_type(group, ("Boolean",), "int")
+            vals = of_type(group, every, "value")
             r0, i0, v0 = len(real_owner), len(int_owner), len(val_owner)
             for names_, owner, pos in ((reals, real_owner, real_pos),
                                        (ints, int_owner, int_pos),
@@ -303,19 +311,25 @@ def _slave_plan(i, n, slave, m, groups, system, stores, positions):
     dst_vr = slave.model.variables
     ins = sorted((c for c in system.connections if c.dst == n),
                  key=lambda c, dst_vr=dst_vr: dst_vr[c.dst_var].vr)
-    in_reals = [c for c in ins if c.type == "Real"]
-    in_ints = [c for c in ins if c.type == "Integer"] + \
-              [c for c in ins if c.type == "Boolean"]
-    in_vals = [c for c in ins if c.type in VALUE_TYPES]
+    def into(store, types=None):
+        return [c for c in ins if _store_of(dst_vr[c.dst_var]) == store
+                and (types is None or c.type in types)]
+
+    in_reals = into("real")
+    in_ints = into("int", ("Integer",)) + into("int", ("Boolean",))
+    in_vals = into("value")
     sp = SlavePlan(i, slave, m)
     if in_reals:
-        sp.in_real_idx = np.array([real_pos[_source_key(c)] for c in in_reals], dtype=np.intp)
+        sp.in_real_idx = np.array([real_pos[_source_key(c, real_pos)] for c in in_reals],
+                                  dtype=np.intp)
         sp.in_real_buf = np.zeros(len(in_reals), dtype=np.float64)
     if in_ints:
-        sp.in_int_idx = np.array([int_pos[_source_key(c)] for c in in_ints], dtype=np.intp)
+        sp.in_int_idx = np.array([int_pos[_source_key(c, int_pos)] for c in in_ints],
+                                 dtype=np.intp)
         sp.in_int_buf = np.zeros(len(in_ints), dtype=np.int32)
     if in_vals:
-        sp.in_val_idx = np.array([val_pos[_source_key(c)] for c in in_vals], dtype=np.intp)
+        sp.in_val_idx = np.array([val_pos[_source_key(c, val_pos)] for c in in_vals],
+                                 dtype=np.intp)
         sp.in_val_buf = np.empty(len(in_vals), dtype=object)
     sp.bind_args = (reals, real_store[r0:r0 + len(reals)] if reals else None,
                     ints, int_store[i0:i0 + len(ints)] if ints else None,
@@ -330,11 +344,11 @@ def _slave_plan(i, n, slave, m, groups, system, stores, positions):
     return sp
 
 
-def _source_key(c):
-    """The store key an input gathers from: its source, or its held slot if delayed or
-    converted."""
-    held = getattr(c, "delay", 0) or getattr(c, "convert", None) or getattr(c, "scaled", False)
-    return (f"{c.dst}.{c.dst_var}", "held") if held else (c.src, c.src_var)
+def _source_key(c, positions):
+    """The store key an input gathers from: its held slot (delayed, converted, scaled or
+    between two stores) if it has one in ``positions``, else its source."""
+    held = (f"{c.dst}.{c.dst_var}", "held")
+    return held if held in positions else (c.src, c.src_var)
 
 
 def _refreshes(system, names, order, dep_order, m):

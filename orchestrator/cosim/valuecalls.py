@@ -42,13 +42,19 @@ def fmi3_value_prototypes(inst, vr, status) -> dict:
     return out
 
 
+#: the core types as elements of an FMI 3.0 array (their own calls, all values at once)
+_CORE = {"Real": ("Float64", ctypes.c_double), "Integer": ("Int32", ctypes.c_int32),
+         "Boolean": ("Boolean", ctypes.c_bool)}
+
+
 def _suffix(fmi: str, vtype: str) -> tuple[str, object]:
     if fmi == "fmi2":  # FMI 2.0: String is the only value-store type
         return "String", ctypes.c_char_p
-    return FMI3_VALUE_TYPES[vtype]
+    return FMI3_VALUE_TYPES.get(vtype) or _CORE[vtype]
 
 
-def raw_get(slave, vtype: str, vrs: list[int]) -> tuple[int, list]:
+def raw_get(slave, vtype: str, vrs: list[int], n_values: int | None = None) -> tuple[int,
+                                                                                   list]:
     """One fmi*Get<type> call of ``vrs`` on ``slave`` (an FMU instance, bound to its
     library).
 
@@ -60,6 +66,9 @@ def raw_get(slave, vtype: str, vrs: list[int]) -> tuple[int, list]:
         A type of :data:`FMI3_VALUE_TYPES` (FMI 2.0: String).
     vrs : list of int
         The value references.
+    n_values : int, optional
+        The number of values (FMI 3.0 ``nValues``: an array's size); default one per
+        value reference.
 
     Returns
     -------
@@ -68,19 +77,20 @@ def raw_get(slave, vtype: str, vrs: list[int]) -> tuple[int, list]:
         above warning).
     """
     suffix, ctype = _suffix(slave.FMI, vtype)
-    n = len(vrs)
-    refs = (ctypes.c_uint * n)(*vrs)
+    nvr = len(vrs)
+    n = nvr if n_values is None else n_values
+    refs = (ctypes.c_uint * nvr)(*vrs)
     out = (ctype * n)()
     fn = slave._raw(f"{slave.FMI}Get{suffix}")
     if suffix == "Binary":
         sizes = (ctypes.c_size_t * n)()
-        st = fn(slave._handle, refs, n, sizes, out, n)
+        st = fn(slave._handle, refs, nvr, sizes, out, n)
         if st > 1:
             return st, []
         return st, [ctypes.string_at(out[i], sizes[i]) if sizes[i] else b""
                     for i in range(n)]
     st = fn(slave._handle, refs, n, out) if slave.FMI == "fmi2" else \
-        fn(slave._handle, refs, n, out, n)
+        fn(slave._handle, refs, nvr, out, n)
     if st > 1:
         return st, []
     if suffix == "String":
@@ -93,24 +103,44 @@ def raw_set(slave, vtype: str, vrs: list[int], values) -> int:
     the type: float, int, str, bytes); returns the FMI status. Parameters: as
     :func:`raw_get`."""
     suffix, ctype = _suffix(slave.FMI, vtype)
-    n = len(vrs)
-    refs = (ctypes.c_uint * n)(*vrs)
+    nvr, n = len(vrs), len(values)  # an array: one value reference, all its values
+    refs = (ctypes.c_uint * nvr)(*vrs)
     fn = slave._raw(f"{slave.FMI}Set{suffix}")
     if suffix == "Binary":
         blobs = [(ctypes.c_uint8 * max(1, len(b))).from_buffer_copy(bytes(b) or b"\0")
                  for b in values]
         sizes = (ctypes.c_size_t * n)(*[len(b) for b in values])
         arr = (ctype * n)(*[ctypes.cast(b, ctype) for b in blobs])
-        return fn(slave._handle, refs, n, sizes, arr, n)
+        return fn(slave._handle, refs, nvr, sizes, arr, n)
     if suffix == "String":
         encoded = [str(x).encode("utf-8") for x in values]  # alive during the call
         arr = (ctype * n)(*encoded)
-    elif suffix == "Float32":
+    elif suffix in ("Float32", "Float64"):
         arr = (ctype * n)(*[float(x) for x in values])
+    elif suffix == "Boolean":
+        arr = (ctype * n)(*[bool(x) for x in values])
     else:
         arr = (ctype * n)(*[int(x) for x in values])
     return fn(slave._handle, refs, n, arr) if slave.FMI == "fmi2" else \
-        fn(slave._handle, refs, n, arr, n)
+        fn(slave._handle, refs, nvr, arr, n)
+
+
+def get_element(slave, var) -> tuple[int, object]:
+    """``(status, value)`` of one element of an FMI 3.0 array (the whole array read)."""
+    index, size = var.element
+    st, values = raw_get(slave, var.type, [var.vr], size)
+    return st, (values[index] if values else None)
+
+
+def set_elements(slave, vtype: str, vr: int, size: int, changes: dict) -> int:
+    """Set some elements of one FMI 3.0 array (index -> value): the array read, changed
+    and set whole (FMI 3.0 sets an array's values together); returns the worst status."""
+    st, values = raw_get(slave, vtype, [vr], size)
+    if st > 1:
+        return st
+    for index, value in changes.items():
+        values[index] = value
+    return max(st, raw_set(slave, vtype, [vr], values))
 
 
 def bound_value_calls(slave, pull, pull_buf, push, push_buf, rec=(), rec_buf=None) -> tuple:
@@ -123,9 +153,14 @@ def bound_value_calls(slave, pull, pull_buf, push, push_buf, rec=(), rec_buf=Non
     def side(names, buf, getting):
         if not names:
             return None
-        groups = {}
+        groups, arrays = {}, {}
         for i, name in enumerate(names):
-            groups.setdefault(variables[name].type, []).append(i)
+            v = variables[name]
+            if v.element is None:  # scalars: one call per type
+                groups.setdefault(v.type, []).append(i)
+            else:  # elements: one call per array, all its values
+                arrays.setdefault((v.type, v.vr, v.element[1]), []).append(
+                    (i, v.element[0]))
         plan = [(vtype, [variables[names[i]].vr for i in pos], pos)
                 for vtype, pos in groups.items()]
 
@@ -136,12 +171,20 @@ def bound_value_calls(slave, pull, pull_buf, push, push_buf, rec=(), rec_buf=Non
                 worst = max(worst, st)
                 for i, x in zip(pos, values, strict=False):
                     buf[i] = x
+            for (vtype, vr, size), where in arrays.items():
+                st, values = raw_get(slave, vtype, [vr], size)
+                worst = max(worst, st)
+                for i, index in where if values else ():
+                    buf[i] = values[index]
             return worst
 
         def put():
             worst = 0
             for vtype, vrs, pos in plan:
                 worst = max(worst, raw_set(slave, vtype, vrs, [buf[i] for i in pos]))
+            for (vtype, vr, size), where in arrays.items():
+                worst = max(worst, set_elements(slave, vtype, vr, size,
+                                                {index: buf[i] for i, index in where}))
             return worst
 
         return get if getting else put

@@ -48,9 +48,10 @@ def not_transferred(v) -> str | None:
     if v.type in TRANSFERRED_TYPES:
         return None
     if v.type.endswith(" array"):
+        use = (f"connect, record and set its elements ({v.elements[0]} ... "
+               f"{v.elements[-1]}), each a scalar" if v.elements else "use scalar variables")
         return (f"{v.name} is an FMI 3.0 array ({v.type}, dimensions {v.dimensions}): "
-                f"arrays are not transferred or recorded by the master; use scalar "
-                f"variables")
+                f"an array is not transferred or recorded as a whole; {use}")
     if v.type == "Clock":
         return (f"{v.name} is an FMI 3.0 Clock: clocks need Scheduled Execution or event "
                 f"mode, which the master does not run; Clock variables are not "
@@ -77,6 +78,12 @@ class Variable:
     min: float | None = None  # the modelDescription's inclusive bounds (Real / Integer)
     max: float | None = None
     dimensions: str | None = None  # an FMI 3.0 array's dimensions, as text
+    #: an FMI 3.0 array: the names of its elements (``y[1]`` ...; ``A[1,2]`` row-major),
+    #: each a scalar variable of its own; () when its size is not known
+    elements: tuple[str, ...] = ()
+    #: an element of an FMI 3.0 array: (its index in the array's values, row-major, and
+    #: the array's number of values); None for a scalar
+    element: tuple[int, int] | None = None
 
 
 def _unit_definitions(md) -> dict:
@@ -227,6 +234,7 @@ def read_model_info(path: str) -> ModelInfo:
             unit=v.unit or getattr(v.declaredType, "unit", None),  # declaredType's unit
             description=v.description, min=_bound(getattr(v, "min", None)),
             max=_bound(getattr(v, "max", None)), dimensions=dims)
+    variables = _with_elements(md, variables)
     deps = {}
     for u in md.outputs:
         if u.dependencies is None:
@@ -234,6 +242,11 @@ def read_model_info(path: str) -> ModelInfo:
         else:
             deps[u.variable.name] = tuple(d.name for d in u.dependencies
                                           if d.causality == "input")
+    for name, listed in list(deps.items()):  # an array output: its elements depend on the
+        # elements of the array inputs it lists (and on its scalar inputs)
+        for elem in variables[name].elements:
+            deps[elem] = None if listed is None else tuple(
+                e for d in listed for e in (variables[d].elements or (d,)))
     for v in variables.values():  # outputs missing from ModelStructure: unknown dependencies
         if v.causality == "output" and v.name not in deps:
             deps[v.name] = None
@@ -266,6 +279,54 @@ def read_model_info(path: str) -> ModelInfo:
                      capabilities=caps, default_experiment=default_experiment,
                      model_exchange=me, units=_unit_definitions(md))
 
+
+
+def _shape(md, var) -> tuple[int, ...] | None:
+    """An FMI 3.0 array's shape: each Dimension's fixed ``start`` or its structural
+    parameter's start value (None when one is not known)."""
+    by_vr = {v.valueReference: v for v in md.modelVariables}
+    shape = []
+    for d in var.dimensions:
+        size = d.start
+        if size is None:
+            param = getattr(d, "variable", None) or by_vr.get(d.valueReference)
+            size = getattr(param, "start", None)
+        try:
+            shape.append(int(size))
+        except (TypeError, ValueError):
+            return None
+    return tuple(shape)
+
+
+def _with_elements(md, variables: dict) -> dict:
+    """``variables`` with each FMI 3.0 array of known shape followed by its elements
+    (``y[1]`` ...; ``A[1,2]``: row-major, as FMI 3.0 serialises arrays), each a scalar
+    :class:`Variable` of the array's channel type with ``element`` set (the value store
+    moves it: docs/system.md, "Types")."""
+    import itertools
+
+    arrays = {v.name: v for v in md.modelVariables if getattr(v, "dimensions", None)}
+    out = {}
+    for name, var in variables.items():
+        out[name] = var
+        shape = _shape(md, arrays[name]) if name in arrays else None
+        if not shape:
+            continue
+        size = int(np.prod(shape))
+        starts = str(var.start).split() if var.start is not None else []
+        elems = []
+        for flat, idx in enumerate(itertools.product(*(range(1, n + 1) for n in shape))):
+            elem = f"{name}[{','.join(map(str, idx))}]"
+            elems.append(elem)
+            out[elem] = Variable(
+                name=elem, vr=var.vr, type=FMI3_CHANNELS.get(arrays[name].type,
+                                                             arrays[name].type),
+                causality=var.causality, variability=var.variability, initial=var.initial,
+                start=starts[flat] if len(starts) == size else None, unit=var.unit,
+                description=f"element {flat + 1} of {size} of {name}", min=var.min,
+                max=var.max, element=(flat, size))
+        out[name] = Variable(**{**var.__dict__, "elements": tuple(elems)})
+    return out
 
 
 # -- the variables as text (gyrobot info) ------------------------------------------------------

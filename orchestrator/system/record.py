@@ -53,7 +53,7 @@ def _pattern_hits(i, pat, inst_pat, var_pat, comps):
         if not fnmatch.fnmatchcase(name, inst_pat):
             continue
         for v in comp.model.variables.values():
-            exact = not wild and v.name == var_pat
+            exact = v.name == var_pat  # also an array element's name, y[1] (no wildcard)
             if v.type not in TRANSFERRED_TYPES:
                 if exact:
                     problems.append((loc, f"{pat!r}: {not_transferred(v)}"))
@@ -61,7 +61,8 @@ def _pattern_hits(i, pat, inst_pat, var_pat, comps):
                 if exact:
                     problems.append((loc, f"{pat!r} is the FMU's independent variable; the "
                                           f"time column holds it"))
-            elif (not wild or v.causality == "output") and fnmatch.fnmatchcase(v.name, var_pat):
+            elif exact or ((not wild or v.causality == "output")
+                           and fnmatch.fnmatchcase(v.name, var_pat)):
                 hits.append((name, v.name))
     return hits, problems, wild
 

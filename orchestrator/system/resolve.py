@@ -444,7 +444,7 @@ def unconnected_inputs(system: ResolvedSystem) -> list[tuple[str, str]]:
                 and (name, column) not in sources]
         for v in comp.model.variables.values():
             if v.causality == "input" and (name, v.name) not in targets \
-                    and v.name not in comp.start:
+                    and v.name not in comp.start and not v.elements:  # an array: its elements
                 keeps = f"the FMU's start value {v.start}" if v.start is not None else \
                     "whatever the FMU starts with (it declares no start value)"
                 out.append((f"components.{name}.start.{v.name}",

@@ -279,27 +279,84 @@ def problems_of_types():
     return problems
 
 
-def test_an_array_is_refused_at_validation_with_the_variable_named(problems_of_types):
+SS = REFERENCE_FMUS / "fmi3" / "StateSpace.fmu"
+
+
+def test_an_array_as_a_whole_is_refused_naming_its_elements(problems_of_types):
     """StateSpace (FMI 3.0) has array inputs, outputs and parameters: connecting,
-    recording or setting one is refused before anything runs, naming it."""
-    ss = REFERENCE_FMUS / "fmi3" / "StateSpace.fmu"
-    info = read_model_info(str(ss))
+    recording or setting one as a whole is refused before anything runs, naming it and
+    its elements."""
+    info = read_model_info(str(SS))
     assert info.variables["y"].type == "Float64 array"
-    cfg = {"components": {"s": {"fmu": str(ss), "start": {"u": 1.0}},
-                          "t": {"fmu": str(ss)}},
+    assert info.variables["y"].elements == ("y[1]", "y[2]", "y[3]")
+    assert info.variables["A"].elements[:4] == ("A[1,1]", "A[1,2]", "A[1,3]", "A[2,1]")
+    cfg = {"components": {"s": {"fmu": str(SS), "start": {"u": 1.0}},
+                          "t": {"fmu": str(SS)}},
            "connections": ["s.y -> t.u"],
            "simulation": {"stop": 0.2, "step": 0.1},
            "record": {"variables": ["s.y"]}}
     problems = problems_of_types(cfg)
-    dims = info.variables["y"].dimensions
-    assert ("connections[0]", f"'s.y -> t.u': s.y: y is an FMI 3.0 array (Float64 array, "
-                              f"dimensions {dims}): arrays are not transferred or recorded "
-                              f"by the master; use scalar variables") in problems
-    assert ("record.variables[0]", f"'s.y': y is an FMI 3.0 array (Float64 array, dimensions "
-                                   f"{dims}): arrays are not transferred or recorded by the "
-                                   f"master; use scalar variables") in problems
+    why = ("y is an FMI 3.0 array (Float64 array, dimensions [r]): an array is not "
+           "transferred or recorded as a whole; connect, record and set its elements "
+           "(y[1] ... y[3]), each a scalar")
+    assert ("connections[0]", f"'s.y -> t.u': s.y: {why}") in problems
+    assert ("record.variables[0]", f"'s.y': {why}") in problems
     assert any(loc == "components.s.start.u" and "u is an FMI 3.0 array" in msg
-               for loc, msg in problems)
+               and "(u[1] ... u[3])" in msg for loc, msg in problems)
+
+
+def test_statespace_through_a_yaml_system_matches_its_reference_csv_and_fmpy(tmp_path):
+    """StateSpace alone, its y recorded as one column per element (``s.y*``), on its
+    CSV's grid: equal to the archive's reference CSV (y written "1 2 3") and to
+    fmpy.simulate_fmu's array field, at every row."""
+    import fmpy
+    import yaml
+
+    sys_file = tmp_path / "ss.yaml"
+    sys_file.write_text(yaml.safe_dump({
+        "components": {"s": {"fmu": str(SS)}},
+        "simulation": {"stop": 10.0, "step": 1.0}, "record": {"variables": ["s.y*"]}}))
+    res = run_system(load_system(sys_file))
+    assert res.ok, res.message
+    ours = res.dataframe
+    assert list(ours.columns) == ["time", "s.y[1]", "s.y[2]", "s.y[3]"]
+    import zipfile
+
+    with zipfile.ZipFile(SS) as z:
+        csv = pd.read_csv(z.open("extra/org.fmi-standard.fmi-ls-ref/StateSpace_out.csv"))
+    ref = np.array([[float(x) for x in cell.split()] for cell in csv["y"]])
+    assert csv["time"].tolist() == ours["time"].tolist()
+    theirs = fmpy.simulate_fmu(str(SS), stop_time=10.0, step_size=1.0, output_interval=1.0,
+                               fmi_type="CoSimulation")
+    for j in range(3):
+        assert ours[f"s.y[{j + 1}]"].tolist() == ref[:, j].tolist()
+        assert ours[f"s.y[{j + 1}]"].tolist() == theirs["y"][:, j].tolist()
+    assert ref[0].tolist() == [1.0, 2.0, 3.0]  # y(0) = x0 + D u = u
+
+
+def test_array_elements_connect_to_scalars_and_elements():
+    """s.y[1] (an element) feeds a Feedthrough's Float64 input (a scalar), whose discrete
+    output feeds t.u[2] (an element); u[1] of s is set by its element name. Against fmpy:
+    s alone with u = [0.5, 2, 3], t alone with u = [1, 4, 3], the Feedthrough's output
+    equal to s.y[1] (direct feedthrough) at every row."""
+    import fmpy
+
+    cfg = {"components": {"s": {"fmu": str(SS), "start": {"u[1]": 0.5}},
+                          "f": {"fmu": str(FT[3]), "start": {"Float64_discrete_input": 4.0}},
+                          "t": {"fmu": str(SS)}},
+           "connections": ["s.y[1] -> f.Float64_continuous_input",
+                           "f.Float64_discrete_output -> t.u[2]"],
+           "simulation": {"stop": 5.0, "step": 1.0},
+           "record": {"variables": ["s.y*", "f.Float64_continuous_output", "t.y*"]}}
+    res = run_system(load_system(cfg))
+    assert res.ok, res.message
+    df = res.dataframe
+    assert df["f.Float64_continuous_output"].tolist() == df["s.y[1]"].tolist()
+    for inst, u in (("s", [0.5, 2.0, 3.0]), ("t", [1.0, 4.0, 3.0])):
+        ref = fmpy.simulate_fmu(str(SS), stop_time=5.0, step_size=1.0, output_interval=1.0,
+                                fmi_type="CoSimulation", start_values={"u": u})
+        for j in range(3):
+            assert df[f"{inst}.y[{j + 1}]"].tolist() == ref["y"][:, j].tolist(), (inst, j)
 
 
 def test_a_clock_is_refused_by_name(problems_of_types):

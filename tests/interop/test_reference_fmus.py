@@ -61,7 +61,6 @@ def test_stair_ends_the_run_at_9_s_like_fmpy_and_its_reference(fmi, native):
 #: its row says instead of agreeing to 1e-12 with both references
 KNOWN = {
     "fmi3/Clocks.fmu": "refused: Clocks.fmu provides FMI 3.0 Scheduled Execution only",
-    "fmi3/StateSpace.fmu": "not recordable: StateSpace.y (Float64 array)",
     "fmi3/Roberts.fmu": "not in gyrobot's result: h, v",  # the archive's CSV: other columns
     # the FMI 2.0 archive carries the FMI 3.0 build's CSV: its Float32, Int8 ... columns
     # are no variables of the FMI 2.0 FMU
