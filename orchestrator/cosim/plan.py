@@ -223,10 +223,7 @@ def _held_slots(system, owners, positions, variables):
     positions = dict(zip(("real", "int", "value"), positions, strict=True))
     for c in system.connections:
         delay, convert = getattr(c, "delay", 0), getattr(c, "convert", None)
-        dst = _store_of(variables[c.dst][c.dst_var]) if c.dst in variables else \
-            "real" if c.type == "Real" else "int" if c.type in ("Integer", "Boolean") \
-            else "value"
-        src = _source_store(c, positions)
+        dst, src = _store_of(variables[c.dst][c.dst_var]), _source_store(c, positions)
         if not (delay or convert or getattr(c, "scaled", False) or src != dst):
             continue
         i = positions[src][(c.src, c.src_var)]

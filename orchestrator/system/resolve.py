@@ -273,13 +273,19 @@ def once_per_process_problems(comps: dict) -> list[tuple[str, str]]:
 
 def loop_problems(loops, comps: dict, connections) -> list[str]:
     """What the master cannot iterate in the algebraic ``loops``: a connection of another
-    type than Real on a cycle, a decimated FMU (``step_multiple`` > 1) or a signals
-    component in one."""
+    type than Real (or of an FMI 3.0 array element) on a cycle, a decimated FMU
+    (``step_multiple`` > 1) or a signals component in one."""
     out = []
     for insts, variables in loops:
         on = set(variables)
-        bad = [str(c) for c in connections if (c.type != "Real" or c.convert)
-               and f"{c.src}.{c.src_var}" in on and f"{c.dst}.{c.dst_var}" in on]
+        def element(inst, var):  # an FMI 3.0 array element: moved by the value store
+            return comps[inst].model.variables[var].element is not None
+
+        on_loop = [c for c in connections
+                   if f"{c.src}.{c.src_var}" in on and f"{c.dst}.{c.dst_var}" in on]
+        bad = [str(c) for c in on_loop if c.type != "Real" or c.convert]
+        elements = [str(c) for c in on_loop
+                    if element(c.src, c.src_var) or element(c.dst, c.dst_var)]
         out += [f"the algebraic loop of {', '.join(variables)} goes through the scaled "
                 f"connection {str(c)!r} (factor/offset), which is not iterated: break the "
                 f"loop on another connection with 'delay: 1'" for c in connections
@@ -290,6 +296,10 @@ def loop_problems(loops, comps: dict, connections) -> list[str]:
             out.append(f"the algebraic loop of {cycle} goes through the connection {bad[0]!r}, "
                        f"which is not Real: only Real loops are iterated (break it with "
                        f"'delay: 1')")
+        elif elements:
+            out.append(f"the algebraic loop of {cycle} goes through the connection "
+                       f"{elements[0]!r} of an array element: only scalar Real loops are "
+                       f"iterated (break it with 'delay: 1')")
         if odd:
             out.append(f"the algebraic loop of {cycle} holds {odd[0]}, which is decimated or a "
                        f"signals component: only FMUs with step_multiple 1 are iterated")

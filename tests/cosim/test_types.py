@@ -464,3 +464,45 @@ def test_the_types_through_ssp_export_and_import(tmp_path):
     assert ours.ok and theirs.ok, (ours.message, theirs.message)
     assert ours.dataframe.equals(theirs.dataframe)
     assert ours.dataframe["b.UInt16_output"].iloc[-1] == 65535
+
+
+def test_a_signals_table_drives_every_other_type_exactly(tmp_path):
+    """A signals table of Float32, UInt64, Enumeration, String and Binary columns: each
+    cell reaches its input exactly (held; the Feedthrough echoes it one step later)."""
+    (tmp_path / "u.csv").write_text(
+        "time,Float32_discrete_input,UInt64_input,Enumeration_input,String_input,"
+        "Binary_input\n"
+        "0,0.1,18446744073709551615,2,über,00ff00\n"
+        "0.2,-3.5,0,1,plain,\n")
+    cfg = {"components": {"u": {"signals": str(tmp_path / "u.csv")},
+                          "f": {"fmu": str(FT[3])}},
+           "connections": [f"u.{c} -> f.{c}" for c in (
+               "Float32_discrete_input", "UInt64_input", "Enumeration_input",
+               "String_input", "Binary_input")],
+           "simulation": {"stop": 0.4, "step": 0.1},
+           "record": {"variables": ["f.Float32_discrete_output", "f.UInt64_output",
+                                    "f.Enumeration_output", "f.String_output",
+                                    "f.Binary_output"]}}
+    res = run_system(load_system(cfg))
+    assert res.ok, res.message
+    df = res.dataframe
+    assert df["f.Float32_discrete_output"].tolist() == [float(np.float32(0.1))] * 3 + [-3.5] * 2
+    assert df["f.UInt64_output"].tolist() == [2**64 - 1] * 3 + [0] * 2
+    assert df["f.Enumeration_output"].tolist() == [2] * 3 + [1] * 2
+    assert df["f.String_output"].tolist() == ["über"] * 3 + ["plain"] * 2
+    assert df["f.Binary_output"].tolist() == [b"\x00\xff\x00"] * 3 + [b""] * 2
+
+
+def test_an_algebraic_loop_through_an_array_element_is_refused(problems_of_types):
+    cfg = {"components": {"s": {"fmu": str(SS)}, "f": {"fmu": str(FT[3])}},
+           "connections": ["s.y[1] -> f.Float64_continuous_input",
+                           "f.Float64_continuous_output -> s.u[1]"],
+           "simulation": {"stop": 3.0, "step": 1.0}}
+    assert problems_of_types(cfg) == [(
+        "connections", "the algebraic loop of f.Float64_continuous_input, "
+                       "f.Float64_continuous_output, s.u[1], s.y[1] goes through the "
+                       "connection 's.y[1] -> f.Float64_continuous_input' of an array "
+                       "element: only scalar Real loops are iterated (break it with "
+                       "'delay: 1')")]
+    cfg["connections"][1] = {"connection": cfg["connections"][1], "delay": 1}
+    assert run_system(load_system(cfg)).ok
