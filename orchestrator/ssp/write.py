@@ -47,6 +47,7 @@ from orchestrator.ssp.names import (
     SSD_NAME,
     _q,
 )
+from orchestrator.system.modelinfo import not_transferred
 
 _BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
@@ -124,8 +125,8 @@ def _annotation(parent: ET.Element, ann_type: str) -> ET.Element:
 def _connectors(el: ET.Element, comp, used_units: set) -> None:
     connectors = ET.SubElement(el, _q("ssd", "Connectors"))
     for v in comp.model.variables.values():
-        if v.causality not in ("parameter", "input", "output"):
-            continue
+        if v.causality not in ("parameter", "input", "output") or not_transferred(v):
+            continue  # an FMI 3.0 array as a whole (its elements are connectors) or Clock
         attrs = {"name": v.name, "kind": v.causality}
         if v.description:
             attrs["description"] = v.description

@@ -506,3 +506,37 @@ def test_an_algebraic_loop_through_an_array_element_is_refused(problems_of_types
                        "'delay: 1')")]
     cfg["connections"][1] = {"connection": cfg["connections"][1], "delay": 1}
     assert run_system(load_system(cfg)).ok
+
+
+def test_a_system_with_array_elements_exports_to_valid_ssp_and_reads_back(tmp_path):
+    """StateSpace's elements are connectors (ssc:Real) of a schema-valid SSD (the arrays as
+    a whole are not); the archive read back runs the same rows."""
+    import fmpy
+    from lxml import etree
+
+    from orchestrator.ssp.write import export_ssp
+    from tests.ssp.conftest import NS, _ssd
+
+    cfg = {"components": {"s": {"fmu": str(SS), "start": {"u[2]": -1.5}},
+                          "f": {"fmu": str(FT[3])}},
+           "connections": ["s.y[2] -> f.Float64_continuous_input"],
+           "simulation": {"stop": 3.0, "step": 1.0},
+           "record": {"variables": ["s.y*", "f.Float64_continuous_output"]}}
+    system = load_system(cfg)
+    ssp = export_ssp(system, tmp_path / "ss.ssp")
+    doc = _ssd(ssp)
+    schema_dir = __import__("pathlib").Path(fmpy.__file__).parent / "ssp" / "schema"
+    wrapper = tmp_path / "ssp10.xsd"
+    wrapper.write_text('<xs:schema xmlns:xs="http://www.w3.org/2001/XMLSchema">' + "".join(
+        f'<xs:import namespace="{NS[p]}" schemaLocation="{(schema_dir / f).as_uri()}"/>'
+        for p, f in (("ssd", "SystemStructureDescription.xsd"),
+                     ("ssv", "SystemStructureParameterValues.xsd"))) + "</xs:schema>")
+    schema = etree.XMLSchema(etree.parse(str(wrapper)))
+    assert schema.validate(doc), schema.error_log
+    names = [c.get("name") for c in doc.iterfind(
+        ".//ssd:Component[@name='s']/ssd:Connectors/ssd:Connector", NS)]
+    assert "y[2]" in names and "u[2]" in names and "y" not in names and "u" not in names
+    ours, theirs = run_system(system), run_system(load_system(ssp))
+    assert ours.ok and theirs.ok
+    assert ours.dataframe.equals(theirs.dataframe)
+    assert ours.dataframe["s.y[2]"].iloc[0] == -1.5  # y(0) = u
