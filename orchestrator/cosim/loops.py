@@ -95,11 +95,9 @@ class LoopSolver:
 
     def _gather(self, p, sp, pos, part, u) -> None:
         """``sp``'s inputs from the stores, its tear inputs from ``u``."""
+        p.gather(sp)
         if sp.in_real_idx is not None:
-            np.take(p.real_store, sp.in_real_idx, out=sp.in_real_buf)
             sp.in_real_buf[pos] = u[part]
-        if sp.in_int_idx is not None:
-            np.take(p.int_store, sp.in_int_idx, out=sp.in_int_buf)
 
     def _apply(self, p, u, t: float) -> np.ndarray:
         """``G(u)``: the loop's FMUs one after the other, each with its inputs from the

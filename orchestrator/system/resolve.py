@@ -3,19 +3,18 @@
 
 :func:`resolve` takes a schema-valid :class:`~orchestrator.system.schema.SystemConfig`,
 finds and reads every FMU (building gyrobot's built-in components on demand), and checks
-what the schema cannot: unknown components and variables, a connection whose source is not
-an output or whose target is not an input, type mismatches, a target connected twice,
-values of the wrong type, outside min/max or not among a String's choices, a step that does
-not divide the horizon (a rational test), record patterns that match nothing, the stepping
-order, algebraic loops of direct feedthrough. Every problem is collected; one
-:class:`~orchestrator.errors.ConfigError` lists them all.
+what the schema cannot: unknown components and variables, a connection whose source is
+not an output or whose target is not an input, type mismatches, arrays and Clocks, a
+target connected twice, values of the wrong type, outside min/max or not among a String's
+choices, a step that does not divide the horizon (a rational test), record patterns that
+match nothing, the stepping order, algebraic loops of direct feedthrough. Every problem
+is collected; one :class:`~orchestrator.errors.ConfigError` lists them all.
 
 Resolve once: a :class:`ResolveCache` shared by several systems of one structure (the
 cases of an experiment) keeps what depends on the structure alone (the FMU files, their
-models and validation, the connections, the feedthrough graph, the recorded variables); each
-system then re-checks only its own values and time grid. The result is the same as a
-resolve without the cache.
-"""
+models and validation, the connections, the feedthrough graph, the recorded variables);
+each system then re-checks only its own values and time grid. The result is the same as a
+resolve without the cache."""
 
 from __future__ import annotations
 
@@ -33,7 +32,7 @@ from orchestrator.system.graph import (
     variable_edges,
 )
 from orchestrator.system.interface import MODEL_EXCHANGE, chosen_interface
-from orchestrator.system.modelinfo import NUMERIC_TYPES, ModelInfo
+from orchestrator.system.modelinfo import CONVERTIBLE_TO_REAL, ModelInfo, not_transferred
 from orchestrator.system.record import check_record, check_record_interval, record_size_problem
 from orchestrator.system.resolved import Connection, ResolvedSystem
 from orchestrator.system.schema import (
@@ -72,17 +71,28 @@ def _connection_end(config, comps, text, role, inst, var, want):
 
 
 def _types_problem(text, src, sv, dst, dv, ends, convert=None) -> str | None:
+    """Why the ends' types cannot be connected (None when they can): an end the master
+    does not transfer (an array, a Clock), a ``convert: Real`` on other types than it
+    takes, or a type mismatch (with the key to use when ``convert: Real`` would do)."""
     x, y = ends
+    for end, v in ((f"{src}.{sv}", x), (f"{dst}.{dv}", y)):
+        why = not_transferred(v)
+        if why:
+            return f"{text!r}: {end}: {why}"
     if convert == "Real":
-        if x.type in ("Integer", "Boolean") and y.type == "Real":
+        if x.type in CONVERTIBLE_TO_REAL and y.type == "Real":
             return None
-        return (f"{text!r}: convert: Real takes an Integer or Boolean source to a Real "
-                f"target; {src}.{sv} is {x.type}, {dst}.{dv} is {y.type}")
+        return (f"{text!r}: convert: Real takes a source of type "
+                f"{', '.join(CONVERTIBLE_TO_REAL)} to a Real target; {src}.{sv} is "
+                f"{x.type}, {dst}.{dv} is {y.type}")
     if x.type != y.type:
-        return f"{text!r}: type mismatch: {src}.{sv} is {x.type}, {dst}.{dv} is {y.type}"
-    if x.type not in NUMERIC_TYPES:
-        return f"{text!r}: {x.type} variables cannot be connected (Real, Integer and " \
-               f"Boolean can)"
+        hint = (f"; to pass the {x.type} value as a float, give the connection "
+                f"'convert: Real': {{connection: {text}, convert: Real}}"
+                if x.type in CONVERTIBLE_TO_REAL and y.type == "Real" else
+                "; only the same types connect (and convert: Real takes "
+                + ", ".join(CONVERTIBLE_TO_REAL) + " to Real)")
+        return f"{text!r}: type mismatch: {src}.{sv} is {x.type}, {dst}.{dv} is {y.type}" \
+            + hint
     return None
 
 
@@ -112,8 +122,8 @@ def check_connections(config: SystemConfig, comps: dict) -> tuple[list, list]:
         The valid ones.
     problems : list of (str, str)
         At ``connections[i]``: an unknown component or variable, a source that is not an
-        output, a target that is not an input, a type mismatch, a String connection, a
-        target connected twice.
+        output, a target that is not an input, a type mismatch, an end the master does not
+        transfer (an FMI 3.0 array or Clock), a target connected twice.
     """
     connections, problems, targets = [], [], {}
     for i, item in enumerate(config.connections):
@@ -265,13 +275,19 @@ def once_per_process_problems(comps: dict) -> list[tuple[str, str]]:
 
 def loop_problems(loops, comps: dict, connections) -> list[str]:
     """What the master cannot iterate in the algebraic ``loops``: a connection of another
-    type than Real on a cycle, a decimated FMU (``step_multiple`` > 1) or a signals
-    component in one."""
+    type than Real (or of an FMI 3.0 array element) on a cycle, a decimated FMU
+    (``step_multiple`` > 1) or a signals component in one."""
     out = []
     for insts, variables in loops:
         on = set(variables)
-        bad = [str(c) for c in connections if (c.type != "Real" or c.convert)
-               and f"{c.src}.{c.src_var}" in on and f"{c.dst}.{c.dst_var}" in on]
+        def element(inst, var):  # an FMI 3.0 array element: moved by the value store
+            return comps[inst].model.variables[var].element is not None
+
+        on_loop = [c for c in connections
+                   if f"{c.src}.{c.src_var}" in on and f"{c.dst}.{c.dst_var}" in on]
+        bad = [str(c) for c in on_loop if c.type != "Real" or c.convert]
+        elements = [str(c) for c in on_loop
+                    if element(c.src, c.src_var) or element(c.dst, c.dst_var)]
         out += [f"the algebraic loop of {', '.join(variables)} goes through the scaled "
                 f"connection {str(c)!r} (factor/offset), which is not iterated: break the "
                 f"loop on another connection with 'delay: 1'" for c in connections
@@ -282,6 +298,10 @@ def loop_problems(loops, comps: dict, connections) -> list[str]:
             out.append(f"the algebraic loop of {cycle} goes through the connection {bad[0]!r}, "
                        f"which is not Real: only Real loops are iterated (break it with "
                        f"'delay: 1')")
+        elif elements:
+            out.append(f"the algebraic loop of {cycle} goes through the connection "
+                       f"{elements[0]!r} of an array element: only scalar Real loops are "
+                       f"iterated (break it with 'delay: 1')")
         if odd:
             out.append(f"the algebraic loop of {cycle} holds {odd[0]}, which is decimated or a "
                        f"signals component: only FMUs with step_multiple 1 are iterated")
@@ -456,7 +476,7 @@ def unconnected_inputs(system: ResolvedSystem) -> list[tuple[str, str]]:
                 and (name, column) not in sources]
         for v in comp.model.variables.values():
             if v.causality == "input" and (name, v.name) not in targets \
-                    and v.name not in comp.start:
+                    and v.name not in comp.start and not v.elements:  # an array: its elements
                 keeps = f"the FMU's start value {v.start}" if v.start is not None else \
                     "whatever the FMU starts with (it declares no start value)"
                 out.append((f"components.{name}.start.{v.name}",
