@@ -27,6 +27,8 @@ LAYERS = (
     ("orchestrator.ssp.names", 0),
     ("orchestrator.ssp.read", 1),
     ("orchestrator.ssp.strict", 0.5),  # between ssp.names and ssp.read
+    ("orchestrator.ssp.transform", 0.25),  # SSP transformations (on ssp.names)
+    ("orchestrator.ssp.flatten", 0.75),  # nested systems flattened (on ssp.transform)
     ("orchestrator.system", 2),
     ("orchestrator.cosim", 3),
     ("orchestrator.results", 3),

@@ -68,6 +68,9 @@ class Plan:
     #: indices) each, or None (``_held_slots``)
     delays: tuple | None = None
     conversions: tuple | None = None
+    #: mapped connections (``map``): (int store, slot index, {source: target}) each, applied
+    #: to their slots after the conversions' copies
+    mappings: tuple = ()
 
     def hold_delayed(self) -> None:
         """Copy the sources of the delayed connections into the slots their inputs read
@@ -82,6 +85,9 @@ class Plan:
         gather)."""
         for dst_store, src_store, src, dst, factor, offset in self.conversions:
             dst_store[dst] = src_store[src] * factor + offset
+        for store, slot, table in self.mappings:
+            value = int(store[slot])
+            store[slot] = table.get(value, value)
 
     @functools.cached_property
     def sequence(self) -> list[SlavePlan]:
@@ -166,6 +172,7 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
     p.loops = loop_solvers(p, system)
     p.delays = _copies(held[2][0], real_store, int_store)
     p.conversions = _copies(held[2][1], real_store, int_store)
+    p.mappings = tuple((int_store, slot, dict(table)) for slot, table in held[3])
     return p
 
 
@@ -174,14 +181,17 @@ def _held_slots(system, real_owner, int_owner, real_pos, int_pos):
     for its input (appended to the owners). Returns the input's key -> slot per store
     (real, int) and the copies that fill the slots: at each step's start (delayed) and
     before each gather (converted, not delayed), each as ``{(dst store, src store):
-    ([source indices], [slot indices])}`` with the stores named "real" / "int"."""
+    ([source indices], [slot indices])}`` with the stores named "real" / "int"; and the
+    (int slot, map) of each mapped connection (its copy is a conversion's, then mapped)."""
     held = {"real": {}, "int": {}}
     copies = ({}, {})  # at the step's start, at each transfer
+    mapped = []  # (int slot, map) of the mapped connections
     owners, positions = {"real": real_owner, "int": int_owner}, {"real": real_pos,
                                                                   "int": int_pos}
     for c in system.connections:
         delay, convert = getattr(c, "delay", 0), getattr(c, "convert", None)
-        if not (delay or convert or getattr(c, "scaled", False)):
+        table = getattr(c, "map", None)
+        if not (delay or convert or table or getattr(c, "scaled", False)):
             continue
         dst = "real" if c.type == "Real" else "int"
         src = "int" if convert else dst
@@ -192,8 +202,10 @@ def _held_slots(system, real_owner, int_owner, real_pos, int_pos):
         pair[1].append(len(owners[dst]))
         pair[2].append(getattr(c, "factor", 1.0))
         pair[3].append(getattr(c, "offset", 0.0))
+        if table:  # a mapped connection: its slot, filled by the copy, then mapped
+            mapped.append((len(owners[dst]), table))
         owners[dst].append(owners[src][i])
-    return held["real"], held["int"], copies
+    return held["real"], held["int"], copies, mapped
 
 
 def _copies(spec, real_store, int_store):

@@ -14,6 +14,9 @@ GYROBOT_NS = "urn:gyrobot:ssp:1"
 OSP_TYPE = "com.opensimulationplatform"
 GYROBOT_TYPE = "org.gyrobot"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
+#: a component that is a system: an .ssd file, or an .ssp archive (SSP 1.0, 5.3.3)
+SSD_TYPE = "application/x-ssp-definition"
+SSP_TYPE = "application/x-ssp-package"
 SSD_NAME = "SystemStructure.ssd"
 #: the SI base units of a unit's exponents, in the order of SSP 1.0 and FMI (BaseUnit)
 SI_BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")

@@ -4,23 +4,29 @@ mapping of a YAML system description (docs/interop.md)."""
 from __future__ import annotations
 
 import atexit
+import os
 import shutil
 import tempfile
 import zipfile
+from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from orchestrator.errors import ConfigError
+from orchestrator.ssp.flatten import Edge, Tree, flat_name, locate, resolve, system_label
 from orchestrator.ssp.names import (
     FMU_TYPE,
     GYROBOT_TYPE,
     OSP_TYPE,
     SI_BASE,
     SSD_NAME,
+    SSD_TYPE,
+    SSP_TYPE,
     SSV_NS,
     _q,
 )
 from orchestrator.ssp.strict import check_applied, prefixed
+from orchestrator.ssp.transform import Transform, read_transform, unit_transform
 
 # -- import -------------------------------------------------------------------------------------
 _EXTRACTED: list[str] = []
@@ -106,7 +112,8 @@ def _file_root(ssd_dir: Path, source: str, expected: str, loc: str, problems):
 
 
 def _mapping(binding: ET.Element, ssd_dir: Path, loc: str, problems) -> dict:
-    """A binding's ssm:ParameterMapping as {name in the set: name on the element}."""
+    """A binding's ssm:ParameterMapping as {name in the set: (name on the element, its
+    Transform or None, suppressUnitConversion)}."""
     el = binding.find(_q("ssd", "ParameterMapping"))
     if el is None:
         return {}
@@ -115,8 +122,14 @@ def _mapping(binding: ET.Element, ssd_dir: Path, loc: str, problems) -> dict:
             else el.find(_q("ssm", "ParameterMapping")))
     if root is None:
         return {}
-    return {e.get("source"): e.get("target")
-            for e in root.iterfind(_q("ssm", "MappingEntry"))}
+    out = {}
+    for i, e in enumerate(root.iterfind(_q("ssm", "MappingEntry"))):
+        transform, msg = read_transform(e)
+        if msg:
+            problems.append((f"{loc}: ssm:MappingEntry[{i}]", msg))
+        out[e.get("source")] = (e.get("target"), transform,
+                                e.get("suppressUnitConversion") == "true")
+    return out
 
 
 def _parameter_sets(owner: ET.Element, ssd_dir: Path, loc: str, problems):
@@ -138,12 +151,13 @@ def _parameter_sets(owner: ET.Element, ssd_dir: Path, loc: str, problems):
 
 
 def _bound_values(owner: ET.Element, ssd_dir: Path, loc: str, problems):
-    """``(name, value, unit)`` of every parameter bound to ``owner``: the binding's prefix
-    removed, then its mapping applied (an unmapped name stays as it is)."""
+    """``(name, value, unit, transform, suppress)`` of every parameter bound to ``owner``:
+    the binding's prefix removed, then its mapping applied (an unmapped name stays as it
+    is; a mapped one carries the entry's transformation and suppressUnitConversion)."""
     for prefix, pset, mapping in _parameter_sets(owner, ssd_dir, loc, problems):
         for p in pset.iterfind(f"{_q('ssv', 'Parameters')}/{_q('ssv', 'Parameter')}"):
             pname = p.get("name", "")
-            pname = mapping.get(pname, pname)
+            pname, transform, suppress = mapping.get(pname, (pname, None, False))
             if prefix and pname.startswith(prefix):
                 pname = pname[len(prefix):]
             typed = [c for c in p if c.tag.startswith(f"{{{SSV_NS}}}")
@@ -151,7 +165,8 @@ def _bound_values(owner: ET.Element, ssd_dir: Path, loc: str, problems):
             if not typed:
                 problems.append((f"{loc}.{pname}", "parameter without a value"))
                 continue
-            yield pname, _value(typed[0], f"{loc}.{pname}", problems), typed[0].get("unit")
+            yield (pname, _value(typed[0], f"{loc}.{pname}", problems), typed[0].get("unit"),
+                   transform, suppress)
 
 
 def _root(path: Path, ssd_path: Path):
@@ -179,33 +194,64 @@ def _connectors(el: ET.Element) -> dict:
 
 
 def _assign(comp: dict, connectors: dict, pname: str, value, unit, loc: str,
-            problems) -> None:
-    """One bound value into ``comp`` (inputs under ``start``), its ssv unit checked against
-    the connector's."""
+            problems, definitions: dict | None = None, transform: Transform | None = None,
+            suppress: bool = False) -> None:
+    """One bound value into ``comp`` (inputs under ``start``): its ssv unit converted to
+    the connector's (both in ``definitions``, of one dimension; refused otherwise), then
+    its mapping entry's transformation applied (SSP 1.0: unit conversion first, unless
+    ``suppressUnitConversion``)."""
     kind, cunit = connectors.get(pname, (None, None))
-    if unit is not None and unit != cunit:
-        problems.append((f"{loc}.{pname}", f"the value's unit {unit!r} is not the "
-                         f"connector's ({cunit!r}): gyrobot applies a parameter's unit "
-                         "only when it is its connector's"))
-        return
+    if unit is not None and unit != cunit and not suppress and value is not None:
+        msg = ("its connector declares no unit: gyrobot converts a value's unit only to "
+               "its connector's" if cunit is None else
+               unit_problem(unit, cunit, definitions or {}))
+        if msg or not isinstance(value, float):
+            problems.append((f"{loc}.{pname}", f"the value's unit {unit!r} is not the "
+                             f"connector's ({cunit!r}): {msg or 'not a Real value'}"))
+            return
+        factor, offset = unit_conversion(unit, cunit, definitions)
+        value = factor * value + offset
+    if transform is not None and value is not None:
+        msg = _transform_problem(transform, value)
+        if msg:
+            problems.append((f"{loc}.{pname}", msg))
+            return
+        value = transform.apply(value)
     comp.setdefault("start" if kind == "input" else "parameters", {})[pname] = value
 
 
-def _component(el, ssd_dir: Path, problems) -> dict | None:
-    """One ssd:Component as a component mapping (None when not supported)."""
+def _transform_problem(transform: Transform, value) -> str | None:
+    """Why a mapping entry's transformation cannot apply to ``value`` (its type)."""
+    if transform.identity:
+        return None
+    want = transform.kind or "Real"
+    have = ("Boolean" if isinstance(value, bool) else "Integer" if isinstance(value, int)
+            else "Real" if isinstance(value, float) else "String")
+    if want != have:
+        name = {"Real": "LinearTransformation", "Boolean": "BooleanMappingTransformation",
+                "Integer": "IntegerMappingTransformation"}[want]
+        return f"an ssc:{name} applies to a {want} value; this value is {have}"
+    return None
+
+
+def _component(el, ssd_dir: Path, problems, loc: str | None = None,
+               definitions: dict | None = None) -> dict | None:
+    """One ssd:Component of an FMU as a component mapping (None when not supported)."""
     tag = el.tag.rpartition("}")[2]
     name = el.get("name", "?")
-    loc = f"ssd:Elements.{name}"
+    loc = loc or f"ssd:Elements.{name}"
     if tag != "Component":
-        return None  # refused by check_applied (nested systems, signal dictionaries)
+        return None  # refused by check_applied (signal dictionaries)
     ctype = el.get("type", FMU_TYPE)
     if ctype != FMU_TYPE:
-        problems.append((loc, f"component type {ctype!r} is not supported ({FMU_TYPE})"))
+        problems.append((loc, f"component type {ctype!r} is not supported ({FMU_TYPE}, "
+                              f"{SSD_TYPE}, {SSP_TYPE})"))
         return None
     comp: dict = {"fmu": el.get("source", "")}
     connectors = _connectors(el)
-    for pname, value, unit in _bound_values(el, ssd_dir, loc, problems):
-        _assign(comp, connectors, pname, value, unit, loc, problems)
+    for pname, value, unit, transform, suppress in _bound_values(el, ssd_dir, loc, problems):
+        _assign(comp, connectors, pname, value, unit, loc, problems, definitions, transform,
+                suppress)
     for ann in el.iterfind(f"{_q('ssd', 'Annotations')}/{_q('ssc', 'Annotation')}"):
         if ann.get("type") == OSP_TYPE:
             hint = ann.find(_q("osp", "StepSizeHint"))
@@ -296,51 +342,195 @@ def unit_conversion(a, b, definitions: dict) -> tuple[float, float]:
     return fa / fb, (oa - ob) / fb
 
 
-def _transformation(c: ET.Element) -> tuple[float, float] | None:
-    """The ``(factor, offset)`` of a connection's ssc:LinearTransformation, if any."""
-    lin = c.find(_q("ssc", "LinearTransformation"))
-    if lin is None:
+def _connector_types(el: ET.Element) -> dict:
+    """Connector name -> its declared type (``Real``, ``Integer``, ``Boolean``, ...)."""
+    out = {}
+    for c in el.iterfind(f"{_q('ssd', 'Connectors')}/{_q('ssd', 'Connector')}"):
+        typed = [t.tag.rpartition("}")[2] for t in c if isinstance(t.tag, str)
+                 and t.tag.startswith("{http://ssp-standard.org/SSP1/SystemStructureCommon}")]
+        if typed:
+            out[c.get("name")] = typed[0]
+    return out
+
+
+#: a referenced .ssd/.ssp nested deeper than this is refused (a file that refers to itself)
+MAX_DEPTH = 16
+
+
+@dataclass
+class _Walk:
+    """What the walk through a hierarchy of systems collects (:func:`_system`)."""
+
+    problems: list
+    units: dict  # every file's ssd:Units, one name, one definition
+    components: dict = field(default_factory=dict)  # flat name -> component mapping
+    connectors: dict = field(default_factory=dict)  # flat name -> its connectors
+    edges: list = field(default_factory=list)  # every ssd:Connection (flatten.Edge)
+    top_dir: Path | None = None
+
+
+def _merge_units(walk: _Walk, root, label: str) -> None:
+    """A referenced file's ssd:Units into ``walk.units`` (one definition per name)."""
+    for name, definition in unit_definitions(root, walk.problems).items():
+        known = walk.units.setdefault(name, definition)
+        if known != definition:
+            walk.problems.append((f"{label}: ssd:Units/ssc:Unit[{name}]", "the unit is "
+                                  "defined otherwise in another file of the system: refused"))
+
+
+def _system(system_el, path: tuple, where: str, ssd_dir: Path, walk: _Walk,
+            depth: int = 0) -> Tree:
+    """One ssd:System and every system below it, into ``walk``: its FMU components
+    under their flat names (``flatten.flat_name``), its connections as edges, then its
+    ParameterBindings (after its elements': a binding higher in the hierarchy wins).
+
+    ``where`` prefixes the locations of its problems ('' for the top-level system)."""
+    tree = Tree(path)
+    declared = {None: _connectors(system_el)}
+    types = {None: _connector_types(system_el)}
+    elements = system_el.find(_q("ssd", "Elements"))
+    for el in (list(elements) if elements is not None else []):
+        tag, name = el.tag.rpartition("}")[2], el.get("name", "?")
+        loc = f"{where}ssd:Elements.{name}"
+        declared[name], types[name] = _connectors(el), _connector_types(el)
+        if tag == "System":
+            tree.systems[name] = _system(el, (*path, name), f"{where}ssd:System[{name}]/",
+                                         ssd_dir, walk, depth)
+        elif tag == "Component" and el.get("type") in (SSD_TYPE, SSP_TYPE):
+            sub = _referenced(el, (*path, name), ssd_dir, loc, walk, depth)
+            if sub is not None:
+                tree.systems[name] = sub
+        elif tag == "Component":
+            comp = _component(el, ssd_dir, walk.problems, loc, walk.units)
+            if comp is None:
+                continue
+            flat = flat_name(path, name)
+            if flat in walk.components:
+                walk.problems.append((loc, f"its flat name {flat!r} (the path joined by "
+                                      "'__') is also another component's: rename one"))
+                continue
+            if ssd_dir != walk.top_dir and comp["fmu"] and not os.path.isabs(comp["fmu"]):
+                comp["fmu"] = str(ssd_dir / comp["fmu"])  # relative to the file naming it
+            walk.components[flat] = comp
+            walk.connectors[flat] = declared[name]
+            tree.components[name] = flat
+    _system_edges(system_el, tree, declared, types, where, walk)
+    _system_parameters(system_el, tree, ssd_dir, where, walk)
+    return tree
+
+
+def _referenced(el, path: tuple, ssd_dir: Path, loc: str, walk: _Walk, depth: int):
+    """The system of a component of type application/x-ssp-definition (an .ssd file) or
+    application/x-ssp-package (an .ssp archive), walked as a subsystem; then the
+    component's own ParameterBindings on it (after the file's own: the component is the
+    higher level). None when it cannot be read (the problem recorded)."""
+    source = el.get("source")
+    if not source:
+        walk.problems.append((loc, f"a component of type {el.get('type')} needs a source"))
         return None
-    return float(lin.get("factor", 1)), float(lin.get("offset", 0))
+    if depth >= MAX_DEPTH:
+        walk.problems.append((loc, f"{source}: systems nested deeper than {MAX_DEPTH} "
+                              "referenced files (a file that refers to itself?): refused"))
+        return None
+    file = ssd_dir / source
+    try:
+        ssd_path = extract_ssp(file) if el.get("type") == SSP_TYPE else file
+        root = _root(file, ssd_path)
+    except ConfigError as exc:
+        walk.problems += [(f"{loc}: {source}", m) for _, m in exc.problems]
+        return None
+    check_applied(root, source, walk.problems)
+    _merge_units(walk, root, source)
+    system = root.find(_q("ssd", "System"))
+    if system is None:
+        walk.problems.append((f"{loc}: {source}", "ssd:System missing"))
+        return None
+    inner = _connectors(system)
+    for cname, (kind, unit) in _connectors(el).items():
+        if cname not in inner:
+            walk.problems.append((f"{loc}.{cname}", f"the connector is not a connector of "
+                                  f"the system in {source} ({', '.join(inner) or 'none'})"))
+        elif inner[cname] != (kind, unit):
+            walk.problems.append((f"{loc}.{cname}", f"the connector is {kind} [{unit}] here "
+                                  f"and {inner[cname][0]} [{inner[cname][1]}] in {source}"))
+    tree = _system(system, path, f"{source}: ssd:System[{system.get('name', '')}]/",
+                   ssd_path.parent, walk, depth + 1)
+    _apply_bindings(el, tree, ssd_dir, loc, walk)
+    return tree
 
 
-def _connections(system, connectors: dict, definitions: dict, problems) -> list[str]:
-    """The connections as ``'a.y -> b.u'``, or ``{connection, factor, offset}`` for a
-    unit conversion (m -> km: factor 0.001) or an ssc:LinearTransformation; one between
-    units of different dimensions is refused naming both (``suppressUnitConversion``:
-    passed unconverted)."""
-    connections = []
-    for i, c in enumerate(system.iterfind(f"{_q('ssd', 'Connections')}/{_q('ssd', 'Connection')}")):
-        start, end = c.get("startElement"), c.get("endElement")
-        if not start or not end:
-            problems.append((f"ssd:Connections[{i}]", "connections to the system's own "
-                                                      "connectors are not supported"))
+def _endpoint(c, ends: tuple[str, str], tree: Tree, declared: dict, where: str,
+              walk: _Walk):
+    """``(node, unit, type)`` of one end of a connection, or None (a problem recorded)."""
+    element, connector = c.get(ends[0]), c.get(ends[1])
+    if element is None:
+        node = ("sys", tree.path, connector)
+    elif element in tree.components:
+        node = ("fmu", tree.components[element], connector)
+    elif element in tree.systems:
+        node = ("sys", (*tree.path, element), connector)
+    else:
+        if element not in declared:  # (an element already refused has its problem)
+            walk.problems.append((where, f"{ends[0]}={element!r}: {system_label(tree.path)} "
+                                  "has no such element"))
+        return None
+    kind, unit = declared.get(element, {}).get(connector, (None, None))
+    if node[0] == "sys":
+        if connector not in declared.get(element, {}):
+            walk.problems.append((where, f"{ends[1]}={connector!r}: "
+                                  f"{system_label(node[1])} has no such connector"))
+            return None
+        if kind not in ("input", "output"):
+            walk.problems.append((where, f"{system_label(node[1])}'s connector "
+                                  f"{connector!r} is a {kind}: connections of a system's "
+                                  "parameter connectors are not supported (input, output)"))
+            return None
+    return node, unit
+
+
+def _system_edges(system, tree: Tree, declared: dict, types: dict, where: str,
+                  walk: _Walk) -> None:
+    """The system's ssd:Connections as edges of the signal graph: the unit conversion
+    between the two connectors' units (unless ``suppressUnitConversion``), then the
+    connection's transformation (SSP 1.0: a LinearTransformation applies after the unit
+    conversion); units of different dimensions are refused naming both."""
+    path = f"{_q('ssd', 'Connections')}/{_q('ssd', 'Connection')}"
+    for i, c in enumerate(system.iterfind(path)):
+        loc = f"{where}ssd:Connections[{i}]"
+        ends = [_endpoint(c, e, tree, declared, loc, walk)
+                for e in (("startElement", "startConnector"), ("endElement", "endConnector"))]
+        if None in ends:
             continue
-        src, dst = f"{start}.{c.get('startConnector')}", f"{end}.{c.get('endConnector')}"
-        units = [connectors.get(e, {}).get(c.get(k), (None, None))[1]
-                 for e, k in ((start, "startConnector"), (end, "endConnector"))]
+        (src, ua), (dst, ub) = ends
+        text = f"{_end_text(src)} [{ua}] -> {_end_text(dst)} [{ub}]"
         suppress = c.get("suppressUnitConversion") == "true"
-        msg = None if suppress else unit_problem(*units, definitions)
+        msg = None if suppress else unit_problem(ua, ub, walk.units)
+        transform, tmsg = read_transform(c)
+        msg = msg or tmsg or _mapping_type_problem(transform, c, types)
         if msg:
-            problems.append((f"ssd:Connections[{i}]", f"{src} [{units[0]}] -> {dst} "
-                             f"[{units[1]}]: {msg}"))
+            walk.problems.append((loc, f"{text}: {msg}"))
             continue
-        try:
-            linear = _transformation(c)
-        except ValueError as exc:
-            problems.append((f"ssd:Connections[{i}]", f"ssc:LinearTransformation: {exc}"))
-            continue
-        factor, offset = (1.0, 0.0) if suppress else unit_conversion(*units, definitions)
-        if linear is not None and (factor, offset) != (1.0, 0.0):
-            problems.append((f"ssd:Connections[{i}]", f"{src} [{units[0]}] -> {dst} "
-                             f"[{units[1]}]: a LinearTransformation between two units is "
-                             "not supported (one of them, or units of one definition)"))
-            continue
-        factor, offset = linear or (factor, offset)
-        text = f"{src} -> {dst}"
-        connections.append(text if (factor, offset) == (1.0, 0.0) else
-                           {"connection": text, "factor": factor, "offset": offset})
-    return connections
+        unit = Transform() if suppress else unit_transform(*unit_conversion(ua, ub,
+                                                                            walk.units))
+        walk.edges.append(Edge(src, dst, unit.then(transform or Transform()), loc))
+
+
+def _end_text(node) -> str:
+    kind, owner, connector = node
+    return f"{owner}.{connector}" if kind == "fmu" else \
+        f"{'.'.join(owner) or '<system>'}:{connector}"
+
+
+def _mapping_type_problem(transform, c, types: dict) -> str | None:
+    """A mapping transformation between connectors declared of another type."""
+    if transform is None or transform.kind is None:
+        return None
+    for ends in (("startElement", "startConnector"), ("endElement", "endConnector")):
+        declared = types.get(c.get(ends[0]), {}).get(c.get(ends[1]))
+        if declared is not None and declared != transform.kind:
+            return (f"an ssc:{transform.kind}MappingTransformation on a connector of type "
+                    f"ssc:{declared}")
+    return None
 
 
 def _number(el: ET.Element, attr: str, where: str, problems) -> float | None:
@@ -354,31 +544,39 @@ def _number(el: ET.Element, attr: str, where: str, problems) -> float | None:
         return None
 
 
-def _system_parameters(system, components: dict, connectors: dict, ssd_dir: Path,
-                       problems) -> None:
-    """Apply the system-level ssd:ParameterBindings to the components.
+def _system_parameters(system, tree: Tree, ssd_dir: Path, where: str,
+                       walk: _Walk) -> None:
+    """Apply a system's ssd:ParameterBindings to the components below it.
 
-    A system-level parameter is named ``<component>.<connector>``: its hierarchical name
-    inside the system (the SSP standard's ``docs/5___ssd.adoc``, modelica/ssp-standard
-    PR #27: a binding on component A names its parameter P, one on the system A.P; fmpy
-    0.3's ``fmpy/ssp/simulation.py`` ``set_parameters`` matches them so too). Within one
-    element a later ParameterBinding overrides an earlier one (the standard's text,
-    modelica/ssp-standard PR #10: "succeeding position in the element order taking
-    priority over prior sources at the same hierarchy level"); the system's bindings are
-    applied after the components' own, so a value bound higher in the hierarchy wins (as
-    OMSimulator issue #1305 / PR #1308 apply top-level values).
+    A system-level parameter is named by its hierarchical name inside the system:
+    ``<component>.<connector>``, through subsystems ``<subsystem>.<component>.<connector>``
+    (the SSP standard's ``docs/5___ssd.adoc``, modelica/ssp-standard PR #27: a binding on
+    component A names its parameter P, one on the system A.P; fmpy 0.3's
+    ``fmpy/ssp/simulation.py`` ``set_parameters`` matches them so too). Within one element
+    a later ParameterBinding overrides an earlier one (the standard's text, modelica/
+    ssp-standard PR #10: "succeeding position in the element order taking priority over
+    prior sources at the same hierarchy level"); and "bindings at a higher hierarchy
+    level take precedence over lower levels" (SSP 1.0.1 and 2.0, "ParameterBindings"):
+    a system's bindings are applied after those of its elements (:func:`_system` walks
+    the elements first), so the outermost value wins (as OMSimulator applies top-level
+    values: its issue #1305 / PR #1308).
     """
-    loc = "ssd:System/ssd:ParameterBindings"
-    for pname, value, unit in _bound_values(system, ssd_dir, loc, problems):
-        inst, _, var = pname.partition(".")
-        if inst not in components or not var:
-            problems.append((f"{loc}.{pname}", "a system-level parameter must name "
-                             "'<component>.<connector>' of one of the components ("
-                             f"{', '.join(components)}); system connectors are not "
-                             "supported"))
+    _apply_bindings(system, tree, ssd_dir, f"{where}ssd:System/ssd:ParameterBindings"
+                    if not where else f"{where}ssd:ParameterBindings", walk)
+
+
+def _apply_bindings(owner, tree: Tree, ssd_dir: Path, loc: str, walk: _Walk) -> None:
+    """The ParameterBindings of ``owner`` (a system, or a component that is a system),
+    their names located in ``tree``."""
+    for pname, value, unit, transform, suppress in _bound_values(owner, ssd_dir, loc,
+                                                                walk.problems):
+        found = locate(tree, pname)
+        if isinstance(found, str):
+            walk.problems.append((f"{loc}.{pname}", f"the parameter {found}"))
             continue
-        _assign(components[inst], connectors[inst], var, value, unit,
-                f"{loc}.{inst}", problems)
+        flat, var = found
+        _assign(walk.components[flat], walk.connectors[flat], var, value, unit,
+                f"{loc}.{flat}", walk.problems, walk.units, transform, suppress)
 
 
 def _settings(root, problems) -> tuple[dict, dict]:
@@ -448,18 +646,14 @@ def read_ssd(path) -> tuple[dict, Path]:
     if system.get("description"):
         data["description"] = system.get("description")
     check_applied(root, "", problems)
-    components: dict = {}
-    connectors: dict = {}
-    elements = system.find(_q("ssd", "Elements"))
-    for el in (list(elements) if elements is not None else []):
-        comp = _component(el, ssd_path.parent, problems)
-        if comp is not None:
-            components[el.get("name", "?")] = comp
-            connectors[el.get("name", "?")] = _connectors(el)
-    _system_parameters(system, components, connectors, ssd_path.parent, problems)
+    walk = _Walk(problems, unit_definitions(root, problems), top_dir=ssd_path.parent)
+    _system(system, (), "", ssd_path.parent, walk)
+    connections, found = resolve(walk.edges, _connectors(system))
+    problems += found
+    components = walk.components
     data["components"] = components
-    data["connections"] = _connections(system, connectors, unit_definitions(root, problems),
-                                       problems)
+    data["connections"] = [{"connection": f"{a} -> {b}", **t.options()}
+                           if t.options() else f"{a} -> {b}" for a, b, t in connections]
     sim, record = _settings(root, problems)
     for comp in components.values():  # libcosim's step-size hint -> gyrobot's decimation
         hint = comp.pop("_step_hint", None)

@@ -23,14 +23,18 @@ _META = {"version", "name", "generationTool", "generationDateAndTime", "author",
 _GRAPHICS = {"ssd:ElementGeometry", "ssd:ConnectorGeometry", "ssd:ConnectionGeometry",
              "ssd:SystemGeometry", "ssd:GraphicalElements"}
 _SKIPPED = {"ssd:Annotations", "ssv:Annotations", "ssm:Annotations"} | _GRAPHICS
+#: the transformations of a connection or a mapping entry (orchestrator.ssp.transform)
+_TRANSFORMATIONS = {"ssc:LinearTransformation", "ssc:BooleanMappingTransformation",
+                    "ssc:IntegerMappingTransformation"}
 _BASE_UNIT = {"kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset"}
 
 #: element -> (its applied attributes, its applied children)
 APPLIED: dict[str, tuple[set[str], set[str]]] = {
     "ssd:SystemStructureDescription": (_META, {"ssd:System", "ssd:Units",
                                                "ssd:DefaultExperiment"}),
-    "ssd:System": ({"name"}, {"ssd:Elements", "ssd:Connections", "ssd:ParameterBindings"}),
-    "ssd:Elements": (set(), {"ssd:Component"}),
+    "ssd:System": ({"name"}, {"ssd:Elements", "ssd:Connections", "ssd:ParameterBindings",
+                              "ssd:Connectors"}),  # nested and system connectors: flattened
+    "ssd:Elements": (set(), {"ssd:Component", "ssd:System"}),
     "ssd:Component": ({"name", "type", "source", "implementation"},
                       {"ssd:Connectors", "ssd:ParameterBindings"}),
     "ssd:Connectors": (set(), {"ssd:Connector"}),
@@ -42,8 +46,11 @@ APPLIED: dict[str, tuple[set[str], set[str]]] = {
     "ssc:String": (set(), set()),
     "ssd:Connections": (set(), {"ssd:Connection"}),
     "ssd:Connection": ({"startElement", "startConnector", "endElement", "endConnector",
-                        "suppressUnitConversion"}, {"ssc:LinearTransformation"}),
+                        "suppressUnitConversion"}, _TRANSFORMATIONS),
     "ssc:LinearTransformation": ({"factor", "offset"}, set()),
+    "ssc:BooleanMappingTransformation": (set(), {"ssc:MapEntry"}),
+    "ssc:IntegerMappingTransformation": (set(), {"ssc:MapEntry"}),
+    "ssc:MapEntry": ({"source", "target"}, set()),
     "ssd:ParameterBindings": (set(), {"ssd:ParameterBinding"}),
     "ssd:ParameterBinding": ({"type", "source", "sourceBase", "prefix"},
                              {"ssd:ParameterValues", "ssd:ParameterMapping"}),
@@ -57,7 +64,7 @@ APPLIED: dict[str, tuple[set[str], set[str]]] = {
     "ssv:Boolean": ({"value"}, set()),
     "ssv:String": ({"value"}, set()),
     "ssm:ParameterMapping": (_META, {"ssm:MappingEntry"}),
-    "ssm:MappingEntry": ({"source", "target"}, set()),
+    "ssm:MappingEntry": ({"source", "target", "suppressUnitConversion"}, _TRANSFORMATIONS),
     "ssd:Units": (set(), {"ssc:Unit"}),
     "ssc:Unit": ({"name"}, {"ssc:BaseUnit"}),
     "ssc:BaseUnit": (_BASE_UNIT, set()),
@@ -73,6 +80,7 @@ VALUES = {
     ("ssd:ParameterMapping", "type"): {"application/x-ssp-parameter-mapping"},
     ("ssd:ParameterMapping", "sourceBase"): {"SSD"},
     ("ssd:Connection", "suppressUnitConversion"): {"false", "true"},
+    ("ssm:MappingEntry", "suppressUnitConversion"): {"false", "true"},
 }
 _XSI = "{http://www.w3.org/2001/XMLSchema-instance}"
 _PREFIX_OF = {uri: prefix for prefix, uri in PREFIXES.items()}

@@ -206,6 +206,25 @@ def _settings(root: ET.Element, system) -> None:
             ET.SubElement(r, _q("gyrobot", "Variable"), {"name": pattern})
 
 
+def _transformation(conn: ET.Element, c) -> None:
+    """A resolved connection's factor/offset as an ssc:LinearTransformation (with
+    ``suppressUnitConversion="true"``: the factor already holds any unit conversion, which
+    an importer would otherwise apply before it), its ``map`` as an
+    ssc:Boolean/IntegerMappingTransformation."""
+    if getattr(c, "scaled", False):
+        conn.set("suppressUnitConversion", "true")
+        ET.SubElement(conn, _q("ssc", "LinearTransformation"),
+                      {"factor": _real(c.factor), "offset": _real(c.offset)})
+    if getattr(c, "map", None):
+        boolean = c.type == "Boolean"
+        m = ET.SubElement(conn, _q("ssc", f"{'Boolean' if boolean else 'Integer'}"
+                                          "MappingTransformation"))
+        for source, target in c.map:
+            ET.SubElement(m, _q("ssc", "MapEntry"), {
+                "source": str(bool(source)).lower() if boolean else str(source),
+                "target": str(bool(target)).lower() if boolean else str(target)})
+
+
 def build_ssd(system, resources: dict[str, str] | None = None,
               name: str | None = None) -> ET.Element:
     """The SSP 1.0 system structure description of a resolved system.
@@ -242,9 +261,7 @@ def build_ssd(system, resources: dict[str, str] | None = None,
         conn = ET.SubElement(conns, _q("ssd", "Connection"), {
             "startElement": c.src, "startConnector": c.src_var,
             "endElement": c.dst, "endConnector": c.dst_var})
-        if getattr(c, "scaled", False):  # factor/offset: SSP's LinearTransformation
-            ET.SubElement(conn, _q("ssc", "LinearTransformation"),
-                          {"factor": _real(c.factor), "offset": _real(c.offset)})
+        _transformation(conn, c)
     if not system.connections:
         ssd_system.remove(conns)
     if used_units:

@@ -42,6 +42,7 @@ from orchestrator.system.schema import (
     connection_convert,
     connection_delay,
     connection_linear,
+    connection_map,
     connection_text,
     parse_config,
 )
@@ -96,6 +97,28 @@ def _linear_problem(text, target, delay: int, linear) -> str | None:
     return None
 
 
+def _map_problem(text, ends, item) -> str | None:
+    """Why ``map`` cannot apply to a connection: not between two Integer or two Boolean
+    variables, a Boolean map of values other than 0/1, a 32-bit overflow, combined with
+    ``delay``, ``convert`` or ``factor``/``offset``."""
+    table = connection_map(item)
+    if table is None:
+        return None
+    x, y = ends
+    if not x.type == y.type in ("Integer", "Boolean"):
+        return (f"{text!r}: map applies between two Integer or two Boolean variables; the "
+                f"source is {x.type}, the target {y.type}")
+    allowed = (0, 1) if y.type == "Boolean" else range(-2**31, 2**31)
+    bad = [v for pair in table for v in pair if v not in allowed]
+    if bad:
+        return (f"{text!r}: map: {bad[0]} is not a {y.type} value"
+                + (" (true, false, 1, 0)" if y.type == "Boolean" else " (32 bits)"))
+    if connection_delay(item) or connection_convert(item) or \
+            connection_linear(item) != (1.0, 0.0):
+        return f"{text!r}: map cannot be combined with delay, convert or factor/offset"
+    return None
+
+
 def check_connections(config: SystemConfig, comps: dict) -> tuple[list, list]:
     """The connections, checked against the components' models.
 
@@ -128,7 +151,8 @@ def check_connections(config: SystemConfig, comps: dict) -> tuple[list, list]:
                 ends.append(v)
         if ok and len(ends) == 2:
             msg = _types_problem(text, src, sv, dst, dv, ends, connection_convert(item)) or \
-                _linear_problem(text, ends[1], connection_delay(item), connection_linear(item))
+                _linear_problem(text, ends[1], connection_delay(item),
+                                connection_linear(item)) or _map_problem(text, ends, item)
             linear = connection_linear(item)
             if not msg and linear == (1.0, 0.0) and ends[0].type == ends[1].type == "Real":
                 linear, msg = connection_units(text, ends, (comps[src].model, comps[dst].model))
@@ -148,7 +172,7 @@ def check_connections(config: SystemConfig, comps: dict) -> tuple[list, list]:
         if ok:
             connections.append(Connection(src, sv, dst, dv, ends[1].type,
                                           connection_delay(item), connection_convert(item),
-                                          *linear))
+                                          *linear, connection_map(item)))
     return connections, problems
 
 

@@ -22,6 +22,9 @@ class Connection:
     convert: str | None = None  # "Real": an Integer/Boolean source to a Real input (type)
     factor: float = 1.0  # the input gets factor * source + offset (a Real input)
     offset: float = 0.0
+    #: an Integer/Boolean input gets the target of its source's value, (source, target)
+    #: pairs sorted (a value not listed passes unchanged); None: no map
+    map: tuple[tuple[int, int], ...] | None = None
 
     @property
     def scaled(self) -> bool:
@@ -89,6 +92,8 @@ class ResolvedSystem:
         for c in d["connections"]:  # factor/offset only on a scaled connection
             if isinstance(c, dict) and (c.get("factor"), c.get("offset")) == (1.0, 0.0):
                 del c["factor"], c["offset"]
+            if isinstance(c, dict) and c.get("map", 0) is None:  # and map only when given
+                del c["map"]
         for name, comp in self.components.items():
             d["components"][name]["signals_path" if comp.signals else "fmu_path"] = \
                 str(comp.fmu)

@@ -65,6 +65,10 @@ class ConnectionOptions(BaseModel):
     factor: float = Field(1.0, description="the Real input gets factor * source + offset "
                           "(SSP's LinearTransformation, a unit conversion)")
     offset: float = Field(0.0, description="added after the factor [the input's unit]")
+    map: dict[int, int] | None = Field(None, description="an Integer or Boolean input gets "
+                                       "map[source] (a value not listed passes unchanged; "
+                                       "Booleans as true/false or 1/0): SSP's Integer- and "
+                                       "BooleanMappingTransformation")
 
 
 def connection_text(item) -> str:
@@ -80,6 +84,14 @@ def connection_delay(item) -> int:
 def connection_convert(item) -> str | None:
     """The conversion a connection entry asks for (None for a plain one)."""
     return item.convert if isinstance(item, ConnectionOptions) else None
+
+
+def connection_map(item) -> tuple[tuple[int, int], ...] | None:
+    """The ``map`` of a connection entry as sorted (source, target) pairs, without the
+    pairs that map a value to itself (None for none)."""
+    table = item.map if isinstance(item, ConnectionOptions) else None
+    pairs = tuple(sorted((int(s), int(t)) for s, t in (table or {}).items() if s != t))
+    return pairs or None
 
 
 def connection_linear(item) -> tuple[float, float]:

@@ -19,8 +19,10 @@ def _transformation(root):
 
 
 def _nested(root):
-    etree.SubElement(root.find("ssd:System/ssd:Elements", NS), f"{{{NS['ssd']}}}System",
-                     name="inner")
+    inner = etree.SubElement(root.find("ssd:System/ssd:Elements", NS),
+                             f"{{{NS['ssd']}}}System", name="inner")
+    elements = etree.SubElement(inner, f"{{{NS['ssd']}}}Elements")
+    etree.SubElement(elements, f"{{{NS['ssd']}}}SignalDictionaryReference", name="d")
 
 
 def _system_connector(root):
@@ -28,12 +30,13 @@ def _system_connector(root):
 
 
 @pytest.mark.parametrize("edit, message", [
-    (_transformation, r"ssd:Connection\[robot\.\w+ -> \w+\.\w+\]/ssc:BooleanMapping"
-                      r"Transformation: ssc:BooleanMappingTransformation is not supported in "
-                      r"ssd:Connection \(supported: ssc:LinearTransformation\)"),
-    (_nested, r"ssd:System\[inner\]: ssd:System is not supported in ssd:Elements \(supported: "
-              r"ssd:Component\)"),
-    (_system_connector, "connections to the system's own connectors are not supported"),
+    (_transformation, r"ssd:Connections\[0\]: robot\.\w+ \[\w*\] -> \w+\.\w+ \[\w*\]: an "
+                      r"ssc:BooleanMappingTransformation on a connector of type ssc:Real"),
+    (_nested, r"ssd:System\[inner\]/ssd:Elements/ssd:SignalDictionaryReference\[d\]: "
+              r"ssd:SignalDictionaryReference is not supported in ssd:Elements \(supported: "
+              r"ssd:Component, ssd:System\)"),
+    (_system_connector, r"ssd:Connections\[0\]: startConnector='\w+': the top-level system has "
+                        r"no such connector"),
 ])
 def test_unsupported_ssp_features_are_reported(edit, message, circle_ssp, tmp_path):
     ssd = _edited(circle_ssp, tmp_path, edit)

@@ -94,9 +94,11 @@ def test_component_binding_applies_without_a_system_binding(tmp_path):
 
 
 @pytest.mark.parametrize("name, message", [
-    ("c.k", r"ssd:System/ssd:ParameterBindings\.c\.k: a system-level parameter must name "
-            r"'<component>\.<connector>' of one of the components \(a, b\)"),
-    ("k", r"system connectors are not supported"),
+    ("c.k", r"ssd:System/ssd:ParameterBindings\.c\.k: the parameter names no connector of "
+            r"an element of the top-level system \(its elements: a, b; a name is "
+            r"'<element>\.<connector>', through subsystems "
+            r"'<subsystem>\.<element>\.<connector>'"),
+    ("k", r"parameters of a system's own connectors are not supported"),
 ])
 def test_system_binding_naming_no_component_is_refused(name, message, tmp_path):
     bindings = ('<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>'

@@ -38,7 +38,9 @@ def _enumeration_parameter(root):
 
 def _system_connectors(root):
     system = root.find("ssd:System", NS)
-    system.insert(0, etree.Element(_q("ssd", "Connectors")))
+    connectors = etree.Element(_q("ssd", "Connectors"))
+    etree.SubElement(connectors, _q("ssd", "Connector"), name="u", kind="input")
+    system.insert(0, connectors)
 
 
 def _inout(root):
@@ -57,7 +59,7 @@ def _mapping_transformation(root):
     m = etree.SubElement(binding, f"{{{NS['ssd']}}}ParameterMapping")
     pm = etree.SubElement(m, _q("ssm", "ParameterMapping"))
     e = etree.SubElement(pm, _q("ssm", "MappingEntry"), source="a", target="b")
-    etree.SubElement(e, _q("ssc", "LinearTransformation"), factor="2")
+    etree.SubElement(e, _q("ssc", "EnumerationMappingTransformation"))
 
 
 @pytest.mark.parametrize("edit, message", [
@@ -68,13 +70,16 @@ def _mapping_transformation(root):
                          r"\(applied: implementation, name, source, type\)"),
     (_enumeration_parameter, r"ssv:Enumeration is not supported in ssv:Parameter "
                              r"\(supported: ssv:Boolean, ssv:Integer, ssv:Real, ssv:String\)"),
-    (_system_connectors, r"ssd:Connectors is not supported in ssd:System"),
+    (_system_connectors, r"ssd:System/ssd:Connectors/ssd:Connector\[u\]: the top-level "
+                         r"system's input connector 'u' is connected to nothing: refused"),
     (_inout, r"kind='inout' is not supported \(supported: calculatedParameter, input, "
              r"output, parameter\)"),
     (_units_differ, r"-> \w+\.\w+ \[km\]: the units differ and .km. is not "
                     r"defined in ssd:Units"),
-    (_mapping_transformation, r"ssm:MappingEntry/ssc:LinearTransformation: "
-                              r"ssc:LinearTransformation is not supported in ssm:MappingEntry"),
+    (_mapping_transformation, r"ssm:MappingEntry/ssc:EnumerationMappingTransformation: "
+                              r"ssc:EnumerationMappingTransformation is not supported in "
+                              r"ssm:MappingEntry \(supported: ssc:BooleanMappingTransformation, "
+                              r"ssc:IntegerMappingTransformation, ssc:LinearTransformation\)"),
 ])
 def test_what_is_not_applied_is_refused(edit, message, circle_ssp, tmp_path):
     ssd = _edited(circle_ssp, tmp_path, edit)
@@ -95,5 +100,6 @@ def test_annotations_and_graphics_are_not_walked():
     problems = []
     check_applied(root, "f.ssd", problems)
     assert problems == [("f.ssd/ssd:Foo", "ssd:Foo is not supported in ssd:System "
-                         "(supported: ssd:Connections, ssd:Elements, ssd:ParameterBindings)")]
+                         "(supported: ssd:Connections, ssd:Connectors, ssd:Elements, "
+                         "ssd:ParameterBindings)")]
     assert set().union(*(c for _, c in APPLIED.values())) <= set(APPLIED)
