@@ -289,9 +289,10 @@ def _slave_plan(i, n, slave, m, groups, system, real_store, int_store, real_pos,
 
 
 def _source_key(c):
-    """The store key an input gathers from: its source, or its held slot if delayed or
-    converted."""
-    held = getattr(c, "delay", 0) or getattr(c, "convert", None) or getattr(c, "scaled", False)
+    """The store key an input gathers from: its source, or its held slot if delayed,
+    converted or mapped."""
+    held = getattr(c, "delay", 0) or getattr(c, "convert", None) or \
+        getattr(c, "scaled", False) or getattr(c, "map", None)
     return (f"{c.dst}.{c.dst_var}", "held") if held else (c.src, c.src_var)
 
 

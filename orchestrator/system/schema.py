@@ -26,6 +26,7 @@ from pydantic import (
     StrictStr,
     Tag,
     ValidationError,
+    field_validator,
 )
 from pydantic_core import PydanticCustomError
 
@@ -65,10 +66,17 @@ class ConnectionOptions(BaseModel):
     factor: float = Field(1.0, description="the Real input gets factor * source + offset "
                           "(SSP's LinearTransformation, a unit conversion)")
     offset: float = Field(0.0, description="added after the factor [the input's unit]")
-    map: dict[int, int] | None = Field(None, description="an Integer or Boolean input gets "
-                                       "map[source] (a value not listed passes unchanged; "
-                                       "Booleans as true/false or 1/0): SSP's Integer- and "
-                                       "BooleanMappingTransformation")
+    map: tuple[tuple[int, int], ...] | None = Field(
+        None, description="an Integer or Boolean input gets the target of its source's "
+        "value, {source: target, ...} (a value not listed passes unchanged; Booleans as "
+        "true/false or 1/0): SSP's Integer- and BooleanMappingTransformation")
+
+    @field_validator("map", mode="before")
+    @classmethod
+    def _map_pairs(cls, value):
+        """``{source: target}`` (YAML) as (source, target) pairs: the model stays
+        hashable; a list of pairs is taken as it is."""
+        return tuple(value.items()) if isinstance(value, dict) else value
 
 
 def connection_text(item) -> str:
@@ -90,7 +98,7 @@ def connection_map(item) -> tuple[tuple[int, int], ...] | None:
     """The ``map`` of a connection entry as sorted (source, target) pairs, without the
     pairs that map a value to itself (None for none)."""
     table = item.map if isinstance(item, ConnectionOptions) else None
-    pairs = tuple(sorted((int(s), int(t)) for s, t in (table or {}).items() if s != t))
+    pairs = tuple(sorted((int(s), int(t)) for s, t in dict(table or ()).items() if s != t))
     return pairs or None
 
 
