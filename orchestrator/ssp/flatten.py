@@ -48,39 +48,44 @@ class Tree:
     path: tuple[str, ...]
     components: dict[str, str] = field(default_factory=dict)
     systems: dict[str, Tree] = field(default_factory=dict)
+    connectors: dict = field(default_factory=dict)  # its own: name -> (kind, unit)
 
 
-def locate(tree: Tree, name: str) -> tuple[str, str] | str:
-    """The component and connector a hierarchical parameter name of ``tree`` names.
+def locate(tree: Tree, name: str) -> tuple | str:
+    """The connector a hierarchical parameter name of ``tree`` names.
 
     Parameters
     ----------
     tree : Tree
         The system whose ParameterBinding holds the name.
     name : str
-        ``<element>.<connector>``, ``<subsystem>.<element>.<connector>``, ... (SSP 1.0:
-        names are resolved through the hierarchy; an element name may itself hold a dot,
-        so every split is tried, the longest element name first).
+        ``<connector>`` (the system's own), ``<element>.<connector>``,
+        ``<subsystem>.<element>.<connector>``, ... (SSP 1.0: names are resolved through
+        the hierarchy; an element name may itself hold a dot, so every split is tried, the
+        longest element name first).
 
     Returns
     -------
-    (flat name, connector) or str
-        The component's flat name and the connector's name; or the reason it names none.
+    tuple or str
+        The node (``("fmu", flat name, connector)`` or ``("sys", path, connector)``); or
+        the reason it names none.
     """
+    if name in tree.connectors:
+        return ("sys", tree.path, name)
     cuts = [i for i, ch in enumerate(name) if ch == "."]
     for i in reversed(cuts):
         head, rest = name[:i], name[i + 1:]
         if head in tree.components and rest:
-            return tree.components[head], rest
+            return ("fmu", tree.components[head], rest)
         if head in tree.systems and rest:
             found = locate(tree.systems[head], rest)
             if not isinstance(found, str):
                 return found
     known = sorted([*tree.components, *tree.systems])
-    return (f"names no connector of an element of {system_label(tree.path)} (its elements: "
-            f"{', '.join(known) or 'none'}; a name is '<element>.<connector>', through "
-            "subsystems '<subsystem>.<element>.<connector>'; parameters of a system's own "
-            "connectors are not supported)")
+    return (f"names no connector of {system_label(tree.path)} or of its elements (its "
+            f"elements: {', '.join(known) or 'none'}; its connectors: "
+            f"{', '.join(tree.connectors) or 'none'}; a name is '<connector>', "
+            "'<element>.<connector>', through subsystems '<subsystem>.<element>.<connector>')")
 
 
 @dataclass
@@ -94,7 +99,8 @@ class Edge:
     where: str
 
 
-def resolve(edges: list[Edge], top_connectors: dict) -> tuple[list, list]:
+def resolve(edges: list[Edge], top_connectors: dict, values: dict | None = None
+            ) -> tuple[list, list, list]:
     """The FMU-to-FMU connections of a graph of connections through system connectors.
 
     Parameters
@@ -103,6 +109,9 @@ def resolve(edges: list[Edge], top_connectors: dict) -> tuple[list, list]:
         Every connection of every system of the hierarchy.
     top_connectors : dict
         The top-level system's connectors: name -> (kind, unit).
+    values : dict, optional
+        System connector node -> ``(value, where)``: the value a ParameterBinding gives a
+        system's own connector (it drives the connector, as a source would).
 
     Returns
     -------
@@ -110,6 +119,10 @@ def resolve(edges: list[Edge], top_connectors: dict) -> tuple[list, list]:
         ``("a.y", "b__c.u", transform)``: an FMU output to an FMU input, the
         transformations of the chain composed in its order; in the order of the edges
         leaving FMU connectors (fan-out: one per target).
+    assignments : list of (str, str, value, Transform, str)
+        ``(flat name, connector, value, transform, where)``: a system connector's bound
+        value reaching an FMU connector (a parameter or an input's start value), the
+        chain's transformations composed, to be applied to the value.
     problems : list of (str, str)
         A system connector driven by two connections, one that feeds FMU inputs with
         nothing driving it (at the top level: gyrobot runs a closed system), a top-level
@@ -128,7 +141,12 @@ def resolve(edges: list[Edge], top_connectors: dict) -> tuple[list, list]:
                                  "a connector takes one source"))
                 continue
             drivers[e.dst] = e
-    connections = []
+    values = values or {}
+    for node, (_value, where) in values.items():
+        if node in drivers:
+            problems.append((where, f"{node_label(node)} has a bound value and is driven by "
+                             f"a connection ({drivers[node].where}): one source"))
+    connections, assignments = [], []
 
     def follow(e, transform, seen, origin):
         try:
@@ -136,7 +154,9 @@ def resolve(edges: list[Edge], top_connectors: dict) -> tuple[list, list]:
         except ValueError as exc:
             problems.append((e.where, f"{node_label(origin)} -> {node_label(e.dst)}: {exc}"))
             return
-        if e.dst[0] == "fmu":
+        if e.dst[0] == "fmu" and origin[0] == "sys":
+            assignments.append((e.dst[1], e.dst[2], values[origin][0], t, e.where))
+        elif e.dst[0] == "fmu":
             connections.append((f"{origin[1]}.{origin[2]}", f"{e.dst[1]}.{e.dst[2]}", t))
         elif e.dst in seen:
             problems.append((e.where, f"the connections through {node_label(e.dst)} form "
@@ -146,13 +166,14 @@ def resolve(edges: list[Edge], top_connectors: dict) -> tuple[list, list]:
                 follow(nxt, t, seen | {e.dst}, origin)
 
     for e in edges:  # in document order: a flat system keeps its connections' order
-        if e.src[0] == "fmu":
+        if e.src[0] == "fmu" or e.src in values:
             follow(e, Transform(), frozenset(), e.src)
     for node, leaving in out_edges.items():
-        if node[0] == "sys" and node not in drivers and _feeds_fmu(node, out_edges):
-            reason = ("gyrobot runs a closed system: the top-level system has no inputs "
-                      "(drive the inputs by a component, e.g. a signals table)"
-                      if not node[1] else "nothing drives it")
+        if node[0] == "sys" and node not in drivers and node not in values and \
+                _feeds_fmu(node, out_edges):
+            reason = ("has neither a source nor a bound value: gyrobot runs a closed "
+                      "system (bind its value, or drive the inputs by a component)"
+                      if not node[1] else "nothing drives it (no connection, no bound value)")
             problems.append((leaving[0].where, f"{node_label(node)} feeds FMU inputs but "
                              f"{reason}"))
     touched = {e.src for e in edges} | {e.dst for e in edges}
@@ -161,7 +182,7 @@ def resolve(edges: list[Edge], top_connectors: dict) -> tuple[list, list]:
             problems.append((f"ssd:System/ssd:Connectors/ssd:Connector[{name}]",
                              f"the top-level system's {kind} connector {name!r} is "
                              "connected to nothing: refused (remove it, or connect it)"))
-    return connections, problems
+    return connections, assignments, problems
 
 
 def _feeds_fmu(node, out_edges, seen=frozenset()) -> bool:

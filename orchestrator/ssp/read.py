@@ -201,23 +201,32 @@ def _assign(comp: dict, connectors: dict, pname: str, value, unit, loc: str,
     its mapping entry's transformation applied (SSP 1.0: unit conversion first, unless
     ``suppressUnitConversion``)."""
     kind, cunit = connectors.get(pname, (None, None))
-    if unit is not None and unit != cunit and not suppress and value is not None:
-        msg = ("its connector declares no unit: gyrobot converts a value's unit only to "
-               "its connector's" if cunit is None else
-               unit_problem(unit, cunit, definitions or {}))
-        if msg or not isinstance(value, float):
-            problems.append((f"{loc}.{pname}", f"the value's unit {unit!r} is not the "
-                             f"connector's ({cunit!r}): {msg or 'not a Real value'}"))
-            return
-        factor, offset = unit_conversion(unit, cunit, definitions)
-        value = factor * value + offset
-    if transform is not None and value is not None:
+    value = _converted(value, unit, cunit, definitions, suppress, f"{loc}.{pname}", problems)
+    if value is None:
+        return
+    if transform is not None:
         msg = _transform_problem(transform, value)
         if msg:
             problems.append((f"{loc}.{pname}", msg))
             return
         value = transform.apply(value)
     comp.setdefault("start" if kind == "input" else "parameters", {})[pname] = value
+
+
+def _converted(value, unit, cunit, definitions, suppress: bool, loc: str, problems):
+    """``value`` in ``unit`` as a value in its connector's unit ``cunit`` (None, the
+    problem recorded, when it cannot be converted: no connector unit, another dimension,
+    a unit not defined, not a Real)."""
+    if unit is None or unit == cunit or suppress or value is None:
+        return value
+    msg = ("its connector declares no unit: gyrobot converts a value's unit only to "
+           "its connector's" if cunit is None else unit_problem(unit, cunit, definitions or {}))
+    if msg or not isinstance(value, float):
+        problems.append((loc, f"the value's unit {unit!r} is not the connector's "
+                         f"({cunit!r}): {msg or 'not a Real value'}"))
+        return None
+    factor, offset = unit_conversion(unit, cunit, definitions)
+    return factor * value + offset
 
 
 def _transform_problem(transform: Transform, value) -> str | None:
@@ -366,6 +375,7 @@ class _Walk:
     components: dict = field(default_factory=dict)  # flat name -> component mapping
     connectors: dict = field(default_factory=dict)  # flat name -> its connectors
     edges: list = field(default_factory=list)  # every ssd:Connection (flatten.Edge)
+    values: dict = field(default_factory=dict)  # system connector node -> (value, where)
     top_dir: Path | None = None
 
 
@@ -385,8 +395,8 @@ def _system(system_el, path: tuple, where: str, ssd_dir: Path, walk: _Walk,
     ParameterBindings (after its elements': a binding higher in the hierarchy wins).
 
     ``where`` prefixes the locations of its problems ('' for the top-level system)."""
-    tree = Tree(path)
-    declared = {None: _connectors(system_el)}
+    tree = Tree(path, connectors=_connectors(system_el))
+    declared = {None: tree.connectors}
     types = {None: _connector_types(system_el)}
     elements = system_el.find(_q("ssd", "Elements"))
     for el in (list(elements) if elements is not None else []):
@@ -461,8 +471,9 @@ def _referenced(el, path: tuple, ssd_dir: Path, loc: str, walk: _Walk, depth: in
 
 def _endpoint(c, ends: tuple[str, str], tree: Tree, declared: dict, where: str,
               walk: _Walk):
-    """``(node, unit, type)`` of one end of a connection, or None (a problem recorded)."""
-    element, connector = c.get(ends[0]), c.get(ends[1])
+    """``(node, unit)`` of one end of a connection, or None (a problem recorded); an
+    absent or empty element names the system itself."""
+    element, connector = c.get(ends[0]) or None, c.get(ends[1])  # OMSimulator writes ""
     if element is None:
         node = ("sys", tree.path, connector)
     elif element in tree.components:
@@ -474,18 +485,11 @@ def _endpoint(c, ends: tuple[str, str], tree: Tree, declared: dict, where: str,
             walk.problems.append((where, f"{ends[0]}={element!r}: {system_label(tree.path)} "
                                   "has no such element"))
         return None
-    kind, unit = declared.get(element, {}).get(connector, (None, None))
-    if node[0] == "sys":
-        if connector not in declared.get(element, {}):
-            walk.problems.append((where, f"{ends[1]}={connector!r}: "
-                                  f"{system_label(node[1])} has no such connector"))
-            return None
-        if kind not in ("input", "output"):
-            walk.problems.append((where, f"{system_label(node[1])}'s connector "
-                                  f"{connector!r} is a {kind}: connections of a system's "
-                                  "parameter connectors are not supported (input, output)"))
-            return None
-    return node, unit
+    if node[0] == "sys" and connector not in declared.get(element, {}):
+        walk.problems.append((where, f"{ends[1]}={connector!r}: {system_label(node[1])} has "
+                              "no such connector"))
+        return None
+    return node, declared.get(element, {}).get(connector, (None, None))[1]
 
 
 def _system_edges(system, tree: Tree, declared: dict, types: dict, where: str,
@@ -526,7 +530,7 @@ def _mapping_type_problem(transform, c, types: dict) -> str | None:
     if transform is None or transform.kind is None:
         return None
     for ends in (("startElement", "startConnector"), ("endElement", "endConnector")):
-        declared = types.get(c.get(ends[0]), {}).get(c.get(ends[1]))
+        declared = types.get(c.get(ends[0]) or None, {}).get(c.get(ends[1]))
         if declared is not None and declared != transform.kind:
             return (f"an ssc:{transform.kind}MappingTransformation on a connector of type "
                     f"ssc:{declared}")
@@ -573,10 +577,27 @@ def _apply_bindings(owner, tree: Tree, ssd_dir: Path, loc: str, walk: _Walk) -> 
         found = locate(tree, pname)
         if isinstance(found, str):
             walk.problems.append((f"{loc}.{pname}", f"the parameter {found}"))
-            continue
-        flat, var = found
-        _assign(walk.components[flat], walk.connectors[flat], var, value, unit,
-                f"{loc}.{flat}", walk.problems, walk.units, transform, suppress)
+        elif found[0] == "sys":  # a system's own connector: it drives its connections
+            kind, cunit = _system_connectors(tree, found[1])[found[2]]
+            where = f"{loc}.{pname}"
+            value = _converted(value, unit, cunit, walk.units, suppress, where, walk.problems)
+            msg = value is not None and transform is not None and \
+                _transform_problem(transform, value)
+            if msg:
+                walk.problems.append((where, msg))
+            elif value is not None:
+                walk.values[found] = (transform.apply(value) if transform else value, where)
+        else:
+            _kind, flat, var = found
+            _assign(walk.components[flat], walk.connectors[flat], var, value, unit,
+                    f"{loc}.{flat}", walk.problems, walk.units, transform, suppress)
+
+
+def _system_connectors(tree: Tree, path: tuple) -> dict:
+    """The connectors of the system at ``path`` (below ``tree``)."""
+    for name in path[len(tree.path):]:
+        tree = tree.systems[name]
+    return tree.connectors
 
 
 def _settings(root, problems) -> tuple[dict, dict]:
@@ -648,8 +669,11 @@ def read_ssd(path) -> tuple[dict, Path]:
     check_applied(root, "", problems)
     walk = _Walk(problems, unit_definitions(root, problems), top_dir=ssd_path.parent)
     _system(system, (), "", ssd_path.parent, walk)
-    connections, found = resolve(walk.edges, _connectors(system))
+    connections, assignments, found = resolve(walk.edges, _connectors(system), walk.values)
     problems += found
+    for flat, var, value, transform, where in assignments:  # a connection's value wins
+        _assign(walk.components[flat], walk.connectors[flat], var, value, None, where,
+                problems, walk.units, transform)
     components = walk.components
     data["components"] = components
     data["connections"] = [{"connection": f"{a} -> {b}", **t.options()}

@@ -95,10 +95,10 @@ def test_component_binding_applies_without_a_system_binding(tmp_path):
 
 @pytest.mark.parametrize("name, message", [
     ("c.k", r"ssd:System/ssd:ParameterBindings\.c\.k: the parameter names no connector of "
-            r"an element of the top-level system \(its elements: a, b; a name is "
-            r"'<element>\.<connector>', through subsystems "
-            r"'<subsystem>\.<element>\.<connector>'"),
-    ("k", r"parameters of a system's own connectors are not supported"),
+            r"the top-level system or of its elements \(its elements: a, b; its connectors: "
+            r"none; a name is '<connector>', '<element>\.<connector>', through subsystems "
+            r"'<subsystem>\.<element>\.<connector>'\)"),
+    ("k", r"ssd:System/ssd:ParameterBindings\.k: the parameter names no connector"),
 ])
 def test_system_binding_naming_no_component_is_refused(name, message, tmp_path):
     bindings = ('<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>'

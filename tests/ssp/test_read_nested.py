@@ -324,16 +324,18 @@ FTC = connectors(connector(IN, "input"), connector(OUT, "output"))
 
 @pytest.mark.parametrize("case, message", [
     ("undriven", r"ssd:Connections\[0\]: the top-level system's connector 'u' feeds FMU "
-                 r"inputs but gyrobot runs a closed system: the top-level system has no "
-                 r"inputs"),
+                 r"inputs but has neither a source nor a bound value: gyrobot runs a closed "
+                 r"system"),
     ("inner undriven", r"ssd:System\[inner\]/ssd:Connections\[0\]: the system 'inner''s "
-                       r"connector 'u' feeds FMU inputs but nothing drives it"),
+                       r"connector 'u' feeds FMU inputs but nothing drives it \(no "
+                       r"connection, no bound value\)"),
     ("two drivers", r"the system 'inner''s connector 'u' is driven by two connections"),
     ("no element", r"ssd:Connections\[0\]: endElement='nope': the top-level system has no "
                    r"such element"),
     ("no connector", r"endConnector='v': the system 'inner' has no such connector"),
-    ("parameter connector", r"the system 'inner''s connector 'p' is a parameter: "
-                            r"connections of a system's parameter connectors are not supported"),
+    ("value and driver", r"ssd:System/ssd:ParameterBindings\.inner\.u: the system "
+                         r"'inner''s connector 'u' has a bound value and is driven by a "
+                         r"connection \(ssd:Connections\[0\]\): one source"),
     ("collision", r"ssd:Elements\.inner__ft: its flat name 'inner__ft' \(the path joined "
                   r"by '__'\) is also another component's"),
     ("missing file", r"ssd:Elements\.sub: resources/none\.ssd: cannot read the file"),
@@ -350,7 +352,8 @@ FTC = connectors(connector(IN, "input"), connector(OUT, "output"))
     ("linear on a Boolean value", r"\.b\.Boolean_input: an ssc:LinearTransformation applies "
                                   r"to a Real value; this value is Boolean"),
     ("name", r"ssd:System/ssd:ParameterBindings\.inner\.zz\.k: the parameter names no "
-             r"connector of an element of the top-level system"),
+             r"connector of the top-level system or of its elements \(its elements: inner; "
+             r"its connectors: none"),
 ])
 def test_what_cannot_be_flattened_is_refused_by_name(case, message, tmp_path):
     ft = component("ft", str(FT), FTC)
@@ -373,9 +376,10 @@ def test_what_cannot_be_flattened_is_refused_by_name(case, message, tmp_path):
     elif case == "no connector":
         s = system("t", [ft, system("inner", [], own=inner_own)],
                    [connection(f"ft.{OUT}", "inner.v")])
-    elif case == "parameter connector":
-        s = system("t", [ft, system("inner", [], own=inner_own)],
-                   [connection(f"ft.{OUT}", "inner.p")])
+    elif case == "value and driver":
+        s = system("t", [ft, system("inner", [component("g", str(FT), FTC)],
+                                    [connection(".u", f"g.{IN}")], own=inner_own)],
+                   [connection(f"ft.{OUT}", "inner.u")], bindings=values(("inner.u", 1.0)))
     elif case == "collision":
         s = system("t", [system("inner", [ft]), component("inner__ft", str(FT))])
     elif case == "missing file":
@@ -424,3 +428,33 @@ def test_a_chain_composes_a_linear_and_a_mapping_refused(tmp_path):
     msg = _refused(tmp_path, s)
     assert ("a.x -> inner__ft.Int32_input: a LinearTransformation (Real values) and a "
             "mapping transformation (Integer or Boolean values) on one chain") in msg
+
+
+def test_values_bound_to_system_connectors_drive_their_connections(tmp_path):
+    """The top-level parameter connector kp = 0.2 (bound on the system) -> inner.kp ->
+    dq.k through a LinearTransformation 2 x + 0.1: k = 0.5; the top-level input u0 =
+    0.25 -> f's input: its start value (a constant input). The run: x_n = (1 - 0.5 h)^n,
+    f's output 0.25 at every row. OMSimulator writes startElement="" for a system's own
+    connector (so here for u0)."""
+    lin = '<ssc:LinearTransformation factor="2" offset="0.1"/>'
+    inner = system("inner", [component("dq", str(DQ), DQC)],
+                   [connection(".kp", "dq.k", lin)],
+                   own=connectors(connector("kp", "parameter")))
+    top = system("t", [inner, component("f", str(FT), FTC)],
+                 [connection(".kp", "inner.kp"),
+                  connection(".u0", f"f.{IN}").replace("<ssd:Connection ",
+                                                       '<ssd:Connection startElement="" ')],
+                 own=connectors(connector("kp", "parameter"), connector("u0", "input")),
+                 bindings=values(("kp", 0.2), ("u0", 0.25)))
+    path = tmp_path / "v.ssd"
+    path.write_text(ssd(top))
+    data, _ = read_ssd(path)
+    assert data["components"]["inner__dq"]["parameters"]["k"] == pytest.approx(0.5, rel=1e-15)
+    assert data["components"]["f"]["start"] == {IN: 0.25}
+    assert data["connections"] == []
+    res = run_system(load_system(path, overrides={"simulation.step": H}))
+    assert res.ok, res.message
+    df = res.dataframe
+    np.testing.assert_allclose(df["inner__dq.x"], (1 - 0.5 * H) ** np.arange(len(df)),
+                               rtol=1e-12)
+    assert (df[f"f.{OUT}"] == 0.25).all()
