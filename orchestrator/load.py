@@ -94,7 +94,8 @@ def load_warnings(loaded) -> list[tuple[str, str]]:
     -------
     list of (str, str)
         ``(location, message)``: the inputs nothing is connected to and no ``start``
-        sets (:func:`orchestrator.system.resolve.unconnected_inputs`), each once; for an
+        sets (:func:`orchestrator.system.resolve.unconnected_inputs`) and an SSD's notes
+        (``ResolvedSystem.notes``: its connectors that have no effect), each once; for an
         experiment, from every case.
     """
     from orchestrator.system.resolve import unconnected_inputs
@@ -102,7 +103,8 @@ def load_warnings(loaded) -> list[tuple[str, str]]:
     systems = [c.system for c in loaded.cases] if hasattr(loaded, "cases") else [loaded]
     out = []
     for system in systems:
-        out += [w for w in unconnected_inputs(system) if w not in out]
+        out += [w for w in [*getattr(system, "notes", ()), *unconnected_inputs(system)]
+                if w not in out]
     return out
 
 

@@ -125,9 +125,9 @@ def resolve(edges: list[Edge], top_connectors: dict, values: dict | None = None
         chain's transformations composed, to be applied to the value.
     problems : list of (str, str)
         A system connector driven by two connections, one that feeds FMU inputs with
-        nothing driving it (at the top level: gyrobot runs a closed system), a top-level
-        system connector connected to nothing, a cycle of system connectors, a linear
-        transformation composed with a mapping.
+        nothing driving it (at the top level: gyrobot runs a closed system), a bound value
+        on a driven connector, a cycle of system connectors, a linear transformation
+        composed with a mapping.
     """
     out_edges: dict = {}
     drivers: dict = {}
@@ -176,13 +176,22 @@ def resolve(edges: list[Edge], top_connectors: dict, values: dict | None = None
                       if not node[1] else "nothing drives it (no connection, no bound value)")
             problems.append((leaving[0].where, f"{node_label(node)} feeds FMU inputs but "
                              f"{reason}"))
+    return connections, assignments, problems
+
+
+def unconnected(edges: list[Edge], top_connectors: dict, values: dict) -> list:
+    """The notes (warnings, ``gyrobot validate``) for the top-level system's connectors
+    connected to nothing: such a connector has no effect on the run (a value bound to it
+    reaches nothing)."""
     touched = {e.src for e in edges} | {e.dst for e in edges}
+    out = []
     for name, (kind, _unit) in top_connectors.items():
         if ("sys", (), name) not in touched:
-            problems.append((f"ssd:System/ssd:Connectors/ssd:Connector[{name}]",
-                             f"the top-level system's {kind} connector {name!r} is "
-                             "connected to nothing: refused (remove it, or connect it)"))
-    return connections, assignments, problems
+            bound = " (its bound value reaches nothing)" if ("sys", (), name) in values else ""
+            out.append((f"ssd:System/ssd:Connectors/ssd:Connector[{name}]",
+                        f"the top-level system's {kind} connector {name!r} is connected to "
+                        f"nothing{bound}: it has no effect on the run"))
+    return out
 
 
 def _feeds_fmu(node, out_edges, seen=frozenset()) -> bool:

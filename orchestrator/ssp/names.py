@@ -18,6 +18,9 @@ FMU_TYPE = "application/x-fmu-sharedlibrary"
 SSD_TYPE = "application/x-ssp-definition"
 SSP_TYPE = "application/x-ssp-package"
 SSD_NAME = "SystemStructure.ssd"
+#: the key of a read SSD's mapping holding its notes, ``[(location, message)]``: what
+#: has no effect on the run (taken out before the schema; ``gyrobot validate`` warns)
+NOTES_KEY = "_ssp_notes"
 #: the SI base units of a unit's exponents, in the order of SSP 1.0 and FMI (BaseUnit)
 SI_BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 

@@ -13,10 +13,19 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from orchestrator.errors import ConfigError
-from orchestrator.ssp.flatten import Edge, Tree, flat_name, locate, resolve, system_label
+from orchestrator.ssp.flatten import (
+    Edge,
+    Tree,
+    flat_name,
+    locate,
+    resolve,
+    system_label,
+    unconnected,
+)
 from orchestrator.ssp.names import (
     FMU_TYPE,
     GYROBOT_TYPE,
+    NOTES_KEY,
     OSP_TYPE,
     SI_BASE,
     SSD_NAME,
@@ -686,6 +695,9 @@ def read_ssd(path) -> tuple[dict, Path]:
     data["simulation"] = sim
     if record:
         data["record"] = record
+    notes = unconnected(walk.edges, _connectors(system), walk.values)
+    if notes:
+        data[NOTES_KEY] = notes
     if problems:
         raise ConfigError(problems, str(path))
     return data, ssd_path.parent

@@ -23,6 +23,7 @@ import math
 from pathlib import Path
 
 from orchestrator.errors import ConfigError
+from orchestrator.ssp.names import NOTES_KEY
 from orchestrator.system.builtin import suggest
 from orchestrator.system.components import ResolveCache, resolve_components
 from orchestrator.system.graph import (
@@ -497,12 +498,14 @@ def load_system(source, overrides: dict | None = None, validate_fmus: bool | Non
     """
     from orchestrator.system.overrides import apply_overrides, blame_overrides
 
+    notes = []
     if isinstance(source, dict):
         raw, name, base = source, "<dict>", Path.cwd()
     elif Path(source).suffix.lower() in (".ssp", ".ssd"):  # SSP 1.0 (orchestrator.ssp)
         from orchestrator.ssp.read import read_ssd
 
         raw, base = read_ssd(source)
+        notes = raw.pop(NOTES_KEY, [])  # what the SSD holds without effect: warnings
         name = str(source)
     else:
         path = Path(source)
@@ -510,7 +513,9 @@ def load_system(source, overrides: dict | None = None, validate_fmus: bool | Non
     raw = apply_overrides(raw, overrides, name) if overrides else raw
     try:
         config = parse_config(raw, name)
-        return resolve(config, raw=raw, source=name, base_dir=base,
-                       validate_fmus=validate_fmus, fmu_dir=fmu_dir, models=models)
+        system = resolve(config, raw=raw, source=name, base_dir=base,
+                         validate_fmus=validate_fmus, fmu_dir=fmu_dir, models=models)
+        system.notes = notes
+        return system
     except ConfigError as exc:
         raise (blame_overrides(exc, overrides) if overrides else exc) from None

@@ -73,6 +73,9 @@ class ResolvedSystem:
     feedthrough: dict[str, set[str]] = field(default_factory=dict)  # instance -> inputs
     #: the algebraic loops: (instances, "instance.variable" on its cycles) each
     loops: list[tuple[list[str], list[str]]] = field(default_factory=list)
+    #: warnings of the description itself, ``[(location, message)]`` (an SSD's
+    #: connectors that have no effect: orchestrator.ssp.flatten.unconnected)
+    notes: list = field(default_factory=list)
 
     def resolved_dict(self) -> dict:
         """The configuration with defaults filled in and paths resolved (for metadata)."""

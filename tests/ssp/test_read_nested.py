@@ -458,3 +458,22 @@ def test_values_bound_to_system_connectors_drive_their_connections(tmp_path):
     np.testing.assert_allclose(df["inner__dq.x"], (1 - 0.5 * H) ** np.arange(len(df)),
                                rtol=1e-12)
     assert (df[f"f.{OUT}"] == 0.25).all()
+
+
+def test_a_top_level_connector_connected_to_nothing_is_a_warning(tmp_path):
+    """It has no effect on the run (OMSimulator's files carry such connectors): the system
+    loads, and ``gyrobot validate``'s warnings (orchestrator.load.load_warnings) name it,
+    and a bound value that reaches nothing."""
+    from orchestrator.load import load, load_warnings
+
+    top = system("t", [component("a", str(DQ), DQC)],
+                 own=connectors(connector("u", "input"), connector("p", "parameter")),
+                 bindings=values(("p", 1.0)))
+    path = tmp_path / "w.ssd"
+    path.write_text(ssd(top))
+    warned = load_warnings(load(path, overrides={"simulation.step": H}))
+    assert ("ssd:System/ssd:Connectors/ssd:Connector[u]", "the top-level system's input "
+            "connector 'u' is connected to nothing: it has no effect on the run") in warned
+    assert ("ssd:System/ssd:Connectors/ssd:Connector[p]", "the top-level system's parameter "
+            "connector 'p' is connected to nothing (its bound value reaches nothing): it has "
+            "no effect on the run") in warned

@@ -36,13 +36,6 @@ def _enumeration_parameter(root):
     etree.SubElement(p, _q("ssv", "Enumeration"), value="a")
 
 
-def _system_connectors(root):
-    system = root.find("ssd:System", NS)
-    connectors = etree.Element(_q("ssd", "Connectors"))
-    etree.SubElement(connectors, _q("ssd", "Connector"), name="u", kind="input")
-    system.insert(0, connectors)
-
-
 def _inout(root):
     _robot(root).find("ssd:Connectors/ssd:Connector", NS).set("kind", "inout")
 
@@ -70,8 +63,6 @@ def _mapping_transformation(root):
                          r"\(applied: implementation, name, source, type\)"),
     (_enumeration_parameter, r"ssv:Enumeration is not supported in ssv:Parameter "
                              r"\(supported: ssv:Boolean, ssv:Integer, ssv:Real, ssv:String\)"),
-    (_system_connectors, r"ssd:System/ssd:Connectors/ssd:Connector\[u\]: the top-level "
-                         r"system's input connector 'u' is connected to nothing: refused"),
     (_inout, r"kind='inout' is not supported \(supported: calculatedParameter, input, "
              r"output, parameter\)"),
     (_units_differ, r"-> \w+\.\w+ \[km\]: the units differ and .km. is not "
