@@ -695,6 +695,9 @@ def read_ssd(path) -> tuple[dict, Path]:
     data["simulation"] = sim
     if record:
         data["record"] = record
+    if not components and not problems:
+        problems.append(("ssd:System", "no FMU component in the system or its subsystems: "
+                         "nothing to run"))
     notes = unconnected(walk.edges, _connectors(system), walk.values)
     if notes:
         data[NOTES_KEY] = notes

@@ -477,3 +477,28 @@ def test_a_top_level_connector_connected_to_nothing_is_a_warning(tmp_path):
     assert ("ssd:System/ssd:Connectors/ssd:Connector[p]", "the top-level system's parameter "
             "connector 'p' is connected to nothing (its bound value reaches nothing): it has "
             "no effect on the run") in warned
+
+
+def test_export_round_trip_of_map_and_unit_factor(tmp_path):
+    """A YAML system with a map and a unit conversion (Dahlquist's x [no unit] scaled by
+    factor 0.001) exported and imported again: the same connections, maps and factors
+    (the export marks its LinearTransformation suppressUnitConversion, so a re-import
+    does not convert twice) and the same rows."""
+    from orchestrator.ssp.write import export_ssp
+
+    text = (f"name: m\ncomponents:\n  stair: {{fmu: '{STAIR}'}}\n  ft: {{fmu: '{FT}'}}\n"
+            f"  a: {{fmu: '{DQ}'}}\nconnections:\n"
+            "  - {connection: 'stair.counter -> ft.Int32_input', map: {2: 20}}\n"
+            f"  - {{connection: 'a.x -> ft.{IN}', factor: 0.001, offset: 2.0}}\n"
+            "simulation: {start: 0.0, stop: 2.0, step: 0.5}\n")
+    (tmp_path / "m.yaml").write_text(text)
+    ours = load_system(tmp_path / "m.yaml")
+    back = load_system(ssp := export_ssp(ours, tmp_path / "m.ssp"))
+    with zipfile.ZipFile(ssp) as z:
+        text = z.read("SystemStructure.ssd").decode()
+    assert 'suppressUnitConversion="true"' in text
+    assert '<ssc:MapEntry source="2" target="20" />' in text
+    assert [(str(c), c.factor, c.offset, c.map) for c in back.connections] == \
+        [(str(c), c.factor, c.offset, c.map) for c in ours.connections]
+    a, b = run_system(ours).dataframe, run_system(back).dataframe
+    assert a.equals(b) and 20 in set(a["ft.Int32_output"])

@@ -76,6 +76,27 @@ def test_suppress_unit_conversion_passes_the_value(circle_ssp, tmp_path):
     assert "robot.x -> controller.x" in data["connections"]
 
 
+@pytest.mark.parametrize("suppress, factor, offset", [
+    (False, 2 * 0.001, 1.0),  # m -> km first, then 2 y + 1 (SSP 1.0: after the units)
+    (True, 2.0, 1.0),  # suppressUnitConversion: the transformation instead
+])
+def test_a_linear_transformation_follows_the_unit_conversion(suppress, factor, offset,
+                                                             circle_ssp, tmp_path):
+    def edit(root):
+        _unit(root, "km", m=1, factor=1000)
+        _controller_x_in("km")(root)
+        conn = root.find(".//ssd:Connection[@endConnector='x'][@endElement='controller']", NS)
+        etree.SubElement(conn, f"{{{NS['ssc']}}}LinearTransformation", factor="2", offset="1")
+        if suppress:
+            conn.set("suppressUnitConversion", "true")
+    data, _ = read_ssd(_edited(circle_ssp, tmp_path, edit))
+    found = [c for c in data["connections"] if isinstance(c, dict)
+             and c["connection"] == "robot.x -> controller.x"]
+    assert len(found) == 1
+    assert found[0]["factor"] == pytest.approx(factor, rel=1e-15)
+    assert found[0]["offset"] == offset
+
+
 def test_two_names_of_one_unit_connect(circle_ssp, tmp_path):
     ssd = _edited(circle_ssp, tmp_path, _with(lambda r: _unit(r, "metre", m=1),
                                                _controller_x_in("metre")))
