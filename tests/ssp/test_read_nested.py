@@ -351,6 +351,10 @@ FTC = connectors(connector(IN, "input"), connector(OUT, "output"))
                                   r"\(s\) and 'm' \(m\) are of different dimensions"),
     ("linear on a Boolean value", r"\.b\.Boolean_input: an ssc:LinearTransformation applies "
                                   r"to a Real value; this value is Boolean"),
+    ("cycle", r"ssd:System\[inner\]/ssd:Connections\[1\]: the connections through the "
+              r"system 'inner''s connector 'u' form a cycle of system connectors"),
+    ("no FMU", r"ssd:System: no FMU component in the system or its subsystems: nothing to "
+               r"run"),
     ("name", r"ssd:System/ssd:ParameterBindings\.inner\.zz\.k: the parameter names no "
              r"connector of the top-level system or of its elements \(its elements: inner; "
              r"its connectors: none"),
@@ -409,6 +413,13 @@ def test_what_cannot_be_flattened_is_refused_by_name(case, message, tmp_path):
                    '</ssm:ParameterMapping></ssd:ParameterMapping>')
         s = system("t", [component("b", str(FT))], bindings=values(("x", True),
                                                                    mapping=mapping))
+    elif case == "cycle":
+        s = system("t", [ft, system("inner", [component("g", str(FT), FTC)],
+                                    [connection(".u", f"g.{IN}"), connection(".u", ".u")],
+                                    own=inner_own)],
+                   [connection(f"ft.{OUT}", "inner.u")])
+    elif case == "no FMU":
+        s = system("t", [system("inner", [])])
     else:  # name
         s = system("t", [system("inner", [ft])], bindings=values(("inner.zz.k", 1.0)))
     assert re.search(message, _refused(tmp_path, s, units))
