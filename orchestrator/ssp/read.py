@@ -28,6 +28,7 @@ from orchestrator.ssp.names import (
     NOTES_KEY,
     OSP_TYPE,
     SI_BASE,
+    SSC_NS,
     SSD_NAME,
     SSD_TYPE,
     SSP_TYPE,
@@ -365,7 +366,7 @@ def _connector_types(el: ET.Element) -> dict:
     out = {}
     for c in el.iterfind(f"{_q('ssd', 'Connectors')}/{_q('ssd', 'Connector')}"):
         typed = [t.tag.rpartition("}")[2] for t in c if isinstance(t.tag, str)
-                 and t.tag.startswith("{http://ssp-standard.org/SSP1/SystemStructureCommon}")]
+                 and t.tag.startswith(f"{{{SSC_NS}}}")]
         if typed:
             out[c.get("name")] = typed[0]
     return out
@@ -442,7 +443,8 @@ def _referenced(el, path: tuple, ssd_dir: Path, loc: str, walk: _Walk, depth: in
     """The system of a component of type application/x-ssp-definition (an .ssd file) or
     application/x-ssp-package (an .ssp archive), walked as a subsystem; then the
     component's own ParameterBindings on it (after the file's own: the component is the
-    higher level). None when it cannot be read (the problem recorded)."""
+    higher level). Its connectors must be the system's (one kind; a unit given on both
+    sides, the same). None when it cannot be read (the problem recorded)."""
     source = el.get("source")
     if not source:
         walk.problems.append((loc, f"a component of type {el.get('type')} needs a source"))
@@ -469,7 +471,8 @@ def _referenced(el, path: tuple, ssd_dir: Path, loc: str, walk: _Walk, depth: in
         if cname not in inner:
             walk.problems.append((f"{loc}.{cname}", f"the connector is not a connector of "
                                   f"the system in {source} ({', '.join(inner) or 'none'})"))
-        elif inner[cname] != (kind, unit):
+        elif inner[cname][0] != kind or (None not in (unit, inner[cname][1])
+                                         and unit != inner[cname][1]):
             walk.problems.append((f"{loc}.{cname}", f"the connector is {kind} [{unit}] here "
                                   f"and {inner[cname][0]} [{inner[cname][1]}] in {source}"))
     tree = _system(system, path, f"{source}: ssd:System[{system.get('name', '')}]/",
@@ -535,12 +538,14 @@ def _end_text(node) -> str:
 
 
 def _mapping_type_problem(transform, c, types: dict) -> str | None:
-    """A mapping transformation between connectors declared of another type."""
+    """A mapping transformation on a connector declared of another type (an Integer
+    mapping also applies to Enumeration connectors, SSP 1.0.1 4.5.2.3)."""
     if transform is None or transform.kind is None:
         return None
     for ends in (("startElement", "startConnector"), ("endElement", "endConnector")):
         declared = types.get(c.get(ends[0]) or None, {}).get(c.get(ends[1]))
-        if declared is not None and declared != transform.kind:
+        allowed = ("Integer", "Enumeration") if transform.kind == "Integer" else ("Boolean",)
+        if declared is not None and declared not in allowed:  # (SSP 1.0.1, 4.5.2.3)
             return (f"an ssc:{transform.kind}MappingTransformation on a connector of type "
                     f"ssc:{declared}")
     return None

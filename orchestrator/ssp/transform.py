@@ -2,7 +2,7 @@
 ``ssc:IntegerMappingTransformation``) as one value type: read from a connection or an
 ``ssm:MappingEntry``, composed along a chain of connections, applied to a parameter value.
 
-The standard (SSP 1.0, "Transformation Choice"): a LinearTransformation gives
+The standard (SSP 1.0.1, 4.5.2 "Transformation Choice"): a LinearTransformation gives
 target = factor * source + offset, after any unit conversion (unless
 ``suppressUnitConversion``); a mapping transformation replaces each listed source value by
 its target, and keeps a value it does not list unchanged (partial mappings are allowed);

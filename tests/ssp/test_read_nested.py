@@ -353,6 +353,10 @@ FTC = connectors(connector(IN, "input"), connector(OUT, "output"))
                                   r"to a Real value; this value is Boolean"),
     ("cycle", r"ssd:System\[inner\]/ssd:Connections\[1\]: the connections through the "
               r"system 'inner''s connector 'u' form a cycle of system connectors"),
+    ("referenced connector", r"ssd:Elements\.sub\.w: the connector is not a connector of the "
+                             r"system in resources/sub\.ssd \(u\)"),
+    ("referenced kind", r"ssd:Elements\.sub\.u: the connector is output \[None\] here and "
+                        r"input \[m\] in resources/sub\.ssd"),
     ("no FMU", r"ssd:System: no FMU component in the system or its subsystems: nothing to "
                r"run"),
     ("name", r"ssd:System/ssd:ParameterBindings\.inner\.zz\.k: the parameter names no "
@@ -418,6 +422,15 @@ def test_what_cannot_be_flattened_is_refused_by_name(case, message, tmp_path):
                                     [connection(".u", f"g.{IN}"), connection(".u", ".u")],
                                     own=inner_own)],
                    [connection(f"ft.{OUT}", "inner.u")])
+    elif case in ("referenced connector", "referenced kind"):
+        (tmp_path / "resources").mkdir()
+        (tmp_path / "resources" / "sub.ssd").write_text(ssd(system(
+            "sub", [component("a", str(DQ), DQC)],
+            own=connectors(connector("u", "input", unit="m"))), experiment=False))
+        outer = (connector("w", "input") if case == "referenced connector" else
+                 connector("u", "output"))
+        s = system("t", [component("sub", "resources/sub.ssd", connectors(outer),
+                                   typ="application/x-ssp-definition")])
     elif case == "no FMU":
         s = system("t", [system("inner", [])])
     else:  # name
