@@ -526,3 +526,22 @@ def test_export_round_trip_of_map_and_unit_factor(tmp_path):
         [(str(c), c.factor, c.offset, c.map) for c in ours.connections]
     a, b = run_system(ours).dataframe, run_system(back).dataframe
     assert a.equals(b) and 20 in set(a["ft.Int32_output"])
+
+
+def test_plain_nesting_runs_in_the_compiled_loop_like_the_flat_yaml(tmp_path):
+    """Without transformations a nested system is plain connections: it runs in the
+    compiled loop, bit for bit like the flat YAML system (the same loop)."""
+    mid = system("mid", [component("ft", str(FT), FTC)], [connection(".u", f"ft.{IN}")],
+                 own=connectors(connector("u", "input")))
+    top = system("t", [component("src", str(DQ), DQC), mid], [connection("src.x", "mid.u")])
+    path = tmp_path / "p.ssd"
+    path.write_text(ssd(top))
+    (tmp_path / "p.yaml").write_text(
+        f"name: t\ncomponents:\n  src: {{fmu: '{DQ}'}}\n  mid__ft: {{fmu: '{FT}'}}\n"
+        f"connections: ['src.x -> mid__ft.{IN}']\n"
+        f"simulation: {{start: 0.0, stop: 1.0, step: {H}}}\n")
+    ours = run_system(load_system(path, overrides={"simulation.step": H}))
+    ref = run_system(load_system(tmp_path / "p.yaml"))
+    assert ours.metadata["loop"] == ref.metadata["loop"] == "native"
+    assert ours.dataframe.equals(ref.dataframe)
+    np.testing.assert_array_equal(ours.dataframe[f"mid__ft.{OUT}"], ours.dataframe["src.x"])
