@@ -99,16 +99,13 @@ class Edge:
     where: str
 
 
-def resolve(edges: list[Edge], top_connectors: dict, values: dict | None = None
-            ) -> tuple[list, list, list]:
+def resolve(edges: list[Edge], values: dict | None = None) -> tuple[list, list, list]:
     """The FMU-to-FMU connections of a graph of connections through system connectors.
 
     Parameters
     ----------
     edges : list of Edge
         Every connection of every system of the hierarchy.
-    top_connectors : dict
-        The top-level system's connectors: name -> (kind, unit).
     values : dict, optional
         System connector node -> ``(value, where)``: the value a ParameterBinding gives a
         system's own connector (it drives the connector, as a source would).

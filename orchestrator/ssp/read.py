@@ -683,7 +683,7 @@ def read_ssd(path) -> tuple[dict, Path]:
     check_applied(root, "", problems)
     walk = _Walk(problems, unit_definitions(root, problems), top_dir=ssd_path.parent)
     _system(system, (), "", ssd_path.parent, walk)
-    connections, assignments, found = resolve(walk.edges, _connectors(system), walk.values)
+    connections, assignments, found = resolve(walk.edges, walk.values)
     problems += found
     for flat, var, value, transform, where in assignments:  # a connection's value wins
         _assign(walk.components[flat], walk.connectors[flat], var, value, None, where,
