@@ -666,9 +666,16 @@ def read_ssd(path) -> tuple[dict, Path]:
     Raises
     ------
     ConfigError
-        For a file that is not an SSD, or any element or attribute gyrobot does not
-        apply (orchestrator.ssp.strict: nested systems, system connectors, connection
-        transformations, connectors of different units, ...), every problem at once.
+        For a file that is not an SSD, any element or attribute gyrobot does not apply
+        (orchestrator.ssp.strict), and what cannot be flattened or converted (connectors
+        of different dimensions, an undriven system connector, a transformation of
+        another type, a name that locates nothing, ...), every problem at once.
+
+    Nested systems (an ssd:System in ssd:Elements, components of type
+    application/x-ssp-definition or x-ssp-package) are flattened to one level
+    (orchestrator.ssp.flatten, docs/interop.md "Nested systems, flattened"); what has no
+    effect on the run (a top-level connector connected to nothing) is listed under
+    ``NOTES_KEY`` (warnings).
     """
     path = Path(path)
     ssd_path = extract_ssp(path) if path.suffix.lower() == ".ssp" else path
