@@ -81,6 +81,9 @@ class Plan:
     #: indices) each, or None (``_held_slots``)
     delays: tuple | None = None
     conversions: tuple | None = None
+    #: mapped connections (``map``): (int store, slot index, {source: target}) each, applied
+    #: to their slots after the conversions' copies
+    mappings: tuple = ()
 
     def hold_delayed(self) -> None:
         """Copy the sources of the delayed connections into the slots their inputs read
@@ -95,6 +98,9 @@ class Plan:
         gather)."""
         for dst_store, src_store, src, dst, factor, offset in self.conversions:
             dst_store[dst] = src_store[src] * factor + offset
+        for store, slot, table in self.mappings:
+            value = int(store[slot])
+            store[slot] = table.get(value, value)
 
     @functools.cached_property
     def sequence(self) -> list[SlavePlan]:
@@ -193,6 +199,8 @@ def plan(slaves: dict[str, Slave], system) -> Plan:
     p.loops = loop_solvers(p, system)
     p.delays = _copies(held[3][0], stores)
     p.conversions = _copies(held[3][1], stores)
+    p.mappings = tuple((dict(zip(("real", "int", "value"), stores, strict=True))[d], slot,
+                        dict(table)) for d, slot, table in held[4])
     return p
 
 
@@ -216,15 +224,18 @@ def _held_slots(system, owners, positions, variables):
     and before each gather (converted, not delayed), each as ``{(dst store, src store):
     ([source indices], [slot indices], [factors], [offsets])}`` with the stores named
     "real" / "int" / "value". A connection between two stores (an array element and a
-    scalar of its type) is copied like a converted one."""
+    scalar of its type) is copied like a converted one. Last, the (dst store's name, slot,
+    map) of each mapped connection (its copy is a conversion's, then mapped)."""
     held = {"real": {}, "int": {}, "value": {}}
     copies = ({}, {})  # at the step's start, at each transfer
+    mapped = []  # (dst store, slot, map) of the mapped connections
     owners = dict(zip(("real", "int", "value"), owners, strict=True))
     positions = dict(zip(("real", "int", "value"), positions, strict=True))
     for c in system.connections:
         delay, convert = getattr(c, "delay", 0), getattr(c, "convert", None)
+        table = getattr(c, "map", None)
         dst, src = _store_of(variables[c.dst][c.dst_var]), _source_store(c, positions)
-        if not (delay or convert or getattr(c, "scaled", False) or src != dst):
+        if not (delay or convert or table or getattr(c, "scaled", False) or src != dst):
             continue
         i = positions[src][(c.src, c.src_var)]
         held[dst][(f"{c.dst}.{c.dst_var}", "held")] = len(owners[dst])
@@ -233,8 +244,10 @@ def _held_slots(system, owners, positions, variables):
         pair[1].append(len(owners[dst]))
         pair[2].append(getattr(c, "factor", 1.0))
         pair[3].append(getattr(c, "offset", 0.0))
+        if table:  # a mapped connection: its slot, filled by the copy, then mapped
+            mapped.append((dst, len(owners[dst]), table))
         owners[dst].append(owners[src][i])
-    return held["real"], held["int"], held["value"], copies
+    return held["real"], held["int"], held["value"], copies, mapped
 
 
 def _source_store(c, positions) -> str:

@@ -22,6 +22,7 @@ import math
 from pathlib import Path
 
 from orchestrator.errors import ConfigError
+from orchestrator.ssp.names import NOTES_KEY
 from orchestrator.system.builtin import suggest
 from orchestrator.system.components import ResolveCache, resolve_components
 from orchestrator.system.graph import (
@@ -42,6 +43,7 @@ from orchestrator.system.schema import (
     connection_convert,
     connection_delay,
     connection_linear,
+    connection_map,
     connection_text,
     parse_config,
 )
@@ -107,6 +109,28 @@ def _linear_problem(text, target, delay: int, linear) -> str | None:
     return None
 
 
+def _map_problem(text, ends, item) -> str | None:
+    """Why ``map`` cannot apply to a connection: not between two Integer or two Boolean
+    variables, a Boolean map of values other than 0/1, a 32-bit overflow, combined with
+    ``delay``, ``convert`` or ``factor``/``offset``."""
+    table = connection_map(item)
+    if table is None:
+        return None
+    x, y = ends
+    if not x.type == y.type in ("Integer", "Boolean"):
+        return (f"{text!r}: map applies between two Integer or two Boolean variables; the "
+                f"source is {x.type}, the target {y.type}")
+    allowed = (0, 1) if y.type == "Boolean" else range(-2**31, 2**31)
+    bad = [v for pair in table for v in pair if v not in allowed]
+    if bad:
+        return (f"{text!r}: map: {bad[0]} is not a {y.type} value"
+                + (" (true, false, 1, 0)" if y.type == "Boolean" else " (32 bits)"))
+    if connection_delay(item) or connection_convert(item) or \
+            connection_linear(item) != (1.0, 0.0):
+        return f"{text!r}: map cannot be combined with delay, convert or factor/offset"
+    return None
+
+
 def check_connections(config: SystemConfig, comps: dict) -> tuple[list, list]:
     """The connections, checked against the components' models.
 
@@ -139,7 +163,8 @@ def check_connections(config: SystemConfig, comps: dict) -> tuple[list, list]:
                 ends.append(v)
         if ok and len(ends) == 2:
             msg = _types_problem(text, src, sv, dst, dv, ends, connection_convert(item)) or \
-                _linear_problem(text, ends[1], connection_delay(item), connection_linear(item))
+                _linear_problem(text, ends[1], connection_delay(item),
+                                connection_linear(item)) or _map_problem(text, ends, item)
             linear = connection_linear(item)
             if not msg and linear == (1.0, 0.0) and ends[0].type == ends[1].type == "Real":
                 linear, msg = connection_units(text, ends, (comps[src].model, comps[dst].model))
@@ -159,7 +184,7 @@ def check_connections(config: SystemConfig, comps: dict) -> tuple[list, list]:
         if ok:
             connections.append(Connection(src, sv, dst, dv, ends[1].type,
                                           connection_delay(item), connection_convert(item),
-                                          *linear))
+                                          *linear, connection_map(item)))
     return connections, problems
 
 
@@ -515,12 +540,14 @@ def load_system(source, overrides: dict | None = None, validate_fmus: bool | Non
     """
     from orchestrator.system.overrides import apply_overrides, blame_overrides
 
+    notes = []
     if isinstance(source, dict):
         raw, name, base = source, "<dict>", Path.cwd()
     elif Path(source).suffix.lower() in (".ssp", ".ssd"):  # SSP 1.0 (orchestrator.ssp)
         from orchestrator.ssp.read import read_ssd
 
         raw, base = read_ssd(source)
+        notes = raw.pop(NOTES_KEY, [])  # what the SSD holds without effect: warnings
         name = str(source)
     else:
         path = Path(source)
@@ -528,7 +555,9 @@ def load_system(source, overrides: dict | None = None, validate_fmus: bool | Non
     raw = apply_overrides(raw, overrides, name) if overrides else raw
     try:
         config = parse_config(raw, name)
-        return resolve(config, raw=raw, source=name, base_dir=base,
-                       validate_fmus=validate_fmus, fmu_dir=fmu_dir, models=models)
+        system = resolve(config, raw=raw, source=name, base_dir=base,
+                         validate_fmus=validate_fmus, fmu_dir=fmu_dir, models=models)
+        system.notes = notes
+        return system
     except ConfigError as exc:
         raise (blame_overrides(exc, overrides) if overrides else exc) from None

@@ -22,6 +22,9 @@ class Connection:
     convert: str | None = None  # "Real": an Integer/Boolean source to a Real input (type)
     factor: float = 1.0  # the input gets factor * source + offset (a Real input)
     offset: float = 0.0
+    #: an Integer/Boolean input gets the target of its source's value, (source, target)
+    #: pairs sorted (a value not listed passes unchanged); None: no map
+    map: tuple[tuple[int, int], ...] | None = None
 
     @property
     def scaled(self) -> bool:
@@ -70,6 +73,9 @@ class ResolvedSystem:
     feedthrough: dict[str, set[str]] = field(default_factory=dict)  # instance -> inputs
     #: the algebraic loops: (instances, "instance.variable" on its cycles) each
     loops: list[tuple[list[str], list[str]]] = field(default_factory=list)
+    #: warnings of the description itself, ``[(location, message)]`` (an SSD's
+    #: connectors that have no effect: orchestrator.ssp.flatten.unconnected)
+    notes: list = field(default_factory=list)
 
     def resolved_dict(self) -> dict:
         """The configuration with defaults filled in and paths resolved (for metadata)."""
@@ -89,6 +95,8 @@ class ResolvedSystem:
         for c in d["connections"]:  # factor/offset only on a scaled connection
             if isinstance(c, dict) and (c.get("factor"), c.get("offset")) == (1.0, 0.0):
                 del c["factor"], c["offset"]
+            if isinstance(c, dict) and c.get("map", 0) is None:  # and map only when given
+                del c["map"]
         for name, comp in self.components.items():
             d["components"][name]["signals_path" if comp.signals else "fmu_path"] = \
                 str(comp.fmu)

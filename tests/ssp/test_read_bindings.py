@@ -94,9 +94,11 @@ def test_component_binding_applies_without_a_system_binding(tmp_path):
 
 
 @pytest.mark.parametrize("name, message", [
-    ("c.k", r"ssd:System/ssd:ParameterBindings\.c\.k: a system-level parameter must name "
-            r"'<component>\.<connector>' of one of the components \(a, b\)"),
-    ("k", r"system connectors are not supported"),
+    ("c.k", r"ssd:System/ssd:ParameterBindings\.c\.k: the parameter names no connector of "
+            r"the top-level system or of its elements \(its elements: a, b; its connectors: "
+            r"none; a name is '<connector>', '<element>\.<connector>', through subsystems "
+            r"'<subsystem>\.<element>\.<connector>'\)"),
+    ("k", r"ssd:System/ssd:ParameterBindings\.k: the parameter names no connector"),
 ])
 def test_system_binding_naming_no_component_is_refused(name, message, tmp_path):
     bindings = ('<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>'
