@@ -22,6 +22,12 @@ UNIT_KEY = b"unit"
 #: the schema-metadata key pandas (>= 2.1) reads a DataFrame's ``attrs`` from
 PANDAS_ATTRS = b"PANDAS_ATTRS"
 
+#: Parquet's dictionary encoding: off. A recorded series of floats has next to no repeated
+#: values, so the dictionary is built and thrown away (pyarrow then falls back to plain
+#: encoding): a 10 001-row case of 32 columns took 0.062 s to write with it, 0.023 s
+#: without, and its file is 15 % smaller (docs/benchmarks.md, "What a user waits for")
+DICTIONARY = False
+
 
 def _umask() -> int:
     """The process's umask (read by setting it and setting it back)."""
@@ -185,7 +191,7 @@ def write_table(table, path) -> Path:
     import pyarrow.parquet as pq
 
     with atomic_file(path, "wb") as f:
-        pq.write_table(table, f)
+        pq.write_table(table, f, use_dictionary=DICTIONARY)
     return Path(path)
 
 

@@ -409,22 +409,24 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
     bar = tqdm(total=len(exp.cases), initial=len(resumed), unit="case", file=sys.stderr,
                disable=not progress, dynamic_ncols=True, leave=False, desc=exp.name)
     try:
-        memory, paths, ran = _run_pending(exp, pending, ex, store, prints, rows, bar,
-                                          supervision)
+        try:
+            memory, paths, ran = _run_pending(exp, pending, ex, store, prints, rows, bar,
+                                              supervision)
+        finally:
+            bar.close()
+            described = ex.describe() if isinstance(ex, Executor) and pending else \
+                f"{getattr(ex, 'name', ex)} (nothing to run)"
+        result = _result(exp, rows, out, memory, paths, ran, resumed, described, started)
+        if out is not None:
+            paths += _summary.write_summary(out, result.summary, result.comparison, exp.name,
+                                            exp.description, metadata=result.metadata,
+                                            notes=summary_notes(exp, result.warnings),
+                                            comparison_notes=comparison_notes(exp))
+            if plots and exp.plots:  # on the executor's idle workers, if it has them
+                _plot(result, out / "plots", ex if isinstance(ex, Executor) else None)
     finally:
-        bar.close()
-        described = ex.describe() if isinstance(ex, Executor) and pending else \
-            f"{getattr(ex, 'name', ex)} (nothing to run)"
         if own and isinstance(ex, Executor):
             ex.close()
-    result = _result(exp, rows, out, memory, paths, ran, resumed, described, started)
-    if out is not None:
-        paths += _summary.write_summary(out, result.summary, result.comparison, exp.name,
-                                        exp.description, metadata=result.metadata,
-                                        notes=summary_notes(exp, result.warnings),
-                                        comparison_notes=comparison_notes(exp))
-        if plots and exp.plots:
-            _plot(result, out / "plots")
     return result
 
 
@@ -455,15 +457,44 @@ def _prepared(exp, out, fmt, resume, retry_failed):
                                         retry_failed=retry_failed)
 
 
-def _plot(result: ExperimentResult, folder: Path) -> None:
+def draw_plot(name: str, result: ExperimentResult, folder) -> list[str]:
+    """Draw the plot ``name`` of :data:`orchestrator.results.plots.PLOTS` from ``result``
+    into ``folder``: the files written. A task of :func:`_plot`, in a worker or here."""
     from orchestrator.results.plots import PLOTS
+
+    return [str(p) for p in PLOTS[name](result, Path(folder))]
+
+
+def _plot(result: ExperimentResult, folder: Path, executor=None) -> None:
+    """Draw the experiment's plots into ``folder``, adding their files to
+    ``result.paths`` (in the order of ``plots:``) and a plot that raised to
+    ``result.plot_errors``.
+
+    On a ``processes`` executor of two or more workers the plots are drawn in its workers
+    at once (they are idle after the last case; each plot reads the stored runs it needs);
+    else, or for a plot the pool could not run (a broken pool), in this process, one
+    after the other."""
+    from concurrent.futures import BrokenExecutor
+
+    from orchestrator.sweep.executors import ProcessExecutor
 
     folder.mkdir(parents=True, exist_ok=True)
     names = result.experiment.plots
     logging.getLogger("gyrobot.sweep").info(  # a second or more: say so (cli shows it)
         "drawing %d plot(s) into %s: %s ...", len(names), folder, ", ".join(names))
-    for name in names:
-        try:
-            result.paths += [Path(p) for p in PLOTS[name](result, folder)]
-        except Exception as exc:  # a broken plot must not lose the results written
-            result.plot_errors.append(f"{name}: {type(exc).__name__}: {exc}")
+    tasks = [(name, result, folder) for name in names]
+    drawn = {}
+    if isinstance(executor, ProcessExecutor) and executor.workers > 1 and len(tasks) > 1:
+        with contextlib.suppress(BrokenExecutor, OSError):  # a broken pool: drawn here
+            drawn = dict(executor.map_unordered(draw_plot, tasks))
+    for i, name in enumerate(names):
+        got = drawn.get(i)
+        if got is None or isinstance(got, BrokenExecutor):
+            try:
+                got = draw_plot(*tasks[i])
+            except Exception as exc:  # a broken plot must not lose the results written
+                got = exc
+        if isinstance(got, BaseException):
+            result.plot_errors.append(f"{name}: {type(got).__name__}: {got}")
+        else:
+            result.paths += [Path(p) for p in got]

@@ -409,6 +409,9 @@ class StoredRuns(Mapping):
         self._memory = dict(memory or {})
         self._cache: OrderedDict = OrderedDict()
 
+    def __getstate__(self):  # sent to a worker (a plot): the folder, not the runs read
+        return {**self.__dict__, "_cache": OrderedDict()}
+
     def __iter__(self):
         return iter(self._ids)
 
@@ -434,6 +437,9 @@ class StoredRuns(Mapping):
         from orchestrator.errors import Failure
 
         meta, df = _read_stored(self._out, case_id)
+        # the metadata is the run's ``metadata``; left in ``attrs``, pandas would deep-copy
+        # it into every column and frame taken from this one (the plots take hundreds)
+        df.attrs = {}
         failure = meta.get("failure")
         return RunResult.of_frame(df, status=meta.get("status", "failed" if failure else "ok"),
                                   failure=Failure(**failure) if failure else None,
