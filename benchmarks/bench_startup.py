@@ -12,7 +12,10 @@ stepping, writing, plots):
 Each job runs ``--repeat`` times per ``gyrobot`` executable, from a temporary folder (from
 a checkout's folder, an older gyrobot's workers could import that checkout's code); the
 median wall time and the
-median CPU time (user + system, of the process and its children) are printed. With
+median CPU time (user + system) are printed: ``cpu``, of the process and the children it
+waited for (not the forkserver of a sweep's pool, nor its workers), and ``tree cpu``, of
+the whole process tree (this script makes itself the subreaper of the descendants a
+process leaves behind, and waits for them). With
 several ``--gyrobot LABEL=PATH`` (e.g. the executable of a checkout of an earlier commit),
 the runs alternate between them in one sitting and each is given as a ratio to the first.
 
@@ -49,20 +52,55 @@ JOBS = {
 ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
 
-def run_once(exe: str, args: list[str], out: Path) -> tuple[float, float]:
-    """``(wall, cpu)`` [s] of one ``exe args --out out --overwrite -q`` process."""
+def become_subreaper() -> bool:
+    """Make this process the reaper of its orphaned descendants (Linux
+    ``PR_SET_CHILD_SUBREAPER``), so that the CPU time of a ``gyrobot`` process's pool (the
+    forkserver, which outlives the process by a moment, and the workers it reaped) is
+    counted in ours once :func:`reap_orphans` waits for them. False where it cannot."""
+    import ctypes
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl(36, 1, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def reap_orphans(timeout: float = 10.0) -> None:
+    """Wait for the descendants left to this process (see :func:`become_subreaper`), at
+    most ``timeout`` seconds."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            pid, _ = os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:
+            return
+        if pid == 0:
+            time.sleep(0.01)
+
+
+def _cpu(t) -> float:
+    return t.children_user + t.children_system
+
+
+def run_once(exe: str, args: list[str], out: Path) -> tuple[float, float, float]:
+    """``(wall, cpu, tree cpu)`` [s] of one ``exe args --out out --overwrite -q`` process:
+    its CPU time with that of the children it waited for, and the CPU time of its whole
+    tree (with the sweep's forkserver and workers, when this process is a subreaper)."""
     before = os.times()
     t = time.perf_counter()
     done = subprocess.run([exe, *args, "--out", str(out), "--overwrite", "-q"],
                           capture_output=True, text=True, cwd=out.parent, env=ENV)  # not a checkout
     wall = time.perf_counter() - t
     after = os.times()
+    reap_orphans()
+    tree = os.times()
     if done.returncode != 0:
         raise SystemExit(f"{exe} {' '.join(args)} failed ({done.returncode}):\n"
                          f"{done.stderr[-2000:]}")
-    cpu = (after.children_user - before.children_user
-           + after.children_system - before.children_system)
-    return wall, cpu
+    return wall, _cpu(after) - _cpu(before), _cpu(tree) - _cpu(before)
 
 
 def main(argv=None) -> None:
@@ -76,7 +114,9 @@ def main(argv=None) -> None:
     exes = dict(g.split("=", 1) for g in (args.gyrobot or
                                          [f"now={ROOT / '.venv' / 'bin' / 'gyrobot'}"]))
     jobs = args.job or list(JOBS)
-    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at start")
+    reaper = become_subreaper()
+    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at start; "
+          f"tree cpu: {'the whole process tree' if reaper else 'not available'}")
     with tempfile.TemporaryDirectory() as tmp:
         for job in jobs:
             times = {label: [] for label in exes}
@@ -87,11 +127,11 @@ def main(argv=None) -> None:
                     times[label].append(run_once(exe, JOBS[job], Path(tmp) / label))
             first = None
             for label, runs in times.items():
-                wall = statistics.median(w for w, _ in runs)
-                cpu = statistics.median(c for _, c in runs)
-                first = first or (wall, cpu)
+                wall, cpu, tree = (statistics.median(r[k] for r in runs) for k in range(3))
+                first = first or (wall, cpu, tree)
                 print(f"{job:8s} {label:10s} wall {wall:6.2f} s  cpu {cpu:6.2f} s  "
-                      f"(x{wall / first[0]:.2f} wall, x{cpu / first[1]:.2f} cpu; "
+                      f"tree cpu {tree:6.2f} s  (x{wall / first[0]:.2f} wall, "
+                      f"x{cpu / first[1]:.2f} cpu, x{tree / first[2]:.2f} tree cpu; "
                       f"{args.repeat} runs, median)")
     print(f"load average {os.getloadavg()[0]:.2f} at end")
 

@@ -57,3 +57,35 @@ def test_bench_step_control_prints_every_figure(tmp_path):
     assert "variable tol=0.1" in out and "(python loop)" in out, out
     assert (tmp_path / "wp.png").stat().st_size > 0
     assert (tmp_path / "wp.csv").read_text().startswith("kind,parameter,wall_s,pose_error")
+
+
+def test_bench_startup_tree_cpu_counts_a_descendant_left_behind():
+    """bench_startup's ``tree cpu``: a grandchild that burns CPU after its parent exited
+    (as a sweep's forkserver and workers outlive ``gyrobot``) is counted; ``cpu`` (the
+    process and the children it waited for) does not see it."""
+    code = (
+        "import os, subprocess, sys, time\n"
+        f"sys.path.insert(0, {str(REPO / 'benchmarks')!r})\n"
+        "import bench_startup as b\n"
+        "assert b.become_subreaper()\n"
+        "burn = ('import time\\nt = time.process_time()\\n'\n"
+        "        'while time.process_time() - t < 0.4: pass')\n"
+        "before = os.times()\n"
+        "subprocess.run(['sh', '-c', f'{sys.executable} -c \"{burn}\" & exit 0'])\n"
+        "waited = os.times()\n"
+        "b.reap_orphans()\n"
+        "tree = os.times()\n"
+        "print(f'{b._cpu(waited) - b._cpu(before):.3f} {b._cpu(tree) - b._cpu(before):.3f}')\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    waited, tree = map(float, proc.stdout.split())
+    assert waited < 0.2 and tree >= 0.38, (waited, tree)
+
+
+@pytest.mark.slow
+def test_bench_startup_prints_every_figure():
+    out = _run("bench_startup.py", "--repeat", "1", "--job", "1-step")
+    assert "tree cpu: the whole process tree" in out, out
+    assert "1-step   now        wall" in out and "tree cpu" in out and "1 runs, median" in out
