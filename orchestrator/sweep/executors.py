@@ -107,14 +107,6 @@ class SerialExecutor(Executor):
         extracted.clear()
 
 
-#: what the forkserver imports once, while the parent loads the cases, so that no worker
-#: imports it again: the case runner, the supervised child's modules, and fmpy (a worker
-#: imported it, about 0.1 s, to extract its FMUs before its first case; every case's
-#: child then loads the FMUs through it)
-PRELOAD = ("orchestrator.sweep.executors", "orchestrator.sweep.runner",
-           "orchestrator.cosim.isolated", "orchestrator.results.partial", "fmpy")
-
-
 def _mp_context():
     import multiprocessing
 
@@ -127,7 +119,8 @@ def _mp_context():
     if "forkserver" in methods:
         ctx = multiprocessing.get_context("forkserver")
         # the server imports these once; each worker forked from it starts ready
-        ctx.set_forkserver_preload(list(PRELOAD))
+        ctx.set_forkserver_preload(["orchestrator.sweep.executors",
+                                    "orchestrator.sweep.runner"])
         return ctx
     return multiprocessing.get_context("spawn")
 
