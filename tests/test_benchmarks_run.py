@@ -89,3 +89,16 @@ def test_bench_startup_prints_every_figure():
     out = _run("bench_startup.py", "--repeat", "1", "--job", "1-step")
     assert "tree cpu: the whole process tree" in out, out
     assert "1-step   now        wall" in out and "tree cpu" in out and "1 runs, median" in out
+
+
+@pytest.mark.slow
+def test_bench_plot_cpu_prints_every_group(tmp_path):
+    from orchestrator.cli.main import main
+
+    exp = str(REPO / "experiments" / "paper_table1.yaml")
+    assert main(["run", exp, "--set", "simulation.stop=0.2", "--out", str(tmp_path / "t1"),
+                 "-q", "--executor", "serial"]) == 0
+    out = _run("bench_plot_cpu.py", exp, str(tmp_path / "t1"), "--group", "table1,path",
+               "--group", "controls", "--repeat", "1")
+    assert "table1,path                    cpu" in out and "2 file(s); 1 runs" in out, out
+    assert "controls                       cpu" in out and "1 file(s); 1 runs" in out, out
