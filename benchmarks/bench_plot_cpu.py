@@ -15,6 +15,7 @@ Usage::
     gyrobot run experiments/paper_table1.yaml --out /tmp/t1 --overwrite -q
     python benchmarks/bench_plot_cpu.py experiments/paper_table1.yaml /tmp/t1 \\
         --group table1,path,controls --group controls --group table1,path [--repeat 3]
+        [--set KEY=VALUE ...: those the result was run with]
 """
 
 from __future__ import annotations
@@ -27,7 +28,8 @@ import subprocess
 import sys
 import tempfile
 
-#: the code each fresh process runs: ``argv``: experiment, folder, plot names, output folder
+#: the code each fresh process runs: ``argv``: experiment, folder, plot names, output
+#: folder, the overrides the result was run with (JSON)
 CHILD = r"""
 import json, sys, time
 from pathlib import Path
@@ -35,7 +37,7 @@ t = time.process_time()
 from orchestrator.sweep.cases import load_experiment
 from orchestrator.sweep.runner import _result, draw_plot
 from orchestrator.sweep.store import ResultStore, fingerprint
-exp = load_experiment(sys.argv[1])
+exp = load_experiment(sys.argv[1], overrides=json.loads(sys.argv[5]))
 out = Path(sys.argv[2])
 prints = {c.id: fingerprint(c, exp.metrics) for c in exp.cases}
 rows = ResultStore(out, "parquet").prepare(prints, True, keep=exp.excluded, retry_failed=False)
@@ -47,10 +49,11 @@ print(json.dumps({"setup": setup, "plots": time.process_time() - t, "files": len
 """
 
 
-def draw(experiment: str, folder: str, names: str) -> dict:
+def draw(experiment: str, folder: str, names: str, overrides: dict) -> dict:
     """``{"setup", "plots", "files"}`` of one fresh process drawing ``names``."""
     with tempfile.TemporaryDirectory() as tmp:
-        done = subprocess.run([sys.executable, "-c", CHILD, experiment, folder, names, tmp],
+        done = subprocess.run([sys.executable, "-c", CHILD, experiment, folder, names, tmp,
+                               json.dumps(overrides)],
                               capture_output=True, text=True, check=False)
     if done.returncode != 0:
         raise SystemExit(f"drawing {names} failed:\n{done.stderr[-2000:]}")
@@ -65,14 +68,20 @@ def main(argv=None) -> None:
                         help="plots drawn by one process (repeatable) [default: all of the "
                              "experiment's plots in one process]")
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="an override the result was run with (gyrobot run --set; a "
+                             "YAML value); without them the cases are not found finished")
     args = parser.parse_args(argv)
+    import yaml
+
+    overrides = {k: yaml.safe_load(v) for k, _, v in (s.partition("=") for s in args.set)}
     groups = args.group or [",".join(_plots(args.experiment))]
     print(f"load average {os.getloadavg()[0]:.2f} at start")
     cpu = {g: [] for g in groups}
     files = {}
     for _ in range(args.repeat):
         for g in groups:
-            got = draw(args.experiment, args.folder, g)
+            got = draw(args.experiment, args.folder, g, overrides)
             cpu[g].append(got["plots"])
             files[g] = got["files"]
     for g, runs in cpu.items():

@@ -99,6 +99,6 @@ def test_bench_plot_cpu_prints_every_group(tmp_path):
     assert main(["run", exp, "--set", "simulation.stop=0.2", "--out", str(tmp_path / "t1"),
                  "-q", "--executor", "serial"]) == 0
     out = _run("bench_plot_cpu.py", exp, str(tmp_path / "t1"), "--group", "table1,path",
-               "--group", "controls", "--repeat", "1")
+               "--group", "controls", "--repeat", "1", "--set", "simulation.stop=0.2")
     assert "table1,path                    cpu" in out and "2 file(s); 1 runs" in out, out
     assert "controls                       cpu" in out and "1 file(s); 1 runs" in out, out
