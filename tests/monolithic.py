@@ -5,9 +5,13 @@ FMUs' model modules, so a co-simulation can be checked against them: the plant, 
 controller's extension state and the gyroscope are one ODE integrated by
 ``scipy.integrate.solve_ivp`` at tight tolerances.
 
-Only the paper's circle reference is written here: x_r = cos t, y_r = sin t, so
-v_r = 1 m/s, omega_r = 1 rad/s, theta_r = t + pi/2 and v_r' = omega_r' = 0.
+The kinematic loops use the paper's circle reference: x_r = cos t, y_r = sin t, so
+v_r = 1 m/s, omega_r = 1 rad/s, theta_r = t + pi/2 and v_r' = omega_r' = 0. The dynamic
+robot's third-order loop (:func:`torque_dfl_loop`) runs on the circle, the sine (t, sin t)
+and the sinc (t, sin t / t), with the gyroscope's theta'''' by sympy (printed g).
 """
+
+import functools
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -92,3 +96,104 @@ def fl_chaos_circle(pole, alpha, x0, y0, th0, eta0, g0, t_end, t_eval):
     assert sol.success, sol.message
     v = np.array([law(t, s)[0] for t, s in zip(sol.t, sol.y.T, strict=True)])
     return sol.y, v, sol.y[3]
+
+
+# == the dynamic robot under torque_dfl / torque_dfl_chaos (docs/derivations.md 3f) ==========
+ROBOT = dict(m=10.0, I=1.25, b=1.0, r=0.1)   # the paper's section 8.3 values, written here
+_GL = np.polynomial.legendre.leggauss(40)     # Gauss-Legendre nodes / weights on [-1, 1]
+
+
+def sinc_derivative(t, n):
+    """d^n/dt^n sin(t)/t from sin(t)/t = int_0^1 cos(u t) du, so that the n-th derivative is
+    int_0^1 u^n cos(u t + n pi/2) du (40-point Gauss-Legendre: exact to rounding for
+    |t| <= 20; no series, no 0/0 at t = 0)."""
+    x, w = _GL
+    u = 0.5 * (x + 1.0)
+    return 0.5 * np.sum(w * u**n * np.cos(u * t + n * np.pi / 2))
+
+
+def curve(shape, t):
+    """((x_r, x_r', x_r'', x_r'''), (y_r, ...)) of the paper's curves at t [s]: circle
+    (cos t, sin t), sine (t, sin t), sinc (t, sin t / t)."""
+    if shape == "circle":
+        c, s = np.cos(t), np.sin(t)
+        return (c, -s, -c, s), (s, c, -s, -c)
+    x = (t, 1.0, 0.0, 0.0)
+    if shape == "sine":
+        return x, (np.sin(t), np.cos(t), -np.sin(t), -np.cos(t))
+    return x, tuple(sinc_derivative(t, k) for k in range(4))
+
+
+def start_on(shape):
+    """The reference's pose (x, y, theta) and (v_r, omega_r, v_r') at t = 0 (eq 6)."""
+    (x, xd, xdd, _), (y, yd, ydd, _) = curve(shape, 0.0)
+    v = np.hypot(xd, yd)
+    return (x, y, np.arctan2(yd, xd)), (v, (xd * ydd - yd * xdd) / v**2,
+                                        (xd * xdd + yd * ydd) / v)
+
+
+@functools.cache
+def gyro_snap_function():
+    """theta'''' of the gyroscope along the flow: eq 2 with the printed g differentiated
+    twice along (theta', theta'') by sympy here, lambdified for numpy."""
+    import sympy as sp
+
+    t, th, om = sp.symbols("t th om", real=True)
+    p = {k: sp.nsimplify(v) for k, v in GYRO.items()}
+    g = p["a2"] * (1 - sp.cos(th)) ** 2 / sp.sin(th) ** 3 - p["b1"] * sp.sin(th)
+    F = -g - p["c1"] * om - p["c2"] * om**3 + p["f"] * sp.sin(p["w"] * t) * sp.sin(th)
+
+    def ddt(e):
+        return sp.diff(e, t) + sp.diff(e, th) * om + sp.diff(e, om) * F
+
+    return sp.lambdify((t, th, om), ddt(ddt(F)), "numpy")
+
+
+def torque_dfl_loop(shape, poles, alpha, chaos, m_true, pose0, vw0, a0, t_eval,
+                    gyro0=(1.0, -1.0)):
+    """Continuous-time torque_dfl (chaos False) or torque_dfl_chaos on the dynamic robot
+    (eqs 3, 9), written from 3f with numpy. The controller has the nominal ROBOT m; the
+    plant has m_true. State (x, y, th, v, w, a, theta_g, theta_g').
+
+    Returns
+    -------
+    t, y : the solution on t_eval (8 x n); target : (2 x n) p_r - alpha (theta_g,
+        theta_g') (p_r for chaos False); tau : (2 x n) the torques; vmin: min |v|.
+    """
+    p1, p2, p3 = poles
+    k2, k1, k0 = -(p1 + p2 + p3), p1 * p2 + p1 * p3 + p2 * p3, -p1 * p2 * p3
+    m, I_, b, r = ROBOT["m"], ROBOT["I"], ROBOT["b"], ROBOT["r"]
+    snap = gyro_snap_function()
+    al = alpha if chaos else 0.0
+
+    def law(t, z):
+        x, y, th, v, w, a, tg, tgd = z
+        g = (tg, tgd, gyro_rhs(t, tg, tgd), gyro_jerk(t, tg, tgd), snap(t, tg, tgd))
+        X, Y = curve(shape, t)
+        xd = [X[k] - al * g[k] for k in range(4)]
+        yd = [Y[k] - al * g[k + 1] for k in range(4)]
+        c, s = np.cos(th), np.sin(th)
+        px = (x, v * c, a * c - v * w * s)
+        py = (y, v * s, a * s + v * w * c)
+        U1 = xd[3] + k2 * (xd[2] - px[2]) + k1 * (xd[1] - px[1]) + k0 * (xd[0] - px[0])
+        U2 = yd[3] + k2 * (yd[2] - py[2]) + k1 * (yd[1] - py[1]) + k0 * (yd[0] - py[0])
+        j = U1 * c + U2 * s + v * w * w
+        wdot = (U2 * c - U1 * s - 2 * a * w) / v
+        tau1 = m * r * a / 2 + I_ * r * wdot / b
+        tau2 = m * r * a / 2 - I_ * r * wdot / b
+        return j, tau1, tau2, g, (X[0] - al * g[0], Y[0] - al * g[1])
+
+    def rhs(t, z):
+        x, y, th, v, w, a, tg, tgd = z
+        j, tau1, tau2, g, _ = law(t, z)
+        return [v * np.cos(th), v * np.sin(th), w, (tau1 + tau2) / (m_true * r),
+                b * (tau1 - tau2) / (2 * I_ * r), j, tgd, g[2]]
+
+    z0 = [*pose0, *vw0, a0, *gyro0]
+    sol = solve_ivp(rhs, (0.0, t_eval[-1]), z0, method="DOP853", rtol=1e-11, atol=1e-12,
+                    t_eval=t_eval)
+    assert sol.success, sol.message
+    parts = [law(t, z) for t, z in zip(sol.t, sol.y.T, strict=True)]
+    target = np.array([q[4] for q in parts]).T
+    tau = np.array([q[1:3] for q in parts]).T
+    return sol.t, sol.y, target, tau, float(np.min(np.abs(sol.y[3])))

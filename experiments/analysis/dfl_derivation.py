@@ -25,7 +25,22 @@ Checks:
   extended once more with a = v' (input j = a'), the third derivative is B (j, omega')
   with det B = v;
 - ``torque_needs``: the third-order law needs p_r''' and s''', i.e. theta_g'''' for
-  s = alpha (theta_g, theta_g').
+  s = alpha (theta_g, theta_g');
+- ``torque_closed_loop``: the law of 3f (``torque_dfl_chaos``: (j, omega') from the
+  state (x, y, theta, v, omega, a) and p_d = p_r - s, written in the closed form the
+  controller uses), on the dynamic robot whose v' is the controller's state a and whose
+  omega' is the law's (the plant's mass = the nominal one), gives the error
+  z = p_r - s - p the dynamics z''' + k_2 z'' + k_1 z' + k_0 z = 0 in each channel, for
+  any s(t) (``torque_closed_loop_plain``: s = 0, ``torque_dfl``);
+- ``torque_law_is_inverse``: the closed form is B^-1 (U - q), q = p''' at j = omega' = 0;
+- ``torque_eq9``: the torques tau1,2 = m r a/2 +- I r omega'/b fed to eq 9 with the
+  same m, I, b, r give back v' = a and the law's omega';
+- ``torque_mass_error``: with the plant's mass m_t the plant's v' is (m/m_t) a, and the
+  residual of the third-order error equation is (1 - m/m_t) times a term in a and a'
+  (so it vanishes where the law asks for no acceleration: the reason the circle, with
+  a -> v_r' = 0, keeps tracking under a mass error);
+- ``torque_chaos_target``: with s = alpha (theta_g, theta_g'), the desired trajectory and
+  its three derivatives, using theta_g up to its fourth derivative.
 """
 
 from __future__ import annotations
@@ -146,6 +161,104 @@ def check_torque_needs():
     return [reduce((ALPHA * G.diff(t)).diff(t, 3) - ALPHA * G.diff(t, 4))]
 
 
+K2, K1, K0, MN, MT = sp.symbols("k_2 k_1 k_0 m m_t", positive=True)
+
+
+def torque_dfl_law(sx=SX, sy=SY):
+    """The law of 3f in the controller's closed form: (j, omega') from the state
+    (x, y, theta, v, omega, a) and p_d = p_r - s.
+
+    Returns
+    -------
+    tuple of sympy expressions
+        ``(j [m/s^3], omega' [rad/s^2])``: with p' = v (c, s), p'' = a (c, s) +
+        v omega (-s, c), U_i = p_d,i''' + k_2 (p_d,i'' - p_i'') + k_1 (p_d,i' - p_i') +
+        k_0 (p_d,i - p_i): j = U1 c + U2 s + v omega^2, omega' = (U2 c - U1 s - 2 a omega)/v.
+    """
+    c, s = sp.cos(TH), sp.sin(TH)
+    p1 = (V * c, V * s)
+    p2 = (A * c - V * W * s, A * s + V * W * c)
+    U = [pd.diff(t, 3) + K2 * (pd.diff(t, 2) - q2) + K1 * (pd.diff(t) - q1) + K0 * (pd - q)
+         for pd, q, q1, q2 in ((XR - sx, X, p1[0], p2[0]), (YR - sy, Y, p1[1], p2[1]))]
+    return U[0] * c + U[1] * s + V * W * W, (U[1] * c - U[0] * s - 2 * A * W) / V
+
+
+def torque_flow(j, wd, mass_ratio=1):
+    """The dynamic robot extended with a: x' = v cos, y' = v sin, th' = omega,
+    v' = mass_ratio a (mass_ratio = m / m_t: the torques of the nominal m on the plant's
+    m_t), omega' = wd, a' = j."""
+    return {X: V * sp.cos(TH), Y: V * sp.sin(TH), TH: W, V: mass_ratio * A, W: wd, A: j}
+
+
+def third_order_residuals(flow, sx=SX, sy=SY):
+    """z''' + k_2 z'' + k_1 z' + k_0 z for z = p_r - s - p along ``flow``, per channel."""
+    out = []
+    for q, r, s in ((X, XR, sx), (Y, YR, sy)):
+        z = r - s - q
+        z1 = ddt(z, flow)
+        z2 = ddt(z1, flow)
+        out.append(reduce(ddt(z2, flow) + K2 * z2 + K1 * z1 + K0 * z))
+    return out
+
+
+def check_torque_closed_loop(sx=SX, sy=SY):
+    """The third-order error equation under the law of 3f: 0 in both channels."""
+    return third_order_residuals(torque_flow(*torque_dfl_law(sx, sy)), sx, sy)
+
+
+def check_torque_law_is_inverse():
+    """The closed form equals B^-1 (U - q) with B = d p'''/d(j, omega') and q = p''' at
+    j = omega' = 0 (the drift), U the pole placement of :func:`torque_dfl_law`."""
+    j, wd = sp.symbols("u_j u_omegadot", real=True)
+    flow = torque_flow(j, wd)
+    p3 = sp.Matrix([ddt(ddt(ddt(q, flow), flow), flow) for q in (X, Y)])
+    B = p3.jacobian([j, wd])
+    q = p3.subs({j: 0, wd: 0})
+    c, s = sp.cos(TH), sp.sin(TH)
+    law = torque_dfl_law()
+    # U from the law: U = B (j, omega') + q must hold for the law's (j, omega')
+    U = B * sp.Matrix(law) + q
+    Binv = sp.Matrix([[c, s], [-s / V, c / V]])          # det B = v
+    return ([reduce(e) for e in (Binv * B - sp.eye(2))]
+            + [reduce(e) for e in (Binv * (U - q) - sp.Matrix(law))])
+
+
+def check_torque_eq9():
+    """tau1,2 = m r a/2 +- I r omega'/b into eq 9 (same m, I, b, r): (v', omega') = (a,
+    omega')."""
+    wd = sp.Symbol("u_omegadot", real=True)
+    m, I_, b, r = sp.symbols("m I b r", positive=True)
+    tau1, tau2 = m * r * A / 2 + I_ * r * wd / b, m * r * A / 2 - I_ * r * wd / b
+    return [sp.simplify((tau1 + tau2) / (m * r) - A),
+            sp.simplify(b * (tau1 - tau2) / (2 * I_ * r) - wd)]
+
+
+def check_torque_mass_error():
+    """Plant mass m_t: the residual of the error equation is
+    (1 - m/m_t) [(k_2 a + a') (cos, sin) + 2 a omega (-sin, cos)]: the law's p'' takes
+    v' = a (off by (1 - m/m_t) a (cos, sin), weighted by k_2), and p''' gets a' and the
+    Coriolis term 2 v' omega from the true v'. Returned: residual - that (0 in both
+    channels)."""
+    mu = MN / MT
+    j, wd = torque_dfl_law()
+    res = third_order_residuals(torque_flow(j, wd, mu))
+    c, s = sp.cos(TH), sp.sin(TH)
+    want = [(1 - mu) * ((K2 * A + j) * c - 2 * A * W * s),
+            (1 - mu) * ((K2 * A + j) * s + 2 * A * W * c)]
+    return [reduce(sp.expand((r - w) * MT)) for r, w in zip(res, want, strict=True)]
+
+
+def check_torque_chaos_target():
+    """Desired (x, y) for s = alpha (theta_g, theta_g') and its three derivatives, against
+    the closed form the controller uses (derivatives of theta_g up to the fourth)."""
+    g = [G.diff(t, k) for k in range(5)]
+    xd, yd = XR - ALPHA * g[0], YR - ALPHA * g[1]
+    got = [xd.diff(t, k) for k in range(4)] + [yd.diff(t, k) for k in range(4)]
+    want = ([XR.diff(t, k) - ALPHA * g[k] for k in range(4)]
+            + [YR.diff(t, k) - ALPHA * g[k + 1] for k in range(4)])
+    return [reduce(u - v) for u, v in zip(got, want, strict=True)]
+
+
 CHECKS = {
     "decoupling": check_decoupling,
     "closed_loop": check_closed_loop,
@@ -154,6 +267,12 @@ CHECKS = {
     "chaos_target": check_chaos_target,
     "torque_decoupling": check_torque_decoupling,
     "torque_needs": check_torque_needs,
+    "torque_closed_loop": check_torque_closed_loop,
+    "torque_closed_loop_plain": lambda: check_torque_closed_loop(0, 0),
+    "torque_law_is_inverse": check_torque_law_is_inverse,
+    "torque_eq9": check_torque_eq9,
+    "torque_mass_error": check_torque_mass_error,
+    "torque_chaos_target": check_torque_chaos_target,
 }
 
 

@@ -36,10 +36,13 @@ connections:
   - reference.y_r_dot -> controller.y_r_dot
   - reference.x_r_ddot -> controller.x_r_ddot
   - reference.y_r_ddot -> controller.y_r_ddot
+  - reference.x_r_dddot -> controller.x_r_dddot      # torque_dfl* (derivations.md 3f)
+  - reference.y_r_dddot -> controller.y_r_dddot
   - gyroscope.theta -> controller.theta_g
   - gyroscope.theta_dot -> controller.theta_g_dot
   - gyroscope.theta_ddot -> controller.theta_g_ddot
   - gyroscope.theta_dddot -> controller.theta_g_dddot
+  - gyroscope.theta_ddddot -> controller.theta_g_ddddot   # torque_dfl_chaos (3f)
   - controller.v_cmd -> robot.v_cmd
   - controller.omega_cmd -> robot.omega_cmd
   - controller.tau1 -> robot.tau1

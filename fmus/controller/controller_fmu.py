@@ -45,21 +45,30 @@ INPUT_SPEC = {
     "theta_g_ddot": ("rad/s2", "gyroscope acceleration (gyroscope.theta_ddot)"),
     "theta_g_dddot": ("rad/s3", "gyroscope jerk (gyroscope.theta_dddot)"),
 }
+#: the feed-forward inputs of the third-order laws (torque_dfl, torque_dfl_chaos), declared
+#: after the older variables so that those keep their value references
+THIRD_ORDER_SPEC = {
+    "x_r_dddot": ("m/s3", "d3x_r/dt3 (reference.x_r_dddot; torque_dfl*)"),
+    "y_r_dddot": ("m/s3", "d3y_r/dt3 (reference.y_r_dddot; torque_dfl*)"),
+    "theta_g_ddddot": ("rad/s4", "gyroscope snap (gyroscope.theta_ddddot; torque_dfl_chaos)"),
+}
 
 
 class Controller(GyrobotSlave):
     """Tracking controller of the unicycle robot: law fl, fl_chaos, torque_fl,
-    torque_fl_chaos (derivations.md 3a-3d), dfl or dfl_chaos (3e); see README.md."""
+    torque_fl_chaos (derivations.md 3a-3d), dfl or dfl_chaos (3e), torque_dfl or
+    torque_dfl_chaos (3f); see README.md."""
 
     description = ("Feedback-linearising tracking controller of a unicycle robot, optionally "
                    "synchronised with a chaotic gyroscope (laws fl, fl_chaos, torque_fl, "
-                   "torque_fl_chaos, dfl, dfl_chaos).")
+                   "torque_fl_chaos, dfl, dfl_chaos, torque_dfl, torque_dfl_chaos).")
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
 
     INTERFACE = (
         choice("law", D["law"], model.LAWS,
                "control law: fl, fl_chaos, dfl, dfl_chaos (kinematic: v_cmd, omega_cmd), "
-               "torque_fl, torque_fl_chaos (dynamic: tau1, tau2)"),
+               "torque_fl, torque_fl_chaos, torque_dfl, torque_dfl_chaos (dynamic: tau1, "
+               "tau2)"),
         parameter("pole1", "1/s", D["pole1"], "first closed-loop pole of every output channel "
                   "(real, < 0); k_d = -(pole1 + pole2), k_p = pole1 pole2"),
         parameter("pole2", "1/s", D["pole2"], "second closed-loop pole (real, < 0)"),
@@ -70,7 +79,7 @@ class Controller(GyrobotSlave):
         parameter("b", "m", D["b"], "nominal distance between the wheels (> 0; torque laws)"),
         parameter("r", "m", D["r"], "nominal wheel radius (> 0; torque laws)"),
         parameter("eps", None, D["eps"], "regularisation floor (> 0) of the denominators xi "
-                  "[m/s], eta [rad/s], cos(theta) [1]"),
+                  "[m/s], eta [rad/s], cos(theta) [1], v [m/s]"),
         parameter("xi_start", "m/s", D["xi_start"], "fl, dfl, dfl_chaos: extension state "
                   "xi(t0); 0 = auto: "
                   "v_r(t0), or +-1 m/s if abs(v_r(t0)) <= eps"),
@@ -86,6 +95,14 @@ class Controller(GyrobotSlave):
         real_output("e_theta", "rad", "heading error theta_r - theta (eq 7)"),
         integer_output("singular_steps", "communication steps whose commands needed the "
                        "regularisation of a denominator"),
+        # the third-order laws' variables (3f), last: the older ones keep their references
+        parameter("pole3", "1/s", D["pole3"], "torque_dfl, torque_dfl_chaos: third "
+                  "closed-loop pole of each channel (real, < 0); k_2 = -(pole1 + pole2 + "
+                  "pole3), k_1 = pole1 pole2 + pole1 pole3 + pole2 pole3, k_0 = -pole1 pole2 "
+                  "pole3"),
+        parameter("a_start", "m/s2", D["a_start"], "torque_dfl, torque_dfl_chaos: extension "
+                  "state a(t0) (the commanded v'); 0 = auto: v_r_dot(t0)"),
+        *(real_input(n, unit, D[n], text) for n, (unit, text) in THIRD_ORDER_SPEC.items()),
     )
     #: union over the laws of model.DEPENDENCIES (the law is a parameter, the
     #: modelDescription is one for all laws)
@@ -97,7 +114,8 @@ class Controller(GyrobotSlave):
 
     def __init__(self, **kwargs):
         self._par = None        # validated law parameters (set at initialisation)
-        self._ext = 0.0         # extension state xi [m/s] or eta [rad/s]
+        self._ext = 0.0         # extension state xi [m/s], eta [rad/s] or a [m/s2]
+        self._k_ext = 0.0       # its gain k [1/s]: s' = c - k s (model.extension_gain)
         self._t = 0.0           # time of the current communication point [s]
         self._cache = None      # the law's outputs shown, None = to be evaluated at the step
         super().__init__(**kwargs)
@@ -105,6 +123,7 @@ class Controller(GyrobotSlave):
     # -- life cycle --------------------------------------------------------------------------
     def initialise(self):
         self._par = self._parameters()
+        self._k_ext = model.extension_gain(self.law, self._par)
         self._ext = self._initial_extension(self._par)
         self._t = self.start_time
         self.singular_steps = 0
@@ -126,7 +145,7 @@ class Controller(GyrobotSlave):
         # and inputs), else evaluated now -- a DomainError refuses the step
         fresh = self._cache is not None and not self._due
         now = self._cache if fresh else self._law(self._ext)
-        ext = model.advance_extension(self._ext, now[1], self._par["k_d"], h)
+        ext = model.advance_extension(self._ext, now[1], self._k_ext, h)
         # the outputs at t+h for the inputs held; refused before anything is committed. A
         # host that sets new inputs before reading them gets them re-evaluated.
         after = self._law(ext, now[3])  # the part that does not depend on ext: reused
@@ -150,11 +169,12 @@ class Controller(GyrobotSlave):
     # -- helpers -----------------------------------------------------------------------------
     def _parameters(self):
         return model.law_parameters(self.pole1, self.pole2, self.alpha, self.m, self.I,
-                                    self.b, self.r, self.eps)
+                                    self.b, self.r, self.eps, pole3=self.pole3)
 
     def _initial_extension(self, par):
         return model.initial_extension(self.law, self.v_r, self.omega_r, self.xi_start,
-                                       self.eta_start, par["eps"])
+                                       self.eta_start, par["eps"], v_r_dot=self.v_r_dot,
+                                       a_start=self.a_start)
 
     def _inputs(self):
         return dict(zip(self.IN_NAMES, self._in))  # noqa: B905 (FMU code, 3.10-only kw)

@@ -1,20 +1,26 @@
 """Controller: the tracking laws of Zarabadipour & Yaghoubi (2019) and the dynamic
-feedback linearisation pair beyond the paper (docs/derivations.md section 3, corrected
-forms, each erratum named where it is used; the laws' table: README.md).
+feedback linearisation laws beyond the paper, kinematic and torque (docs/derivations.md
+section 3, corrected forms, each erratum named where it is used; the laws' table:
+README.md).
 
 Plain functions, standard library ``math`` only (this module runs inside the FMU, in any
-host Python). SI units, angles in radians. Every output channel is placed by
-:func:`pole_placement` with the gains of :func:`gains` (two strictly negative poles), so
-its tracking error obeys ``e'' + k_d e' + k_p e = 0``. Singular denominators (xi, eta,
-cos theta) are regularised ``d -> sign(d) max(|d|, eps)``, ``sign(0) = +1``
+host Python). SI units, angles in radians. Every output channel of the second-order laws
+is placed by :func:`pole_placement` with the gains of :func:`gains` (two strictly negative
+poles), so its tracking error obeys ``e'' + k_d e' + k_p e = 0``; the third-order laws
+:data:`TORQUE_DFL_LAWS` (3f) use :func:`pole_placement3` and :func:`gains3` (three poles),
+``e''' + k_2 e'' + k_1 e' + k_0 e = 0``. Singular denominators (xi, eta, cos theta, v)
+are regularised ``d -> sign(d) max(|d|, eps)``, ``sign(0) = +1``
 (:func:`regularise`); the laws return whether that happened.
 """
 
 import math
 
-LAWS = ("fl", "fl_chaos", "torque_fl", "torque_fl_chaos", "dfl", "dfl_chaos")
+LAWS = ("fl", "fl_chaos", "torque_fl", "torque_fl_chaos", "dfl", "dfl_chaos", "torque_dfl",
+        "torque_dfl_chaos")
 #: the laws that are fl_law on a desired (x, y) with the extension xi = v (3a, 3e)
 XY_LAWS = ("fl", "dfl", "dfl_chaos")
+#: the laws that are torque_dfl_law on a desired (x, y) with the extension a = v' (3f)
+TORQUE_DFL_LAWS = ("torque_dfl", "torque_dfl_chaos")
 
 #: inclusive range of the synchronisation ratio alpha (paper section 6: 1e-10 <= alpha <= 1)
 ALPHA_MIN, ALPHA_MAX = 1e-10, 1.0
@@ -26,7 +32,10 @@ ROBOT_INPUTS = ("x", "y", "theta", "v", "omega")
 REFERENCE_INPUTS = ("x_r", "y_r", "theta_r", "v_r", "omega_r", "v_r_dot", "omega_r_dot",
                     "x_r_dot", "y_r_dot", "x_r_ddot", "y_r_ddot")
 GYRO_INPUTS = ("theta_g", "theta_g_dot", "theta_g_ddot", "theta_g_dddot")
-INPUTS = ROBOT_INPUTS + REFERENCE_INPUTS + GYRO_INPUTS
+#: the reference's third derivatives and the gyroscope's fourth: the feed-forward of the
+#: third-order laws (3f), last so that the older inputs keep their places
+THIRD_ORDER_INPUTS = ("x_r_dddot", "y_r_dddot", "theta_g_ddddot")
+INPUTS = ROBOT_INPUTS + REFERENCE_INPUTS + GYRO_INPUTS + THIRD_ORDER_INPUTS
 
 #: the Real outputs of :func:`evaluate` (besides "ext_dot" and "regularised")
 OUTPUTS = ("v_cmd", "omega_cmd", "tau1", "tau2", "e_x", "e_y", "e_theta")
@@ -36,6 +45,7 @@ DEFAULTS = {
     "law": "fl",
     "pole1": -100.0,      # 1/s, paper section 8.1 ("poles = -100")
     "pole2": -100.0,      # 1/s
+    "pole3": -100.0,      # 1/s, third pole of the third-order laws (torque_dfl*) only
     "alpha": 0.01,        # 1, synchronisation ratio (the paper gives no value)
     "m": 10.0,            # kg, nominal mass (paper section 8.3)
     "I": 1.25,            # kg m^2, nominal moment of inertia (section 8.3)
@@ -44,6 +54,7 @@ DEFAULTS = {
     "eps": 1e-3,          # regularisation floor, in the unit of each denominator
     "xi_start": 0.0,      # m/s, 0 = auto (see initial_extension)
     "eta_start": 0.0,     # rad/s, 0 = auto
+    "a_start": 0.0,       # m/s^2, 0 = auto (torque_dfl*: a(t0) = v_r'(t0))
     **dict.fromkeys(INPUTS, 0.0),
 }
 
@@ -51,6 +62,7 @@ _ERRORS_XY = ("x", "y", "theta", "x_r", "y_r")
 _ERRORS = _ERRORS_XY + ("theta_r",)
 _REF_RATES = ("v_r", "omega_r", "v_r_dot", "omega_r_dot")
 _FL = ("x", "y", "theta", "x_r", "y_r", "x_r_dot", "y_r_dot", "x_r_ddot", "y_r_ddot")
+_TDFL = _FL + ("v", "omega", "x_r_dddot", "y_r_dddot")
 
 #: law -> output -> the inputs the output depends on directly (given the controller
 #: state); outputs not listed are constant (0) or functions of the state only
@@ -64,6 +76,9 @@ DEPENDENCIES = {
                                    "x_r_dot", "x_r_ddot", "theta_r", "omega_r", "omega_r_dot")),
         "torque_fl_chaos": dict.fromkeys(("tau1", "tau2"),
                                          _ERRORS + ("v", "omega") + _REF_RATES + GYRO_INPUTS),
+        "torque_dfl": dict.fromkeys(("tau1", "tau2"), _TDFL),
+        "torque_dfl_chaos": dict.fromkeys(("tau1", "tau2"),
+                                          _TDFL + GYRO_INPUTS + ("theta_g_ddddot",)),
     }.items()
 }
 
@@ -94,7 +109,35 @@ def gains(pole1, pole2):
     return -(pole1 + pole2), pole1 * pole2
 
 
-def law_parameters(pole1, pole2, alpha, m, I, b, r, eps):
+def gains3(pole1, pole2, pole3):
+    """Gains of ``e''' + k_2 e'' + k_1 e' + k_0 e = 0`` with the given closed-loop poles
+    (the third-order laws :data:`TORQUE_DFL_LAWS`, 3f).
+
+    Parameters
+    ----------
+    pole1, pole2, pole3 : float
+        The closed-loop poles [1/s], real and strictly negative.
+
+    Returns
+    -------
+    tuple of float
+        ``(k_2 [1/s], k_1 [1/s^2], k_0 [1/s^3])`` = ``(-(p1 + p2 + p3),
+        p1 p2 + p1 p3 + p2 p3, -p1 p2 p3)``: (s - p1)(s - p2)(s - p3) expanded.
+
+    Raises
+    ------
+    ValueError
+        Unless every pole is finite and strictly negative (naming the pole).
+    """
+    gains(pole1, pole2)
+    if not (math.isfinite(pole3) and pole3 < 0.0):
+        raise ValueError(f"pole3={pole3!r} is not allowed: a pole must be real, finite and "
+                         f"strictly negative [1/s]")
+    return (-(pole1 + pole2 + pole3), pole1 * pole2 + pole1 * pole3 + pole2 * pole3,
+            -pole1 * pole2 * pole3)
+
+
+def law_parameters(pole1, pole2, alpha, m, I, b, r, eps, pole3=DEFAULTS["pole3"]):
     """Validated parameters of :func:`evaluate`.
 
     Parameters
@@ -103,11 +146,15 @@ def law_parameters(pole1, pole2, alpha, m, I, b, r, eps):
         Closed-loop poles [1/s] (:func:`gains`); synchronisation scale [1], in
         [ALPHA_MIN, ALPHA_MAX]; nominal mass [kg], inertia [kg m^2], wheel separation [m],
         wheel radius [m]; regularisation floor, > 0, in each denominator's unit.
+    pole3 : float
+        The third pole [1/s] of the third-order laws (:func:`gains3`); checked for every
+        law, used by :data:`TORQUE_DFL_LAWS` only.
 
     Returns
     -------
     dict of str to float
-        ``k_d`` [1/s], ``k_p`` [1/s^2], ``alpha``, ``m``, ``I``, ``b``, ``r``, ``eps``.
+        ``k_d`` [1/s], ``k_p`` [1/s^2], ``k_2`` [1/s], ``k_1`` [1/s^2], ``k_0`` [1/s^3],
+        ``alpha``, ``m``, ``I``, ``b``, ``r``, ``eps``.
 
     Raises
     ------
@@ -115,12 +162,14 @@ def law_parameters(pole1, pole2, alpha, m, I, b, r, eps):
         Naming the first offending parameter and what is allowed.
     """
     k_d, k_p = gains(pole1, pole2)
+    k_2, k_1, k_0 = gains3(pole1, pole2, pole3)
     if not ALPHA_MIN <= alpha <= ALPHA_MAX:
         raise ValueError(f"alpha={alpha!r} is not allowed: {ALPHA_MIN} <= alpha <= {ALPHA_MAX}")
     for name, value in (("m", m), ("I", I), ("b", b), ("r", r), ("eps", eps)):
         if not (math.isfinite(value) and value > 0.0):
             raise ValueError(f"{name}={value!r} is not allowed: it must be finite and > 0")
-    return {"k_d": k_d, "k_p": k_p, "alpha": alpha, "m": m, "I": I, "b": b, "r": r, "eps": eps}
+    return {"k_d": k_d, "k_p": k_p, "k_2": k_2, "k_1": k_1, "k_0": k_0, "alpha": alpha,
+            "m": m, "I": I, "b": b, "r": r, "eps": eps}
 
 
 # -- building blocks -----------------------------------------------------------------------
@@ -176,6 +225,26 @@ def pole_placement(yd, yd_dot, yd_ddot, y, y_dot, k_d, k_p):
         V [u/s^2].
     """
     return yd_ddot + k_d * (yd_dot - y_dot) + k_p * (yd - y)
+
+
+def pole_placement3(yd, yd_dot, yd_ddot, yd_dddot, y, y_dot, y_ddot, k_2, k_1, k_0):
+    """The desired third derivative of an output (third-order laws, 3f)::
+
+        U = yd''' + k_2 (yd'' - y'') + k_1 (yd' - y') + k_0 (yd - y)
+
+    Parameters
+    ----------
+    yd, yd_dot, yd_ddot, yd_dddot, y, y_dot, y_ddot, k_2, k_1, k_0 : float
+        The desired trajectory and its derivatives [u, u/s, u/s^2, u/s^3] (u: the
+        output's unit), the output and its derivatives [u, u/s, u/s^2]; gains [1/s,
+        1/s^2, 1/s^3] (:func:`gains3`).
+
+    Returns
+    -------
+    float
+        U [u/s^3].
+    """
+    return yd_dddot + k_2 * (yd_ddot - y_ddot) + k_1 * (yd_dot - y_dot) + k_0 * (yd - y)
 
 
 def torques(v_dot, omega_dot, m, I, b, r):
@@ -348,8 +417,69 @@ def torque_fl_chaos_law(e_x, e_y, e_theta, ce, se, v, omega, v_r, omega_r, v_r_d
     return tau1, tau2
 
 
+def torque_dfl_law(a, x, y, c, s, v, omega, xd, yd, k_2, k_1, k_0, m, I, b, r, eps):
+    """Dynamic feedback linearisation of the dynamic model (eqs 3, 9) on (x, y), with the
+    extension a = v' (docs/derivations.md 3f): ``p''' = B (j, w') + q``, det B = v.
+
+    Parameters
+    ----------
+    a, x, y, c, s, v, omega : float
+        The extension state (= the commanded v') [m/s^2]; robot position [m]; cos, sin
+        of its heading [1]; its measured speed [m/s] and turn rate [rad/s].
+    xd, yd : tuple of float
+        The desired x and y with their first three derivatives [m, m/s, m/s^2, m/s^3]:
+        the reference's (torque_dfl) or :func:`synchronised_desired3`'s
+        (torque_dfl_chaos).
+    k_2, k_1, k_0, m, I, b, r, eps : float
+        Gains [1/s, 1/s^2, 1/s^3] (:func:`gains3`); nominal mass [kg], inertia [kg m^2],
+        wheel separation [m], wheel radius [m]; regularisation floor of v [m/s]
+        (:func:`regularise`).
+
+    Returns
+    -------
+    tuple
+        ``(a_dot [m/s^3], tau1 [N m], tau2 [N m], regularised)``: with
+        ``p' = v (c, s)``, ``p'' = a (c, s) + v w (-s, c)`` and U1, U2 of
+        :func:`pole_placement3`, ``a' = j = U1 c + U2 s + v w^2``,
+        ``w' = (U2 c - U1 s - 2 a w) / v`` (v regularised), and the torques of eq 9 for
+        (v', w') = (a, w') with the nominal m, I, b, r. a' = c0 - k_2 a with c0
+        independent of a: linear in a.
+    """
+    vw = v * omega
+    U1 = pole_placement3(*xd, x, v * c, a * c - vw * s, k_2, k_1, k_0)
+    U2 = pole_placement3(*yd, y, v * s, a * s + vw * c, k_2, k_1, k_0)
+    d, acted = regularise(v, eps)
+    tau1, tau2 = torques(a, (U2 * c - U1 * s - 2.0 * a * omega) / d, m, I, b, r)
+    return U1 * c + U2 * s + vw * omega, tau1, tau2, acted
+
+
+def synchronised_desired3(x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot, x_r_dddot,
+                          y_r_dddot, g0, g1, g2, g3, g4, alpha):
+    """torque_dfl_chaos's desired (x, y) = (x_r, y_r) - alpha (theta_g, theta_g') and their
+    first three derivatives (3f).
+
+    Parameters
+    ----------
+    x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot, x_r_dddot, y_r_dddot : float
+        Reference position [m] and its derivatives [m/s, m/s^2, m/s^3].
+    g0, g1, g2, g3, g4, alpha : float
+        theta_g [rad] and its derivatives [rad/s .. rad/s^4]; the scale [1].
+
+    Returns
+    -------
+    tuple of tuple of float
+        ``(xd, yd)`` as :func:`torque_dfl_law` takes them: ``x_d^(k) = x_r^(k) - alpha
+        theta_g^(k)``, ``y_d^(k) = y_r^(k) - alpha theta_g^(k+1)``, k = 0..3.
+    """
+    return ((x_r - alpha * g0, x_r_dot - alpha * g1, x_r_ddot - alpha * g2,
+             x_r_dddot - alpha * g3),
+            (y_r - alpha * g1, y_r_dot - alpha * g2, y_r_ddot - alpha * g3,
+             y_r_dddot - alpha * g4))
+
+
 # -- the controller as a whole -------------------------------------------------------------
-def initial_extension(law, v_r, omega_r, xi_start, eta_start, eps):
+def initial_extension(law, v_r, omega_r, xi_start, eta_start, eps, v_r_dot=0.0,
+                      a_start=DEFAULTS["a_start"]):
     """Start value of the dynamic-extension state at t0.
 
     Parameters
@@ -360,11 +490,15 @@ def initial_extension(law, v_r, omega_r, xi_start, eta_start, eps):
         The reference's speed [m/s] and turn rate [rad/s] at t0; the start of xi [m/s]
         (:data:`XY_LAWS`) and of eta [rad/s] (``fl_chaos``), 0 meaning auto; the auto start's
         threshold on |reference value| (see Notes).
+    v_r_dot, a_start : float
+        The reference's v_r'(t0) [m/s^2]; the start of a [m/s^2]
+        (:data:`TORQUE_DFL_LAWS`), 0 meaning auto: v_r'(t0).
 
     Returns
     -------
     float
-        xi [m/s] for :data:`XY_LAWS`, eta [rad/s] for ``fl_chaos``, 0.0 for the torque laws.
+        xi [m/s] for :data:`XY_LAWS`, eta [rad/s] for ``fl_chaos``, a [m/s^2] for
+        :data:`TORQUE_DFL_LAWS`, 0.0 for the paper's torque laws.
 
     Raises
     ------
@@ -374,11 +508,16 @@ def initial_extension(law, v_r, omega_r, xi_start, eta_start, eps):
     Notes
     -----
     A non-zero start is used as given; 0 means auto: v_r(t0) (xi) or omega_r(t0) (eta),
-    or ``+-EXT_FALLBACK`` with its sign (sign(0) = +1) if that is within eps of 0.
+    or ``+-EXT_FALLBACK`` with its sign (sign(0) = +1) if that is within eps of 0. For a,
+    auto is v_r'(t0), which may be 0: a is no denominator (the third-order laws divide by
+    the robot's measured v, regularised at each evaluation).
     """
-    for name, value in (("xi_start", xi_start), ("eta_start", eta_start)):
+    for name, value in (("xi_start", xi_start), ("eta_start", eta_start),
+                        ("a_start", a_start)):
         if not math.isfinite(value):
             raise ValueError(f"{name}={value!r} is not allowed: it must be finite")
+    if law in TORQUE_DFL_LAWS:
+        return a_start if a_start != 0.0 else v_r_dot
     if law in XY_LAWS:
         start, ref = xi_start, v_r
     elif law == "fl_chaos":
@@ -392,22 +531,40 @@ def initial_extension(law, v_r, omega_r, xi_start, eta_start, eps):
     return EXT_FALLBACK if ref >= 0.0 else -EXT_FALLBACK
 
 
-def advance_extension(s, s_dot, k_d, h):
-    """Exact solution at t + h of the extension state's equation under held inputs.
-
-    For :data:`XY_LAWS` and ``fl_chaos`` the state equation is ``s' = c - k_d s`` with c constant
-    while the inputs are held, so ``s(t+h) = s + s'(t) (1 - exp(-k_d h)) / k_d``.
+def extension_gain(law, par):
+    """The k of the extension state's equation ``s' = c - k s`` (:func:`advance_extension`).
 
     Parameters
     ----------
-    s, s_dot, k_d, h : float
-        The state at t [m/s or rad/s], its derivative s'(t) [(m/s or rad/s)/s], the
-        derivative gain [1/s] (> 0) and the step [s].
+    law, par : str, dict
+        One of :data:`LAWS`; the parameters from :func:`law_parameters`.
 
     Returns
     -------
     float
-        s(t + h) [m/s or rad/s].
+        ``k_2`` [1/s] for :data:`TORQUE_DFL_LAWS` (a' = j contains -k_2 a), else ``k_d``
+        [1/s] (xi' and eta' contain -k_d xi, -k_d eta).
+    """
+    return par["k_2"] if law in TORQUE_DFL_LAWS else par["k_d"]
+
+
+def advance_extension(s, s_dot, k_d, h):
+    """Exact solution at t + h of the extension state's equation under held inputs.
+
+    For :data:`XY_LAWS` and ``fl_chaos`` the state equation is ``s' = c - k_d s`` with c constant
+    while the inputs are held, so ``s(t+h) = s + s'(t) (1 - exp(-k_d h)) / k_d``; for
+    :data:`TORQUE_DFL_LAWS` the same with k_2 for k_d (:func:`extension_gain`).
+
+    Parameters
+    ----------
+    s, s_dot, k_d, h : float
+        The state at t [m/s, rad/s or m/s^2], its derivative s'(t) [its unit per s], the
+        gain [1/s] (> 0) and the step [s].
+
+    Returns
+    -------
+    float
+        s(t + h) [the state's unit].
     """
     return s + s_dot * (-math.expm1(-k_d * h)) / k_d
 
@@ -420,23 +577,28 @@ def evaluate(law, ext, inp, par):
     law, par : str, dict
         One of :data:`LAWS`; the parameters from :func:`law_parameters`.
     ext : float
-        The extension state xi [m/s] (:data:`XY_LAWS`) or eta [rad/s] (``fl_chaos``), else
-        unused.
+        The extension state xi [m/s] (:data:`XY_LAWS`), eta [rad/s] (``fl_chaos``) or a
+        [m/s^2] (:data:`TORQUE_DFL_LAWS`), else unused.
     inp : mapping of str to float
-        Every name of :data:`INPUTS`, SI units.
+        Every name of :data:`INPUTS`, SI units; the :data:`THIRD_ORDER_INPUTS` may be left
+        out (then their start values in :data:`DEFAULTS`, as for an FMU input left
+        unconnected; only :data:`TORQUE_DFL_LAWS` read them).
 
     Returns
     -------
     dict
         v_cmd [m/s], omega_cmd [rad/s], tau1, tau2 [N m] (0 where the law has none), e_x,
-        e_y [m], e_theta [rad] (eq 7), ext_dot (0 for the torque laws), regularised (bool).
+        e_y [m], e_theta [rad] (eq 7), ext_dot (0 for the paper's torque laws),
+        regularised (bool).
 
     Raises
     ------
     ValueError
         For an unknown law (naming the allowed ones).
     """
-    out, ext_dot, acted, _ = evaluate_values(law, ext, [inp[n] for n in INPUTS], par)
+    values = [inp[n] if n in inp or n not in THIRD_ORDER_INPUTS else DEFAULTS[n]
+              for n in INPUTS]
+    out, ext_dot, acted, _ = evaluate_values(law, ext, values, par)
     return {**dict(zip(OUTPUTS, out)), "ext_dot": ext_dot, "regularised": acted}  # noqa: B905
 
 
@@ -465,7 +627,7 @@ def evaluate_values(law, ext, values, par, fr=None):
         For an unknown law (naming the allowed ones).
     """
     (x, y, theta, v, omega, x_r, y_r, theta_r, v_r, omega_r, v_r_dot, omega_r_dot, x_r_dot,
-     y_r_dot, x_r_ddot, y_r_ddot, g0, g1, g2, g3) = values
+     y_r_dot, x_r_ddot, y_r_ddot, g0, g1, g2, g3, x_r_dddot, y_r_dddot, g4) = values
     if fr is None:
         c, s = math.cos(theta), math.sin(theta)
         e_x, e_y, e_th = frame_errors(c, s, x, y, theta, x_r, y_r, theta_r)
@@ -488,6 +650,17 @@ def evaluate_values(law, ext, values, par, fr=None):
                                                 par["alpha"], k_d, k_p, eps)
         return (v_c, w_c, 0.0, 0.0, e_x, e_y, e_th), eta_dot, acted, fr
     mibr = par["m"], par["I"], par["b"], par["r"]
+    if law in TORQUE_DFL_LAWS:
+        if law == "torque_dfl_chaos":  # the desired trajectory replaces the reference (3f)
+            xd, yd = synchronised_desired3(x_r, y_r, x_r_dot, y_r_dot, x_r_ddot, y_r_ddot,
+                                           x_r_dddot, y_r_dddot, g0, g1, g2, g3, g4,
+                                           par["alpha"])
+        else:
+            xd, yd = (x_r, x_r_dot, x_r_ddot, x_r_dddot), (y_r, y_r_dot, y_r_ddot, y_r_dddot)
+        a_dot, tau1, tau2, acted = torque_dfl_law(ext, x, y, c, s, v, omega, xd, yd,
+                                                  par["k_2"], par["k_1"], par["k_0"], *mibr,
+                                                  eps)
+        return (0.0, 0.0, tau1, tau2, e_x, e_y, e_th), a_dot, acted, fr
     if law == "torque_fl":
         tau1, tau2, acted = torque_fl_law(x, theta, c, s, v, omega, x_r, x_r_dot, x_r_ddot,
                                           theta_r, omega_r, omega_r_dot, k_d, k_p, *mibr, eps)

@@ -1,6 +1,6 @@
 """Gyroscope: the paper's chaotic symmetric gyroscope (eqs 1-2) as an FMI 2.0 CS slave.
 
-No inputs; outputs theta and its first three time derivatives (the last two analytic
+No inputs; outputs theta and its first four time derivatives (the last three analytic
 along the flow). The physics and the integrator live in ``gyroscope_model``.
 """
 
@@ -49,6 +49,7 @@ class Gyroscope(GyrobotSlave):
         real_output("theta_dot", "rad/s", "theta'"),
         real_output("theta_ddot", "rad/s2", "theta'' (eq 2, analytic)"),
         real_output("theta_dddot", "rad/s3", "theta''' along the flow (analytic)"),
+        real_output("theta_ddddot", "rad/s4", "theta'''' along the flow (analytic)"),
     )
     OUTPUT_DEPENDENCIES = {}  # no inputs: every output is a function of time and state
 
@@ -67,7 +68,8 @@ class Gyroscope(GyrobotSlave):
         self._p = model.params(**{k: getattr(self, k) for k in model.Params._fields})
         self._state = (self.theta_start, self.theta_dot_start)
         self._h_try = None
-        self._out[:] = model.outputs(self.start_time, *self._state, self._p)  # OUT_NAMES order
+        self._out[:] = self._with_snap(self.start_time,
+                                       model.outputs(self.start_time, *self._state, self._p))
         self._t_out = self.start_time  # the time of the outputs shown [s]
 
     def step(self, t, h):
@@ -92,5 +94,10 @@ class Gyroscope(GyrobotSlave):
         except (model.WallError, ValueError) as exc:
             raise DomainError(str(exc)) from None
         self._state = (theta, theta_dot)
-        self._out[:] = out  # OUT_NAMES order
+        self._out[:] = self._with_snap(t + h, out)
         self._t_out = t + h
+
+    def _with_snap(self, t, out):
+        """The outputs in OUT_NAMES order: ``out`` (theta .. theta''' at ``t`` [s]) and
+        theta'''' from them (``model.snap``)."""
+        return (*out, model.snap(t, out[0], out[1], self._p, out[2], out[3]))

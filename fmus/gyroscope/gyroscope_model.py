@@ -123,6 +123,28 @@ def force_derivative(theta: float, alpha1_sq: float, beta1: float) -> float:
     return alpha1_sq * 0.25 * (1.0 + 3.0 * tn * tn) / (c * c) - beta1 * math.cos(theta)
 
 
+def force_second_derivative(theta: float, alpha1_sq: float, beta1: float) -> float:
+    """d2g/dtheta2, from d/dx [1/4 sec^2(x/2) (1 + 3 tan^2(x/2))]
+    = 1/2 sec^2(x/2) tan(x/2) (2 + 3 tan^2(x/2)) (with T = tan(x/2), T' = sec^2(x/2)/2).
+
+    Parameters
+    ----------
+    theta : float
+        Angle [rad], in (-pi, pi).
+    alpha1_sq, beta1 : float
+        Coefficients [rad/s2].
+
+    Returns
+    -------
+    float
+        g''(theta) [rad/s2 per rad^2].
+    """
+    half = 0.5 * theta
+    c = math.cos(half)
+    tn = math.tan(half)
+    return alpha1_sq * 0.5 * tn * (2.0 + 3.0 * tn * tn) / (c * c) + beta1 * math.sin(theta)
+
+
 def acceleration(t: float, theta: float, theta_dot: float, p: Params) -> float:
     """theta'' of eq 2.
 
@@ -200,6 +222,51 @@ def jerk(t: float, theta: float, theta_dot: float, p: Params,
             - (c1 + 3.0 * c2 * theta_dot * theta_dot) * theta_ddot
             + f * w * math.cos(w * t) * math.sin(theta)
             + f * math.sin(w * t) * math.cos(theta) * theta_dot)
+
+
+def snap(t: float, theta: float, theta_dot: float, p: Params,
+         theta_ddot: float | None = None, theta_dddot: float | None = None) -> float:
+    """theta'''' along the flow (time derivative of :func:`jerk` along a solution)::
+
+        theta'''' = -g''(theta) theta'^2 - g'(theta) theta''
+                    - 6 c2 theta' theta''^2 - (c1 + 3 c2 theta'^2) theta'''
+                    - f omega^2 sin(omega t) sin(theta)
+                    + 2 f omega cos(omega t) cos(theta) theta'
+                    + f sin(omega t) (cos(theta) theta'' - sin(theta) theta'^2)
+
+    Parameters
+    ----------
+    t : float
+        Absolute time [s].
+    theta : float
+        Angle [rad], in (-pi, pi).
+    theta_dot : float
+        Angular velocity [rad/s].
+    p : Params
+        The physical parameters (:func:`params`).
+    theta_ddot, theta_dddot : float, optional
+        :func:`acceleration` [rad/s2] and :func:`jerk` [rad/s3] at this point, if known
+        (else computed).
+
+    Returns
+    -------
+    float
+        theta'''' [rad/s4].
+    """
+    a2, b1, c1, c2, f, w = p
+    if theta_ddot is None:
+        theta_ddot = acceleration(t, theta, theta_dot, p)
+    if theta_dddot is None:
+        theta_dddot = jerk(t, theta, theta_dot, p, theta_ddot)
+    sn, cs = math.sin(theta), math.cos(theta)
+    swt, cwt = math.sin(w * t), math.cos(w * t)
+    return (-force_second_derivative(theta, a2, b1) * theta_dot * theta_dot
+            - force_derivative(theta, a2, b1) * theta_ddot
+            - 6.0 * c2 * theta_dot * theta_ddot * theta_ddot
+            - (c1 + 3.0 * c2 * theta_dot * theta_dot) * theta_dddot
+            - f * w * w * swt * sn
+            + 2.0 * f * w * cwt * cs * theta_dot
+            + f * swt * (cs * theta_ddot - sn * theta_dot * theta_dot))
 
 
 def outputs(t: float, theta: float, theta_dot: float, p: Params) -> tuple[float, float, float,

@@ -19,7 +19,8 @@ with its unit (the run's metadata ``units``, else the components' model descript
 - ``sync``: for the chaos-synchronised laws, the synchronisation residual of each
   synchronised output, e - alpha times the gyroscope signal (fl_chaos: e_y - alpha
   theta_g, e_theta - alpha theta_g'; torque_fl_chaos: e_x - alpha theta_g, e_theta -
-  alpha theta_g'), in the output's unit;
+  alpha theta_g'; the world-frame laws dfl_chaos, torque_dfl_chaos: (x_r - x) - alpha
+  theta_g, (y_r - y) - alpha theta_g', labelled "world frame"), in the output's unit;
 - ``table1``, ``sweep``, ``montecarlo``: from the summary,
   :mod:`orchestrator.results.plots_summary`.
 
@@ -62,8 +63,13 @@ from orchestrator.results.plots_summary import (
     plot_table1,
 )
 
-#: the laws synchronised with the gyroscope: law -> first synchronised output
+#: the laws synchronised with the gyroscope in the robot frame: law -> first synchronised
+#: output (the second is controller.e_theta)
 SYNC_LAWS = {"fl_chaos": "controller.e_y", "torque_fl_chaos": "controller.e_x"}
+#: the laws whose world-frame error (x_r - x, y_r - y) is synchronised (derivations.md 3e,
+#: 3f): each channel as (reference column, robot column)
+WORLD_SYNC_LAWS = ("dfl_chaos", "torque_dfl_chaos")
+WORLD_CHANNELS = (("reference.x_r", "robot.x"), ("reference.y_r", "robot.y"))
 
 #: the reference's feed-forward of each velocity command (drawn dashed beside it)
 FEED_FORWARD = ("reference.v_r", "reference.omega_r")
@@ -354,8 +360,26 @@ def plot_gyroscope(result, folder) -> list[Path]:
     return save_figure(fig, folder, "gyroscope", TIME_FORMATS)
 
 
+def _sync_channels(law, df):
+    """The two synchronised errors of a case: [(name, values or None, unit column), ...],
+    robot frame (:data:`SYNC_LAWS`) or world frame (:data:`WORLD_SYNC_LAWS`); None when a
+    column is not recorded."""
+    if law in SYNC_LAWS:
+        return [(col.split(".")[-1], df[col].to_numpy(float) if col in df else None, col)
+                for col in (SYNC_LAWS[law], "controller.e_theta")]
+    out = []
+    for ref, pos in WORLD_CHANNELS:
+        e = f"({ref.split('.')[-1]} - {pos.split('.')[-1]})"
+        have = ref in df and pos in df
+        out.append((e, (df[ref].to_numpy(float) - df[pos].to_numpy(float)) if have else None,
+                    ref))
+    return out
+
+
 def plot_sync(result, folder) -> list[Path]:
-    """Draw the chaos laws' synchronisation residuals e - alpha x gyroscope signal.
+    """Draw the chaos laws' synchronisation residuals e - alpha x gyroscope signal (the
+    robot-frame errors of :data:`SYNC_LAWS`, the world-frame errors of
+    :data:`WORLD_SYNC_LAWS`).
 
     Parameters
     ----------
@@ -368,9 +392,10 @@ def plot_sync(result, folder) -> list[Path]:
     -------
     list of pathlib.Path
         The PNG; empty, and nothing written, when no case with rows runs a
-        law of :data:`SYNC_LAWS`.
+        law of :data:`SYNC_LAWS` or :data:`WORLD_SYNC_LAWS`.
     """
-    cases = [c for c in pd_.cases(result) if pd_.law(result, c) in SYNC_LAWS]
+    cases = [c for c in pd_.cases(result)
+             if pd_.law(result, c) in SYNC_LAWS or pd_.law(result, c) in WORLD_SYNC_LAWS]
     if not cases:
         return []
     spec = result.experiment.metrics
@@ -383,15 +408,17 @@ def plot_sync(result, folder) -> list[Path]:
         alpha = float(pd_.param(result, case, "controller", "alpha",
                                 CONTROLLER_DEFAULTS["alpha"]))
         mask, count = _singular_title(df, spec)
-        first = SYNC_LAWS[pd_.law(result, case)]
-        for j, (col, gyro) in enumerate(((first, "gyroscope.theta"),
-                                         ("controller.e_theta", "gyroscope.theta_dot"))):
+        law = pd_.law(result, case)
+        frame = " (world frame)" if law in WORLD_SYNC_LAWS else ""
+        channels = _sync_channels(law, df)
+        for j, ((e, y, col), gyro) in enumerate(zip(channels, ("gyroscope.theta",
+                                                               "gyroscope.theta_dot"),
+                                                    strict=True)):
             ax = axes[2 * i + j]
-            e, g = col.split(".")[-1], gyro.split(".")[-1].replace("theta_dot", "theta'")
+            g = gyro.split(".")[-1].replace("theta_dot", "theta'")
             u = pd_.unit(result, case, col)
-            name = f"{e} - alpha {g.replace('theta', 'theta_g')}"
-            if col in df and gyro in df:
-                y = df[col].to_numpy(float)
+            name = f"{e} - alpha {g.replace('theta', 'theta_g')}{frame}"
+            if y is not None and gyro in df:
                 r = y - alpha * df[gyro].to_numpy(float)
                 rel = np.nanmax(np.abs(r[len(r) // 2:])) / max(np.nanmax(np.abs(y)), 1e-300)
                 u = _time_panel(ax, t, [(r, style)], mask, u,
@@ -421,6 +448,7 @@ PLOTS: dict[str, Callable[[object, Path], list[Path]]] = {
 }
 
 __all__ = ["FEED_FORWARD", "MAX_POINTS", "MC_METRICS", "PLOTS", "SYNC_LAWS", "TIME_FORMATS",
+           "WORLD_SYNC_LAWS",
            "decimate",
            "plot_controls", "plot_gyroscope", "plot_montecarlo", "plot_path", "plot_sweep",
            "plot_sync", "plot_table1"]

@@ -63,6 +63,7 @@ def test_singular_mask_marks_the_samples_where_the_counter_goes_up():
 # -- a small result ----------------------------------------------------------------------
 UNITS = {"controller.v_cmd": "m/s", "controller.omega_cmd": "rad/s", "robot.x": "m",
          "robot.y": "m", "controller.e_y": "m", "controller.e_theta": "rad",
+         "reference.x_r": "m", "reference.y_r": "m",
          "gyroscope.theta": "rad", "gyroscope.theta_dot": "rad/s"}
 
 
@@ -160,8 +161,27 @@ def test_sync_draws_the_residual_in_its_unit(drawn, tmp_path):
     assert "e_y - alpha theta_g" in ax_y.get_title()
 
 
+@pytest.mark.parametrize("law", ["dfl_chaos", "torque_dfl_chaos"])
+def test_sync_draws_the_world_frame_residual_of_the_dfl_chaos_laws(drawn, tmp_path, law):
+    """The world-frame laws (derivations.md 3e, 3f) synchronise (x_r - x, y_r - y): both
+    panels in m, labelled world frame, the residual computed here from the frame."""
+    plots.plot_sync(_result(law=law, alpha=0.02), tmp_path)
+    df = _frame()
+    want = (df["reference.x_r"] - df["robot.x"] - 0.02 * df["gyroscope.theta"],
+            df["reference.y_r"] - df["robot.y"] - 0.02 * df["gyroscope.theta_dot"])
+    for ax, r, name in zip(drawn["sync"].axes[:2], want, ("(x_r - x) - alpha theta_g",
+                                                          "(y_r - y) - alpha theta_g'"),
+                           strict=True):
+        (line,) = [ln for ln in _lines(ax) if ln.get_linestyle() == "-"]
+        k = int(ax.get_ylabel().split("[1e")[1].split()[0]) if "[1e" in ax.get_ylabel() else 0
+        np.testing.assert_allclose(line.get_ydata() * 10.0 ** k, r, rtol=1e-12, atol=0)
+        assert re.fullmatch(r"residual \[(1e-?\d+ )?m\]", ax.get_ylabel())
+        assert f"{name} (world frame)" in ax.get_title()
+
+
 def test_no_sync_plot_for_a_law_that_does_not_synchronise(drawn, tmp_path):
     assert plots.plot_sync(_result(law="fl"), tmp_path) == []
+    assert plots.plot_sync(_result(law="torque_dfl"), tmp_path) == []
 
 
 # -- summary plots -------------------------------------------------------------------------

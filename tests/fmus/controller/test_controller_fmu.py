@@ -177,7 +177,10 @@ def test_fmu_refuses_a_non_finite_step_and_keeps_finite_outputs(fmu_file, fmu_un
     ("fl", {}, None),                              # the defaults are accepted
     ("torque_fl_chaos", {"alpha": 1.0}, None),
     ("bogus", {}, "law='bogus' is not allowed (allowed: 'fl', 'fl_chaos', 'torque_fl', "
-                  "'torque_fl_chaos', 'dfl', 'dfl_chaos')"),
+                  "'torque_fl_chaos', 'dfl', 'dfl_chaos', 'torque_dfl', "
+                  "'torque_dfl_chaos')"),
+    ("torque_dfl", {"pole3": 0.0}, "pole3=0.0 is not allowed: a pole must be real, finite "
+                                   "and strictly negative [1/s]"),
     ("fl", {"pole1": 1.0}, "pole1=1.0 is not allowed: a pole must be real, finite and "
                            "strictly negative [1/s]"),
     ("fl", {"pole2": 0.0}, "pole2=0.0 is not allowed: a pole must be real, finite and "
