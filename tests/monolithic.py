@@ -8,7 +8,8 @@ controller's extension state and the gyroscope are one ODE integrated by
 The kinematic loops use the paper's circle reference: x_r = cos t, y_r = sin t, so
 v_r = 1 m/s, omega_r = 1 rad/s, theta_r = t + pi/2 and v_r' = omega_r' = 0. The dynamic
 robot's third-order loop (:func:`torque_dfl_loop`) runs on the circle, the sine (t, sin t)
-and the sinc (t, sin t / t), with the gyroscope's theta'''' by sympy (printed g).
+and the sinc (t, sin t / t), with the gyroscope's theta'', theta''', theta'''' by sympy
+(:func:`gyro_derivatives_function`).
 """
 
 import functools
@@ -133,20 +134,24 @@ def start_on(shape):
 
 
 @functools.cache
-def gyro_snap_function():
-    """theta'''' of the gyroscope along the flow: eq 2 with the printed g differentiated
-    twice along (theta', theta'') by sympy here, lambdified for numpy."""
+def gyro_derivatives_function():
+    """(theta'', theta''', theta'''') of the gyroscope along the flow: eq 2 differentiated
+    along (theta', theta'') by sympy here, lambdified for numpy. The force is written in
+    the exact half-angle form of derivations.md section 1, a2/2 tan(x/2) sec^2(x/2) -
+    b1 sin x: the printed (1 - cos x)^2 / sin^3 x differentiated twice loses every digit
+    near x = 0 (the 0/0 of sin^-5), which stalls an adaptive integrator there."""
     import sympy as sp
 
     t, th, om = sp.symbols("t th om", real=True)
     p = {k: sp.nsimplify(v) for k, v in GYRO.items()}
-    g = p["a2"] * (1 - sp.cos(th)) ** 2 / sp.sin(th) ** 3 - p["b1"] * sp.sin(th)
+    g = p["a2"] * sp.tan(th / 2) / (2 * sp.cos(th / 2) ** 2) - p["b1"] * sp.sin(th)
     F = -g - p["c1"] * om - p["c2"] * om**3 + p["f"] * sp.sin(p["w"] * t) * sp.sin(th)
 
     def ddt(e):
         return sp.diff(e, t) + sp.diff(e, th) * om + sp.diff(e, om) * F
 
-    return sp.lambdify((t, th, om), ddt(ddt(F)), "numpy")
+    F3 = ddt(F)
+    return sp.lambdify((t, th, om), [F, F3, ddt(F3)], "numpy", cse=True)
 
 
 def torque_dfl_loop(shape, poles, alpha, chaos, m_true, pose0, vw0, a0, t_eval,
@@ -163,12 +168,12 @@ def torque_dfl_loop(shape, poles, alpha, chaos, m_true, pose0, vw0, a0, t_eval,
     p1, p2, p3 = poles
     k2, k1, k0 = -(p1 + p2 + p3), p1 * p2 + p1 * p3 + p2 * p3, -p1 * p2 * p3
     m, I_, b, r = ROBOT["m"], ROBOT["I"], ROBOT["b"], ROBOT["r"]
-    snap = gyro_snap_function()
+    gyro = gyro_derivatives_function()
     al = alpha if chaos else 0.0
 
     def law(t, z):
         x, y, th, v, w, a, tg, tgd = z
-        g = (tg, tgd, gyro_rhs(t, tg, tgd), gyro_jerk(t, tg, tgd), snap(t, tg, tgd))
+        g = (tg, tgd, *gyro(t, tg, tgd))
         X, Y = curve(shape, t)
         xd = [X[k] - al * g[k] for k in range(4)]
         yd = [Y[k] - al * g[k + 1] for k in range(4)]
