@@ -12,7 +12,8 @@
 #     omega_r(0) (circle 1, 1; sine sqrt 2, 0; sinc 1, -1/3), and the controller's a at
 #     v_r'(0) = 0 (its auto start), so plain tracking starts with zero error;
 #   - the plant's mass equals the controller's nominal m = 10 kg (the paper's section 8.3
-#     values m, I, b, r on both sides): the mass error is experiments/torque_dfl_mass.yaml;
+#     values m, I, b, r on both sides); the mass error:
+#     experiments/torque_dfl_mass_montecarlo.yaml;
 #   - poles: all three per channel at -100 (torque_dfl; the paper's fl value), and for
 #     torque_dfl_chaos at -100 (like for like) and at -150 (the paper's anti-control
 #     pairing, section 8.2).
@@ -92,4 +93,4 @@ metrics:
   torque: [controller.tau1, controller.tau2]
   position: [robot.x, robot.y]
   reference: [reference.x_r, reference.y_r]
-plots: [table1, path, controls, sync]
+plots: [path, controls, sync]

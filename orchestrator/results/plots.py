@@ -409,7 +409,7 @@ def plot_sync(result, folder) -> list[Path]:
                                 CONTROLLER_DEFAULTS["alpha"]))
         mask, count = _singular_title(df, spec)
         law = pd_.law(result, case)
-        frame = " (world frame)" if law in WORLD_SYNC_LAWS else ""
+        frame = "world frame, " if law in WORLD_SYNC_LAWS else ""
         channels = _sync_channels(law, df)
         for j, ((e, y, col), gyro) in enumerate(zip(channels, ("gyroscope.theta",
                                                                "gyroscope.theta_dot"),
@@ -417,7 +417,7 @@ def plot_sync(result, folder) -> list[Path]:
             ax = axes[2 * i + j]
             g = gyro.split(".")[-1].replace("theta_dot", "theta'")
             u = pd_.unit(result, case, col)
-            name = f"{e} - alpha {g.replace('theta', 'theta_g')}{frame}"
+            name = f"{e} - alpha {g.replace('theta', 'theta_g')}"
             if y is not None and gyro in df:
                 r = y - alpha * df[gyro].to_numpy(float)
                 rel = np.nanmax(np.abs(r[len(r) // 2:])) / max(np.nanmax(np.abs(y)), 1e-300)
@@ -425,7 +425,7 @@ def plot_sync(result, folder) -> list[Path]:
                                 f"t > {t[len(t) // 2]:.3g} s: max |residual| / max |{e}| = "
                                 f"{rel:.1e}")
             title(ax, f"{case.id}{pd_.status_note(result, case)}: {name} "
-                         f"(alpha = {alpha:g}){count if j == 0 else ''}", fontsize=8)
+                         f"({frame}alpha = {alpha:g}){count if j == 0 else ''}", fontsize=8)
             ax.set_ylabel(f"residual{pd_.bracket(u)}", fontsize=8)
             ax.tick_params(labelsize=7)
             if i == len(cases) - 1:

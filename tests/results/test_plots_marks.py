@@ -176,7 +176,7 @@ def test_sync_draws_the_world_frame_residual_of_the_dfl_chaos_laws(drawn, tmp_pa
         k = int(ax.get_ylabel().split("[1e")[1].split()[0]) if "[1e" in ax.get_ylabel() else 0
         np.testing.assert_allclose(line.get_ydata() * 10.0 ** k, r, rtol=1e-12, atol=0)
         assert re.fullmatch(r"residual \[(1e-?\d+ )?m\]", ax.get_ylabel())
-        assert f"{name} (world frame)" in ax.get_title()
+        assert f"{name} (world frame, alpha = 0.02)" in ax.get_title()
 
 
 def test_no_sync_plot_for_a_law_that_does_not_synchronise(drawn, tmp_path):
