@@ -140,13 +140,14 @@ def test_info_shows_descriptions_and_allowed_values(capsys):
     assert all(len(line) <= 100 for line in lines), max(lines, key=len)
     i = next(k for k, line in enumerate(lines) if line.startswith("  law "))
     assert lines[i].split() == ["law", "String", "parameter", "fixed", "fl"]
-    assert lines[i + 1:i + 4] == [
+    assert lines[i + 1:i + 5] == [
         "      control law: fl, fl_chaos, dfl, dfl_chaos (kinematic: v_cmd, omega_cmd), "
         "torque_fl,",
-        "      torque_fl_chaos (dynamic: tau1, tau2)",
+        "      torque_fl_chaos, torque_dfl, torque_dfl_chaos (dynamic: tau1, tau2)",
         "      allowed values: 'fl', 'fl_chaos', 'torque_fl', 'torque_fl_chaos', 'dfl', "
-        "'dfl_chaos'"]
-    assert lines[i + 4].split()[:2] == ["pole1", "Real"]
+        "'dfl_chaos',",
+        "      'torque_dfl', 'torque_dfl_chaos'"]
+    assert lines[i + 5].split()[:2] == ["pole1", "Real"]
 
 
 @pytest.mark.parametrize("setting, expected", [

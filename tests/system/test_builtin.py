@@ -29,7 +29,8 @@ def test_builtin_spec_refuses(fmu, words):
 
 def test_choices():
     assert builtin_choices("controller") == {
-        "law": ("fl", "fl_chaos", "torque_fl", "torque_fl_chaos", "dfl", "dfl_chaos")}
+        "law": ("fl", "fl_chaos", "torque_fl", "torque_fl_chaos", "dfl", "dfl_chaos",
+                "torque_dfl", "torque_dfl_chaos")}
     assert builtin_choices("gyroscope") == {}
     assert set(builtin_choices("robot")) == {"model"}
     assert set(builtin_choices("reference")) == {"shape"}

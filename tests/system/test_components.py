@@ -42,7 +42,8 @@ def test_a_built_in_string_parameter_is_checked_against_its_choices(problems_of)
     problems, _ = problems_of(cfg)
     assert problems == [("components.controller.parameters.law",
                          "law='fll' is not one of its allowed values 'fl', 'fl_chaos', "
-                         "'torque_fl', 'torque_fl_chaos', 'dfl', 'dfl_chaos'")]
+                         "'torque_fl', 'torque_fl_chaos', 'dfl', 'dfl_chaos', 'torque_dfl', "
+                         "'torque_dfl_chaos'")]
     cfg["components"]["controller"]["parameters"]["law"] = "torque_fl"
     assert load_system(cfg).components["controller"].parameters["law"] == "torque_fl"
 

@@ -156,7 +156,8 @@ def test_nan_input_discards_the_step_in_fmi3(built_fmu3):
     ("reference", "shape", "spiral", "'circle', 'sine', 'sinc', 'lemniscate', 'line'"),
     ("robot", "model", "wheeled", "'kinematic', 'dynamic'"),
     ("controller", "law", "pid",
-     "'fl', 'fl_chaos', 'torque_fl', 'torque_fl_chaos', 'dfl', 'dfl_chaos'"),
+     "'fl', 'fl_chaos', 'torque_fl', 'torque_fl_chaos', 'dfl', 'dfl_chaos', 'torque_dfl', "
+     "'torque_dfl_chaos'"),
 ])
 def test_unknown_choice_is_rejected_at_initialisation_in_fmi3(built_fmu3, name, variable,
                                                               value, allowed):
