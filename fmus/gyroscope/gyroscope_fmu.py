@@ -68,8 +68,7 @@ class Gyroscope(GyrobotSlave):
         self._p = model.params(**{k: getattr(self, k) for k in model.Params._fields})
         self._state = (self.theta_start, self.theta_dot_start)
         self._h_try = None
-        self._out[:] = self._with_snap(self.start_time,
-                                       model.outputs(self.start_time, *self._state, self._p))
+        self._out[:4] = model.outputs(self.start_time, *self._state, self._p)
         self._t_out = self.start_time  # the time of the outputs shown [s]
 
     def step(self, t, h):
@@ -94,10 +93,17 @@ class Gyroscope(GyrobotSlave):
         except (model.WallError, ValueError) as exc:
             raise DomainError(str(exc)) from None
         self._state = (theta, theta_dot)
-        self._out[:] = self._with_snap(t + h, out)
+        self._out[:4] = out  # OUT_NAMES order; theta_ddddot is computed when read
         self._t_out = t + h
 
-    def _with_snap(self, t, out):
-        """The outputs in OUT_NAMES order: ``out`` (theta .. theta''' at ``t`` [s]) and
-        theta'''' from them (``model.snap``)."""
-        return (*out, model.snap(t, out[0], out[1], self._p, out[2], out[3]))
+    @property
+    def theta_ddddot(self):
+        """theta'''' [rad/s4] at the time of the outputs shown (``model.snap`` of them),
+        computed when read: only torque_dfl_chaos reads it, so the other loops do not pay
+        for it (3-5 % of the closed loop's step measured, docs/reproduction.md). 0 before
+        a successful initialisation, like the other outputs."""
+        p, t = getattr(self, "_p", None), getattr(self, "_t_out", None)
+        if p is None or t is None:
+            return 0.0
+        o = self._out
+        return model.snap(t, o[0], o[1], p, o[2], o[3])

@@ -172,7 +172,9 @@ def test_the_glue_unpacks_the_lists_in_their_declared_order():
     the order the model functions take and return."""
     assert Robot.IN_NAMES == ("v_cmd", "omega_cmd", "tau1", "tau2")
     assert Robot.OUT_NAMES == ("x", "y", "theta", "v", "omega", "constraint_residual")
-    assert Gyroscope.OUT_NAMES == ("theta", "theta_dot", "theta_ddot", "theta_dddot")
+    # theta_ddddot is a property (computed when read); its slot stays unused
+    assert Gyroscope.OUT_NAMES == ("theta", "theta_dot", "theta_ddot", "theta_dddot",
+                                   "theta_ddddot")
     r = _started(Robot, x_start=0.5, y_start=-0.25, theta_start=0.3)
     r.v_cmd, r.omega_cmd = 1.5, 0.5
     r.do_step(0.0, 0.2)
@@ -183,6 +185,7 @@ def test_the_glue_unpacks_the_lists_in_their_declared_order():
     p = gyroscope_model.params(**{k: getattr(g, k) for k in gyroscope_model.Params._fields})
     want = gyroscope_model.outputs(0.0, g.theta_start, g.theta_dot_start, p)
     assert (g.theta, g.theta_dot, g.theta_ddot, g.theta_dddot) == want
+    assert g.theta_ddddot == gyroscope_model.snap(0.0, g.theta_start, g.theta_dot_start, p)
 
 
 def _curve(s, t):
