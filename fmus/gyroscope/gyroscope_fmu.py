@@ -100,7 +100,7 @@ class Gyroscope(GyrobotSlave):
     def theta_ddddot(self):
         """theta'''' [rad/s4] at the time of the outputs shown (``model.snap`` of them),
         computed when read: only torque_dfl_chaos reads it, so the other loops do not pay
-        for it (3-5 % of the closed loop's step measured, docs/reproduction.md). 0 before
+        for it (3-5 % of the closed loop's step, measured: README.md). 0 before
         a successful initialisation, like the other outputs."""
         p, t = getattr(self, "_p", None), getattr(self, "_t_out", None)
         if p is None or t is None:
