@@ -246,9 +246,9 @@ FMU_CASES = [  # (case, how the FMU is made from the built Gyroscope.fmu, fragme
                            "modelDescription.xml)"]),
     ("zip without modelDescription.xml", {"drop": lambda n: n == "modelDescription.xml"},
      ["not an FMU, the archive has no modelDescription.xml at its top level"]),
-    ("model description failing validation",
+    ("model description failing validation",  # 15: the gyroscope has 15 Reals with a unit
      {"md_edit": _md(r"<UnitDefinitions>.*?</UnitDefinitions>", "")},
-     ["fails fmpy validation (14 problem(s)): The unit \"rad/s2\" of variable \"alpha1_sq\"",
+     ["fails fmpy validation (15 problem(s)): The unit \"rad/s2\" of variable \"alpha1_sq\"",
       "set 'validate: false' to use it anyway"]),
     ("FMI 1.0", {"md_edit": lambda t: t.replace('fmiVersion="2.0"', 'fmiVersion="1.0"')},
      ["is an FMI 1.0 FMU; FMI 2.0 and 3.0 are supported"]),
