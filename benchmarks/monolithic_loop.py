@@ -161,8 +161,10 @@ def run(config=EXAMPLE, stop=None):
     par = ctl.law_parameters(cp["pole1"], cp["pole2"], cp["alpha"], cp["m"], cp["I"],
                              cp["b"], cp["r"], cp["eps"])
     k_d = par["k_d"]
-    # the controller's inputs in ctl.INPUTS order: robot, reference, gyroscope
-    inp = [x, y, theta, v, omega, *ref_in(rv), *g]
+    # the controller's inputs in ctl.INPUTS order: robot, reference, gyroscope, and the
+    # third-order laws' feed-forward, unconnected in the example (their start values)
+    third = tuple(ctl.DEFAULTS[n] for n in ctl.THIRD_ORDER_INPUTS)
+    inp = [x, y, theta, v, omega, *ref_in(rv), *g, *third]
     ext = ctl.initial_extension(law, *ref_in(rv)[3:5], cp["xi_start"],
                                 cp["eta_start"], par["eps"])
     evaluate, advance_ext = ctl.evaluate_values, ctl.advance_extension
@@ -193,7 +195,7 @@ def run(config=EXAMPLE, stop=None):
         t_g = t1
         x, y, theta, v, omega, residual = robot_step(model, x, y, theta, v, omega, u1, u2,
                                                      h, m, inertia, b, r)    # Robot.step
-        inp = [x, y, theta, v, omega, *ref_in(rv), *g]   # inputs at t + h
+        inp = [x, y, theta, v, omega, *ref_in(rv), *g, *third]   # inputs at t + h
         now = evaluate(law, ext, inp, par)           # Controller.step
         ext = advance_ext(ext, now[1], k_d, h)
         singular += int(now[2])
