@@ -1,6 +1,6 @@
 """Gyroscope: the paper's chaotic symmetric gyroscope (eqs 1-2) as an FMI 2.0 CS slave.
 
-No inputs; outputs theta and its first three time derivatives (the last two analytic
+No inputs; outputs theta and its first four time derivatives (the last three analytic
 along the flow). The physics and the integrator live in ``gyroscope_model``.
 """
 
@@ -49,6 +49,7 @@ class Gyroscope(GyrobotSlave):
         real_output("theta_dot", "rad/s", "theta'"),
         real_output("theta_ddot", "rad/s2", "theta'' (eq 2, analytic)"),
         real_output("theta_dddot", "rad/s3", "theta''' along the flow (analytic)"),
+        real_output("theta_ddddot", "rad/s4", "theta'''' along the flow (analytic)"),
     )
     OUTPUT_DEPENDENCIES = {}  # no inputs: every output is a function of time and state
 
@@ -67,7 +68,7 @@ class Gyroscope(GyrobotSlave):
         self._p = model.params(**{k: getattr(self, k) for k in model.Params._fields})
         self._state = (self.theta_start, self.theta_dot_start)
         self._h_try = None
-        self._out[:] = model.outputs(self.start_time, *self._state, self._p)  # OUT_NAMES order
+        self._out[:4] = model.outputs(self.start_time, *self._state, self._p)
         self._t_out = self.start_time  # the time of the outputs shown [s]
 
     def step(self, t, h):
@@ -92,5 +93,17 @@ class Gyroscope(GyrobotSlave):
         except (model.WallError, ValueError) as exc:
             raise DomainError(str(exc)) from None
         self._state = (theta, theta_dot)
-        self._out[:] = out  # OUT_NAMES order
+        self._out[:4] = out  # OUT_NAMES order; theta_ddddot is computed when read
         self._t_out = t + h
+
+    @property
+    def theta_ddddot(self):
+        """theta'''' [rad/s4] at the time of the outputs shown (``model.snap`` of them),
+        computed when read: only torque_dfl_chaos reads it, so the other loops do not pay
+        for it (3-5 % of the closed loop's step, measured: README.md). 0 before
+        a successful initialisation, like the other outputs."""
+        p, t = getattr(self, "_p", None), getattr(self, "_t_out", None)
+        if p is None or t is None:
+            return 0.0
+        o = self._out
+        return model.snap(t, o[0], o[1], p, o[2], o[3])
