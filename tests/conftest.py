@@ -53,11 +53,15 @@ def fmu3_dir():
     return Path(os.environ["GYROBOT_FMU3_DIR"])
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def dask_cluster():
-    """One local Dask cluster (2 worker processes, 1 thread each) shared by the session's
-    Dask tests: starting one costs seconds of CPU (a scheduler and two interpreters that
-    import gyrobot)."""
+    """One local Dask cluster (2 worker processes, 1 thread each) shared by a module's
+    Dask tests. Per module, not per session: starting one costs about 2-3 s of CPU (a
+    scheduler and two interpreters that import gyrobot), but an idle one costs about
+    0.12 s of CPU per second of wall time (its scheduler, nannies and workers keep
+    ticking: 2.5-3.7 s in 20-30 s idle, 2026-12-17, load 6-12), so a session-long one
+    cost more than the three modules' starts (the lead's 08:43 suite: about 20 s of its
+    252 s; 75 s in a 17-minute loaded run, all charged to the last test's teardown)."""
     from distributed import LocalCluster
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,

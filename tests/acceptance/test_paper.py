@@ -25,11 +25,11 @@ PAPER_TABLE1 = {"fl_circle": 15683, "fl_sine": 31415, "fl_sinc": 30890,
                 "fl_chaos_circle": 592.08, "fl_chaos_sine": 818.55, "fl_chaos_sinc": 565.29}
 
 
-def _run(name, tmp_path_factory, stop=HORIZON, **overrides):
+def _run(name, tmp_path_factory, stop=HORIZON, plots=True, **overrides):
     out = tmp_path_factory.mktemp(name)
     exp = load_experiment(EXPERIMENTS / f"{name}.yaml",
                           overrides={"simulation.stop": stop, **overrides})
-    return run_experiment(exp, out_dir=out), out
+    return run_experiment(exp, out_dir=out, plots=plots), out
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +39,9 @@ def table1(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def fig5(tmp_path_factory):
-    return _run("paper_fig5", tmp_path_factory)
+    # without its plots (path, controls: the kinds fig6 and fig7 draw, checked there):
+    # they were half of this fixture's CPU and no test looks at them
+    return _run("paper_fig5", tmp_path_factory, plots=False)
 
 
 @pytest.fixture(scope="module")
