@@ -59,9 +59,9 @@ def dask_cluster():
     Dask tests. Per module, not per session: starting one costs about 2-3 s of CPU (a
     scheduler and two interpreters that import gyrobot), but an idle one costs about
     0.12 s of CPU per second of wall time (its scheduler, nannies and workers keep
-    ticking: 2.5-3.7 s in 20-30 s idle, 2026-12-17, load 6-12), so a session-long one
-    cost more than the three modules' starts (the lead's 08:43 suite: about 20 s of its
-    252 s; 75 s in a 17-minute loaded run, all charged to the last test's teardown)."""
+    ticking: 2.5-3.7 s in 20-30 s idle, 2026-12-17, load 6-12); a session-long one idled
+    from acceptance/test_errors.py to the end (75 s of CPU in a 17-minute loaded run,
+    all charged to the last test's tear-down; docs/benchmarks.md, issue 17)."""
     from distributed import LocalCluster
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
