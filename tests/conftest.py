@@ -53,20 +53,56 @@ def fmu3_dir():
     return Path(os.environ["GYROBOT_FMU3_DIR"])
 
 
-@pytest.fixture(scope="module")
-def dask_cluster():
-    """One local Dask cluster (2 worker processes, 1 thread each) shared by a module's
-    Dask tests. Per module, not per session: starting one costs about 2-3 s of CPU (a
-    scheduler and two interpreters that import gyrobot), but an idle one costs about
-    0.12 s of CPU per second of wall time (its scheduler, nannies and workers keep
-    ticking: 2.5-3.7 s in 20-30 s idle, 2026-12-17, load 6-12); a session-long one idled
-    from acceptance/test_errors.py to the end (75 s of CPU in a 17-minute loaded run,
-    all charged to the last test's tear-down; docs/benchmarks.md, issue 17)."""
-    from distributed import LocalCluster
+#: the Dask cluster of the tests that use ``dask_cluster`` (started by the first, closed
+#: after the last: :func:`pytest_runtest_teardown`), and the node id of that last test
+_DASK = {"cluster": None, "last": None}
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster:
-        yield cluster
+
+@pytest.hookimpl(trylast=True)
+def pytest_collection_modifyitems(session, config, items):
+    """Note the last test (in run order) that uses ``dask_cluster``: asks for it, or is
+    parametrized with the executor "dask" (``request.getfixturevalue("dask_cluster")``)."""
+    def uses(it):
+        params = getattr(getattr(it, "callspec", None), "params", {})
+        return "dask_cluster" in getattr(it, "fixturenames", ()) or "dask" in params.values()
+
+    users = [it.nodeid for it in items if uses(it)]
+    _DASK["last"] = users[-1] if users else None
+
+
+@pytest.fixture(scope="session")
+def dask_cluster():
+    """One local Dask cluster (2 worker processes, 1 thread each) shared by every Dask test
+    of the run: started by the first that asks for it, closed right after the last (in run
+    order). Starting one costs about 2-3 s of CPU (a scheduler and two interpreters that
+    import gyrobot); an idle one costs about 0.12 s of CPU per second of wall time (its
+    scheduler, nannies and workers keep ticking: 2.5-3.7 s in 20-30 s idle, 2026-12-17, load
+    6-12), so a session-long one that idled from acceptance/test_errors.py to the end cost
+    75 s of CPU in a 17-minute loaded run (docs/benchmarks.md, issue 17)."""
+    if _DASK["cluster"] is None:
+        from distributed import LocalCluster
+
+        _DASK["cluster"] = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                        dashboard_address=None)
+    return _DASK["cluster"]
+
+
+def _close_dask() -> None:
+    cluster, _DASK["cluster"] = _DASK["cluster"], None
+    if cluster is not None:
+        cluster.close()
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_runtest_teardown(item, nextitem):
+    """Close the Dask cluster after the last test that uses it (after its own fixtures'
+    tear-down: trylast)."""
+    if item.nodeid == _DASK["last"]:
+        _close_dask()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    _close_dask()  # a run stopped early (-x, Ctrl-C)
 
 
 @pytest.fixture(scope="session")
