@@ -82,12 +82,7 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
     from orchestrator.load import load
 
     show_phases(quiet)
-    from orchestrator.results.output import (
-        check_writable,
-        lock,
-        refuse_existing,
-        system_targets,
-    )
+    from orchestrator.results.output import check_writable, claim_system_targets, lock
 
     if file.suffix.lower() == ".fmu":  # one FMU: gyrobot simulate runs it without a YAML
         err(f"error: {file} is an FMU, not a system or experiment file: run it with "
@@ -116,8 +111,7 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
         stem = system.config.name or file.stem
         check_writable(out_dir)
         lock(out_dir)  # a second run on the folder is refused
-        if not overwrite:
-            refuse_existing(system_targets(out_dir, stem, fmt))
+        claim_system_targets(out_dir, stem, fmt, overwrite)  # only gyrobot's are replaced
     except GyrobotError as exc:  # OutputError: nothing run, nothing written
         err(f"error: {exc}")
         sys.exit(exc.exit_code)
@@ -239,6 +233,9 @@ def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", worker
                                  executor=executor, workers=workers, scheduler=scheduler,
                                  resume=resume, retry_failed=retry_failed,
                                  supervision=supervision)
+        except GyrobotError as exc:  # OutputError: a file gyrobot did not write is there
+            err(f"error: {exc}")
+            sys.exit(exc.exit_code)
         except OSError as exc:
             err(f"error: cannot write the results to {out_dir}: {exc}")
             sys.exit(EXIT_RUN_FAILED)

@@ -320,17 +320,28 @@ def save_figure(fig, folder, name: str, formats=("png", "svg"), metadata=None) -
     Returns
     -------
     list of pathlib.Path
-        The files, in the order of ``formats``.
+        The files, in the order of ``formats`` (recorded in the folder's manifest, if it
+        has one open: :mod:`orchestrator.results.manifest`).
+
+    Raises
+    ------
+    OutputError
+        A file of that name is there and gyrobot did not write it.
     """
     from matplotlib import rc_context
+
+    from orchestrator.results import manifest
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for ext in formats:
         p = folder / f"{name}.{ext}"
+        manifest.check_replaceable(p)  # never over a file gyrobot did not write
+        manifest.expect(p)
         with rc_context(SVG_RC):
             fig.savefig(p, dpi=DPI, metadata=metadata)
+        manifest.wrote(p)
         paths.append(p)
     return paths
 

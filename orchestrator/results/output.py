@@ -147,6 +147,46 @@ def refuse_existing(paths, flag: str = "--overwrite") -> None:
                           f"{shown}; pass {flag} to replace them, or choose another --out")
 
 
+def claim_system_targets(out_dir, stem: str, fmt: str, overwrite: bool):
+    """Before a system's run: refuse what it must not replace, and record what it streams.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The output folder (existing, locked).
+    stem, fmt : str
+        As for :func:`system_targets`.
+    overwrite : bool
+        ``--overwrite``: gyrobot's own files of those names are replaced; without it any
+        existing one is refused (:func:`refuse_existing`).
+
+    Returns
+    -------
+    orchestrator.results.manifest.Manifest
+        The folder's manifest, open: the run's files are recorded in it as they are
+        written; ``<stem>.partial.arrows`` and ``<stem>.log`` are listed already.
+
+    Raises
+    ------
+    OutputError
+        Without ``overwrite``: a result file exists. With it: one of the files the run
+        writes exists and is not in the manifest
+        (:func:`orchestrator.results.manifest.refuse_foreign`).
+    """
+    from orchestrator.results.manifest import open_manifest, refuse_foreign
+    from orchestrator.results.partial import SUFFIX
+
+    targets = system_targets(out_dir, stem, fmt)
+    if not overwrite:
+        refuse_existing(targets)
+    manifest = open_manifest(out_dir)
+    streams = [Path(out_dir) / f"{stem}{SUFFIX}", Path(out_dir) / f"{stem}.log"]
+    refuse_foreign(manifest, [*targets, *streams])
+    for path in streams:
+        manifest.expect(path)
+    return manifest
+
+
 _LOCKS: dict[str, int] = {}  # folder -> its open descriptor, locked (this process)
 
 
@@ -183,5 +223,5 @@ def lock(out_dir) -> None:
     _LOCKS[key] = fd
 
 
-__all__ = ["check_writable", "existing", "experiment_targets", "lock", "refuse_existing",
-           "system_targets"]
+__all__ = ["check_writable", "claim_system_targets", "existing", "experiment_targets",
+           "lock", "refuse_existing", "system_targets"]

@@ -48,21 +48,32 @@ def atomic_file(path, mode="wb"):
         the ``with`` block ends normally it is flushed, fsync'ed and moved over ``path``
         with :func:`os.replace`.
 
+    In an output folder opened by :func:`orchestrator.results.manifest.open_manifest`
+    the temporary file and then ``path`` are recorded in the folder's manifest.
+
     Raises
     ------
+    OutputError
+        ``path`` exists in such a folder and gyrobot did not write it
+        (:func:`orchestrator.results.manifest.check_replaceable`); nothing is written.
     BaseException
         Whatever the ``with`` block raises (KeyboardInterrupt included), after the
         temporary file is removed: ``path`` keeps its old content, or stays absent.
     """
+    from orchestrator.results import manifest
+
     path = Path(path)
+    manifest.check_replaceable(path)  # a file gyrobot did not write is never replaced
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        manifest.expect(tmp, "tmp")  # a kill from here on leaves a listed temporary
         os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes it 0600: the umask's, as open()
         with os.fdopen(fd, mode) as f:
             yield f
             f.flush()
             os.fsync(f.fileno())
+        manifest.wrote(path, tmp)  # listed before it has the name: never unlisted there
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
@@ -312,8 +323,13 @@ def write_result(result, out_dir, stem: str, fmt: str = "parquet") -> list[Path]
     """
     import shutil
 
+    from orchestrator.results import manifest
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    for name in [f"{stem}.csv", f"{stem}.meta.json"] * (fmt in ("csv", "both")) + \
+            [f"{stem}.parquet"] * (fmt in ("parquet", "both")):
+        manifest.check_replaceable(out / name)  # before any of the set is written
     staging = Path(tempfile.mkdtemp(prefix=".gyrobot-set-", suffix=".tmp", dir=out))
     try:
         staged = []
@@ -322,6 +338,7 @@ def write_result(result, out_dir, stem: str, fmt: str = "parquet") -> list[Path]
         if fmt in ("parquet", "both"):
             staged.append(write_parquet(result, staging / f"{stem}.parquet"))
         for f in sorted(staging.iterdir()):  # the whole set is written: move it in
+            manifest.wrote(out / f.name, f)
             os.replace(f, out / f.name)
     finally:
         shutil.rmtree(staging, ignore_errors=True)

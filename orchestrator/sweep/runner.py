@@ -309,6 +309,8 @@ def _run_pending(exp, pending, ex, store, prints, rows, bar, supervision=None):
     bar.set_postfix(failed=failed)
     tasks = [(c, exp.metrics, supervision,
               str(store.partial_path(c.id)) if store is not None else None) for c in pending]
+    for c in pending if store is not None else ():
+        store.expect_streams(c.id)  # in the manifest before a worker creates them
     for i, outcome in (ex.map_unordered(run_case, tasks) if pending else ()):
         case = pending[i]
         if isinstance(outcome, BaseException):
@@ -326,7 +328,7 @@ def _run_pending(exp, pending, ex, store, prints, rows, bar, supervision=None):
                 units = _summary.summary_units(row, case.system)
                 paths += store.write(case.id, outcome.result, row, prints[case.id],
                                      part_meta={**meta, "units": units})
-                store.partial_path(case.id).unlink(missing_ok=True)  # stored: not needed
+                store.settle_streams(case.id)  # stored: its partial rows not needed
             else:
                 memory[case.id] = outcome.result
         rows[case.id] = row

@@ -27,6 +27,10 @@ Layout of the output folder ``DIR`` (every file written atomically,
 
 :class:`ResultStore` writes them; :class:`StoredRuns` reads the runs back on demand
 (a sweep of thousands of cases does not keep every time series in memory).
+
+Every file written is recorded in the folder's manifest ``DIR/.gyrobot-manifest.jsonl``
+(:mod:`orchestrator.results.manifest`); a fresh run, ``--overwrite`` and ``--resume``
+remove or replace only files it lists, and refuse, by name, to replace any other.
 """
 
 from __future__ import annotations
@@ -132,8 +136,11 @@ class ResultStore:
     """
 
     def __init__(self, out_dir, fmt: str = "parquet"):
+        from orchestrator.results.manifest import open_manifest
+
         self.out = Path(out_dir)
         self.fmt = fmt
+        self.manifest = open_manifest(self.out)  # what gyrobot wrote there
 
     def timeseries_path(self, case_id: str) -> Path:
         """Where a case's time series is stored.
@@ -173,6 +180,15 @@ class ResultStore:
         return self.out / PARTS / f"{case_id}.parquet"
 
     # -- before the run ----------------------------------------------------------------------
+    def targets(self, case_id: str) -> list[Path]:
+        """Every file a run of the case may write (its time series, its ``cases/``
+        files, the rows while it runs, its FMU log, its summary part)."""
+        cases = self.out / CASES
+        return [self.timeseries_path(case_id), cases / f"{case_id}.parquet",
+                cases / f"{case_id}.csv", cases / f"{case_id}.meta.json",
+                cases / f"{case_id}.partial.arrows", cases / f"{case_id}.log",
+                self.part_path(case_id)]
+
     def prepare(self, fingerprints: dict[str, str], resume: bool,
                 keep=(), retry_failed: bool = False) -> dict[str, dict]:
         """Make the folder ready for a run: drop what does not belong to it.
@@ -199,9 +215,21 @@ class ResultStore:
         dict of str to dict
             Case id -> summary row of each finished case kept (empty without
             ``resume``). The summary parts and time series of every other case (not in
-            ``keep``), and the temporary files a killed run left, are removed.
+            ``keep``), and the temporary files a killed run left, are removed -- those
+            that the folder's manifest lists as gyrobot's
+            (:mod:`orchestrator.results.manifest`); no other file is touched.
+
+        Raises
+        ------
+        OutputError
+            A file the run would write (a pending case's, the summary's) is there and
+            is not gyrobot's: named, before anything is removed
+            (:func:`~orchestrator.results.manifest.refuse_foreign`).
         """
-        finished = {}
+        from orchestrator.results.manifest import refuse_foreign
+        from orchestrator.results.output import EXPERIMENT_FILES
+
+        finished, drop = {}, []
         keep = set(keep) if resume else set()
         for path in sorted((self.out / PARTS).glob("*.parquet")):
             cid = path.stem
@@ -210,23 +238,21 @@ class ResultStore:
             row = self._read_part(path, fingerprints.get(cid), retry_failed) \
                 if resume else None
             if row is None:
-                self._drop(cid)
+                drop.append(cid)
             else:
                 finished[cid] = row
+        pending = [cid for cid in fingerprints if cid not in finished and cid not in keep]
+        refuse_foreign(self.manifest, [*(self.out / n for n in EXPERIMENT_FILES),
+                                       *(p for cid in pending for p in self.targets(cid))])
+        for cid in drop:
+            self._drop(cid)
         ts = self.out / TIMESERIES
         for folder in sorted(ts.glob("case=*")) if ts.is_dir() else ():
             cid = folder.name.removeprefix("case=")
             if cid not in finished and cid not in keep:
-                _remove_ours(folder / PART_FILE)
-        # temporary files a killed run of gyrobot left (atomic_file's ".<name>.<random>.tmp"
-        # of the files it writes at the top: summary.*, comparison.*), never others
-        leftovers = [p for p in self.out.glob(".*.tmp")
-                     if p.name.startswith((".summary.", ".comparison."))]
-        for sub in (TIMESERIES, PARTS, CASES):
-            leftovers += (self.out / sub).rglob(".*")
-        for tmp in leftovers:
-            if tmp.is_file() and tmp.suffix in (".tmp", ".link"):
-                tmp.unlink(missing_ok=True)
+                self._remove(folder / PART_FILE)
+        for tmp in self.manifest.leftovers():  # what a killed run left half-written
+            self._remove(tmp)
         return finished
 
     def _read_part(self, path: Path, expected: str | None,
@@ -252,8 +278,31 @@ class ResultStore:
 
     def _drop(self, cid: str) -> None:
         """Remove a case's summary part and time series -- if gyrobot wrote them."""
-        _remove_ours(self.part_path(cid))
-        _remove_ours(self.timeseries_path(cid))
+        self._remove(self.part_path(cid))
+        self._remove(self.timeseries_path(cid))
+
+    def _remove(self, path: Path) -> None:
+        """Remove ``path`` if the manifest lists it as gyrobot's, then its folder under
+        ``timeseries/`` if that is left empty."""
+        self.manifest.remove(path)
+        folder = path.parent
+        if folder.name.startswith("case=") and folder.is_dir():
+            with contextlib.suppress(OSError):
+                folder.rmdir()  # only when empty
+
+    def expect_streams(self, case_id: str) -> None:
+        """Record in the manifest the files a case writes while it runs (its
+        ``.partial.arrows`` rows, its ``.log``), before it starts."""
+        self.manifest.expect(self.partial_path(case_id))
+        self.manifest.expect(self.out / CASES / f"{case_id}.log")
+
+    def settle_streams(self, case_id: str) -> None:
+        """After the case is stored: its partial rows removed, its log (if any)
+        recorded as it is."""
+        self.manifest.remove(self.partial_path(case_id))
+        log = self.out / CASES / f"{case_id}.log"
+        if log.is_file():
+            self.manifest.wrote(log)
 
     # -- one finished case -------------------------------------------------------------------
     def write(self, case_id: str, result, row: dict, fp: str,
@@ -293,7 +342,7 @@ class ResultStore:
             if self.fmt in ("parquet", "both"):
                 paths.append(_link_or_copy(ts, legacy))
         else:
-            shutil.rmtree(ts.parent, ignore_errors=True)
+            self._remove(ts)  # an earlier run's rows of this case
             if self.fmt in ("parquet", "both"):
                 paths.append(write_parquet(result, legacy))
         if self.fmt in ("csv", "both"):
@@ -302,33 +351,6 @@ class ResultStore:
                               result.metadata if part_meta is None else part_meta,
                               {FINGERPRINT_KEY: fp.encode()})
         return paths + [write_table(table, self.part_path(case_id))]
-
-
-def written_by_gyrobot(path: Path) -> bool:
-    """Whether ``path`` is a Parquet file gyrobot wrote: its schema carries gyrobot's
-    metadata (the run's, under ``gyrobot``, or a summary part's fingerprint). This is the
-    folder's manifest: ``--overwrite`` and a fresh run remove such files only, never a
-    file the user put into ``timeseries/`` or ``summary_parts/``."""
-    import pyarrow.parquet as pq
-
-    try:
-        meta = pq.read_schema(path).metadata or {}
-    except Exception:  # not Parquet, unreadable: not ours
-        return False
-    return FINGERPRINT_KEY in meta or b"gyrobot" in meta
-
-
-def _remove_ours(path: Path) -> None:
-    """Remove ``path`` if gyrobot wrote it (:func:`written_by_gyrobot`), then its folder
-    under ``timeseries/`` if that is left empty."""
-    if path.is_file() and written_by_gyrobot(path):
-        path.unlink(missing_ok=True)
-    folder = path.parent
-    if folder.name.startswith("case=") and folder.is_dir():
-        for tmp in folder.glob(".*.tmp"):  # a killed run's temporary of this file
-            tmp.unlink(missing_ok=True)
-        with contextlib.suppress(OSError):
-            folder.rmdir()  # only when empty
 
 
 def _link_or_copy(src: Path, dst: Path) -> Path:
@@ -346,14 +368,19 @@ def _link_or_copy(src: Path, dst: Path) -> Path:
     pathlib.Path
         ``dst``.
     """
+    import secrets
+
+    from orchestrator.results import manifest
+
+    manifest.check_replaceable(dst)
     dst.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dst.with_name(f".{dst.name}.{os.getpid()}.link")
-    with contextlib.suppress(FileNotFoundError):
-        tmp.unlink()
+    tmp = dst.with_name(f".{dst.name}.{os.getpid()}.{secrets.token_hex(4)}.link")
+    manifest.expect(tmp, "tmp")
     try:
         os.link(src, tmp)
     except OSError:
         shutil.copyfile(src, tmp)
+    manifest.wrote(dst, tmp)
     os.replace(tmp, dst)
     return dst
 

@@ -204,9 +204,12 @@ def test_temporary_files_gyrobot_did_not_write_stay(tmp_path):
     from orchestrator.sweep.store import ResultStore
 
     (tmp_path / ".mine.tmp").write_text("the user's")
-    (tmp_path / ".summary.csv.abc.tmp").write_text("a killed run's")
+    (tmp_path / ".summary.csv.mine.tmp").write_text("the user's, named as gyrobot's")
+    ResultStore(tmp_path).manifest.expect(tmp_path / ".summary.csv.abc.tmp", "tmp")
+    (tmp_path / ".summary.csv.abc.tmp").write_text("a killed run's (in the manifest)")
     ResultStore(tmp_path).prepare({}, resume=False)
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".mine.tmp"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        ".gyrobot-manifest.jsonl", ".mine.tmp", ".summary.csv.mine.tmp"]
 
 
 def test_export_ssp_refuses_its_inputs_and_existing_files(faulty_system, faulty_fmu, tmp_path,

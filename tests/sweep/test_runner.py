@@ -54,13 +54,18 @@ def test_an_interrupted_sweep_resumes_without_redoing_finished_cases(loop_file, 
     assert 3 <= len(before) < 12, proc.stderr.read().decode()
     for p in out.rglob("*.parquet"):  # atomic writes: a file is whole or absent (a kill
         assert pq.read_metadata(p).num_rows >= 1  # may leave a hidden .tmp beside it)
+    from orchestrator.results.manifest import MANIFEST, Manifest
+
+    left = [p for p in out.rglob("*") if p.is_file() and p.name != MANIFEST]
+    assert Manifest(out.absolute(), "check").foreign(left) == []  # the kill's manifest
 
     exp = load_experiment(path)
     res = run_experiment(exp, out_dir=out, executor="serial", resume=True)
     ids = [c.id for c in exp.cases]
     assert sorted(res.resumed) == sorted(before) and not set(res.ran) & set(before)
     assert sorted(res.ran + res.resumed) == sorted(ids) and res.ok
-    assert not [p for p in out.rglob("*") if p.name.startswith(".")]  # leftovers removed
+    assert [p.name for p in out.rglob("*") if p.name.startswith(".")] == [
+        ".gyrobot-manifest.jsonl"]  # the killed run's leftovers (in the manifest) removed
     after = _parts(out)
     assert {k: after[k] for k in before} == before  # no finished case written again
     full = run_experiment(load_experiment(path), out_dir=tmp_path / "full", executor="serial")

@@ -139,17 +139,20 @@ def _two_cases(tmp_path):
 
 def test_resume_reads_back_the_finished_rows(tmp_path):
     store = _two_cases(tmp_path)
-    (tmp_path / ".summary.csv.abc.tmp").write_text("x")  # a killed run's temporaries
-    (tmp_path / "summary_parts" / ".c3.parquet.xyz.tmp").write_text("x")
-    (tmp_path / "cases" / ".c1.parquet.1234.link").write_text("x")
-    finished = store.prepare({"c1": "fp-c1", "c2": "fp-c2"}, resume=True)
+    for rel in (".summary.csv.abc.tmp", "summary_parts/.c3.parquet.xyz.tmp",
+                "cases/.c1.parquet.1234.link"):  # a killed run's temporaries, as listed
+        store.manifest.expect(tmp_path / rel, "tmp")  # by atomic_file and _link_or_copy
+        (tmp_path / rel).write_text("x")
+    (tmp_path / "cases" / ".mine.tmp").write_text("the user's")  # not listed: stays
+    finished = ResultStore(tmp_path).prepare({"c1": "fp-c1", "c2": "fp-c2"}, resume=True)
     assert finished == {"c1": {"case": "c1", "status": "ok", "energy_sum": 1.25,
                                "n_samples": 3},
                         "c2": {"case": "c2", "status": "ok", "energy_sum": 1.25,
                                "n_samples": 3}}
     names = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*")
                    if p.is_file())
-    assert names == ["cases/c1.parquet", "cases/c2.parquet", "summary_parts/c1.parquet",
+    assert names == [".gyrobot-manifest.jsonl", "cases/.mine.tmp", "cases/c1.parquet",
+                     "cases/c2.parquet", "summary_parts/c1.parquet",
                      "summary_parts/c2.parquet", "timeseries/case=c1/part-0.parquet",
                      "timeseries/case=c2/part-0.parquet"]
 
@@ -175,6 +178,8 @@ def test_an_unreadable_or_odd_part_is_run_again(tmp_path):
     table = pa.table({"case": ["c2", "c2"], "status": ["ok", "ok"]})  # two rows
     pq.write_table(table.replace_schema_metadata({FINGERPRINT_KEY: b"fp-c2"}),
                    store.part_path("c2"))
+    for cid in ("c1", "c2"):  # as if gyrobot had written them so (else: refused, below)
+        store.manifest.wrote(store.part_path(cid))
     assert store.prepare({"c1": "fp-c1", "c2": "fp-c2"}, resume=True) == {}
 
 
@@ -259,6 +264,7 @@ def test_resume_reruns_a_case_stopped_by_a_signal(tmp_path, status, finished):
     part.parent.mkdir(parents=True)
     table = pa.table({"case": ["c1"], "status": [status]})
     pq.write_table(table.replace_schema_metadata({FINGERPRINT_KEY: b"fp"}), part)
+    store.manifest.wrote(part)  # as gyrobot's write_table records it
     kept = store.prepare({"c1": "fp"}, resume=True)
     assert ("c1" in kept) is finished
     assert part.exists() is finished

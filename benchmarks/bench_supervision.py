@@ -1,0 +1,89 @@
+#!/usr/bin/env python3
+"""What supervision costs the user: whole ``gyrobot run`` processes with every run in a
+supervised child (the default) against ``--in-process`` (the FMUs stepped in the process
+itself, or in the sweep's worker), alternating in one sitting.
+
+Jobs (fresh processes, FMUs built by a warm-up run of each variant that is not counted):
+
+- ``table1``: ``gyrobot run experiments/paper_table1.yaml --overwrite -q`` (six cases of
+  10 s at 1e-3 s; the README's main job);
+- ``1-step``: ``experiments/closed_loop_circle.yaml`` cut to one step (the fixed cost).
+
+For each job and variant the median wall time and the median CPU time (user + system of
+the process and its children) of ``--repeat`` runs are printed, with the ratio
+supervised / in-process. The machine's load average is printed at the start and the end:
+the figures are relative (the two variants alternate under the same load).
+
+Usage::
+
+    python benchmarks/bench_supervision.py [--repeat 5] [--job table1|1-step ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+EXE = ROOT / ".venv" / "bin" / "gyrobot"
+JOBS = {
+    "table1": ["run", str(ROOT / "experiments" / "paper_table1.yaml")],
+    "1-step": ["run", str(ROOT / "experiments" / "closed_loop_circle.yaml"),
+               "--set", "simulation.stop=0.001", "--set", "record.interval=0.001"],
+}
+#: the two variants: the command-line switch that selects each
+VARIANTS = {"supervised": [], "in-process": ["--in-process"]}
+#: the environment of the timed processes: this one's, with Python's bytecode cache on
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
+def run_once(args: list[str], out: Path, exe: Path = EXE) -> tuple[float, float]:
+    """``(wall, cpu)`` [s] of one ``gyrobot args --out out --overwrite -q`` process."""
+    before = os.times()
+    t = time.perf_counter()
+    done = subprocess.run([str(exe), *args, "--out", str(out), "--overwrite", "-q"],
+                          capture_output=True, text=True, cwd=out.parent, env=ENV)
+    wall = time.perf_counter() - t
+    after = os.times()
+    if done.returncode != 0:
+        raise SystemExit(f"gyrobot {' '.join(args)} failed ({done.returncode}):\n"
+                         f"{done.stderr[-2000:]}")
+    return wall, (after.children_user - before.children_user
+                  + after.children_system - before.children_system)
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--job", action="append", choices=sorted(JOBS))
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="passed to every run (e.g. simulation.stop=0.2 for a short "
+                             "check of the script)")
+    args = parser.parse_args(argv)
+    extra = [a for s in args.set for a in ("--set", s)]
+    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at start")
+    with tempfile.TemporaryDirectory() as tmp:
+        for job in args.job or list(JOBS):
+            times = {v: [] for v in VARIANTS}
+            for v, switch in VARIANTS.items():  # warm-up: builds, caches, page cache
+                run_once([*JOBS[job], *extra, *switch], Path(tmp) / v)
+            for _ in range(args.repeat):
+                for v, switch in VARIANTS.items():
+                    times[v].append(run_once([*JOBS[job], *extra, *switch], Path(tmp) / v))
+            med = {v: (statistics.median(w for w, _ in r), statistics.median(c for _, c in r))
+                   for v, r in times.items()}
+            for v, (wall, cpu) in med.items():
+                print(f"{job:8s} {v:11s} wall {wall:6.2f} s  cpu {cpu:6.2f} s  "
+                      f"({args.repeat} runs, median)")
+            (ws, cs), (wi, ci) = med["supervised"], med["in-process"]
+            print(f"{job:8s} supervised / in-process: x{ws / wi:.3f} wall, x{cs / ci:.3f} cpu")
+    print(f"load average {os.getloadavg()[0]:.2f} at end")
+
+
+if __name__ == "__main__":
+    main()
