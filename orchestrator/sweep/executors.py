@@ -125,17 +125,37 @@ def _mp_context():
     return multiprocessing.get_context("spawn")
 
 
-def _ignore_sigint() -> None:
-    """Workers ignore Ctrl-C (sent to the whole process group): a KeyboardInterrupt must
-    not be raised inside an FMU's Python code; the parent stops the sweep instead. (Only
-    the main thread may set a handler; elsewhere this does nothing.) On Linux a worker
-    dies with its parent (``PR_SET_PDEATHSIG``), and its case's child with it."""
+def _record_signals() -> None:
+    """Workers record SIGINT and SIGTERM (:mod:`orchestrator.interrupt`) instead of acting
+    on them: a terminal's Ctrl-C reaches the whole process group, and a
+    KeyboardInterrupt must not be raised inside an FMU's Python code; the case running
+    stops at its next check (its supervised child is told, and killed if it does not
+    return within ``GRACE``) and comes back "interrupted" with its rows. The parent
+    forwards a signal it gets alone (``kill``) to the workers (:func:`_record_interrupt`).
+    (Only the main thread may set a handler; elsewhere this does nothing.) On Linux a
+    worker dies with its parent (``PR_SET_PDEATHSIG``), and its case's child with it."""
     import signal
     import threading
 
+    from orchestrator import interrupt
+
     if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, interrupt._record)
     _die_with_parent()
+
+
+def _record_interrupt(signum: int) -> int:
+    """In a worker: record ``signum`` as its handler would (the parent's forwarding of
+    a signal to a dask worker); returns the worker's pid."""
+    from orchestrator import interrupt
+
+    interrupt._record(signum, None)
+    return os.getpid()
+
+
+#: seconds between two looks at the interrupt while the sweep waits for its cases
+WAIT = 0.1
 
 
 def _die_with_parent() -> None:
@@ -149,13 +169,13 @@ def _die_with_parent() -> None:
 
 
 def _worker_init(main_pid: int) -> None:
-    """A ``processes`` worker: :func:`_ignore_sigint`, and a thread that ends the worker
+    """A ``processes`` worker: :func:`_record_signals`, and a thread that ends the worker
     within a second of the process that started the sweep (its parent is the forkserver,
     which outlives a SIGKILLed sweep): the case's supervised child dies with it."""
     import threading
     import time
 
-    _ignore_sigint()
+    _record_signals()
 
     def watch():
         while True:
@@ -170,20 +190,20 @@ def _worker_init(main_pid: int) -> None:
     threading.Thread(target=watch, daemon=True, name="gyrobot-parent-watch").start()
 
 
-def _dask_ignore_sigint_plugin():
+def _dask_signals_plugin():
     """A Dask worker plugin that makes every worker process of a local cluster -- also
-    one restarted by its nanny -- ignore SIGINT, as the ``processes`` workers do: without
-    it a terminal's Ctrl-C kills the workers mid-case (inside an FMU's Python) and the
-    sweep waits for results that never come."""
+    one restarted by its nanny -- record SIGINT and SIGTERM, as the ``processes`` workers
+    do (:func:`_record_signals`): without it a terminal's Ctrl-C kills the workers
+    mid-case (inside an FMU's Python) and the sweep waits for results that never come."""
     from distributed.diagnostics.plugin import WorkerPlugin
 
-    class IgnoreSigint(WorkerPlugin):
-        name = "gyrobot-ignore-sigint"
+    class RecordSignals(WorkerPlugin):
+        name = "gyrobot-record-signals"
 
         def setup(self, worker):
-            _ignore_sigint()
+            _record_signals()
 
-    return IgnoreSigint()
+    return RecordSignals()
 
 
 class ProcessExecutor(Executor):
@@ -196,8 +216,10 @@ class ProcessExecutor(Executor):
         self._pool = None
 
     def map_unordered(self, fn, tasks):
-        """See :meth:`Executor.map_unordered` (parameters and results)."""
-        from concurrent.futures import ProcessPoolExecutor, as_completed
+        """See :meth:`Executor.map_unordered` (parameters and results). While it waits it
+        looks at :func:`orchestrator.interrupt.requested` every :data:`WAIT` seconds and
+        forwards a signal this process got to the workers (once)."""
+        from concurrent.futures import ProcessPoolExecutor
 
         tasks = list(tasks)
         if not tasks:
@@ -207,11 +229,23 @@ class ProcessExecutor(Executor):
                                              mp_context=_mp_context(),
                                              initializer=_worker_init,
                                              initargs=(os.getpid(),))
+        from concurrent.futures import FIRST_COMPLETED, wait
+
+        from orchestrator import interrupt
+
         futures = {self._pool.submit(fn, *task): i for i, task in enumerate(tasks)}
+        pending, forwarded = set(futures), False
         try:
-            for fut in as_completed(futures):
-                exc = fut.exception()
-                yield futures[fut], (fut.result() if exc is None else exc)
+            while pending:
+                done, pending = wait(pending, timeout=WAIT, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    exc = fut.exception()
+                    yield futures[fut], (fut.result() if exc is None else exc)
+                if interrupt.requested() is not None and not forwarded:  # a kill of
+                    forwarded = True  # the parent alone: the workers' cases stop too
+                    for proc in list(getattr(self._pool, "_processes", {}).values()):
+                        with contextlib.suppress(Exception):
+                            os.kill(proc.pid, interrupt.requested())
         finally:
             for fut in futures:
                 fut.cancel()
@@ -275,7 +309,7 @@ class DaskExecutor(Executor):
             self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                          dashboard_address=None, silence_logs=logging.ERROR)
             self._client = Client(self._cluster)
-            self._client.register_plugin(_dask_ignore_sigint_plugin())
+            self._client.register_plugin(_dask_signals_plugin())
         self.workers = len(self._client.scheduler_info(n_workers=-1)["workers"]) \
             if scheduler else n
 
@@ -284,22 +318,37 @@ class DaskExecutor(Executor):
         return f"dask ({where}), {self.workers} worker(s)"
 
     def map_unordered(self, fn, tasks):
-        """See :meth:`Executor.map_unordered` (parameters and results)."""
+        """See :meth:`Executor.map_unordered` (parameters and results). A signal this
+        process got (:func:`orchestrator.interrupt.requested`, looked at every
+        :data:`WAIT` seconds) is recorded in every worker (once): their cases stop."""
         from distributed import as_completed
 
         tasks = list(tasks)
         if not tasks:
             return
+        import time
+
+        from orchestrator import interrupt
+
         futures = [self._client.submit(fn, *task, pure=False) for task in tasks]
         index = {f.key: i for i, f in enumerate(futures)}
+        left, forwarded = as_completed(futures), False
         try:
-            for fut in as_completed(futures):
-                # a failed task (a lost worker, an exception): its exception, never the
-                # (type, exception, traceback) tuple as_completed(with_results) gives
-                if fut.status == "finished":
-                    yield index[fut.key], fut.result()
-                else:
-                    yield index[fut.key], _task_error(fut)
+            while not left.is_empty():
+                batch = left.next_batch(block=False)
+                for fut in batch:
+                    # a failed task (a lost worker, an exception): its exception, never
+                    # the (type, exception, traceback) tuple as_completed(with_results) gives
+                    if fut.status == "finished":
+                        yield index[fut.key], fut.result()
+                    else:
+                        yield index[fut.key], _task_error(fut)
+                if interrupt.requested() is not None and not forwarded:
+                    forwarded = True  # every worker records it: its case stops
+                    with contextlib.suppress(Exception):
+                        self._client.run(_record_interrupt, interrupt.requested())
+                if not batch:
+                    time.sleep(WAIT)
         finally:
             self._client.cancel([f for f in futures if not f.done()])
 

@@ -90,23 +90,26 @@ def test_cli_executor_options(loop_file, tmp_path, capsys):
     assert issubclass(SerialExecutor, Executor)
 
 
-def test_workers_of_both_parallel_executors_ignore_sigint():
+def test_workers_of_both_parallel_executors_record_signals():
     """A terminal's Ctrl-C goes to the whole process group: the workers of `processes`
-    and of dask's local cluster must ignore it (the parent stops the sweep; a
-    KeyboardInterrupt inside an FMU's Python would be fatal). The end-to-end check, Ctrl-C
-    then --resume: tests/acceptance/test_errors.py."""
+    and of dask's local cluster record SIGINT and SIGTERM (orchestrator.interrupt) instead
+    of acting on them (a KeyboardInterrupt inside an FMU's Python would be fatal); the
+    case running then stops at its next check. The end-to-end checks:
+    tests/robust/test_signals.py, tests/acceptance/test_errors.py."""
     import signal
 
+    from orchestrator.interrupt import _record
     from orchestrator.sweep.executors import DaskExecutor, ProcessExecutor
 
+    both = [(signal.SIGINT,), (signal.SIGTERM,)]
     with ProcessExecutor(workers=1) as ex:
-        (_, handler), = ex.map_unordered(signal.getsignal, [(signal.SIGINT,)])
-    assert handler == signal.SIG_IGN
+        handlers = dict(ex.map_unordered(signal.getsignal, both))
+    assert handlers == {0: _record, 1: _record}
     with DaskExecutor(workers=1) as ex:
         handlers = ex._client.run(signal.getsignal, signal.SIGINT)
-        (_, in_task), = ex.map_unordered(signal.getsignal, [(signal.SIGINT,)])
-    assert list(handlers.values()) == [signal.SIG_IGN]
-    assert in_task == signal.SIG_IGN
+        in_task = dict(ex.map_unordered(signal.getsignal, both))
+    assert list(handlers.values()) == [_record]
+    assert in_task == {0: _record, 1: _record}
 
 
 def test_a_warmed_up_pool_starts_its_workers_before_the_first_task():

@@ -9,7 +9,8 @@
  *       4 hang in doStep, 5 hang in fmi2Terminate, 6 hang in fmi2FreeInstance,
  *       7 segfault in fmi2FreeInstance (after a complete run), 8 flood the log
  *       (a 1 MiB message per step from `at` on), 9 segfault in fmi2Terminate,
- *       10 hang in fmi2ExitInitializationMode.
+ *       10 hang in fmi2ExitInitializationMode, 11 busy in doStep (a loop that burns
+ *       the CPU and never returns).
  * A hang is a sleep loop: it ignores the signals that Python only records.
  */
 #include <signal.h>
@@ -31,6 +32,13 @@ static void hang(void)
 {
     for (;;)
         sleep(1);
+}
+
+static void busy(void)
+{
+    volatile unsigned long n = 0;
+    for (;;)
+        n++;
 }
 
 static void crash(void)
@@ -172,6 +180,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
         case 2: abort();
         case 3: exit(0);
         case 4: hang(); break;
+        case 11: busy(); break;
         case 8: {
             static char msg[1 << 20];
             memset(msg, 'x', sizeof msg - 1);

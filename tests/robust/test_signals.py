@@ -1,0 +1,170 @@
+"""Ctrl-C and SIGTERM take effect within about 1 s whatever an FMU is doing (issue 14):
+a single run and a sweep on each executor, with an FMU that hangs in doStep (a sleep
+loop) or is busy in it (a loop burning the CPU); SIGINT goes to the process group (as a
+terminal's Ctrl-C), SIGTERM to gyrobot alone (as ``kill``). Each asserts the exit code
+(130 / 143), the message, the rows kept, that no process of gyrobot's survives, and that
+gyrobot ended within :data:`BOUND` seconds of the signal (a functional bound on a loaded
+machine, not a benchmark: benchmarks/bench_interrupt.py measures the latency; dask:
+:data:`DASK_BOUND`). Also: no
+worker or child of a dask sweep outlives a SIGKILLed gyrobot."""
+
+from __future__ import annotations
+
+import glob
+import os
+import signal
+import subprocess
+import textwrap
+import time
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from tests.robust.conftest import MODES
+from tests.robust.test_isolation import GYROBOT, _alive
+
+#: seconds from the signal to gyrobot's end (GRACE 0.5 s, then the files are written)
+BOUND = 5.0
+#: the same for dask: its local cluster's close takes 2-4 s more on a loaded machine
+DASK_BOUND = 10.0
+CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+
+def _kids(pid: int) -> list[int]:
+    """The children of every thread of ``pid`` (dask's nannies start their workers from
+    a thread of their own)."""
+    out = []
+    for task in glob.glob(f"/proc/{pid}/task/*/children"):
+        try:
+            with open(task) as f:
+                out += [int(x) for x in f.read().split()]
+        except OSError:
+            pass
+    return out
+
+
+def tree(pid: int) -> list[int]:
+    """Every descendant of ``pid`` (depth first)."""
+    out = []
+    for kid in _kids(pid):
+        out += [kid, *tree(kid)]
+    return out
+
+
+def _faulty_child(proc, partial, deadline: float = 90.0) -> list[int]:
+    """gyrobot's process tree once its supervised child runs the FMU's fault: the rows
+    before it (t < 0.35 s) are in the ``partial`` file (written from 1 s on), then 0.5 s
+    more."""
+    end = time.monotonic() + deadline
+    while time.monotonic() < end and proc.poll() is None:
+        if partial.exists():
+            time.sleep(0.5)
+            return tree(proc.pid)
+        time.sleep(0.05)
+    raise AssertionError(f"gyrobot never wrote {partial} (exit code {proc.poll()}): "
+                         f"{proc.stderr.read()[-3000:] if proc.stderr else ''}")
+
+
+def _signal_and_wait(cmd, cwd, signum, partial):
+    """Start ``cmd``, wait for its faulty child, send ``signum``: ``(code, seconds,
+    stderr, the tree before the signal)``."""
+    proc = subprocess.Popen(cmd, cwd=cwd, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        found = _faulty_child(proc, partial)
+        t = time.monotonic()
+        if signum == signal.SIGINT:
+            os.killpg(proc.pid, signum)  # Ctrl-C: the terminal signals the whole group
+        else:
+            proc.send_signal(signum)
+        code = proc.wait(timeout=60)
+        took = time.monotonic() - t
+        err = proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    deadline = time.monotonic() + 3
+    while any(_alive(p) for p in found) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert [p for p in found if _alive(p)] == [], "a process of gyrobot's survived"
+    return code, took, err, found
+
+
+@pytest.mark.parametrize("mode", ["hang_step", "busy_step"])
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_single_run_stops_within_the_bound(faulty_system, tmp_path, mode, signum):
+    path = faulty_system(mode, stop=10.0)
+    code, took, err, _ = _signal_and_wait(
+        [*GYROBOT, "run", str(path), "--out", "out", "-q", "--step-timeout", "0"],
+        tmp_path, signum, tmp_path / "out" / "faulty.partial.arrows")
+    assert code == CODES[signum], err
+    assert took < BOUND, took
+    name = signal.Signals(signum).name
+    assert f"error: {path}: interrupted by {name} at t=0.35 s: robot: fmi2DoStep at " \
+           f"t=0.35 s did not return within 0.5 s of the interrupt" in err, err
+    table = pq.read_table(tmp_path / "out" / "faulty.parquet")
+    np.testing.assert_allclose(table.column("time").to_numpy(), 0.05 * np.arange(8),
+                               atol=1e-12)  # the rows before the fault, written
+    assert not (tmp_path / "out" / "faulty.partial.arrows").exists()
+
+
+def _sweep(faulty_system, tmp_path, mode):
+    system = faulty_system("none", stop=10.0)
+    path = tmp_path / "exp.yaml"
+    path.write_text(textwrap.dedent(f"""\
+        name: stopped
+        system: {system}
+        set: {{simulation.step_timeout: 0}}
+        cases:
+          - name: stuck
+            set: {{robot.mode: {MODES[mode]}}}
+        """))
+    return path
+
+
+@pytest.mark.parametrize(("executor", "mode", "signum"), [
+    ("serial", "hang_step", signal.SIGINT), ("serial", "busy_step", signal.SIGTERM),
+    ("processes", "hang_step", signal.SIGTERM), ("processes", "busy_step", signal.SIGINT),
+    ("dask", "hang_step", signal.SIGINT), ("dask", "busy_step", signal.SIGTERM),
+])
+def test_a_sweep_stops_within_the_bound(faulty_system, tmp_path, executor, mode, signum):
+    path = _sweep(faulty_system, tmp_path, mode)
+    code, took, err, found = _signal_and_wait(
+        [*GYROBOT, "run", str(path), "--out", "out", "-q", "--executor", executor,
+         "--workers", "1"], tmp_path, signum, tmp_path / "out" / "cases" / "stuck.partial.arrows")
+    assert code == CODES[signum], err
+    assert took < (DASK_BOUND if executor == "dask" else BOUND), (took, err)
+    name = signal.Signals(signum).name
+    assert (f"error: {path}: interrupted: 1 of 1 case(s) recorded (case stuck: interrupted "
+            f"by {name} at t=0.35 s: robot: fmi2DoStep at t=0.35 s did not return within "
+            f"0.5 s of the interrupt; the process was killed; the rows recorded up to then "
+            f"are kept), 0 not run; their summary and 6 files are in {tmp_path / 'out'} "
+            f"(--resume runs the rest)") in err, err
+    summary = pq.read_table(tmp_path / "out" / "summary.parquet").to_pylist()
+    assert [(r["case"], r["status"]) for r in summary] == [("stuck", "interrupted")]
+    rows = pq.read_table(tmp_path / "out" / "timeseries" / "case=stuck" / "part-0.parquet")
+    np.testing.assert_allclose(rows.column("time").to_numpy(), 0.05 * np.arange(8),
+                               atol=1e-12)
+    if executor != "serial":
+        assert len(found) >= 3, found  # workers (and dask's nanny) were there, and are gone
+
+
+def test_no_dask_worker_or_child_outlives_a_sigkilled_sweep(faulty_system, tmp_path):
+    path = _sweep(faulty_system, tmp_path, "hang_step")
+    proc = subprocess.Popen([*GYROBOT, "run", str(path), "--out", "out", "-q", "--executor",
+                             "dask", "--workers", "1"], cwd=tmp_path,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        found = _faulty_child(proc, tmp_path / "out" / "cases" / "stuck.partial.arrows")
+        proc.kill()
+        proc.wait()
+        deadline = time.monotonic() + 5
+        while any(_alive(p) for p in found) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert len(found) >= 3 and [p for p in found if _alive(p)] == [], found
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
