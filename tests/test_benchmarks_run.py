@@ -57,3 +57,19 @@ def test_bench_step_control_prints_every_figure(tmp_path):
     assert "variable tol=0.1" in out and "(python loop)" in out, out
     assert (tmp_path / "wp.png").stat().st_size > 0
     assert (tmp_path / "wp.csv").read_text().startswith("kind,parameter,wall_s,pose_error")
+
+
+@pytest.mark.slow
+def test_bench_supervision_prints_every_figure():
+    out = _run("bench_supervision.py", "--repeat", "1", "--job", "1-step")
+    for line in ("1-step   supervised  wall", "1-step   in-process  wall",
+                 "1-step   supervised / in-process: x", "load average"):
+        assert line in out, (line, out)
+
+
+@pytest.mark.slow
+def test_bench_interrupt_prints_every_figure():
+    out = _run("bench_interrupt.py", "--repeat", "1")
+    for name in ("single/hang", "single/busy", "single/stepping", "serial/hang",
+                 "processes/hang"):
+        assert f"{name:16s} SIGTERM -> exit: median " in out, (name, out)
