@@ -54,3 +54,18 @@ def test_foreign_ssd_defaults_to_libcosim_scheme(circle_ssp, tmp_path):
         v.causality == "output" and v.type in ("Real", "Integer", "Boolean")
         for c in system.components.values() for v in c.model.variables.values())
     assert np.isclose(system.stop, 0.05)
+
+
+@pytest.mark.parametrize("name", ["../x", "a/b", "/abs"])
+def test_a_component_name_that_is_a_path_is_refused(name, circle_ssp, tmp_path):
+    """An SSD's component names become instance names, checked as the YAML's are
+    (identifiers: never a path; docs/errors.md, "Hostile input")."""
+
+    def rename(root):
+        root.find(".//ssd:Component", NS).set("name", name)
+
+    ssd = _edited(circle_ssp, tmp_path, rename)
+    with pytest.raises(ConfigError) as info:
+        load_system(ssd)
+    assert any(f"should match pattern '^[A-Za-z_][A-Za-z0-9_]*$' (got {name!r})" in m
+               for _, m in info.value.problems), info.value.problems
