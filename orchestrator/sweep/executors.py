@@ -154,6 +154,13 @@ def _record_interrupt(signum: int) -> int:
     return os.getpid()
 
 
+def _clear_interrupt() -> None:
+    """In a worker: forget a recorded signal (after the sweep it stopped)."""
+    from orchestrator import interrupt
+
+    interrupt.clear()
+
+
 #: seconds between two looks at the interrupt while the sweep waits for its cases
 WAIT = 0.1
 
@@ -351,6 +358,9 @@ class DaskExecutor(Executor):
                     time.sleep(WAIT)
         finally:
             self._client.cancel([f for f in futures if not f.done()])
+            if forwarded:  # a cluster's workers outlive this sweep (--scheduler): the
+                with contextlib.suppress(Exception):  # next sweep's cases must run
+                    self._client.run(_clear_interrupt)
 
     def close(self):
         with contextlib.suppress(Exception):

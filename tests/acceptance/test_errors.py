@@ -48,7 +48,12 @@ def cli(capsys, *args):
 
 
 def files_under(folder: Path) -> list[str]:
-    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
+    """The files under ``folder``, but for an output folder's manifest (what gyrobot
+    wrote there: tests/robust/test_manifest.py)."""
+    from orchestrator.results.manifest import MANIFEST
+
+    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")
+                  if p.is_file() and p.name != MANIFEST)
 
 
 def assert_no_temp_files(folder: Path) -> None:
