@@ -306,7 +306,7 @@ def test_cli_writes_every_output_and_exits_1_on_a_failed_case(exp_dir, tmp_path,
     err = capsys.readouterr().err
     assert "error: case bad_mass failed" in err and "m=-1.0" in err
     names = sorted(p.relative_to(out).as_posix() for p in out.rglob("*"))
-    assert names == ["cases", "cases/bad_mass.parquet", "cases/fl_fast.parquet",
+    assert names == [".gyrobot-manifest.jsonl", "cases", "cases/bad_mass.parquet", "cases/fl_fast.parquet",
                      "cases/fl_slow.parquet", "comparison.csv", "comparison.md",
                      "summary.csv", "summary.md", "summary.meta.json", "summary.parquet",
                      "summary_parts", "summary_parts/bad_mass.parquet",
@@ -358,7 +358,8 @@ def test_system_file_with_metrics_is_a_one_case_experiment(fixture_fmu, tmp_path
     plain = tmp_path / "plain.yaml"
     plain.write_text(yaml.safe_dump(loop_system(fixture_fmu)))
     assert main(["run", str(plain), "--out", str(tmp_path / "plain"), "--quiet"]) == 0
-    assert [p.name for p in (tmp_path / "plain").iterdir()] == ["loop.parquet"]
+    assert sorted(p.name for p in (tmp_path / "plain").iterdir()) == [
+        ".gyrobot-manifest.jsonl", "loop.parquet"]  # the result, and what gyrobot wrote
 
 
 def test_plots_are_called_and_a_broken_plot_is_reported(fixture_fmu, tmp_path, monkeypatch):
