@@ -306,7 +306,8 @@ def test_cli_writes_every_output_and_exits_1_on_a_failed_case(exp_dir, tmp_path,
     err = capsys.readouterr().err
     assert "error: case bad_mass failed" in err and "m=-1.0" in err
     names = sorted(p.relative_to(out).as_posix() for p in out.rglob("*"))
-    assert names == [".gyrobot-manifest.jsonl", "cases", "cases/bad_mass.parquet", "cases/fl_fast.parquet",
+    assert names == [".gyrobot-manifest.jsonl", "cases", "cases/bad_mass.parquet",
+                     "cases/fl_fast.parquet",
                      "cases/fl_slow.parquet", "comparison.csv", "comparison.md",
                      "summary.csv", "summary.md", "summary.meta.json", "summary.parquet",
                      "summary_parts", "summary_parts/bad_mass.parquet",
