@@ -41,11 +41,21 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+#: each job's arguments, with ``{experiments}`` the experiments folder of the gyrobot run
 JOBS = {
-    "1-step": ["run", str(ROOT / "experiments" / "closed_loop_circle.yaml"),
+    "1-step": ["run", "{experiments}/closed_loop_circle.yaml",
                "--set", "simulation.stop=0.001", "--set", "record.interval=0.001"],
-    "table1": ["run", str(ROOT / "experiments" / "paper_table1.yaml")],
+    "table1": ["run", "{experiments}/paper_table1.yaml"],
 }
+
+
+def job_args(exe: str, job: str) -> list[str]:
+    """The arguments of ``job`` for the executable ``exe``: the experiments of the checkout
+    it belongs to (``<checkout>/.venv/bin/gyrobot``), so that an older gyrobot runs its own
+    experiment files; else this checkout's."""
+    own = Path(exe).absolute().parents[2] / "experiments"
+    folder = own if own.is_dir() else ROOT / "experiments"
+    return [a.replace("{experiments}", str(folder)) for a in JOBS[job]]
 
 
 #: the environment of the timed processes: this one's, with Python's bytecode cache on
@@ -113,6 +123,7 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     exes = dict(g.split("=", 1) for g in (args.gyrobot or
                                          [f"now={ROOT / '.venv' / 'bin' / 'gyrobot'}"]))
+    exes = {label: str(Path(exe).absolute()) for label, exe in exes.items()}  # cwd: a temp
     jobs = args.job or list(JOBS)
     reaper = become_subreaper()
     print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at start; "
@@ -121,10 +132,10 @@ def main(argv=None) -> None:
         for job in jobs:
             times = {label: [] for label in exes}
             for label, exe in exes.items():  # warm-up: builds, caches, page cache
-                run_once(exe, JOBS[job], Path(tmp) / label)
+                run_once(exe, job_args(exe, job), Path(tmp) / label)
             for _ in range(args.repeat):
                 for label, exe in exes.items():
-                    times[label].append(run_once(exe, JOBS[job], Path(tmp) / label))
+                    times[label].append(run_once(exe, job_args(exe, job), Path(tmp) / label))
             first = None
             for label, runs in times.items():
                 wall, cpu, tree = (statistics.median(r[k] for r in runs) for k in range(3))

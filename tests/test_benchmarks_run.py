@@ -102,3 +102,19 @@ def test_bench_plot_cpu_prints_every_group(tmp_path):
                "--group", "controls", "--repeat", "1", "--set", "simulation.stop=0.2")
     assert "table1,path                    cpu" in out and "2 file(s); 1 runs" in out, out
     assert "controls                       cpu" in out and "1 file(s); 1 runs" in out, out
+
+
+@pytest.mark.slow
+def test_bench_supervision_prints_every_figure():
+    out = _run("bench_supervision.py", "--repeat", "1", "--job", "1-step")
+    for line in ("1-step   supervised  wall", "1-step   in-process  wall",
+                 "1-step   supervised / in-process: x", "load average"):
+        assert line in out, (line, out)
+
+
+@pytest.mark.slow
+def test_bench_interrupt_prints_every_figure():
+    out = _run("bench_interrupt.py", "--repeat", "1")
+    for name in ("single/hang", "single/busy", "single/stepping", "serial/hang",
+                 "processes/hang"):
+        assert f"{name:16s} SIGTERM -> exit: median " in out, (name, out)
