@@ -64,7 +64,8 @@ def pytest_collection_modifyitems(session, config, items):
     parametrized with the executor "dask" (``request.getfixturevalue("dask_cluster")``)."""
     def uses(it):
         params = getattr(getattr(it, "callspec", None), "params", {})
-        return "dask_cluster" in getattr(it, "fixturenames", ()) or "dask" in params.values()
+        return "dask_cluster" in getattr(it, "fixturenames", ()) or any(
+            isinstance(v, str) and v == "dask" for v in params.values())
 
     users = [it.nodeid for it in items if uses(it)]
     _DASK["last"] = users[-1] if users else None
