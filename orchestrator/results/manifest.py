@@ -114,10 +114,11 @@ class Manifest:
             except OSError:
                 continue
             state = _stat_entry(st)
-            runs = [s.get("run") for s in self._files.get(rel, ())
+            same = [s for s in self._files.get(rel, ())
                     if {k: s.get(k) for k in state} == state]
-            if runs:
-                files[rel] = [{**state, "run": runs[-1]}]
+            if same:  # its kind kept: a killed run's temporary stays a leftover
+                kind = {"kind": same[-1]["kind"]} if "kind" in same[-1] else {}
+                files[rel] = [{**state, "run": same[-1].get("run"), **kind}]
             elif rel in self._names:  # written while a run ran: its state now
                 files[rel] = [{**state, "run": self.run, "kind": self._names[rel]}]
         self._files, self._names = files, {}

@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import secrets
 import tempfile
 from pathlib import Path
 
@@ -27,13 +28,6 @@ PANDAS_ATTRS = b"PANDAS_ATTRS"
 #: encoding): a 10 001-row case of 32 columns took 0.062 s to write with it, 0.023 s
 #: without, and its file is 15 % smaller (docs/benchmarks.md, "What a user waits for")
 DICTIONARY = False
-
-
-def _umask() -> int:
-    """The process's umask (read by setting it and setting it back)."""
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
 
 
 @contextlib.contextmanager
@@ -71,10 +65,8 @@ def atomic_file(path, mode="wb"):
     path = Path(path)
     manifest.check_replaceable(path)  # a file gyrobot did not write is never replaced
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = _listed_temporary(path, manifest)
     try:
-        manifest.expect(tmp, "tmp")  # a kill from here on leaves a listed temporary
-        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes it 0600: the umask's, as open()
         with os.fdopen(fd, mode) as f:
             yield f
             f.flush()
@@ -85,6 +77,21 @@ def atomic_file(path, mode="wb"):
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+def _listed_temporary(path: Path, manifest) -> tuple[int, str]:
+    """A new temporary file ``.<name>.<random>.tmp`` beside ``path``, listed in the
+    folder's manifest *before* it is created (so a kill at any moment leaves no unlisted
+    temporary), with the umask's permissions (``os.open`` with 0666, as ``open()``).
+    Returns its descriptor (open for reading and writing) and its path."""
+    for _ in range(100):
+        tmp = str(path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp")
+        manifest.expect(tmp, "tmp")
+        try:
+            return os.open(tmp, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o666), tmp
+        except FileExistsError:  # another file has that name: not ours, try the next
+            manifest.forget(tmp)
+    raise FileExistsError(f"no free temporary name beside {path}")
 
 
 def metadata_json(meta) -> str:

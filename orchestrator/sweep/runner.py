@@ -424,8 +424,8 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
                                             exp.description, metadata=result.metadata,
                                             notes=summary_notes(exp, result.warnings),
                                             comparison_notes=comparison_notes(exp))
-            if plots and exp.plots:  # on the executor's idle workers, if it has them
-                _plot(result, out / "plots", ex if isinstance(ex, Executor) else None)
+            if plots and exp.plots:
+                _plot(result, out / "plots")
     finally:
         if own and isinstance(ex, Executor):
             ex.close()
@@ -461,42 +461,24 @@ def _prepared(exp, out, fmt, resume, retry_failed):
 
 def draw_plot(name: str, result: ExperimentResult, folder) -> list[str]:
     """Draw the plot ``name`` of :data:`orchestrator.results.plots.PLOTS` from ``result``
-    into ``folder``: the files written. A task of :func:`_plot`, in a worker or here."""
+    into ``folder``: the files written."""
     from orchestrator.results.plots import PLOTS
 
     return [str(p) for p in PLOTS[name](result, Path(folder))]
 
 
-def _plot(result: ExperimentResult, folder: Path, executor=None) -> None:
-    """Draw the experiment's plots into ``folder``, adding their files to
-    ``result.paths`` (in the order of ``plots:``) and a plot that raised to
-    ``result.plot_errors``.
-
-    On a ``processes`` executor of two or more workers the plots are drawn in its workers
-    at once (they are idle after the last case; each plot reads the stored runs it needs);
-    else, or for a plot the pool could not run (a broken pool), in this process, one
-    after the other."""
-    from concurrent.futures import BrokenExecutor
-
-    from orchestrator.sweep.executors import ProcessExecutor
-
+def _plot(result: ExperimentResult, folder: Path) -> None:
+    """Draw the experiment's plots into ``folder``, one after the other, adding their
+    files to ``result.paths`` (in the order of ``plots:``) and a plot that raised to
+    ``result.plot_errors``. (Drawing them in a ``processes`` pool's idle workers was
+    tried and taken back: no sitting showed it buy 2 % of the main job, and the workers
+    wrote outside the output folder's manifest; docs/benchmarks.md.)"""
     folder.mkdir(parents=True, exist_ok=True)
     names = result.experiment.plots
     logging.getLogger("gyrobot.sweep").info(  # a second or more: say so (cli shows it)
         "drawing %d plot(s) into %s: %s ...", len(names), folder, ", ".join(names))
-    tasks = [(name, result, folder) for name in names]
-    drawn = {}
-    if isinstance(executor, ProcessExecutor) and executor.workers > 1 and len(tasks) > 1:
-        with contextlib.suppress(BrokenExecutor, OSError):  # a broken pool: drawn here
-            drawn = dict(executor.map_unordered(draw_plot, tasks))
-    for i, name in enumerate(names):
-        got = drawn.get(i)
-        if got is None or isinstance(got, BrokenExecutor):
-            try:
-                got = draw_plot(*tasks[i])
-            except Exception as exc:  # a broken plot must not lose the results written
-                got = exc
-        if isinstance(got, BaseException):
-            result.plot_errors.append(f"{name}: {type(got).__name__}: {got}")
-        else:
-            result.paths += [Path(p) for p in got]
+    for name in names:
+        try:
+            result.paths += [Path(p) for p in draw_plot(name, result, folder)]
+        except Exception as exc:  # a broken plot must not lose the results written
+            result.plot_errors.append(f"{name}: {type(exc).__name__}: {exc}")

@@ -141,3 +141,22 @@ def test_a_torn_last_line_and_files_that_are_gone(tmp_path):
     assert m.remove(tmp_path / "c.txt") is False and (tmp_path / "c.txt").exists()
     assert m.remove(tmp_path / "a.txt") is True and not (tmp_path / "a.txt").exists()
     assert m.rel(tmp_path.parent / "x") is None and m.rel(tmp_path / MANIFEST) is None
+
+
+def test_a_killed_runs_temporary_stays_a_leftover_through_several_compactions(tmp_path):
+    """A temporary listed by a killed run is still a leftover after the folder's manifest
+    is opened (compacted) twice more: compaction kept the file but dropped its kind, so a
+    resume that opened the folder twice left the half-written file behind."""
+    from orchestrator.results.manifest import open_manifest
+
+    m = open_manifest(tmp_path, "killed")
+    tmp = tmp_path / ".part-0.parquet.abc.tmp"
+    m.expect(tmp, "tmp")
+    tmp.write_bytes(b"half a file")
+    done = tmp_path / "done.parquet"
+    m.expect(done)
+    done.write_bytes(b"whole")
+    open_manifest(tmp_path, "second")
+    third = open_manifest(tmp_path, "third")
+    assert third.leftovers() == [tmp]
+    assert third.owns(done) and third.remove(tmp) and not tmp.exists()

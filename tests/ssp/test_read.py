@@ -64,8 +64,14 @@ def test_a_component_name_that_is_a_path_is_refused(name, circle_ssp, tmp_path):
     """An SSD's component names become instance names, checked as the YAML's are
     (identifiers: never a path; docs/errors.md, "Hostile input")."""
 
-    def rename(root):
-        root.find(".//ssd:Component", NS).set("name", name)
+    def rename(root):  # the component and the connections that name it
+        comp = root.find(".//ssd:Component", NS)
+        old = comp.get("name")
+        comp.set("name", name)
+        for c in root.iter(f"{{{NS['ssd']}}}Connection"):
+            for end in ("startElement", "endElement"):
+                if c.get(end) == old:
+                    c.set(end, name)
 
     ssd = _edited(circle_ssp, tmp_path, rename)
     with pytest.raises(ConfigError) as info:

@@ -1,12 +1,11 @@
-"""An experiment's plots on a ``processes`` pool (issue 17): drawn by the pool's workers
-(idle after the last case), the same files byte for byte as drawn in this process one after
-the other; a plot that raises in a worker is reported with the same words as here; a
-broken pool draws them here; the plots' inputs: a stored run's frame carries no attrs
-(its metadata is the run's ``metadata``), and the run goes to a worker without the runs
+"""An experiment's plots and their inputs (issue 17): drawn in this process after the
+cases on every executor, the same files byte for byte from a serial run and from a
+``processes`` pool; a plot that cannot be written (a file in its place that gyrobot did not
+write) is reported and the rest drawn, with the same words on both; a stored run's frame
+carries no attrs (its metadata is the run's ``metadata``) and travels without the runs
 already read."""
 
 import pickle
-from concurrent.futures.process import BrokenProcessPool
 
 import pytest
 
@@ -22,27 +21,6 @@ def _experiment(loop_file):
     return load_experiment(mass_experiment(loop_file, samples=2, stop=0.1, plots=PLOTS))
 
 
-class Recording(ProcessExecutor):
-    """A ``processes`` pool that records the functions it is given."""
-
-    def __init__(self, workers):
-        super().__init__(workers)
-        self.calls = []
-
-    def map_unordered(self, fn, tasks):
-        self.calls.append(fn.__name__)
-        return super().map_unordered(fn, tasks)
-
-
-class Broken(ProcessExecutor):
-    """A pool that breaks once the cases are run (a worker killed by the system)."""
-
-    def map_unordered(self, fn, tasks):
-        if fn.__name__ == "draw_plot":
-            raise BrokenProcessPool("a worker died")
-        return super().map_unordered(fn, tasks)
-
-
 def _pngs(res):
     """The PNGs drawn, by name (an SVG carries the time it was drawn)."""
     return {p.name: p.read_bytes() for p in res.paths if p.suffix == ".png"}
@@ -55,16 +33,17 @@ def here(loop_file, tmp_path_factory):
                           executor="serial")
 
 
-def test_the_workers_draw_the_same_files_as_this_process(loop_file, tmp_path, here):
+def test_a_pool_draws_the_same_files_as_a_serial_run(loop_file, tmp_path, here):
     assert here.ok and not here.plot_errors
     drawn = _pngs(here)
     assert sorted(drawn) == ["controls.png", "montecarlo.png", "path.png"]
-    with Recording(2) as ex:
+    with ProcessExecutor(2) as ex:
         res = run_experiment(_experiment(loop_file), out_dir=tmp_path, executor=ex)
-    assert ex.calls == ["run_case", "draw_plot"]  # the cases, then the plots, on the pool
     assert res.ok and not res.plot_errors
-    assert [p.relative_to(tmp_path) for p in res.paths] == \
-        [p.relative_to(_root(here)) for p in here.paths]  # the same files, in order
+    assert sorted(p.relative_to(tmp_path) for p in res.paths) == \
+        sorted(p.relative_to(_root(here)) for p in here.paths)  # the same files
+    assert [p.name for p in res.paths if p.parent.name == "plots"] == \
+        [p.name for p in here.paths if p.parent.name == "plots"]  # plots in plots: order
     assert _pngs(res) == drawn
 
 
@@ -73,18 +52,11 @@ def _root(res):
     return next(p.parent for p in res.paths if p.name == "summary.csv")
 
 
-def test_a_broken_pool_draws_the_plots_here(loop_file, tmp_path, here):
-    with Broken(2) as ex:
-        res = run_experiment(_experiment(loop_file), out_dir=tmp_path, executor=ex)
-    assert res.ok and not res.plot_errors
-    assert _pngs(res) == _pngs(here)
-
-
-def test_a_plot_failing_in_a_worker_is_reported_as_here(loop_file, tmp_path):
+def test_a_plot_that_cannot_be_written_is_reported_and_the_rest_drawn(loop_file, tmp_path):
     errors = {}
     for name, executor in (("serial", "serial"), ("processes", ProcessExecutor(2))):
         out = tmp_path / name
-        (out / "plots" / "path.png").mkdir(parents=True)  # savefig cannot write it
+        (out / "plots" / "path.png").mkdir(parents=True)  # not gyrobot's: never replaced
         res = run_experiment(_experiment(loop_file), out_dir=out, executor=executor)
         if name == "processes":
             executor.close()
@@ -92,7 +64,8 @@ def test_a_plot_failing_in_a_worker_is_reported_as_here(loop_file, tmp_path):
         assert {p.name for p in res.paths if p.parent.name == "plots"} == \
             {"controls.png", "montecarlo.png", "montecarlo.svg"}
         errors[name] = res.plot_errors[0].replace(str(out), "OUT")
-    assert errors["serial"].startswith("path: IsADirectoryError: ")
+    assert errors["serial"].startswith("path: OutputError: refusing to replace 1 file(s) in "
+                                       "OUT that gyrobot did not write"), errors["serial"]
     assert errors["processes"] == errors["serial"]
 
 
