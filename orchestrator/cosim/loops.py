@@ -153,43 +153,43 @@ class LoopSolver:
         """
         t = p.time(k)
         states = [sp.slave.get_state() for sp in self.members]
+
+        def evaluate(u, it):  # rolled back before every evaluation but the first
+            if it > 1:
+                for sp, st in zip(self.members, states, strict=True):
+                    sp.slave.set_state(st)
+            return self._stepped(p, u, t, k, step)
+
         try:
-            u = p.real_store[self._src]
-            w, r_prev = 1.0, None
-            for it in range(1, self.max_iterations + 1):
-                if it > 1:
-                    for sp, st in zip(self.members, states, strict=True):
-                        sp.slave.set_state(st)
-                g = self._stepped(p, u, t, k, step)
-                r = g - u
-                if not np.all(np.isfinite(r)):
-                    break
-                if np.all(np.abs(r) <= self.tolerance * (1.0 + np.abs(g))):
-                    return self._solved(it)
-                w, r_prev, u = self._next(w, r, r_prev, u)
-            raise self._not_converged(it, r, t)
+            return self._iterate(p, evaluate, t)
         finally:
             for sp, st in zip(self.members, states, strict=True):
                 sp.slave.free_state(st)
 
-    def _solved(self, it: int) -> int:
-        self.solves += 1
-        self.iterations += it
-        self.most = max(self.most, it)
-        return it
-
-    def _next(self, w, r, r_prev, u):
-        """The next relaxation weight (Aitken), residual memory and iterate."""
-        if self.aitken and r_prev is not None:
-            dr = r - r_prev
-            den = float(dr @ dr)
-            if den > 0.0:
-                w = -w * float(r_prev @ dr) / den
-        return w, r, u + w * r
-
-    def _not_converged(self, it, r, t) -> RunFailedError:
+    def _iterate(self, p, evaluate, t: float) -> int:
+        """The fixed-point iteration of the module docstring from the tear inputs'
+        sources, ``G(u)`` being ``evaluate(u, it)`` (``it`` = 1, 2, ...): the iterations it
+        took, or :class:`RunFailedError` at ``t`` [s] after ``max_iterations``."""
+        u = p.real_store[self._src]
+        w, r_prev = 1.0, None
+        for it in range(1, self.max_iterations + 1):
+            g = evaluate(u, it)
+            r = g - u
+            if not np.all(np.isfinite(r)):
+                break
+            if np.all(np.abs(r) <= self.tolerance * (1.0 + np.abs(g))):
+                self.solves += 1
+                self.iterations += it
+                self.most = max(self.most, it)
+                return it
+            if self.aitken and r_prev is not None:  # Aitken's relaxation weight
+                dr = r - r_prev
+                den = float(dr @ dr)
+                if den > 0.0:
+                    w = -w * float(r_prev @ dr) / den
+            u, r_prev = u + w * r, r
         worst = int(np.argmax(np.abs(r))) if np.all(np.isfinite(r)) else 0
-        return RunFailedError(Failure(
+        raise RunFailedError(Failure(
             "master", LOOP_CALL, t, NOT_CONVERGED,
             f"the loop of {', '.join(self.names)} did not converge in {it} iterations: "
             f"residual max |G(u) - u| = {float(np.max(np.abs(r))):.3g} at {self.names[worst]} "
@@ -217,17 +217,7 @@ class LoopSolver:
             Not converged after ``max_iterations`` (instance "master", call
             :data:`LOOP_CALL`, the loop's inputs and the residual), or a call failed.
         """
-        u = p.real_store[self._src]
-        w, r_prev = 1.0, None
-        for it in range(1, self.max_iterations + 1):
-            g = self._apply(p, u, t)
-            r = g - u
-            if not np.all(np.isfinite(r)):
-                break
-            if np.all(np.abs(r) <= self.tolerance * (1.0 + np.abs(g))):
-                return self._solved(it)
-            w, r_prev, u = self._next(w, r, r_prev, u)
-        raise self._not_converged(it, r, t)
+        return self._iterate(p, lambda u, _it: self._apply(p, u, t), t)
 
     def stats(self) -> dict:
         """The metadata entry of this loop: its method, its inputs, the solves, the
