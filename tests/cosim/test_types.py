@@ -427,11 +427,10 @@ def test_the_types_through_ssp_export_and_import(tmp_path):
     """The FMI 3.0 chain exported as SSP 1.0 (Float32 as ssc:Real, Int8 ... UInt64 and
     Enumeration as ssc:Integer, Binary as ssc:Binary: valid against the SSP 1.0 schema),
     then read back with an ssc:Enumeration connector put in: the same run."""
-    import fmpy
     from lxml import etree
 
     from orchestrator.ssp.write import export_ssp
-    from tests.ssp.conftest import NS, _edited, _ssd
+    from tests.ssp.conftest import NS, _edited, _ssd, ssp10_schema
 
     stems = ["Float32_discrete", "Int8", "UInt16", "Boolean", "String", "Binary",
              "Enumeration"]
@@ -440,13 +439,7 @@ def test_the_types_through_ssp_export_and_import(tmp_path):
     system = load_system(cfg)
     ssp = export_ssp(system, tmp_path / "types.ssp")
     doc = _ssd(ssp)
-    schema_dir = __import__("pathlib").Path(fmpy.__file__).parent / "ssp" / "schema"
-    wrapper = tmp_path / "ssp10.xsd"
-    wrapper.write_text('<xs:schema xmlns:xs="http://www.w3.org/2001/XMLSchema">' + "".join(
-        f'<xs:import namespace="{NS[p]}" schemaLocation="{(schema_dir / f).as_uri()}"/>'
-        for p, f in (("ssd", "SystemStructureDescription.xsd"),
-                     ("ssv", "SystemStructureParameterValues.xsd"))) + "</xs:schema>")
-    schema = etree.XMLSchema(etree.parse(str(wrapper)))
+    schema = ssp10_schema(tmp_path)
     assert schema.validate(doc), schema.error_log
     kinds = {c.get("name"): etree.QName(c[0]).localname
              for c in doc.iterfind(".//ssd:Component[@name='b']/ssd:Connectors/ssd:Connector",
@@ -511,11 +504,9 @@ def test_an_algebraic_loop_through_an_array_element_is_refused(problems_of_types
 def test_a_system_with_array_elements_exports_to_valid_ssp_and_reads_back(tmp_path):
     """StateSpace's elements are connectors (ssc:Real) of a schema-valid SSD (the arrays as
     a whole are not); the archive read back runs the same rows."""
-    import fmpy
-    from lxml import etree
 
     from orchestrator.ssp.write import export_ssp
-    from tests.ssp.conftest import NS, _ssd
+    from tests.ssp.conftest import NS, _ssd, ssp10_schema
 
     cfg = {"components": {"s": {"fmu": str(SS), "start": {"u[2]": -1.5}},
                           "f": {"fmu": str(FT[3])}},
@@ -525,13 +516,7 @@ def test_a_system_with_array_elements_exports_to_valid_ssp_and_reads_back(tmp_pa
     system = load_system(cfg)
     ssp = export_ssp(system, tmp_path / "ss.ssp")
     doc = _ssd(ssp)
-    schema_dir = __import__("pathlib").Path(fmpy.__file__).parent / "ssp" / "schema"
-    wrapper = tmp_path / "ssp10.xsd"
-    wrapper.write_text('<xs:schema xmlns:xs="http://www.w3.org/2001/XMLSchema">' + "".join(
-        f'<xs:import namespace="{NS[p]}" schemaLocation="{(schema_dir / f).as_uri()}"/>'
-        for p, f in (("ssd", "SystemStructureDescription.xsd"),
-                     ("ssv", "SystemStructureParameterValues.xsd"))) + "</xs:schema>")
-    schema = etree.XMLSchema(etree.parse(str(wrapper)))
+    schema = ssp10_schema(tmp_path)
     assert schema.validate(doc), schema.error_log
     names = [c.get("name") for c in doc.iterfind(
         ".//ssd:Component[@name='s']/ssd:Connectors/ssd:Connector", NS)]

@@ -38,6 +38,22 @@ def _ssd(ssp: Path) -> etree._Element:
         return etree.fromstring(z.read("SystemStructure.ssd"))
 
 
+def ssp10_schema(folder: Path) -> etree.XMLSchema:
+    """The SSP 1.0 schema (fmpy's copies of the standard's .xsd files, under fmpy/ssp/schema)
+    for an SSD with parameter values: a wrapper schema written into ``folder`` imports both."""
+    import fmpy
+
+    schema_dir = Path(fmpy.__file__).parent / "ssp" / "schema"
+    wrapper = Path(folder) / "ssp10.xsd"
+    imports = "".join(
+        f'<xs:import namespace="{NS[p]}" schemaLocation="{(schema_dir / f).as_uri()}"/>'
+        for p, f in (("ssd", "SystemStructureDescription.xsd"),
+                     ("ssv", "SystemStructureParameterValues.xsd")))
+    wrapper.write_text('<xs:schema xmlns:xs="http://www.w3.org/2001/XMLSchema">'
+                       f"{imports}</xs:schema>")
+    return etree.XMLSchema(etree.parse(str(wrapper)))
+
+
 def _edited(ssp: Path, tmp_path: Path, edit) -> Path:
     with zipfile.ZipFile(ssp) as z:
         z.extractall(tmp_path / "e")

@@ -26,21 +26,12 @@ from lxml import etree
 
 from fmus.builder.model_description import UNITS
 from orchestrator.cli.main import main
-from tests.ssp.conftest import CIRCLE, NS, SHORT, TABLE1, _ssd
-
-SCHEMA_DIR = Path(fmpy.__file__).parent / "ssp" / "schema"
+from tests.ssp.conftest import CIRCLE, NS, SHORT, TABLE1, _ssd, ssp10_schema
 
 
 @pytest.fixture(scope="module")
 def schema(tmp_path_factory):
-    wrapper = tmp_path_factory.mktemp("xsd") / "ssp10.xsd"
-    imports = "".join(
-        f'<xs:import namespace="{NS[p]}" schemaLocation="{(SCHEMA_DIR / f).as_uri()}"/>'
-        for p, f in (("ssd", "SystemStructureDescription.xsd"),
-                     ("ssv", "SystemStructureParameterValues.xsd")))
-    wrapper.write_text('<xs:schema xmlns:xs="http://www.w3.org/2001/XMLSchema">'
-                       f"{imports}</xs:schema>")
-    return etree.XMLSchema(etree.parse(str(wrapper)))
+    return ssp10_schema(tmp_path_factory.mktemp("xsd"))
 
 
 def test_archive_layout_and_fmus(circle, circle_ssp):
