@@ -38,3 +38,19 @@ def loop_system(fixture_fmu, stop=1.0, step=0.05, algorithm=None, a=None, g=None
         "simulation": simulation,
         **extra,
     }
+
+
+def model_exchange_only(src, dst) -> Path:
+    """A copy ``dst`` of the FMU ``src`` with the Co-Simulation interface removed from its
+    modelDescription (an ME-only FMU; the binaries are left as they are)."""
+    import re
+    import zipfile
+
+    cosim = re.compile(rb"<CoSimulation\b[^>]*/>|<CoSimulation\b.*?</CoSimulation>", re.S)
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "modelDescription.xml":
+                data = cosim.sub(b"", data)
+            zout.writestr(item, data)
+    return Path(dst)

@@ -9,9 +9,7 @@ bytes, columns time,h,v): it is checked against fmpy and scipy instead."""
 
 import io
 import math
-import re
 import zipfile
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -22,8 +20,9 @@ from scipy.integrate import solve_ivp
 from orchestrator import ConfigError, load_system, run_system
 from orchestrator.cosim.me import me_slave
 from orchestrator.system.modelinfo import read_model_info
+from tests.systems import REFERENCE_FMUS, model_exchange_only
 
-REF = Path("/work/shared/thirdparty/reference-fmus")
+REF = REFERENCE_FMUS  # tests/systems.py: $GYROBOT_REFERENCE_FMUS, or beside the checkout
 G, E, V_MIN = 9.81, 0.7, 0.1  # BouncingBall's g [m/s2], restitution, V_MIN [m/s] (model.c)
 
 pytestmark = pytest.mark.skipif(not REF.is_dir(), reason="the Reference FMUs are not here")
@@ -159,13 +158,7 @@ def test_an_me_only_fmu_is_accepted_and_runs_as_model_exchange(tmp_path):
     """VanDerPol with its Co-Simulation interface removed from the modelDescription:
     ``interface`` omitted picks Model Exchange; asking for co-simulation is refused."""
     src = REF / "fmi2" / "VanDerPol.fmu"
-    dst = tmp_path / "VanDerPolME.fmu"
-    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
-        for item in zin.infolist():
-            data = zin.read(item)
-            if item.filename == "modelDescription.xml":
-                data = re.sub(rb"<CoSimulation.*?</CoSimulation>", b"", data, flags=re.S)
-            zout.writestr(item, data)
+    dst = model_exchange_only(src, tmp_path / "VanDerPolME.fmu")
     caps = read_model_info(str(dst)).capabilities
     assert "modelIdentifier" not in caps and caps["interfaces"] == ("ModelExchange",)
     me_only = run(dst, 1.0, 0.01, interface=None)

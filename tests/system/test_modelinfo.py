@@ -70,22 +70,13 @@ def _me_element(path):
 def test_model_exchange_only_fmu_has_no_co_simulation_lines(tmp_path):
     """An FMU with its Co-Simulation interface removed (VanDerPol, FMI 3.0) shows only its
     Model Exchange interface: 2 states, 0 event indicators, as its XML declares."""
-    import re
-    import zipfile
-
     from orchestrator.system.modelinfo import capability_lines, read_model_info
-    from tests.systems import REFERENCE_FMUS
+    from tests.systems import REFERENCE_FMUS, model_exchange_only
 
     src = REFERENCE_FMUS / "fmi3" / "VanDerPol.fmu"
     if not src.is_file():
         pytest.skip(f"no Reference FMUs at {REFERENCE_FMUS}")
-    dst = tmp_path / "VanDerPolME.fmu"
-    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
-        for item in zin.infolist():
-            data = zin.read(item)
-            if item.filename == "modelDescription.xml":
-                data = re.sub(rb"<CoSimulation.*?/>", b"", data, flags=re.S)
-            zout.writestr(item, data)
+    dst = model_exchange_only(src, tmp_path / "VanDerPolME.fmu")
     lines = capability_lines(read_model_info(dst))
     assert lines == ["interfaces: Model Exchange",
                      "Model Exchange (modelIdentifier VanDerPol): 2 continuous state(s), "
