@@ -195,7 +195,8 @@ def initialised(system, slaves: dict[str, Slave] | None = None, observers=()):
 
 
 def run_system(system, slaves: dict[str, Slave] | None = None, progress=None,
-               native: bool | None = None, step_variables=(), stream=None) -> RunResult:
+               native: bool | None = None, step_variables=(), stream=None,
+               row_buffer=None) -> RunResult:
     """Run ``system`` and return its result; a failure during the run does not raise.
 
     Parameters
@@ -220,6 +221,9 @@ step_variables`): at each communication step (a
         ``stream(k, recorder, slaves)`` after every chunk of steps (``k`` the steps
         done): a supervised run's child sends the new rows and messages to its parent
         (:mod:`orchestrator.cosim.isolated`).
+    row_buffer : RowBuffer, optional
+        Memory shared with a supervising parent that a fixed-step run's recorder writes
+        its rows into (:class:`orchestrator.cosim.childrows.RowBuffer`).
 
     Returns
     -------
@@ -233,6 +237,8 @@ step_variables`): at each communication step (a
                       "step_control", None)
     stepper = None
     recorder = Recorder.of(system) if control is None else TimedRecorder.of(system)
+    if control is None:
+        recorder.buffer = row_buffer
     steps = StepRecorder.of_names(step_variables) if step_variables else None
     if steps is not None and control is not None:  # a row at each accepted step
         steps = TimedRecorder(steps.record)

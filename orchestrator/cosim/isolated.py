@@ -5,10 +5,12 @@ faulty FMU can kill or hang only that child, never the command or the sweep.
 returns, bit for bit when the child ends normally: the child runs ``run_system`` and
 sends the result **before** it terminates and frees the FMUs (a crash in
 ``fmi2Terminate`` / ``fmi2FreeInstance`` keeps the complete result, marked failed with
-that call named). While it steps, the child sends every chunk of rows (at most
-:data:`orchestrator.interrupt.CHECK_EVERY` steps) and the FMUs' new log messages; when
-it dies (``SIGSEGV``, ``abort()``, an ``exit()`` inside an FMU) or is killed (a step or
-case timeout, an interrupt it did not answer within
+that call named). While it steps, its rows reach the parent after every chunk of
+steps (at most :data:`orchestrator.interrupt.CHECK_EVERY`): a fixed-step run's recorder
+writes them into memory shared with the parent, anything else is sent over the pipe
+(:mod:`orchestrator.cosim.childrows`), with the FMUs' new log messages. When it dies
+(``SIGSEGV``, ``abort()``, an ``exit()`` inside an FMU) or is killed (a step or case
+timeout, an interrupt it did not answer within
 :data:`~orchestrator.cosim.supervise.GRACE`), the result holds every row received, and
 the failure names the instance, the FMI call and the time from the supervision record
 (:mod:`orchestrator.cosim.where`), e.g. ``robot: fmi2DoStep at t=0.35 s: the process
@@ -21,10 +23,9 @@ import time as _time
 from dataclasses import dataclass
 from types import SimpleNamespace
 
-import numpy as np
-
 from orchestrator import interrupt as _interrupt
 from orchestrator.cosim import where as _where
+from orchestrator.cosim.childrows import ChildProgress, Received, RowBuffer, Stream
 from orchestrator.cosim.execution import RunResult, cleanup, make_slaves, metadata, run_system
 from orchestrator.cosim.supervise import run_child
 from orchestrator.errors import Failure
@@ -79,108 +80,6 @@ def run_supervised(system, supervision: Supervision | None = None, progress=None
                         sink=sink, step_variables=step_variables)
 
 
-class _Stream:
-    """The child's ``stream`` of run_system: the rows and messages new since the last
-    chunk, sent to the parent as the recorder's two blocks (float64 and int32 rows: two
-    arrays to pickle, not one per column); first the layout that names their columns
-    (:func:`_layout`)."""
-
-    def __init__(self, send):
-        self.send, self.rows, self.seen, self.started = send, 0, {}, False
-
-    def __call__(self, k, recorder, slaves):
-        if not self.started:
-            self.started = True
-            self.send(("layout", _layout(recorder)))
-        a, b = self.rows, recorder.rows
-        blocks = (recorder.times()[a:b], recorder.real[a:b].copy(),
-                  recorder.int[a:b].copy()) if b > a else None
-        self.rows = b
-        new = {}
-        for name, s in slaves.items():
-            msgs = s.messages
-            if len(msgs) > self.seen.get(name, 0):
-                new[name] = list(msgs[self.seen.get(name, 0):])
-                self.seen[name] = len(msgs)
-        self.send(("rows", k, a, blocks, new))
-
-
-def _layout(recorder) -> dict:
-    """How the recorder's blocks make its columns (as ``Recorder.columns`` makes them):
-    per column in record order its block ("real" / "int" / "bool", a Boolean's int32
-    made bool) and its index there (the times come with each block: a variable step's
-    grid is known only as it is stepped)."""
-    real = {name: j for j, name in enumerate(recorder.real_names)}
-    ints = {name: j for j, name in enumerate(recorder.int_names)}
-    p, columns = recorder.p, []
-    for inst, var in recorder.record:
-        key = f"{inst}.{var}"
-        if key in real:
-            columns.append((key, "real", real[key]))
-        elif key in ints:
-            vtype = p.slaves[p.names.index(inst)].model.variables[var].type
-            columns.append((key, "bool" if vtype == "Boolean" else "int", ints[key]))
-    return {"columns": columns}
-
-
-def _columns(layout: dict, times, real, ints) -> dict:
-    """The columns of the rows at ``times`` in the blocks ``real``, ``ints``."""
-    out = {"time": times}
-    for key, kind, j in layout["columns"]:
-        block = real if kind == "real" else ints
-        out[key] = block[:, j].astype(bool) if kind == "bool" else block[:, j].copy()
-    return out
-
-
-class _Progress:
-    """The child's progress: the start goes to the parent (the chunks carry the rest)."""
-
-    def __init__(self, send):
-        self.send = send
-
-    def start(self, total):
-        self.send(("start", total))
-
-    def update(self, k):
-        pass
-
-    def close(self):
-        pass
-
-
-class _Received:
-    """What the parent got from the child."""
-
-    def __init__(self, progress, sink):
-        self.progress, self.sink = progress, sink
-        self.parts, self.messages, self.k = [], {}, 0
-        self.layout = self.result = None
-
-    def __call__(self, obj):
-        kind = obj[0]
-        if kind == "start" and self.progress is not None:
-            self.progress.start(obj[1])
-        elif kind == "layout":
-            self.layout = obj[1]
-        elif kind == "rows":
-            _, self.k, _start, blocks, new = obj
-            if blocks is not None:
-                self.parts.append(_columns(self.layout, *blocks))
-                if self.sink is not None:
-                    self.sink(self.parts[-1])
-            for name, msgs in new.items():
-                self.messages.setdefault(name, []).extend(msgs)
-            if self.progress is not None:
-                self.progress.update(self.k)
-        elif kind == "result":
-            self.result = obj[1]
-
-    def columns(self, system) -> dict:
-        if not self.parts:
-            return {"time": np.empty(0)}
-        return {c: np.concatenate([p[c] for p in self.parts]) for c in self.parts[0]}
-
-
 def run_isolated(system, progress=None, native: bool | None = None,
                  step_timeout: float = 0.0, case_timeout: float = 0.0,
                  sink=None, step_variables=()) -> RunResult:
@@ -222,30 +121,36 @@ def run_isolated(system, progress=None, native: bool | None = None,
     for comp in system.components.values():
         if comp.signals is None:
             extracted_dir(comp.fmu)
-    got = _Received(progress, sink)
+    buffer = RowBuffer.of(system)
+    got = Received(progress, sink, buffer)
 
     def work(send):
         slaves = make_slaves(system)
-        res = run_system(system, slaves=slaves, native=native, stream=_Stream(send),
-                         step_variables=step_variables,
-                         progress=None if progress is None else _Progress(send))
+        stream = Stream(send, buffer)
+        res = run_system(system, slaves=slaves, native=native, stream=stream,
+                         step_variables=step_variables, row_buffer=buffer,
+                         progress=None if progress is None else ChildProgress(send))
+        if stream.shared:  # the parent has the rows
+            res.columns = None
         send(("result", res))  # first written, then cleaned up
         cleanup(slaves, res.failure.instance if res.failure else None,
                 res.failure.time if res.failure else system.stop)
 
     t = _time.perf_counter()
     try:
-        end = run_child(work, got, step_timeout, case_timeout,
-                        on_poll=getattr(sink, "flush", None))
+        end = run_child(work, got, step_timeout, case_timeout, on_poll=got.poll)
+        got.finish()
+        if end.kind == "error" and got.result is None:
+            raise end.error
+        return _outcome(system, got, end, _time.perf_counter() - t)
     finally:
         if progress is not None:
             progress.close()
-    if end.kind == "error" and got.result is None:
-        raise end.error
-    return _outcome(system, got, end, _time.perf_counter() - t)
+        if buffer is not None:
+            buffer.close()
 
 
-def _outcome(system, got: _Received, end, wall: float) -> RunResult:
+def _outcome(system, got: Received, end, wall: float) -> RunResult:
     """The result of a supervised run from what arrived and how the child ended."""
     names = list(system.components)
     fmi3 = [str(c.model.fmi_version).startswith("3.") for c in system.components.values()]
@@ -253,6 +158,8 @@ def _outcome(system, got: _Received, end, wall: float) -> RunResult:
                                         system.n_steps, system.stop)
     res = got.result
     if res is not None:
+        if res.columns is None:  # the rows are in the shared buffer
+            res.columns = got.columns()
         if end.kind != "ok" and res.ok:  # the run ended; terminate / free did not
             res.status = "failed"
             res.failure = Failure(instance, call, t, CRASHED if "timeout" not in end.kind
@@ -272,7 +179,7 @@ def _outcome(system, got: _Received, end, wall: float) -> RunResult:
         status = "failed"
     models = {n: SimpleNamespace(model=c.model) for n, c in system.components.items()}
     meta = metadata(system, models, status, failure, wall)
-    return RunResult(status=status, columns=got.columns(system), failure=failure,
+    return RunResult(status=status, columns=got.columns(), failure=failure,
                      metadata=meta, wall_time=wall, loop_time=wall,
                      messages=got.messages)
 

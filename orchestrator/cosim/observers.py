@@ -74,6 +74,9 @@ class Recorder(Observer):
         self.every = int(every)
         self.rows = 0
         self.real = self.int = self.value = None
+        #: a :class:`~orchestrator.cosim.childrows.RowBuffer` to record into (a supervised
+        #: child's rows, shared with its parent), or None: arrays of its own
+        self.buffer = None
 
     @classmethod
     def of(cls, system) -> Recorder:
@@ -105,8 +108,15 @@ class Recorder(Observer):
                                   dtype=np.intp)
         self.value_names = [f"{i}.{v}" for i, v in self.record if (i, v) in index]
         n_rows = p.n_steps // self.every + 1
-        self.real = np.full((n_rows, len(real)), np.nan)
-        self.int = np.zeros((n_rows, len(ints)), dtype=np.int32)
+        buf = self.buffer
+        if buf is not None and not self.value_idx.size and buf.n_rows == n_rows \
+                and buf.n_cols >= len(real) + len(ints):
+            self.real, self.int = buf.blocks(len(real), len(ints))
+            self.real.fill(np.nan)
+            self.int.fill(0)
+        else:
+            self.real = np.full((n_rows, len(real)), np.nan)
+            self.int = np.zeros((n_rows, len(ints)), dtype=np.int32)
         self.value = np.empty((n_rows, len(self.value_idx)), dtype=object)
         self.rows = 0
 
