@@ -9,8 +9,10 @@ Jobs (fresh processes, FMUs built by a warm-up run of each variant that is not c
   10 s at 1e-3 s; the README's main job);
 - ``1-step``: ``experiments/closed_loop_circle.yaml`` cut to one step (the fixed cost).
 
-For each job and variant the median wall time and the median CPU time (user + system of
-the process and its children) of ``--repeat`` runs are printed, with the ratio
+For each job and variant the median wall time, the median CPU time (user + system of
+the process and the children it waited for) and the median tree CPU time (the whole
+process tree: a sweep's forkserver and workers and their supervised children too; as
+``bench_startup.py`` counts it) of ``--repeat`` runs are printed, with the ratios
 supervised / in-process. The machine's load average is printed at the start and the end:
 the figures are relative (the two variants alternate under the same load).
 
@@ -24,10 +26,12 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
-import subprocess
+import sys
 import tempfile
-import time
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_startup import become_subreaper, run_once  # noqa: E402 - the same timing
 
 ROOT = Path(__file__).resolve().parents[1]
 EXE = ROOT / ".venv" / "bin" / "gyrobot"
@@ -38,25 +42,6 @@ JOBS = {
 }
 #: the two variants: the command-line switch that selects each
 VARIANTS = {"supervised": [], "in-process": ["--in-process"]}
-#: the environment of the timed processes: this one's, with Python's bytecode cache on
-ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-
-
-def run_once(args: list[str], out: Path, exe: Path = EXE) -> tuple[float, float]:
-    """``(wall, cpu)`` [s] of one ``gyrobot args --out out --overwrite -q`` process."""
-    before = os.times()
-    t = time.perf_counter()
-    done = subprocess.run([str(exe), *args, "--out", str(out), "--overwrite", "-q"],
-                          capture_output=True, text=True, cwd=out.parent, env=ENV)
-    wall = time.perf_counter() - t
-    after = os.times()
-    if done.returncode != 0:
-        raise SystemExit(f"gyrobot {' '.join(args)} failed ({done.returncode}):\n"
-                         f"{done.stderr[-2000:]}")
-    return wall, (after.children_user - before.children_user
-                  + after.children_system - before.children_system)
-
-
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeat", type=int, default=5)
@@ -66,22 +51,26 @@ def main(argv=None) -> None:
                              "check of the script)")
     args = parser.parse_args(argv)
     extra = [a for s in args.set for a in ("--set", s)]
-    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at start")
+    reaper = become_subreaper()
+    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at start; "
+          f"tree cpu: {'the whole process tree' if reaper else 'not available'}")
     with tempfile.TemporaryDirectory() as tmp:
         for job in args.job or list(JOBS):
             times = {v: [] for v in VARIANTS}
             for v, switch in VARIANTS.items():  # warm-up: builds, caches, page cache
-                run_once([*JOBS[job], *extra, *switch], Path(tmp) / v)
+                run_once(str(EXE), [*JOBS[job], *extra, *switch], Path(tmp) / v)
             for _ in range(args.repeat):
                 for v, switch in VARIANTS.items():
-                    times[v].append(run_once([*JOBS[job], *extra, *switch], Path(tmp) / v))
-            med = {v: (statistics.median(w for w, _ in r), statistics.median(c for _, c in r))
+                    times[v].append(run_once(str(EXE), [*JOBS[job], *extra, *switch],
+                                             Path(tmp) / v))
+            med = {v: [statistics.median(x[i] for x in r) for i in range(3)]
                    for v, r in times.items()}
-            for v, (wall, cpu) in med.items():
-                print(f"{job:8s} {v:11s} wall {wall:6.2f} s  cpu {cpu:6.2f} s  "
-                      f"({args.repeat} runs, median)")
-            (ws, cs), (wi, ci) = med["supervised"], med["in-process"]
-            print(f"{job:8s} supervised / in-process: x{ws / wi:.3f} wall, x{cs / ci:.3f} cpu")
+            for v, (wall, cpu, tree) in med.items():
+                print(f"{job:8s} {v:11s} wall {wall:6.2f} s  cpu {cpu:6.2f} s  tree cpu "
+                      f"{tree:6.2f} s  ({args.repeat} runs, median)")
+            (ws, cs, ts), (wi, ci, ti) = med["supervised"], med["in-process"]
+            print(f"{job:8s} supervised / in-process: x{ws / wi:.3f} wall, x{cs / ci:.3f} cpu, "
+                  f"x{ts / ti:.3f} tree cpu")
     print(f"load average {os.getloadavg()[0]:.2f} at end")
 
 

@@ -107,8 +107,8 @@ def test_bench_plot_cpu_prints_every_group(tmp_path):
 @pytest.mark.slow
 def test_bench_supervision_prints_every_figure():
     out = _run("bench_supervision.py", "--repeat", "1", "--job", "1-step")
-    for line in ("1-step   supervised  wall", "1-step   in-process  wall",
-                 "1-step   supervised / in-process: x", "load average"):
+    for line in ("1-step   supervised  wall", "1-step   in-process  wall", "tree cpu",
+                 "1-step   supervised / in-process: x", "cpu, x", "load average"):
         assert line in out, (line, out)
 
 
