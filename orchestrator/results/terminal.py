@@ -11,8 +11,6 @@ import math
 import numbers
 import textwrap
 
-from orchestrator.results.metrics import UNITS
-
 #: the widest line printed
 WIDTH = 100
 #: significant digits of the printed numbers
@@ -88,6 +86,8 @@ def header(metric: str) -> str:
     str
         E.g. ``rms_err [m]``, ``E_sum`` (a long unit is in :func:`legend`).
     """
+    from orchestrator.results.metrics import UNITS  # numpy and pydantic: not for --help
+
     unit = UNITS.get(metric, "")
     short = SHORT.get(metric, metric)
     return f"{short} [{unit}]" if unit and len(unit) <= MAX_HEADER_UNIT else short
@@ -106,6 +106,8 @@ def legend(metrics) -> list[str]:
     list of str
         ``E_sum = energy_sum [(m/s)^2+(rad/s)^2 summed per sample]; ...``, wrapped.
     """
+    from orchestrator.results.metrics import UNITS
+
     items = [f"{SHORT.get(m, m)} = {m}" + (f" [{UNITS[m]}]" if UNITS.get(m) else "")
              for m in metrics if m in SHORT]
     return textwrap.wrap("; ".join(items), WIDTH) if items else []

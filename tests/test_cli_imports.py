@@ -1,0 +1,22 @@
+"""What the command line imports before it needs it: ``gyrobot --help`` and a command's
+own ``--help`` start without numpy, pydantic, fmpy, pyarrow or pandas (together about
+0.3 s of CPU per process here; ``results/terminal.py`` takes the metrics' units only
+when it prints them)."""
+
+import subprocess
+import sys
+
+import pytest
+
+HEAVY = ("numpy", "pydantic", "fmpy", "pyarrow", "pandas", "matplotlib")
+
+
+@pytest.mark.parametrize("args", [["--help"], ["run", "--help"], ["simulate", "--help"]])
+def test_help_imports_none_of_the_heavy_packages(args):
+    script = ("import sys; from orchestrator.cli.main import main; code = main(%r); "
+              "print('IMPORTED', code, [m for m in %r if m in sys.modules])" % (args, HEAVY))
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60)
+    last = done.stdout.strip().splitlines()[-1]
+    assert last == "IMPORTED 0 []", (last, done.stderr[-2000:])
+    assert "Usage: gyrobot" in done.stdout
