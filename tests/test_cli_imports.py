@@ -13,8 +13,8 @@ HEAVY = ("numpy", "pydantic", "fmpy", "pyarrow", "pandas", "matplotlib")
 
 @pytest.mark.parametrize("args", [["--help"], ["run", "--help"], ["simulate", "--help"]])
 def test_help_imports_none_of_the_heavy_packages(args):
-    script = ("import sys; from orchestrator.cli.main import main; code = main(%r); "
-              "print('IMPORTED', code, [m for m in %r if m in sys.modules])" % (args, HEAVY))
+    script = (f"import sys; from orchestrator.cli.main import main; code = main({args!r}); "
+              f"print('IMPORTED', code, [m for m in {HEAVY!r} if m in sys.modules])")
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                           timeout=60)
     last = done.stdout.strip().splitlines()[-1]
