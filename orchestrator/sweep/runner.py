@@ -468,17 +468,16 @@ def draw_plot(name: str, result: ExperimentResult, folder) -> list[str]:
 
 
 def _plot(result: ExperimentResult, folder: Path) -> None:
-    """Draw the experiment's plots into ``folder``, one after the other, adding their
-    files to ``result.paths`` (in the order of ``plots:``) and a plot that raised to
-    ``result.plot_errors``. (Drawing them in a ``processes`` pool's idle workers was
-    tried and taken back: no sitting showed it buy 2 % of the main job, and the workers
-    wrote outside the output folder's manifest; docs/benchmarks.md.)"""
+    """Draw the experiment's plots into ``folder``, at once where the machine has the
+    cores (:func:`orchestrator.sweep.drawing.draw_all`), adding their files to
+    ``result.paths`` (in the order of ``plots:``) and a plot that failed to
+    ``result.plot_errors``."""
+    from orchestrator.sweep.drawing import draw_all
+
     folder.mkdir(parents=True, exist_ok=True)
     names = result.experiment.plots
     logging.getLogger("gyrobot.sweep").info(  # a second or more: say so (cli shows it)
         "drawing %d plot(s) into %s: %s ...", len(names), folder, ", ".join(names))
-    for name in names:
-        try:
-            result.paths += [Path(p) for p in draw_plot(name, result, folder)]
-        except Exception as exc:  # a broken plot must not lose the results written
-            result.plot_errors.append(f"{name}: {type(exc).__name__}: {exc}")
+    paths, errors = draw_all(list(names), lambda name: draw_plot(name, result, folder))
+    result.paths += paths
+    result.plot_errors += errors
