@@ -16,8 +16,10 @@ failed outcome.
 - ``serial``: in this process, one case after the other.
 - ``processes``: a :class:`concurrent.futures.ProcessPoolExecutor` of ``workers``
   processes (default: the CPUs this process may use), started with the ``forkserver``
-  context where the platform has it (``spawn`` elsewhere): never ``fork``, which would
-  copy a parent that may hold loaded FMUs and an embedded interpreter's state. pythonfmu
+  context where the platform has it (``spawn`` elsewhere), not ``fork``, which would
+  copy a parent that may hold loaded FMUs, an embedded interpreter's state or another
+  thread's locks; except from :meth:`ProcessExecutor.warm_up` in a process that has
+  loaded nothing yet and runs one thread (the command line): then ``fork``. pythonfmu
   FMUs run inside the one Python interpreter of their process, so threads would not step
   two of them at once: processes do.
 - ``dask``: a :class:`distributed.Client` of the cluster at ``scheduler``
@@ -123,6 +125,17 @@ def _mp_context():
                                     "orchestrator.sweep.runner"])
         return ctx
     return multiprocessing.get_context("spawn")
+
+
+def _fork_is_safe() -> bool:
+    """Whether this process may fork a pool's workers: the platform has ``fork`` and this
+    thread is its only Python thread (a thread holding a lock at the fork would leave it
+    held in the workers). :meth:`ProcessExecutor.warm_up` is called before any FMU is
+    loaded (the command line calls it first), so no FMU's state is copied."""
+    import multiprocessing
+    import threading
+
+    return "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
 
 
 def _record_signals() -> None:
@@ -258,13 +271,34 @@ class ProcessExecutor(Executor):
                 fut.cancel()
 
     def warm_up(self) -> None:
-        """Start the ``workers`` processes now, from a background thread, so that they
-        start (the forkserver and each worker import gyrobot: about a second) while the
-        caller loads the cases; :meth:`map_unordered` then runs on them."""
+        """Start the ``workers`` processes now; :meth:`map_unordered` then runs on them.
+
+        Call it before any FMU is loaded. From a process that runs no other thread
+        (the command line, before it loads the experiment: :func:`_fork_is_safe`), the
+        workers are forked
+        from it at once, after it has imported what they run: they start with gyrobot,
+        numpy, pandas and pyarrow in memory, where the forkserver would import them all
+        again (about a second of CPU, docs/benchmarks.md). Otherwise the forkserver starts
+        them from a background thread while the caller loads the cases."""
         import threading
         from concurrent.futures import ProcessPoolExecutor
 
         if self._pool is not None:
+            return
+        if _fork_is_safe():
+            import multiprocessing
+            import warnings
+
+            import orchestrator.cosim.isolated  # noqa: F401 - what every worker runs
+            import orchestrator.sweep.runner  # noqa: F401
+
+            self._pool = ProcessPoolExecutor(max_workers=self.workers,
+                                             mp_context=multiprocessing.get_context("fork"),
+                                             initializer=_worker_init,
+                                             initargs=(os.getpid(),))
+            with warnings.catch_warnings():  # Python >= 3.12 warns of numpy's BLAS threads
+                warnings.simplefilter("ignore", DeprecationWarning)
+                self._pool.submit(os.getpid)  # a fork pool forks all its workers here
             return
         pool = self._pool = ProcessPoolExecutor(max_workers=self.workers,
                                                 mp_context=_mp_context(),

@@ -147,8 +147,8 @@ def test_a_sweep_stops_within_the_bound(faulty_system, tmp_path, executor, mode,
     rows = pq.read_table(tmp_path / "out" / "timeseries" / "case=stuck" / "part-0.parquet")
     np.testing.assert_allclose(rows.column("time").to_numpy(), 0.05 * np.arange(8),
                                atol=1e-12)
-    if executor != "serial":
-        assert len(found) >= 3, found  # workers (and dask's nanny) were there, and are gone
+    if executor != "serial":  # the worker, its case's child (and dask's nanny) were there,
+        assert len(found) >= (3 if executor == "dask" else 2), found  # and are gone
 
 
 def test_no_dask_worker_or_child_outlives_a_sigkilled_sweep(faulty_system, tmp_path):
