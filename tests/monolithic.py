@@ -13,6 +13,7 @@ and the sinc (t, sin t / t), with the gyroscope's theta'', theta''', theta'''' b
 """
 
 import functools
+import math
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -104,25 +105,33 @@ ROBOT = dict(m=10.0, I=1.25, b=1.0, r=0.1)   # the paper's section 8.3 values, w
 _GL = np.polynomial.legendre.leggauss(40)     # Gauss-Legendre nodes / weights on [-1, 1]
 
 
-def sinc_derivative(t, n):
-    """d^n/dt^n sin(t)/t from sin(t)/t = int_0^1 cos(u t) du, so that the n-th derivative is
-    int_0^1 u^n cos(u t + n pi/2) du (40-point Gauss-Legendre: exact to rounding for
-    |t| <= 20; no series, no 0/0 at t = 0)."""
-    x, w = _GL
-    u = 0.5 * (x + 1.0)
-    return 0.5 * np.sum(w * u**n * np.cos(u * t + n * np.pi / 2))
+#: the Gauss-Legendre nodes mapped to u in [0, 1], and row n (0..3) of the weights
+#: 0.5 w u^n of the n-th derivative of sin(t)/t (:func:`sinc_derivatives`)
+_GL_U = 0.5 * (_GL[0] + 1.0)
+_SINC_WEIGHTS = 0.5 * _GL[1] * _GL_U ** np.arange(4)[:, None]
+
+
+def sinc_derivatives(t):
+    """(d^n/dt^n sin(t)/t for n = 0..3) from sin(t)/t = int_0^1 cos(u t) du, so that the
+    n-th derivative is int_0^1 u^n cos(u t + n pi/2) du: cos, -sin, -cos, sin of u t for
+    n = 0..3 (40-point Gauss-Legendre: exact to rounding for |t| <= 20; no series, no 0/0
+    at t = 0). All four from one cos and one sin of the 40 nodes."""
+    c, s = np.cos(_GL_U * t), np.sin(_GL_U * t)
+    w = _SINC_WEIGHTS
+    return (float(w[0] @ c), -float(w[1] @ s), -float(w[2] @ c), float(w[3] @ s))
 
 
 def curve(shape, t):
     """((x_r, x_r', x_r'', x_r'''), (y_r, ...)) of the paper's curves at t [s]: circle
     (cos t, sin t), sine (t, sin t), sinc (t, sin t / t)."""
     if shape == "circle":
-        c, s = np.cos(t), np.sin(t)
+        c, s = math.cos(t), math.sin(t)
         return (c, -s, -c, s), (s, c, -s, -c)
     x = (t, 1.0, 0.0, 0.0)
     if shape == "sine":
-        return x, (np.sin(t), np.cos(t), -np.sin(t), -np.cos(t))
-    return x, tuple(sinc_derivative(t, k) for k in range(4))
+        c, s = math.cos(t), math.sin(t)
+        return x, (s, c, -s, -c)
+    return x, sinc_derivatives(t)
 
 
 def start_on(shape):
@@ -151,7 +160,7 @@ def gyro_derivatives_function():
         return sp.diff(e, t) + sp.diff(e, th) * om + sp.diff(e, om) * F
 
     F3 = ddt(F)
-    return sp.lambdify((t, th, om), [F, F3, ddt(F3)], "numpy", cse=True)
+    return sp.lambdify((t, th, om), [F, F3, ddt(F3)], "math", cse=True)  # scalars only
 
 
 def torque_dfl_loop(shape, poles, alpha, chaos, m_true, pose0, vw0, a0, t_eval,
@@ -172,12 +181,12 @@ def torque_dfl_loop(shape, poles, alpha, chaos, m_true, pose0, vw0, a0, t_eval,
     al = alpha if chaos else 0.0
 
     def law(t, z):
-        x, y, th, v, w, a, tg, tgd = z
+        x, y, th, v, w, a, tg, tgd = z.tolist()  # Python floats: math is faster on them
         g = (tg, tgd, *gyro(t, tg, tgd))
         X, Y = curve(shape, t)
         xd = [X[k] - al * g[k] for k in range(4)]
         yd = [Y[k] - al * g[k + 1] for k in range(4)]
-        c, s = np.cos(th), np.sin(th)
+        c, s = math.cos(th), math.sin(th)
         px = (x, v * c, a * c - v * w * s)
         py = (y, v * s, a * s + v * w * c)
         U1 = xd[3] + k2 * (xd[2] - px[2]) + k1 * (xd[1] - px[1]) + k0 * (xd[0] - px[0])
@@ -189,9 +198,9 @@ def torque_dfl_loop(shape, poles, alpha, chaos, m_true, pose0, vw0, a0, t_eval,
         return j, tau1, tau2, g, (X[0] - al * g[0], Y[0] - al * g[1])
 
     def rhs(t, z):
-        x, y, th, v, w, a, tg, tgd = z
+        x, y, th, v, w, a, tg, tgd = z.tolist()
         j, tau1, tau2, g, _ = law(t, z)
-        return [v * np.cos(th), v * np.sin(th), w, (tau1 + tau2) / (m_true * r),
+        return [v * math.cos(th), v * math.sin(th), w, (tau1 + tau2) / (m_true * r),
                 b * (tau1 - tau2) / (2 * I_ * r), j, tgd, g[2]]
 
     z0 = [*pose0, *vw0, a0, *gyro0]

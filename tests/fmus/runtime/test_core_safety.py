@@ -10,13 +10,23 @@ components one after the other), so that a crash fails the tests instead of kill
 pytest: ROUNDS (8) rounds of instantiating a built FMU with a bad parameter, exiting initialisation
 (must return OK, having logged the rejection at error level), one doStep (must be refused
 with Discard), terminate, freeInstance, then gc.collect() and allocation-heavy work (sympy
-and large dict churn). The process must exit with code 0 and report every round.
+and dict churn). The process must exit with code 0 and report every round. The objects
+of the imports are frozen (gc.freeze) before the rounds, so each gc.collect() scans what
+the rounds made (the FMUs' modules and instances among them), not sympy's and numpy's
+import-time objects: that was 0.12 s a collection, 48 of them per process.
 
 Measured with the OLD behaviour (the shipped <name>_slavecore.py patched to raise
 ValueError after logging, as the base did before): this script's process died with
 SIGSEGV (exit code -11) in round 1 to 4 for all six cases (so 8 rounds, twice the latest
 crash, instead of the first 20); a host that only called fmi2FreeInstance/fmi3FreeInstance
 after the fmi2Fatal/fmi3Fatal crashed the same way.
+Measured again 2026-12-17 with the harness as it is now (gc.freeze, a 5,000-entry churn
+instead of 50,000) and the old behaviour as above (the script also catching fmpy's
+exception at exitInitializationMode and going on), one case per process: every case died
+with SIGSEGV within rounds 1 to 5 (1-based) in each of 5 runs (30 of 30); the harness as
+it was (50,000 entries, no gc.freeze) within rounds 1 to 6 in 2 runs, so the cheaper
+harness provokes the crash at least as early. The CPU of the two processes fell from
+14.4 s to 3.5 s.
 """
 
 import json
@@ -65,6 +75,7 @@ if fmi == 2:
 else:
     from fmpy.fmi3 import FMU3Slave as Slave
 
+gc.freeze()  # the imports' objects: every gc.collect() below scans only the rounds' own
 x, y = sp.symbols("x y")
 for path, variable, value in cases:  # one after the other in this one process
     md = read_model_description(path)
@@ -98,7 +109,7 @@ for path, variable, value in cases:  # one after the other in this one process
         fmu.freeInstance()
         del fmu
         gc.collect()
-        churn = {i: (str(i) * 3, [i] * 4) for i in range(50_000)}  # allocation-heavy work
+        churn = {i: (str(i) * 3, [i] * 4) for i in range(5_000)}  # allocation-heavy work
         del churn
         expr = sp.expand((x + (k + 2) * y + 1) ** 12)  # 91 terms, new every round
         gc.collect()
