@@ -204,7 +204,10 @@ def torque_dfl_loop(shape, poles, alpha, chaos, m_true, pose0, vw0, a0, t_eval,
                 b * (tau1 - tau2) / (2 * I_ * r), j, tgd, g[2]]
 
     z0 = [*pose0, *vw0, a0, *gyro0]
-    sol = solve_ivp(rhs, (0.0, t_eval[-1]), z0, method="DOP853", rtol=1e-11, atol=1e-12,
+    # rtol 1e-10: 100 times below the tightest bound its users assert (1e-8 m, the
+    # synchronised error at the nominal mass); 1e-11 / 1e-12 gave the same maxima to
+    # 1e-15 m at 1.4-1.7 times the CPU (measured 2026-12-17)
+    sol = solve_ivp(rhs, (0.0, t_eval[-1]), z0, method="DOP853", rtol=1e-10, atol=1e-11,
                     t_eval=t_eval)
     assert sol.success, sol.message
     parts = [law(t, z) for t, z in zip(sol.t, sol.y.T, strict=True)]
