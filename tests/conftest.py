@@ -53,33 +53,48 @@ def fmu3_dir():
     return Path(os.environ["GYROBOT_FMU3_DIR"])
 
 
-#: the Dask cluster of the tests that use ``dask_cluster`` (started by the first, closed
-#: after the last: :func:`pytest_runtest_teardown`), and the node id of that last test
-_DASK = {"cluster": None, "last": None}
+#: the Dask cluster of the tests that use ``dask_cluster`` (started on demand, closed after
+#: each test named in "close_after": :func:`pytest_runtest_teardown`)
+_DASK = {"cluster": None, "close_after": set()}
+
+#: a running cluster is kept across at most this many tests that do not use it; after a
+#: longer gap (in run order) it is closed, and started again by the next user. An idle one
+#: costs about 0.12 s of CPU per second of wall time, a restart about 1.6-3 s (see
+#: :func:`dask_cluster`), so keeping it pays over less than 15-25 s; 300 tests of this
+#: suite take over a minute. The gaps in the suite (2026-12-17): 1152 tests from
+#: acceptance/test_errors.py to robust/test_signals.py (closed: 3-4 minutes of wall time
+#: idle before), 135 from robust/test_sweeps.py to sweep/test_executors.py (kept).
+DASK_IDLE_TESTS = 300
 
 
 @pytest.hookimpl(trylast=True)
 def pytest_collection_modifyitems(session, config, items):
-    """Note the last test (in run order) that uses ``dask_cluster``: asks for it, or is
-    parametrized with the executor "dask" (``request.getfixturevalue("dask_cluster")``)."""
+    """Note the tests (in run order) after which the Dask cluster is closed: a user of
+    ``dask_cluster`` (asks for it, or is parametrized with the executor "dask",
+    ``request.getfixturevalue("dask_cluster")``) followed by more than DASK_IDLE_TESTS
+    tests that are not, or by none."""
     def uses(it):
         params = getattr(getattr(it, "callspec", None), "params", {})
         return "dask_cluster" in getattr(it, "fixturenames", ()) or any(
             isinstance(v, str) and v == "dask" for v in params.values())
 
-    users = [it.nodeid for it in items if uses(it)]
-    _DASK["last"] = users[-1] if users else None
+    users = [k for k, it in enumerate(items) if uses(it)]
+    nexts = users[1:] + [None]
+    _DASK["close_after"] = {items[k].nodeid for k, after in zip(users, nexts, strict=True)
+                            if after is None or after - k - 1 > DASK_IDLE_TESTS}
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture
 def dask_cluster():
-    """One local Dask cluster (2 worker processes, 1 thread each) shared by every Dask test
-    of the run: started by the first that asks for it, closed right after the last (in run
-    order). Starting one costs about 2-3 s of CPU (a scheduler and two interpreters that
-    import gyrobot); an idle one costs about 0.12 s of CPU per second of wall time (its
-    scheduler, nannies and workers keep ticking: 2.5-3.7 s in 20-30 s idle, 2026-12-17, load
-    6-12), so a session-long one that idled from acceptance/test_errors.py to the end cost
-    75 s of CPU in a 17-minute loaded run (docs/benchmarks.md, issue 17)."""
+    """A local Dask cluster (2 worker processes, 1 thread each), shared by the Dask tests
+    that run close together: started by the first that asks for it, closed after the last
+    of a run of them (DASK_IDLE_TESTS). Starting one costs about 2-3 s of CPU (a scheduler
+    and two interpreters that import gyrobot; 1.6 s start and close without gyrobot,
+    2026-12-17); an idle one costs about 0.12 s of CPU per second of wall time (its
+    scheduler, nannies and workers keep ticking: 2.5-3.7 s in 20-30 s idle, 2026-12-17,
+    load 6-12; 2.3 s in 20 s at load 3), so a session-long one that idled from
+    acceptance/test_errors.py to the end cost 75 s of CPU in a 17-minute loaded run
+    (docs/benchmarks.md, issue 17)."""
     if _DASK["cluster"] is None:
         from distributed import LocalCluster
 
@@ -96,9 +111,9 @@ def _close_dask() -> None:
 
 @pytest.hookimpl(trylast=True)
 def pytest_runtest_teardown(item, nextitem):
-    """Close the Dask cluster after the last test that uses it (after its own fixtures'
-    tear-down: trylast)."""
-    if item.nodeid == _DASK["last"]:
+    """Close the Dask cluster after a test named in ``_DASK["close_after"]`` (after its own
+    fixtures' tear-down: trylast)."""
+    if item.nodeid in _DASK["close_after"]:
         _close_dask()
 
 
