@@ -58,12 +58,14 @@ def fmu3_dir():
 _DASK = {"cluster": None, "close_after": set()}
 
 #: a running cluster is kept across at most this many tests that do not use it; after a
-#: longer gap (in run order) it is closed, and started again by the next user. An idle one
-#: costs about 0.12 s of CPU per second of wall time, a restart about 1.6-3 s (see
-#: :func:`dask_cluster`), so keeping it pays over less than 15-25 s; 300 tests of this
-#: suite take over a minute. The gaps in the suite (2026-12-17): 1152 tests from
-#: acceptance/test_errors.py to robust/test_signals.py (closed: 3-4 minutes of wall time
-#: idle before), 135 from robust/test_sweeps.py to sweep/test_executors.py (kept).
+#: longer gap (in run order) it is closed, and started again by the next user. Measured
+#: 2026-12-17 (load 5-6, two Dask tests, acceptance/test_errors.py's and
+#: robust/test_sweeps.py's, with a plugin between them): closing and starting it again
+#: cost 4.2 s of CPU, keeping it idle for 30 s 5.9 s (0.2 s per second of wall time), so
+#: keeping it pays over less than about 20 s; 300 tests of this suite take over a minute.
+#: The gaps in the suite: 1152 tests from acceptance/test_errors.py to
+#: robust/test_signals.py (closed: 3-4 minutes of wall time idle before), 135 from
+#: robust/test_sweeps.py to sweep/test_executors.py (kept).
 DASK_IDLE_TESTS = 300
 
 
@@ -88,11 +90,11 @@ def pytest_collection_modifyitems(session, config, items):
 def dask_cluster():
     """A local Dask cluster (2 worker processes, 1 thread each), shared by the Dask tests
     that run close together: started by the first that asks for it, closed after the last
-    of a run of them (DASK_IDLE_TESTS). Starting one costs about 2-3 s of CPU (a scheduler
+    of a run of them (DASK_IDLE_TESTS). Starting one costs about 2-4 s of CPU (a scheduler
     and two interpreters that import gyrobot; 1.6 s start and close without gyrobot,
-    2026-12-17); an idle one costs about 0.12 s of CPU per second of wall time (its
-    scheduler, nannies and workers keep ticking: 2.5-3.7 s in 20-30 s idle, 2026-12-17,
-    load 6-12; 2.3 s in 20 s at load 3), so a session-long one that idled from
+    2026-12-17, load 3); an idle one costs about 0.12-0.2 s of CPU per second of wall time
+    (its scheduler, nannies and workers keep ticking: 2.5-3.7 s in 20-30 s idle,
+    2026-12-17, load 6-12; 2.3 s in 20 s at load 3), so a session-long one that idled from
     acceptance/test_errors.py to the end cost 75 s of CPU in a 17-minute loaded run
     (docs/benchmarks.md, issue 17)."""
     if _DASK["cluster"] is None:
