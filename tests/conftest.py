@@ -81,7 +81,7 @@ def pytest_collection_modifyitems(session, config, items):
             isinstance(v, str) and v == "dask" for v in params.values())
 
     users = [k for k, it in enumerate(items) if uses(it)]
-    nexts = users[1:] + [None]
+    nexts = users[1:] + [None] if users else []
     _DASK["close_after"] = {items[k].nodeid for k, after in zip(users, nexts, strict=True)
                             if after is None or after - k - 1 > DASK_IDLE_TESTS}
 
