@@ -279,13 +279,15 @@ def cosim(fmu_dir, built_fmu):
                                         ("torque_dfl_chaos", "sinc")])
 def test_fmus_converge_to_the_continuous_loop_at_first_order(cosim, law, shape):
     errs = []
+    # every step records on the same 0.02 s grid: one continuous-time loop serves all three
+    t = cosim(law, shape, STEPS[0])["time"].to_numpy()
+    pose0, (v0, w0, a0) = start_on(shape)
+    _, y, _, _, _ = torque_dfl_loop(shape, POLES, ALPHA, law == "torque_dfl_chaos", M,
+                                    tuple(np.add(pose0, OFFSET)), (v0, w0), a0, t)
     for h in STEPS:
         df = cosim(law, shape, h)
-        t = df["time"].to_numpy()
+        assert np.array_equal(df["time"].to_numpy(), t)
         pose = df[["robot.x", "robot.y", "robot.theta", "robot.v"]].to_numpy()
-        pose0, (v0, w0, a0) = start_on(shape)
-        _, y, _, _, _ = torque_dfl_loop(shape, POLES, ALPHA, law == "torque_dfl_chaos", M,
-                                        tuple(np.add(pose0, OFFSET)), (v0, w0), a0, t)
         errs.append(np.abs(pose - y[:4].T).max())
         assert (df["controller.singular_steps"] == 0).all()
     orders = [np.log2(a / b) for a, b in zip(errs, errs[1:], strict=False)]
