@@ -186,6 +186,7 @@ def _started_pool(file: Path, executor: str, workers):
     if not start:
         yield None
         return
+    import orchestrator.sweep.runner  # noqa: F401 - what the workers run: forked with it
     from orchestrator.sweep.executors import ProcessExecutor
 
     pool = ProcessExecutor(workers)

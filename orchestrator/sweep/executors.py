@@ -273,13 +273,13 @@ class ProcessExecutor(Executor):
     def warm_up(self) -> None:
         """Start the ``workers`` processes now; :meth:`map_unordered` then runs on them.
 
-        Call it before any FMU is loaded. From a process that runs no other thread
-        (the command line, before it loads the experiment: :func:`_fork_is_safe`), the
-        workers are forked
-        from it at once, after it has imported what they run: they start with gyrobot,
-        numpy, pandas and pyarrow in memory, where the forkserver would import them all
-        again (about a second of CPU, docs/benchmarks.md). Otherwise the forkserver starts
-        them from a background thread while the caller loads the cases."""
+        Call it before any FMU is loaded, after importing what the workers run
+        (``orchestrator.sweep.runner``). From a process that runs no other thread (the
+        command line, before it loads the experiment: :func:`_fork_is_safe`), the workers
+        are forked from it at once: they start with gyrobot, numpy, pandas and pyarrow in
+        memory, where the forkserver would import them all again (about a second of CPU,
+        docs/benchmarks.md). Otherwise the forkserver starts them from a background thread
+        while the caller loads the cases."""
         import threading
         from concurrent.futures import ProcessPoolExecutor
 
@@ -288,9 +288,6 @@ class ProcessExecutor(Executor):
         if _fork_is_safe():
             import multiprocessing
             import warnings
-
-            import orchestrator.cosim.isolated  # noqa: F401 - what every worker runs
-            import orchestrator.sweep.runner  # noqa: F401
 
             self._pool = ProcessPoolExecutor(max_workers=self.workers,
                                              mp_context=multiprocessing.get_context("fork"),

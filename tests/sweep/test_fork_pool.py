@@ -11,6 +11,7 @@ import pytest
 
 SCRIPT = textwrap.dedent("""\
     import os, sys, threading
+    import orchestrator.sweep.runner  # what the workers run (the command line imports it)
     from orchestrator.sweep.executors import ProcessExecutor
     if sys.argv[1] == "thread":  # a second thread, e.g. a notebook's
         stop = threading.Event()
