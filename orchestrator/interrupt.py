@@ -22,7 +22,9 @@ Without :func:`handle_signals` Python's own handling applies (KeyboardInterrupt)
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
+import sys
 import threading
 
 #: the master polls for a signal at least every this many steps
@@ -110,5 +112,34 @@ def clear() -> None:
     _pending = None
 
 
+def leave(code: int) -> None:
+    """End this process at once with ``code``, after an interrupt whose results are
+    written: the exit handlers run (:mod:`atexit`: the extracted FMUs' folders removed,
+    the logs flushed, a pool's processes joined), standard output and error are flushed,
+    then ``os._exit``. What is skipped is the interpreter's finalization -- every
+    module's objects torn down one by one -- which takes 0.2-0.6 s with pandas, pyarrow
+    and dask loaded (docs/benchmarks.md, "Ctrl-C and SIGTERM"): a third of what a user
+    waits for after Ctrl-C.
+
+    Returns (and does nothing) while a thread that is not a daemon still runs: Python's
+    own exit then waits for it as usual.
+
+    Parameters
+    ----------
+    code : int
+        The exit status (130, 143).
+    """
+    main = threading.main_thread()
+    if any(t is not main and not t.daemon and t.is_alive() for t in threading.enumerate()):
+        return
+    import atexit
+
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(code)
+
+
 __all__ = ["CASE_TIMEOUT", "CHECK_EVERY", "STEP_TIMEOUT", "clear", "handle_signals",
-           "requested", "signal_name"]
+           "leave", "requested", "signal_name"]

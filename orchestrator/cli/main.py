@@ -8,11 +8,29 @@ import click
 
 from orchestrator.cli import build, export, inspect, plot, run, simulate  # noqa: F401  (register)
 from orchestrator.cli.common import cli, err
-from orchestrator.errors import EXIT_INVALID, EXIT_OK, EXIT_RUN_FAILED, GyrobotError
+from orchestrator.errors import (
+    EXIT_INVALID,
+    EXIT_OK,
+    EXIT_RUN_FAILED,
+    GyrobotError,
+    exit_code_for_signal,
+)
 
 
 def main(argv=None) -> int:
-    """Console-script entry point; returns the exit code."""
+    """Console-script entry point; returns the exit code. Called without ``argv`` (the
+    console script), a run ended by SIGINT / SIGTERM leaves at once once its results
+    are written (:func:`orchestrator.interrupt.leave`: no interpreter finalization)."""
+    from orchestrator import interrupt
+
+    code = _main(argv)
+    signum = interrupt.requested()
+    if argv is None and signum is not None and code == exit_code_for_signal(signum):
+        interrupt.leave(code)
+    return code
+
+
+def _main(argv) -> int:
     try:
         cli.main(args=argv, prog_name="gyrobot", standalone_mode=False)
     except click.exceptions.Abort:

@@ -201,7 +201,8 @@ def _dask_signals_plugin():
     """A Dask worker plugin that makes every worker process of a local cluster -- also
     one restarted by its nanny -- record SIGINT and SIGTERM, as the ``processes`` workers
     do (:func:`_record_signals`): without it a terminal's Ctrl-C kills the workers
-    mid-case (inside an FMU's Python) and the sweep waits for results that never come."""
+    mid-case (inside an FMU's Python) and the sweep waits for results that never come.
+    It also makes the worker process leave at once when it ends (:func:`_leave_at_exit`)."""
     from distributed.diagnostics.plugin import WorkerPlugin
 
     class RecordSignals(WorkerPlugin):
@@ -209,8 +210,29 @@ def _dask_signals_plugin():
 
         def setup(self, worker):
             _record_signals()
+            _leave_at_exit()
 
     return RecordSignals()
+
+
+def _leave_at_exit() -> None:
+    """In a local cluster's worker process: once its worker has closed and Python
+    exits, run the other exit handlers, then ``os._exit(0)``, skipping the
+    interpreter's finalization (0.3-0.7 s with pandas and pyarrow loaded, which the
+    cluster's close waits for: docs/benchmarks.md, "Ctrl-C and SIGTERM"). The worker
+    has nothing left to write by then: its results went to the scheduler."""
+    import atexit
+    import sys
+
+    def leave():
+        atexit.unregister(leave)
+        atexit._run_exitfuncs()  # those registered before this one
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        os._exit(0)
+
+    atexit.register(leave)
 
 
 class ProcessExecutor(Executor):
@@ -328,22 +350,22 @@ class DaskExecutor(Executor):
         """See :meth:`Executor.map_unordered` (parameters and results). A signal this
         process got (:func:`orchestrator.interrupt.requested`, looked at every
         :data:`WAIT` seconds) is recorded in every worker (once): their cases stop."""
-        from distributed import as_completed
+        from distributed import wait
 
         tasks = list(tasks)
         if not tasks:
             return
-        import time
-
         from orchestrator import interrupt
 
         futures = [self._client.submit(fn, *task, pure=False) for task in tasks]
         index = {f.key: i for i, f in enumerate(futures)}
-        left, forwarded = as_completed(futures), False
+        left, forwarded = set(futures), False
         try:
-            while not left.is_empty():
-                batch = left.next_batch(block=False)
-                for fut in batch:
+            while left:
+                with contextlib.suppress(TimeoutError):  # back at once when one ends
+                    wait(list(left), timeout=WAIT, return_when="FIRST_COMPLETED")
+                for fut in [f for f in futures if f in left and f.done()]:
+                    left.discard(fut)
                     # a failed task (a lost worker, an exception): its exception, never
                     # the (type, exception, traceback) tuple as_completed(with_results) gives
                     if fut.status == "finished":
@@ -354,12 +376,10 @@ class DaskExecutor(Executor):
                     forwarded = True  # every worker records it: its case stops
                     with contextlib.suppress(Exception):
                         self._client.run(_record_interrupt, interrupt.requested())
-                if not batch:
-                    time.sleep(WAIT)
         finally:
             self._client.cancel([f for f in futures if not f.done()])
-            if forwarded:  # a cluster's workers outlive this sweep (--scheduler): the
-                with contextlib.suppress(Exception):  # next sweep's cases must run
+            if forwarded and self.scheduler:  # a cluster's workers outlive this sweep:
+                with contextlib.suppress(Exception):  # the next sweep's cases must run
                     self._client.run(_clear_interrupt)
 
     def close(self):
