@@ -21,9 +21,15 @@ simulated time, within milliseconds of the start). The load average
 is printed: under load the figures grow (the writing of the files after the kill is
 included).
 
+With ``--base DIR`` (another checkout of gyrobot, e.g. ``git worktree add --detach DIR
+main`` with its compiled loop copied in) every scenario alternates a run of that checkout
+and a run of this one (each as ``python -m orchestrator.cli`` of this venv's Python with
+``PYTHONPATH`` set to its checkout) and prints both medians and their ratio.
+
 Usage::
 
     python benchmarks/bench_interrupt.py [--repeat 5] [--signal TERM|INT] [--dask]
+                                         [--base DIR]
 """
 
 from __future__ import annotations
@@ -35,6 +41,7 @@ import shutil
 import signal
 import statistics
 import subprocess
+import sys
 import tempfile
 import textwrap
 import time
@@ -80,11 +87,22 @@ def files(folder: Path, fmu: Path, mode: str) -> tuple[Path, Path]:
     return system, exp
 
 
-def once(args: list[str], cwd: Path, signum: int, partial: Path) -> float:
+def command(checkout: Path | None) -> tuple[list[str], dict | None]:
+    """The ``gyrobot`` command and its environment: this venv's console script, or
+    (``checkout``) ``python -m orchestrator.cli`` on that checkout's code."""
+    if checkout is None:
+        return [str(EXE)], None
+    return [sys.executable, "-m", "orchestrator.cli"], {**os.environ,
+                                                        "PYTHONPATH": str(checkout)}
+
+
+def once(args: list[str], cwd: Path, signum: int, partial: Path,
+         checkout: Path | None = None) -> float:
     """Seconds from ``signum`` to the end of one ``gyrobot`` process, sent 0.5 s after
     its rows appeared in ``partial`` (the run's, written from 1 s on)."""
-    proc = subprocess.Popen([str(EXE), *args], cwd=cwd, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
+    exe, env = command(checkout)
+    proc = subprocess.Popen([*exe, *args], cwd=cwd, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True, env=env)
     try:
         deadline = time.monotonic() + 120
         while not partial.exists():
@@ -113,7 +131,10 @@ def main(argv=None) -> None:
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--signal", choices=["TERM", "INT"], default="TERM")
     parser.add_argument("--dask", action="store_true", help="also the dask executor")
+    parser.add_argument("--base", type=Path, help="a checkout to compare with, alternating")
     args = parser.parse_args(argv)
+    base = args.base.resolve() if args.base else None
+    sides = [("base", base), ("this", ROOT)] if base else [("this", None)]
     signum = getattr(signal, f"SIG{args.signal}")
     print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at start")
     with tempfile.TemporaryDirectory() as tmp:
@@ -128,10 +149,19 @@ def main(argv=None) -> None:
             scenarios[f"{ex}/hang"] = (["run", str(exp), "--executor", ex, "--workers", "1"],
                                        "cases/c.partial.arrows")
         for name, (cmd, partial) in scenarios.items():
-            times = [once([*cmd, "--out", str(folder / name / str(i)), "-q"], folder, signum,
-                          folder / name / str(i) / partial) for i in range(args.repeat)]
-            print(f"{name:16s} SIG{args.signal} -> exit: median {statistics.median(times):.2f} s"
-                  f"  (min {min(times):.2f}, max {max(times):.2f}; {args.repeat} runs)")
+            times = {side: [] for side, _ in sides}
+            for i in range(args.repeat):  # alternating: base, this, base, this, ...
+                for side, checkout in sides:
+                    out = folder / name / side / str(i)
+                    times[side].append(once([*cmd, "--out", str(out), "-q"], folder, signum,
+                                            out / partial, checkout))
+            for side, t in times.items():
+                print(f"{name:16s} {side:4s} SIG{args.signal} -> exit: median "
+                      f"{statistics.median(t):.2f} s  (min {min(t):.2f}, max {max(t):.2f}; "
+                      f"{args.repeat} runs)")
+            if base:
+                print(f"{name:16s} this / base: "
+                      f"{statistics.median(times['this']) / statistics.median(times['base']):.2f}")
     print(f"load average {os.getloadavg()[0]:.2f} at end")
 
 

@@ -9,7 +9,9 @@ written, so that a run killed at any point leaves a manifest that lists what it 
   moved into place, so that the name never holds a file of gyrobot's that is not listed);
 - ``{"name": REL, "kind": "tmp"|"stream", "run": RUN}``: gyrobot is about to create
   ``DIR/REL`` and writes it while the run runs (``tmp``: the temporary file of an atomic
-  write; ``stream``: a case's ``.partial.arrows`` rows or its ``.log`` of FMU messages);
+  write, or the folder ``.gyrobot-set-<random>.tmp`` a set of result files is staged in
+  before it is moved into place; ``stream``: a case's ``.partial.arrows`` rows or its
+  ``.log`` of FMU messages);
 - ``{"gone": REL, "run": RUN}``: gyrobot removed it.
 
 On compaction a ``name`` entry whose file is there becomes a ``file`` entry that keeps
@@ -198,17 +200,33 @@ class Manifest:
         return any({k: s.get(k) for k in state} == state for s in self._files.get(rel, ()))
 
     def remove(self, path) -> bool:
-        """Remove ``path`` if it is gyrobot's; True if it was removed."""
+        """Remove ``path`` if it is gyrobot's; True if it was removed. A folder of
+        gyrobot's (the staging folder of a set of results, :func:`orchestrator.results.
+        writers.write_result`) goes with gyrobot's files in it; anything else in it keeps
+        the folder there (and listed)."""
         if not self.owns(path):
             return False
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(path)
+        if os.path.isdir(path) and not os.path.islink(path):
+            rel = self.rel(path)
+            inside = [r for r in {*self._files, *self._names} if r.startswith(f"{rel}/")]
+            for inner in sorted(inside, reverse=True):  # the deepest first
+                self.remove(self.folder / inner)
+            try:
+                os.rmdir(path)
+            except FileNotFoundError:
+                pass
+            except OSError:  # not empty: a file that is not gyrobot's is in it
+                return False
+        else:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(path)
         self.forget(path)
         return True
 
     def leftovers(self) -> list[Path]:
-        """The temporary files of atomic writes that a killed run left: listed as
-        ``kind`` tmp and still there (after :meth:`_compact`, or of this run)."""
+        """The temporary files of atomic writes, and the staging folders of result sets,
+        that a killed run left: listed as ``kind`` tmp and still there (after
+        :meth:`_compact`, or of this run)."""
         tmp = [rel for rel, kind in self._names.items() if kind == "tmp"]
         tmp += [rel for rel, states in self._files.items()
                 if any(s.get("kind") == "tmp" for s in states)]

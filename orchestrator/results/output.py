@@ -164,7 +164,9 @@ def claim_system_targets(out_dir, stem: str, fmt: str, overwrite: bool):
     -------
     orchestrator.results.manifest.Manifest
         The folder's manifest, open: the run's files are recorded in it as they are
-        written; ``<stem>.partial.arrows`` and ``<stem>.log`` are listed already.
+        written; ``<stem>.partial.arrows`` and ``<stem>.log`` are listed already. What
+        a killed run left half-written there (temporaries, a staged set of results:
+        :meth:`~orchestrator.results.manifest.Manifest.leftovers`) is removed.
 
     Raises
     ------
@@ -182,6 +184,8 @@ def claim_system_targets(out_dir, stem: str, fmt: str, overwrite: bool):
     manifest = open_manifest(out_dir)
     streams = [Path(out_dir) / f"{stem}{SUFFIX}", Path(out_dir) / f"{stem}.log"]
     refuse_foreign(manifest, [*targets, *streams])
+    for path in manifest.leftovers():  # a killed run's temporaries and staged sets
+        manifest.remove(path)
     for path in streams:
         manifest.expect(path)
     return manifest

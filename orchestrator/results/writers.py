@@ -14,7 +14,6 @@ import contextlib
 import json
 import os
 import secrets
-import tempfile
 from pathlib import Path
 
 METADATA_KEY = b"gyrobot"
@@ -353,7 +352,7 @@ def write_result(result, out_dir, stem: str, fmt: str = "parquet") -> list[Path]
     for name in [f"{stem}.csv", f"{stem}.meta.json"] * (fmt in ("csv", "both")) + \
             [f"{stem}.parquet"] * (fmt in ("parquet", "both")):
         manifest.check_replaceable(out / name)  # before any of the set is written
-    staging = Path(tempfile.mkdtemp(prefix=".gyrobot-set-", suffix=".tmp", dir=out))
+    staging = _listed_staging(out, manifest)
     try:
         staged = []
         if fmt in ("csv", "both"):
@@ -365,4 +364,27 @@ def write_result(result, out_dir, stem: str, fmt: str = "parquet") -> list[Path]
             os.replace(f, out / f.name)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+        manifest.forget(staging)
     return [out / p.name for p in staged]
+
+
+#: the prefix and suffix of the folder a set of result files is staged in (write_result)
+STAGING = (".gyrobot-set-", ".tmp")
+
+
+def _listed_staging(out: Path, manifest) -> Path:
+    """A new folder ``.gyrobot-set-<random>.tmp`` in ``out`` to stage a set of result
+    files in, listed in the folder's manifest (kind ``tmp``) *before* it is created, as
+    :func:`_listed_temporary` does for a file: a kill between the staging and the move
+    leaves a folder that the next run (fresh, ``--overwrite``, ``--resume``) removes
+    (:meth:`orchestrator.results.manifest.Manifest.leftovers`), and that no reader takes
+    for a result (its name is hidden, its files are one level down)."""
+    for _ in range(100):
+        folder = out / f"{STAGING[0]}{secrets.token_hex(6)}{STAGING[1]}"
+        manifest.expect(folder, "tmp")
+        try:
+            os.mkdir(folder, 0o700)
+            return folder
+        except FileExistsError:  # another file has that name: not ours, try the next
+            manifest.forget(folder)
+    raise FileExistsError(f"no free staging folder name in {out}")
