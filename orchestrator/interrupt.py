@@ -35,6 +35,7 @@ CHECK_EVERY = 1000
 STEP_TIMEOUT, CASE_TIMEOUT = 60.0, 0.0
 
 _pending: int | None = None
+_here = threading.local()  # .stop: this thread's stop_when check, if any
 
 
 def requested() -> int | None:
@@ -44,9 +45,47 @@ def requested() -> int | None:
     -------
     int or None
         The number of the first signal recorded since the block was entered (or since
-        :func:`clear`), kept after the block ends; None when none was.
+        :func:`clear`), kept after the block ends; else, in a thread within
+        :func:`stop_when` whose check has come true, its signal; None otherwise.
     """
-    return _pending
+    if _pending is not None:
+        return _pending
+    stop = getattr(_here, "stop", None)
+    return stop() if stop is not None else None
+
+
+@contextlib.contextmanager
+def stop_when(check, signum: int = signal.SIGTERM):
+    """Within the block, in this thread only, stop as for ``signum`` once ``check()``
+    is true: :func:`requested` returns ``signum`` from then on (a Dask task whose client
+    is gone, :mod:`orchestrator.sweep.executors`; the supervision of its case then tells
+    the case's child and kills it if it does not return, as for a signal).
+
+    Parameters
+    ----------
+    check : callable
+        ``check()`` -> bool, called by each :func:`requested` of this thread until it
+        returns True (keep it cheap: the supervision asks every 0.05 s).
+    signum : int, optional
+        The signal it stands for.
+
+    Yields
+    ------
+    None
+    """
+    hit = []
+
+    def stop():
+        if not hit and check():
+            hit.append(signum)
+        return hit[0] if hit else None
+
+    previous = getattr(_here, "stop", None)
+    _here.stop = stop
+    try:
+        yield
+    finally:
+        _here.stop = previous
 
 
 def signal_name(signum: int) -> str:
@@ -107,9 +146,11 @@ def handle_signals(signals=(signal.SIGINT, signal.SIGTERM)):
 
 
 def clear() -> None:
-    """Forget a recorded signal: :func:`requested` returns None until the next one."""
+    """Forget a recorded signal, and this thread's :func:`stop_when` check (a forked
+    child's): :func:`requested` returns None until the next one."""
     global _pending
     _pending = None
+    _here.stop = None
 
 
 def leave(code: int) -> None:
@@ -142,4 +183,4 @@ def leave(code: int) -> None:
 
 
 __all__ = ["CASE_TIMEOUT", "CHECK_EVERY", "STEP_TIMEOUT", "clear", "handle_signals",
-           "leave", "requested", "signal_name"]
+           "leave", "requested", "signal_name", "stop_when"]

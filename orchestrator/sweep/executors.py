@@ -318,6 +318,58 @@ def _task_error(fut) -> BaseException:
     return exc if isinstance(exc, BaseException) else RuntimeError(f"task {fut.status}")
 
 
+#: the states of a task on a Dask worker that no one wants any longer (its client is
+#: gone -- the scheduler released its keys -- or cancelled it)
+UNWANTED = ("cancelled", "released", "forgotten")
+
+
+def _unwanted_check():
+    """In a Dask task: ``check()``, true once the worker running it no longer wants it
+    (:data:`UNWANTED`); None outside a Dask worker."""
+    try:
+        from distributed import get_worker
+        from distributed.worker import thread_state
+
+        worker, key = get_worker(), thread_state.key
+    except (ImportError, ValueError, AttributeError):
+        return None
+
+    def check() -> bool:
+        ts = worker.state.tasks.get(key)
+        return ts is None or ts.state in UNWANTED
+
+    return check
+
+
+def _dask_task(fn, *task):
+    """``fn(*task)`` on a Dask worker, stopped as for SIGTERM once its task is no longer
+    wanted (:func:`_unwanted_check`; :func:`orchestrator.interrupt.stop_when`): a
+    gyrobot killed with SIGKILL leaves no case running on a remote cluster's workers (the
+    scheduler releases a lost client's keys; the case's supervision then kills its child
+    within ``GRACE``) and the worker stays up for the next task. The worker logs it (a
+    warning of ``distributed.worker.gyrobot``; a local cluster's are silenced)."""
+    import logging
+    import signal
+
+    from orchestrator import interrupt
+
+    check = _unwanted_check()
+    if check is None:  # pragma: no cover - only run on Dask workers
+        return fn(*task)
+
+    def unwanted() -> bool:
+        if not check():
+            return False
+        logging.getLogger("distributed.worker.gyrobot").warning(
+            "gyrobot: case %s: its task is no longer wanted (its client is gone, or "
+            "cancelled it): stopping the case as for SIGTERM",
+            getattr(task[0], "id", "?") if task else "?")
+        return True
+
+    with interrupt.stop_when(unwanted, signal.SIGTERM):
+        return fn(*task)
+
+
 class DaskExecutor(Executor):
     name = "dask"
 
@@ -357,7 +409,7 @@ class DaskExecutor(Executor):
             return
         from orchestrator import interrupt
 
-        futures = [self._client.submit(fn, *task, pure=False) for task in tasks]
+        futures = [self._client.submit(_dask_task, fn, *task, pure=False) for task in tasks]
         index = {f.key: i for i, f in enumerate(futures)}
         left, forwarded = set(futures), False
         try:

@@ -24,10 +24,12 @@ import pytest
 from tests.robust.conftest import MODES
 from tests.robust.test_isolation import GYROBOT, _alive
 
-#: seconds from the signal to gyrobot's end (GRACE 0.5 s, then the files are written)
-BOUND = 5.0
-#: the same for dask: its local cluster's close takes 2-4 s more on a loaded machine
-DASK_BOUND = 10.0
+#: seconds from the signal to gyrobot's end (GRACE 0.5 s, then the files are written;
+#: bench_interrupt measured 0.6-1.0 s under load 3-4, docs/benchmarks.md): a functional
+#: bound with room for a loaded CI machine
+BOUND = 3.0
+#: the same for dask: its local cluster's close adds 0.1-0.3 s, more on a loaded machine
+DASK_BOUND = 5.0
 CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 
@@ -54,12 +56,13 @@ def tree(pid: int) -> list[int]:
 
 def _faulty_child(proc, partial, deadline: float = 90.0) -> list[int]:
     """gyrobot's process tree once its supervised child runs the FMU's fault: the rows
-    before it (t < 0.35 s) are in the ``partial`` file (written from 1 s on), then 0.5 s
-    more."""
+    before it (t < 0.35 s, reached within milliseconds) are in the ``partial`` file
+    (written from 1 s on), then 0.1 s more (a busy FMU burns a core meanwhile: no
+    longer)."""
     end = time.monotonic() + deadline
     while time.monotonic() < end and proc.poll() is None:
         if partial.exists():
-            time.sleep(0.5)
+            time.sleep(0.1)
             return tree(proc.pid)
         time.sleep(0.05)
     raise AssertionError(f"gyrobot never wrote {partial} (exit code {proc.poll()}): "
