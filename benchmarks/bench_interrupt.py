@@ -44,6 +44,7 @@ import subprocess
 import sys
 import tempfile
 import textwrap
+import threading
 import time
 import zipfile
 from pathlib import Path
@@ -110,13 +111,16 @@ def once(args: list[str], cwd: Path, signum: int, partial: Path,
                 raise SystemExit(f"gyrobot {' '.join(args)} never wrote {partial}")
             time.sleep(0.02)
         time.sleep(0.5)
+        watchdog = threading.Timer(60, os.killpg, (proc.pid, signal.SIGKILL))
+        watchdog.start()  # a blocking wait (Popen.wait(timeout) polls every 0.05 s)
         t = time.perf_counter()
         if signum == signal.SIGINT:
             os.killpg(proc.pid, signum)
         else:
             proc.send_signal(signum)
-        code = proc.wait(timeout=60)
+        code = proc.wait()
         took = time.perf_counter() - t
+        watchdog.cancel()
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)

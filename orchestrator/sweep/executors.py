@@ -402,7 +402,7 @@ class DaskExecutor(Executor):
         """See :meth:`Executor.map_unordered` (parameters and results). A signal this
         process got (:func:`orchestrator.interrupt.requested`, looked at every
         :data:`WAIT` seconds) is recorded in every worker (once): their cases stop."""
-        from distributed import wait
+        import threading
 
         tasks = list(tasks)
         if not tasks:
@@ -411,11 +411,14 @@ class DaskExecutor(Executor):
 
         futures = [self._client.submit(_dask_task, fn, *task, pure=False) for task in tasks]
         index = {f.key: i for i, f in enumerate(futures)}
+        ended = threading.Event()  # set by each future's end: the loop wakes at once
+        for fut in futures:
+            fut.add_done_callback(lambda _fut: ended.set())
         left, forwarded = set(futures), False
         try:
             while left:
-                with contextlib.suppress(TimeoutError):  # back at once when one ends
-                    wait(list(left), timeout=WAIT, return_when="FIRST_COMPLETED")
+                ended.wait(WAIT)
+                ended.clear()
                 for fut in [f for f in futures if f in left and f.done()]:
                     left.discard(fut)
                     # a failed task (a lost worker, an exception): its exception, never
