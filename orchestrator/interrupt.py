@@ -17,6 +17,10 @@ From Python::
         result = run_system(system)      # Ctrl-C: result.status == "interrupted"
 
 Without :func:`handle_signals` Python's own handling applies (KeyboardInterrupt).
+
+:func:`stop_when` makes one thread stop as for a signal when a condition comes true (a
+Dask task whose client is gone); :func:`leave` ends the command at once after an
+interrupt whose results are written.
 """
 
 from __future__ import annotations
