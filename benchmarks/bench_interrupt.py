@@ -160,7 +160,8 @@ def main(argv=None) -> None:
                     times[side].append(once([*cmd, "--out", str(out), "-q"], folder, signum,
                                             out / partial, checkout))
             for side, t in times.items():
-                print(f"{name:16s} {side:4s} SIG{args.signal} -> exit: median "
+                label = f"{name:16s} {side:4s}" if base else f"{name:16s}"
+                print(f"{label} SIG{args.signal} -> exit: median "
                       f"{statistics.median(t):.2f} s  (min {min(t):.2f}, max {max(t):.2f}; "
                       f"{args.repeat} runs)")
             if base:
