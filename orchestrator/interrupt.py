@@ -17,12 +17,18 @@ From Python::
         result = run_system(system)      # Ctrl-C: result.status == "interrupted"
 
 Without :func:`handle_signals` Python's own handling applies (KeyboardInterrupt).
+
+:func:`stop_when` makes one thread stop as for a signal when a condition comes true (a
+Dask task whose client is gone); :func:`leave` ends the command at once after an
+interrupt whose results are written.
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
+import sys
 import threading
 
 #: the master polls for a signal at least every this many steps
@@ -33,6 +39,7 @@ CHECK_EVERY = 1000
 STEP_TIMEOUT, CASE_TIMEOUT = 60.0, 0.0
 
 _pending: int | None = None
+_here = threading.local()  # .stop: this thread's stop_when check, if any
 
 
 def requested() -> int | None:
@@ -42,9 +49,47 @@ def requested() -> int | None:
     -------
     int or None
         The number of the first signal recorded since the block was entered (or since
-        :func:`clear`), kept after the block ends; None when none was.
+        :func:`clear`), kept after the block ends; else, in a thread within
+        :func:`stop_when` whose check has come true, its signal; None otherwise.
     """
-    return _pending
+    if _pending is not None:
+        return _pending
+    stop = getattr(_here, "stop", None)
+    return stop() if stop is not None else None
+
+
+@contextlib.contextmanager
+def stop_when(check, signum: int = signal.SIGTERM):
+    """Within the block, in this thread only, stop as for ``signum`` once ``check()``
+    is true: :func:`requested` returns ``signum`` from then on (a Dask task whose client
+    is gone, :mod:`orchestrator.sweep.executors`; the supervision of its case then tells
+    the case's child and kills it if it does not return, as for a signal).
+
+    Parameters
+    ----------
+    check : callable
+        ``check()`` -> bool, called by each :func:`requested` of this thread until it
+        returns True (keep it cheap: the supervision asks every 0.05 s).
+    signum : int, optional
+        The signal it stands for.
+
+    Yields
+    ------
+    None
+    """
+    hit = []
+
+    def stop():
+        if not hit and check():
+            hit.append(signum)
+        return hit[0] if hit else None
+
+    previous = getattr(_here, "stop", None)
+    _here.stop = stop
+    try:
+        yield
+    finally:
+        _here.stop = previous
 
 
 def signal_name(signum: int) -> str:
@@ -105,10 +150,41 @@ def handle_signals(signals=(signal.SIGINT, signal.SIGTERM)):
 
 
 def clear() -> None:
-    """Forget a recorded signal: :func:`requested` returns None until the next one."""
+    """Forget a recorded signal, and this thread's :func:`stop_when` check (a forked
+    child's): :func:`requested` returns None until the next one."""
     global _pending
     _pending = None
+    _here.stop = None
+
+
+def leave(code: int) -> None:
+    """End this process at once with ``code``, after an interrupt whose results are
+    written: the exit handlers run (:mod:`atexit`: the extracted FMUs' folders removed,
+    the logs flushed, a pool's processes joined), standard output and error are flushed,
+    then ``os._exit``. What is skipped is the interpreter's finalization -- every
+    module's objects torn down one by one -- which takes 0.2-0.6 s with pandas, pyarrow
+    and dask loaded (docs/benchmarks.md, "Ctrl-C and SIGTERM"): a third of what a user
+    waits for after Ctrl-C.
+
+    Returns (and does nothing) while a thread that is not a daemon still runs: Python's
+    own exit then waits for it as usual.
+
+    Parameters
+    ----------
+    code : int
+        The exit status (130, 143).
+    """
+    main = threading.main_thread()
+    if any(t is not main and not t.daemon and t.is_alive() for t in threading.enumerate()):
+        return
+    import atexit
+
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(code)
 
 
 __all__ = ["CASE_TIMEOUT", "CHECK_EVERY", "STEP_TIMEOUT", "clear", "handle_signals",
-           "requested", "signal_name"]
+           "leave", "requested", "signal_name", "stop_when"]

@@ -214,7 +214,8 @@ def _dask_signals_plugin():
     """A Dask worker plugin that makes every worker process of a local cluster -- also
     one restarted by its nanny -- record SIGINT and SIGTERM, as the ``processes`` workers
     do (:func:`_record_signals`): without it a terminal's Ctrl-C kills the workers
-    mid-case (inside an FMU's Python) and the sweep waits for results that never come."""
+    mid-case (inside an FMU's Python) and the sweep waits for results that never come.
+    It also makes the worker process leave at once when it ends (:func:`_leave_at_exit`)."""
     from distributed.diagnostics.plugin import WorkerPlugin
 
     class RecordSignals(WorkerPlugin):
@@ -222,8 +223,29 @@ def _dask_signals_plugin():
 
         def setup(self, worker):
             _record_signals()
+            _leave_at_exit()
 
     return RecordSignals()
+
+
+def _leave_at_exit() -> None:
+    """In a local cluster's worker process: once its worker has closed and Python
+    exits, run the other exit handlers, then ``os._exit(0)``, skipping the
+    interpreter's finalization (0.3-0.7 s with pandas and pyarrow loaded, which the
+    cluster's close waits for: docs/benchmarks.md, "Ctrl-C and SIGTERM"). The worker
+    has nothing left to write by then: its results went to the scheduler."""
+    import atexit
+    import sys
+
+    def leave():
+        atexit.unregister(leave)
+        atexit._run_exitfuncs()  # those registered before this one
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        os._exit(0)
+
+    atexit.register(leave)
 
 
 class ProcessExecutor(Executor):
@@ -327,6 +349,58 @@ def _task_error(fut) -> BaseException:
     return exc if isinstance(exc, BaseException) else RuntimeError(f"task {fut.status}")
 
 
+#: the states of a task on a Dask worker that no one wants any longer (its client is
+#: gone -- the scheduler released its keys -- or cancelled it)
+UNWANTED = ("cancelled", "released", "forgotten")
+
+
+def _unwanted_check():
+    """In a Dask task: ``check()``, true once the worker running it no longer wants it
+    (:data:`UNWANTED`); None outside a Dask worker."""
+    try:
+        from distributed import get_worker
+        from distributed.worker import thread_state
+
+        worker, key = get_worker(), thread_state.key
+    except (ImportError, ValueError, AttributeError):
+        return None
+
+    def check() -> bool:
+        ts = worker.state.tasks.get(key)
+        return ts is None or ts.state in UNWANTED
+
+    return check
+
+
+def _dask_task(fn, *task):
+    """``fn(*task)`` on a Dask worker, stopped as for SIGTERM once its task is no longer
+    wanted (:func:`_unwanted_check`; :func:`orchestrator.interrupt.stop_when`): a
+    gyrobot killed with SIGKILL leaves no case running on a remote cluster's workers (the
+    scheduler releases a lost client's keys; the case's supervision then kills its child
+    within ``GRACE``) and the worker stays up for the next task. The worker logs it (a
+    warning of ``distributed.worker.gyrobot``; a local cluster's are silenced)."""
+    import logging
+    import signal
+
+    from orchestrator import interrupt
+
+    check = _unwanted_check()
+    if check is None:  # pragma: no cover - only run on Dask workers
+        return fn(*task)
+
+    def unwanted() -> bool:
+        if not check():
+            return False
+        logging.getLogger("distributed.worker.gyrobot").warning(
+            "gyrobot: case %s: its task is no longer wanted (its client is gone, or "
+            "cancelled it): stopping the case as for SIGTERM",
+            getattr(task[0], "id", "?") if task else "?")
+        return True
+
+    with interrupt.stop_when(unwanted, signal.SIGTERM):
+        return fn(*task)
+
+
 class DaskExecutor(Executor):
     name = "dask"
 
@@ -359,22 +433,25 @@ class DaskExecutor(Executor):
         """See :meth:`Executor.map_unordered` (parameters and results). A signal this
         process got (:func:`orchestrator.interrupt.requested`, looked at every
         :data:`WAIT` seconds) is recorded in every worker (once): their cases stop."""
-        from distributed import as_completed
+        import threading
 
         tasks = list(tasks)
         if not tasks:
             return
-        import time
-
         from orchestrator import interrupt
 
-        futures = [self._client.submit(fn, *task, pure=False) for task in tasks]
+        futures = [self._client.submit(_dask_task, fn, *task, pure=False) for task in tasks]
         index = {f.key: i for i, f in enumerate(futures)}
-        left, forwarded = as_completed(futures), False
+        ended = threading.Event()  # set by each future's end: the loop wakes at once
+        for fut in futures:
+            fut.add_done_callback(lambda _fut: ended.set())
+        left, forwarded = set(futures), False
         try:
-            while not left.is_empty():
-                batch = left.next_batch(block=False)
-                for fut in batch:
+            while left:
+                ended.wait(WAIT)
+                ended.clear()
+                for fut in [f for f in futures if f in left and f.done()]:
+                    left.discard(fut)
                     # a failed task (a lost worker, an exception): its exception, never
                     # the (type, exception, traceback) tuple as_completed(with_results) gives
                     if fut.status == "finished":
@@ -385,12 +462,10 @@ class DaskExecutor(Executor):
                     forwarded = True  # every worker records it: its case stops
                     with contextlib.suppress(Exception):
                         self._client.run(_record_interrupt, interrupt.requested())
-                if not batch:
-                    time.sleep(WAIT)
         finally:
             self._client.cancel([f for f in futures if not f.done()])
-            if forwarded:  # a cluster's workers outlive this sweep (--scheduler): the
-                with contextlib.suppress(Exception):  # next sweep's cases must run
+            if forwarded and self.scheduler:  # a cluster's workers outlive this sweep:
+                with contextlib.suppress(Exception):  # the next sweep's cases must run
                     self._client.run(_clear_interrupt)
 
     def close(self):
