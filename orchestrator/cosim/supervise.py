@@ -115,11 +115,9 @@ def _child(work, write_fd: int, record: Where, parent: int) -> None:
         signal.signal(signal.SIGTERM, _interrupt._record)
         _interrupt.clear()
         _where.use(record)
-        out = os.fdopen(write_fd, "wb", buffering=0)
-
         def send(obj) -> None:
             data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-            out.write(_HEADER.pack(len(data)) + data)
+            _write_all(write_fd, _HEADER.pack(len(data)) + data)
 
         work(send)
         send(_DONE)
@@ -132,6 +130,17 @@ def _child(work, write_fd: int, record: Where, parent: int) -> None:
                 send(("error", RuntimeError(f"{type(exc).__name__}: {exc}")))
     finally:
         os._exit(code)
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    """Write all of ``data`` to ``fd``: a write to a pipe that a signal interrupts (the
+    Ctrl-C a sweep's child records while it sends its result) may write part of it and
+    return the count; the rest is written then. (Unchecked, the parent got a truncated
+    frame, lost the result and reported the run "exited (status 0) before the run
+    ended".)"""
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view):]
 
 
 def _shared_record() -> tuple[mmap.mmap, Where]:
