@@ -158,13 +158,14 @@ def clear() -> None:
 
 
 def leave(code: int) -> None:
-    """End this process at once with ``code``, after an interrupt whose results are
-    written: the exit handlers run (:mod:`atexit`: the extracted FMUs' folders removed,
-    the logs flushed, a pool's processes joined), standard output and error are flushed,
-    then ``os._exit``. What is skipped is the interpreter's finalization -- every
-    module's objects torn down one by one -- which takes 0.2-0.6 s with pandas, pyarrow
-    and dask loaded (docs/benchmarks.md, "Ctrl-C and SIGTERM"): a third of what a user
-    waits for after Ctrl-C.
+    """End this process at once with ``code``, its work done and its files written (the
+    console script's end, :func:`orchestrator.cli.main.main`; also after an interrupt):
+    the exit handlers run (:mod:`atexit`: the extracted FMUs' folders removed, the logs
+    flushed, a pool's processes joined), standard output and error are flushed, then
+    ``os._exit``. What is skipped is the interpreter's finalization -- every module's
+    objects torn down one by one -- which takes 0.2-0.7 s with pandas, pyarrow, matplotlib
+    or dask loaded (docs/benchmarks.md): a third of what a user waits for after Ctrl-C,
+    a quarter of a one-step run.
 
     Returns (and does nothing) while a thread that is not a daemon still runs: Python's
     own exit then waits for it as usual.
@@ -172,7 +173,7 @@ def leave(code: int) -> None:
     Parameters
     ----------
     code : int
-        The exit status (130, 143).
+        The exit status.
     """
     main = threading.main_thread()
     if any(t is not main and not t.daemon and t.is_alive() for t in threading.enumerate()):

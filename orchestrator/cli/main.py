@@ -13,19 +13,19 @@ from orchestrator.errors import (
     EXIT_OK,
     EXIT_RUN_FAILED,
     GyrobotError,
-    exit_code_for_signal,
 )
 
 
 def main(argv=None) -> int:
     """Console-script entry point; returns the exit code. Called without ``argv`` (the
-    console script), a run ended by SIGINT / SIGTERM leaves at once once its results
-    are written (:func:`orchestrator.interrupt.leave`: no interpreter finalization)."""
+    console script), the process leaves at once when the command is done, its files
+    written and closed (:func:`orchestrator.interrupt.leave`: the exit handlers run, the
+    interpreter's finalization -- 0.2-0.7 s with pandas, pyarrow and matplotlib loaded --
+    does not); called with ``argv`` (in a Python process of the caller's), it returns."""
     from orchestrator import interrupt
 
     code = _main(argv)
-    signum = interrupt.requested()
-    if argv is None and signum is not None and code == exit_code_for_signal(signum):
+    if argv is None:
         interrupt.leave(code)
     return code
 
