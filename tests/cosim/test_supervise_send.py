@@ -4,6 +4,7 @@ interrupts writes part of the frame and returns the count; the rest must follow,
 parent loses the frame (a sweep's Ctrl-C then turned an interrupted case into "the process
 exited (status 0) before the run ended")."""
 
+import contextlib
 import os
 import signal
 
@@ -28,10 +29,8 @@ def test_a_large_message_arrives_whole_while_signals_interrupt_its_writes():
 
     def on_poll():  # every read: a signal the child records (its SIGTERM handler)
         if child:
-            try:
+            with contextlib.suppress(ProcessLookupError):
                 os.kill(child[0], signal.SIGTERM)
-            except ProcessLookupError:
-                pass
 
     try:
         end = supervise.run_child(work, on_message, on_poll=on_poll)
