@@ -93,11 +93,15 @@ def test_bench_startup_prints_every_figure():
 
 @pytest.mark.slow
 def test_bench_plot_cpu_prints_every_group(tmp_path):
-    from orchestrator.cli.main import main
+    from orchestrator.sweep.cases import load_experiment
+    from orchestrator.sweep.runner import run_experiment
 
     exp = str(REPO / "experiments" / "paper_table1.yaml")
-    assert main(["run", exp, "--set", "simulation.stop=0.2", "--out", str(tmp_path / "t1"),
-                 "-q", "--executor", "serial"]) == 0
+    # the stored result the script reads (as `gyrobot run EXP --set simulation.stop=0.2`
+    # stores it; its own plots are not drawn: the script draws them)
+    stored = run_experiment(load_experiment(exp, overrides={"simulation.stop": 0.2}),
+                            out_dir=tmp_path / "t1", executor="serial", plots=False)
+    assert stored.ok
     out = _run("bench_plot_cpu.py", exp, str(tmp_path / "t1"), "--group", "table1,path",
                "--group", "controls", "--repeat", "1", "--set", "simulation.stop=0.2")
     assert "table1,path                    cpu" in out and "2 file(s); 1 runs" in out, out

@@ -172,17 +172,36 @@ def test_chain_closed_form(tool, algorithm, form, chain, tmp_path):
 
 
 # -- gyrobot's other schemes vs libcosim: first order in h -------------------------------------
-def _difference(algorithm: str, h: float, tmp_path: Path, fmu_dir) -> dict:
-    """max |gyrobot(algorithm) - libcosim| over 0.5 s of fl_circle started 5 cm and 0.05 rad
-    off the reference (a transient, so the commands vary; poles -10 so that h = 1e-3 is in
-    the asymptotic range, |p| h << 1), sampled every 0.05 s."""
-    ov = {"simulation.stop": 0.5, "simulation.step": h, "record.interval": 0.05,
-          "robot.x_start": 1.05, "robot.theta_start": 1.6207963267948966,
-          "controller.pole1": -10.0, "controller.pole2": -10.0}
-    exp = load_experiment(TABLE1, fmu_dir=fmu_dir,
-                          overrides={**ov, "simulation.algorithm": "jacobi-libcosim"})
-    theirs = libcosim(export_ssp(exp.cases[0].system, tmp_path / f"c{h}.ssp"))
-    theirs = theirs.iloc[::round(0.05 / h)].reset_index(drop=True)
+def _offset_overrides(h: float) -> dict:
+    """fl_circle started 5 cm and 0.05 rad off the reference (a transient, so the commands
+    vary; poles -10 so that h = 1e-3 is in the asymptotic range, |p| h << 1), 0.5 s at
+    ``h``, sampled every 0.05 s."""
+    return {"simulation.stop": 0.5, "simulation.step": h, "record.interval": 0.05,
+            "robot.x_start": 1.05, "robot.theta_start": 1.6207963267948966,
+            "controller.pole1": -10.0, "controller.pole2": -10.0}
+
+
+@pytest.fixture(scope="module")
+def libcosim_offset(fmu_dir, tmp_path_factory):
+    """``libcosim_offset(h)`` -> libcosim's run of :func:`_offset_overrides` (jacobi-libcosim)
+    sampled every 0.05 s; run once per step ``h`` for both schemes compared with it."""
+    runs = {}
+
+    def run(h: float) -> pd.DataFrame:
+        if h not in runs:
+            exp = load_experiment(TABLE1, fmu_dir=fmu_dir, overrides={
+                **_offset_overrides(h), "simulation.algorithm": "jacobi-libcosim"})
+            ssp = export_ssp(exp.cases[0].system, tmp_path_factory.mktemp("offset") / f"c{h}.ssp")
+            runs[h] = libcosim(ssp).iloc[::round(0.05 / h)].reset_index(drop=True)
+        return runs[h].copy()
+
+    return run
+
+
+def _difference(algorithm: str, h: float, theirs: pd.DataFrame, fmu_dir) -> dict:
+    """max |gyrobot(algorithm) - libcosim| over the run of :func:`_offset_overrides`
+    (``theirs``: libcosim's, :func:`libcosim_offset`)."""
+    ov = _offset_overrides(h)
     exp = load_experiment(TABLE1, fmu_dir=fmu_dir, validate_fmus=False,
                           overrides={**ov, "simulation.algorithm": algorithm})
     ours = run_system(exp.cases[0].system).dataframe
@@ -192,14 +211,14 @@ def _difference(algorithm: str, h: float, tmp_path: Path, fmu_dir) -> dict:
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-def test_other_schemes_differ_by_order_h(algorithm, tmp_path, fmu_dir):
+def test_other_schemes_differ_by_order_h(algorithm, libcosim_offset, fmu_dir):
     # fl_circle with an initial error: both masters initialise the controller alike (the
     # FMUs' outputs are available in Initialization Mode), so the difference is the
     # coupling alone: gyrobot's robot holds v_cmd(t_k) computed
     # from the inputs at t_k, libcosim's the controller's output read after its step
     # k-1, computed from the inputs at t_{k-1}: an O(h) difference in every command.
-    coarse = _difference(algorithm, 1.0e-3, tmp_path, fmu_dir)
-    fine = _difference(algorithm, 5.0e-4, tmp_path, fmu_dir)
+    coarse = _difference(algorithm, 1.0e-3, libcosim_offset(1.0e-3), fmu_dir)
+    fine = _difference(algorithm, 5.0e-4, libcosim_offset(5.0e-4), fmu_dir)
     # measured: theta 1.69e-3 -> 8.33e-4 rad, x 1.54e-4 -> 7.65e-5 m (gauss-seidel),
     # theta 1.67e-3 -> 8.22e-4 rad, x 1.55e-4 -> 7.73e-5 m (jacobi): ratio 2.0
     assert 1e-3 < coarse["robot.theta"] < 3e-3
