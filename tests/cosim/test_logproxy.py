@@ -7,6 +7,7 @@ messages at its own logger, and at freed memory once that logger is gone (a segm
 fault, reproduced below in a subprocess). gyrobot's proxy is its own."""
 
 import ctypes
+import json
 import subprocess
 import sys
 import textwrap
@@ -148,31 +149,51 @@ def test_long_messages_arrive_whole(tmp_path):
         s.free()
 
 
-@pytest.mark.parametrize("fmu", ["reference", "reference@fmi3"])
-@pytest.mark.parametrize("value", ["50%d", "%s%s%s%s%s%s%n", "100 %"])
-def test_percent_in_a_message_is_text_not_a_format(fmu, value, tmp_path):
-    """A String parameter value quoted in the FMU's rejection message: with '%' unescaped
-    an FMI 2.0 host formats it as printf conversions ('50%d' arrived as '503'; '%s...%n'
-    crashed the host with SIGSEGV). The value is set after loading, past the loader's
-    check of String choices, so that the FMU itself rejects it. In a subprocess, so that
-    a regression cannot take the test session down."""
+#: the FMUs and the String values of test_percent_in_a_message_is_text_not_a_format
+PERCENT_FMUS = ["reference", "reference@fmi3"]
+PERCENT_VALUES = ["50%d", "%s%s%s%s%s%s%n", "100 %"]
+
+
+@pytest.fixture(scope="module")
+def percent_runs():
+    """Every FMU of PERCENT_FMUS with every value of PERCENT_VALUES, run in ONE fresh
+    interpreter (a regression that crashes the host cannot take the test session down;
+    one interpreter's start instead of six): ``({(fmu, value): (status, message)} of the
+    runs it finished, the finished process)``."""
     script = textwrap.dedent(f"""
-        import sys
+        import json, sys
         sys.path.insert(0, {str(REPO)!r})
         from orchestrator import load_system, run_system
-        cfg = {{"components": {{"reference": {{"fmu": {fmu!r},
-                                             "parameters": {{"shape": "circle"}}}}}},
-               "simulation": {{"stop": 0.01, "step": 0.001}}}}
-        system = load_system(cfg)
-        system.components["reference"].parameters["shape"] = {value!r}
-        r = run_system(system)
-        print(r.status)
-        print(r.failure.message)
+        for fmu in {PERCENT_FMUS!r}:
+            for value in {PERCENT_VALUES!r}:
+                cfg = {{"components": {{"reference": {{"fmu": fmu,
+                                                     "parameters": {{"shape": "circle"}}}}}},
+                       "simulation": {{"stop": 0.01, "step": 0.001}}}}
+                system = load_system(cfg)
+                system.components["reference"].parameters["shape"] = value
+                r = run_system(system)
+                print(json.dumps([fmu, value, r.status, r.failure.message]), flush=True)
     """)
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                           timeout=120, cwd=REPO)
+    runs = {}
+    for line in proc.stdout.splitlines():
+        fmu, value, status, message = json.loads(line)
+        runs[(fmu, value)] = (status, message)
+    return runs, proc
+
+
+@pytest.mark.parametrize("fmu", PERCENT_FMUS)
+@pytest.mark.parametrize("value", PERCENT_VALUES)
+def test_percent_in_a_message_is_text_not_a_format(fmu, value, percent_runs):
+    """A String parameter value quoted in the FMU's rejection message: with '%' unescaped
+    an FMI 2.0 host formats it as printf conversions ('50%d' arrived as '503'; '%s...%n'
+    crashed the host with SIGSEGV). The value is set after loading, past the loader's
+    check of String choices, so that the FMU itself rejects it. In a subprocess
+    (:func:`percent_runs`), so that a regression cannot take the test session down."""
+    runs, proc = percent_runs
     assert proc.returncode == 0, (proc.returncode, proc.stderr[-2000:])
-    status, message = proc.stdout.splitlines()[:2]
+    status, message = runs[(fmu, value)]
     assert status == "failed"
     assert f"shape={value!r} is not allowed" in message, message
 

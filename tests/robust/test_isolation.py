@@ -103,9 +103,11 @@ def test_cli_a_segfault_exits_1_with_the_partial_result(faulty_system, tmp_path)
         in done.stderr
     table = pq.read_table(tmp_path / "out" / "faulty.parquet")
     assert table.num_rows == 8
-    done = _run(["run", str(faulty_system("none")), "--out", "ok", "-q", "--in-process"],
-                tmp_path)
-    assert done.returncode == 0 and pq.read_table(tmp_path / "ok" / "faulty.parquet").num_rows == 21
+    from orchestrator.cli.main import main  # a healthy FMU: in this process, as it says
+
+    assert main(["run", str(faulty_system("none")), "--out", str(tmp_path / "ok"), "-q",
+                 "--in-process"]) == 0
+    assert pq.read_table(tmp_path / "ok" / "faulty.parquet").num_rows == 21
 
 
 def test_cli_sigterm_and_sigkill_during_a_hang(faulty_system, tmp_path):

@@ -18,11 +18,13 @@ from tests.sweep.conftest import dataset, mass_experiment, without_wall
 
 
 def test_same_seed_same_cases_and_results_on_every_executor(loop_file, tmp_path, dask_cluster):
-    exp = load_experiment(mass_experiment(loop_file, samples=3))
+    # 0.1 s (100 steps, 11 rows stored): the checks are equalities between executors and
+    # with run_system, and six distinct torque energies (three masses, two laws)
+    exp = load_experiment(mass_experiment(loop_file, samples=3, stop=0.1))
     serial = run_experiment(exp, out_dir=tmp_path / "serial", executor="serial")
-    procs = run_experiment(load_experiment(mass_experiment(loop_file, samples=3)),
+    procs = run_experiment(load_experiment(mass_experiment(loop_file, samples=3, stop=0.1)),
                            out_dir=tmp_path / "processes", executor="processes", workers=2)
-    dask = run_experiment(load_experiment(mass_experiment(loop_file, samples=3)),
+    dask = run_experiment(load_experiment(mass_experiment(loop_file, samples=3, stop=0.1)),
                           out_dir=tmp_path / "dask", executor="dask",
                           scheduler=dask_cluster.scheduler_address)
     assert dask.executor.startswith("dask (tcp://127.0.0.1:") and "2 worker(s)" in dask.executor
