@@ -1,7 +1,13 @@
 """The benchmark scripts still run (short horizons, one repeat) and print every figure
 they document. No timing is asserted here: the figures are read from their output by
-people (docs/benchmarks.md), never checked against thresholds in tests."""
+people (docs/benchmarks.md), never checked against thresholds in tests.
 
+Each script's ``main(argv)`` runs in this process (:func:`bench_main`: an interpreter's start
+and gyrobot's imports, about 1.2 s of CPU, saved per script); only bench_startup.py and
+bench_supervision.py run as their own processes (:func:`_run`): each makes itself the
+subreaper of its descendants, which the test session must not become."""
+
+import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -9,17 +15,48 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
+BENCHMARKS = REPO / "benchmarks"
 
 
 def _run(script, *args):
-    proc = subprocess.run([sys.executable, str(REPO / "benchmarks" / script), *args],
+    """``python benchmarks/SCRIPT ARGS`` as its own process: its stdout."""
+    proc = subprocess.run([sys.executable, str(BENCHMARKS / script), *args],
                           capture_output=True, text=True, timeout=600, cwd=REPO)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return proc.stdout
 
 
-def test_bench_master_prints_every_figure():
-    out = _run("bench_master.py", "--stop", "0.2", "--repeat", "1")
+@pytest.fixture
+def bench_main(capsys, monkeypatch):
+    """``bench_main(SCRIPT, *ARGS)``: benchmarks/SCRIPT's ``main(ARGS)`` in this process, from
+    the repository's folder (what ``python benchmarks/SCRIPT ARGS`` runs, but for its
+    ``if __name__ == "__main__"`` line): its stdout. The benchmarks' folder is on
+    ``sys.path`` meanwhile (as for a script), and its modules are forgotten afterwards."""
+    monkeypatch.chdir(REPO)
+    monkeypatch.setattr(sys, "path", [str(BENCHMARKS), *sys.path])  # restored after
+    before = set(sys.modules)
+
+    def run(script, *args):
+        spec = importlib.util.spec_from_file_location(f"_bench_{Path(script).stem}",
+                                                      BENCHMARKS / script)
+        module = importlib.util.module_from_spec(spec)
+        capsys.readouterr()
+        try:
+            spec.loader.exec_module(module)
+            code = module.main(list(args))
+        except SystemExit as exc:
+            pytest.fail(f"{script} {' '.join(args)} exited: {exc}")
+        assert code in (None, 0), code
+        return capsys.readouterr().out
+
+    yield run
+    for name in set(sys.modules) - before:
+        if str(getattr(sys.modules[name], "__file__", "") or "").startswith(str(BENCHMARKS)):
+            del sys.modules[name]
+
+
+def test_bench_master_prints_every_figure(bench_main):
+    out = bench_main("bench_master.py", "--stop", "0.2", "--repeat", "1")
     for line in ("master, compiled loop (default)", "master, Python loop (native=False)",
                  "plain fmpy loop", "inside the FMUs' fmi2DoStep", "outside doStep",
                  "in the FMUs' get/set calls", "the master's own code",
@@ -30,8 +67,8 @@ def test_bench_master_prints_every_figure():
 
 
 @pytest.mark.slow
-def test_bench_fmi_cost_prints_every_figure():
-    out = _run("bench_fmi_cost.py", "--stop", "0.2", "--repeat", "1", "--top", "3")
+def test_bench_fmi_cost_prints_every_figure(bench_main):
+    out = bench_main("bench_fmi_cost.py", "--stop", "0.2", "--repeat", "1", "--top", "3")
     for line in ("(a) co-simulation", "(b) plain monolithic loop", "(c) slave classes",
                  "(d) master's own code", "where a co-simulation step goes, compiled loop",
                  "where a co-simulation step goes, Python loop",
@@ -40,8 +77,8 @@ def test_bench_fmi_cost_prints_every_figure():
 
 
 @pytest.mark.slow
-def test_bench_plots_prints_every_figure(tmp_path):
-    out = _run("bench_plots.py", str(tmp_path / "table1"), "--stop", "0.2", "--repeat", "1",
+def test_bench_plots_prints_every_figure(bench_main, tmp_path):
+    out = bench_main("bench_plots.py", str(tmp_path / "table1"), "--stop", "0.2", "--repeat", "1",
                "--only", "table1")
     for line in ("paper_table1 plots, median of 1 [s]", "new wall", "new cpu",
                  "old (7fb99c0) wall", "old / new:"):
@@ -49,8 +86,8 @@ def test_bench_plots_prints_every_figure(tmp_path):
 
 
 @pytest.mark.slow
-def test_bench_step_control_prints_every_figure(tmp_path):
-    out = _run("bench_step_control.py", "--stop", "0.05", "--steps", "1e-3",
+def test_bench_step_control_prints_every_figure(bench_main, tmp_path):
+    out = bench_main("bench_step_control.py", "--stop", "0.05", "--steps", "1e-3",
                "--tolerances", "0.1", "--plot", str(tmp_path / "wp.png"),
                "--csv", str(tmp_path / "wp.csv"))
     assert "fixed    h=0.001" in out and "(native loop)" in out, out
@@ -92,7 +129,7 @@ def test_bench_startup_prints_every_figure():
 
 
 @pytest.mark.slow
-def test_bench_plot_cpu_prints_every_group(tmp_path):
+def test_bench_plot_cpu_prints_every_group(bench_main, tmp_path):
     from orchestrator.sweep.cases import load_experiment
     from orchestrator.sweep.runner import run_experiment
 
@@ -102,7 +139,7 @@ def test_bench_plot_cpu_prints_every_group(tmp_path):
     stored = run_experiment(load_experiment(exp, overrides={"simulation.stop": 0.2}),
                             out_dir=tmp_path / "t1", executor="serial", plots=False)
     assert stored.ok
-    out = _run("bench_plot_cpu.py", exp, str(tmp_path / "t1"), "--group", "table1,path",
+    out = bench_main("bench_plot_cpu.py", exp, str(tmp_path / "t1"), "--group", "table1,path",
                "--group", "controls", "--repeat", "1", "--set", "simulation.stop=0.2")
     assert "table1,path                    cpu" in out and "2 file(s); 1 runs" in out, out
     assert "controls                       cpu" in out and "1 file(s); 1 runs" in out, out
@@ -117,8 +154,8 @@ def test_bench_supervision_prints_every_figure():
 
 
 @pytest.mark.slow
-def test_bench_interrupt_prints_every_figure():
-    out = _run("bench_interrupt.py", "--repeat", "1")
+def test_bench_interrupt_prints_every_figure(bench_main):
+    out = bench_main("bench_interrupt.py", "--repeat", "1")
     for name in ("single/hang", "single/busy", "single/stepping", "serial/hang",
                  "processes/hang"):
         assert f"{name:16s} SIGTERM -> exit: median " in out, (name, out)
