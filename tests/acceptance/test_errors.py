@@ -515,8 +515,8 @@ def test_signal_during_a_sweep(fixture_fmu, tmp_path, signum, expected):
 @pytest.mark.slow
 @pytest.mark.parametrize("executor", ["processes", "dask"])
 @pytest.mark.parametrize("signum, expected", [(signal.SIGINT, 130)])  # SIGTERM: serial test
-def test_signal_during_a_parallel_sweep_then_resume(fixture_fmu, tmp_path, capsys, signum,
-                                                    expected, executor, request):
+def test_signal_during_a_parallel_sweep_then_resume(fixture_fmu, tmp_path, signum, expected,
+                                                    executor, request):
     """The default executor (processes, 2 workers) and dask (the session's cluster of 2,
     ``--scheduler``; that gyrobot's own local cluster's workers ignore Ctrl-C:
     tests/sweep/test_executors.py), Ctrl-C as a terminal sends it (to the whole process
@@ -543,10 +543,11 @@ def test_signal_during_a_parallel_sweep_then_resume(fixture_fmu, tmp_path, capsy
     assert 1 <= len(done) < 8, (sorted(done), err)
     for cid in done:  # a finished case's time series is complete: 20 s every 0.5 s
         assert len(pd.read_parquet(out / "cases" / f"{cid}.parquet")) == 41
-    # the resume is not about the process: the same command in this one
-    code, err = cli(capsys, "run", path, "--out", out, "--executor", executor, *where,
-                    "--resume", "--quiet")
-    assert code == 0, err
+    exe = os.path.join(os.path.dirname(sys.executable), "gyrobot")
+    again = subprocess.run([exe, "run", str(path), "--out", str(out), "--executor",
+                            executor, *where, "--resume", "--quiet"],
+                           cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
     summary = pd.read_parquet(out / "summary.parquet")
     assert sorted(summary["case"]) == [f"c{i}" for i in range(8)]
     assert (summary["status"] == "ok").all()
