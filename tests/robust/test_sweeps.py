@@ -128,16 +128,18 @@ def test_no_worker_or_child_outlives_a_sigkilled_sweep(faulty_system, tmp_path):
             out += [kid, *tree(kid)]
         return out
 
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:  # two workers, each with a hanging case's child
-        if len(tree(proc.pid)) >= 4:  # 2 workers (forked), their 2 children
-            break
-        time.sleep(0.2)
-    time.sleep(0.5)
-    found = tree(proc.pid)
-    assert len(found) >= 4, found
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:  # two workers, each with a hanging case's child
+            if len(tree(proc.pid)) >= 4:  # 2 workers (forked), their 2 children
+                break
+            time.sleep(0.2)
+        time.sleep(0.5)
+        found = tree(proc.pid)
+        assert len(found) >= 4, found
+    finally:  # also when the assertion fails: no hanging sweep left behind
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
     deadline = time.monotonic() + 5
     while any(_alive(p) for p in found) and time.monotonic() < deadline:
         time.sleep(0.1)
