@@ -26,6 +26,28 @@ def _cpus() -> int:
         return os.cpu_count() or 1
 
 
+#: the thread importing matplotlib while the cases run (:func:`import_meanwhile`)
+_IMPORTING: list[threading.Thread] = []
+
+
+def _import_plotting() -> None:
+    import matplotlib.pyplot  # noqa: F401
+
+    import orchestrator.results.plots  # noqa: F401
+
+
+def import_meanwhile(executor) -> None:
+    """Import matplotlib and the plot code from a background thread while the cases run
+    in other processes (any executor but ``serial``: this process forks no case's child
+    meanwhile), so that the plot phase does not start with it (about 0.5 s);
+    :func:`draw_all` waits for the thread before it forks."""
+    if getattr(executor, "name", executor) != "serial" and not _IMPORTING:
+        thread = threading.Thread(target=_import_plotting, daemon=True,
+                                  name="gyrobot-import-plots")
+        _IMPORTING.append(thread)
+        thread.start()
+
+
 def draw_all(names: list[str], draw: Callable[[str], list[str]]) -> tuple[list[Path], list[str]]:
     """Draw every plot ``name`` by ``draw(name)`` (which returns the files it wrote).
 
@@ -45,11 +67,11 @@ def draw_all(names: list[str], draw: Callable[[str], list[str]]) -> tuple[list[P
         ``"<name>: the process died (SIGSEGV)"`` and the like for one whose process ended
         before it came back.
     """
+    while _IMPORTING:  # never fork while another thread imports
+        _IMPORTING.pop().join()
     if len(names) < 2 or _cpus() < 2 or not hasattr(os, "fork"):
         return _serial(names, draw)
-    import matplotlib.pyplot  # noqa: F401 - imported once here, inherited by each child
-
-    import orchestrator.results.plots  # noqa: F401
+    _import_plotting()  # imported once here, inherited by each child
     from orchestrator.cosim.supervise import run_child
     from orchestrator.results import manifest
 

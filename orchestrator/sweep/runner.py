@@ -410,6 +410,10 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
     ex = make_executor(executor, workers, scheduler) if own and pending else executor
     bar = tqdm(total=len(exp.cases), initial=len(resumed), unit="case", file=sys.stderr,
                disable=not progress, dynamic_ncols=True, leave=False, desc=exp.name)
+    if plots and exp.plots and out is not None and pending:
+        from orchestrator.sweep.drawing import import_meanwhile
+
+        import_meanwhile(ex)
     try:
         try:
             memory, paths, ran = _run_pending(exp, pending, ex, store, prints, rows, bar,

@@ -83,3 +83,22 @@ def test_the_childrens_files_are_in_the_folders_manifest(tmp_path, two_cores, mo
     again = manifest.open_manifest(tmp_path)  # the record on disk, as the next run reads it
     assert all(again.owns(p) for p in paths)
     assert not manifest.Manifest(tmp_path, "other").foreign(paths)
+
+
+def test_matplotlib_is_imported_meanwhile_except_for_a_serial_sweep(tmp_path, two_cores,
+                                                                   monkeypatch):
+    """The import thread starts for an executor in other processes, never for ``serial``
+    (this process forks its cases' children), and draw_all waits for it before it forks."""
+    started = []
+    monkeypatch.setattr(drawing, "_IMPORTING", [])
+    monkeypatch.setattr(drawing, "_import_plotting", lambda: started.append("imported"))
+    drawing.import_meanwhile("serial")
+    assert drawing._IMPORTING == []
+    drawing.import_meanwhile("processes")
+    drawing.import_meanwhile("processes")  # once
+    assert len(drawing._IMPORTING) == 1
+    thread = drawing._IMPORTING[0]
+    paths, errors = drawing.draw_all(["m", "n"], lambda n: _png(tmp_path, n, 1.0))
+    assert errors == [] and len(paths) == 2
+    assert not thread.is_alive() and drawing._IMPORTING == []
+    assert started == ["imported", "imported"]  # the thread's, then draw_all's own
