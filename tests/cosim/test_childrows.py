@@ -85,7 +85,7 @@ def test_a_variable_step_run_comes_back_over_the_pipe_bit_for_bit(built_fmu, map
     c = yaml.safe_load(CLOSED_LOOP.read_text())
     for comp in c["components"].values():
         comp["fmu"] = str(built_fmu(comp["fmu"]))
-    c["simulation"].update(stop=0.1, step=1e-2, step_control={"tolerance": 1e-3})
+    c["simulation"].update(stop=0.03, step=1e-2, step_control={"tolerance": 1e-2})
     c["record"] = {"variables": ["robot.x", "robot.y", "controller.singular_steps"]}
     system = load_system(c)
     assert RowBuffer.of(system) is None  # rows not known in advance
@@ -94,6 +94,7 @@ def test_a_variable_step_run_comes_back_over_the_pipe_bit_for_bit(built_fmu, map
     ref = run_system(system)
     assert res.ok and ref.ok and mapped == []
     assert res.metadata["step_control"] == ref.metadata["step_control"]
+    assert res.metadata["step_control"]["accepted"] >= 3 and len(chunks) >= 2
     _same_columns(res.columns, ref.columns)
     _same_columns(_joined(chunks), ref.columns)
 
