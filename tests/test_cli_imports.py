@@ -20,3 +20,15 @@ def test_help_imports_none_of_the_heavy_packages(args):
     last = done.stdout.strip().splitlines()[-1]
     assert last == "IMPORTED 0 []", (last, done.stderr[-2000:])
     assert "Usage: gyrobot" in done.stdout
+
+
+def test_the_pool_is_forked_before_pandas_is_imported():
+    """What the command line imports before it forks a sweep's workers (the runner:
+    orchestrator/cli/run.py, ``_started_pool``) leaves pandas out: the workers never need
+    it, and the parent imports it (about half a second) while the first cases run."""
+    script = ("import sys; import orchestrator.cli.main, orchestrator.cli.run, "
+              "orchestrator.sweep.runner, orchestrator.sweep.executors; "
+              "print('IMPORTED', [m for m in ('pandas', 'matplotlib') if m in sys.modules])")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60)
+    assert done.stdout.strip().splitlines()[-1] == "IMPORTED []", done.stderr[-2000:]

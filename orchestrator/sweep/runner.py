@@ -23,16 +23,18 @@ import time as _time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from orchestrator import interrupt as _interrupt
 from orchestrator.cosim.execution import RunResult, make_slaves
 from orchestrator.results import metrics as _metrics
-from orchestrator.results import summary as _summary
 from orchestrator.sweep.cases import Case, Experiment
 from orchestrator.sweep.store import ENVIRONMENT_FAILURE
+
+if TYPE_CHECKING:  # imported where used: see _summary
+    import pandas as pd
 
 
 @dataclass
@@ -186,7 +188,19 @@ def run_case(case, spec, supervision=None, partial=None) -> CaseOutcome:
 
 
 # -- every case --------------------------------------------------------------------------------
+def _summary():
+    """:mod:`orchestrator.results.summary`, imported on first use: it imports pandas
+    (half a second), which the command line's workers, forked from this process before
+    the cases run (:meth:`~orchestrator.sweep.executors.ProcessExecutor.warm_up`), do not
+    need; the parent imports it when the first case comes back."""
+    from orchestrator.results import summary
+
+    return summary
+
+
 def _summary_frame(rows: list[dict]) -> pd.DataFrame:
+    import pandas as pd  # the parent's only: a worker forked without it never imports it
+
     params = []
     for r in rows:
         params += [k for k in r if k not in params]
@@ -294,7 +308,7 @@ def summary_metadata(exp: Experiment, summary: pd.DataFrame, started: str,
         "overrides": overrides_of(exp),
         "metric_spec": spec.model_dump(mode="json") if spec is not None else None,
         "metric_windows": _metrics.windows(spec, first.t0, first.stop) if first else {},
-        "units": _summary.summary_units(summary.columns, first),
+        "units": _summary().summary_units(summary.columns, first),
         "versions": provenance.package_versions(),
         "fmus": {n: {"path": str(c.fmu), "sha256": digests.get(n, "")}
                  for n, c in (first.components.items() if first is not None else ())},
@@ -325,7 +339,7 @@ def _run_pending(exp, pending, ex, store, prints, rows, bar, supervision=None):
             row = plain_row(outcome.row)
             outcome.result.metadata = meta = case_metadata(exp, case, outcome.result.metadata)
             if store is not None:
-                units = _summary.summary_units(row, case.system)
+                units = _summary().summary_units(row, case.system)
                 paths += store.write(case.id, outcome.result, row, prints[case.id],
                                      part_meta={**meta, "units": units})
                 store.settle_streams(case.id)  # stored: its partial rows not needed
@@ -424,7 +438,7 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
                 f"{getattr(ex, 'name', ex)} (nothing to run)"
         result = _result(exp, rows, out, memory, paths, ran, resumed, described, started)
         if out is not None:
-            paths += _summary.write_summary(out, result.summary, result.comparison, exp.name,
+            paths += _summary().write_summary(out, result.summary, result.comparison, exp.name,
                                             exp.description, metadata=result.metadata,
                                             notes=summary_notes(exp, result.warnings),
                                             comparison_notes=comparison_notes(exp))
@@ -442,7 +456,7 @@ def _result(exp, rows, out, memory, paths, ran, resumed, described, started):
     from orchestrator.sweep.store import StoredRuns
 
     summary = _summary_frame([rows[c.id] for c in exp.cases if c.id in rows])
-    table = _summary.comparison(exp.cases, summary)
+    table = _summary().comparison(exp.cases, summary)
     runs = StoredRuns([c.id for c in exp.cases if c.id in rows], out, memory)
     warnings = _warnings(exp)
     return ExperimentResult(exp, summary, runs, table, paths, ran=ran, resumed=resumed,
