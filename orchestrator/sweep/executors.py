@@ -323,8 +323,12 @@ class ProcessExecutor(Executor):
                                                 mp_context=_mp_context(),
                                                 initializer=_worker_init,
                                                 initargs=(os.getpid(),))
-        threading.Thread(target=lambda: [pool.submit(os.getpid) for _ in range(self.workers)],
-                         daemon=True).start()
+        def start() -> None:
+            with contextlib.suppress(RuntimeError):  # closed first (an invalid experiment)
+                for _ in range(self.workers):
+                    pool.submit(os.getpid)
+
+        threading.Thread(target=start, daemon=True, name="gyrobot-pool-warm-up").start()
 
     def close(self):
         """Release the workers; after an interrupt, kill those still running a case
