@@ -19,8 +19,8 @@ From Python::
 Without :func:`handle_signals` Python's own handling applies (KeyboardInterrupt).
 
 :func:`stop_when` makes one thread stop as for a signal when a condition comes true (a
-Dask task whose client is gone); :func:`leave` ends the command at once after an
-interrupt whose results are written.
+Dask task whose client is gone); :func:`leave` ends the process at once once its work
+is done and its files are written (the console script after every command).
 """
 
 from __future__ import annotations

@@ -8,12 +8,7 @@ import click
 
 from orchestrator.cli import build, export, inspect, plot, run, simulate  # noqa: F401  (register)
 from orchestrator.cli.common import cli, err
-from orchestrator.errors import (
-    EXIT_INVALID,
-    EXIT_OK,
-    EXIT_RUN_FAILED,
-    GyrobotError,
-)
+from orchestrator.errors import EXIT_INVALID, EXIT_OK, EXIT_RUN_FAILED, GyrobotError
 
 
 def main(argv=None) -> int:

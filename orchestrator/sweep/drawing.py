@@ -18,13 +18,7 @@ import threading
 from collections.abc import Callable
 from pathlib import Path
 
-
-def _cpus() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not on Linux
-        return os.cpu_count() or 1
-
+from orchestrator.sweep.executors import default_workers as _cpus  # the CPUs we may use
 
 #: the thread importing matplotlib while the cases run (:func:`import_meanwhile`)
 _IMPORTING: list[threading.Thread] = []

@@ -235,15 +235,12 @@ def _leave_at_exit() -> None:
     cluster's close waits for: docs/benchmarks.md, "Ctrl-C and SIGTERM"). The worker
     has nothing left to write by then: its results went to the scheduler."""
     import atexit
-    import sys
+
+    from orchestrator import interrupt
 
     def leave():
         atexit.unregister(leave)
-        atexit._run_exitfuncs()  # those registered before this one
-        for stream in (sys.stdout, sys.stderr):
-            with contextlib.suppress(Exception):
-                stream.flush()
-        os._exit(0)
+        interrupt.leave(0)  # the handlers registered before this one, then os._exit
 
     atexit.register(leave)
 
