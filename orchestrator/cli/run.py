@@ -146,14 +146,15 @@ def _run_and_write(system, supervision, out_dir: Path, stem: str, fmt: str, quie
     from orchestrator.cosim.isolated import run_supervised
     from orchestrator.interrupt import handle_signals
     from orchestrator.results.partial import SUFFIX, PartialFile
-    from orchestrator.results.writers import write_result
+    from orchestrator.results.writers import prepare, write_result
 
     progress = None if quiet else Progress(desc=stem)
     partial = PartialFile(out_dir / f"{stem}{SUFFIX}")  # the rows while the run runs
     fmulog.spill_to(out_dir / f"{stem}.log")  # FMU messages beyond the caps
     with handle_signals():  # SIGINT/SIGTERM stop the loop cleanly (orchestrator.interrupt)
         try:
-            result = run_supervised(system, supervision, progress=progress, sink=partial)
+            result = run_supervised(system, supervision, progress=progress, sink=partial,
+                                    meanwhile=lambda: prepare(fmt))  # imports, meanwhile
         finally:
             partial.close()
         result.metadata["overrides"] = {"command_line": overrides}  # the --set values

@@ -75,13 +75,16 @@ def simulate(fmu, sets, start, stop, step, signals, interpolation, outputs, out,
         err(f"error: {exc}")
         sys.exit(exc.exit_code)
     from orchestrator.cosim import fmulog
+    from orchestrator.results.writers import prepare
 
+    fmt = RESULT_FORMATS[out.suffix.lower()]
     fmulog.spill_to(out.with_suffix(".log"))  # FMU messages beyond the caps
     with handle_signals():
         result = run_supervised(system, supervision_of(in_process, step_timeout, case_timeout),
-                                progress=None if quiet else Progress(desc=fmu))
+                                progress=None if quiet else Progress(desc=fmu),
+                                meanwhile=lambda: prepare(fmt))  # imports, meanwhile
         result.metadata["overrides"] = {"command_line": overrides}  # the --set values
-        paths = _write_simulated(result, out, RESULT_FORMATS[out.suffix.lower()])
+        paths = _write_simulated(result, out, fmt)
     if draw and result.rows:
         from orchestrator.results.varplot import plot_variables
 

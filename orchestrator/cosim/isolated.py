@@ -55,7 +55,7 @@ class Supervision:
 
 
 def run_supervised(system, supervision: Supervision | None = None, progress=None,
-                   sink=None, step_variables=()) -> RunResult:
+                   sink=None, step_variables=(), meanwhile=None) -> RunResult:
     """Run ``system`` as ``supervision`` says: :func:`run_isolated` with its timeouts, or
     :func:`~orchestrator.cosim.execution.run_system` in this process (``in_process``).
 
@@ -65,8 +65,8 @@ def run_supervised(system, supervision: Supervision | None = None, progress=None
         The system.
     supervision : Supervision, optional
         Default: isolated, the system's own timeouts.
-    progress, sink, step_variables : optional
-        As :func:`run_isolated` (``sink`` is not called in process).
+    progress, sink, step_variables, meanwhile : optional
+        As :func:`run_isolated` (``sink`` and ``meanwhile`` are not called in process).
 
     Returns
     -------
@@ -77,12 +77,12 @@ def run_supervised(system, supervision: Supervision | None = None, progress=None
         return run_system(system, progress=progress, step_variables=step_variables)
     step, case = supervision.timeouts(system)
     return run_isolated(system, progress=progress, step_timeout=step, case_timeout=case,
-                        sink=sink, step_variables=step_variables)
+                        sink=sink, step_variables=step_variables, meanwhile=meanwhile)
 
 
 def run_isolated(system, progress=None, native: bool | None = None,
                  step_timeout: float = 0.0, case_timeout: float = 0.0,
-                 sink=None, step_variables=()) -> RunResult:
+                 sink=None, step_variables=(), meanwhile=None) -> RunResult:
     """Run ``system`` in a supervised child process and return its result.
 
     Parameters
@@ -102,6 +102,9 @@ def run_isolated(system, progress=None, native: bool | None = None,
     step_variables : sequence of str
         As :func:`~orchestrator.cosim.execution.run_system` (they come back in the
         child's ``result.steps``).
+    meanwhile : callable, optional
+        ``meanwhile()``, run in a thread of this process while the child runs
+        (:func:`~orchestrator.cosim.supervise.run_child`).
 
     Returns
     -------
@@ -138,7 +141,8 @@ def run_isolated(system, progress=None, native: bool | None = None,
 
     t = _time.perf_counter()
     try:
-        end = run_child(work, got, step_timeout, case_timeout, on_poll=got.poll)
+        end = run_child(work, got, step_timeout, case_timeout, on_poll=got.poll,
+                        meanwhile=meanwhile)
         got.finish()
         if end.kind == "error" and got.result is None:
             raise end.error

@@ -33,6 +33,7 @@ import select
 import signal
 import struct
 import sys
+import threading
 import time as _time
 import warnings
 from collections.abc import Callable
@@ -164,7 +165,8 @@ def _fork() -> int:
 
 
 def run_child(work: Callable, on_message: Callable, step_timeout: float = 0.0,
-              case_timeout: float = 0.0, on_poll: Callable | None = None) -> ChildEnd:
+              case_timeout: float = 0.0, on_poll: Callable | None = None,
+              meanwhile: Callable | None = None) -> ChildEnd:
     """Run ``work(send)`` in a forked child and supervise it.
 
     Parameters
@@ -180,6 +182,13 @@ def run_child(work: Callable, on_message: Callable, step_timeout: float = 0.0,
         Seconds the whole child may take; 0: no limit.
     on_poll : callable, optional
         ``on_poll()``, called in the parent every :data:`POLL` seconds while it waits.
+    meanwhile : callable, optional
+        ``meanwhile()``, run in a thread of the parent while the child runs (started once
+        the child is forked, so that the child never inherits it; joined before this
+        returns, so that no thread is left for a later fork): what the parent needs after
+        the run, e.g. the writers' imports (:func:`orchestrator.results.writers.prepare`),
+        done on a second core instead of after the run. What it raises is ignored (the
+        caller meets it again when it needs the thing).
 
     Returns
     -------
@@ -194,10 +203,13 @@ def run_child(work: Callable, on_message: Callable, step_timeout: float = 0.0,
         os.close(read_fd)
         _child(work, write_fd, shared, os.getppid())
     os.close(write_fd)
+    helper = _start(meanwhile)
     try:
         end = _watch(pid, read_fd, shared, on_message, step_timeout, case_timeout,
                      on_poll)
     finally:
+        if helper is not None:
+            helper.join()
         os.close(read_fd)
         with contextlib.suppress(ChildProcessError, ProcessLookupError):
             if os.waitpid(pid, os.WNOHANG) == (0, 0):  # still there (an exception here)
@@ -207,6 +219,20 @@ def run_child(work: Callable, on_message: Callable, step_timeout: float = 0.0,
     del shared
     buf.close()
     return end
+
+
+def _start(meanwhile: Callable | None) -> threading.Thread | None:
+    """``meanwhile()`` in a daemon thread of this process, started (or None)."""
+    if meanwhile is None:
+        return None
+
+    def run() -> None:
+        with contextlib.suppress(Exception):
+            meanwhile()
+
+    thread = threading.Thread(target=run, daemon=True, name="gyrobot-meanwhile")
+    thread.start()
+    return thread
 
 
 def _watch(pid, fd, record, on_message, step_timeout, case_timeout, on_poll) -> ChildEnd:

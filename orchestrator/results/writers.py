@@ -316,6 +316,18 @@ def read_parquet_metadata(path) -> dict:
     return json.loads(pq.read_schema(path).metadata[METADATA_KEY])
 
 
+def prepare(fmt: str = "parquet") -> None:
+    """Import what :func:`write_result` needs for ``fmt`` (pyarrow and its Parquet
+    writer: about 0.05 s), e.g. from a thread while the run it will write is still
+    running in its child (``gyrobot run SYSTEM``: the ``meanwhile`` of
+    :func:`orchestrator.cosim.isolated.run_isolated`)."""
+    import numpy  # noqa: F401
+    import pyarrow  # noqa: F401
+
+    if fmt in ("parquet", "both"):
+        import pyarrow.parquet  # noqa: F401
+
+
 def write_result(result, out_dir, stem: str, fmt: str = "parquet") -> list[Path]:
     """Write a run's record in the format(s) asked for.
 
