@@ -52,8 +52,9 @@ class RowBuffer:
     def of(cls, system) -> RowBuffer | None:
         """The buffer of a resolved system, or None where the rows are not known in advance
         (a variable communication step)."""
-        sim = getattr(getattr(system, "config", None), "simulation", None)
-        if getattr(sim, "step_control", None) is not None:
+        from orchestrator.system.resolved import step_control_of
+
+        if step_control_of(system) is not None:
             return None
         return cls(system.n_steps // system.record_every + 1, len(system.record))
 

@@ -230,11 +230,12 @@ step_variables`): at each communication step (a
     RunResult
         Status "ok", "failed" or "interrupted", the rows recorded, the failure.
     """
+    from orchestrator.system.resolved import step_control_of  # (pydantic: imported late)
+
     own = slaves is None
     slaves = make_slaves(system) if own else slaves
     p = plan(slaves, system)
-    control = getattr(getattr(getattr(system, "config", None), "simulation", None),
-                      "step_control", None)
+    control = step_control_of(system)
     stepper = None
     recorder = Recorder.of(system) if control is None else TimedRecorder.of(system)
     if control is None:

@@ -50,6 +50,14 @@ class ResolvedComponent:
     signals: object = None
 
 
+def step_control_of(system):
+    """A system's ``simulation.step_control`` (a variable communication step), or None
+    for a fixed step; also None for a stand-in without a ``config`` (the tests' plain
+    namespaces)."""
+    sim = getattr(getattr(system, "config", None), "simulation", None)
+    return getattr(sim, "step_control", None)
+
+
 @dataclass
 class ResolvedSystem:
     """Everything the master needs, checked; ``config`` is the schema object, ``raw`` the
