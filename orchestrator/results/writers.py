@@ -13,8 +13,10 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import secrets
 from pathlib import Path
+
+from orchestrator.results import temporaries
+from orchestrator.results.temporaries import STAGING  # noqa: F401 - the writers' names
 
 METADATA_KEY = b"gyrobot"
 #: the Parquet field-metadata key of a column's unit
@@ -43,12 +45,14 @@ def atomic_file(path, mode="wb"):
     Yields
     ------
     file object
-        The open temporary file (``.<name>.<random>.tmp`` in the target's folder). When
-        the ``with`` block ends normally it is flushed, fsync'ed and moved over ``path``
-        with :func:`os.replace`.
+        The open temporary file (``.<name>.<owner>-<random>.tmp`` in the target's
+        folder). When the ``with`` block ends normally it is flushed, fsync'ed and moved
+        over ``path`` with :func:`os.replace`.
 
     In an output folder opened by :func:`orchestrator.results.manifest.open_manifest`
-    the temporary file and then ``path`` are recorded in the folder's manifest.
+    the temporary file and then ``path`` are recorded in the folder's manifest; in any
+    other folder the temporaries of ``path`` that a killed gyrobot left are removed first
+    (:func:`orchestrator.results.temporaries.remove_dead`).
 
     Raises
     ------
@@ -64,6 +68,8 @@ def atomic_file(path, mode="wb"):
     path = Path(path)
     manifest.check_replaceable(path)  # a file gyrobot did not write is never replaced
     path.parent.mkdir(parents=True, exist_ok=True)
+    if manifest.tracking(path) is None:  # no manifest: what a killed write of it left
+        temporaries.remove_dead(path.parent, f".{path.name}.")
     fd, tmp = _listed_temporary(path, manifest)
     try:
         with os.fdopen(fd, mode) as f:
@@ -79,12 +85,13 @@ def atomic_file(path, mode="wb"):
 
 
 def _listed_temporary(path: Path, manifest) -> tuple[int, str]:
-    """A new temporary file ``.<name>.<random>.tmp`` beside ``path``, listed in the
+    """A new temporary file ``.<name>.<owner>-<random>.tmp`` beside ``path``
+    (:func:`orchestrator.results.temporaries.file_name`), listed in the
     folder's manifest *before* it is created (so a kill at any moment leaves no unlisted
     temporary), with the umask's permissions (``os.open`` with 0666, as ``open()``).
     Returns its descriptor (open for reading and writing) and its path."""
     for _ in range(100):
-        tmp = str(path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp")
+        tmp = str(temporaries.file_name(path))
         manifest.expect(tmp, "tmp")
         try:
             return os.open(tmp, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o666), tmp
@@ -380,19 +387,19 @@ def write_result(result, out_dir, stem: str, fmt: str = "parquet") -> list[Path]
     return [out / p.name for p in staged]
 
 
-#: the prefix and suffix of the folder a set of result files is staged in (write_result)
-STAGING = (".gyrobot-set-", ".tmp")
 
 
 def _listed_staging(out: Path, manifest) -> Path:
-    """A new folder ``.gyrobot-set-<random>.tmp`` in ``out`` to stage a set of result
+    """A new folder ``.gyrobot-set-<owner>-<random>.tmp`` in ``out`` to stage a set of result
     files in, listed in the folder's manifest (kind ``tmp``) *before* it is created, as
     :func:`_listed_temporary` does for a file: a kill between the staging and the move
     leaves a folder that the next run (fresh, ``--overwrite``, ``--resume``) removes
     (:meth:`orchestrator.results.manifest.Manifest.leftovers`), and that no reader takes
     for a result (its name is hidden, its files are one level down)."""
+    if manifest.tracking(out) is None:  # no manifest: what a killed write set left
+        temporaries.remove_dead(out, STAGING[0])
     for _ in range(100):
-        folder = out / f"{STAGING[0]}{secrets.token_hex(6)}{STAGING[1]}"
+        folder = temporaries.staging_name(out)
         manifest.expect(folder, "tmp")
         try:
             os.mkdir(folder, 0o700)
