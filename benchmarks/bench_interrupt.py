@@ -29,7 +29,10 @@ and a run of this one (each as ``python -m orchestrator.cli`` of this venv's Pyt
 Usage::
 
     python benchmarks/bench_interrupt.py [--repeat 5] [--signal TERM|INT] [--dask]
-                                         [--base DIR]
+                                         [--base DIR] [--scenario NAME ...]
+
+(``--scenario single/hang --scenario serial/hang``: only those, in the order above; a
+quick check of the script, as tests/test_benchmarks_run.py runs it.)
 """
 
 from __future__ import annotations
@@ -56,6 +59,9 @@ FAULTY = ROOT / "tests" / "robust" / "faulty_fmu"
 EXE = ROOT / ".venv" / "bin" / "gyrobot"
 #: faulty.c's modes used here
 MODES = {"stepping": 0, "hang": 4, "busy": 11}
+#: the scenarios, in the order they run (``dask/hang`` with ``--dask`` only)
+SCENARIOS = ("single/hang", "single/busy", "single/stepping", "serial/hang", "processes/hang",
+             "dask/hang")
 
 
 def build(folder: Path) -> Path:
@@ -136,7 +142,12 @@ def main(argv=None) -> None:
     parser.add_argument("--signal", choices=["TERM", "INT"], default="TERM")
     parser.add_argument("--dask", action="store_true", help="also the dask executor")
     parser.add_argument("--base", type=Path, help="a checkout to compare with, alternating")
+    parser.add_argument("--scenario", action="append", choices=SCENARIOS,
+                        help="run only this scenario (repeatable; dask/hang with --dask) "
+                             "[default: all]")
     args = parser.parse_args(argv)
+    if "dask/hang" in (args.scenario or ()) and not args.dask:
+        parser.error("--scenario dask/hang needs --dask")
     base = args.base.resolve() if args.base else None
     sides = [("base", base), ("this", ROOT)] if base else [("this", None)]
     signum = getattr(signal, f"SIG{args.signal}")
@@ -152,6 +163,7 @@ def main(argv=None) -> None:
         for ex in ("serial", "processes", *(["dask"] if args.dask else [])):
             scenarios[f"{ex}/hang"] = (["run", str(exp), "--executor", ex, "--workers", "1"],
                                        "cases/c.partial.arrows")
+        scenarios = {k: v for k, v in scenarios.items() if k in (args.scenario or scenarios)}
         for name, (cmd, partial) in scenarios.items():
             times = {side: [] for side, _ in sides}
             for i in range(args.repeat):  # alternating: base, this, base, this, ...

@@ -12,15 +12,16 @@ together (the CPU time is the figure to read on a loaded machine):
   helpers' old names, which are kept); skipped when git or the commit is not there.
 
 Each repetition writes into a fresh temporary folder. The first drawing of each path is a
-warm-up (imports, font cache) and is not counted.
+warm-up (imports, font cache) and is not counted (none with ``--no-warm-up``).
 
 Usage::
 
     gyrobot run experiments/paper_table1.yaml --out /tmp/plot_runs/table1 --overwrite
     python benchmarks/bench_plots.py /tmp/plot_runs/table1 [--repeat 5] [--baseline 7fb99c0]
 
-(a folder without the stored cases gets them run first; ``--stop 0.2 --only table1``: a
-quick check).
+(a folder without the stored cases gets them run first; ``--stop 0.05 --only table1
+--repeat 1 --no-warm-up``: a quick check of the script, as tests/test_benchmarks_run.py
+runs it, not a measurement).
 """
 
 from __future__ import annotations
@@ -70,12 +71,14 @@ def old_plots(commit: str):
     return module.PLOTS
 
 
-def time_plots(plots, res, names, repeat: int) -> tuple[dict, dict]:
-    """Median wall and CPU time [s] of each plot of ``names`` over ``repeat`` drawings."""
+def time_plots(plots, res, names, repeat: int, warm_up: bool = True) -> tuple[dict, dict]:
+    """Median wall and CPU time [s] of each plot of ``names`` over ``repeat`` drawings
+    (after one drawing not counted, unless not ``warm_up``)."""
     out, cpu = {}, {}
     for name in names:
         with tempfile.TemporaryDirectory() as tmp:
-            plots[name](res, Path(tmp) / "warm-up")
+            if warm_up:
+                plots[name](res, Path(tmp) / "warm-up")
         times, cpus = [], []
         for i in range(repeat):
             with tempfile.TemporaryDirectory() as tmp:
@@ -96,15 +99,18 @@ def main(argv=None) -> int:
                     help="a shorter horizon [s] (a quick check; default the experiment's)")
     ap.add_argument("--only", action="append", metavar="PLOT",
                     help="time only this plot (repeatable; a quick check) [default: all three]")
+    ap.add_argument("--no-warm-up", dest="warm_up", action="store_false",
+                    help="no warm-up drawing (a quick check of the script, not a measurement)")
     args = ap.parse_args(argv)
     from orchestrator.results.plots import PLOTS
 
     res = stored_result(args.folder, args.stop)
     names = [n for n in res.experiment.plots if not args.only or n in args.only]
-    rows = {"new": time_plots(PLOTS, res, names, args.repeat)}
+    rows = {"new": time_plots(PLOTS, res, names, args.repeat, args.warm_up)}
     old = old_plots(args.baseline)
     if old is not None:
-        rows[f"old ({args.baseline})"] = time_plots(old, res, names, args.repeat)
+        rows[f"old ({args.baseline})"] = time_plots(old, res, names, args.repeat,
+                                                    args.warm_up)
     else:
         print(f"(the plots of {args.baseline} are not reachable: git show failed)")
     print(f"paper_table1 plots, median of {args.repeat} [s] (load average "

@@ -28,6 +28,10 @@ Usage::
 
     python benchmarks/bench_startup.py [--repeat 5] [--job 1-step|table1 ...]
         [--gyrobot now=.venv/bin/gyrobot --gyrobot base=/path/to/other/.venv/bin/gyrobot]
+        [--no-warm-up]
+
+(``--no-warm-up``: no warm-up run, the first timed run pays the builds and the caches; a
+quick check of the script, as tests/test_benchmarks_run.py runs it, not a measurement.)
 """
 
 from __future__ import annotations
@@ -120,6 +124,8 @@ def main(argv=None) -> None:
     parser.add_argument("--gyrobot", action="append", metavar="LABEL=PATH",
                         help="an executable to time (repeatable; the first is the baseline "
                              "of the ratios) [default: this checkout's .venv/bin/gyrobot]")
+    parser.add_argument("--no-warm-up", dest="warm_up", action="store_false",
+                        help="no warm-up run (a quick check of the script, not a measurement)")
     args = parser.parse_args(argv)
     exes = dict(g.split("=", 1) for g in (args.gyrobot or
                                          [f"now={ROOT / '.venv' / 'bin' / 'gyrobot'}"]))
@@ -131,8 +137,9 @@ def main(argv=None) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for job in jobs:
             times = {label: [] for label in exes}
-            for label, exe in exes.items():  # warm-up: builds, caches, page cache
-                run_once(exe, job_args(exe, job), Path(tmp) / label)
+            if args.warm_up:  # builds, caches, page cache
+                for label, exe in exes.items():
+                    run_once(exe, job_args(exe, job), Path(tmp) / label)
             for _ in range(args.repeat):
                 for label, exe in exes.items():
                     times[label].append(run_once(exe, job_args(exe, job), Path(tmp) / label))

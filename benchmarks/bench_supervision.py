@@ -18,7 +18,10 @@ the figures are relative (the two variants alternate under the same load).
 
 Usage::
 
-    python benchmarks/bench_supervision.py [--repeat 5] [--job table1|1-step ...]
+    python benchmarks/bench_supervision.py [--repeat 5] [--job table1|1-step ...] [--no-warm-up]
+
+(``--no-warm-up``: no warm-up runs, the first timed runs pay the builds and the caches; a
+quick check of the script, as tests/test_benchmarks_run.py runs it, not a measurement.)
 """
 
 from __future__ import annotations
@@ -49,6 +52,8 @@ def main(argv=None) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="passed to every run (e.g. simulation.stop=0.2 for a short "
                              "check of the script)")
+    parser.add_argument("--no-warm-up", dest="warm_up", action="store_false",
+                        help="no warm-up runs (a quick check of the script, not a measurement)")
     args = parser.parse_args(argv)
     extra = [a for s in args.set for a in ("--set", s)]
     reaper = become_subreaper()
@@ -57,8 +62,9 @@ def main(argv=None) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for job in args.job or list(JOBS):
             times = {v: [] for v in VARIANTS}
-            for v, switch in VARIANTS.items():  # warm-up: builds, caches, page cache
-                run_once(str(EXE), [*JOBS[job], *extra, *switch], Path(tmp) / v)
+            if args.warm_up:  # builds, caches, page cache
+                for v, switch in VARIANTS.items():
+                    run_once(str(EXE), [*JOBS[job], *extra, *switch], Path(tmp) / v)
             for _ in range(args.repeat):
                 for v, switch in VARIANTS.items():
                     times[v].append(run_once(str(EXE), [*JOBS[job], *extra, *switch],

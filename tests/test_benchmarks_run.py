@@ -1,5 +1,6 @@
-"""The benchmark scripts still run (short horizons, one repeat) and print every figure
-they document. No timing is asserted here: the figures are read from their output by
+"""The benchmark scripts still run (short horizons, one repeat, no warm-up, one scenario
+of each kind, the cheapest plots: the same code paths at the least CPU) and print every
+figure they document. No timing is asserted here: the figures are read from their output by
 people (docs/benchmarks.md), never checked against thresholds in tests.
 
 Each script's ``main(argv)`` runs in this process (:func:`bench_main`: an interpreter's start
@@ -78,8 +79,9 @@ def test_bench_fmi_cost_prints_every_figure(bench_main):
 
 @pytest.mark.slow
 def test_bench_plots_prints_every_figure(bench_main, tmp_path):
-    out = bench_main("bench_plots.py", str(tmp_path / "table1"), "--stop", "0.2", "--repeat", "1",
-               "--only", "table1")
+    # the cheapest of the three plots, drawn once per side (no warm-up): the same code
+    out = bench_main("bench_plots.py", str(tmp_path / "table1"), "--stop", "0.05", "--repeat",
+                     "1", "--only", "table1", "--no-warm-up")
     for line in ("paper_table1 plots, median of 1 [s]", "new wall", "new cpu",
                  "old (7fb99c0) wall", "old / new:"):
         assert line in out, (line, out)
@@ -123,7 +125,7 @@ def test_bench_startup_tree_cpu_counts_a_descendant_left_behind():
 
 @pytest.mark.slow
 def test_bench_startup_prints_every_figure():
-    out = _run("bench_startup.py", "--repeat", "1", "--job", "1-step")
+    out = _run("bench_startup.py", "--repeat", "1", "--job", "1-step", "--no-warm-up")
     assert "tree cpu: the whole process tree" in out, out
     assert "1-step   now        wall" in out and "tree cpu" in out and "1 runs, median" in out
 
@@ -134,20 +136,21 @@ def test_bench_plot_cpu_prints_every_group(bench_main, tmp_path):
     from orchestrator.sweep.runner import run_experiment
 
     exp = str(REPO / "experiments" / "paper_table1.yaml")
-    # the stored result the script reads (as `gyrobot run EXP --set simulation.stop=0.2`
+    # the stored result the script reads (as `gyrobot run EXP --set simulation.stop=0.05`
     # stores it; its own plots are not drawn: the script draws them)
-    stored = run_experiment(load_experiment(exp, overrides={"simulation.stop": 0.2}),
+    stored = run_experiment(load_experiment(exp, overrides={"simulation.stop": 0.05}),
                             out_dir=tmp_path / "t1", executor="serial", plots=False)
     assert stored.ok
+    # two groups (two fresh processes), of the cheapest plots: table1 (0.3 s), path
     out = bench_main("bench_plot_cpu.py", exp, str(tmp_path / "t1"), "--group", "table1,path",
-               "--group", "controls", "--repeat", "1", "--set", "simulation.stop=0.2")
+                     "--group", "table1", "--repeat", "1", "--set", "simulation.stop=0.05")
     assert "table1,path                    cpu" in out and "2 file(s); 1 runs" in out, out
-    assert "controls                       cpu" in out and "1 file(s); 1 runs" in out, out
+    assert "table1                         cpu" in out and "1 file(s); 1 runs" in out, out
 
 
 @pytest.mark.slow
 def test_bench_supervision_prints_every_figure():
-    out = _run("bench_supervision.py", "--repeat", "1", "--job", "1-step")
+    out = _run("bench_supervision.py", "--repeat", "1", "--job", "1-step", "--no-warm-up")
     for line in ("1-step   supervised  wall", "1-step   in-process  wall", "tree cpu",
                  "1-step   supervised / in-process: x", "cpu, x", "load average"):
         assert line in out, (line, out)
@@ -155,7 +158,11 @@ def test_bench_supervision_prints_every_figure():
 
 @pytest.mark.slow
 def test_bench_interrupt_prints_every_figure(bench_main):
-    out = bench_main("bench_interrupt.py", "--repeat", "1")
-    for name in ("single/hang", "single/busy", "single/stepping", "serial/hang",
-                 "processes/hang"):
+    # one system run and one experiment (the other scenarios run the same code on another
+    # fault or executor; each of the six is a gyrobot process of 1-2 s of CPU)
+    out = bench_main("bench_interrupt.py", "--repeat", "1", "--scenario", "single/hang",
+                     "--scenario", "serial/hang")
+    for name in ("single/hang", "serial/hang"):
         assert f"{name:16s} SIGTERM -> exit: median " in out, (name, out)
+    for name in ("single/busy", "single/stepping", "processes/hang"):
+        assert name not in out, (name, out)  # not asked for

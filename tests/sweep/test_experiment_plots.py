@@ -14,16 +14,33 @@ from orchestrator.sweep.executors import ProcessExecutor
 from orchestrator.sweep.store import StoredRuns
 from tests.sweep.conftest import mass_experiment
 
-PLOTS = ["path", "controls", "montecarlo"]
+#: a plot of the runs and the plot of the summary (with its SVG): what a pool's runs and
+#: summary give the plot phase (the controls plot, 0.9 s of CPU a run, reads the same runs)
+PLOTS = ["path", "montecarlo"]
+#: the plots of the "cannot be written" runs: path blocked, the cheapest plot drawn
+#: (gyroscope, 0.2 s of CPU; montecarlo is drawn by the other runs)
+BLOCKED = ["path", "gyroscope"]
 
 
-def _experiment(loop_file):
-    return load_experiment(mass_experiment(loop_file, samples=2, stop=0.1, plots=PLOTS))
+def _experiment(loop_file, plots=PLOTS):
+    # one metric (energy_integral): montecarlo draws two panels per metric, 0.5 s of CPU
+    # each pair, the same code for each
+    data = mass_experiment(loop_file, samples=2, stop=0.1, plots=plots)
+    data["metrics"] = {"transient": 0.0, "velocity": data["metrics"]["velocity"]}
+    return load_experiment(data)
 
 
 def _pngs(res):
     """The PNGs drawn, by name (an SVG carries the time it was drawn)."""
     return {p.name: p.read_bytes() for p in res.paths if p.suffix == ".png"}
+
+
+@pytest.fixture(scope="module")
+def pool():
+    """The module's pool of two workers: its forkserver and workers (each imports gyrobot,
+    numpy, pandas, pyarrow and pydantic: about 1 s of CPU) start once for its two runs."""
+    with ProcessExecutor(2) as ex:
+        yield ex
 
 
 @pytest.fixture(scope="module")
@@ -33,12 +50,11 @@ def here(loop_file, tmp_path_factory):
                           executor="serial")
 
 
-def test_a_pool_draws_the_same_files_as_a_serial_run(loop_file, tmp_path, here):
+def test_a_pool_draws_the_same_files_as_a_serial_run(loop_file, tmp_path, here, pool):
     assert here.ok and not here.plot_errors
     drawn = _pngs(here)
-    assert sorted(drawn) == ["controls.png", "montecarlo.png", "path.png"]
-    with ProcessExecutor(2) as ex:
-        res = run_experiment(_experiment(loop_file), out_dir=tmp_path, executor=ex)
+    assert sorted(drawn) == ["montecarlo.png", "path.png"]
+    res = run_experiment(_experiment(loop_file), out_dir=tmp_path, executor=pool)
     assert res.ok and not res.plot_errors
     assert sorted(p.relative_to(tmp_path) for p in res.paths) == \
         sorted(p.relative_to(_root(here)) for p in here.paths)  # the same files
@@ -52,17 +68,15 @@ def _root(res):
     return next(p.parent for p in res.paths if p.name == "summary.csv")
 
 
-def test_a_plot_that_cannot_be_written_is_reported_and_the_rest_drawn(loop_file, tmp_path):
+def test_a_plot_that_cannot_be_written_is_reported_and_the_rest_drawn(loop_file, tmp_path,
+                                                                      pool):
     errors = {}
-    for name, executor in (("serial", "serial"), ("processes", ProcessExecutor(2))):
+    for name, executor in (("serial", "serial"), ("processes", pool)):
         out = tmp_path / name
         (out / "plots" / "path.png").mkdir(parents=True)  # not gyrobot's: never replaced
-        res = run_experiment(_experiment(loop_file), out_dir=out, executor=executor)
-        if name == "processes":
-            executor.close()
+        res = run_experiment(_experiment(loop_file, BLOCKED), out_dir=out, executor=executor)
         assert res.ok and len(res.plot_errors) == 1
-        assert {p.name for p in res.paths if p.parent.name == "plots"} == \
-            {"controls.png", "montecarlo.png", "montecarlo.svg"}
+        assert {p.name for p in res.paths if p.parent.name == "plots"} == {"gyroscope.png"}
         errors[name] = res.plot_errors[0].replace(str(out), "OUT")
     assert errors["serial"].startswith("path: OutputError: refusing to replace 1 file(s) in "
                                        "OUT that gyrobot did not write"), errors["serial"]
