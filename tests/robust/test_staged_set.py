@@ -6,15 +6,18 @@ experiment's ``--resume`` -- removes it, and never reads it as a result.
 
 The kill: a child process runs gyrobot's command line with ``os.replace`` wrapped so
 that the first move *out of* a staging folder SIGKILLs the process (every file of the
-set is complete in the folder by then)."""
+set is complete in the folder by then). The child is forked from this process (a real
+process, SIGKILLed; without a new interpreter's start and gyrobot's imports, about 0.6 s
+of CPU each)."""
 
 from __future__ import annotations
 
 import json
+import os
 import signal
-import subprocess
 import sys
-import textwrap
+import tempfile
+import traceback
 
 import numpy as np
 import pandas as pd
@@ -25,32 +28,40 @@ from orchestrator.cli.main import main
 from orchestrator.results.manifest import MANIFEST, open_manifest
 from orchestrator.results.writers import STAGING
 
-#: gyrobot's command line in a child that SIGKILLs itself at the first move of a file out
-#: of a staging folder (argv: the command's arguments)
-KILLED_AT_THE_MOVE = textwrap.dedent("""\
-    import os, signal, sys
-    real = os.replace
-    def replace(src, dst, *args, **kwargs):
-        here, there = os.path.dirname(os.fspath(src)), os.path.dirname(os.fspath(dst))
-        if os.path.basename(here).startswith(%r) and here != there:
-            os.kill(os.getpid(), signal.SIGKILL)  # the set is staged, not moved in
-        return real(src, dst, *args, **kwargs)
-    os.replace = replace
-    from orchestrator.cli.main import main
-    sys.exit(main(sys.argv[1:]))
-    """) % STAGING[0]
-
-
-def _gyrobot(args, cwd):
-    done = subprocess.run([sys.executable, "-m", "orchestrator.cli", *map(str, args)],
-                          cwd=cwd, capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr
-
 
 def _killed_at_the_move(args, cwd):
-    done = subprocess.run([sys.executable, "-c", KILLED_AT_THE_MOVE, *map(str, args)],
-                          cwd=cwd, capture_output=True, text=True, timeout=120)
-    assert done.returncode == -signal.SIGKILL, done.stderr
+    """``main(args)`` (gyrobot's command line) from ``cwd`` in a child forked from this
+    process, whose ``os.replace`` SIGKILLs it at the first move of a file out of a staging
+    folder; fails unless the child died of that SIGKILL."""
+    with tempfile.TemporaryFile() as err:
+        pid = os.fork()
+        if pid == 0:  # the child: never returns into pytest
+            try:
+                for fd in (1, 2):
+                    os.dup2(err.fileno(), fd)
+                sys.stdout = sys.stderr = open(err.fileno(), "w", closefd=False)  # noqa: SIM115
+                os.chdir(cwd)
+                real = os.replace
+
+                def replace(src, dst, *a, **kw):
+                    here = os.path.dirname(os.fspath(src))
+                    if os.path.basename(here).startswith(STAGING[0]) and \
+                            here != os.path.dirname(os.fspath(dst)):
+                        os.kill(os.getpid(), signal.SIGKILL)  # the set is staged, not moved in
+                    return real(src, dst, *a, **kw)
+
+                os.replace = replace
+                code = main([str(a) for a in args])
+                print(f"main returned {code}: never killed", file=sys.stderr)
+            except BaseException:  # noqa: BLE001 - reported to the parent, then exit
+                traceback.print_exc()
+            finally:
+                sys.stderr.flush()
+                os._exit(70)
+        _, status = os.waitpid(pid, 0)
+        err.seek(0)
+        assert os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGKILL, \
+            err.read().decode(errors="replace")[-3000:]
 
 
 def _staged(out):
@@ -100,7 +111,7 @@ def test_a_kill_between_staging_and_moving_leaves_a_listed_folder_and_no_set(
 def test_the_next_run_removes_the_staged_folder(faulty_system, tmp_path, second):
     system, out = faulty_system("none"), tmp_path / "out"
     if second == "overwrite":  # a complete set first: the killed --overwrite keeps it
-        _gyrobot(_run(system, out, 1.0), tmp_path)
+        assert main(_run(system, out, 1.0)) == 0
         _killed_at_the_move(_run(system, out, 0.5, "--overwrite"), tmp_path)
         assert len(_staged(out)) == 1
         _check_set(out, 21)  # the old set, whole: nothing of the killed run's moved in

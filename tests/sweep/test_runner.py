@@ -35,7 +35,10 @@ def _parts(out: Path) -> dict:
 
 
 def test_an_interrupted_sweep_resumes_without_redoing_finished_cases(loop_file, tmp_path):
-    data = mass_experiment(loop_file, samples=6, stop=0.5)
+    # 8 cases of 0.5 s (a case's CPU is mostly its fixed cost: each run of every case
+    # costs about 0.1 s): the kill lands after 3 of them, with 5 left (about 2.5 cases'
+    # time on the two workers) to keep it before the last
+    data = mass_experiment(loop_file, samples=4, stop=0.5)
     path = tmp_path / "mc.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     out = tmp_path / "interrupted"
@@ -51,7 +54,7 @@ def test_an_interrupted_sweep_resumes_without_redoing_finished_cases(loop_file, 
         os.killpg(proc.pid, signal.SIGKILL)  # the CLI, its forkserver and its workers
         proc.wait()
     before = _parts(out)
-    assert 3 <= len(before) < 12, proc.stderr.read().decode()
+    assert 3 <= len(before) < 8, proc.stderr.read().decode()
     for p in out.rglob("*.parquet"):  # atomic writes: a file is whole or absent (a kill
         assert pq.read_metadata(p).num_rows >= 1  # may leave a hidden .tmp beside it)
     from orchestrator.results.manifest import MANIFEST, Manifest
@@ -95,7 +98,7 @@ class FlakyExecutor(SerialExecutor):
 
 
 def test_a_failing_case_is_recorded_and_the_others_complete(loop_file, tmp_path):
-    data = mass_experiment(loop_file, samples=4, stop=0.1)
+    data = mass_experiment(loop_file, samples=2, stop=0.1)  # masses -1, 10 kg per law
     data["montecarlo"]["parameters"]["robot.m"] = {"dist": "choice", "values": [10.0, -1.0]}
     exp = load_experiment(data)
     bad = [c.id for c in exp.cases if c.applied["robot.m"] < 0]
