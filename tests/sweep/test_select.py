@@ -91,24 +91,26 @@ def test_samples_need_a_monte_carlo(loop_file):
     assert "no Monte Carlo block" in err.value.problems[0][1]
 
 
-def test_a_subset_resume_keeps_the_other_cases(mc, tmp_path):
+def test_a_subset_resume_keeps_the_other_cases(loop_file, tmp_path):
+    # two samples (4 cases: each case run costs about 0.1 s of CPU), not the module's 12
+    mc = load_experiment(mass_experiment(loop_file, samples=2, stop=0.05))
     out = tmp_path / "out"
     first = run_experiment(select_cases(mc, ["torque_fl"]), out_dir=out, plots=False)
-    assert len(first.summary) == 6 and first.ok
+    assert len(first.summary) == 2 and first.ok
     parts = sorted(p.stem for p in (out / "summary_parts").glob("*.parquet"))
     # the other law, resumed: the first law's parts stay (neither read nor removed)
     second = run_experiment(select_cases(mc, ["torque_fl_chaos"]), out_dir=out, resume=True,
                             plots=False)
-    assert second.resumed == [] and len(second.ran) == 6
+    assert second.resumed == [] and len(second.ran) == 2
     assert set(parts) <= {p.stem for p in (out / "summary_parts").glob("*.parquet")}
     full = run_experiment(mc, out_dir=out, resume=True, plots=False)
     assert full.ran == [] and sorted(full.resumed) == sorted(c.id for c in mc.cases)
     md = (out / "summary.md").read_text()
-    assert "Subset" not in md and len(full.summary) == 12
+    assert "Subset" not in md and len(full.summary) == 4
     sub_md = run_experiment(select_cases(mc, limit=1), out_dir=tmp_path / "one",
                             plots=False)
     assert sub_md.ok
-    assert "Subset: 1 of 12 cases (--limit 1)." in (tmp_path / "one" / "summary.md").read_text()
+    assert "Subset: 1 of 4 cases (--limit 1)." in (tmp_path / "one" / "summary.md").read_text()
 
 
 def _printed(capsys, *args):
@@ -122,15 +124,15 @@ def test_cli_subset_of_a_monte_carlo_fits_100_columns(mc_file, tmp_path, capsys,
                                                       monkeypatch):
     monkeypatch.chdir(mc_file.parent)
     code, out, err = _printed(capsys, "run", mc_file.name, "--out", tmp_path / "o",
-                              "--samples", "3", "--executor", "serial")
+                              "--samples", "2", "--executor", "serial")
     assert code == 0, err
     lines = out.splitlines()
     assert max(map(len, lines)) <= 100, max(lines, key=len)
-    assert "6 case(s) (subset: 6 of 12 cases (--samples 3))" in out
+    assert "4 case(s) (subset: 4 of 12 cases (--samples 2))" in out
     assert any(ln.startswith("median and 5-95 % range of the ok cases per name:")
                for ln in lines)
     summary = pd.read_parquet(tmp_path / "o" / "summary.parquet")
-    assert list(summary["sample"]) == [0, 1, 2, 0, 1, 2]
+    assert list(summary["sample"]) == [0, 1, 0, 1]
     assert max(map(len, err.splitlines() or [""])) <= 100
 
 
