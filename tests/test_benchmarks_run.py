@@ -56,6 +56,22 @@ def bench_main(capsys, monkeypatch):
             del sys.modules[name]
 
 
+@pytest.fixture(scope="module")
+def table1_stored(tmp_path_factory):
+    """paper_table1's stored result at 0.05 s, as ``gyrobot run EXP --set
+    simulation.stop=0.05`` stores it (without its plots: the scripts draw them), run once
+    for bench_plots.py and bench_plot_cpu.py (six cases, about 0.7 s of CPU)."""
+    from orchestrator.sweep.cases import load_experiment
+    from orchestrator.sweep.runner import run_experiment
+
+    out = tmp_path_factory.mktemp("table1")
+    stored = run_experiment(load_experiment(REPO / "experiments" / "paper_table1.yaml",
+                                            overrides={"simulation.stop": 0.05}),
+                            out_dir=out, executor="serial", plots=False)
+    assert stored.ok
+    return out
+
+
 def test_bench_master_prints_every_figure(bench_main):
     out = bench_main("bench_master.py", "--stop", "0.2", "--repeat", "1")
     for line in ("master, compiled loop (default)", "master, Python loop (native=False)",
@@ -78,13 +94,14 @@ def test_bench_fmi_cost_prints_every_figure(bench_main):
 
 
 @pytest.mark.slow
-def test_bench_plots_prints_every_figure(bench_main, tmp_path):
+def test_bench_plots_prints_every_figure(bench_main, table1_stored):
     # the cheapest of the three plots, drawn once per side (no warm-up): the same code
-    out = bench_main("bench_plots.py", str(tmp_path / "table1"), "--stop", "0.05", "--repeat",
-                     "1", "--only", "table1", "--no-warm-up")
+    out = bench_main("bench_plots.py", str(table1_stored), "--stop", "0.05", "--repeat", "1",
+                     "--only", "table1", "--no-warm-up")
     for line in ("paper_table1 plots, median of 1 [s]", "new wall", "new cpu",
                  "old (7fb99c0) wall", "old / new:"):
         assert line in out, (line, out)
+    assert "were not stored" not in out, out  # read back: nothing ran
 
 
 @pytest.mark.slow
@@ -131,18 +148,10 @@ def test_bench_startup_prints_every_figure():
 
 
 @pytest.mark.slow
-def test_bench_plot_cpu_prints_every_group(bench_main, tmp_path):
-    from orchestrator.sweep.cases import load_experiment
-    from orchestrator.sweep.runner import run_experiment
-
+def test_bench_plot_cpu_prints_every_group(bench_main, table1_stored):
     exp = str(REPO / "experiments" / "paper_table1.yaml")
-    # the stored result the script reads (as `gyrobot run EXP --set simulation.stop=0.05`
-    # stores it; its own plots are not drawn: the script draws them)
-    stored = run_experiment(load_experiment(exp, overrides={"simulation.stop": 0.05}),
-                            out_dir=tmp_path / "t1", executor="serial", plots=False)
-    assert stored.ok
     # two groups (two fresh processes), of the cheapest plots: table1 (0.3 s), path
-    out = bench_main("bench_plot_cpu.py", exp, str(tmp_path / "t1"), "--group", "table1,path",
+    out = bench_main("bench_plot_cpu.py", exp, str(table1_stored), "--group", "table1,path",
                      "--group", "table1", "--repeat", "1", "--set", "simulation.stop=0.05")
     assert "table1,path                    cpu" in out and "2 file(s); 1 runs" in out, out
     assert "table1                         cpu" in out and "1 file(s); 1 runs" in out, out
