@@ -111,7 +111,7 @@ def test_a_connection_typo_is_one_line_not_a_pydantic_dump(tmp_path, capsys):
 
 def test_a_system_run_progress_bar_is_labelled_with_the_system_name(
         fixture_fmu, tmp_path, capsys, monkeypatch):
-    import tqdm
+    from orchestrator.results import terminal
 
     bars = []
 
@@ -125,7 +125,7 @@ def test_a_system_run_progress_bar_is_labelled_with_the_system_name(
         def close(self):
             pass
 
-    monkeypatch.setattr(tqdm, "tqdm", Bar)
+    monkeypatch.setattr(terminal, "progress_bar", Bar)  # gyrobot's tqdm bars
     path = tmp_path / "loop.yaml"
     path.write_text(yaml.safe_dump(loop_system(fixture_fmu, stop=0.1)))
     code, out, err = gyrobot(capsys, "run", path, "--out", tmp_path / "out")

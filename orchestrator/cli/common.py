@@ -67,10 +67,10 @@ class Progress:
         self.last = 0
 
     def start(self, total):
-        from tqdm import tqdm
+        from orchestrator.results.terminal import progress_bar
 
-        self.bar = tqdm(total=total, unit="step", delay=self.delay, file=sys.stderr,
-                        dynamic_ncols=True, leave=False, desc=self.desc)
+        self.bar = progress_bar(total=total, unit="step", delay=self.delay, file=sys.stderr,
+                                dynamic_ncols=True, leave=False, desc=self.desc)
 
     def update(self, k):
         self.bar.update(k - self.last)

@@ -275,3 +275,29 @@ def wrap(text: str, prefix: str = "") -> list[str]:
 
 __all__ = ["DIGITS", "WIDTH", "aggregate_lines", "comparison_lines", "header", "legend",
            "number", "summary_lines", "text_table", "wrap"]
+
+
+def progress_bar(**options):
+    """A tqdm progress bar (``tqdm(**options)``) without tqdm's monitor thread: tqdm starts
+    that thread with its first bar, even a disabled one, and keeps it for the life of the
+    process, while gyrobot forks its supervised children and its pool's workers from this
+    process (a fork from a process running another thread may inherit a lock that thread
+    holds; :func:`orchestrator.sweep.executors.ProcessExecutor.warm_up` forks only from
+    one thread). The monitor only adjusts ``miniters`` for slow iterations, which these
+    bars, updated by hand, do not use."""
+    return _bar_class()(**options)
+
+
+def _bar_class():
+    global _BAR
+    if _BAR is None:
+        from tqdm import tqdm
+
+        class Bar(tqdm):
+            monitor_interval = 0  # tqdm's switch for its monitor thread
+
+        _BAR = Bar
+    return _BAR
+
+
+_BAR = None

@@ -407,8 +407,7 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
     OSError
         When the results cannot be written.
     """
-    from tqdm import tqdm
-
+    from orchestrator.results.terminal import progress_bar
     from orchestrator.sweep.executors import Executor, make_executor
     from orchestrator.sweep.notes import comparison_notes, summary_notes
     from orchestrator.system.provenance import utc_timestamp
@@ -422,8 +421,9 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
     pending = [c for c in exp.cases if c.id not in rows]
     own = not isinstance(executor, Executor)
     ex = make_executor(executor, workers, scheduler) if own and pending else executor
-    bar = tqdm(total=len(exp.cases), initial=len(resumed), unit="case", file=sys.stderr,
-               disable=not progress, dynamic_ncols=True, leave=False, desc=exp.name)
+    bar = progress_bar(total=len(exp.cases), initial=len(resumed), unit="case",
+                       file=sys.stderr, disable=not progress, dynamic_ncols=True,
+                       leave=False, desc=exp.name)
     if plots and exp.plots and out is not None and pending:
         from orchestrator.sweep.drawing import import_meanwhile
 

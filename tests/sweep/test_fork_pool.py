@@ -35,3 +35,31 @@ def test_the_pool_is_forked_only_from_a_single_thread(threads, expected):
                           text=True, timeout=120)
     lines = [ln for ln in done.stdout.splitlines() if ln.startswith("POOL")]
     assert lines == [expected], (done.stdout, done.stderr[-2000:])
+
+
+def test_a_progress_bar_leaves_no_thread_behind():
+    """gyrobot's bars (orchestrator.results.terminal.progress_bar) start no tqdm monitor
+    thread, which a plain tqdm bar, even a disabled one, starts and keeps: after a sweep
+    with its bar and a system run with its step bar, the process runs one thread, so that
+    the next pool is forked and the next supervised child forked from one thread."""
+    code = textwrap.dedent("""\
+        import threading
+        from orchestrator.cli.common import Progress
+        from orchestrator.results.terminal import progress_bar
+        bar = progress_bar(total=2, disable=True)
+        bar.update(1)
+        bar.close()
+        shown = Progress("sys", delay=0.0)
+        shown.start(3)
+        shown.update(2)
+        shown.close()
+        print("THREADS", [t.name for t in threading.enumerate()])
+        from tqdm import tqdm
+        tqdm(total=1, disable=True).close()  # a plain one, for the contrast
+        print("PLAIN", [t.name for t in threading.enumerate()])
+        """)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+    lines = [ln for ln in done.stdout.splitlines() if ln.startswith(("THREADS", "PLAIN"))]
+    assert lines == ["THREADS ['MainThread']", "PLAIN ['MainThread', 'tqdm_monitor']"], \
+        (done.stdout, done.stderr[-2000:])
