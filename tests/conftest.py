@@ -34,6 +34,8 @@ def pytest_configure(config):
         _SESSION_FMUS.append(folder)
         os.environ["GYROBOT_FMU_DIR"] = str(folder)
     os.environ.setdefault("GYROBOT_FMU3_DIR", str(Path(os.environ["GYROBOT_FMU_DIR"]) / "fmi3"))
+    config.addinivalue_line("markers", f"{DASK_MARKER}: the test asks for the dask_cluster "
+                                       "fixture at run time (it runs with its other users)")
 
 
 def pytest_unconfigure(config):
@@ -53,50 +55,51 @@ def fmu3_dir():
     return Path(os.environ["GYROBOT_FMU3_DIR"])
 
 
-#: the Dask cluster of the tests that use ``dask_cluster`` (started on demand, closed after
-#: each test named in "close_after": :func:`pytest_runtest_teardown`)
-_DASK = {"cluster": None, "close_after": set()}
+#: the Dask cluster of the tests that use ``dask_cluster`` (started by the first, closed
+#: after the last: :func:`pytest_collection_modifyitems`, :func:`pytest_runtest_teardown`)
+_DASK = {"cluster": None, "close_after": None}
 
-#: a running cluster is kept across at most this many tests that do not use it; after a
-#: longer gap (in run order) it is closed, and started again by the next user. Measured
-#: 2026-12-17 (load 5-6, two Dask tests, acceptance/test_errors.py's and
-#: robust/test_sweeps.py's, with a plugin between them): closing and starting it again
-#: cost 4.2 s of CPU, keeping it idle for 30 s 5.9 s (0.2 s per second of wall time), so
-#: keeping it pays over less than about 20 s; 300 tests of this suite take over a minute.
-#: The gaps in the suite: 1152 tests from acceptance/test_errors.py to
-#: robust/test_signals.py (closed: 3-4 minutes of wall time idle before), 135 from
-#: robust/test_sweeps.py to sweep/test_executors.py (kept).
-DASK_IDLE_TESTS = 300
+#: the marker of a test that asks for ``dask_cluster`` at run time
+#: (``request.getfixturevalue``, e.g. only for its parameter "dask")
+DASK_MARKER = "dask_cluster"
+
+
+def _uses_dask(item) -> bool:
+    return DASK_MARKER in getattr(item, "fixturenames", ()) or \
+        item.get_closest_marker(DASK_MARKER) is not None
 
 
 @pytest.hookimpl(trylast=True)
 def pytest_collection_modifyitems(session, config, items):
-    """Note the tests (in run order) after which the Dask cluster is closed: a user of
-    ``dask_cluster`` (asks for it, or is parametrized with the executor "dask",
-    ``request.getfixturevalue("dask_cluster")``) followed by more than DASK_IDLE_TESTS
-    tests that are not, or by none."""
-    def uses(it):
-        params = getattr(getattr(it, "callspec", None), "params", {})
-        return "dask_cluster" in getattr(it, "fixturenames", ()) or any(
-            isinstance(v, str) and v == "dask" for v in params.values())
-
-    users = [k for k, it in enumerate(items) if uses(it)]
-    nexts = users[1:] + [None] if users else []
-    _DASK["close_after"] = {items[k].nodeid for k, after in zip(users, nexts, strict=True)
-                            if after is None or after - k - 1 > DASK_IDLE_TESTS}
+    """Run the users of ``dask_cluster`` (they ask for it, or are marked ``dask_cluster``)
+    last, one after the other in their collected order, so that one cluster serves them
+    all and never idles: it is started by the first and closed after the last (a
+    module's other tests and its module fixtures are set up again for its moved tests
+    where they need them). Measured 2026-12-17 (docs/benchmarks.md, issue 17, ninth
+    sitting): the cluster started twice in the suite's order and idled through 135 tests
+    between two of its users cost 14 s of CPU more than one cluster for them in a row."""
+    users = [it for it in items if _uses_dask(it)]
+    if users:
+        keep = [it for it in items if not _uses_dask(it)]
+        items[:] = keep + users
+        _DASK["close_after"] = users[-1].nodeid
 
 
 @pytest.fixture
-def dask_cluster():
-    """A local Dask cluster (2 worker processes, 1 thread each), shared by the Dask tests
-    that run close together: started by the first that asks for it, closed after the last
-    of a run of them (DASK_IDLE_TESTS). Starting one costs about 2-4 s of CPU (a scheduler
-    and two interpreters that import gyrobot; 1.6 s start and close without gyrobot,
-    2026-12-17, load 3); an idle one costs about 0.12-0.2 s of CPU per second of wall time
-    (its scheduler, nannies and workers keep ticking: 2.5-3.7 s in 20-30 s idle,
-    2026-12-17, load 6-12; 2.3 s in 20 s at load 3), so a session-long one that idled from
-    acceptance/test_errors.py to the end cost 75 s of CPU in a 17-minute loaded run
-    (docs/benchmarks.md, issue 17)."""
+def dask_cluster(request):
+    """A local Dask cluster (2 worker processes, 1 thread each) shared by the Dask tests,
+    which run in a row at the end of the session (:func:`pytest_collection_modifyitems`):
+    started by the first that asks for it, closed after the last. Starting one costs
+    about 2-4 s of CPU (a scheduler and two interpreters that import gyrobot; 1.6 s
+    start and close without gyrobot, 2026-12-17, load 3); an idle one costs about
+    0.12-0.2 s of CPU per second of wall time (its scheduler, nannies and workers keep
+    ticking: 2.5-3.7 s in 20-30 s idle, 2026-12-17, load 6-12), so a session-long one
+    that idled from acceptance/test_errors.py to the end cost 75 s of CPU in a 17-minute
+    loaded run (docs/benchmarks.md, issue 17)."""
+    if not _uses_dask(request.node):
+        pytest.fail(f"{request.node.nodeid} asks for dask_cluster at run time: mark it "
+                    f"(or its parameter) with pytest.mark.{DASK_MARKER}, so that it runs "
+                    f"with the cluster's other users")
     if _DASK["cluster"] is None:
         from distributed import LocalCluster
 
@@ -113,9 +116,9 @@ def _close_dask() -> None:
 
 @pytest.hookimpl(trylast=True)
 def pytest_runtest_teardown(item, nextitem):
-    """Close the Dask cluster after a test named in ``_DASK["close_after"]`` (after its own
-    fixtures' tear-down: trylast)."""
-    if item.nodeid in _DASK["close_after"]:
+    """Close the Dask cluster after its last user (after that test's own fixtures'
+    tear-down: trylast)."""
+    if item.nodeid == _DASK["close_after"]:
         _close_dask()
 
 

@@ -417,7 +417,7 @@ def test_control_law_at_its_singularity(built_fmu, tmp_path, capsys, params, cod
 
 # -- SIGINT / SIGTERM during a run and during a sweep (subprocesses) --------------------------
 
-def _gyrobot_until(args, ready: str, cwd, delay=0.3, signum=signal.SIGINT, group=False):
+def _gyrobot_until(args, ready: str, cwd, delay=0.1, signum=signal.SIGINT, group=False):
     """Start ``gyrobot ARGS``, wait until ``ready`` shows on its stderr (the progress bar),
     then ``delay`` s, send ``signum`` (to its whole process group if ``group``, as a
     terminal's Ctrl-C does); returns (exit code, stderr, seconds to exit)."""
@@ -454,8 +454,10 @@ def _gyrobot_until(args, ready: str, cwd, delay=0.3, signum=signal.SIGINT, group
 @pytest.mark.slow
 @pytest.mark.parametrize("signum, expected", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_during_a_run(fixture_fmu, tmp_path, signum, expected):
-    """A 2e6-step run (minutes) signalled once its progress bar shows: stops within the
-    next 1000 steps, writes the rows so far, status "interrupted" with the time."""
+    """A 2e6-step run (minutes) signalled once its progress bar shows (after 1 s of the
+    run: tens of thousands of steps, more than the 50 rows of 100 steps checked), 0.1 s
+    later: stops within the next 1000 steps, writes the rows so far, status
+    "interrupted" with the time."""
     doc = loop(fixture_fmu, stop=2000.0, step=1e-3, record={"interval": 0.1})
     path = dump(tmp_path, doc)
     out = tmp_path / "out"
@@ -482,18 +484,19 @@ def test_signal_during_a_run(fixture_fmu, tmp_path, signum, expected):
 @pytest.mark.slow
 @pytest.mark.parametrize("signum, expected", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_during_a_sweep(fixture_fmu, tmp_path, signum, expected):
-    """A serial sweep of a short case (20 s: long enough for the progress bar to show
-    "1/3"), a long one and a third: signalled during the long one; the short one is
-    complete, the long one kept up to the stop, the third not run."""
+    """A serial sweep of a short case (10 s, 0.3 s of wall: long enough for the progress
+    bar, redrawn at most every 0.1 s, to show "1/3"), a long one and a third: signalled
+    during the long one (0.3 s after "1/3": it has started); the short one is complete,
+    the long one kept up to the stop, the third not run."""
     system = loop(fixture_fmu, stop=2000.0, step=1e-3, record={"interval": 0.1})
     doc = {"name": "sweep", "system": system,
-           "cases": [{"name": "short", "set": {"simulation.stop": 20.0}}, {"name": "long"},
+           "cases": [{"name": "short", "set": {"simulation.stop": 10.0}}, {"name": "long"},
                      {"name": "third"}],
            "metrics": {"velocity": ["a.y", "g.y"]}}
     path = dump(tmp_path, doc, "sweep.yaml")
     out = tmp_path / "out"
     code, err, latency = _gyrobot_until(
-        ["run", path, "--out", out, "--executor", "serial"], "1/3", tmp_path, delay=0.5,
+        ["run", path, "--out", out, "--executor", "serial"], "1/3", tmp_path, delay=0.3,
         signum=signum)
     name = signal.Signals(signum).name
     assert code == expected, err
@@ -503,7 +506,7 @@ def test_signal_during_a_sweep(fixture_fmu, tmp_path, signum, expected):
     summary = pd.read_csv(out / "summary.csv")
     assert list(summary["case"]) == ["short", "long"]
     assert list(summary["status"]) == ["ok", "interrupted"]
-    assert len(pd.read_parquet(out / "cases" / "short.parquet")) == 201  # 20 s, every 0.1 s
+    assert len(pd.read_parquet(out / "cases" / "short.parquet")) == 101  # 10 s, every 0.1 s
     long = pd.read_parquet(out / "cases" / "long.parquet")
     meta = read_parquet_metadata(out / "cases" / "long.parquet")
     assert meta["status"] == "interrupted" and 0 < meta["failure"]["time"] < 2000
@@ -513,7 +516,8 @@ def test_signal_during_a_sweep(fixture_fmu, tmp_path, signum, expected):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("executor", ["processes", "dask"])
+@pytest.mark.parametrize("executor", ["processes",
+                                      pytest.param("dask", marks=pytest.mark.dask_cluster)])
 @pytest.mark.parametrize("signum, expected", [(signal.SIGINT, 130)])  # SIGTERM: serial test
 def test_signal_during_a_parallel_sweep_then_resume(fixture_fmu, tmp_path, signum, expected,
                                                     executor, request):
@@ -522,10 +526,12 @@ def test_signal_during_a_parallel_sweep_then_resume(fixture_fmu, tmp_path, signu
     tests/sweep/test_executors.py), Ctrl-C as a terminal sends it (to the whole process
     group, workers included) once a case of 8 is done: gyrobot exits with 130 leaving only
     complete files; --resume then runs only the cases not finished, and the finished
-    ones' files are not touched."""
+    ones' files are not touched. A case is 10 s of the loop (10 000 steps, 0.3-0.8 s of
+    wall in a supervised child): "1/8" shows (the bar is redrawn at most every 0.1 s)
+    and the signal, 0.1 s after it, comes with three rounds of two cases still to run."""
     where = ["--workers", "2"] if executor == "processes" else \
         ["--scheduler", request.getfixturevalue("dask_cluster").scheduler_address]
-    system = loop(fixture_fmu, stop=20.0, step=1e-3, record={"interval": 0.5})
+    system = loop(fixture_fmu, stop=10.0, step=1e-3, record={"interval": 0.5})
     doc = {"name": "psweep", "system": system,
            "cases": [{"name": f"c{i}", "set": {"g.k": -1.0 - 0.01 * i}} for i in range(8)],
            "metrics": {"velocity": ["a.y", "g.y"]}}
@@ -533,7 +539,7 @@ def test_signal_during_a_parallel_sweep_then_resume(fixture_fmu, tmp_path, signu
     out = tmp_path / "out"
     code, err, latency = _gyrobot_until(
         ["run", path, "--out", out, "--executor", executor, *where], "1/8",
-        tmp_path, delay=0.2, signum=signum, group=True)
+        tmp_path, delay=0.1, signum=signum, group=True)
     assert code == expected, err
     assert latency < 30 and "Traceback" not in err
     assert_no_temp_files(out)
@@ -541,8 +547,8 @@ def test_signal_during_a_parallel_sweep_then_resume(fixture_fmu, tmp_path, signu
     done = {p.stem: p.stat().st_mtime_ns for p in parts
             if pd.read_parquet(p)["status"].iloc[0] == "ok"}
     assert 1 <= len(done) < 8, (sorted(done), err)
-    for cid in done:  # a finished case's time series is complete: 20 s every 0.5 s
-        assert len(pd.read_parquet(out / "cases" / f"{cid}.parquet")) == 41
+    for cid in done:  # a finished case's time series is complete: 10 s every 0.5 s
+        assert len(pd.read_parquet(out / "cases" / f"{cid}.parquet")) == 21
     exe = os.path.join(os.path.dirname(sys.executable), "gyrobot")
     again = subprocess.run([exe, "run", str(path), "--out", str(out), "--executor",
                             executor, *where, "--resume", "--quiet"],

@@ -54,28 +54,64 @@ def tree(pid: int) -> list[int]:
     return out
 
 
-def _faulty_child(proc, partial, deadline: float = 90.0) -> list[int]:
+#: CPU seconds [s] of a busy FMU's process from which it is in the busy loop: from its
+#: fork to the fault it takes about 0.01 s (measured 2026-12-17 with hang_step: 0.00-0.01
+#: s in /proc/PID/stat at the fault), the rest is the loop
+BUSY_CPU = 0.05
+_TICK = os.sysconf("SC_CLK_TCK")
+
+
+def _cpu(pid: int) -> float:
+    """User + system CPU seconds of ``pid`` (0 once it is gone)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / _TICK
+
+
+def _busy_fmu(pids: list[int]) -> int | None:
+    """The process of ``pids`` that has the faulty FMU's library loaded and is in its busy
+    loop (:data:`BUSY_CPU`), if any: only the supervised child loads it."""
+    for pid in pids:
+        try:
+            with open(f"/proc/{pid}/maps") as f:
+                loaded = "/faulty.so" in f.read()
+        except OSError:
+            continue
+        if loaded and _cpu(pid) >= BUSY_CPU:
+            return pid
+    return None
+
+
+def _faulty_child(proc, partial, deadline: float = 90.0, busy: bool = False) -> list[int]:
     """gyrobot's process tree once its supervised child runs the FMU's fault: the rows
     before it (t < 0.35 s, reached within milliseconds) are in the ``partial`` file
-    (written from 1 s on), then 0.1 s more (a busy FMU burns a core meanwhile: no
-    longer)."""
+    (written from 1 s on). With ``busy`` (a busy_step FMU in a sweep, which does not look
+    at the partial file), as soon as the child is in the busy loop instead
+    (:func:`_busy_fmu`; the partial file would come 1 s later, a core burnt meanwhile)."""
     end = time.monotonic() + deadline
     while time.monotonic() < end and proc.poll() is None:
-        if partial.exists():
-            time.sleep(0.1)
+        if busy:
+            found = tree(proc.pid)
+            if _busy_fmu(found) is not None:
+                return found
+        elif partial.exists():
             return tree(proc.pid)
-        time.sleep(0.05)
-    raise AssertionError(f"gyrobot never wrote {partial} (exit code {proc.poll()}): "
+        time.sleep(0.02 if busy else 0.05)
+    raise AssertionError(f"gyrobot never wrote {partial}{' nor ran its busy FMU' * busy} "
+                         f"(exit code {proc.poll()}): "
                          f"{proc.stderr.read()[-3000:] if proc.stderr else ''}")
 
 
-def _signal_and_wait(cmd, cwd, signum, partial):
-    """Start ``cmd``, wait for its faulty child, send ``signum``: ``(code, seconds,
-    stderr, the tree before the signal)``."""
+def _signal_and_wait(cmd, cwd, signum, partial, busy=False):
+    """Start ``cmd``, wait for its faulty child (:func:`_faulty_child`), send ``signum``:
+    ``(code, seconds, stderr, the tree before the signal)``."""
     proc = subprocess.Popen(cmd, cwd=cwd, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     try:
-        found = _faulty_child(proc, partial)
+        found = _faulty_child(proc, partial, busy=busy)
         t = time.monotonic()
         if signum == signal.SIGINT:
             os.killpg(proc.pid, signum)  # Ctrl-C: the terminal signals the whole group
@@ -136,7 +172,8 @@ def test_a_sweep_stops_within_the_bound(faulty_system, tmp_path, executor, mode,
     path = _sweep(faulty_system, tmp_path, mode)
     code, took, err, found = _signal_and_wait(
         [*GYROBOT, "run", str(path), "--out", "out", "-q", "--executor", executor,
-         "--workers", "1"], tmp_path, signum, tmp_path / "out" / "cases" / "stuck.partial.arrows")
+         "--workers", "1"], tmp_path, signum, tmp_path / "out" / "cases" / "stuck.partial.arrows",
+        busy=mode == "busy_step")
     assert code == CODES[signum], err
     assert took < (DASK_BOUND if executor == "dask" else BOUND), (took, err)
     name = signal.Signals(signum).name

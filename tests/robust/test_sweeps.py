@@ -43,7 +43,8 @@ def _check(res):
     assert rows == EXPECTED
 
 
-@pytest.mark.parametrize("executor", ["serial", "processes", "dask"])
+@pytest.mark.parametrize("executor", ["serial", "processes",
+                                      pytest.param("dask", marks=pytest.mark.dask_cluster)])
 def test_a_crashing_case_is_recorded_and_the_sweep_goes_on(faulty_system, tmp_path, executor,
                                                            request):
     path = _experiment(faulty_system, tmp_path)
