@@ -44,17 +44,19 @@ def test_same_seed_same_cases_and_results_on_every_executor(loop_file, tmp_path,
         frame["case"] = frame["case"].astype(str)
         frame = frame.sort_values(["case", "time"]).reset_index(drop=True)
         pd.testing.assert_frame_equal(frame[by_arrow.columns], by_arrow)
-    # the reference: each case run on its own by run_system, outside the sweep machinery
+    # the reference: each case run on its own by run_system, outside the sweep machinery,
+    # recording every step (the metrics see every step, issue 18); the sweep's rows
+    # (every 10th step: record.interval 1e-2) are every 10th of its rows
     frames = dataset(tmp_path / "serial")
     s = serial.summary.set_index("case")
     for case in exp.cases:
-        alone = run_system(load_system(loop_file, overrides=case.applied))
-        assert alone.ok
-        mine = frames[frames["case"] == case.id].drop(columns="case").reset_index(drop=True)
-        pd.testing.assert_frame_equal(mine, alone.dataframe[mine.columns])
-        # the metrics see every step (issue 18): the reference records every step
         fine = run_system(load_system(loop_file, overrides={**case.applied,
                                                             "record.interval": 1e-3}))
+        assert fine.ok and len(fine.dataframe) == 101
+        mine = frames[frames["case"] == case.id].drop(columns="case").reset_index(drop=True)
+        assert len(mine) == 11
+        pd.testing.assert_frame_equal(
+            mine, fine.dataframe[mine.columns].iloc[::10].reset_index(drop=True))
         tau = fine.dataframe[["controller.tau1", "controller.tau2"]].to_numpy()
         assert s.loc[case.id, "torque_energy_sum"] == pytest.approx((tau ** 2).sum(), rel=1e-12)
         assert s.loc[case.id, "robot.m"] == case.applied["robot.m"]
