@@ -59,6 +59,13 @@ def fmu3_dir():
 #: after the last: :func:`pytest_collection_modifyitems`, :func:`pytest_runtest_teardown`)
 _DASK = {"cluster": None, "close_after": None}
 
+#: the workers of ``dask_cluster``: one. Its users check that a sweep on a cluster gives
+#: the serial results, that a task's exception comes back, that Ctrl-C and --resume
+#: work against it; none needs two (the processes executor runs each of these checks on
+#: two workers). A second cost 3.6 s of CPU (the four users alone, one run each,
+#: 2026-12-17, load 3-4: 17.7 s with two, 14.1 s with one).
+DASK_WORKERS = 1
+
 #: the marker of a test that asks for ``dask_cluster`` at run time
 #: (``request.getfixturevalue``, e.g. only for its parameter "dask")
 DASK_MARKER = "dask_cluster"
@@ -75,9 +82,10 @@ def pytest_collection_modifyitems(session, config, items):
     last, one after the other in their collected order, so that one cluster serves them
     all and never idles: it is started by the first and closed after the last (a
     module's other tests and its module fixtures are set up again for its moved tests
-    where they need them). Measured 2026-12-17 (docs/benchmarks.md, issue 17, ninth
-    sitting): the cluster started twice in the suite's order and idled through 135 tests
-    between two of its users cost 14 s of CPU more than one cluster for them in a row."""
+    where they need them). Before, in the suite's order, one cluster served
+    acceptance/test_errors.py and another robust/test_sweeps.py and
+    sweep/test_executors.py, idling through the 135 tests between them
+    (docs/benchmarks.md, issue 17, ninth sitting)."""
     users = [it for it in items if _uses_dask(it)]
     if users:
         keep = [it for it in items if not _uses_dask(it)]
@@ -87,15 +95,14 @@ def pytest_collection_modifyitems(session, config, items):
 
 @pytest.fixture
 def dask_cluster(request):
-    """A local Dask cluster (2 worker processes, 1 thread each) shared by the Dask tests,
-    which run in a row at the end of the session (:func:`pytest_collection_modifyitems`):
-    started by the first that asks for it, closed after the last. Starting one costs
-    about 2-4 s of CPU (a scheduler and two interpreters that import gyrobot; 1.6 s
-    start and close without gyrobot, 2026-12-17, load 3); an idle one costs about
-    0.12-0.2 s of CPU per second of wall time (its scheduler, nannies and workers keep
-    ticking: 2.5-3.7 s in 20-30 s idle, 2026-12-17, load 6-12), so a session-long one
-    that idled from acceptance/test_errors.py to the end cost 75 s of CPU in a 17-minute
-    loaded run (docs/benchmarks.md, issue 17)."""
+    """A local Dask cluster (:data:`DASK_WORKERS` worker process, 1 thread) shared by the
+    Dask tests, which run in a row at the end of the session
+    (:func:`pytest_collection_modifyitems`): started by the first that asks for it, closed
+    after the last. Its costs (2026-12-17): about 0.8 s of CPU to start per worker, about
+    as much again once a worker imports gyrobot for its first case, and, idle, about
+    0.12-0.2 s of CPU per second of wall time (scheduler, nannies and workers keep
+    ticking); a session-long one that idled from acceptance/test_errors.py to the end cost
+    75 s of CPU in a 17-minute loaded run (docs/benchmarks.md, issue 17)."""
     if not _uses_dask(request.node):
         pytest.fail(f"{request.node.nodeid} asks for dask_cluster at run time: mark it "
                     f"(or its parameter) with pytest.mark.{DASK_MARKER}, so that it runs "
@@ -103,8 +110,8 @@ def dask_cluster(request):
     if _DASK["cluster"] is None:
         from distributed import LocalCluster
 
-        _DASK["cluster"] = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                        dashboard_address=None)
+        _DASK["cluster"] = LocalCluster(n_workers=DASK_WORKERS, threads_per_worker=1,
+                                        processes=True, dashboard_address=None)
     return _DASK["cluster"]
 
 

@@ -521,7 +521,7 @@ def test_signal_during_a_sweep(fixture_fmu, tmp_path, signum, expected):
 @pytest.mark.parametrize("signum, expected", [(signal.SIGINT, 130)])  # SIGTERM: serial test
 def test_signal_during_a_parallel_sweep_then_resume(fixture_fmu, tmp_path, signum, expected,
                                                     executor, request):
-    """The default executor (processes, 2 workers) and dask (the session's cluster of 2,
+    """The default executor (processes, 2 workers) and dask (the session's test cluster,
     ``--scheduler``; that gyrobot's own local cluster's workers ignore Ctrl-C:
     tests/sweep/test_executors.py), Ctrl-C as a terminal sends it (to the whole process
     group, workers included) once a case of 8 is done: gyrobot exits with 130 leaving only

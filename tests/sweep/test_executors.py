@@ -27,7 +27,8 @@ def test_same_seed_same_cases_and_results_on_every_executor(loop_file, tmp_path,
     dask = run_experiment(load_experiment(mass_experiment(loop_file, samples=3, stop=0.1)),
                           out_dir=tmp_path / "dask", executor="dask",
                           scheduler=dask_cluster.scheduler_address)
-    assert dask.executor.startswith("dask (tcp://127.0.0.1:") and "2 worker(s)" in dask.executor
+    assert dask.executor.startswith("dask (tcp://127.0.0.1:") and \
+        f"{len(dask_cluster.workers)} worker(s)" in dask.executor
     assert serial.ok and procs.ok and dask.ok
     ids = [c.id for c in exp.cases]
     for res in (serial, procs, dask):
