@@ -23,9 +23,10 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
+from orchestrator import load_experiment, run_experiment
 from tests.robust.conftest import MODES
 from tests.robust.test_isolation import GYROBOT, _alive
-from tests.robust.test_signals import tree
+from tests.robust.test_signals import fmu_process, tree
 
 DASK = [os.path.join(os.path.dirname(sys.executable), "dask")]
 #: seconds the case's child may outlive the SIGKILLed gyrobot ("a few seconds": the
@@ -106,10 +107,10 @@ def test_a_case_on_a_remote_worker_stops_when_gyrobot_is_sigkilled(faulty_system
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
         end = time.monotonic() + 90
-        while not (out / "cases" / "c.partial.arrows").exists():  # its child hangs now
-            assert proc.poll() is None and time.monotonic() < end, proc.stderr.read()
-            time.sleep(0.05)
-        time.sleep(0.2)
+        while fmu_process(tree(worker.pid), busy=False) is None:  # its child hangs now
+            assert proc.poll() is None and time.monotonic() < end, \
+                f"no supervised child on the worker: {proc.stderr.read()}"
+            time.sleep(0.02)
         case = [p for p in tree(worker.pid) if p not in workers]
         assert case, "no supervised child on the worker"
         proc.kill()
@@ -127,11 +128,12 @@ def test_a_case_on_a_remote_worker_stops_when_gyrobot_is_sigkilled(faulty_system
     assert re.search(r"gyrobot: case c: its task is no longer wanted \(its client is gone, "
                      r"or cancelled it\): stopping the case as for SIGTERM", text), text
 
-    path = _experiment(faulty_system, tmp_path, "none", "next")  # the next task runs
-    done = subprocess.run([*GYROBOT, "run", str(path), "--out", str(tmp_path / "next"), "-q",
-                           "--executor", "dask", "--scheduler", address], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr
+    # the next task runs (a sweep of this process's: the worker is what is checked; a
+    # console script would add 0.7-1 s of start-up)
+    path = _experiment(faulty_system, tmp_path, "none", "next")
+    done = run_experiment(load_experiment(path), out_dir=tmp_path / "next", executor="dask",
+                          scheduler=address, plots=False)
+    assert done.ok, done.summary.to_dict("records")
     summary = pq.read_table(tmp_path / "next" / "summary.parquet").to_pylist()
     assert [(r["case"], r["status"]) for r in summary] == [("c", "ok")]
     rows = pq.read_table(tmp_path / "next" / "timeseries" / "case=c" / "part-0.parquet")

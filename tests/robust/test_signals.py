@@ -71,16 +71,20 @@ def _cpu(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / _TICK
 
 
-def _busy_fmu(pids: list[int]) -> int | None:
-    """The process of ``pids`` that has the faulty FMU's library loaded and is in its busy
-    loop (:data:`BUSY_CPU`), if any: only the supervised child loads it."""
+def fmu_process(pids: list[int], busy: bool = True) -> int | None:
+    """The process of ``pids`` that has the faulty FMU's library loaded (only a supervised
+    child loads it) and is in its busy loop (:data:`BUSY_CPU`) or, not ``busy``, asleep
+    (a hang_step FMU in its sleep loop, or about to be: it gets there within 0.01 s of
+    CPU), if any."""
     for pid in pids:
         try:
             with open(f"/proc/{pid}/maps") as f:
                 loaded = "/faulty.so" in f.read()
+            with open(f"/proc/{pid}/stat") as f:
+                state = f.read().rsplit(")", 1)[1].split()[0]
         except OSError:
             continue
-        if loaded and _cpu(pid) >= BUSY_CPU:
+        if loaded and (_cpu(pid) >= BUSY_CPU if busy else state == "S"):
             return pid
     return None
 
@@ -90,12 +94,12 @@ def _faulty_child(proc, partial, deadline: float = 90.0, busy: bool = False) -> 
     before it (t < 0.35 s, reached within milliseconds) are in the ``partial`` file
     (written from 1 s on). With ``busy`` (a busy_step FMU in a sweep, which does not look
     at the partial file), as soon as the child is in the busy loop instead
-    (:func:`_busy_fmu`; the partial file would come 1 s later, a core burnt meanwhile)."""
+    (:func:`fmu_process`; the partial file would come 1 s later, a core burnt meanwhile)."""
     end = time.monotonic() + deadline
     while time.monotonic() < end and proc.poll() is None:
         if busy:
             found = tree(proc.pid)
-            if _busy_fmu(found) is not None:
+            if fmu_process(found) is not None:
                 return found
         elif partial.exists():
             return tree(proc.pid)
