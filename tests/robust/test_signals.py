@@ -89,33 +89,34 @@ def fmu_process(pids: list[int], busy: bool = True) -> int | None:
     return None
 
 
-def _faulty_child(proc, partial, deadline: float = 90.0, busy: bool = False) -> list[int]:
+def _faulty_child(proc, partial, deadline: float = 90.0, mode: str | None = None) -> list[int]:
     """gyrobot's process tree once its supervised child runs the FMU's fault: the rows
     before it (t < 0.35 s, reached within milliseconds) are in the ``partial`` file
-    (written from 1 s on). With ``busy`` (a busy_step FMU in a sweep, which does not look
-    at the partial file), as soon as the child is in the busy loop instead
-    (:func:`fmu_process`; the partial file would come 1 s later, a core burnt meanwhile)."""
+    (written from 1 s on). With the FMU's ``mode`` (a sweep, which does not look at the
+    partial file), as soon as the child is in its busy loop or asleep in its hang instead
+    (:func:`fmu_process`): the partial file would come 1 s later, a busy FMU burning a
+    core meanwhile."""
     end = time.monotonic() + deadline
     while time.monotonic() < end and proc.poll() is None:
-        if busy:
+        if mode is not None:
             found = tree(proc.pid)
-            if fmu_process(found) is not None:
+            if fmu_process(found, busy=mode == "busy_step") is not None:
                 return found
         elif partial.exists():
             return tree(proc.pid)
-        time.sleep(0.02 if busy else 0.05)
-    raise AssertionError(f"gyrobot never wrote {partial}{' nor ran its busy FMU' * busy} "
+        time.sleep(0.05 if mode is None else 0.02)
+    raise AssertionError(f"gyrobot never wrote {partial}{' nor ran its FMU' * bool(mode)} "
                          f"(exit code {proc.poll()}): "
                          f"{proc.stderr.read()[-3000:] if proc.stderr else ''}")
 
 
-def _signal_and_wait(cmd, cwd, signum, partial, busy=False):
+def _signal_and_wait(cmd, cwd, signum, partial, mode=None):
     """Start ``cmd``, wait for its faulty child (:func:`_faulty_child`), send ``signum``:
     ``(code, seconds, stderr, the tree before the signal)``."""
     proc = subprocess.Popen(cmd, cwd=cwd, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     try:
-        found = _faulty_child(proc, partial, busy=busy)
+        found = _faulty_child(proc, partial, mode=mode)
         t = time.monotonic()
         if signum == signal.SIGINT:
             os.killpg(proc.pid, signum)  # Ctrl-C: the terminal signals the whole group
@@ -177,7 +178,7 @@ def test_a_sweep_stops_within_the_bound(faulty_system, tmp_path, executor, mode,
     code, took, err, found = _signal_and_wait(
         [*GYROBOT, "run", str(path), "--out", "out", "-q", "--executor", executor,
          "--workers", "1"], tmp_path, signum, tmp_path / "out" / "cases" / "stuck.partial.arrows",
-        busy=mode == "busy_step")
+        mode=mode)
     assert code == CODES[signum], err
     assert took < (DASK_BOUND if executor == "dask" else BOUND), (took, err)
     name = signal.Signals(signum).name
@@ -201,7 +202,8 @@ def test_no_dask_worker_or_child_outlives_a_sigkilled_sweep(faulty_system, tmp_p
                              "dask", "--workers", "1"], cwd=tmp_path,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
-        found = _faulty_child(proc, tmp_path / "out" / "cases" / "stuck.partial.arrows")
+        found = _faulty_child(proc, tmp_path / "out" / "cases" / "stuck.partial.arrows",
+                              mode="hang_step")
         proc.kill()
         proc.wait()
         deadline = time.monotonic() + 5
