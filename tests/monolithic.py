@@ -2,8 +2,8 @@
 
 Written directly from docs/derivations.md with numpy and scipy, sharing no code with the
 FMUs' model modules, so a co-simulation can be checked against them: the plant, the
-controller's extension state and the gyroscope are one ODE integrated by
-``scipy.integrate.solve_ivp`` at tight tolerances.
+controller's extension state and the gyroscope are one ODE integrated by scipy at tight
+tolerances (``solve_ivp``'s DOP853; the stiff third-order loops by LSODA, :func:`lsoda`).
 
 The kinematic loops use the paper's circle reference: x_r = cos t, y_r = sin t, so
 v_r = 1 m/s, omega_r = 1 rad/s, theta_r = t + pi/2 and v_r' = omega_r' = 0. The dynamic
@@ -16,7 +16,7 @@ import functools
 import math
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import odeint, solve_ivp
 
 GYRO = dict(a2=100.0, b1=1.0, c1=0.5, c2=0.05, f=35.5, w=2.0)
 
@@ -105,20 +105,22 @@ ROBOT = dict(m=10.0, I=1.25, b=1.0, r=0.1)   # the paper's section 8.3 values, w
 _GL = np.polynomial.legendre.leggauss(40)     # Gauss-Legendre nodes / weights on [-1, 1]
 
 
-#: the Gauss-Legendre nodes mapped to u in [0, 1], and row n (0..3) of the weights
-#: 0.5 w u^n of the n-th derivative of sin(t)/t (:func:`sinc_derivatives`)
+#: i times the Gauss-Legendre nodes mapped to u in [0, 1], and row n (0..3) of the
+#: weights 0.5 w u^n of the n-th derivative of sin(t)/t (:func:`sinc_derivatives`),
+#: complex like the exp(i u t) they multiply (no cast per call)
 _GL_U = 0.5 * (_GL[0] + 1.0)
-_SINC_WEIGHTS = 0.5 * _GL[1] * _GL_U ** np.arange(4)[:, None]
+_GL_IU = 1j * _GL_U
+_SINC_WEIGHTS = (0.5 * _GL[1] * _GL_U ** np.arange(4)[:, None]).astype(complex)
 
 
 def sinc_derivatives(t):
     """(d^n/dt^n sin(t)/t for n = 0..3) from sin(t)/t = int_0^1 cos(u t) du, so that the
     n-th derivative is int_0^1 u^n cos(u t + n pi/2) du: cos, -sin, -cos, sin of u t for
     n = 0..3 (40-point Gauss-Legendre: exact to rounding for |t| <= 20; no series, no 0/0
-    at t = 0). All four from one cos and one sin of the 40 nodes."""
-    c, s = np.cos(_GL_U * t), np.sin(_GL_U * t)
-    w = _SINC_WEIGHTS
-    return (float(w[0] @ c), -float(w[1] @ s), -float(w[2] @ c), float(w[3] @ s))
+    at t = 0). All four from the one exp(i u t) of the 40 nodes (its real part cos u t,
+    its imaginary part sin u t)."""
+    q = (_SINC_WEIGHTS @ np.exp(_GL_IU * t)).tolist()
+    return (q[0].real, -q[1].imag, -q[2].real, q[3].imag)
 
 
 def curve(shape, t):
@@ -205,12 +207,31 @@ def torque_dfl_loop(shape, poles, alpha, chaos, m_true, pose0, vw0, a0, t_eval,
 
     z0 = [*pose0, *vw0, a0, *gyro0]
     # rtol 1e-10: 100 times below the tightest bound its users assert (1e-8 m, the
-    # synchronised error at the nominal mass); 1e-11 / 1e-12 gave the same maxima to
-    # 1e-15 m at 1.4-1.7 times the CPU (measured 2026-12-17)
-    sol = solve_ivp(rhs, (0.0, t_eval[-1]), z0, method="DOP853", rtol=1e-10, atol=1e-11,
-                    t_eval=t_eval)
-    assert sol.success, sol.message
-    parts = [law(t, z) for t, z in zip(sol.t, sol.y.T, strict=True)]
+    # synchronised error at the nominal mass); measured against a far tighter run in
+    # :func:`lsoda`'s docstring
+    t, y = lsoda(rhs, 0.0, z0, t_eval, rtol=1e-10, atol=1e-11)
+    parts = [law(u, z) for u, z in zip(t, y.T, strict=True)]
     target = np.array([q[4] for q in parts]).T
     tau = np.array([q[1:3] for q in parts]).T
-    return sol.t, sol.y, target, tau, float(np.min(np.abs(sol.y[3])))
+    return t, y, target, tau, float(np.min(np.abs(y[3])))
+
+
+def lsoda(rhs, t0, z0, t_eval, rtol, atol):
+    """``(t_eval, y)``: ``z' = rhs(t, z)`` from ``z(t0) = z0``, y (n_states x len(t_eval))
+    at t_eval (increasing, >= t0), by ODEPACK's LSODA (``scipy.integrate.odeint``:
+    Adams, or BDF where the problem is stiff; each output interpolated, no restart).
+
+    The torque_dfl loops are stiff at tight tolerances: their closed-loop poles (-100
+    to -150, three per channel) held DOP853 (``solve_ivp``) to steps of about 1 ms at
+    rtol 1e-10 over the whole horizon, 35,000 evaluations over 3 s against LSODA's
+    3,000. Measured 2026-12-17 against DOP853 at rtol 1e-13 on every loop of
+    tests/fmus/controller/test_torque_dfl.py at rtol 1e-10, atol 1e-11: positions within
+    3.4e-11 m (DOP853 at 1e-10: 1.7e-13 m), the synchronisation error p_d - p within
+    1.2e-11 m, every state within 5e-8; 0.62 s of CPU for the 17 loops against 8.2 s."""
+    t_eval = np.asarray(t_eval, float)
+    first = t_eval[0] == t0
+    t = t_eval if first else np.concatenate(([t0], t_eval))
+    y, info = odeint(lambda z, u: rhs(u, z), z0, t, rtol=rtol, atol=atol, mxstep=10**6,
+                     full_output=True)
+    assert info["message"] == "Integration successful.", info["message"]
+    return t_eval, (y if first else y[1:]).T

@@ -6,6 +6,7 @@ every case's status reported, the Table 1 comparison with the paper's six values
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -13,35 +14,49 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from orchestrator.cosim.isolated import Supervision
 from orchestrator.results.plots import PLOTS
 from orchestrator.sweep.cases import load_experiment
 from orchestrator.sweep.runner import run_experiment
 
 EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"
-HORIZON = 1.0  # s: every paper experiment is run over 1 s here (10 s in the files)
+HORIZON = 1.0  # s: the figures' experiments are run over 1 s here (10 s in the files)
+#: s: Table 1's: its tests compare the energies with a recomputation from the same
+#: samples and with the closed form 2 (N + 1), which hold at any horizon
+TABLE1_HORIZON = 0.2
+#: in this process: the supervised child (each case's default) is tested in
+#: tests/sweep and tests/robust; Table 1 keeps it (the paper's job as a user runs it)
+IN_PROCESS = Supervision(in_process=True)
 
 #: Table 1 as printed (paper section 8.4)
 PAPER_TABLE1 = {"fl_circle": 15683, "fl_sine": 31415, "fl_sinc": 30890,
                 "fl_chaos_circle": 592.08, "fl_chaos_sine": 818.55, "fl_chaos_sinc": 565.29}
 
 
-def _run(name, tmp_path_factory, stop=HORIZON, plots=True, **overrides):
+#: the plots each experiment draws here: every kind of its file once in the module, where
+#: its branches are (fig7: the path's singular marks, the controls' torque pair, the sync
+#: of e_x; fig6: the sync of e_y, the gyroscope); the path and controls of Table 1 and
+#: Fig 6 drew the same kinds again, a quarter of the module's CPU
+PLOTS_DRAWN = {"paper_table1": ["table1"], "paper_fig5": [],
+               "paper_fig6": ["sync", "gyroscope"], "paper_fig7": ["path", "controls", "sync"]}
+
+
+def _run(name, tmp_path_factory, stop=HORIZON, supervision=IN_PROCESS):
     out = tmp_path_factory.mktemp(name)
-    exp = load_experiment(EXPERIMENTS / f"{name}.yaml",
-                          overrides={"simulation.stop": stop, **overrides})
-    return run_experiment(exp, out_dir=out, plots=plots), out
+    exp = load_experiment(EXPERIMENTS / f"{name}.yaml", overrides={"simulation.stop": stop})
+    assert set(PLOTS_DRAWN[name]) <= set(exp.plots)
+    exp = dataclasses.replace(exp, plots=PLOTS_DRAWN[name])
+    return run_experiment(exp, out_dir=out, supervision=supervision), out
 
 
 @pytest.fixture(scope="module")
 def table1(tmp_path_factory):
-    return _run("paper_table1", tmp_path_factory)
+    return _run("paper_table1", tmp_path_factory, stop=TABLE1_HORIZON, supervision=None)
 
 
 @pytest.fixture(scope="module")
 def fig5(tmp_path_factory):
-    # without its plots (path, controls: the kinds fig6 and fig7 draw, checked there):
-    # they were half of this fixture's CPU and no test looks at them
-    return _run("paper_fig5", tmp_path_factory, plots=False)
+    return _run("paper_fig5", tmp_path_factory)
 
 
 @pytest.fixture(scope="module")
@@ -82,12 +97,12 @@ def test_energy_equals_a_recomputation_from_the_saved_case_data(table1, case):
     v, w = df["controller.v_cmd"].to_numpy(), df["controller.omega_cmd"].to_numpy()
     t = df["time"].to_numpy()
     row = res.summary.set_index("case").loc[case]
-    assert len(df) == round(HORIZON / 1e-3) + 1          # record.interval = step
+    assert len(df) == round(TABLE1_HORIZON / 1e-3) + 1   # record.interval = step
     assert row["energy_sum"] == pytest.approx(float(np.sum(v * v + w * w)), rel=1e-12)
     assert row["energy_integral"] == pytest.approx(
         float(np.trapezoid(v * v + w * w, t)), rel=1e-12)
     assert row["record_interval"] == pytest.approx(1e-3)
-    assert row["horizon"] == pytest.approx(HORIZON)
+    assert row["horizon"] == pytest.approx(TABLE1_HORIZON)
 
 
 def test_fl_on_the_circle_from_the_reference_costs_exactly_the_feed_forward(table1):
@@ -95,10 +110,10 @@ def test_fl_on_the_circle_from_the_reference_costs_exactly_the_feed_forward(tabl
     # every sample, so eq 30 is 2 (N + 1) for N steps: the plain sum's floor for ANY law
     # that tracks the circle, 2e4 over 10 s at 1e-3 s (paper: 15683).
     res, _ = table1
-    n = round(HORIZON / 1e-3)
+    n = round(TABLE1_HORIZON / 1e-3)
     row = res.summary.set_index("case").loc["fl_circle"]
     assert row["energy_sum"] == pytest.approx(2.0 * (n + 1), rel=1e-9)
-    assert row["energy_integral"] == pytest.approx(2.0 * HORIZON, rel=1e-9)
+    assert row["energy_integral"] == pytest.approx(2.0 * TABLE1_HORIZON, rel=1e-9)
 
 
 def test_every_case_status_is_reported(table1, fig5, fig6, fig7):
@@ -197,7 +212,7 @@ def test_experiment_files_load_with_their_cases(name, n_cases):
                                   "sweep_step"])
 def test_sweeps_run_and_report_every_case(name, tmp_path):
     exp = load_experiment(EXPERIMENTS / f"{name}.yaml", overrides={"simulation.stop": 0.02})
-    res = run_experiment(exp, out_dir=tmp_path)
+    res = run_experiment(exp, out_dir=tmp_path, supervision=IN_PROCESS)
     assert list(res.summary["case"]) == [c.id for c in exp.cases]
     assert (res.summary["status"] == "ok").all()
     assert not res.plot_errors
@@ -205,10 +220,15 @@ def test_sweeps_run_and_report_every_case(name, tmp_path):
 
 
 def test_plots_are_written_for_the_paper_figures(fig6, fig7, table1):
-    for (res, out), names in ((fig6, ("path", "controls", "sync", "gyroscope")),
-                              (fig7, ("path", "controls", "sync")),
-                              (table1, ("table1", "path", "controls"))):
+    drawn = set()
+    for (res, out), names in ((fig6, ("sync", "gyroscope")), (fig7, ("path", "controls", "sync")),
+                              (table1, ("table1",))):
         assert not res.plot_errors
+        assert res.experiment.plots == list(names)
         for n in names:  # PNG alone (issue 17: their SVG twins were half the plots' time)
             assert (out / "plots" / f"{n}.png").stat().st_size > 1000
             assert not (out / "plots" / f"{n}.svg").exists()
+        drawn |= set(names)
+    # every kind the paper's files ask for is drawn once here
+    files = ("paper_table1", "paper_fig5", "paper_fig6", "paper_fig7")
+    assert drawn == {p for f in files for p in load_experiment(EXPERIMENTS / f"{f}.yaml").plots}
