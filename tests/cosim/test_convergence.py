@@ -50,12 +50,18 @@ def cosim(cfg, law, algorithm, h, alpha=None):
 
 
 def errors_and_orders(cfg, law, algorithm, reference, alpha=None):
-    errs = []
+    """The co-simulation's max pose error against ``reference(t)`` at each of STEPS, and
+    the orders between them. Every step records the same 0.02 s grid (to rounding: k
+    every h), so the reference runs once, on the first step's grid."""
+    errs, ref = [], None
     for h in STEPS:
         t, pose = cosim(cfg, law, algorithm, h, alpha)
         every = round(0.02 / h)
         np.testing.assert_array_equal(t, np.arange(0, round(T_END / h) + 1, every) * h)
-        errs.append(np.abs(pose - reference(t)).max())
+        if ref is None:
+            t_ref, ref = t, reference(t)
+        np.testing.assert_allclose(t, t_ref, rtol=0, atol=1e-12)
+        errs.append(np.abs(pose - ref).max())
     orders = [np.log2(a / b) for a, b in zip(errs, errs[1:], strict=False)]
     return errs, orders
 

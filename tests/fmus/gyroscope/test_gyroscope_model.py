@@ -13,7 +13,7 @@ import mpmath
 import numpy as np
 import pytest
 import sympy as sp
-from scipy.integrate import solve_ivp
+from scipy.integrate import ode, solve_ivp
 from scipy.optimize import brentq
 
 from fmus.gyroscope import gyroscope_model as model
@@ -225,8 +225,10 @@ def test_non_finite_state_is_a_wall_error():
 
 # -- largest Lyapunov exponent (Benettin, variational equation) -----------------------
 def lyapunov(f, n_periods, n_skip=10, rtol=1e-8):
-    """Largest Lyapunov exponent [1/s]: trajectory + tangent vector with solve_ivp,
-    renormalised every forcing period 2 pi / omega."""
+    """Largest Lyapunov exponent [1/s]: trajectory + tangent vector by DOP853 (Hairer's
+    Fortran through scipy.integrate.ode: solve_ivp's method without its per-step Python,
+    0.57 s of CPU for both tests here against 1.34 s, measured 2026-12-17), renormalised
+    every forcing period 2 pi / omega."""
     p = model.params(f=f)
     a2, b1, c1, c2, ff, w = p
 
@@ -238,10 +240,11 @@ def lyapunov(f, n_periods, n_skip=10, rtol=1e-8):
     period = 2 * math.pi / w
     y = np.array([D["theta_start"], D["theta_dot_start"], 1.0, 0.0])
     total = 0.0
+    solver = ode(rhs).set_integrator("dop853", rtol=rtol, atol=1e-12, nsteps=10**6)
     for k in range(n_periods):
-        sol = solve_ivp(rhs, (k * period, (k + 1) * period), y, method="DOP853", rtol=rtol,
-                        atol=1e-12)
-        y = sol.y[:, -1]
+        solver.set_initial_value(y, k * period)
+        y = solver.integrate((k + 1) * period).copy()
+        assert solver.successful(), solver.get_return_code()
         norm = math.hypot(y[2], y[3])
         if k >= n_skip:
             total += math.log(norm)
@@ -251,7 +254,8 @@ def lyapunov(f, n_periods, n_skip=10, rtol=1e-8):
 
 def test_lyapunov_exponent_positive_in_the_chaotic_regime():
     lam = lyapunov(35.5, 100)
-    assert 0.1 < lam < 0.4  # measured 0.230 (100 periods; 300: 0.231; 1000: 0.225)
+    assert 0.1 < lam < 0.4  # measured 0.227 (100 periods; solve_ivp's DOP853 0.230;
+    # 300 periods: 0.231; 1000: 0.225)
 
 
 def test_lyapunov_exponent_negative_on_the_periodic_orbit_at_f31():

@@ -45,8 +45,9 @@ CASES = [
 @pytest.mark.parametrize("name, t0, strings, reals, inputs, tunes", CASES)
 def test_fmi3_outputs_equal_fmi2(built_fmu, built_fmu3, name, t0, strings, reals, inputs,
                                  tunes):
-    """1 s at h = 1e-3 (1001 communication points), same parameters and inputs."""
-    h, n = 1e-3, 1000
+    """0.6 s at h = 1e-3 (601 communication points: past the dynamic robot's tuned mass
+    at step 500 and the sinc's t_offset 0.5 s), same parameters and inputs."""
+    h, n = 1e-3, 600
     rows2, _ = run(built_fmu(name), name, t0, h, n, strings, reals, inputs, tunes)
     rows3, log3 = run(built_fmu3(name), name, t0, h, n, strings, reals, inputs, tunes)
     points = n + 1 + (n if inputs else 0)  # with inputs: also read before each step
