@@ -230,7 +230,9 @@ def test_a_mass_error_leaves_a_bounded_error(shape):
 
 
 # == the FMUs in the 4-FMU loop against the continuous-time loop ================================
-POLES, T_END, ALPHA, OFFSET = (-8.0, -10.0, -12.0), 1.0, 0.02, (0.05, -0.05, 0.05)
+# T_END 0.5 s: the largest errors are reached in the transient (over 1 s they were the
+# same to the last digit, measured 2026-12-17)
+POLES, T_END, ALPHA, OFFSET = (-8.0, -10.0, -12.0), 0.5, 0.02, (0.05, -0.05, 0.05)
 STEPS = (2e-3, 1e-3, 5e-4)
 
 
@@ -298,9 +300,9 @@ def test_fmus_converge_to_the_continuous_loop_at_first_order(cosim, law, shape):
 
 
 def test_fmi3_build_runs_torque_dfl_chaos_like_fmi2(cosim):
-    df2 = cosim("torque_dfl_chaos", "sine", STEPS[1])
-    df3 = cosim("torque_dfl_chaos", "sine", STEPS[1], fmi3=True)
-    assert list(df2.columns) == list(df3.columns) and len(df3) == round(T_END / 0.02) + 1
+    df2 = cosim("torque_dfl_chaos", "sine", STEPS[1], stop=1.0)
+    df3 = cosim("torque_dfl_chaos", "sine", STEPS[1], fmi3=True, stop=1.0)
+    assert list(df2.columns) == list(df3.columns) and len(df3) == round(1.0 / 0.02) + 1
     assert np.array_equal(df2.to_numpy(), df3.to_numpy())
     assert np.ptp(df3["controller.tau1"]) > 0.1 and np.ptp(df3["robot.x"]) > 0.5
 
