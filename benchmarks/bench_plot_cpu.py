@@ -1,14 +1,14 @@
 #!/usr/bin/env python3
-"""The CPU time of an experiment's plot phase, as one process or as two pool workers draw it.
+"""The CPU time of an experiment's plots, by group, each group drawn in a fresh process.
 
 From an experiment's stored result (``gyrobot run EXPERIMENT --out DIR`` first), each
-group of plots is drawn in a fresh process (matplotlib's import counted, as a worker or
-the parent pays it), ``--repeat`` times, alternating; the median CPU time (user + system,
-:func:`time.process_time`) of each group is printed. ``gyrobot run`` on a ``processes``
-pool of two workers draws its plots in the workers at once (``orchestrator.sweep.runner``,
-``_plot``): on two free cores the phase takes about the larger of the two workers' CPU
-times instead of their sum. CPU times, unlike wall times, stay comparable on a loaded
-machine.
+group of plots is drawn in a fresh process (matplotlib's import counted), ``--repeat``
+times, alternating; the median CPU time (user + system, :func:`time.process_time`) of
+each group is printed. ``gyrobot run`` draws an experiment's plots at once, each in a
+child forked from it once matplotlib is imported (``orchestrator.sweep.drawing``): on two
+free cores the plot phase takes about the largest plot's CPU time, or half their sum if
+that is more, instead of their sum. CPU times, unlike wall times, stay comparable on a
+loaded machine.
 
 Usage::
 
