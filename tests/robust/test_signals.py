@@ -84,9 +84,20 @@ def fmu_process(pids: list[int], busy: bool = True) -> int | None:
                 state = f.read().rsplit(")", 1)[1].split()[0]
         except OSError:
             continue
-        if loaded and (_cpu(pid) >= BUSY_CPU if busy else state == "S"):
+        if loaded and (_cpu(pid) >= BUSY_CPU if busy else state == "S" and _still_asleep(pid)):
             return pid
     return None
+
+
+def _still_asleep(pid: int, after: float = 0.03) -> bool:
+    """Whether ``pid`` is asleep again ``after`` seconds later (a hang_step FMU sleeps in
+    a loop; a brief wait on the way to it, e.g. a full pipe, does not last)."""
+    time.sleep(after)
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] == "S"
+    except OSError:
+        return False
 
 
 def _faulty_child(proc, partial, deadline: float = 90.0, mode: str | None = None) -> list[int]:
