@@ -7,6 +7,7 @@ parameters that differ between cases, and as many columns as fit (the others nam
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 import textwrap
@@ -273,10 +274,6 @@ def wrap(text: str, prefix: str = "") -> list[str]:
                          break_long_words=False, break_on_hyphens=False) or [prefix]
 
 
-__all__ = ["DIGITS", "WIDTH", "aggregate_lines", "comparison_lines", "header", "legend",
-           "number", "summary_lines", "text_table", "wrap"]
-
-
 def progress_bar(**options):
     """A tqdm progress bar (``tqdm(**options)``) without tqdm's monitor thread: tqdm starts
     that thread with its first bar, even a disabled one, and keeps it for the life of the
@@ -288,16 +285,16 @@ def progress_bar(**options):
     return _bar_class()(**options)
 
 
+@functools.cache
 def _bar_class():
-    global _BAR
-    if _BAR is None:
-        from tqdm import tqdm
+    """tqdm's bar class without its monitor thread (imported on first use)."""
+    from tqdm import tqdm
 
-        class Bar(tqdm):
-            monitor_interval = 0  # tqdm's switch for its monitor thread
+    class Bar(tqdm):
+        monitor_interval = 0  # tqdm's switch for its monitor thread
 
-        _BAR = Bar
-    return _BAR
+    return Bar
 
 
-_BAR = None
+__all__ = ["DIGITS", "WIDTH", "aggregate_lines", "comparison_lines", "header", "legend",
+           "number", "progress_bar", "summary_lines", "text_table", "wrap"]

@@ -16,7 +16,6 @@ import os
 from pathlib import Path
 
 from orchestrator.results import temporaries
-from orchestrator.results.temporaries import STAGING  # noqa: F401 - the writers' names
 
 METADATA_KEY = b"gyrobot"
 #: the Parquet field-metadata key of a column's unit
@@ -387,8 +386,6 @@ def write_result(result, out_dir, stem: str, fmt: str = "parquet") -> list[Path]
     return [out / p.name for p in staged]
 
 
-
-
 def _listed_staging(out: Path, manifest) -> Path:
     """A new folder ``.gyrobot-set-<owner>-<random>.tmp`` in ``out`` to stage a set of result
     files in, listed in the folder's manifest (kind ``tmp``) *before* it is created, as
@@ -397,7 +394,7 @@ def _listed_staging(out: Path, manifest) -> Path:
     (:meth:`orchestrator.results.manifest.Manifest.leftovers`), and that no reader takes
     for a result (its name is hidden, its files are one level down)."""
     if manifest.tracking(out) is None:  # no manifest: what a killed write set left
-        temporaries.remove_dead(out, STAGING[0])
+        temporaries.remove_dead(out, temporaries.STAGING[0])
     for _ in range(100):
         folder = temporaries.staging_name(out)
         manifest.expect(folder, "tmp")

@@ -35,12 +35,17 @@ def test_it_runs_in_the_parent_while_the_child_runs_and_is_joined(tmp_path):
     assert not seen["thread"].is_alive() and threading.active_count() == before
 
 
-def test_what_it_raises_leaves_the_result_alone():
+def test_what_it_raises_leaves_the_result_alone(monkeypatch):
+    raised, unhandled = [], []
+
     def meanwhile():
+        raised.append(True)
         raise RuntimeError("a failed import")
 
+    monkeypatch.setattr(threading, "excepthook", unhandled.append)  # a thread's escape
     got = []
     end = supervise.run_child(lambda send: send(("result", 42)), got.append,
                               meanwhile=meanwhile)
     assert end.kind == "ok", end.text
     assert got == [("result", 42)]
+    assert raised == [True] and unhandled == []  # it ran, and its error stayed inside

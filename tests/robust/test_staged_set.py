@@ -26,7 +26,7 @@ import pytest
 
 from orchestrator.cli.main import main
 from orchestrator.results.manifest import MANIFEST, open_manifest
-from orchestrator.results.writers import STAGING
+from orchestrator.results.temporaries import STAGING
 
 
 def _killed_at_the_move(args, cwd):
