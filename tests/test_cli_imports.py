@@ -1,5 +1,5 @@
 """What the command line imports before it needs it: ``gyrobot --help`` and a command's
-own ``--help`` start without numpy, pydantic, fmpy, pyarrow or pandas (together about
+own ``--help`` start without numpy, msgspec, fmpy, pyarrow or pandas (together about
 0.3 s of CPU per process here; ``results/terminal.py`` takes the metrics' units only
 when it prints them)."""
 
@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-HEAVY = ("numpy", "pydantic", "fmpy", "pyarrow", "pandas", "matplotlib")
+HEAVY = ("numpy", "msgspec", "fmpy", "pyarrow", "pandas", "matplotlib")
 
 
 @pytest.mark.parametrize("args", [["--help"], ["run", "--help"], ["simulate", "--help"]])

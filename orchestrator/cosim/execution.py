@@ -230,7 +230,7 @@ step_variables`): at each communication step (a
     RunResult
         Status "ok", "failed" or "interrupted", the rows recorded, the failure.
     """
-    from orchestrator.system.resolved import step_control_of  # (pydantic: imported late)
+    from orchestrator.system.resolved import step_control_of  # imported when a run runs
 
     own = slaves is None
     slaves = make_slaves(system) if own else slaves

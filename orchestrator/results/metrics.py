@@ -20,8 +20,10 @@ from __future__ import annotations
 
 import math
 
+import msgspec
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt
+
+from orchestrator.system.schema import NonNegative
 
 Pair = tuple[str, str]
 
@@ -50,19 +52,21 @@ UNITS = {
 TRANSIENT_METRICS = ("rms_position_error", "max_position_error")
 
 
-class MetricSpec(BaseModel):
+class MetricSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
     """The experiment's ``metrics:`` section: which recorded columns the metrics use."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    transient: StrictFloat | StrictInt = Field(0.0, ge=0, description="s: the position "
-                                               "errors are computed for t >= transient")
-    velocity: Pair | None = Field(None, description="the pair (v, omega) summed in eq 30")
-    torque: Pair | None = Field(None, description="the pair (tau1, tau2) of the torque laws")
-    position: Pair | None = Field(None, description="the robot's (x, y)")
-    reference: Pair | None = Field(None, description="the reference's (x_r, y_r)")
-    singular: str = Field("controller.singular_steps", description="the Integer counter of "
-                          "regularised (singular) steps; its last value is reported")
+    #: s: the position errors are computed for t >= transient
+    transient: NonNegative = 0.0
+    #: the pair (v, omega) summed in eq 30
+    velocity: Pair | None = None
+    #: the pair (tau1, tau2) of the torque laws
+    torque: Pair | None = None
+    #: the robot's (x, y)
+    position: Pair | None = None
+    #: the reference's (x_r, y_r)
+    reference: Pair | None = None
+    #: the Integer counter of regularised (singular) steps; its last value is reported
+    singular: str = "controller.singular_steps"
 
     def variables(self) -> dict[str, str]:
         """Every recorded column the spec names, keyed by its place in the spec.

@@ -87,7 +87,7 @@ def header(metric: str) -> str:
     str
         E.g. ``rms_err [m]``, ``E_sum`` (a long unit is in :func:`legend`).
     """
-    from orchestrator.results.metrics import UNITS  # numpy and pydantic: not for --help
+    from orchestrator.results.metrics import UNITS  # numpy and msgspec: not for --help
 
     unit = UNITS.get(metric, "")
     short = SHORT.get(metric, metric)

@@ -25,15 +25,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
 
-from pydantic import (
-    BaseModel,
-    ConfigDict,
-    Field,
-    StrictFloat,
-    StrictInt,
-    StrictStr,
-    ValidationError,
-)
+import msgspec
+from msgspec import Meta
+from msgspec import field as struct_field
 
 from orchestrator.errors import ConfigError
 from orchestrator.results import metrics as _metrics
@@ -42,11 +36,12 @@ from orchestrator.system.components import ResolveCache
 from orchestrator.system.overrides import apply_layers, relocate
 from orchestrator.system.resolve import resolve
 from orchestrator.system.resolved import ResolvedSystem
-from orchestrator.system.schema import Value, parse_config, pydantic_problems
+from orchestrator.system.schema import Number, Value, parse_config
+from orchestrator.system.structs import check, shown
 from orchestrator.system.yamlio import read_yaml
 
 #: case and experiment names: used in file names
-SafeName = Annotated[str, Field(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$")]
+SafeName = Annotated[str, Meta(pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$")]
 #: a case id longer than this is replaced by ``<name>__<hash>``
 MAX_ID = 120
 
@@ -61,26 +56,29 @@ class ExperimentError(ConfigError):
         self.args = ("\n".join(lines),)
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+class _Strict(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
+    """A mapping of the experiment file: frozen, no key beside its fields."""
 
 
-class CaseConfig(_Strict):
+class CaseConfig(_Strict, kw_only=True):
     name: SafeName
     description: str | None = None
-    overrides: dict[str, Value] = Field(default_factory=dict, alias="set")
-    paper: dict[str, StrictFloat | StrictInt] = Field(default_factory=dict)
+    #: ``set:`` in the file
+    overrides: dict[str, Value] = struct_field(default_factory=dict, name="set")
+    paper: dict[str, Number] = struct_field(default_factory=dict)
 
 
-class ExperimentConfig(_Strict):
+class ExperimentConfig(_Strict, kw_only=True):
     name: SafeName | None = None
     description: str | None = None
-    system: StrictStr | dict[str, Any]
-    overrides: dict[str, Value] = Field(default_factory=dict, alias="set")
-    cases: list[CaseConfig] | None = Field(None, min_length=1)
-    grid: dict[str, Annotated[list[Value], Field(min_length=1)]] | None = None
+    #: the path of a system file, or an inline system mapping
+    system: str | dict[str, Any]
+    #: ``set:`` in the file
+    overrides: dict[str, Value] = struct_field(default_factory=dict, name="set")
+    cases: Annotated[list[CaseConfig], Meta(min_length=1)] | None = None
+    grid: dict[str, Annotated[list[Value], Meta(min_length=1)]] | None = None
     metrics: _metrics.MetricSpec | None = None
-    plots: list[str] = Field(default_factory=list)
+    plots: list[str] = struct_field(default_factory=list)
     montecarlo: _mc.MonteCarloConfig | None = None  # orchestrator.sweep.montecarlo
 
 
@@ -234,18 +232,13 @@ def _parse(data, source: str) -> ExperimentConfig:
         data = {"name": data.get("name"), "system": system,
                 **{k: data[k] for k in ("metrics", "plots") if k in data}}
         data = {k: v for k, v in data.items() if v is not None}
-    try:
-        cfg = ExperimentConfig.model_validate(data)
-    except ValidationError as exc:
-        problems = []
-        for loc, msg in pydantic_problems(exc, model=ExperimentConfig, data=data):
-            loc = loc.removesuffix(".str").removesuffix(".dict[str,any]")
-            if loc == "system" and "required" not in msg:
-                msg = (f"expected the path of a system file or an inline system mapping "
-                       f"(got {data['system']!r})")
-            if loc not in (p[0] for p in problems):
-                problems.append((loc, msg))
-        raise ExperimentError(problems, source) from None
+    cfg, problems = check(data, ExperimentConfig)
+    if problems:
+        problems = [(loc, f"expected the path of a system file or an inline system "
+                          f"mapping (got {shown(data['system'])})")
+                    if loc == "system" and "required" not in msg else (loc, msg)
+                    for loc, msg in problems]
+        raise ExperimentError(problems, source)
     problems = _check_config(cfg)
     if problems:
         raise ExperimentError(problems, source)

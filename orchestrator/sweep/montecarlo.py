@@ -42,39 +42,33 @@ import math
 import zlib
 from typing import Annotated, Literal
 
+import msgspec
 import numpy as np
-from pydantic import (
-    BaseModel,
-    ConfigDict,
-    Field,
-    PositiveInt,
-    StrictFloat,
-    StrictInt,
-    model_validator,
-)
+from msgspec import Meta
 
-from orchestrator.system.schema import Value
+from orchestrator.system.schema import Number, Value
+from orchestrator.system.structs import Choose
 
 #: a truncated normal must keep at least this share of the normal's probability mass
 MIN_TRUNCATED_MASS = 1e-3
 
-Number = StrictFloat | StrictInt
+#: a standard deviation or a log-normal's sigma: a number > 0
+Spread = Annotated[float, Meta(gt=0)]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class _Strict(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
+    """A distribution's mapping: frozen, no key beside its fields; ``__post_init__``
+    raises ValueError for values that do not fit together."""
 
 
-class Uniform(_Strict):
+class Uniform(_Strict, kw_only=True):
     dist: Literal["uniform"]
     low: Number
     high: Number
 
-    @model_validator(mode="after")
-    def _order(self):
+    def __post_init__(self):
         if not self.low < self.high:
             raise ValueError(f"low ({self.low}) must be below high ({self.high})")
-        return self
 
     def draw(self, rng: np.random.Generator, n: int) -> list:
         """Draw values, ``low`` <= x < ``high``, in one vectorised call.
@@ -99,15 +93,14 @@ def _phi(z: float) -> float:
     return 0.5 * (1.0 + math.erf(z / math.sqrt(2.0)))
 
 
-class Normal(_Strict):
+class Normal(_Strict, kw_only=True):
     dist: Literal["normal"]
     mean: Number
-    std: Annotated[float, Field(gt=0)]
+    std: Spread
     low: Number | None = None
     high: Number | None = None
 
-    @model_validator(mode="after")
-    def _truncation(self):
+    def __post_init__(self):
         lo = -math.inf if self.low is None else float(self.low)
         hi = math.inf if self.high is None else float(self.high)
         if not lo < hi:
@@ -117,7 +110,6 @@ class Normal(_Strict):
             raise ValueError(f"the truncation [{self.low}, {self.high}] keeps only "
                              f"{mass:.3g} of the normal's probability (at least "
                              f"{MIN_TRUNCATED_MASS:g} needed)")
-        return self
 
     def kept_mass(self) -> float:
         """Probability of [low, high] under the untruncated normal."""
@@ -139,10 +131,10 @@ class Normal(_Strict):
         return x.tolist()
 
 
-class LogNormal(_Strict):
+class LogNormal(_Strict, kw_only=True):
     dist: Literal["lognormal"]
     mu: Number
-    sigma: Annotated[float, Field(gt=0)]
+    sigma: Spread
 
     def draw(self, rng: np.random.Generator, n: int) -> list:
         """Draw values whose log is normal (``mu``, ``sigma``); parameters and result as
@@ -150,19 +142,17 @@ class LogNormal(_Strict):
         return rng.lognormal(float(self.mu), float(self.sigma), n).tolist()
 
 
-class Choice(_Strict):
+class Choice(_Strict, kw_only=True):
     dist: Literal["choice"]
-    values: Annotated[list[Value], Field(min_length=1)]
-    p: list[Annotated[float, Field(ge=0)]] | None = None
+    values: Annotated[list[Value], Meta(min_length=1)]
+    p: list[Annotated[float, Meta(ge=0)]] | None = None
 
-    @model_validator(mode="after")
-    def _weights(self):
+    def __post_init__(self):
         if self.p is not None:
             if len(self.p) != len(self.values):
                 raise ValueError(f"p has {len(self.p)} entries, values {len(self.values)}")
             if abs(sum(self.p) - 1.0) > 1e-9:
                 raise ValueError(f"p must sum to 1 (sums to {sum(self.p):.12g})")
-        return self
 
     def draw(self, rng: np.random.Generator, n: int) -> list:
         """Draw ``values`` themselves (not floats), by index with probabilities ``p``;
@@ -171,16 +161,34 @@ class Choice(_Strict):
         return [self.values[int(i)] for i in idx]
 
 
-Distribution = Annotated[Uniform | Normal | LogNormal | Choice, Field(discriminator="dist")]
-
+#: the distributions by the name of their ``dist:`` key
+DISTRIBUTION_OF = {"uniform": Uniform, "normal": Normal, "lognormal": LogNormal,
+                   "choice": Choice}
 #: the distribution names of the ``dist:`` key
-DISTRIBUTIONS = ("uniform", "normal", "lognormal", "choice")
+DISTRIBUTIONS = tuple(DISTRIBUTION_OF)
 
 
-class MonteCarloConfig(_Strict):
-    samples: PositiveInt
-    seed: Annotated[int, Field(ge=0)]
-    parameters: Annotated[dict[str, Distribution], Field(min_length=1)]
+def _distribution(value):
+    """The distribution a parameter's mapping names by its ``dist:`` key."""
+    if not isinstance(value, dict):
+        return Uniform  # its check says: expected a mapping
+    names = ", ".join(map(repr, DISTRIBUTIONS))
+    if "dist" not in value:
+        raise ValueError(f"no dist: key (the distribution: {names})")
+    if value["dist"] not in DISTRIBUTION_OF:
+        raise ValueError(f"unknown distribution dist: {value['dist']!r} (distributions: "
+                         f"{names})")
+    return DISTRIBUTION_OF[value["dist"]]
+
+
+#: one parameter's distribution, chosen by its ``dist:`` key
+Distribution = Annotated[Uniform | Normal | LogNormal | Choice, Choose(_distribution)]
+
+
+class MonteCarloConfig(_Strict, kw_only=True):
+    samples: Annotated[int, Meta(gt=0)]
+    seed: Annotated[int, Meta(ge=0)]
+    parameters: Annotated[dict[str, Distribution], Meta(min_length=1)]
 
 
 def parameter_rng(seed: int, key: str) -> np.random.Generator:

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import msgspec
 import numpy as np
 
 from orchestrator import interrupt as _interrupt
@@ -267,7 +268,7 @@ def case_metadata(exp: Experiment, case: Case, meta: dict) -> dict:
     warning = _metrics.transient_warning(spec, s.t0, s.stop)
     return {**meta, "experiment": exp.name, "case": case.id,
             "overrides": overrides_of(exp, case),
-            "metric_spec": spec.model_dump(mode="json") if spec is not None else None,
+            "metric_spec": msgspec.to_builtins(spec) if spec is not None else None,
             "metric_windows": _metrics.windows(spec, s.t0, s.stop),
             "warnings": [warning] if warning else []}
 
@@ -304,9 +305,9 @@ def summary_metadata(exp: Experiment, summary: pd.DataFrame, started: str,
     return {
         "gyrobot_version": provenance.package_versions()["gyrobot"],
         "experiment": exp.name, "source": str(exp.path) if exp.path else None,
-        "config": exp.config.model_dump(mode="json", by_alias=True) if exp.config else None,
+        "config": msgspec.to_builtins(exp.config) if exp.config else None,
         "overrides": overrides_of(exp),
-        "metric_spec": spec.model_dump(mode="json") if spec is not None else None,
+        "metric_spec": msgspec.to_builtins(spec) if spec is not None else None,
         "metric_windows": _metrics.windows(spec, first.t0, first.stop) if first else {},
         "units": _summary().summary_units(summary.columns, first),
         "versions": provenance.package_versions(),

@@ -45,6 +45,8 @@ from collections import OrderedDict
 from collections.abc import Mapping
 from pathlib import Path
 
+import msgspec
+
 from orchestrator.results.writers import (
     with_metadata,
     write_csv,
@@ -81,7 +83,7 @@ def fingerprint(case, spec) -> str:
     from orchestrator.system.provenance import fmu_digests
 
     payload = {"system": case.system.resolved_dict() if case.system is not None else None,
-               "metrics": spec.model_dump(mode="json") if spec is not None else None}
+               "metrics": msgspec.to_builtins(spec) if spec is not None else None}
     if case.system is not None and hasattr(case.system, "components"):
         payload["fmu_sha256"] = fmu_digests(case.system)  # a rebuilt FMU is another case
     text = json.dumps(payload, sort_keys=True, default=str)

@@ -7,8 +7,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import msgspec
+
 from orchestrator.system.modelinfo import ModelInfo
-from orchestrator.system.schema import SolverConfig, SystemConfig
+from orchestrator.system.schema import LoopsConfig, SolverConfig, SystemConfig
 
 
 @dataclass(frozen=True)
@@ -87,8 +89,8 @@ class ResolvedSystem:
 
     def resolved_dict(self) -> dict:
         """The configuration with defaults filled in and paths resolved (for metadata)."""
-        d = self.config.model_dump(mode="json", by_alias=True)
-        default_solver = SolverConfig().model_dump(mode="json")
+        d = msgspec.to_builtins(self.config)  # keys as written in YAML (validate)
+        default_solver = msgspec.to_builtins(SolverConfig())
         for cd in d["components"].values():  # keys at their defaults stay out: a system
             if cd.get("interface", "") is None:  # without them keeps its fingerprint
                 del cd["interface"]
@@ -98,7 +100,7 @@ class ResolvedSystem:
                 del cd["feedthrough"]
         if d["simulation"].get("step_control", "") is None:
             del d["simulation"]["step_control"]
-        if "loops" not in self.config.model_fields_set:  # the issue-15 keys only when given
+        if self.config.loops == LoopsConfig():  # the issue-15 keys only when not defaults
             d.pop("loops", None)
         for c in d["connections"]:  # factor/offset only on a scaled connection
             if isinstance(c, dict) and (c.get("factor"), c.get("offset")) == (1.0, 0.0):

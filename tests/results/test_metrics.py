@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
-from pydantic import ValidationError
 from scipy.integrate import trapezoid
 
 from orchestrator.results.metrics import (
@@ -19,6 +18,7 @@ from orchestrator.results.metrics import (
     peak_abs,
     position_errors,
 )
+from orchestrator.system.structs import check
 
 
 # -- energy_sum (eq 30, a plain sum) -------------------------------------------------------
@@ -122,10 +122,12 @@ def test_spec_variables_and_validation():
     assert spec.variables() == {"velocity[0]": "c.v", "velocity[1]": "c.w",
                                 "reference[0]": "r.x", "reference[1]": "r.y"}
     assert MetricSpec().singular == "controller.singular_steps"
-    with pytest.raises(ValidationError, match="greater than or equal to 0"):
-        MetricSpec(transient=-1.0)
-    with pytest.raises(ValidationError, match="Extra inputs"):
-        MetricSpec(velocty=("a", "b"))
+    assert check({"transient": -1.0}, MetricSpec)[1] == [
+        ("transient", "must be greater than or equal to 0 (got -1.0)")]
+    assert check({"velocty": ["a", "b"]}, MetricSpec)[1] == [
+        ("velocty", "unknown key (a typo?); did you mean 'velocity'?")]
+    assert check({"velocity": ["a", "b"]}, MetricSpec) == (
+        MetricSpec(velocity=("a", "b")), [])  # a YAML list: the pair, as a tuple
 
 
 # -- compute -------------------------------------------------------------------------------

@@ -18,7 +18,7 @@ from orchestrator.errors import ConfigError
 from orchestrator.sweep.cases import case_id, load_experiment
 
 HOSTILE = ["../x", "/abs/path", "a/b", "..", "a\\b", ".hidden", "a\0b"]
-PATTERN = "String should match pattern '^[A-Za-z0-9_][A-Za-z0-9_.+-]*$'"
+PATTERN = "must match the pattern '^[A-Za-z0-9_][A-Za-z0-9_.+-]*$'"
 
 
 def _exp(tmp_path, system, name="e", case="c", grid="", file="exp.yaml"):
@@ -70,5 +70,5 @@ def test_an_instance_name_is_an_identifier(faulty_system, tmp_path, text):
     path.write_text(system)
     with pytest.raises(ConfigError) as info:
         load_system(path)
-    assert any("should match pattern '^[A-Za-z_][A-Za-z0-9_]*$'" in m
+    assert any("must match the pattern '^[A-Za-z_][A-Za-z0-9_]*$'" in m
                for _, m in info.value.problems), info.value.problems

@@ -76,5 +76,5 @@ def test_a_component_name_that_is_a_path_is_refused(name, circle_ssp, tmp_path):
     ssd = _edited(circle_ssp, tmp_path, rename)
     with pytest.raises(ConfigError) as info:
         load_system(ssd)
-    assert any(f"should match pattern '^[A-Za-z_][A-Za-z0-9_]*$' (got {name!r})" in m
+    assert any(f"must match the pattern '^[A-Za-z_][A-Za-z0-9_]*$' (got {name!r})" in m
                for _, m in info.value.problems), info.value.problems

@@ -38,7 +38,7 @@ def _pngs(res):
 @pytest.fixture(scope="module")
 def pool():
     """The module's pool of two workers: its forkserver and workers (each imports gyrobot,
-    numpy, pandas, pyarrow and pydantic: about 1 s of CPU) start once for its two runs."""
+    numpy, pandas and pyarrow: about 1 s of CPU) start once for its two runs."""
     with ProcessExecutor(2) as ex:
         yield ex
 

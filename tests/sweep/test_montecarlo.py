@@ -12,9 +12,17 @@ from scipy import stats
 
 from orchestrator import ConfigError, load_experiment
 from orchestrator.sweep.montecarlo import MonteCarloConfig, draw
+from orchestrator.system.structs import check
 from tests.sweep.conftest import mass_experiment
 
 N = 4000
+
+
+def _config(data) -> MonteCarloConfig:
+    """The ``montecarlo:`` mapping ``data``, checked (it has no problem)."""
+    config, problems = check(data, MonteCarloConfig)
+    assert problems == []
+    return config
 
 
 DISTRIBUTIONS = [
@@ -29,7 +37,7 @@ DISTRIBUTIONS = [
 @pytest.mark.parametrize(("spec", "reference"), DISTRIBUTIONS,
                          ids=["uniform", "normal", "truncated_normal", "lognormal"])
 def test_samples_follow_the_named_distribution(spec, reference):
-    mc = MonteCarloConfig.model_validate({"samples": N, "seed": 3, "parameters": {"a.p": spec}})
+    mc = _config({"samples": N, "seed": 3, "parameters": {"a.p": spec}})
     x = np.array([s["a.p"] for s in draw(mc)])
     assert len(x) == N and np.isfinite(x).all()
     assert stats.kstest(x, reference.cdf).pvalue > 1e-3
@@ -40,7 +48,7 @@ def test_samples_follow_the_named_distribution(spec, reference):
 
 def test_choice_frequencies_and_values():
     spec = {"dist": "choice", "values": ["circle", "sine", 3.5], "p": [0.5, 0.3, 0.2]}
-    mc = MonteCarloConfig.model_validate({"samples": N, "seed": 1, "parameters": {"k.v": spec}})
+    mc = _config({"samples": N, "seed": 1, "parameters": {"k.v": spec}})
     x = [s["k.v"] for s in draw(mc)]
     counts = [x.count(v) for v in spec["values"]]
     assert sum(counts) == N and isinstance(x[x.index(3.5)], float)
@@ -52,9 +60,9 @@ def test_sampling_recipe_seed_and_independent_streams():
     default_rng([seed, crc32(k)]); a parameter added does not change the others."""
     one = {"robot.m": {"dist": "uniform", "low": 7.0, "high": 13.0}}
     two = {"controller.alpha": {"dist": "lognormal", "mu": -4.6, "sigma": 0.5}, **one}
-    a = draw(MonteCarloConfig.model_validate({"samples": 5, "seed": 11, "parameters": one}))
-    b = draw(MonteCarloConfig.model_validate({"samples": 5, "seed": 11, "parameters": two}))
-    c = draw(MonteCarloConfig.model_validate({"samples": 5, "seed": 12, "parameters": one}))
+    a = draw(_config({"samples": 5, "seed": 11, "parameters": one}))
+    b = draw(_config({"samples": 5, "seed": 11, "parameters": two}))
+    c = draw(_config({"samples": 5, "seed": 12, "parameters": one}))
     expected = np.random.default_rng([11, zlib.crc32(b"robot.m")]).uniform(7.0, 13.0, 5)
     assert [s["robot.m"] for s in a] == expected.tolist() == [s["robot.m"] for s in b]
     assert [s["robot.m"] for s in c] != expected.tolist()
@@ -63,7 +71,8 @@ def test_sampling_recipe_seed_and_independent_streams():
 MC_ERRORS = [
     ({"dist": "uniform", "low": 2.0, "high": 1.0}, "montecarlo.parameters.robot.m",
      "low (2.0) must be below high (1.0)"),
-    ({"dist": "gamma", "k": 1.0}, "montecarlo.parameters.robot.m", "does not match any of the"),
+    ({"dist": "gamma", "k": 1.0}, "montecarlo.parameters.robot.m",
+     "unknown distribution dist: 'gamma'"),
     ({"dist": "normal", "mean": 10.0}, "montecarlo.parameters.robot.m.std",
      "required key is missing"),
     ({"dist": "normal", "mean": 10.0, "std": 1.0, "low": 20.0},
@@ -84,7 +93,6 @@ def test_montecarlo_schema_errors(loop_file, spec, loc, text):
         load_experiment(data)
     assert [p[0] for p in info.value.problems] == [loc], info.value.problems
     assert text in info.value.problems[0][1]
-    assert "Value error" not in info.value.problems[0][1]  # pydantic's prefix, not ours
 
 
 def test_montecarlo_keys_clash_with_grid_and_case_keys(loop_file):
@@ -131,6 +139,6 @@ def test_which_draws_of_n_samples_begin_with_those_of_fewer(dist, prefix):
     --samples N always takes the first N of the file's own draw."""
 
     def values(n):
-        return draw(MonteCarloConfig(samples=n, seed=3, parameters={"k": dist}))
+        return draw(_config({"samples": n, "seed": 3, "parameters": {"k": dist}}))
 
     assert (values(500)[:20] == values(20)) is prefix

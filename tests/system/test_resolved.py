@@ -4,6 +4,8 @@
 import json
 from pathlib import Path
 
+import msgspec
+
 from orchestrator import load_system
 
 
@@ -20,7 +22,7 @@ def test_resolved_dict_fills_in_what_was_resolved(base, fixture_fmu):
     assert d["simulation"]["n_steps"] == 10  # 1 s / 0.1 s
     assert d["record"]["variables"] == ["a.y", "a.count", "g.y", "g.echo"]
     assert d["record"]["every_steps"] == 5  # 0.5 s / 0.1 s
-    assert "fmu_path" not in system.config.model_dump()["components"]["a"]  # not mutated
+    assert "fmu_path" not in msgspec.to_builtins(system.config)["components"]["a"]  # not mutated
     assert system.resolved_dict() == d
 
 

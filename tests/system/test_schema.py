@@ -4,7 +4,13 @@ syntax, every problem at once with its location."""
 import pytest
 
 from orchestrator import ConfigError
-from orchestrator.system.schema import SystemConfig, allowed_keys, parse_config
+from orchestrator.system.schema import (
+    ComponentConfig,
+    SimulationConfig,
+    SystemConfig,
+    parse_config,
+)
+from orchestrator.system.structs import allowed_keys
 
 
 @pytest.mark.parametrize("edit, loc, words", [
@@ -50,14 +56,17 @@ def test_not_a_mapping():
     assert info.value.problems == [("", "the system description must be a mapping, got list")]
 
 
-def test_allowed_keys_of_a_nested_mapping():
-    assert allowed_keys(SystemConfig, ("simulation", "stpe")) == [  # issue 14: timeouts
+def test_allowed_keys_of_a_nested_mapping(base, problems_of):
+    assert allowed_keys(SimulationConfig) == [  # issue 14: timeouts
         "start", "stop", "step", "algorithm", "order", "step_timeout", "case_timeout",
         "step_control"]
-    assert allowed_keys(SystemConfig, ("components", "a", "paramters")) == [
+    assert allowed_keys(ComponentConfig) == [  # validate_fmu as written in YAML
         "fmu", "parameters", "start", "step_multiple", "validate", "interface", "solver",
         "feedthrough"]
-    assert allowed_keys(SystemConfig, ("nowhere", "x", "y")) == []
+    base["components"]["a"]["zzz"] = 1  # no near match: the keys allowed there
+    problems, _ = problems_of(base)
+    assert problems == [("components.a.zzz", "unknown key (a typo?); allowed: "
+                         + ", ".join(allowed_keys(ComponentConfig)))]
 
 
 def test_a_connection_typo_is_one_located_problem(base):
