@@ -85,7 +85,7 @@ def check(value, tp, loc: str = ""):
         when the value is valid.
     """
     problems: Problems = []
-    out = _check(value, tp, loc, problems)
+    out = _checker(tp)(value, loc, problems)
     return (None if problems else out), problems
 
 
@@ -125,9 +125,9 @@ def _split(tp):
     """``(base, metas, markers)`` of a possibly ``Annotated`` type."""
     if typing.get_origin(tp) is Annotated:
         base, *extra = typing.get_args(tp)
-        metas = [m for m in extra if isinstance(m, msgspec.Meta)]
-        return base, metas, [m for m in extra if not isinstance(m, msgspec.Meta)]
-    return tp, [], []
+        metas = tuple(m for m in extra if isinstance(m, msgspec.Meta))
+        return base, metas, tuple(m for m in extra if not isinstance(m, msgspec.Meta))
+    return tp, (), ()
 
 
 def _plain(base, metas):
@@ -142,15 +142,37 @@ def _members(tp) -> tuple | None:
     return None
 
 
-def _marked(tp) -> bool:
-    """Whether a scalar type holds a marker msgspec does not know (:class:`After`, ...)."""
-    base, _, markers = _split(tp)
-    return bool(markers) or any(_marked(m) for m in (_members(base) or ()))
-
-
 def _union_of(members):
     """The union of types (one type: itself)."""
     return functools.reduce(operator.or_, members)
+
+
+def _inner_types(tp) -> tuple:
+    """The types a type is made of: a Struct's fields, a container's items, a union's
+    members (its ``Annotated`` base included)."""
+    base = _split(tp)[0]
+    if _is_struct(base):
+        return tuple(f.type for f in msgspec.structs.fields(base))
+    return tuple(a for a in typing.get_args(base) if a is not Ellipsis)
+
+
+@functools.cache
+def _marked(tp) -> bool:
+    """Whether a type holds, anywhere inside, a marker msgspec does not know."""
+    return bool(_split(tp)[2]) or any(_marked(t) for t in _inner_types(tp))
+
+
+@functools.cache
+def _native(tp) -> bool:
+    """Whether msgspec converts ``tp`` alone: no marker inside, no untagged union of
+    Structs."""
+    if _marked(tp):
+        return False
+    try:
+        msgspec.inspect.type_info(tp)
+    except TypeError:
+        return False
+    return True
 
 
 def _shape(tp) -> str:
@@ -169,7 +191,7 @@ def _shape(tp) -> str:
 
 def _shallow(tp):
     """``tp`` for msgspec with every container's items as ``Any`` (its own bounds kept):
-    the items are checked one by one by :func:`_check`."""
+    the items are checked one by one."""
     base, metas, _ = _split(tp)
     members = _members(base)
     if members is not None:
@@ -183,126 +205,205 @@ def _shallow(tp):
     return _plain(out, metas)
 
 
-def _check(value, tp, loc: str, problems: Problems):
+# Each type of a schema is compiled once into a checker, ``checker(value, loc, problems)``
+# -> the checked value, or _BAD with its problems appended. A type msgspec converts alone
+# is converted by msgspec in one call; only a value with a problem is walked, to find every
+# problem.
+
+@functools.cache
+def _checker(tp):
     base, metas, markers = _split(tp)
     for m in markers:
         if isinstance(m, Choose):
-            try:
-                member = m.pick(value)
-            except ValueError as exc:
-                problems.append((loc, str(exc)))
+            return _choosing(m.pick)
+    inner = _converting(_plain(base, metas)) if _native(tp) else _walking(base, metas)
+    afters = [m.func for m in markers if isinstance(m, After)]
+    return _after(inner, afters) if afters else inner
+
+
+def _choosing(pick):
+    chosen = {}  # id(member) -> its checker (the members are the schema's constants)
+
+    def run(value, loc, problems):
+        try:
+            member = pick(value)
+        except ValueError as exc:
+            problems.append((loc, str(exc)))
+            return _BAD
+        check_member = chosen.get(id(member))
+        if check_member is None:
+            check_member = chosen[id(member)] = _checker(member)
+        return check_member(value, loc, problems)
+    return run
+
+
+def _after(inner, funcs):
+    def run(value, loc, problems):
+        out = inner(value, loc, problems)
+        if out is _BAD:
+            return out
+        try:
+            for func in funcs:
+                out = func(out)
+        except ValueError as exc:
+            problems.append((loc, str(exc)))
+            return _BAD
+        return out
+    return run
+
+
+def _boxed(tp):
+    """``convert(value)``: msgspec's strict conversion of ``value`` to ``tp``, through a
+    one-field Struct (msgspec keeps a Struct's compiled type; a bare type is analysed
+    again at every call)."""
+    if _is_struct(tp):
+        return lambda value: msgspec.convert(value, tp, strict=True)
+    box = msgspec.defstruct("Box", [("v", tp)])
+    return lambda value: msgspec.convert({"v": value}, box, strict=True).v
+
+
+def _converting(tp):
+    """A type msgspec converts alone: one conversion; the walk only for a problem."""
+    convert = _boxed(tp)
+    walk = _walking(*_split(tp)[:2])
+
+    def run(value, loc, problems):
+        try:
+            return convert(value)
+        except msgspec.ValidationError:
+            return walk(value, loc, problems)
+    return run
+
+
+def _walking(base, metas):
+    """A checker that checks a value part by part, every problem located."""
+    if metas and _shape(base) != "scalar":  # a container's own bounds (min_length ...)
+        bounds, inner = _scalar(_plain(_shallow(base), metas)), _walking(base, ())
+
+        def bounded(value, loc, problems):
+            if bounds(value, loc, problems) is _BAD:
                 return _BAD
-            return _check(value, member, loc, problems)
-    if metas and _shape(base) != "scalar" and \
-            _scalar(value, _plain(_shallow(base), metas), loc, problems) is _BAD:
-        return _BAD  # a container's own bounds (min_length ...)
+            return inner(value, loc, problems)
+        return bounded
     members = _members(base)
     if members is not None and (_shape(base) != "scalar" or _marked(base)):
-        out = _union(value, members, loc, problems)
-    elif _is_struct(base):
-        out = _struct(value, base, loc, problems)
-    elif typing.get_origin(base) is dict:
-        out = _mapping(value, base, loc, problems)
-    elif typing.get_origin(base) in (list, tuple):
-        out = _sequence(value, base, loc, problems)
-    else:
-        out = _scalar(value, _plain(base, metas), loc, problems)
-    for m in markers:
-        if isinstance(m, After) and out is not _BAD:
-            try:
-                out = m.func(out)
-            except ValueError as exc:
-                problems.append((loc, str(exc)))
-                return _BAD
-    return out
+        return _union(members)
+    if _is_struct(base):
+        return _struct(base)
+    if typing.get_origin(base) is dict:
+        return _mapping(base)
+    if typing.get_origin(base) in (list, tuple):
+        return _sequence(base)
+    return _scalar(_plain(base, metas))
 
 
-def _union(value, members, loc, problems):
+def _union(members):
     """A union holding containers or markers: the member of the value's shape (a union of
     two mapping types needs :class:`Choose`)."""
-    if value is None and type(None) in members:
-        return None
-    shape = "mapping" if isinstance(value, dict) else \
-        "list" if isinstance(value, list | tuple) else "scalar"
-    fits = [m for m in members if _shape(m) in (shape, "mixed") and m is not type(None)]
-    if len(fits) == 1 and shape != "scalar":
-        return _check(value, fits[0], loc, problems)
+    by_shape = {shape: [_checker(m) for m in members if m is not type(None)
+                        and _shape(m) in (shape, "mixed")]
+                for shape in ("mapping", "list")}
     scalars = [m for m in members if _shape(m) == "scalar"]
-    if shape == "scalar" and scalars:
-        others = [m for m in scalars if m is not type(None)]
-        if len(others) == 1 and value is not None:  # its markers apply
-            return _check(value, others[0], loc, problems)
-        return _scalar(value, _union_of(scalars), loc, problems)
-    return _scalar(value, _union_of([_shallow(m) for m in members]), loc,
-                   problems)  # msgspec's message of what was expected
+    others = [m for m in scalars if m is not type(None)]
+    if len(others) == 1:  # its markers apply
+        scalar = _checker(others[0])
+    else:
+        scalar = _scalar(_union_of(scalars)) if scalars else None
+    anything = _scalar(_union_of([_shallow(m) for m in members]))  # what was expected
+    nullable = type(None) in members
+
+    def run(value, loc, problems):
+        if value is None and nullable:
+            return None
+        if isinstance(value, dict | list | tuple):
+            fits = by_shape["mapping" if isinstance(value, dict) else "list"]
+            if len(fits) == 1:
+                return fits[0](value, loc, problems)
+        elif scalar is not None:
+            return scalar(value, loc, problems)
+        return anything(value, loc, problems)
+    return run
 
 
-def _struct(value, struct, loc, problems):
-    if not isinstance(value, dict):
-        problems.append((loc, f"expected a mapping (got {shown(value)})"))
-        return _BAD
-    fields = msgspec.structs.fields(struct)
-    names = [f.encode_name for f in fields]
-    ok = True
-    for key in value:
-        if key not in names:
-            problems.append((_at(loc, key), unknown_key(key, names)))
-            ok = False
-    kwargs = {}
-    for f in fields:
-        if f.encode_name in value:
-            got = _check(value[f.encode_name], f.type, _at(loc, f.encode_name), problems)
-            if got is _BAD:
+def _struct(struct):
+    fields = [(f.encode_name, f.name, _checker(f.type), f.required)
+              for f in msgspec.structs.fields(struct)]
+    names = [f[0] for f in fields]
+
+    def run(value, loc, problems):
+        if not isinstance(value, dict):
+            problems.append((loc, f"expected a mapping (got {shown(value)})"))
+            return _BAD
+        ok = True
+        for key in value:
+            if key not in names:
+                problems.append((_at(loc, key), unknown_key(key, names)))
                 ok = False
-            else:
-                kwargs[f.name] = got
-        elif f.required:
-            problems.append((_at(loc, f.encode_name), "required key is missing"))
-            ok = False
-    if not ok:
-        return _BAD
-    try:
-        return struct(**kwargs)  # its __post_init__ checks the whole
-    except (ValueError, TypeError) as exc:
-        problems.append((loc, str(exc)))
-        return _BAD
+        kwargs = {}
+        for key, name, check_field, required in fields:
+            if key in value:
+                got = check_field(value[key], _at(loc, key), problems)
+                if got is _BAD:
+                    ok = False
+                else:
+                    kwargs[name] = got
+            elif required:
+                problems.append((_at(loc, key), "required key is missing"))
+                ok = False
+        if not ok:
+            return _BAD
+        try:
+            return struct(**kwargs)  # its __post_init__ checks the whole
+        except (ValueError, TypeError) as exc:
+            problems.append((loc, str(exc)))
+            return _BAD
+    return run
 
 
-def _mapping(value, tp, loc, problems):
-    if not isinstance(value, dict):
-        problems.append((loc, f"expected a mapping (got {shown(value)})"))
-        return _BAD
+def _mapping(tp):
     args = typing.get_args(tp)
     key_type, item_type = args if len(args) == 2 else (Any, Any)
-    out, ok = {}, True
-    for key, item in value.items():
-        k = _scalar(key, key_type, _at(loc, key), problems)
-        v = _check(item, item_type, _at(loc, key), problems)
-        if k is _BAD or v is _BAD:
-            ok = False
-        else:
-            out[k] = v
-    return out if ok else _BAD
+    key_check, item_check = _checker(key_type), _checker(item_type)
+
+    def run(value, loc, problems):
+        if not isinstance(value, dict):
+            problems.append((loc, f"expected a mapping (got {shown(value)})"))
+            return _BAD
+        out, ok = {}, True
+        for key, item in value.items():
+            k = key_check(key, _at(loc, key), problems)
+            v = item_check(item, _at(loc, key), problems)
+            if k is _BAD or v is _BAD:
+                ok = False
+            else:
+                out[k] = v
+        return out if ok else _BAD
+    return run
 
 
-def _sequence(value, tp, loc, problems):
-    if not isinstance(value, list | tuple):
-        problems.append((loc, f"expected a list (got {shown(value)})"))
-        return _BAD
-    args = typing.get_args(tp)
-    fixed = typing.get_origin(tp) is tuple and not (len(args) == 2 and args[1] is Ellipsis)
-    if fixed and len(value) != len(args):
-        problems.append((loc, f"expected a list of {len(args)} items (got {shown(value)})"))
-        return _BAD
-    out, ok = [], True
-    for i, item in enumerate(value):
-        item_type = args[i] if fixed else (args[0] if args else Any)
-        got = _check(item, item_type, _at(loc, i), problems)
-        ok = ok and got is not _BAD
-        out.append(got)
-    if not ok:
-        return _BAD
-    return tuple(out) if typing.get_origin(tp) is tuple else out
+def _sequence(tp):
+    args = tuple(typing.get_args(tp))
+    is_tuple = typing.get_origin(tp) is tuple
+    fixed = is_tuple and not (len(args) == 2 and args[1] is Ellipsis)
+    checks = [_checker(a) for a in (args if fixed else args[:1] or (Any,))]
+
+    def run(value, loc, problems):
+        if not isinstance(value, list | tuple):
+            problems.append((loc, f"expected a list (got {shown(value)})"))
+            return _BAD
+        if fixed and len(value) != len(args):
+            problems.append((loc, f"expected a list of {len(args)} items "
+                                  f"(got {shown(value)})"))
+            return _BAD
+        out, ok = [], True
+        for i, item in enumerate(value):
+            got = checks[i if fixed else 0](item, _at(loc, i), problems)
+            ok = ok and got is not _BAD
+            out.append(got)
+        if not ok:
+            return _BAD
+        return tuple(out) if is_tuple else out
+    return run
 
 
 #: msgspec's words for a value's kind, as a problem message says them
@@ -368,9 +469,15 @@ def _message(text: str, value, tp) -> str:
     return f"{text}{got}"
 
 
-def _scalar(value, tp, loc, problems):
-    try:
-        return msgspec.convert(value, tp, strict=True)
-    except msgspec.ValidationError as exc:
-        problems.append((loc, _message(str(exc), value, tp)))
-        return _BAD
+def _scalar(tp):
+    """A checker of a scalar type (or a container checked whole): msgspec's conversion,
+    its problem in the schema's words."""
+    convert = _boxed(tp)
+
+    def run(value, loc, problems):
+        try:
+            return convert(value)
+        except msgspec.ValidationError as exc:
+            problems.append((loc, _message(str(exc), value, tp)))
+            return _BAD
+    return run
