@@ -11,10 +11,11 @@ from __future__ import annotations
 import datetime as _dt
 import functools
 import hashlib
-import importlib.metadata
 import os
 import platform
 import sys
+
+from fmus.version import distribution_version
 
 #: the distributions whose versions every result records (with Python's own)
 PACKAGES = ("gyrobot", "fmpy", "pythonfmu", "numpy", "pandas", "pyarrow")
@@ -65,8 +66,8 @@ def _version(name: str) -> str:
     if isinstance(version, str):
         return version
     try:
-        return importlib.metadata.version(name)
-    except importlib.metadata.PackageNotFoundError:
+        return distribution_version(name)
+    except ModuleNotFoundError:  # importlib.metadata.PackageNotFoundError
         return "not installed"
 
 
@@ -83,8 +84,9 @@ def package_versions() -> dict[str, str]:
     dict of str to str
         ``{"python": "3.11.2", "gyrobot": ..., "fmpy": ..., "pythonfmu": ..., "numpy":
         ..., "pandas": ..., "pyarrow": ...}``: an imported module's ``__version__``,
-        else ``importlib.metadata`` ("not installed" for a missing one); read once per
-        process.
+        else its distribution's metadata (:func:`fmus.version.distribution_version`, as
+        ``importlib.metadata`` reads it; "not installed" for a missing one); read once
+        per process.
     """
     return dict(_versions())
 
