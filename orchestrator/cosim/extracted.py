@@ -1,6 +1,8 @@
 """Each FMU file extracted once per process, not once per run.
 
-:func:`extracted_dir` keeps one extracted copy per (FMU path, SHA-256 of its bytes) in a
+:func:`extracted_dir` keeps one extracted copy (of what a run reads: the model
+description, ``resources/`` and this platform's binaries,
+:func:`orchestrator.system.fmufile.run_files`) per (FMU path, SHA-256 of its bytes) in a
 temporary folder of the process, removed when the process exits (or by :func:`clear`):
 a run, a sweep worker's cases and a notebook's repeated runs of one FMU share it, and a
 file rebuilt at the same path is extracted again. Each run still instantiates,
@@ -17,6 +19,7 @@ import atexit
 import contextlib
 import os
 import shutil
+import sys
 import tempfile
 from pathlib import Path
 
@@ -68,9 +71,9 @@ def extracted_dir(path) -> str:
         if not _CLEANUP_REGISTERED:
             _CLEANUP_REGISTERED = True
             atexit.register(clear)
-            with contextlib.suppress(Exception):  # multiprocessing children skip atexit
-                from multiprocessing import util
-
-                util.Finalize(None, clear, exitpriority=10)
+            mp_util = sys.modules.get("multiprocessing.util")  # loaded in every one of its
+            if mp_util is not None:  # children, which skip atexit (not imported for a run)
+                with contextlib.suppress(Exception):
+                    mp_util.Finalize(None, clear, exitpriority=10)
         _CACHE[key] = safe_extract(path, tempfile.mkdtemp(prefix="fmu_", dir=_ROOT))
     return _CACHE[key]

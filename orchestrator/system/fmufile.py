@@ -6,7 +6,8 @@
   ``zipfile`` silently rewrites ``..`` components; gyrobot refuses all of them, before
   anything is written.
 - :func:`platform_problem`: the FMU has no binary for this platform (e.g. only ``win64``).
-- :func:`safe_extract`: :func:`unsafe_entries` checked, then ``fmpy.extract``.
+- :func:`safe_extract`: :func:`check_archive`, then the entries a run needs
+  (:func:`run_files`) extracted.
 """
 
 from __future__ import annotations
@@ -51,15 +52,20 @@ def unsafe_entries(path) -> list[str]:
         The names that are not plain relative paths inside it: absolute, with a drive, a
         backslash or a ``..`` component, or symlinks.
     """
-    bad = []
     with zipfile.ZipFile(path) as z:
-        for info in z.infolist():
-            name = info.filename
-            parts = PurePosixPath(name).parts
-            mode = info.external_attr >> 16
-            if (name.startswith("/") or "\\" in name or ":" in name or ".." in parts
-                    or stat.S_ISLNK(mode)):
-                bad.append(name)
+        return _unsafe(z.infolist())
+
+
+def _unsafe(infos) -> list[str]:
+    """:func:`unsafe_entries` of an archive's directory (its ``ZipInfo`` list)."""
+    bad = []
+    for info in infos:
+        name = info.filename
+        parts = PurePosixPath(name).parts
+        mode = info.external_attr >> 16
+        if (name.startswith("/") or "\\" in name or ":" in name or ".." in parts
+                or stat.S_ISLNK(mode)):
+            bad.append(name)
     return bad
 
 
@@ -85,7 +91,11 @@ def size_problem(path) -> str | None:
         None when neither.
     """
     with zipfile.ZipFile(path) as z:
-        infos = z.infolist()
+        return _size_problem(path, z.infolist())
+
+
+def _size_problem(path, infos) -> str | None:
+    """:func:`size_problem` of an archive's directory (its ``ZipInfo`` list)."""
     md = sum(i.file_size for i in infos if i.filename == "modelDescription.xml")
     if md > MAX_MODEL_DESCRIPTION:
         return (f"{path}: refused, its modelDescription.xml is {md} bytes uncompressed, more "
@@ -111,10 +121,16 @@ def check_archive(path) -> None:
     FMUArchiveError
         Naming up to five of the entries (:func:`unsafe_entries`), or the size.
     """
-    too_large = size_problem(path)
+    with zipfile.ZipFile(path) as z:
+        _check(path, z.infolist())
+
+
+def _check(path, infos) -> None:
+    """:func:`check_archive` of an archive's directory (its ``ZipInfo`` list)."""
+    too_large = _size_problem(path, infos)
     if too_large:
         raise FMUArchiveError(too_large)
-    bad = unsafe_entries(path)
+    bad = _unsafe(infos)
     if bad:
         shown = ", ".join(map(repr, bad[:5])) + (" ..." if len(bad) > 5 else "")
         raise FMUArchiveError(f"{path}: refused, {len(bad)} archive entr"
@@ -158,8 +174,34 @@ def fmi_version(path) -> str:
     return str(root.get("fmiVersion", "?"))
 
 
+def run_files(name: str) -> bool:
+    """Whether an archive entry is one a run needs extracted: ``modelDescription.xml``,
+    ``resources/`` and this platform's ``binaries/`` folder (FMI 2.0's ``linux64``, FMI
+    3.0's ``x86_64-linux``: ``fmpy.platform``, ``fmpy.platform_tuple``).
+
+    FMI 3.0 section 2.5 ("FMU Distribution") asks an importer to unpack ``resources/``
+    (its absolute path is the instance's resource location) and every item of the binary
+    folder it loads the library from (the library's own dependencies); the FMU's
+    documentation, sources, icons, ``extra/`` and other platforms' binaries are not read
+    by a run (gyrobot's own FMUs: 0.67 of their 0.95 MB extracted, no Windows DLL).
+
+    Parameters
+    ----------
+    name : str
+        An entry's name in the archive.
+
+    Returns
+    -------
+    bool
+    """
+    import fmpy
+
+    return name == "modelDescription.xml" or name.startswith(
+        ("resources/", f"binaries/{fmpy.platform}/", f"binaries/{fmpy.platform_tuple}/"))
+
+
 def safe_extract(path, unzip_dir) -> str:
-    """Extract an FMU after :func:`check_archive`.
+    """Extract what a run needs of an FMU (:func:`run_files`) after :func:`check_archive`.
 
     Parameters
     ----------
@@ -171,18 +213,20 @@ def safe_extract(path, unzip_dir) -> str:
     Returns
     -------
     str
-        The folder, as ``fmpy.extract(path, unzip_dir)`` returns it.
+        The folder (``unzip_dir``).
 
     Raises
     ------
     FMUArchiveError
-        If an entry would land outside the folder (:func:`check_archive`); nothing is
-        written then.
+        If an entry would land outside the folder, or it is too large
+        (:func:`check_archive`, on the directory the entries are then extracted from);
+        nothing is written then.
     """
-    from fmpy import extract
-
-    check_archive(path)
-    return extract(str(path), unzip_dir)
+    with zipfile.ZipFile(path) as z:
+        infos = z.infolist()
+        _check(path, infos)
+        z.extractall(unzip_dir, members=[i for i in infos if run_files(i.filename)])
+    return str(unzip_dir)
 
 
 def _binary_platforms(path, fmi_version: str) -> set[str]:

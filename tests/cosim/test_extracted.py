@@ -35,18 +35,45 @@ def test_extracted_once_per_content_and_removed_by_clear(archive):
 
 
 def test_repeated_runs_share_one_extraction(fixture_fmu, monkeypatch):
-    """run_system twice on one system: fmpy.extract once per FMU file."""
-    import fmpy
+    """run_system twice on one system: safe_extract once per FMU file."""
     import yaml
 
     from orchestrator import load_system, run_system
+    from orchestrator.system import fmufile
     from tests.systems import loop_system
 
     system = load_system(yaml.safe_load(yaml.safe_dump(loop_system(fixture_fmu, stop=0.1))))
     extracted.clear()
     calls = []
-    real = fmpy.extract
-    monkeypatch.setattr(fmpy, "extract", lambda *a, **k: calls.append(a[0]) or real(*a, **k))
+    real = fmufile.safe_extract
+    monkeypatch.setattr(fmufile, "safe_extract",
+                        lambda *a, **k: calls.append(a[0]) or real(*a, **k))
     first, second = run_system(system), run_system(system)
     assert first.ok and second.ok and len(calls) == 2  # two FMU files, each once
     assert first.dataframe.equals(second.dataframe)
+
+
+def test_clean_up_registered_without_importing_multiprocessing(archive):
+    """A run's process does not import multiprocessing to register the clean-up; a
+    process that has it (every multiprocessing child does, and skips atexit) gets the
+    finalizer too, and both remove the folder."""
+    import subprocess
+    import sys
+
+    code = ("import sys, atexit; from orchestrator.cosim import extracted; "
+            f"d = extracted.extracted_dir({str(archive)!r}); "
+            "print(d, 'multiprocessing' in sys.modules)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    folder, imported = proc.stdout.split()
+    assert imported == "False" and not Path(folder).exists()  # removed at exit
+    code = ("import multiprocessing, os; from multiprocessing import util; "
+            "from orchestrator.cosim import extracted; "
+            f"d = extracted.extracted_dir({str(archive)!r}); print(d, flush=True); "
+            "util._run_finalizers(0); print(os.path.exists(d)); os._exit(0)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    folder, exists = proc.stdout.split()
+    assert exists == "False" and not Path(folder).exists()  # os._exit: atexit never ran

@@ -16,6 +16,7 @@ from orchestrator.system.fmufile import (
     fmi_version,
     platform_problem,
     read_model,
+    safe_extract,
     unsafe_entries,
 )
 
@@ -97,3 +98,37 @@ def test_platform_problem_names_the_binaries_found(tmp_path):
     assert platform_problem(ok, "2.0", "M") is None
     empty = archive(tmp_path / "E.fmu", {"modelDescription.xml": ""})
     assert platform_problem(empty, "2.0", "M").endswith("(binaries in the FMU: none)")
+
+
+def test_safe_extract_writes_what_a_run_reads(tmp_path):
+    """modelDescription.xml, resources/ and this platform's binaries (FMI 2.0 and 3.0
+    names), byte for byte; not the documentation, sources, icons, extra/ and other
+    platforms' binaries (FMI 3.0 section 2.5)."""
+    import fmpy
+
+    here2, here3 = f"binaries/{fmpy.platform}", f"binaries/{fmpy.platform_tuple}"
+    kept = {"modelDescription.xml": MD.format("2.0"), "resources/y.txt": "y",
+            "resources/sub/deep.bin": "\x00\x01", f"{here2}/M.so": "elf2",
+            f"{here2}/libdep.so": "dep", f"{here3}/M.so": "elf3"}
+    dropped = {"binaries/win64/M.dll": "mz", "binaries/x86_64-windows/M.dll": "mz",
+               "documentation/index.html": "<p/>", "sources/model.c": "int x;",
+               "extra/org.x/file.csv": "1", "icons/icon.png": "png", "model.png": "png",
+               "binariesX/M.so": "no", "resourcesY/a": "no"}
+    fmu = archive(tmp_path / "m.fmu", {**kept, **dropped})
+    out = tmp_path / "out"
+    assert safe_extract(fmu, out) == str(out)
+    written = {str(p.relative_to(out)): p.read_text() for p in out.rglob("*") if p.is_file()}
+    assert written == kept
+
+
+@pytest.mark.parametrize("entries", [{"resources/ok.txt": "", "../evil.txt": "x"},
+                                     {"resources/ok.txt": "", "resources/link": None}])
+def test_safe_extract_refuses_before_writing_anything(tmp_path, entries):
+    links = [n for n, text in entries.items() if text is None]
+    fmu = archive(tmp_path / "bad.fmu", {n: t for n, t in entries.items() if t is not None},
+                  symlinks=links)
+    out = tmp_path / "out"
+    out.mkdir()
+    with pytest.raises(FMUArchiveError, match="path traversal"):
+        safe_extract(fmu, out)
+    assert list(out.iterdir()) == [] and not (tmp_path / "evil.txt").exists()
