@@ -16,9 +16,15 @@ def main(argv=None) -> int:
     console script), the process leaves at once when the command is done, its files
     written and closed (:func:`orchestrator.interrupt.leave`: the exit handlers run, the
     interpreter's finalization -- 0.2-0.7 s with pandas, pyarrow and matplotlib loaded --
-    does not); called with ``argv`` (in a Python process of the caller's), it returns."""
+    does not); called with ``argv`` (in a Python process of the caller's), it returns.
+    The console script starts with the garbage collector off
+    (:mod:`orchestrator.cli.collector`)."""
     from orchestrator import interrupt
 
+    if argv is None:  # the process is gyrobot's
+        from orchestrator.cli import collector
+
+        collector.pause()
     code = _main(argv)
     if argv is None:
         interrupt.leave(code)

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import click
 
+from orchestrator.cli import collector
 from orchestrator.cli.common import (
     Progress,
     cli,
@@ -96,6 +97,7 @@ def run(file, out_dir, fmt, quiet, sets, no_validate, executor, workers, schedul
                           validate_fmus=False if no_validate else None)
         except ConfigError as exc:
             invalid(exc)
+        collector.resume()  # started: what the loading built is frozen, the work collects
         if hasattr(loaded, "cases"):
             _run_experiment(file, _selected(loaded, cases, limit, samples), out_dir, fmt,
                             quiet, executor=pool or executor, workers=workers,

@@ -74,9 +74,11 @@ def simulate(fmu, sets, start, stop, step, signals, interpolation, outputs, out,
     except GyrobotError as exc:  # ConfigError, OutputError: nothing run, nothing written
         err(f"error: {exc}")
         sys.exit(exc.exit_code)
+    from orchestrator.cli import collector
     from orchestrator.cosim import fmulog
     from orchestrator.results.writers import prepare
 
+    collector.resume()  # started: what the loading built is frozen, the run collects
     fmt = RESULT_FORMATS[out.suffix.lower()]
     fmulog.spill_to(out.with_suffix(".log"))  # FMU messages beyond the caps
     with handle_signals():
