@@ -66,13 +66,14 @@ def test_same_seed_same_cases_and_results_on_every_executor(loop_file, tmp_path,
 
 
 def test_fmus_are_extracted_once_per_worker(loop_file, monkeypatch):
-    import fmpy
+    from orchestrator.system import fmufile
 
     exp = load_experiment(mass_experiment(loop_file, samples=3, stop=0.05))
     extracted.clear()
     calls = []
-    real = fmpy.extract
-    monkeypatch.setattr(fmpy, "extract", lambda *a, **k: calls.append(a[0]) or real(*a, **k))
+    real = fmufile.safe_extract
+    monkeypatch.setattr(fmufile, "safe_extract",
+                        lambda *a, **k: calls.append(a[0]) or real(*a, **k))
     with SerialExecutor() as ex:
         res = run_experiment(exp, executor=ex)
         assert res.ok and len(res.runs) == 6
