@@ -60,8 +60,25 @@ def _meta(name: str, ver: str) -> str:
             f"header)\n")
 
 
+def _only_the_standard_finder(monkeypatch):
+    """The standard library's distribution finder alone, as in a gyrobot run: the
+    importlib_metadata backport, once a test before imported it (e.g. through dask),
+    puts its own finder on sys.meta_path and deletes the standard one's method."""
+    from importlib.machinery import PathFinder
+
+    monkeypatch.setattr(sys, "meta_path", [f for f in sys.meta_path if f is PathFinder or
+                                           not hasattr(f, "find_distributions")])
+    if not hasattr(PathFinder, "find_distributions"):
+        def find_distributions(cls, *args, **kwargs):
+            return importlib.metadata.MetadataPathFinder.find_distributions(*args, **kwargs)
+
+        monkeypatch.setattr(PathFinder, "find_distributions", classmethod(find_distributions),
+                            raising=False)
+
+
 def _both(monkeypatch, path, name):
     """(dist_info_version, importlib.metadata.version or None) of ``name`` on ``path``."""
+    _only_the_standard_finder(monkeypatch)
     monkeypatch.setattr("sys.path", [str(p) for p in path])
     importlib.invalidate_caches()
     try:
@@ -80,6 +97,18 @@ def test_a_dist_info_version_is_importlib_metadata_s(tmp_path, monkeypatch):
         assert _both(monkeypatch, [a, b], name) == ("1.2", "1.2")
         assert _both(monkeypatch, [b, a], name) == ("2.0", "2.0")  # the path's order
     assert _both(monkeypatch, [tmp_path / "missing", b], "other") == ("3.0", "3.0")
+
+
+def test_another_distribution_finder_leaves_it_to_importlib_metadata(tmp_path, monkeypatch):
+    class Finder:  # e.g. the importlib_metadata backport's, once imported
+        @staticmethod
+        def find_distributions(context=None):
+            return iter(())
+
+    _dist(tmp_path, "foo-1.0.dist-info", _meta("foo", "1.0"))
+    assert _both(monkeypatch, [tmp_path], "foo") == ("1.0", "1.0")
+    monkeypatch.setattr(sys, "meta_path", [*sys.meta_path, Finder])
+    assert version.dist_info_version("foo") is None
 
 
 def test_what_it_cannot_read_is_left_to_importlib_metadata(tmp_path, monkeypatch):
@@ -111,10 +140,11 @@ def test_what_it_cannot_read_is_left_to_importlib_metadata(tmp_path, monkeypatch
         version.distribution_version.cache_clear()
 
 
-def test_every_installed_distribution_reads_as_importlib_metadata_reads_it():
+def test_every_installed_distribution_reads_as_importlib_metadata_reads_it(monkeypatch):
     """This environment's distributions: the same version, or None (left to
     importlib.metadata: e.g. gyrobot's own .egg-info of an editable install in the
     repository, when its folder is on sys.path)."""
+    _only_the_standard_finder(monkeypatch)
     names = {d.metadata["Name"] for d in importlib.metadata.distributions()}
     assert len(names) > 10
     for name in sorted(names):
