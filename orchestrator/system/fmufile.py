@@ -179,9 +179,9 @@ def run_files(name: str) -> bool:
     ``resources/`` and this platform's ``binaries/`` folder (FMI 2.0's ``linux64``, FMI
     3.0's ``x86_64-linux``: ``fmpy.platform``, ``fmpy.platform_tuple``).
 
-    FMI 3.0 section 2.5 ("FMU Distribution") asks an importer to unpack ``resources/``
-    (its absolute path is the instance's resource location) and every item of the binary
-    folder it loads the library from (the library's own dependencies); the FMU's
+    FMI 3.0 section 2.5 ("FMU Distribution") has ``resources/`` available unzipped (its
+    absolute path is the instance's resource location) and recommends unpacking every
+    item of the binary folder the library is loaded from (its own dependencies); the FMU's
     documentation, sources, icons, ``extra/`` and other platforms' binaries are not read
     by a run (gyrobot's own FMUs: 0.67 of their 0.95 MB extracted, no Windows DLL).
 
