@@ -17,7 +17,7 @@ def main(argv=None) -> int:
     written and closed (:func:`orchestrator.interrupt.leave`: the exit handlers run, the
     interpreter's finalization -- 0.2-0.7 s with pandas, pyarrow and matplotlib loaded --
     does not); called with ``argv`` (in a Python process of the caller's), it returns.
-    The console script starts with the garbage collector off
+    The console script starts with the garbage collector's first threshold raised
     (:mod:`orchestrator.cli.collector`)."""
     from orchestrator import interrupt
 
