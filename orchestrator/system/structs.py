@@ -8,8 +8,10 @@ number, a number never a boolean; bounds, patterns and Literal choices from
 ``Annotated[..., msgspec.Meta(...)]``), but it stops at the first problem. :func:`check`
 walks the schema's structure itself (Structs, mappings, lists, tuples, unions), so that
 one call reports every problem at once, each at its location
-(``components.robot.parameters.m``, ``connections[3]``): msgspec checks each scalar. A
-Struct's ``__post_init__`` raising ``ValueError`` is a problem of the Struct's location.
+(``components.robot.parameters.m``, ``connections[3]``). Each type is compiled once into
+a checker: a part msgspec converts alone (a component, the ``simulation:`` mapping) is
+one msgspec call, walked only when it holds a problem. A Struct's ``__post_init__``
+raising ``ValueError`` is a problem of the Struct's location.
 
 Two markers, in ``Annotated[...]`` beside msgspec's ``Meta``, say what msgspec cannot:
 
@@ -81,8 +83,8 @@ def check(value, tp, loc: str = ""):
         The checked value (Structs built, defaults filled in, lists of tuples as tuples);
         None when there are problems.
     problems : list of (str, str)
-        ``(location, message)`` for every problem found, in the order of the input; empty
-        when the value is valid.
+        ``(location, message)`` for every problem found (in a mapping: its unknown keys,
+        then its fields in the schema's order); empty when the value is valid.
     """
     problems: Problems = []
     out = _checker(tp)(value, loc, problems)
