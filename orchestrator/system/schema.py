@@ -17,9 +17,7 @@ from msgspec import Meta, Struct, field
 
 from orchestrator.errors import ConfigError
 from orchestrator.interrupt import CASE_TIMEOUT, STEP_TIMEOUT
-from orchestrator.system.structs import MAX_SHOWN, After, Choose, check, shown
-
-__all__ = ["MAX_SHOWN", "shown"]  # re-exported: the bound of a value a message repeats
+from orchestrator.system.structs import After, Choose, check, shown
 
 #: a parameter's or a start value's value (strict: a string is never a number)
 Value = bool | int | float | str

@@ -16,7 +16,8 @@ import pytest
 from orchestrator.cli.main import main
 from orchestrator.errors import ConfigError, OutputError
 from orchestrator.system import fmufile
-from orchestrator.system.schema import MAX_SHOWN, parse_config
+from orchestrator.system.schema import parse_config
+from orchestrator.system.structs import MAX_SHOWN
 from orchestrator.system.yamlio import load_yaml_text, read_yaml
 
 _SYSTEM = {"components": {"r": {"fmu": "robot"}}, "simulation": {"stop": 1.0, "step": 0.1}}
