@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import math
 
-import msgspec
 import numpy as np
 
 from orchestrator.system.schema import NonNegative
+from orchestrator.system.structs import Strict
 
 Pair = tuple[str, str]
 
@@ -52,7 +52,7 @@ UNITS = {
 TRANSIENT_METRICS = ("rms_position_error", "max_position_error")
 
 
-class MetricSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
+class MetricSpec(Strict, kw_only=True):
     """The experiment's ``metrics:`` section: which recorded columns the metrics use."""
 
     #: s: the position errors are computed for t >= transient

@@ -25,7 +25,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
 
-import msgspec
 from msgspec import Meta
 from msgspec import field as struct_field
 
@@ -37,7 +36,7 @@ from orchestrator.system.overrides import apply_layers, relocate
 from orchestrator.system.resolve import resolve
 from orchestrator.system.resolved import ResolvedSystem
 from orchestrator.system.schema import Number, Value, parse_config
-from orchestrator.system.structs import check, shown
+from orchestrator.system.structs import Strict, check, shown
 from orchestrator.system.yamlio import read_yaml
 
 #: case and experiment names: used in file names
@@ -56,11 +55,7 @@ class ExperimentError(ConfigError):
         self.args = ("\n".join(lines),)
 
 
-class _Strict(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
-    """A mapping of the experiment file: frozen, no key beside its fields."""
-
-
-class CaseConfig(_Strict, kw_only=True):
+class CaseConfig(Strict, kw_only=True):
     name: SafeName
     description: str | None = None
     #: ``set:`` in the file
@@ -68,7 +63,7 @@ class CaseConfig(_Strict, kw_only=True):
     paper: dict[str, Number] = struct_field(default_factory=dict)
 
 
-class ExperimentConfig(_Strict, kw_only=True):
+class ExperimentConfig(Strict, kw_only=True):
     name: SafeName | None = None
     description: str | None = None
     #: the path of a system file, or an inline system mapping

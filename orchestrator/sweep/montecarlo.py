@@ -42,12 +42,11 @@ import math
 import zlib
 from typing import Annotated, Literal
 
-import msgspec
 import numpy as np
 from msgspec import Meta
 
 from orchestrator.system.schema import Number, Value
-from orchestrator.system.structs import Choose
+from orchestrator.system.structs import Choose, Strict
 
 #: a truncated normal must keep at least this share of the normal's probability mass
 MIN_TRUNCATED_MASS = 1e-3
@@ -56,12 +55,7 @@ MIN_TRUNCATED_MASS = 1e-3
 Spread = Annotated[float, Meta(gt=0)]
 
 
-class _Strict(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
-    """A distribution's mapping: frozen, no key beside its fields; ``__post_init__``
-    raises ValueError for values that do not fit together."""
-
-
-class Uniform(_Strict, kw_only=True):
+class Uniform(Strict, kw_only=True):
     dist: Literal["uniform"]
     low: Number
     high: Number
@@ -93,7 +87,7 @@ def _phi(z: float) -> float:
     return 0.5 * (1.0 + math.erf(z / math.sqrt(2.0)))
 
 
-class Normal(_Strict, kw_only=True):
+class Normal(Strict, kw_only=True):
     dist: Literal["normal"]
     mean: Number
     std: Spread
@@ -131,7 +125,7 @@ class Normal(_Strict, kw_only=True):
         return x.tolist()
 
 
-class LogNormal(_Strict, kw_only=True):
+class LogNormal(Strict, kw_only=True):
     dist: Literal["lognormal"]
     mu: Number
     sigma: Spread
@@ -142,7 +136,7 @@ class LogNormal(_Strict, kw_only=True):
         return rng.lognormal(float(self.mu), float(self.sigma), n).tolist()
 
 
-class Choice(_Strict, kw_only=True):
+class Choice(Strict, kw_only=True):
     dist: Literal["choice"]
     values: Annotated[list[Value], Meta(min_length=1)]
     p: list[Annotated[float, Meta(ge=0)]] | None = None
@@ -185,7 +179,7 @@ def _distribution(value):
 Distribution = Annotated[Uniform | Normal | LogNormal | Choice, Choose(_distribution)]
 
 
-class MonteCarloConfig(_Strict, kw_only=True):
+class MonteCarloConfig(Strict, kw_only=True):
     samples: Annotated[int, Meta(gt=0)]
     seed: Annotated[int, Meta(ge=0)]
     parameters: Annotated[dict[str, Distribution], Meta(min_length=1)]

@@ -13,11 +13,11 @@ from __future__ import annotations
 import re
 from typing import Annotated, Literal
 
-from msgspec import Meta, Struct, field
+from msgspec import Meta, field
 
 from orchestrator.errors import ConfigError
 from orchestrator.interrupt import CASE_TIMEOUT, STEP_TIMEOUT
-from orchestrator.system.structs import After, Choose, check, shown
+from orchestrator.system.structs import After, Choose, Strict, check, shown
 
 #: a parameter's or a start value's value (strict: a string is never a number)
 Value = bool | int | float | str
@@ -62,12 +62,7 @@ def _pairs(value):
 _Mapped = bool | int
 
 
-class _Strict(Struct, frozen=True, forbid_unknown_fields=True):
-    """A mapping of the schema: frozen, no key beside its fields (each subclass
-    keyword-only: a required field may follow an optional one)."""
-
-
-class ConnectionOptions(_Strict, kw_only=True):
+class ConnectionOptions(Strict, kw_only=True):
     """A connection with options: ``{connection: "a.y -> b.u", delay: 1}`` (the input holds
     its source's value at t_k all through step k, so it breaks an algebraic loop),
     ``convert: Real`` (an Integer or Boolean source feeds a Real input)."""
@@ -145,7 +140,7 @@ INTERFACES = ("co-simulation", "model-exchange")
 ME_METHODS = ("cvode", "rk45", "dop853")
 
 
-class SolverConfig(_Strict, kw_only=True):
+class SolverConfig(Strict, kw_only=True):
     """The integrator of a Model Exchange component (orchestrator.cosim.me)."""
 
     #: cvode (stiff), rk45, dop853 (explicit)
@@ -158,7 +153,7 @@ class SolverConfig(_Strict, kw_only=True):
     max_step: Positive | None = None
 
 
-class ComponentConfig(_Strict, kw_only=True):
+class ComponentConfig(Strict, kw_only=True):
     """One instance: an FMU and the values set on it before initialisation."""
 
     #: path of an .fmu (relative to the YAML file) or a built-in gyrobot component:
@@ -187,7 +182,7 @@ class ComponentConfig(_Strict, kw_only=True):
 INTERPOLATIONS = ("linear", "hold")
 
 
-class SignalsConfig(_Strict, kw_only=True):
+class SignalsConfig(Strict, kw_only=True):
     """A signals component: outputs driven by a time table (CSV), no FMU."""
 
     #: CSV file (relative to the system file): first column 'time' [s], not decreasing;
@@ -206,7 +201,7 @@ def _component_kind(value):
 Component = Annotated[ComponentConfig | SignalsConfig, Choose(_component_kind)]
 
 
-class StepControlConfig(_Strict, kw_only=True):
+class StepControlConfig(Strict, kw_only=True):
     """An error-controlled communication step (orchestrator.cosim.stepcontrol): step
     doubling with rollback; defaults of the steps there."""
 
@@ -222,7 +217,7 @@ class StepControlConfig(_Strict, kw_only=True):
     output: Literal["steps", "grid"] = "steps"
 
 
-class SimulationConfig(_Strict, kw_only=True):
+class SimulationConfig(Strict, kw_only=True):
     """The time grid [s], the master algorithm and the supervision's time limits."""
 
     start: Number = 0.0
@@ -239,7 +234,7 @@ class SimulationConfig(_Strict, kw_only=True):
     step_control: StepControlConfig | None = None
 
 
-class RecordConfig(_Strict, kw_only=True):
+class RecordConfig(Strict, kw_only=True):
     """What is recorded, and how often."""
 
     #: instance.variable names or patterns; default: every output
@@ -254,7 +249,7 @@ LOOP_TOLERANCE, LOOP_MAX_ITERATIONS, LOOP_ACCELERATIONS = 1e-10, 100, ("aitken",
 LOOP_METHODS = ("refresh", "redo-step")
 
 
-class LoopsConfig(_Strict, kw_only=True):
+class LoopsConfig(Strict, kw_only=True):
     """How algebraic loops are solved at each communication point."""
 
     #: converged when every loop input changes by at most tolerance * (1 + |value|)
@@ -270,7 +265,7 @@ class LoopsConfig(_Strict, kw_only=True):
     method: Literal[LOOP_METHODS] = LOOP_METHODS[0]
 
 
-class SystemConfig(_Strict, kw_only=True):
+class SystemConfig(Strict, kw_only=True):
     """A whole system: the schema's root."""
 
     name: FileStem | None = None

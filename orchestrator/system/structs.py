@@ -46,6 +46,12 @@ def shown(value) -> str:
         f"{text[:MAX_SHOWN]}... ({len(text)} characters)"
 
 
+class Strict(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """The base of every mapping of the schemas: frozen, no key beside its fields. Each
+    subclass is declared ``kw_only=True`` (msgspec's option holds for the fields of the
+    class that sets it), so that a required field may follow an optional one."""
+
+
 class Choose:
     """``Annotated[A | B, Choose(pick)]``: ``pick(value)`` returns the member a raw
     value is checked as (or raises ValueError with the problem's message)."""
