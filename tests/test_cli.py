@@ -94,7 +94,7 @@ def test_build_refuses_another_fmi_version(tmp_path, capsys):
     assert "Invalid value for '--fmi': '1' is not one of '2', '3'." in err
 
 
-def test_a_connection_typo_is_one_line_not_a_pydantic_dump(tmp_path, capsys):
+def test_a_connection_typo_is_one_located_line(tmp_path, capsys):
     path = tmp_path / "typo.yaml"
     path.write_text("components:\n  g: {fmu: gyroscope}\n  c: {fmu: controller}\n"
                     "connections:\n  - g.theta -> c.theta_g\n  - g.theta_dot => c.theta_g_dot\n"
@@ -105,8 +105,6 @@ def test_a_connection_typo_is_one_line_not_a_pydantic_dump(tmp_path, capsys):
         f"error: {path}: 1 problem(s) in the system description:",
         "  connections[1]: 'g.theta_dot => c.theta_g_dot' is not a connection: expected "
         "'source.output -> target.input'"]
-    for line in err.splitlines():
-        assert "pydantic" not in line.lower() and "validation error" not in line.lower()
 
 
 def test_a_system_run_progress_bar_is_labelled_with_the_system_name(

@@ -53,27 +53,29 @@ def test_repeated_runs_share_one_extraction(fixture_fmu, monkeypatch):
     assert first.dataframe.equals(second.dataframe)
 
 
+def _python(code: str) -> list[str]:
+    """The words a fresh ``python -c code`` prints (it must exit 0)."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout.split()
+
+
 def test_clean_up_registered_without_importing_multiprocessing(archive):
     """A run's process does not import multiprocessing to register the clean-up; a
     process that has it (every multiprocessing child does, and skips atexit) gets the
     finalizer too, and both remove the folder."""
-    import subprocess
-    import sys
-
-    code = ("import sys, atexit; from orchestrator.cosim import extracted; "
-            f"d = extracted.extracted_dir({str(archive)!r}); "
-            "print(d, 'multiprocessing' in sys.modules)")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=60)
-    assert proc.returncode == 0, proc.stderr
-    folder, imported = proc.stdout.split()
+    folder, imported = _python(
+        "import sys, atexit; from orchestrator.cosim import extracted; "
+        f"d = extracted.extracted_dir({str(archive)!r}); "
+        "print(d, 'multiprocessing' in sys.modules)")
     assert imported == "False" and not Path(folder).exists()  # removed at exit
-    code = ("import multiprocessing, os; from multiprocessing import util; "
-            "from orchestrator.cosim import extracted; "
-            f"d = extracted.extracted_dir({str(archive)!r}); print(d, flush=True); "
-            "util._run_finalizers(0); print(os.path.exists(d)); os._exit(0)")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=60)
-    assert proc.returncode == 0, proc.stderr
-    folder, exists = proc.stdout.split()
+    folder, exists = _python(
+        "import multiprocessing, os; from multiprocessing import util; "
+        "from orchestrator.cosim import extracted; "
+        f"d = extracted.extracted_dir({str(archive)!r}); print(d, flush=True); "
+        "util._run_finalizers(0); print(os.path.exists(d)); os._exit(0)")
     assert exists == "False" and not Path(folder).exists()  # os._exit: atexit never ran

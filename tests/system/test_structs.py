@@ -1,7 +1,9 @@
 """The schema checker (orchestrator.system.structs) against msgspec itself: on the Structs
-msgspec can convert alone (no union of Structs, no After marker), a valid mapping gives
-exactly msgspec's value, and an invalid one reports at least msgspec's first problem, at
-msgspec's location, with every other problem beside it."""
+msgspec can convert alone (no union of Structs, no After marker), the checker's own walk
+(what builds the Structs msgspec cannot convert alone: a system, a connection with
+options, an experiment) gives exactly msgspec's value for a valid mapping, and an invalid
+one reports at least msgspec's first problem, at msgspec's location, with every other
+problem beside it."""
 
 import re
 
@@ -9,6 +11,7 @@ import msgspec
 import pytest
 
 from orchestrator.results.metrics import MetricSpec
+from orchestrator.system import structs
 from orchestrator.system.schema import (
     ComponentConfig,
     LoopsConfig,
@@ -34,11 +37,15 @@ VALID = [
 
 @pytest.mark.parametrize(("struct", "data"), VALID, ids=lambda v: getattr(v, "__name__", ""))
 def test_a_valid_mapping_gives_msgspecs_own_value(struct, data):
-    value, problems = check(data, struct)
-    assert problems == []
-    assert value == msgspec.convert(data, struct, strict=True)
-    assert [type(v) for v in msgspec.structs.astuple(value)] == \
-        [type(v) for v in msgspec.structs.astuple(msgspec.convert(data, struct, strict=True))]
+    assert check(data, struct) == (msgspec.convert(data, struct, strict=True), [])
+    # check() converts these with msgspec in one call; the walk, part by part, is what the
+    # Structs msgspec cannot convert alone are built by: it must give msgspec's value
+    problems = []
+    walked = structs._walking(struct, ())(data, "", problems)
+    expected = msgspec.convert(data, struct, strict=True)
+    assert problems == [] and walked == expected
+    assert [type(v) for v in msgspec.structs.astuple(walked)] == \
+        [type(v) for v in msgspec.structs.astuple(expected)]
 
 
 INVALID = [
