@@ -65,7 +65,7 @@ class Controller(GyrobotSlave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
 
     INTERFACE = (
-        choice("law", D["law"], model.LAWS,
+        choice("law", D["law"], model.CHOICES["law"],
                "control law: fl, fl_chaos, dfl, dfl_chaos (kinematic: v_cmd, omega_cmd), "
                "torque_fl, torque_fl_chaos, torque_dfl, torque_dfl_chaos (dynamic: tau1, "
                "tau2)"),

@@ -17,6 +17,10 @@ import math
 
 LAWS = ("fl", "fl_chaos", "torque_fl", "torque_fl_chaos", "dfl", "dfl_chaos", "torque_dfl",
         "torque_dfl_chaos")
+#: the allowed values of each String parameter of the FMU: its slave declares them from
+#: here (``choice``), and the master reads them without importing the slave
+#: (:func:`orchestrator.system.builtin.builtin_choices`)
+CHOICES = {"law": LAWS}
 #: the laws that are fl_law on a desired (x, y) with the extension xi = v (3a, 3e)
 XY_LAWS = ("fl", "dfl", "dfl_chaos")
 #: the laws that are torque_dfl_law on a desired (x, y) with the extension a = v' (3f)

@@ -25,6 +25,10 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
+#: the allowed values of each String parameter of the FMU: none (the master reads this
+#: without importing the slave: :func:`orchestrator.system.builtin.builtin_choices`)
+CHOICES: dict[str, tuple[str, ...]] = {}
+
 #: Default values: the paper's (section 2) physical parameters and initial state, and the
 #: integrator settings. Units: alpha1_sq, beta1, f [rad/s2]; c1 [1/s]; c2 [s/rad2];
 #: omega [rad/s]; theta_start [rad]; theta_dot_start [rad/s]; tolerance [1]; wall_margin [rad].

@@ -26,7 +26,7 @@ class Reference(GyrobotSlave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
 
     INTERFACE = (
-        choice("shape", D["shape"], model.SHAPES,
+        choice("shape", D["shape"], model.CHOICES["shape"],
                "curve: circle, sine, sinc, lemniscate (Gerono) or line"),
         parameter("amplitude", "m", D["amplitude"],
                   "A > 0: circle radius; sine/sinc peak; lemniscate half-width"),

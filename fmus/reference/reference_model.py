@@ -43,6 +43,10 @@ import math
 
 #: allowed values of ``shape``
 SHAPES = ("circle", "sine", "sinc", "lemniscate", "line")
+#: the allowed values of each String parameter of the FMU: its slave declares them from
+#: here (``choice``), and the master reads them without importing the slave
+#: (:func:`orchestrator.system.builtin.builtin_choices`)
+CHOICES = {"shape": SHAPES}
 
 #: the single source of the default parameter values (the paper's curves: A = 1 m,
 #: w = 1 rad/s, u = 1 m/s, centred at the origin, not rotated, not shifted in time)

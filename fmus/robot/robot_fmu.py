@@ -26,7 +26,7 @@ class Robot(GyrobotSlave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
 
     INTERFACE = (
-        choice("model", D["model"], model.MODELS,
+        choice("model", D["model"], model.CHOICES["model"],
                "kinematic: inputs v_cmd, omega_cmd; dynamic: inputs tau1, tau2 (eq 9)"),
         parameter("m", "kg", D["m"], "true mass (the uncertain parameter), tunable during a run",
                   tunable=True),

@@ -40,6 +40,10 @@ DEFAULTS = {
 
 #: Allowed values of the String parameter ``model``.
 MODELS = ("kinematic", "dynamic")
+#: the allowed values of each String parameter of the FMU: its slave declares them from
+#: here (``choice``), and the master reads them without importing the slave
+#: (:func:`orchestrator.system.builtin.builtin_choices`)
+CHOICES = {"model": MODELS}
 
 #: 8-point Gauss-Legendre rule on [-1, 1]: positive nodes and their weights (the rule is
 #: symmetric). Exact for polynomials of degree <= 15.

@@ -109,12 +109,11 @@ def builtin_choices(comp: str) -> dict[str, tuple]:
     Returns
     -------
     dict
-        Variable name -> its allowed values, from the slave class's declared
-        ``INTERFACE`` (``fmus/<comp>/<comp>_fmu.py``, :func:`fmus.runtime.variables.choice`).
+        Variable name -> its allowed values: the model module's ``CHOICES``
+        (``fmus/<comp>/<comp>_model.py``), from which the slave class's ``INTERFACE``
+        declares them (:func:`fmus.runtime.variables.choice`). Read from the model, a
+        plain module, so that a run does not import the slave classes and pythonfmu
+        (about 30 ms of the start-up for the four components).
     """
-    from fmus import COMPONENTS
-
-    module = importlib.import_module(f"fmus.{comp}.{comp}_fmu")
-    slave = getattr(module, COMPONENTS[comp])
-    return {v.name: tuple(v.choices) for v in slave.INTERFACE
-            if getattr(v, "choices", None) is not None}
+    module = importlib.import_module(f"fmus.{comp}.{comp}_model")
+    return {name: tuple(values) for name, values in module.CHOICES.items()}
