@@ -16,8 +16,6 @@ also gives ``horizon``, ``n_samples`` (the steps' grid points summed) and the dt
 integral, which does not (up to the discretisation error).
 """
 
-from __future__ import annotations
-
 import math
 
 import numpy as np

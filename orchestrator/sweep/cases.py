@@ -16,8 +16,6 @@ once in one :class:`ExperimentError`, each with its location in the experiment f
 (``cases[1].set.robot.mass``, ``grid.controller.alpha``, ...).
 """
 
-from __future__ import annotations
-
 import hashlib
 import json
 import re

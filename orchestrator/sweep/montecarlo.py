@@ -34,8 +34,6 @@ Distributions (values in the parameter's own unit):
   index).
 """
 
-from __future__ import annotations
-
 import hashlib
 import json
 import math

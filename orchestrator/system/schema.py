@@ -8,8 +8,6 @@ with :func:`orchestrator.system.structs.check` and raises one
 are in :mod:`orchestrator.system.resolve`.
 """
 
-from __future__ import annotations
-
 import re
 from typing import Annotated, Literal
 

@@ -271,15 +271,18 @@ def _boxed(tp):
 
 
 def _converting(tp):
-    """A type msgspec converts alone: one conversion; the walk only for a problem."""
+    """A type msgspec converts alone: one conversion; the walk only for a problem (and
+    compiled only then: most runs never need it)."""
     convert = _boxed(tp)
-    walk = _walking(*_split(tp)[:2])
+    walk = []
 
     def run(value, loc, problems):
         try:
             return convert(value)
         except msgspec.ValidationError:
-            return walk(value, loc, problems)
+            if not walk:
+                walk.append(_walking(*_split(tp)[:2]))
+            return walk[0](value, loc, problems)
     return run
 
 
