@@ -402,6 +402,13 @@ def _dask_task(fn, *task):
         return fn(*task)
 
 
+#: the Dask settings of the local cluster gyrobot starts (not of a ``--scheduler`` one):
+#: no statistical profiler in its workers (by default each samples the stack of its running
+#: task every 10 ms and folds the samples into a tree every second, for the dashboard,
+#: which this cluster does not have)
+LOCAL_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False}
+
+
 class DaskExecutor(Executor):
     name = "dask"
 
@@ -418,9 +425,13 @@ class DaskExecutor(Executor):
         else:
             import logging
 
+            import dask
+
             n = int(workers or default_workers())
-            self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                         dashboard_address=None, silence_logs=logging.ERROR)
+            with dask.config.set(LOCAL_CLUSTER_CONFIG):  # the nannies pass it to the workers
+                self._cluster = LocalCluster(n_workers=n, threads_per_worker=1,
+                                             processes=True, dashboard_address=None,
+                                             silence_logs=logging.ERROR)
             self._client = Client(self._cluster)
             self._client.register_plugin(_dask_signals_plugin())
         self.workers = len(self._client.scheduler_info(n_workers=-1)["workers"]) \
