@@ -2,6 +2,7 @@
 
 import importlib
 import importlib.metadata
+import os
 import re
 import subprocess
 import sys
@@ -143,8 +144,18 @@ def test_what_it_cannot_read_is_left_to_importlib_metadata(tmp_path, monkeypatch
 def test_every_installed_distribution_reads_as_importlib_metadata_reads_it(monkeypatch):
     """This environment's distributions: the same version, or None (left to
     importlib.metadata: e.g. gyrobot's own .egg-info of an editable install in the
-    repository, when its folder is on sys.path)."""
+    repository, when its folder is on sys.path).
+
+    On sys.path without its entries that do not exist and without repeats: neither reader
+    finds anything in a missing folder or a second time in the same one (the missing
+    folder is test_a_dist_info_version_is_importlib_metadata_s's). In the suite, every
+    pythonfmu instance created in this process puts its ``resources/`` folder on sys.path
+    again (700 entries by here, most of them deleted temporary folders), and
+    importlib.metadata lists each entry again for every name (its cache of 128 paths
+    overflows): 4.9 s of CPU for its 69 lookups."""
     _only_the_standard_finder(monkeypatch)
+    monkeypatch.setattr(sys, "path", list(dict.fromkeys(
+        p for p in sys.path if not isinstance(p, str) or os.path.exists(p or "."))))
     names = {d.metadata["Name"] for d in importlib.metadata.distributions()}
     assert len(names) > 10
     for name in sorted(names):
