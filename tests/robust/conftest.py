@@ -2,11 +2,11 @@
 
 ``faulty_fmu/faulty.c`` is an FMI 2.0 Co-Simulation FMU whose Integer parameter ``mode``
 chooses a fault (segfault, abort, exit(0), a hang in doStep / terminate / freeInstance /
-exitInitializationMode, a busy loop in doStep, a segfault in freeInstance after a complete
-run, a log flood;
-the source's header lists them) and whose Real parameter ``at`` [s] the time from which
-a doStep fault fires. It is built with the system C compiler against fmpy's FMI 2.0
-headers, as tests/interop does; a missing compiler fails, never skips.
+exitInitializationMode, a busy loop in doStep (at once or after a 1 s sleep), a segfault
+in freeInstance after a complete run, a log flood; the source's header lists them) and
+whose Real parameter ``at`` [s] the time from which a doStep fault fires. It is built
+with the system C compiler against fmpy's FMI 2.0 headers, as tests/interop does; a
+missing compiler fails, never skips.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ FMI_HEADERS = Path(fmpy.__file__).resolve().parent / "c-code"
 MODES = {"none": 0, "segfault": 1, "abort": 2, "exit": 3, "hang_step": 4,
          "hang_terminate": 5, "hang_free": 6, "crash_free": 7, "flood": 8,
          "crash_terminate": 9, "hang_init": 10,
-         "busy_step": 11}
+         "busy_step": 11, "busy_step_late": 12}
 
 
 def build_faulty(folder: Path) -> Path:

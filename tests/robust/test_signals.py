@@ -75,16 +75,22 @@ def fmu_process(pids: list[int], busy: bool = True) -> int | None:
     """The process of ``pids`` that has the faulty FMU's library loaded (only a supervised
     child loads it) and is in its busy loop (:data:`BUSY_CPU`) or, not ``busy``, asleep
     (a hang_step FMU in its sleep loop, or about to be: it gets there within 0.01 s of
-    CPU), if any."""
+    CPU), if any. The cheap tests first (the caller polls every 0.02 s, and a Python
+    process's maps are 100 kB, 0.6 ms to read): a process with children (gyrobot, a
+    worker, a nanny) is not the supervised child, which starts none."""
     for pid in pids:
+        if _kids(pid):
+            continue
         try:
-            with open(f"/proc/{pid}/maps") as f:
-                loaded = "/faulty.so" in f.read()
             with open(f"/proc/{pid}/stat") as f:
                 state = f.read().rsplit(")", 1)[1].split()[0]
+            if (_cpu(pid) < BUSY_CPU) if busy else state != "S":
+                continue
+            with open(f"/proc/{pid}/maps") as f:
+                loaded = "/faulty.so" in f.read()
         except OSError:
             continue
-        if loaded and (_cpu(pid) >= BUSY_CPU if busy else state == "S" and _still_asleep(pid)):
+        if loaded and (busy or _still_asleep(pid)):
             return pid
     return None
 
@@ -100,34 +106,33 @@ def _still_asleep(pid: int, after: float = 0.03) -> bool:
         return False
 
 
-def _faulty_child(proc, partial, deadline: float = 90.0, mode: str | None = None) -> list[int]:
-    """gyrobot's process tree once its supervised child runs the FMU's fault: the rows
-    before it (t < 0.35 s, reached within milliseconds) are in the ``partial`` file
-    (written from 1 s on). With the FMU's ``mode`` (a sweep, which does not look at the
-    partial file), as soon as the child is in its busy loop or asleep in its hang instead
-    (:func:`fmu_process`): the partial file would come 1 s later, a busy FMU burning a
-    core meanwhile."""
+def _faulty_child(proc, partial=None, mode: str | None = None,
+                  deadline: float = 90.0) -> list[int]:
+    """gyrobot's process tree once its supervised child runs the FMU's fault: with a
+    ``partial`` file, once it is there (the rows before the fault, t < 0.35 s, reached
+    within milliseconds; written from 1 s on); with the FMU's ``mode``, once the child is
+    in its busy loop or asleep in its hang (:func:`fmu_process`); both when both are
+    given. A sweep does not look at the partial file: it would come 1 s later, a busy FMU
+    burning a core meanwhile."""
     end = time.monotonic() + deadline
     while time.monotonic() < end and proc.poll() is None:
-        if mode is not None:
+        if partial is None or partial.exists():
             found = tree(proc.pid)
-            if fmu_process(found, busy=mode == "busy_step") is not None:
+            if mode is None or fmu_process(found, busy=mode.startswith("busy")) is not None:
                 return found
-        elif partial.exists():
-            return tree(proc.pid)
-        time.sleep(0.05 if mode is None else 0.02)
-    raise AssertionError(f"gyrobot never wrote {partial}{' nor ran its FMU' * bool(mode)} "
+        time.sleep(0.02)
+    raise AssertionError(f"gyrobot never wrote {partial} or never ran its FMU's {mode} "
                          f"(exit code {proc.poll()}): "
                          f"{proc.stderr.read()[-3000:] if proc.stderr else ''}")
 
 
-def _signal_and_wait(cmd, cwd, signum, partial, mode=None):
+def _signal_and_wait(cmd, cwd, signum, partial=None, mode=None):
     """Start ``cmd``, wait for its faulty child (:func:`_faulty_child`), send ``signum``:
     ``(code, seconds, stderr, the tree before the signal)``."""
     proc = subprocess.Popen(cmd, cwd=cwd, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     try:
-        found = _faulty_child(proc, partial, mode=mode)
+        found = _faulty_child(proc, partial, mode)
         t = time.monotonic()
         if signum == signal.SIGINT:
             os.killpg(proc.pid, signum)  # Ctrl-C: the terminal signals the whole group
@@ -147,13 +152,20 @@ def _signal_and_wait(cmd, cwd, signum, partial, mode=None):
     return code, took, err, found
 
 
+#: the fault of a single run's FMU: the partial file, whose removal it checks, is written
+#: 1 s into the run, so its busy FMU sleeps 1 s in its faulty doStep before it loops
+#: (busy_step_late) and is signalled once it loops: it burnt a core through that second
+SINGLE = {"hang_step": "hang_step", "busy_step": "busy_step_late"}
+
+
 @pytest.mark.parametrize("mode", ["hang_step", "busy_step"])
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_a_single_run_stops_within_the_bound(faulty_system, tmp_path, mode, signum):
-    path = faulty_system(mode, stop=10.0)
+    path = faulty_system(SINGLE[mode], stop=10.0)
     code, took, err, _ = _signal_and_wait(
         [*GYROBOT, "run", str(path), "--out", "out", "-q", "--step-timeout", "0"],
-        tmp_path, signum, tmp_path / "out" / "faulty.partial.arrows")
+        tmp_path, signum, tmp_path / "out" / "faulty.partial.arrows",
+        mode=SINGLE[mode] if mode == "busy_step" else None)
     assert code == CODES[signum], err
     assert took < BOUND, took
     name = signal.Signals(signum).name
@@ -188,8 +200,7 @@ def test_a_sweep_stops_within_the_bound(faulty_system, tmp_path, executor, mode,
     path = _sweep(faulty_system, tmp_path, mode)
     code, took, err, found = _signal_and_wait(
         [*GYROBOT, "run", str(path), "--out", "out", "-q", "--executor", executor,
-         "--workers", "1"], tmp_path, signum, tmp_path / "out" / "cases" / "stuck.partial.arrows",
-        mode=mode)
+         "--workers", "1"], tmp_path, signum, mode=mode)
     assert code == CODES[signum], err
     assert took < (DASK_BOUND if executor == "dask" else BOUND), (took, err)
     name = signal.Signals(signum).name
@@ -213,8 +224,7 @@ def test_no_dask_worker_or_child_outlives_a_sigkilled_sweep(faulty_system, tmp_p
                              "dask", "--workers", "1"], cwd=tmp_path,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
-        found = _faulty_child(proc, tmp_path / "out" / "cases" / "stuck.partial.arrows",
-                              mode="hang_step")
+        found = _faulty_child(proc, mode="hang_step")
         proc.kill()
         proc.wait()
         deadline = time.monotonic() + 5

@@ -10,13 +10,14 @@
  *       7 segfault in fmi2FreeInstance (after a complete run), 8 flood the log
  *       (a 1 MiB message per step from `at` on), 9 segfault in fmi2Terminate,
  *       10 hang in fmi2ExitInitializationMode, 11 busy in doStep (a loop that burns
- *       the CPU and never returns).
+ *       the CPU and never returns), 12 the same after sleeping 1 s in that doStep.
  * A hang is a sleep loop: it ignores the signals that Python only records.
  */
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "fmi2Functions.h"
@@ -39,6 +40,14 @@ static void busy(void)
     volatile unsigned long n = 0;
     for (;;)
         n++;
+}
+
+static void busy_later(void)
+{
+    struct timespec rest = {1, 0};
+    while (nanosleep(&rest, &rest) != 0) /* a signal's handler ran: sleep the rest */
+        ;
+    busy();
 }
 
 static void crash(void)
@@ -181,6 +190,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
         case 3: exit(0);
         case 4: hang(); break;
         case 11: busy(); break;
+        case 12: busy_later(); break;
         case 8: {
             static char msg[1 << 20];
             memset(msg, 'x', sizeof msg - 1);
