@@ -417,12 +417,10 @@ def test_control_law_at_its_singularity(built_fmu, tmp_path, capsys, params, cod
 
 # -- SIGINT / SIGTERM during a run and during a sweep (subprocesses) --------------------------
 
-def _gyrobot_until(args, ready, cwd, delay=0.1, signum=signal.SIGINT, group=False):
-    """Start ``gyrobot ARGS``, wait until ``ready`` shows on its stderr (a string: the
-    progress bar, shown after tqdm's 1 s delay) or holds (a function, polled every 0.02 s:
-    e.g. a file that gyrobot writes is there), then ``delay`` s, send ``signum`` (to its
-    whole process group if ``group``, as a terminal's Ctrl-C does); returns (exit code,
-    stderr, seconds to exit)."""
+def _gyrobot_until(args, ready: str, cwd, delay=0.1, signum=signal.SIGINT, group=False):
+    """Start ``gyrobot ARGS``, wait until ``ready`` shows on its stderr (the progress bar),
+    then ``delay`` s, send ``signum`` (to its whole process group if ``group``, as a
+    terminal's Ctrl-C does); returns (exit code, stderr, seconds to exit)."""
     exe = os.path.join(os.path.dirname(sys.executable), "gyrobot")
     proc = subprocess.Popen([exe, *map(str, args)], cwd=cwd, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, start_new_session=group)
@@ -431,19 +429,13 @@ def _gyrobot_until(args, ready, cwd, delay=0.1, signum=signal.SIGINT, group=Fals
     def reader():
         for block in iter(lambda: proc.stderr.read1(4096), b""):
             chunks.append(block)
-            if isinstance(ready, str) and ready.encode() in b"".join(chunks):
+            if ready.encode() in b"".join(chunks):
                 seen.set()
 
     thread = threading.Thread(target=reader, daemon=True)
     thread.start()
     try:
-        if callable(ready):
-            end = time.monotonic() + 90
-            while not ready() and proc.poll() is None and time.monotonic() < end:
-                time.sleep(0.02)
-            assert ready(), (proc.poll(), b"".join(chunks).decode())
-        else:
-            assert seen.wait(90), b"".join(chunks).decode()
+        assert seen.wait(90), b"".join(chunks).decode()
         time.sleep(delay)
         sent = time.perf_counter()
         if group:
@@ -492,10 +484,9 @@ def test_signal_during_a_run(fixture_fmu, tmp_path, signum, expected):
 @pytest.mark.slow
 @pytest.mark.parametrize("signum, expected", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_during_a_sweep(fixture_fmu, tmp_path, signum, expected):
-    """A serial sweep of a short case (10 s, 0.3 s of wall), a long one and a third:
-    signalled during the long one (0.3 s after the short one's summary part, which is
-    written last: the long one has started; the progress bar's "1/3" shows only after
-    tqdm's 1 s delay, the long case burning a core meanwhile); the short one is complete,
+    """A serial sweep of a short case (10 s, 0.3 s of wall: long enough for the progress
+    bar, redrawn at most every 0.1 s, to show "1/3"), a long one and a third: signalled
+    during the long one (0.3 s after "1/3": it has started); the short one is complete,
     the long one kept up to the stop, the third not run."""
     system = loop(fixture_fmu, stop=2000.0, step=1e-3, record={"interval": 0.1})
     doc = {"name": "sweep", "system": system,
@@ -505,8 +496,8 @@ def test_signal_during_a_sweep(fixture_fmu, tmp_path, signum, expected):
     path = dump(tmp_path, doc, "sweep.yaml")
     out = tmp_path / "out"
     code, err, latency = _gyrobot_until(
-        ["run", path, "--out", out, "--executor", "serial"],
-        (out / "summary_parts" / "short.parquet").exists, tmp_path, delay=0.3, signum=signum)
+        ["run", path, "--out", out, "--executor", "serial"], "1/3", tmp_path, delay=0.3,
+        signum=signum)
     name = signal.Signals(signum).name
     assert code == expected, err
     assert latency < 10 and "Traceback" not in err
