@@ -5,7 +5,8 @@ own run with the same coupling scheme (``jacobi-libcosim``) and step.
 libcosim runs in a subprocess (experiments/analysis/run_in_libcosim.py, the script that
 docs/interop.md gives to users): pythonfmu FMUs share one Python interpreter per process,
 and libcosim steps its FMUs from a thread pool; a separate process keeps the two masters'
-FMU instances and module imports apart.
+FMU instances and module imports apart (the six Table 1 cases run one after the other in
+one such process).
 
 References:
 - every case of experiments/paper_table1.yaml, 1 s (1000 steps): libcosim vs gyrobot's
@@ -19,6 +20,7 @@ References:
 from __future__ import annotations
 
 import io
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -73,11 +75,36 @@ def table1(fmu_dir):
         "simulation.stop": 1.0, "simulation.algorithm": "jacobi-libcosim"})
 
 
+#: run_in_libcosim.py's main() for each (archive, CSV) pair of argv[2], in one process
+_MANY = """
+import importlib.util, json, sys
+spec = importlib.util.spec_from_file_location("run_in_libcosim", sys.argv[1])
+runner = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(runner)
+for ssp, csv in json.loads(sys.argv[2]):
+    assert runner.main([ssp, "-o", csv]) == 0, ssp
+"""
+
+
+@pytest.fixture(scope="module")
+def table1_in_libcosim(table1, tmp_path_factory) -> dict:
+    """case id -> libcosim's run of its exported SSP (every step, t0 included): the six
+    archives run one after the other by run_in_libcosim.py's ``main`` in ONE subprocess
+    (its CSVs are those of six runs of the script, value for value: checked 2026-12-17;
+    an interpreter and libcosimpy's import saved five times, 0.56 s of CPU)."""
+    out = tmp_path_factory.mktemp("table1_libcosim")
+    pairs = [(str(export_ssp(c.system, out / f"{c.id}.ssp")), str(out / f"{c.id}.csv"))
+             for c in table1.cases]
+    done = subprocess.run([sys.executable, "-c", _MANY, str(RUNNER), json.dumps(pairs)],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return {c.id: pd.read_csv(csv) for c, (_, csv) in zip(table1.cases, pairs, strict=True)}
+
+
 @pytest.mark.parametrize("case", CASES)
-def test_paper_table1_case_equals_libcosim(case, table1, tmp_path):
+def test_paper_table1_case_equals_libcosim(case, table1, table1_in_libcosim):
     (c,) = [c for c in table1.cases if c.id == case]
-    ssp = export_ssp(c.system, tmp_path / f"{case}.ssp")
-    theirs = libcosim(ssp)
+    theirs = table1_in_libcosim[case]
     ours = run_system(c.system)
     assert ours.ok, ours.message
     df = ours.dataframe
