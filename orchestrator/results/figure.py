@@ -7,6 +7,7 @@ saving a figure as PNG and/or SVG."""
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -290,6 +291,55 @@ def ticks(ax, x: bool = True) -> None:
     axes = (ax.yaxis, ax.xaxis) if x else (ax.yaxis,)
     for axis in axes:
         axis.set_major_locator(MaxNLocator(nbins=TICK_BINS, min_n_ticks=3))
+
+
+#: the digits and the minus sign of an exponent, as superscript characters
+_SUPERSCRIPT = str.maketrans("0123456789-", "\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076"
+                                           "\u2077\u2078\u2079\u207b")
+
+
+def plain_log_label(label: str) -> str:
+    """A log axis's tick label of matplotlib (mathtext, ``$\\mathdefault{2\\times10^{-3}}$``)
+    as plain text (``2×10⁻³``); any other text unchanged.
+
+    Parameters
+    ----------
+    label : str
+
+    Returns
+    -------
+    str
+    """
+    m = re.fullmatch(r"\$\\mathdefault\{(.*)\}\$", label)
+    if m is None or "\\" in m.group(1).replace("\\times", ""):
+        return label
+    body = m.group(1).replace("\\times", "\u00d7")
+    return re.sub(r"\^\{(-?\d+)\}", lambda e: e.group(1).translate(_SUPERSCRIPT), body)
+
+
+def log_scale(ax, axis: str = "y") -> None:
+    """A panel's log axis, its ticks labelled as matplotlib labels them (the same ticks,
+    10⁻³ and 2×10⁻³) but in plain text: matplotlib's labels are mathtext,
+    parsed at 10-15 ms each, about 40 % of a sweep plot's CPU (docs/benchmarks.md, issue 17,
+    eleventh sitting).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    axis : {"x", "y"}, optional
+    """
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    class PlainLogFormatter(LogFormatterSciNotation):
+        def __call__(self, x, pos=None):
+            return plain_log_label(super().__call__(x, pos))
+
+    (ax.set_xscale if axis == "x" else ax.set_yscale)("log")
+    target = ax.xaxis if axis == "x" else ax.yaxis
+    # as matplotlib's LogScale sets them (base 10, every sub-decade tick labelled
+    # where the formatter's thresholds allow)
+    target.set_major_formatter(PlainLogFormatter(10.0))
+    target.set_minor_formatter(PlainLogFormatter(10.0, labelOnlyBase=False))
 
 
 #: the most intervals between the major ticks of a linear axis (each tick is a costly

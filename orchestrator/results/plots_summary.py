@@ -16,7 +16,7 @@ from matplotlib.ticker import NullLocator
 
 from orchestrator.results import metrics as _metrics
 from orchestrator.results import plot_data as pd_
-from orchestrator.results.figure import panel_figure, save_figure, title
+from orchestrator.results.figure import log_scale, panel_figure, save_figure, title
 
 #: the formats of the ``table1`` plot: PNG alone (its SVG twin cost 45 % of the plot's
 #: time for six pairs of bars whose values are printed on them)
@@ -87,7 +87,7 @@ def plot_table1(result, folder) -> list[Path]:
     for xi, val in zip(x, paper, strict=True):
         if np.isfinite(val) and val > 0:
             ax.annotate(f"{val:.5g}", (xi - 0.2, val), ha="center", va="bottom", fontsize=7)
-    ax.set_yscale("log")
+    log_scale(ax)
     ax.yaxis.set_minor_locator(NullLocator())  # the bars carry their values
     ax.set_xticks(x, labels, fontsize=8, rotation=20)
     ax.set_xlabel("case", fontsize=8)
@@ -198,9 +198,9 @@ def plot_sweep(result, folder) -> list[Path]:
             if bad:
                 ax.plot([p[0] for p in bad], [p[1] if p[1] > 0 else np.nan for p in bad], "x",
                         color=line.get_color(), ms=9)
-        ax.set_yscale("log")
+        log_scale(ax)
         if log_x:
-            ax.set_xscale("log")
+            log_scale(ax, "x")
         ax.set_xlabel(_label(result, label), fontsize=8)
         ax.set_ylabel(_metric_label(metric), fontsize=8)
         ax.tick_params(labelsize=7, which="both")
@@ -271,7 +271,7 @@ def plot_montecarlo(result, folder) -> list[Path]:
         top.boxplot([d[d > 0] for d in data], whis=(5, 95), showfliers=True)
         top.set_xticks(range(1, len(names) + 1), names, fontsize=7)
         top.set_xlabel("law (case name)", fontsize=8)
-        top.set_yscale("log")
+        log_scale(top)
         top.set_ylabel(_metric_label(metric), fontsize=8)
         title(top, f"{metric} (whiskers 5-95 %)", fontsize=8)
         top.grid(alpha=0.3, which="both", axis="y")
@@ -285,7 +285,7 @@ def plot_montecarlo(result, folder) -> list[Path]:
             bottom.axvline(float(nominal), color="k", ls=":", lw=1.0,
                            label=f"nominal {key.partition('.')[2]} = {nominal:g}"
                                  f"{' ' + key_unit if key_unit else ''} (controllers)")
-        bottom.set_yscale("log")
+        log_scale(bottom)
         bottom.set_xlabel(key_label, fontsize=8)
         bottom.set_ylabel(_metric_label(metric), fontsize=8)
         title(bottom, f"{metric} against {key}", fontsize=8)

@@ -83,3 +83,58 @@ def test_save_figure_writes_png_then_svg(tmp_path):
     assert data[:8] == b"\x89PNG\r\n\x1a\n"
     assert int.from_bytes(data[16:20], "big") == 220  # 2 in at 110 dpi
     assert "<svg" in paths[1].read_text()
+
+
+# -- log axes: matplotlib's tick labels as plain text ---------------------------------------
+_DIGITS = str.maketrans("⁰¹²³⁴⁵⁶⁷⁸⁹⁻", "0123456789-")
+
+
+def _value(label: str) -> float:
+    """The number a plain log label reads as: ``2×10⁻³`` -> 2e-3, ``10⁴`` -> 1e4."""
+    coeff, _, power = label.rpartition("10")
+    return float(coeff.rstrip("×") or 1) * 10.0 ** int(power.translate(_DIGITS))
+
+
+@pytest.mark.parametrize(("lo", "hi"), [(1e-4, 1e10), (2e-3, 8e-3), (0.5, 40.0), (3.0, 7.0)])
+def test_log_scale_labels_the_ticks_matplotlib_labels_with_their_values(lo, hi):
+    """The same ticks labelled as by matplotlib's own log formatter (decades only over a
+    wide range, sub-decades over a narrow one), each label reading as its tick's value;
+    no label left as mathtext."""
+    import warnings
+
+    from orchestrator.results.figure import log_scale
+
+    def labels(fig, plain):
+        ax = fig.subplots()
+        ax.plot([lo, hi], [lo, hi])
+        if plain:
+            log_scale(ax)
+        else:
+            ax.set_yscale("log")
+        ax.set_ylim(lo, hi)
+        fig.draw_without_rendering()
+        return [(t.get_loc(), t.label1.get_text()) for t in
+                ax.yaxis.get_major_ticks() + ax.yaxis.get_minor_ticks()
+                if lo <= t.get_loc() <= hi]
+
+    ref = labels(Figure(), plain=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a glyph missing from the font warns
+        ours = labels(Figure(), plain=True)
+    assert [loc for loc, _ in ours] == [loc for loc, _ in ref]
+    assert [bool(s) for _, s in ours] == [bool(s) for _, s in ref]
+    assert sum(bool(s) for _, s in ours) >= 2
+    for loc, text in ours:
+        if text:
+            assert "$" not in text and "\\" not in text
+            assert _value(text) == pytest.approx(loc, rel=1e-12), text
+
+
+def test_plain_log_label_leaves_other_text_alone():
+    from orchestrator.results.figure import plain_log_label
+
+    assert plain_log_label(r"$\mathdefault{10^{-3}}$") == "10⁻³"
+    assert plain_log_label(r"$\mathdefault{2\times10^{12}}$") == "2×10¹²"
+    assert plain_log_label(r"$\mathdefault{0.5}$") == "0.5"
+    for other in ("", "10", r"$\alpha$", r"$\mathdefault{\frac{1}{2}}$"):
+        assert plain_log_label(other) == other
