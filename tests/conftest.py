@@ -66,6 +66,12 @@ _DASK = {"cluster": None, "close_after": None}
 #: test would run two Dask cases at the same time.
 DASK_WORKERS = 2
 
+#: the test cluster's Dask settings: no statistical profiler in its workers (by default
+#: each worker samples the stack of its running task every 10 ms and folds it into a tree
+#: every second; nothing here reads that profile; gyrobot's own clusters keep Dask's
+#: defaults)
+DASK_CONFIG = {"distributed.worker.profile.enabled": False}
+
 #: the marker of a test that asks for ``dask_cluster`` at run time
 #: (``request.getfixturevalue``, e.g. only for its parameter "dask")
 DASK_MARKER = "dask_cluster"
@@ -108,10 +114,12 @@ def dask_cluster(request):
                     f"(or its parameter) with pytest.mark.{DASK_MARKER}, so that it runs "
                     f"with the cluster's other users")
     if _DASK["cluster"] is None:
+        import dask
         from distributed import LocalCluster
 
-        _DASK["cluster"] = LocalCluster(n_workers=DASK_WORKERS, threads_per_worker=1,
-                                        processes=True, dashboard_address=None)
+        with dask.config.set(DASK_CONFIG):  # the nannies pass it on to their workers
+            _DASK["cluster"] = LocalCluster(n_workers=DASK_WORKERS, threads_per_worker=1,
+                                            processes=True, dashboard_address=None)
     return _DASK["cluster"]
 
 
