@@ -20,11 +20,16 @@ PAPER_LOOP = ROOT / "experiments" / "systems" / "paper_loop.yaml"
 
 @pytest.fixture(scope="module")
 def loop_file(built_fmu, tmp_path_factory):
-    """experiments/systems/paper_loop.yaml with the session's built FMUs."""
+    """experiments/systems/paper_loop.yaml with the session's built FMUs: its built-in
+    components by name, as in the experiment files, resolved to the session's builds
+    (``$GYROBOT_FMU_DIR``, built here first). By path, every process that loads the loop
+    (this one, each ``gyrobot`` process a test starts) would run fmpy's validation of the
+    four FMUs, which fmus.builder ran when it built them: 0.2 s of CPU per FMU and
+    process."""
     data = yaml.safe_load(PAPER_LOOP.read_text())
     for comp in data["components"].values():
         if comp["fmu"] in COMPONENTS:
-            comp["fmu"] = str(built_fmu(comp["fmu"]))
+            built_fmu(comp["fmu"])
     path = tmp_path_factory.mktemp("sweeps") / "paper_loop.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
