@@ -66,12 +66,6 @@ _DASK = {"cluster": None, "close_after": None}
 #: test would run two Dask cases at the same time.
 DASK_WORKERS = 2
 
-#: the test cluster's Dask settings: no statistical profiler in its workers (by default
-#: each worker samples the stack of its running task every 10 ms and folds it into a tree
-#: every second; nothing here reads that profile; gyrobot's own clusters keep Dask's
-#: defaults)
-DASK_CONFIG = {"distributed.worker.profile.enabled": False}
-
 #: the marker of a test that asks for ``dask_cluster`` at run time
 #: (``request.getfixturevalue``, e.g. only for its parameter "dask")
 DASK_MARKER = "dask_cluster"
@@ -117,7 +111,11 @@ def dask_cluster(request):
         import dask
         from distributed import LocalCluster
 
-        with dask.config.set(DASK_CONFIG):  # the nannies pass it on to their workers
+        from orchestrator.sweep.executors import LOCAL_CLUSTER_CONFIG
+
+        # as gyrobot's own local cluster: no statistical profiler in the workers (nothing
+        # here reads it; the nannies pass the setting on to their workers)
+        with dask.config.set(LOCAL_CLUSTER_CONFIG):
             _DASK["cluster"] = LocalCluster(n_workers=DASK_WORKERS, threads_per_worker=1,
                                             processes=True, dashboard_address=None)
     return _DASK["cluster"]
