@@ -319,9 +319,9 @@ def plain_log_label(label: str) -> str:
 
 def log_scale(ax, axis: str = "y") -> None:
     """A panel's log axis, its ticks labelled as matplotlib labels them (the same ticks,
-    10⁻³ and 2×10⁻³) but in plain text: matplotlib's labels are mathtext,
-    parsed at 10-15 ms each, about 40 % of a sweep plot's CPU (docs/benchmarks.md, issue 17,
-    eleventh sitting).
+    10⁻³ and 2×10⁻³) but in plain text: matplotlib's labels are mathtext, parsed at
+    10-15 ms each (the Monte Carlo plot of 16 runs: 2.31 -> 1.94 s of CPU;
+    docs/benchmarks.md, issue 17, twelfth sitting).
 
     Parameters
     ----------
