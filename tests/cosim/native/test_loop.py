@@ -93,6 +93,24 @@ def run_both(system):
     return nat, py
 
 
+@pytest.fixture(scope="module")
+def circle_runs(fmu_dir):
+    """``circle_runs(algorithm)`` -> (system, native result, python result) of
+    ``circle(algorithm=algorithm)`` through :func:`run_both` (its checks made once), run
+    once per module: several tests need exactly that run (the loops' equality, the
+    schemes' difference, the reference a decimated or wrapped run differs from or equals)
+    and each run of the 4-FMU loop costs about 0.1-0.2 s of CPU."""
+    done = {}
+
+    def get(algorithm):
+        if algorithm not in done:
+            system = load_system(circle(algorithm=algorithm), fmu_dir=fmu_dir)
+            done[algorithm] = (system, *run_both(system))
+        return done[algorithm]
+
+    return get
+
+
 @contextlib.contextmanager
 def session(system, slaves=None):
     """``initialised`` with the system's Recorder: yields (plan, recorder)."""
@@ -123,10 +141,9 @@ def test_native_loop_is_built_and_loadable():
 # -- 2. bit-identical results ------------------------------------------------------------------
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi", "jacobi-libcosim"])
-def test_circle_bit_identical(fmu_dir, algorithm):
-    system = load_system(circle(algorithm=algorithm), fmu_dir=fmu_dir)
+def test_circle_bit_identical(circle_runs, algorithm):
+    system, nat, py = circle_runs(algorithm)  # run_both: the two loops, bit for bit
     assert system.n_steps == 240 and system.record_every == 10
-    nat, py = run_both(system)
     assert nat.ok, nat.message
     df = nat.dataframe
     assert len(df) == 25 and df["time"].iloc[-1] == 0.24
@@ -134,25 +151,24 @@ def test_circle_bit_identical(fmu_dir, algorithm):
     assert np.isfinite(df.drop(columns="controller.singular_steps").to_numpy()).all()
 
 
-def test_algorithms_differ(fmu_dir):
+def test_algorithms_differ(circle_runs):
     """The comparison above can fail: the three schemes give different bits."""
-    frames = {a: run_system(load_system(circle(algorithm=a), fmu_dir=fmu_dir)).dataframe
-              for a in ("gauss-seidel", "jacobi", "jacobi-libcosim")}
+    frames = {a: circle_runs(a)[1].dataframe for a in ("gauss-seidel", "jacobi",
+                                                        "jacobi-libcosim")}
     gs, jac, lib = (frames[a]["robot.x"].to_numpy() for a in frames)
     assert not np.array_equal(gs, jac) and not np.array_equal(jac, lib)
 
 
-def test_recorded_only_outputs_with_the_integer_singular_steps(fmu_dir):
+def test_recorded_only_outputs_with_the_integer_singular_steps(circle_runs):
     """controller.* is recorded and mostly connected to nothing: e_x ... and the Integer
     singular_steps are read by pull_recorded only on recorded steps."""
-    system = load_system(circle(), fmu_dir=fmu_dir)
+    system, nat, _ = circle_runs("gauss-seidel")  # run_both: the loops agree
     with session(system) as (p, rec):
         c = p.names.index("controller")
         assert p.slave_plans[c].has_recorded
         assert "controller.singular_steps" in rec.int_names
         nat_calls = p.slaves[c].native_calls()
         assert nat_calls is not None and len(nat_calls["pull_recorded"]) == 2  # Real, Integer
-    nat, _ = run_both(system)
     assert nat.dataframe["controller.singular_steps"].dtype == np.int32
 
 
@@ -160,7 +176,7 @@ DECIMATED = {"gyroscope": 4, "robot": 2, "controller": 3}  # 240 steps; a row ev
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi", "jacobi-libcosim"])
-def test_decimation_bit_identical(fmu_dir, algorithm):
+def test_decimation_bit_identical(fmu_dir, circle_runs, algorithm):
     system = load_system(circle(algorithm=algorithm, multiples=DECIMATED), fmu_dir=fmu_dir)
     assert {n: c.step_multiple for n, c in system.components.items()} == \
         {"reference": 1, **DECIMATED}
@@ -173,7 +189,7 @@ def test_decimation_bit_identical(fmu_dir, algorithm):
     nat, _ = run_both(system)
     assert nat.ok, nat.message
     # the decimation took effect: it changes the trajectory
-    plain = run_system(load_system(circle(algorithm=algorithm), fmu_dir=fmu_dir))
+    plain = circle_runs(algorithm)[1]
     assert not np.array_equal(plain.dataframe["robot.x"], nat.dataframe["robot.x"])
 
 
@@ -262,10 +278,11 @@ def test_integer_and_boolean_channels_bit_identical(fixture_fmu, parity2_fmu, al
     assert df["q.n_out"].nunique() > 5
 
 
-def test_jacobi_feedthrough_refresh(fmu_dir):
+def test_jacobi_feedthrough_refresh(fmu_dir, circle_runs):
     """Jacobi refreshes the feedthrough controller at the end of every step (p.refresh):
-    the compiled plan carries it; jacobi-libcosim has no refresh."""
-    system = load_system(circle(algorithm="jacobi"), fmu_dir=fmu_dir)
+    the compiled plan carries it, and runs it bit for bit as the Python loop (run_both,
+    in circle_runs); jacobi-libcosim has no refresh."""
+    system = circle_runs("jacobi")[0]
     with session(system) as (p, rec):
         assert [p.names[i] for i in p.refresh] == ["controller"]
         assert not any(p.pre.values())
@@ -274,7 +291,6 @@ def test_jacobi_feedthrough_refresh(fmu_dir):
         assert loop.c.refresh[0].index == p.names.index("controller")
     with session(load_system(circle(algorithm="jacobi-libcosim"), fmu_dir=fmu_dir)) as (p, rec):
         assert p.refresh == []
-    run_both(system)
 
 
 # -- 3. failures ---------------------------------------------------------------------------------
@@ -453,11 +469,10 @@ def test_gyrobot_native_env(fixture_fmu, monkeypatch, value, loop):
     assert run_system(system, native=True).metadata["loop"] == "native"
 
 
-def test_wrapped_do_step_runs_the_python_loop(fmu_dir, monkeypatch):
+def test_wrapped_do_step_runs_the_python_loop(circle_runs, monkeypatch):
     """A do_step replaced after bind() (a profiler, fault injection) must be called: the
     native loop would bypass it, so the Python loop runs (and calls it every step)."""
-    system = load_system(circle(), fmu_dir=fmu_dir)
-    reference = run_system(system)
+    system, reference, _ = circle_runs("gauss-seidel")
     assert reference.metadata["loop"] == "native"
     calls = []
     original = FMUSlave.bind
