@@ -4,6 +4,7 @@ does not vanish for a wrong law (so the checks can fail)."""
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 from pathlib import Path
 
@@ -17,6 +18,9 @@ def derivation():
     spec = importlib.util.spec_from_file_location("dfl_derivation", SCRIPT)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
+    # its checks run once per module (their sympy reductions are about 1 s of CPU): main(),
+    # which runs them again through the module's checks(), gets the same results
+    module.checks = functools.cache(module.checks)
     return module
 
 
