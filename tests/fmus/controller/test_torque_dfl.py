@@ -152,13 +152,19 @@ def test_gains3_start_and_exact_step_of_a():
 
 
 # == the continuous-time loop against the designed poles ========================================
-def third_order(z0, poles, t):
+def third_order(z0s, poles, t):
     """z(t) of z''' + k_2 z'' + k_1 z' + k_0 z = 0 from (z, z', z'')(0) (companion matrix
-    exponential: repeated poles included)."""
+    exponential: repeated poles included), one row per start in ``z0s`` (the channels
+    share the poles: one matrix exponential per time serves them all)."""
     p1, p2, p3 = poles
     k2, k1, k0 = -(p1 + p2 + p3), p1 * p2 + p1 * p3 + p2 * p3, -p1 * p2 * p3
     A = np.array([[0, 1, 0], [0, 0, 1], [-k0, -k1, -k2]], float)
-    return np.array([(expm(A * u) @ z0)[0] for u in t])
+    out = np.empty((len(z0s), len(t)))
+    for j, u in enumerate(t):
+        E = expm(A * u)
+        for i, z0 in enumerate(z0s):
+            out[i, j] = (E @ z0)[0]
+    return out
 
 
 def initial_error(shape, chaos, alpha, pose0, vw0, a0, gyro0=(1.0, -1.0)):
@@ -198,9 +204,10 @@ def test_world_frame_error_decays_at_the_designed_poles(law, shape, poles, horiz
                                             a0, t)
     assert vmin > 0.3
     z0 = initial_error(shape, chaos, alpha, pose0, (v0, w0), a0)
+    analytics = third_order(z0, poles, t)
     for i in range(2):
         err = target[i] - y[i]
-        analytic = third_order(z0[i], poles, t)
+        analytic = analytics[i]
         scale = np.max(np.abs(analytic))
         dev = np.max(np.abs(err - analytic)) / scale
         print(f"{law} {shape} {poles}: channel {i + 1} max|z| {scale:.3g}, deviation "
