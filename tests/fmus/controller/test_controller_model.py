@@ -276,9 +276,10 @@ def test_regularise_does_not_hide_nan():
     assert math.isnan(value)
 
 
-def _numerator_at(law, inp, ext, par):
-    """sympy: the law's divided command times its denominator, evaluated at the singular
-    point (a polynomial there), i.e. what the regularised law must divide by +-eps."""
+@cache  # a function of the law only: cancelled once, for each singular point of the law
+def _numerator(law):
+    """sympy: the law's divided command times its denominator (a polynomial at the
+    singular points)."""
     u, _ = derived_law(law)
     if law == "fl":
         expr, denom = u[1], EXT                         # omega = N / xi
@@ -286,7 +287,13 @@ def _numerator_at(law, inp, ext, par):
         expr, denom = u[0], EXT                         # v = N / eta
     else:
         expr, denom = (u[0] + u[1]) / (SM * SR), sp.cos(S["theta"])  # v' = N / cos th
-    numerator = sp.cancel(sp.together(expr * denom))
+    return sp.cancel(sp.together(expr * denom))
+
+
+def _numerator_at(law, inp, ext, par):
+    """:func:`_numerator` evaluated at the singular point, i.e. what the regularised law
+    must divide by +-eps."""
+    numerator = _numerator(law)
     values = {**{S[n]: inp[n] for n in model.INPUTS}, EXT: ext, KD: par["k_d"],
               KP: par["k_p"], ALPHA: par["alpha"], SM: par["m"], SI: par["I"],
               SB: par["b"], SR: par["r"]}
