@@ -66,6 +66,13 @@ def fmu(built_fmu):
     return path
 
 
+@pytest.fixture(scope="module")
+def unzipped(fmu, tmp_path_factory):
+    """The FMU extracted once for the module's fmpy.simulate_fmu runs (given a file, fmpy
+    extracts it again for every run: about 25 ms of CPU each, 2026-12-17)."""
+    return fmpy.extract(fmu, unzipdir=str(tmp_path_factory.mktemp("reference_fmu")))
+
+
 def test_fmu_validates_and_declares_the_interface(fmu):
     md = fmpy.read_model_description(fmu)
     declared = {v.name: v for v in md.modelVariables}
@@ -84,9 +91,9 @@ OUTPUTS = list(model.OUTPUTS)
 
 
 @pytest.mark.parametrize("shape,pname", CASES)
-def test_fmu_equals_model_on_output_grid(fmu, shape, pname):
+def test_fmu_equals_model_on_output_grid(unzipped, shape, pname):
     start = 3.0 if pname == "scaled" else 0.0
-    res = fmpy.simulate_fmu(fmu, start_time=start, stop_time=start + 20.0,
+    res = fmpy.simulate_fmu(unzipped, start_time=start, stop_time=start + 20.0,
                             output_interval=0.05, start_values=params(pname, shape),
                             output=OUTPUTS)
     assert len(res) == 401 and res["time"][0] == start
@@ -103,8 +110,8 @@ def test_fmu_equals_model_on_output_grid(fmu, shape, pname):
     assert np.abs(np.diff(res["theta_r"])).max() <= 1.05 * np.abs(res["omega_r"]).max() * 0.05
 
 
-def test_fmu_lemniscate_heading_continuous_over_50_s(fmu):
-    res = fmpy.simulate_fmu(fmu, stop_time=50.0, output_interval=0.01,
+def test_fmu_lemniscate_heading_continuous_over_50_s(unzipped):
+    res = fmpy.simulate_fmu(unzipped, stop_time=50.0, output_interval=0.01,
                             start_values={"shape": "lemniscate"}, output=["theta_r", "omega_r"])
     jumps = np.abs(np.diff(res["theta_r"]))
     assert jumps.max() <= 1.05 * np.abs(res["omega_r"]).max() * 0.01
@@ -116,7 +123,7 @@ def test_fmu_lemniscate_heading_continuous_over_50_s(fmu):
      "(allowed: " + ", ".join(repr(shape) for shape in model.SHAPES) + ")"),
     ({"amplitude": 0.0}, "amplitude=0.0", "(must be finite and > 0)"),
 ])
-def test_fmu_bad_parameter_is_rejected_at_initialisation(fmu, start_values, named, allowed):
+def test_fmu_bad_parameter_is_rejected_at_initialisation(unzipped, start_values, named, allowed):
     """fmi2ExitInitializationMode returns fmi2OK after logging the rejection at error level;
     the first fmi2DoStep returns fmi2Discard, so fmpy stops there (start point only)."""
     calls, messages = [], []
@@ -124,7 +131,7 @@ def test_fmu_bad_parameter_is_rejected_at_initialisation(fmu, start_values, name
     def logger(env, instance, status, category, message):
         messages.append((status, message.decode()))
 
-    res = fmpy.simulate_fmu(fmu, stop_time=1.0, start_values=start_values, logger=logger,
+    res = fmpy.simulate_fmu(unzipped, stop_time=1.0, start_values=start_values, logger=logger,
                             debug_logging=True, fmi_call_logger=calls.append)
     called = [c.split("(", 1)[0] + " -> " + c.rsplit(" -> ", 1)[1] for c in calls
               if c.startswith(("fmi2ExitInitializationMode", "fmi2DoStep"))]
@@ -136,7 +143,7 @@ def test_fmu_bad_parameter_is_rejected_at_initialisation(fmu, start_values, name
     assert np.isfinite(np.array(res.tolist(), dtype=float)).all()
 
 
-def test_fmu_overflow_is_a_discarded_step_never_inf(fmu):
+def test_fmu_overflow_is_a_discarded_step_never_inf(unzipped):
     """line at speed 1e308: x_r overflows at t = 2 s; doStep returns fmi2Discard with a
     logged reason and the outputs keep their last finite values."""
     messages = []
@@ -144,7 +151,7 @@ def test_fmu_overflow_is_a_discarded_step_never_inf(fmu):
     def logger(env, instance, status, category, message):
         messages.append(message.decode())
 
-    res = fmpy.simulate_fmu(fmu, stop_time=3.0, output_interval=1.0,
+    res = fmpy.simulate_fmu(unzipped, stop_time=3.0, output_interval=1.0,
                             start_values={"shape": "line", "speed": 1e308},
                             logger=logger, debug_logging=True, output=["x_r", "v_r"])
     assert res["x_r"][1] == 1e308
