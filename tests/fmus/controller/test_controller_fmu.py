@@ -38,6 +38,8 @@ def fmu_file(built_fmu):
 
 @pytest.fixture(scope="module")
 def fmu_unzipped(fmu_file, tmp_path_factory):
+    """The FMU extracted once for the module (fmpy.simulate_fmu given the .fmu file
+    extracts it again for every run: about 25 ms of CPU each, 2026-12-17)."""
     return extract(fmu_file, str(tmp_path_factory.mktemp("controller_fmu")))
 
 
@@ -191,13 +193,13 @@ def test_fmu_refuses_a_non_finite_step_and_keeps_finite_outputs(fmu_file, fmu_un
     ("torque_fl", {"r": -0.1}, "r=-0.1 is not allowed: it must be finite and > 0"),
     ("fl", {"eps": 0.0}, "eps=0.0 is not allowed: it must be finite and > 0"),
 ])
-def test_fmu_initialisation_accepts_or_refuses(fmu_file, law, values, refused):
+def test_fmu_initialisation_accepts_or_refuses(fmu_unzipped, law, values, refused):
     calls, messages = [], []
 
     def logger(env, instance, status, category, message):
         messages.append((status, message.decode()))
 
-    res = fmpy.simulate_fmu(fmu_file, stop_time=0.005, output_interval=1e-3,
+    res = fmpy.simulate_fmu(fmu_unzipped, stop_time=0.005, output_interval=1e-3,
                             start_values={"law": law, **values}, output=list(model.OUTPUTS),
                             logger=logger, debug_logging=True, fmi_call_logger=calls.append)
     called = [c.split("(", 1)[0] + " -> " + c.rsplit(" -> ", 1)[1] for c in calls
