@@ -229,11 +229,14 @@ def cosim(fmu_dir, built_fmu):
 
 def test_fmu_converges_to_the_continuous_loop_at_first_order(cosim):
     errs = []
+    # every step records on the same 0.02 s grid: one continuous-time loop serves all three
+    t = cosim(STEPS[0])["time"].to_numpy()
+    ref = dfl_chaos_circle(POLE, ALPHA, t)
     for h in STEPS:
         df = cosim(h)
-        t = df["time"].to_numpy()
+        assert np.array_equal(df["time"].to_numpy(), t)
         pose = df[["robot.x", "robot.y", "robot.theta"]].to_numpy()
-        errs.append(np.abs(pose - dfl_chaos_circle(POLE, ALPHA, t)).max())
+        errs.append(np.abs(pose - ref).max())
     orders = [np.log2(a / b) for a, b in zip(errs, errs[1:], strict=False)]
     print(f"dfl_chaos circle, pole {POLE}: max pose error {errs} at h = {STEPS}, "
           f"orders {orders}")
