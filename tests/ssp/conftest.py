@@ -1,5 +1,6 @@
 """Shared by the SSP tests (tests/ssp/test_write.py, test_read.py, test_roundtrip.py): the
-circle experiment shortened, exported once per module, and the SSD's namespaces."""
+circle experiment shortened, exported once per session (the modules only read the archive;
+_edited edits a copy), and the SSD's namespaces."""
 
 from __future__ import annotations
 
@@ -23,12 +24,13 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
 SHORT = {"simulation.stop": 0.05}
 
 
-@pytest.fixture(scope="module")
+# session-wide: five modules use the same export (about 0.1 s of CPU each, 2026-12-17)
+@pytest.fixture(scope="session")
 def circle(fmu_dir):
     return load_system(CIRCLE, overrides=SHORT, fmu_dir=fmu_dir)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def circle_ssp(circle, tmp_path_factory):
     return export_ssp(circle, tmp_path_factory.mktemp("ssp") / "circle.ssp")
 
