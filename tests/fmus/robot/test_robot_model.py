@@ -143,9 +143,13 @@ def test_constraint_residual_detects_euler_drift(v, w, theta, h):
 
 
 @functools.lru_cache(maxsize=1)
-def _clothoid_series_sympy(order=10):
+def _clothoid_series_sympy(order=9):
     """Series in h of the exact chord residual (dx sin th_m - dy cos th_m)/h of the motion
-    v(u) = v_m + a u, theta(u) - th_m = w_m u + alpha/2 (u^2 - h^2/4), u in [-h/2, h/2]."""
+    v(u) = v_m + a u, theta(u) - th_m = w_m u + alpha/2 (u^2 - h^2/4), u in [-h/2, h/2].
+
+    The eps^k coefficient needs the integrand's series through eps^k: ``order`` 9 (terms
+    below eps^9) gives c2 ... c8, all the tests use (order 10 gave the same four and a
+    c10 that was always 0, for 0.3 s more of sympy, 2026-12-17)."""
     u, h, vm, a, wm, al, eps = sp.symbols("u h v_m a w_m alpha eps", real=True)
     phi = wm * u + al / 2 * (u**2 - h**2 / 4)
     f = ((vm + a * u) * sp.sin(phi)).subs({u: eps * u, h: eps * h})
