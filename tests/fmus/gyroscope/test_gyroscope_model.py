@@ -7,7 +7,6 @@ a periodic orbit.
 """
 
 import math
-import time
 
 import mpmath
 import numpy as np
@@ -158,11 +157,22 @@ def test_model_against_solve_ivp(over, t0, h, tol, n, bound_loose, bound_tight):
     assert tight < bound_tight
 
 
-def test_ten_second_run_is_cheap():
-    p = model.params()
-    start = time.process_time()
-    step_model(p, 0.0, 1e-3, 10_000, D["theta_start"], D["theta_dot_start"])
-    assert time.process_time() - start < 2.0  # measured 0.06 s
+def test_a_ten_second_run_is_one_inner_step_per_communication_step(monkeypatch):
+    """What a 10 s run at h = 1 ms costs, counted in evaluations of eq 2 (its seconds are
+    measured by benchmarks/bench_fmi_cost.py, not here): at the default tolerance each
+    communication step is ONE accepted Dormand-Prince step, none rejected: 7 evaluations
+    (the first stage, unknown to ``advance`` here, and stages 2-7) and the outputs' one
+    (theta'' at t + h; jerk reuses it), 8 a step, and 1 for the outputs at t0."""
+    calls = [0]
+    acceleration = model.acceleration
+
+    def counted(*args):
+        calls[0] += 1
+        return acceleration(*args)
+
+    monkeypatch.setattr(model, "acceleration", counted)
+    step_model(model.params(), 0.0, 1e-3, 10_000, D["theta_start"], D["theta_dot_start"])
+    assert calls[0] == 8 * 10_000 + 1
 
 
 def test_zero_step_is_identity_and_negative_step_is_refused():
