@@ -19,18 +19,21 @@ from pathlib import Path, PurePosixPath
 from orchestrator.errors import FMUArchiveError
 from orchestrator.system.modelinfo import ModelInfo, read_model_info
 
-#: (FMU path, sha256 of its bytes, what) -> the result of :func:`read_model` or
+#: (FMU path or None, sha256 of its bytes, what) -> the result of :func:`read_model` or
 #: :func:`fmpy_problems`: each is a function of the file's content, computed once per
-#: process (fmpy's validation of one FMU takes about 0.25 s)
-_BY_CONTENT: dict[tuple[str, str, str], object] = {}
+#: process (fmpy's validation of one FMU takes about 0.25 s); read_model's result names
+#: the file, so it is kept per path too, fmpy's problems are not (the same FMU extracted
+#: from an SSP archive into a new folder at each load is validated once)
+_BY_CONTENT: dict[tuple[str | None, str, str], object] = {}
 
 
-def _by_content(path, what: str, compute):
-    """``compute()`` once per content of the file ``path`` (not cached if unreadable)."""
+def _by_content(path, what: str, compute, per_path: bool = True):
+    """``compute()`` once per content of the file ``path`` (and per path, if
+    ``per_path``); not cached if the file is unreadable."""
     from orchestrator.system.provenance import fmu_sha256
 
     try:
-        key = (str(Path(path).resolve()), fmu_sha256(path), what)
+        key = (str(Path(path).resolve()) if per_path else None, fmu_sha256(path), what)
     except OSError:
         return compute()
     if key not in _BY_CONTENT:
@@ -350,4 +353,4 @@ def fmpy_problems(path) -> list[str]:
         except Exception as exc:  # pragma: no cover - fmpy reports problems as a list
             return [str(exc)]
 
-    return list(_by_content(path, "fmpy", validate))
+    return list(_by_content(path, "fmpy", validate, per_path=False))

@@ -132,3 +132,29 @@ def test_safe_extract_refuses_before_writing_anything(tmp_path, entries):
     with pytest.raises(FMUArchiveError, match="path traversal"):
         safe_extract(fmu, out)
     assert list(out.iterdir()) == [] and not (tmp_path / "evil.txt").exists()
+
+
+def test_fmpy_validation_runs_once_per_content_and_read_model_once_per_path(tmp_path,
+                                                                           monkeypatch):
+    """fmpy's problems are a function of the archive's bytes: the same FMU at another path
+    (extracted again from an SSP archive at each load) is not validated again, and a file
+    with other bytes is; read_model's result names its file, so it is read per path."""
+    import fmpy.validation
+
+    from orchestrator.system.fmufile import fmpy_problems
+
+    seen = []
+    monkeypatch.setattr(fmpy.validation, "validate_fmu",
+                        lambda path: seen.append(path) or [f"problem of {len(seen)}"])
+    one = archive(tmp_path / "one.fmu", {"modelDescription.xml": MD.format("1.0")})
+    (tmp_path / "copy").mkdir()
+    copy = tmp_path / "copy" / "one.fmu"
+    copy.write_bytes(one.read_bytes())
+    other = archive(tmp_path / "other.fmu", {"modelDescription.xml": MD.format("1.0"),
+                                             "resources/x.txt": "x"})
+    assert fmpy_problems(one) == ["problem of 1"]
+    assert fmpy_problems(copy) == ["problem of 1"]  # the same bytes: not validated again
+    assert fmpy_problems(other) == ["problem of 2"]
+    assert seen == [str(one), str(other)]
+    # read_model: per path (its message names the file it read)
+    assert str(one) in read_model(one)[1] and str(copy) in read_model(copy)[1]
