@@ -405,8 +405,14 @@ def _dask_task(fn, *task):
 #: the Dask settings of the local cluster gyrobot starts (not of a ``--scheduler`` one):
 #: no statistical profiler in its workers (by default each samples the stack of its running
 #: task every 10 ms and folds the samples into a tree every second, for the dashboard,
-#: which this cluster does not have)
-LOCAL_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False}
+#: which this cluster does not have); the event loops' "tick" every second instead of every
+#: 20 ms (a diagnostic only: it times the loop's responsiveness for the dashboard and a
+#: log line when a loop was blocked for over 3 s, which it still detects; at 50 Hz in the
+#: scheduler, each nanny and each worker it cost 0.12 s of CPU per second of an idle
+#: two-worker cluster, 0.05 s at 1 s; sweep_alpha on 2 workers: 39.1, 44.3, 30.0 ->
+#: 31.8, 34.3, 24.7 s of CPU, 2026-12-17, load 3-7)
+LOCAL_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False,
+                        "distributed.admin.tick.interval": "1s"}
 
 
 class DaskExecutor(Executor):

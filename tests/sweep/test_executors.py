@@ -117,17 +117,20 @@ def test_workers_of_both_parallel_executors_record_signals():
         callbacks = ex._client.run(_periodic_callbacks)
     assert list(handlers.values()) == [_record]
     assert in_task == {0: _record, 1: _record}
-    # the local cluster's workers run without Dask's statistical profiler
-    # (executors.LOCAL_CLUSTER_CONFIG): no "profile" callbacks, the setting False in them
-    [(names, enabled)] = callbacks.values()
+    # the local cluster's workers run without Dask's statistical profiler and tick every
+    # second (executors.LOCAL_CLUSTER_CONFIG): no "profile" callbacks, the setting False
+    # in them; their "tick" callback every 1000 ms (Dask's default: 20)
+    [(names, enabled, tick_ms)] = callbacks.values()
     assert enabled is False and "tick" in names and not any("profile" in n for n in names)
+    assert tick_ms == 1000
 
 
 def _periodic_callbacks(dask_worker):
     import dask
 
     return sorted(dask_worker.periodic_callbacks), \
-        dask.config.get("distributed.worker.profile.enabled")
+        dask.config.get("distributed.worker.profile.enabled"), \
+        dask_worker.periodic_callbacks["tick"].callback_time
 
 
 def test_a_warmed_up_pool_starts_its_workers_before_the_first_task():
