@@ -19,12 +19,14 @@ from tests.sweep.conftest import dataset, mass_experiment, without_wall
 
 def test_same_seed_same_cases_and_results_on_every_executor(loop_file, tmp_path, dask_cluster):
     # 0.1 s (100 steps, 11 rows stored): the checks are equalities between executors and
-    # with run_system, and six distinct torque energies (three masses, two laws)
-    exp = load_experiment(mass_experiment(loop_file, samples=3, stop=0.1))
+    # with run_system, and four distinct torque energies (two masses, two laws: the mass
+    # matters); two samples, four cases, still two at once on each pool's two workers
+    # (a third sample ran 8 more cases: two per executor and two references)
+    exp = load_experiment(mass_experiment(loop_file, samples=2, stop=0.1))
     serial = run_experiment(exp, out_dir=tmp_path / "serial", executor="serial")
-    procs = run_experiment(load_experiment(mass_experiment(loop_file, samples=3, stop=0.1)),
+    procs = run_experiment(load_experiment(mass_experiment(loop_file, samples=2, stop=0.1)),
                            out_dir=tmp_path / "processes", executor="processes", workers=2)
-    dask = run_experiment(load_experiment(mass_experiment(loop_file, samples=3, stop=0.1)),
+    dask = run_experiment(load_experiment(mass_experiment(loop_file, samples=2, stop=0.1)),
                           out_dir=tmp_path / "dask", executor="dask",
                           scheduler=dask_cluster.scheduler_address)
     assert dask.executor.startswith("dask (tcp://127.0.0.1:") and \
@@ -61,8 +63,8 @@ def test_same_seed_same_cases_and_results_on_every_executor(loop_file, tmp_path,
         tau = fine.dataframe[["controller.tau1", "controller.tau2"]].to_numpy()
         assert s.loc[case.id, "torque_energy_sum"] == pytest.approx((tau ** 2).sum(), rel=1e-12)
         assert s.loc[case.id, "robot.m"] == case.applied["robot.m"]
-    # the mass matters: three masses, three torque energies per law
-    assert s["torque_energy_sum"].nunique() == 6
+    # the mass matters: two masses, two torque energies per law
+    assert len(exp.cases) == 4 and s["torque_energy_sum"].nunique() == 4
 
 
 def test_fmus_are_extracted_once_per_worker(loop_file, monkeypatch):
