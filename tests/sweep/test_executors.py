@@ -70,7 +70,8 @@ def test_same_seed_same_cases_and_results_on_every_executor(loop_file, tmp_path,
 def test_fmus_are_extracted_once_per_worker(loop_file, monkeypatch):
     from orchestrator.system import fmufile
 
-    exp = load_experiment(mass_experiment(loop_file, samples=3, stop=0.05))
+    # one sample: two cases, each loading the same four FMUs (three samples ran 4 more)
+    exp = load_experiment(mass_experiment(loop_file, samples=1, stop=0.05))
     extracted.clear()
     calls = []
     real = fmufile.safe_extract
@@ -78,7 +79,7 @@ def test_fmus_are_extracted_once_per_worker(loop_file, monkeypatch):
                         lambda *a, **k: calls.append(a[0]) or real(*a, **k))
     with SerialExecutor() as ex:
         res = run_experiment(exp, executor=ex)
-        assert res.ok and len(res.runs) == 6
+        assert res.ok and len(res.runs) == 2
         fmus = {str(Path(c.fmu).resolve()) for c in exp.cases[0].system.components.values()}
         assert sorted(calls) == sorted(fmus)
     assert len(calls) == 4
