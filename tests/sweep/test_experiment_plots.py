@@ -22,10 +22,10 @@ PLOTS = ["path", "montecarlo"]
 BLOCKED = ["path", "gyroscope"]
 
 
-def _experiment(loop_file, plots=PLOTS):
+def _experiment(loop_file, plots=PLOTS, samples=2):
     # one metric (energy_integral): montecarlo draws two panels per metric, 0.5 s of CPU
     # each pair, the same code for each
-    data = mass_experiment(loop_file, samples=2, stop=0.1, plots=plots)
+    data = mass_experiment(loop_file, samples=samples, stop=0.1, plots=plots)
     data["metrics"] = {"transient": 0.0, "velocity": data["metrics"]["velocity"]}
     return load_experiment(data)
 
@@ -74,7 +74,11 @@ def test_a_plot_that_cannot_be_written_is_reported_and_the_rest_drawn(loop_file,
     for name, executor in (("serial", "serial"), ("processes", pool)):
         out = tmp_path / name
         (out / "plots" / "path.png").mkdir(parents=True)  # not gyrobot's: never replaced
-        res = run_experiment(_experiment(loop_file, BLOCKED), out_dir=out, executor=executor)
+        # one sample (a case per law, one on each worker): the refusal is the folder's,
+        # whatever the cases (two samples ran 4 more cases)
+        res = run_experiment(_experiment(loop_file, BLOCKED, samples=1), out_dir=out,
+                             executor=executor)
+        assert len(res.summary) == 2
         assert res.ok and len(res.plot_errors) == 1
         assert {p.name for p in res.paths if p.parent.name == "plots"} == {"gyroscope.png"}
         errors[name] = res.plot_errors[0].replace(str(out), "OUT")
