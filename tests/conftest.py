@@ -101,8 +101,10 @@ def dask_cluster(request):
     after the last. Its costs (2026-12-17): about 0.8 s of CPU to start per worker, about
     as much again once a worker imports gyrobot for its first case, and, idle, about
     0.12-0.2 s of CPU per second of wall time (scheduler, nannies and workers keep
-    ticking); a session-long one that idled from acceptance/test_errors.py to the end cost
-    75 s of CPU in a 17-minute loaded run (docs/benchmarks.md, issue 17)."""
+    ticking; 0.05 s since their event loops tick every second, LOCAL_CLUSTER_CONFIG: the
+    whole process tree, this process's scheduler and nannies included, 2026-12-17); a
+    session-long one that idled from acceptance/test_errors.py to the end cost 75 s of
+    CPU in a 17-minute loaded run (docs/benchmarks.md, issue 17)."""
     if not _uses_dask(request.node):
         pytest.fail(f"{request.node.nodeid} asks for dask_cluster at run time: mark it "
                     f"(or its parameter) with pytest.mark.{DASK_MARKER}, so that it runs "
