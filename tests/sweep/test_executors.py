@@ -19,12 +19,14 @@ from tests.sweep.conftest import dataset, mass_experiment, without_wall
 
 def test_same_seed_same_cases_and_results_on_every_executor(loop_file, tmp_path, dask_cluster):
     # 0.1 s (100 steps, 11 rows stored): the checks are equalities between executors and
-    # with run_system, and six distinct torque energies (three masses, two laws)
-    exp = load_experiment(mass_experiment(loop_file, samples=3, stop=0.1))
+    # with run_system, and four distinct torque energies (two masses, two laws: the mass
+    # matters); two samples, four cases, still two at once on each pool's two workers
+    # (a third sample ran 8 more cases: two per executor and two references)
+    exp = load_experiment(mass_experiment(loop_file, samples=2, stop=0.1))
     serial = run_experiment(exp, out_dir=tmp_path / "serial", executor="serial")
-    procs = run_experiment(load_experiment(mass_experiment(loop_file, samples=3, stop=0.1)),
+    procs = run_experiment(load_experiment(mass_experiment(loop_file, samples=2, stop=0.1)),
                            out_dir=tmp_path / "processes", executor="processes", workers=2)
-    dask = run_experiment(load_experiment(mass_experiment(loop_file, samples=3, stop=0.1)),
+    dask = run_experiment(load_experiment(mass_experiment(loop_file, samples=2, stop=0.1)),
                           out_dir=tmp_path / "dask", executor="dask",
                           scheduler=dask_cluster.scheduler_address)
     assert dask.executor.startswith("dask (tcp://127.0.0.1:") and \
@@ -61,14 +63,15 @@ def test_same_seed_same_cases_and_results_on_every_executor(loop_file, tmp_path,
         tau = fine.dataframe[["controller.tau1", "controller.tau2"]].to_numpy()
         assert s.loc[case.id, "torque_energy_sum"] == pytest.approx((tau ** 2).sum(), rel=1e-12)
         assert s.loc[case.id, "robot.m"] == case.applied["robot.m"]
-    # the mass matters: three masses, three torque energies per law
-    assert s["torque_energy_sum"].nunique() == 6
+    # the mass matters: two masses, two torque energies per law
+    assert len(exp.cases) == 4 and s["torque_energy_sum"].nunique() == 4
 
 
 def test_fmus_are_extracted_once_per_worker(loop_file, monkeypatch):
     from orchestrator.system import fmufile
 
-    exp = load_experiment(mass_experiment(loop_file, samples=3, stop=0.05))
+    # one sample: two cases, each loading the same four FMUs (three samples ran 4 more)
+    exp = load_experiment(mass_experiment(loop_file, samples=1, stop=0.05))
     extracted.clear()
     calls = []
     real = fmufile.safe_extract
@@ -76,7 +79,7 @@ def test_fmus_are_extracted_once_per_worker(loop_file, monkeypatch):
                         lambda *a, **k: calls.append(a[0]) or real(*a, **k))
     with SerialExecutor() as ex:
         res = run_experiment(exp, executor=ex)
-        assert res.ok and len(res.runs) == 6
+        assert res.ok and len(res.runs) == 2
         fmus = {str(Path(c.fmu).resolve()) for c in exp.cases[0].system.components.values()}
         assert sorted(calls) == sorted(fmus)
     assert len(calls) == 4
@@ -117,17 +120,20 @@ def test_workers_of_both_parallel_executors_record_signals():
         callbacks = ex._client.run(_periodic_callbacks)
     assert list(handlers.values()) == [_record]
     assert in_task == {0: _record, 1: _record}
-    # the local cluster's workers run without Dask's statistical profiler
-    # (executors.LOCAL_CLUSTER_CONFIG): no "profile" callbacks, the setting False in them
-    [(names, enabled)] = callbacks.values()
+    # the local cluster's workers run without Dask's statistical profiler and tick every
+    # second (executors.LOCAL_CLUSTER_CONFIG): no "profile" callbacks, the setting False
+    # in them; their "tick" callback every 1000 ms (Dask's default: 20)
+    [(names, enabled, tick_ms)] = callbacks.values()
     assert enabled is False and "tick" in names and not any("profile" in n for n in names)
+    assert tick_ms == 1000
 
 
 def _periodic_callbacks(dask_worker):
     import dask
 
     return sorted(dask_worker.periodic_callbacks), \
-        dask.config.get("distributed.worker.profile.enabled")
+        dask.config.get("distributed.worker.profile.enabled"), \
+        dask_worker.periodic_callbacks["tick"].callback_time
 
 
 def test_a_warmed_up_pool_starts_its_workers_before_the_first_task():
