@@ -519,8 +519,8 @@ def test_signal_during_a_sweep(fixture_fmu, tmp_path, signum, expected):
 @pytest.mark.parametrize("executor", ["processes",
                                       pytest.param("dask", marks=pytest.mark.dask_cluster)])
 @pytest.mark.parametrize("signum, expected", [(signal.SIGINT, 130)])  # SIGTERM: serial test
-def test_signal_during_a_parallel_sweep_then_resume(fixture_fmu, tmp_path, signum, expected,
-                                                    executor, request):
+def test_signal_during_a_parallel_sweep_then_resume(fixture_fmu, tmp_path, capsys, signum,
+                                                    expected, executor, request):
     """The default executor (processes, 2 workers) and dask (the session's test cluster,
     ``--scheduler``; that gyrobot's own local cluster's workers ignore Ctrl-C:
     tests/sweep/test_executors.py), Ctrl-C as a terminal sends it (to the whole process
@@ -549,11 +549,11 @@ def test_signal_during_a_parallel_sweep_then_resume(fixture_fmu, tmp_path, signu
     assert 1 <= len(done) < 8, (sorted(done), err)
     for cid in done:  # a finished case's time series is complete: 10 s every 0.5 s
         assert len(pd.read_parquet(out / "cases" / f"{cid}.parquet")) == 21
-    exe = os.path.join(os.path.dirname(sys.executable), "gyrobot")
-    again = subprocess.run([exe, "run", str(path), "--out", str(out), "--executor",
-                            executor, *where, "--resume", "--quiet"],
-                           cwd=tmp_path, capture_output=True, text=True, timeout=300)
-    assert again.returncode == 0, again.stderr
+    # the resume in this process (no signal, no process tree looked at: a console
+    # script's start-up, 0.7-1 s of CPU, saved), on the same executor
+    code, err = cli(capsys, "run", path, "--out", out, "--executor", executor, *where,
+                    "--resume", "--quiet")
+    assert code == 0, err
     summary = pd.read_parquet(out / "summary.parquet")
     assert sorted(summary["case"]) == [f"c{i}" for i in range(8)]
     assert (summary["status"] == "ok").all()
