@@ -85,7 +85,9 @@ def test_a_variable_step_run_comes_back_over_the_pipe_bit_for_bit(built_fmu, map
     c = yaml.safe_load(CLOSED_LOOP.read_text())
     for comp in c["components"].values():
         comp["fmu"] = str(built_fmu(comp["fmu"]))
-    c["simulation"].update(stop=0.03, step=1e-2, step_control={"tolerance": 1e-2})
+    # 0.01 s: the start of the transient, ~400 accepted steps, each a row and a chunk over
+    # the pipe (0.03 s: ~600, 1.6 times the CPU; the equality holds at any horizon)
+    c["simulation"].update(stop=0.01, step=1e-2, step_control={"tolerance": 1e-2})
     c["record"] = {"variables": ["robot.x", "robot.y", "controller.singular_steps"]}
     system = load_system(c)
     assert RowBuffer.of(system) is None  # rows not known in advance
