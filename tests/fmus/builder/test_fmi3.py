@@ -2,7 +2,7 @@
 as the FMI 2.0 FMUs, the FMUs validate, declare the same interface as FMI 2.0, and ship
 their own copy of the runtime under their own module names."""
 
-import subprocess
+import runpy
 import sys
 import zipfile
 from pathlib import Path
@@ -111,13 +111,19 @@ def test_fmi3_has_its_own_folder_and_digest(monkeypatch, tmp_path):
         build_fmu("robot", tmp_path, fmi=4)
 
 
-def test_command_line_builds_only_the_robot(tmp_path):
+def test_command_line_builds_only_the_robot(tmp_path, monkeypatch, capsys):
+    """build_fmus.py run as ``__main__`` in this process (runpy: the script itself, its
+    arguments, its exit status; an interpreter's start and the imports, about 0.5 s of
+    CPU, saved), from another folder."""
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, str(REPO / "build_fmus.py"), "--fmi", "3",
-                           "--only", "robot", "--out", str(out)],
-                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
-    assert proc.returncode == 0, proc.stderr
-    assert "FMI 3.0" in proc.stdout
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys, "argv", [str(REPO / "build_fmus.py"), "--fmi", "3", "--only",
+                                      "robot", "--out", str(out)])
+    with pytest.raises(SystemExit) as done:
+        runpy.run_path(str(REPO / "build_fmus.py"), run_name="__main__")
+    stdout, stderr = capsys.readouterr()
+    assert done.value.code == 0, stderr
+    assert "FMI 3.0" in stdout
     assert sorted(p.name for p in out.iterdir()) == ["Robot.fmu", "Robot.fmu.sha256"]
     assert read_model_description(str(out / "Robot.fmu")).fmiVersion == "3.0"
     assert fmpy_problems(out / "Robot.fmu") == []
