@@ -126,19 +126,12 @@ def test_paper_table1_case_equals_libcosim(case, table1, table1_in_libcosim):
 
 # -- the scheme itself, against closed forms ---------------------------------------------------
 @pytest.fixture(scope="module")
-def chain(tmp_path_factory):
+def chain(fixture_fmu):
     """ramp (RampIntegrator, u = 1, y0 = 5: y(t) = 5 + t) -> gain (k = 2, y = 2u, direct
-    feedthrough) -> integ (RampIntegrator, y(t_{k+1}) = y(t_k) + h u)."""
-    from pythonfmu.builder import FmuBuilder
-
-    from tests.conftest import DEPENDENCIES, FIXTURES, _declare_dependencies
-
-    out = tmp_path_factory.mktemp("chain")
-    fmus = {}
-    for script in ("ramp_integrator.py", "gain.py"):
-        path = Path(FmuBuilder.build_FMU(FIXTURES / script, dest=out / Path(script).stem))
-        _declare_dependencies(path, DEPENDENCIES[script])
-        fmus[script] = str(path)
+    feedthrough) -> integ (RampIntegrator, y(t_{k+1}) = y(t_k) + h u). The session's
+    builds of the two fixtures (tests/conftest.py ``fixture_fmu``: the same build, with
+    their declared dependencies), not two more."""
+    fmus = {script: str(fixture_fmu(script)) for script in ("ramp_integrator.py", "gain.py")}
     return {
         "components": {
             "ramp": {"fmu": fmus["ramp_integrator.py"], "validate": False,
