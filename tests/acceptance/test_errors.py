@@ -417,10 +417,32 @@ def test_control_law_at_its_singularity(built_fmu, tmp_path, capsys, params, cod
 
 # -- SIGINT / SIGTERM during a run and during a sweep (subprocesses) --------------------------
 
-def _gyrobot_until(args, ready: str, cwd, delay=0.1, signum=signal.SIGINT, group=False):
+def _running_child_cpu(pid: int) -> float:
+    """The most CPU [s] (user + system) used by a running (not exited) child of ``pid``."""
+    most = 0.0
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as f:
+            kids = [int(k) for k in f.read().split()]
+    except OSError:
+        return most
+    for kid in kids:
+        try:
+            with open(f"/proc/{kid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if fields[0] != "Z":  # an exited child not reaped yet: a case that has ended
+            most = max(most, (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK"))
+    return most
+
+
+def _gyrobot_until(args, ready: str, cwd, delay=0.1, signum=signal.SIGINT, group=False,
+                   child_cpu=None):
     """Start ``gyrobot ARGS``, wait until ``ready`` shows on its stderr (the progress bar),
-    then ``delay`` s, send ``signum`` (to its whole process group if ``group``, as a
-    terminal's Ctrl-C does); returns (exit code, stderr, seconds to exit)."""
+    then ``delay`` s, and, with ``child_cpu``, until a running child of gyrobot's (a
+    case's supervised child) has used that much CPU [s]; send ``signum`` (to its whole
+    process group if ``group``, as a terminal's Ctrl-C does); returns (exit code, stderr,
+    seconds to exit)."""
     exe = os.path.join(os.path.dirname(sys.executable), "gyrobot")
     proc = subprocess.Popen([exe, *map(str, args)], cwd=cwd, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, start_new_session=group)
@@ -437,6 +459,10 @@ def _gyrobot_until(args, ready: str, cwd, delay=0.1, signum=signal.SIGINT, group
     try:
         assert seen.wait(90), b"".join(chunks).decode()
         time.sleep(delay)
+        end = time.monotonic() + 60
+        while child_cpu is not None and _running_child_cpu(proc.pid) < child_cpu:
+            assert proc.poll() is None and time.monotonic() < end, b"".join(chunks).decode()
+            time.sleep(0.02)
         sent = time.perf_counter()
         if group:
             os.killpg(proc.pid, signum)
@@ -486,8 +512,10 @@ def test_signal_during_a_run(fixture_fmu, tmp_path, signum, expected):
 def test_signal_during_a_sweep(fixture_fmu, tmp_path, signum, expected):
     """A serial sweep of a short case (10 s, 0.3 s of wall: long enough for the progress
     bar, redrawn at most every 0.1 s, to show "1/3"), a long one and a third: signalled
-    during the long one (0.3 s after "1/3": it has started); the short one is complete,
-    the long one kept up to the stop, the third not run."""
+    during the long one, once its child has used 0.2 s of CPU after "1/3" (it is
+    stepping: loading and initialising take less; 0.3 s of wall after "1/3", as before,
+    came before its first step on a loaded machine); the short one is complete, the long
+    one kept up to the stop, the third not run."""
     system = loop(fixture_fmu, stop=2000.0, step=1e-3, record={"interval": 0.1})
     doc = {"name": "sweep", "system": system,
            "cases": [{"name": "short", "set": {"simulation.stop": 10.0}}, {"name": "long"},
@@ -496,8 +524,8 @@ def test_signal_during_a_sweep(fixture_fmu, tmp_path, signum, expected):
     path = dump(tmp_path, doc, "sweep.yaml")
     out = tmp_path / "out"
     code, err, latency = _gyrobot_until(
-        ["run", path, "--out", out, "--executor", "serial"], "1/3", tmp_path, delay=0.3,
-        signum=signum)
+        ["run", path, "--out", out, "--executor", "serial"], "1/3", tmp_path, delay=0.0,
+        signum=signum, child_cpu=0.2)
     name = signal.Signals(signum).name
     assert code == expected, err
     assert latency < 10 and "Traceback" not in err
