@@ -15,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import functools
+import os
 import shutil
 import tempfile
 
@@ -80,6 +81,40 @@ def raw_function(dll, name: str, prototypes: dict):
     return fn
 
 
+#: the packages of the exporters whose FMUs run Python in the host's interpreter, which
+#: each such FMU ships in its ``resources/`` (pythonfmu: FMI 2.0, pythonfmu3: FMI 3.0)
+EXPORTERS = ("pythonfmu", "pythonfmu3")
+
+
+def import_host_exporter(unzip_dir: str) -> None:
+    """Before an FMU that ships an exporter's package (:data:`EXPORTERS`) is loaded in
+    this process: import this environment's copy of that package, if it has one and the
+    package is not imported yet.
+
+    The FMU's slave module imports the package from the first folder of ``sys.path``
+    that has it, and the FMU puts its own ``resources/`` first: imported from there, the
+    FMU's copy (which lacks the exporter's builder binaries) would be what this
+    interpreter's later ``import pythonfmu`` gets, and a ``pythonfmu.FmuBuilder`` would
+    then build FMUs without binaries (seen: benchmarks/bench_fmi_cost.py after a run of
+    gyrobot's FMUs in its process). The FMU then runs on this environment's copy, as in
+    any host that imported the exporter before it. Where the exporter is not installed,
+    the FMU's own copy serves.
+
+    Parameters
+    ----------
+    unzip_dir : str
+        The FMU's extracted folder.
+    """
+    import importlib
+    import sys
+
+    for name in EXPORTERS:
+        if name not in sys.modules and os.path.isdir(os.path.join(unzip_dir, "resources",
+                                                                  name)):
+            with contextlib.suppress(ImportError):
+                importlib.import_module(name)
+
+
 class FMUInstance(FMUState, Slave):
     """What the FMI 2.0 and FMI 3.0 slaves (:class:`FMUSlave`,
     :class:`~orchestrator.cosim.fmi3.FMU3Slave`) share: loading (version check,
@@ -135,6 +170,7 @@ class FMUInstance(FMUState, Slave):
         self._handle = None
         self._key = fmulog.new_sink(self.messages)
         self._state = "loaded"
+        import_host_exporter(self.unzip_dir)
 
     def _raw(self, fname: str):
         """The raw C function ``fname`` of this instance's library (prototyped once)."""
