@@ -40,7 +40,10 @@ from orchestrator.sweep.store import ResultStore, fingerprint
 exp = load_experiment(sys.argv[1], overrides=json.loads(sys.argv[5]))
 out = Path(sys.argv[2])
 prints = {c.id: fingerprint(c, exp.metrics) for c in exp.cases}
-rows = ResultStore(out, "parquet").prepare(prints, True, keep=exp.excluded, retry_failed=False)
+rows = ResultStore(out, "parquet").finished(prints, keep=exp.excluded)  # read only
+if not rows:  # nothing to draw from: a figure of drawing nothing would be printed
+    sys.exit(f"no finished case of {sys.argv[1]} in {out} (with the overrides "
+             f"{sys.argv[5]}): run it there first, with the same --set values")
 res = _result(exp, rows, out, {}, [], [], list(rows), "bench", "bench")
 setup = time.process_time() - t
 t = time.process_time()

@@ -231,18 +231,10 @@ class ResultStore:
         from orchestrator.results.manifest import refuse_foreign
         from orchestrator.results.output import EXPERIMENT_FILES
 
-        finished, drop = {}, []
         keep = set(keep) if resume else set()
-        for path in sorted((self.out / PARTS).glob("*.parquet")):
-            cid = path.stem
-            if cid in keep:
-                continue
-            row = self._read_part(path, fingerprints.get(cid), retry_failed) \
-                if resume else None
-            if row is None:
-                drop.append(cid)
-            else:
-                finished[cid] = row
+        finished = self.finished(fingerprints, keep, retry_failed) if resume else {}
+        drop = [path.stem for path in sorted((self.out / PARTS).glob("*.parquet"))
+                if path.stem not in keep and path.stem not in finished]
         pending = [cid for cid in fingerprints if cid not in finished and cid not in keep]
         refuse_foreign(self.manifest, [*(self.out / n for n in EXPERIMENT_FILES),
                                        *(p for cid in pending for p in self.targets(cid))])
@@ -255,6 +247,29 @@ class ResultStore:
                 self._remove(folder / PART_FILE)
         for tmp in self.manifest.leftovers():  # what a killed run left half-written
             self._remove(tmp)
+        return finished
+
+    def finished(self, fingerprints: dict[str, str], keep=(),
+                 retry_failed: bool = False) -> dict[str, dict]:
+        """The finished cases stored here, as :meth:`prepare` with ``resume`` keeps them,
+        read only: nothing is removed (e.g. to draw a stored result's plots again).
+
+        Parameters
+        ----------
+        fingerprints, keep, retry_failed
+            As for :meth:`prepare`.
+
+        Returns
+        -------
+        dict of str to dict
+            Case id -> summary row of each finished case (not in ``keep``).
+        """
+        keep, finished = set(keep), {}
+        for path in sorted((self.out / PARTS).glob("*.parquet")):
+            if path.stem not in keep:
+                row = self._read_part(path, fingerprints.get(path.stem), retry_failed)
+                if row is not None:
+                    finished[path.stem] = row
         return finished
 
     def _read_part(self, path: Path, expected: str | None,

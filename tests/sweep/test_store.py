@@ -165,6 +165,22 @@ def test_resume_drops_changed_and_unknown_cases(tmp_path):
     assert not any((tmp_path / "timeseries").iterdir())
 
 
+def test_finished_reads_what_resume_keeps_and_removes_nothing(tmp_path):
+    """ResultStore.finished: the rows prepare(resume=True) keeps, with nothing dropped
+    (benchmarks/bench_plot_cpu.py reads a user's stored result with it: a changed case
+    there must stay, where --resume would remove it)."""
+    store = _two_cases(tmp_path)
+    files = sorted(p for p in tmp_path.rglob("*") if p.is_file())
+    assert store.finished({"c1": "fp-c1-changed", "c2": "fp-c2"}) == \
+        {"c2": {"case": "c2", "status": "ok", "energy_sum": 1.25, "n_samples": 3}}
+    assert store.finished({"c1": "fp-c1", "c2": "fp-c2"}, keep=["c1"]) == \
+        {"c2": {"case": "c2", "status": "ok", "energy_sum": 1.25, "n_samples": 3}}
+    assert sorted(p for p in tmp_path.rglob("*") if p.is_file()) == files
+    assert store.prepare({"c1": "fp-c1-changed", "c2": "fp-c2"}, resume=True) == \
+        store.finished({"c2": "fp-c2"})  # the same rows; prepare then drops c1's files
+    assert not store.part_path("c1").exists()
+
+
 def test_no_resume_drops_every_stored_case(tmp_path):
     store = _two_cases(tmp_path)
     assert store.prepare({"c1": "fp-c1", "c2": "fp-c2"}, resume=False) == {}
