@@ -18,12 +18,17 @@ BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 @pytest.fixture(scope="module")
 def bench():
+    """The benchmark as a module; afterwards this process's ``sys.path`` and modules are
+    as before (the script puts the benchmarks' folder on ``sys.path`` and imports
+    bench_startup from there)."""
+    path = list(sys.path)
     spec = importlib.util.spec_from_file_location("_bench_instructions",
                                                   BENCHMARKS / "bench_instructions.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     yield module
-    sys.modules.pop("bench_startup", None)  # imported by it from the benchmarks' folder
+    sys.path[:] = path
+    sys.modules.pop("bench_startup", None)
 
 
 def _write(folder: Path, name: str, pid: int, cmd: str, total: int, part=1):

@@ -15,8 +15,10 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import functools
+import importlib
 import os
 import shutil
+import sys
 import tempfile
 
 import numpy as np
@@ -105,9 +107,6 @@ def import_host_exporter(unzip_dir: str) -> None:
     unzip_dir : str
         The FMU's extracted folder.
     """
-    import importlib
-    import sys
-
     for name in EXPORTERS:
         if name not in sys.modules and os.path.isdir(os.path.join(unzip_dir, "resources",
                                                                   name)):
