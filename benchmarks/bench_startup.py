@@ -15,7 +15,9 @@ median wall time and the
 median CPU time (user + system) are printed: ``cpu``, of the process and the children it
 waited for (not the forkserver of a sweep's pool, nor its workers), and ``tree cpu``, of
 the whole process tree (this script makes itself the subreaper of the descendants a
-process leaves behind, and waits for them). With
+process leaves behind, and waits for them); and ``report shown``, when the first line
+reached stdout (the process runs as a user runs it, without ``-q``: its report, the
+table, which gyrobot prints before it draws the plots). With
 several ``--gyrobot LABEL=PATH`` (e.g. the executable of a checkout of an earlier commit),
 the runs alternate between them in one sitting and each is given as a ratio to the first.
 
@@ -41,6 +43,7 @@ import os
 import statistics
 import subprocess
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -99,22 +102,34 @@ def _cpu(t) -> float:
     return t.children_user + t.children_system
 
 
-def run_once(exe: str, args: list[str], out: Path) -> tuple[float, float, float]:
-    """``(wall, cpu, tree cpu)`` [s] of one ``exe args --out out --overwrite -q`` process:
-    its CPU time with that of the children it waited for, and the CPU time of its whole
-    tree (with the sweep's forkserver and workers, when this process is a subreaper)."""
+def run_once(exe: str, args: list[str], out: Path) -> tuple[float, float, float, float]:
+    """``(wall, cpu, tree cpu, shown)`` [s] of one ``exe args --out out --overwrite``
+    process, run as a user runs it (not ``-q``): its CPU time with that of the children it
+    waited for, the CPU time of its whole tree (with the sweep's forkserver and workers,
+    when this process is a subreaper), and ``shown``, when its first line reached stdout
+    (the run's report: a gyrobot that prints it before drawing the plots shows it before
+    it ends)."""
     before = os.times()
     t = time.perf_counter()
-    done = subprocess.run([exe, *args, "--out", str(out), "--overwrite", "-q"],
-                          capture_output=True, text=True, cwd=out.parent, env=ENV)  # not a checkout
+    proc = subprocess.Popen([exe, *args, "--out", str(out), "--overwrite"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=out.parent, env=ENV)  # not a checkout
+    errors = []  # the progress bar and the phase lines, read meanwhile (never blocks it)
+    drain = threading.Thread(target=lambda: errors.append(proc.stderr.read()))
+    drain.start()
+    proc.stdout.readline()
+    shown = time.perf_counter() - t
+    proc.stdout.read()
+    proc.wait()
+    drain.join()
     wall = time.perf_counter() - t
     after = os.times()
     reap_orphans()
     tree = os.times()
-    if done.returncode != 0:
-        raise SystemExit(f"{exe} {' '.join(args)} failed ({done.returncode}):\n"
-                         f"{done.stderr[-2000:]}")
-    return wall, _cpu(after) - _cpu(before), _cpu(tree) - _cpu(before)
+    if proc.returncode != 0:
+        raise SystemExit(f"{exe} {' '.join(args)} failed ({proc.returncode}):\n"
+                         f"{errors[0][-2000:]}")
+    return wall, _cpu(after) - _cpu(before), _cpu(tree) - _cpu(before), shown
 
 
 def main(argv=None) -> None:
@@ -145,11 +160,13 @@ def main(argv=None) -> None:
                     times[label].append(run_once(exe, job_args(exe, job), Path(tmp) / label))
             first = None
             for label, runs in times.items():
-                wall, cpu, tree = (statistics.median(r[k] for r in runs) for k in range(3))
-                first = first or (wall, cpu, tree)
+                wall, cpu, tree, shown = (statistics.median(r[k] for r in runs)
+                                          for k in range(4))
+                first = first or (wall, cpu, tree, shown)
                 print(f"{job:8s} {label:10s} wall {wall:6.2f} s  cpu {cpu:6.2f} s  "
-                      f"tree cpu {tree:6.2f} s  (x{wall / first[0]:.2f} wall, "
-                      f"x{cpu / first[1]:.2f} cpu, x{tree / first[2]:.2f} tree cpu; "
+                      f"tree cpu {tree:6.2f} s  report shown {shown:6.2f} s  "
+                      f"(x{wall / first[0]:.2f} wall, x{cpu / first[1]:.2f} cpu, "
+                      f"x{tree / first[2]:.2f} tree cpu, x{shown / first[3]:.2f} shown; "
                       f"{args.repeat} runs, median)")
     print(f"load average {os.getloadavg()[0]:.2f} at end")
 

@@ -231,12 +231,30 @@ def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", worker
     except GyrobotError as exc:  # nothing run, nothing written
         err(f"error: {exc}")
         sys.exit(exc.exit_code)
+    reported = []
+
+    def report(res):  # once the summary is written, before the plots are drawn
+        if requested() is not None or reported:  # interrupted: said below, not a table
+            return
+        reported.append(res)
+        failed = res.summary[res.summary["status"] != "ok"]
+        if not quiet:
+            _print_summary(file, res, out_dir, resume, len(failed))
+        else:
+            for text in res.warnings:
+                err("\n".join(wrap(text, "warning: ")))
+        for row in failed.head(MAX_PRINTED_CASES).itertuples(index=False):
+            err(f"error: case {row.case} failed: {row.message}")
+        if len(failed) > MAX_PRINTED_CASES:
+            err(f"error: ... and {len(failed) - MAX_PRINTED_CASES} more failed case(s) "
+                 f"(summary.md)")
+
     with handle_signals():  # SIGINT/SIGTERM: stop between cases (orchestrator.interrupt)
         try:
             res = run_experiment(exp, out_dir=out_dir, progress=not quiet, fmt=fmt,
                                  executor=executor, workers=workers, scheduler=scheduler,
                                  resume=resume, retry_failed=retry_failed,
-                                 supervision=supervision)
+                                 supervision=supervision, on_summary=report)
         except GyrobotError as exc:  # OutputError: a file gyrobot did not write is there
             err(f"error: {exc}")
             sys.exit(exc.exit_code)
@@ -252,17 +270,8 @@ def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", worker
              f"{len(exp.cases) - len(res.summary)} not run; their summary and "
              f"{len(res.paths)} files are in {out_dir} (--resume runs the rest)")
         sys.exit(exit_code_for_signal(signum))
+    report(res)  # (done already, before the plots)
     failed = res.summary[res.summary["status"] != "ok"]
-    if not quiet:
-        _print_summary(file, res, out_dir, resume, len(failed))
-    else:
-        for text in res.warnings:
-            err("\n".join(wrap(text, "warning: ")))
-    for row in failed.head(MAX_PRINTED_CASES).itertuples(index=False):
-        err(f"error: case {row.case} failed: {row.message}")
-    if len(failed) > MAX_PRINTED_CASES:
-        err(f"error: ... and {len(failed) - MAX_PRINTED_CASES} more failed case(s) "
-             f"(summary.md)")
     for text in res.plot_errors:
         err(f"error: plot {text}")
     if not quiet or len(failed):

@@ -360,7 +360,7 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
                    fmt: str = "parquet", plots: bool = True, executor="serial",
                    workers: int | None = None, scheduler: str | None = None,
                    resume: bool = False, retry_failed: bool = False,
-                   supervision=None) -> ExperimentResult:
+                   supervision=None, on_summary=None) -> ExperimentResult:
     """Run every case of an experiment; a failed case is recorded and the others still run.
 
     Parameters
@@ -396,6 +396,11 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
     supervision : Supervision, optional
         How each case runs (:class:`orchestrator.cosim.isolated.Supervision`; default:
         in a supervised child process, the systems' own timeouts).
+    on_summary : callable, optional
+        ``on_summary(result)``, called once the summary is written and before the plots
+        are drawn (``result.paths`` without the plots yet): ``gyrobot run`` prints the
+        table there, so that the user reads it while the plots are drawn (the Table 1
+        job: about 2 s earlier).
 
     Returns
     -------
@@ -443,8 +448,10 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
                                             exp.description, metadata=result.metadata,
                                             notes=summary_notes(exp, result.warnings),
                                             comparison_notes=comparison_notes(exp))
-            if plots and exp.plots:
-                _plot(result, out / "plots")
+        if on_summary is not None:
+            on_summary(result)
+        if out is not None and plots and exp.plots:
+            _plot(result, out / "plots")
     finally:
         if own and isinstance(ex, Executor):
             ex.close()

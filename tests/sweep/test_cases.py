@@ -391,6 +391,50 @@ def test_plots_are_called_and_a_broken_plot_is_reported(fixture_fmu, tmp_path, m
     assert info.value.problems == [("plots[1]", "unknown plot 'pth' (plots: good, broken)")]
 
 
+def test_the_table_is_printed_before_the_plots_are_drawn(fixture_fmu, tmp_path, monkeypatch,
+                                                        capsys):
+    """``run_experiment(on_summary=...)`` is called with the summary on disk and no plot
+    drawn yet; ``gyrobot run`` prints its table there, so the table comes before what the
+    plot writes (one plot: drawn in this process, its print captured in order)."""
+    seen = {}
+
+    def slow(res, folder):
+        print("<the plot is drawn>")
+        path = folder / "slow.txt"
+        path.write_text("drawn")
+        return [path]
+
+    fake = types.ModuleType("orchestrator.results.plots")
+    fake.PLOTS = {"slow": slow}
+    monkeypatch.setitem(sys.modules, "orchestrator.results.plots", fake)
+    from orchestrator.results import plot_names
+
+    monkeypatch.setattr(plot_names, "PLOT_NAMES", ("slow",))
+    data = {"system": loop_system(fixture_fmu), "metrics": {"velocity": ["a.y", "g.y"]},
+            "plots": ["slow"]}
+
+    def on_summary(res):
+        seen["summary"] = (tmp_path / "api" / "summary.md").is_file()
+        seen["plot"] = (tmp_path / "api" / "plots" / "slow.txt").exists()
+        seen["energy"] = float(res.summary["energy_sum"].iloc[0])
+
+    res = run_experiment(load_experiment(data), out_dir=tmp_path / "api",
+                         on_summary=on_summary)
+    assert seen == {"summary": True, "plot": False,
+                    "energy": pytest.approx(_geometric_energy(20)[0], rel=1e-13)}
+    assert tmp_path / "api" / "plots" / "slow.txt" in res.paths
+    capsys.readouterr()
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert main(["run", str(path), "--out", str(tmp_path / "cli"), "--executor",
+                 "serial"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    table = next(i for i, ln in enumerate(lines) if ln.startswith("case "))
+    drawn = lines.index("<the plot is drawn>")
+    files = next(i for i, ln in enumerate(lines) if " files written to " in ln)
+    assert table < drawn < files, lines
+
+
 ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENTS = sorted((ROOT / "experiments").glob("*.yaml"))
 
