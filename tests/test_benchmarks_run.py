@@ -175,3 +175,59 @@ def test_bench_interrupt_prints_every_figure(bench_main):
         assert f"{name:16s} SIGTERM -> exit: median " in out, (name, out)
     for name in ("single/busy", "single/stepping", "processes/hang"):
         assert name not in out, (name, out)  # not asked for
+
+
+def test_bench_phases_figures_from_a_known_log(monkeypatch):
+    """bench_phases.py's arithmetic on a log written by hand: a main process (pid 1), one
+    worker (2) whose case child (3) steps 1.5 s of CPU in 2 s, and two plot children (4, 5);
+    every figure is what the log says."""
+    monkeypatch.syspath_prepend(str(BENCHMARKS))  # as for the script; restored after
+    before = set(sys.modules)
+    try:
+        import bench_phases as b
+    finally:  # the benchmarks' modules imported here are forgotten
+        for name in set(sys.modules) - before:
+            if name.startswith("bench_"):
+                del sys.modules[name]
+    log = [(100.0, 0.1, 1, "start"),
+           (100.5, 0.6, 1, "> runner._run_pending"),
+           (100.6, 0.0, 2, "> runner.run_case"),
+           (100.7, 0.05, 3, "> execution.run_system"),
+           (100.8, 0.1, 3, "> loop.run_loop"),
+           (102.8, 1.6, 3, "< loop.run_loop"),
+           (102.9, 1.7, 3, "< execution.run_system"),
+           (103.0, 0.2, 2, "< runner.run_case"),
+           (103.1, 1.0, 1, "< runner._run_pending"),
+           (103.2, 0.0, 4, "> runner.draw_plot table1"),
+           (103.2, 0.0, 5, "> runner.draw_plot controls"),
+           (103.6, 0.3, 4, "< runner.draw_plot table1"),
+           (104.2, 0.9, 5, "< runner.draw_plot controls"),
+           (104.4, 1.3, 1, "exit")]
+    got = b.phases(log)
+    want = {"start": 0.6, "cases": 2.4, "loops cpu": 1.5, "case children's other cpu": 0.2,
+            "gyrobot process cpu meanwhile": 0.4, "plots": 1.0, "plots cpu": 1.2,
+            "total": 4.4, "gyrobot process cpu": 1.3, "  plot table1 cpu": 0.3,
+            "  plot controls cpu": 0.9}
+    assert got.keys() == want.keys()
+    for key, value in want.items():
+        assert got[key] == pytest.approx(value, abs=1e-9), key
+
+
+@pytest.mark.slow
+def test_bench_phases_prints_every_figure(bench_main):
+    """A real traced run of the main job (0.01 s: ten steps a case): the six cases'
+    loops and the three plots are seen, the plots' CPU is the sum of theirs, and the
+    floor is not above the total."""
+    import re
+
+    out = bench_main("bench_phases.py", "--stop", "0.01", "--repeat", "1", "--no-warm-up")
+    figures = dict((m[1], float(m[2])) for m in
+                   re.finditer(r"^ +(\S.*?) +(\d+\.\d+) s (?:wall|cpu)", out, re.M))
+    for name in ("start", "cases", "loops cpu", "plots", "total", "plot table1 cpu",
+                 "plot path cpu", "plot controls cpu"):
+        assert name in figures, (name, out)
+    floor = next(v for k, v in figures.items() if k.startswith("floor: start"))
+    assert 0 < figures["start"] < figures["total"] and floor <= figures["total"], out
+    assert figures["loops cpu"] > 0, out
+    parts = sum(figures[f"plot {n} cpu"] for n in ("table1", "path", "controls"))
+    assert figures["plots cpu"] == pytest.approx(parts, abs=0.02), out
