@@ -231,3 +231,20 @@ def test_bench_phases_prints_every_figure(bench_main):
     assert figures["loops cpu"] > 0, out
     parts = sum(figures[f"plot {n} cpu"] for n in ("table1", "path", "controls"))
     assert figures["plots cpu"] == pytest.approx(parts, abs=0.02), out
+
+
+@pytest.mark.slow
+def test_bench_suite_prints_every_figure():
+    """bench_suite.py on a part of the suite (its own process: it becomes a subreaper):
+    the run's line, the median line, pytest's last line, and the per-file CPU of the one
+    file run, not above the whole tree's CPU."""
+    import re
+
+    out = _run("bench_suite.py", "--per-file", "2", "--", "tests/test_cli.py", "-k",
+               "help_names")
+    assert "tree cpu: the whole process tree" in out, out
+    assert re.search(r"run 1 now: +\d+\.\d s wall, +\d+\.\d s cpu: \d+ passed", out), out
+    tree = float(re.search(r"suite now +wall +\S+ s +tree cpu +(\S+) s", out)[1])
+    files = re.findall(r"^ +(\d+\.\d) s  (\S+)$", out, re.M)
+    assert [name for _, name in files] == ["tests/test_cli.py"], out
+    assert 0 < float(files[0][0]) <= tree, out
