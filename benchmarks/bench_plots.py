@@ -9,7 +9,9 @@ together (the CPU time is the figure to read on a loaded machine):
 - ``new``: :data:`orchestrator.results.plots.PLOTS`, as ``gyrobot run`` draws them now;
 - ``old``: the plots module of commit ``--baseline`` (default 7fb99c0, main before the
   plotting work), read from git and imported under another name (it uses the figure
-  helpers' old names, which are kept); skipped when git or the commit is not there.
+  helpers' old names, which are kept); skipped when git or the commit is not there;
+- with the controls plot, ``matplotlib alone``: a figure of as many panels drawn by
+  matplotlib without gyrobot's code (:func:`bare_figure`), the floor of that plot.
 
 Each repetition writes into a fresh temporary folder. The first drawing of each path is a
 warm-up (imports, font cache) and is not counted (none with ``--no-warm-up``).
@@ -90,6 +92,42 @@ def time_plots(plots, res, names, repeat: int, warm_up: bool = True) -> tuple[di
     return out, cpu
 
 
+def bare_figure(rows: int, cols: int, repeat: int) -> tuple[float, float]:
+    """Median wall and CPU time [s] of matplotlib alone drawing a figure like the controls
+    plot: ``rows x cols`` panels of its size, shared x, each with two lines of 1400
+    points (its pixel columns' envelope), a title, a y label, a grid and small tick
+    labels, saved as a PNG at gyrobot's DPI into memory (no gyrobot code: the floor that
+    matplotlib sets for such a figure; one drawing first, not counted)."""
+    import io
+
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    from orchestrator.results.figure import DPI
+
+    t = np.linspace(0.0, 10.0, 1400)
+
+    def draw():
+        fig = Figure(figsize=(8.3, 1.55 * rows + 0.4 * (rows - 1) + 1.2))
+        for ax in fig.subplots(rows, cols, sharex=True).ravel():
+            ax.plot(t, np.sin(t), lw=0.9)
+            ax.plot(t, np.cos(t), ls="--", lw=0.9)
+            ax.set_title("fl_circle: v_cmd", fontsize=8)
+            ax.set_ylabel("v_cmd [m/s]", fontsize=8)
+            ax.grid(alpha=0.3)
+            ax.tick_params(labelsize=7)
+        fig.savefig(io.BytesIO(), format="png", dpi=DPI)
+
+    draw()
+    walls, cpus = [], []
+    for _ in range(repeat):
+        w, c = time.perf_counter(), time.process_time()
+        draw()
+        walls.append(time.perf_counter() - w)
+        cpus.append(time.process_time() - c)
+    return statistics.median(walls), statistics.median(cpus)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folder", type=Path, help="paper_table1's output folder")
@@ -120,6 +158,11 @@ def main(argv=None) -> int:
         for kind, t in (("wall", wall), ("cpu", cpu)):
             print(f"{label + ' ' + kind:20}" + "".join(f"{t[n]:10.3f}" for n in names)
                   + f"{sum(t.values()):10.3f}")
+    if "controls" in names:
+        n = len(res.runs)
+        wall, cpu = bare_figure(n, 2, args.repeat)
+        print(f"matplotlib alone, {n} x 2 panels like controls: wall {wall:.3f} s, "
+              f"cpu {cpu:.3f} s (median of {args.repeat})")
     if len(rows) == 2:
         (new, new_cpu), (base, base_cpu) = ((sum(w.values()), sum(c.values()))
                                             for w, c in rows.values())

@@ -104,6 +104,22 @@ def test_bench_plots_prints_every_figure(bench_main, table1_stored):
     assert "were not stored" not in out, out  # read back: nothing ran
 
 
+def test_bench_plots_bare_figure_draws_in_matplotlib_alone(monkeypatch):
+    """bench_plots.py's floor figure (matplotlib alone, panels like the controls plot),
+    one row of two panels drawn once: a time in seconds for each clock."""
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    before = set(sys.modules)
+    try:
+        import bench_plots as b
+
+        wall, cpu = b.bare_figure(1, 2, 1)
+    finally:  # the benchmarks' modules imported here are forgotten
+        for name in set(sys.modules) - before:
+            if name.startswith("bench_"):
+                del sys.modules[name]
+    assert 0 < wall < 60 and 0 < cpu < 60, (wall, cpu)
+
+
 @pytest.mark.slow
 def test_bench_step_control_prints_every_figure(bench_main, tmp_path):
     out = bench_main("bench_step_control.py", "--stop", "0.05", "--steps", "1e-3",
