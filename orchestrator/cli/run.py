@@ -231,12 +231,10 @@ def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", worker
     except GyrobotError as exc:  # nothing run, nothing written
         err(f"error: {exc}")
         sys.exit(exc.exit_code)
-    reported = []
 
-    def report(res):  # once the summary is written, before the plots are drawn
-        if requested() is not None or reported:  # interrupted: said below, not a table
+    def report(res):  # run_experiment's on_summary: before the plots are drawn
+        if requested() is not None:  # interrupted: said below, not a table
             return
-        reported.append(res)
         failed = res.summary[res.summary["status"] != "ok"]
         if not quiet:
             _print_summary(file, res, out_dir, resume, len(failed))
@@ -270,7 +268,6 @@ def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", worker
              f"{len(exp.cases) - len(res.summary)} not run; their summary and "
              f"{len(res.paths)} files are in {out_dir} (--resume runs the rest)")
         sys.exit(exit_code_for_signal(signum))
-    report(res)  # (done already, before the plots)
     failed = res.summary[res.summary["status"] != "ok"]
     for text in res.plot_errors:
         err(f"error: plot {text}")

@@ -399,8 +399,7 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
     on_summary : callable, optional
         ``on_summary(result)``, called once the summary is written and before the plots
         are drawn (``result.paths`` without the plots yet): ``gyrobot run`` prints the
-        table there, so that the user reads it while the plots are drawn (the Table 1
-        job: about 2 s earlier).
+        table there, so that the user reads it while the plots are drawn.
 
     Returns
     -------
