@@ -107,7 +107,8 @@ def count_once(valgrind: str, exe: str, args: list[str], tmp: Path) -> dict[str,
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--job", choices=sorted(JOBS), default="1-step")
+    parser.add_argument("--job", choices=sorted(j for j in JOBS if "{fmu}" not in JOBS[j]),
+                        default="1-step")
     parser.add_argument("--gyrobot", action="append", metavar="LABEL=PATH",
                         help="an executable to count (repeatable; the first is the baseline "
                              "of the ratios) [default: this checkout's .venv/bin/gyrobot]")

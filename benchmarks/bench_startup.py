@@ -7,7 +7,11 @@ stepping, writing, plots):
 - ``1-step run``: ``gyrobot run experiments/closed_loop_circle.yaml`` cut to one step
   (``--set simulation.stop=0.001 --set record.interval=0.001``): the fixed cost of a run;
 - ``table1``: the README's main job, ``gyrobot run experiments/paper_table1.yaml``
-  (FMUs already built; one warm-up run first, not counted, builds them if needed).
+  (FMUs already built; one warm-up run first, not counted, builds them if needed);
+- ``simulate-file``: ``gyrobot simulate Controller.fmu --stop 0.001`` of a copy of the
+  controller FMU given by its path, as a user's own FMU (validated with fmpy, 44
+  variables of structured names; the warm-up run stores the validation in the
+  temporary cache folder the runs share, ``$GYROBOT_CACHE_DIR``).
 
 Each job runs ``--repeat`` times per ``gyrobot`` executable, from a temporary folder (from
 a checkout's folder, an older gyrobot's workers could import that checkout's code); the
@@ -53,19 +57,34 @@ JOBS = {
     "1-step": ["run", "{experiments}/closed_loop_circle.yaml",
                "--set", "simulation.stop=0.001", "--set", "record.interval=0.001"],
     "table1": ["run", "{experiments}/paper_table1.yaml"],
+    "simulate-file": ["simulate", "{fmu}", "--stop", "0.001"],
 }
 
 
-def job_args(exe: str, job: str) -> list[str]:
+def job_args(exe: str, job: str, fmu: str | None = None) -> list[str]:
     """The arguments of ``job`` for the executable ``exe``: the experiments of the checkout
     it belongs to (``<checkout>/.venv/bin/gyrobot``), so that an older gyrobot runs its own
-    experiment files; else this checkout's."""
+    experiment files; else this checkout's; ``{fmu}``: the file ``fmu``."""
     own = Path(exe).absolute().parents[2] / "experiments"
     folder = own if own.is_dir() else ROOT / "experiments"
-    return [a.replace("{experiments}", str(folder)) for a in JOBS[job]]
+    return [a.replace("{experiments}", str(folder)).replace("{fmu}", str(fmu))
+            for a in JOBS[job]]
+
+
+def user_fmu(folder: Path) -> Path:
+    """A copy in ``folder`` of this checkout's controller FMU (built if needed): an FMU
+    file given by its path, as a user's own FMU is, which gyrobot validates with fmpy
+    (44 variables of the ``structured`` naming convention: about 0.3 s of fmpy's
+    validation), not a built-in component (validated when built)."""
+    import shutil
+
+    from fmus.builder.build import fmu_path
+
+    return Path(shutil.copy(fmu_path("controller"), folder / "Controller.fmu"))
 
 
 #: the environment of the timed processes: this one's, with Python's bytecode cache on
+#: (:func:`main` moves gyrobot's cache folder to a temporary one)
 ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
 
@@ -102,18 +121,21 @@ def _cpu(t) -> float:
     return t.children_user + t.children_system
 
 
-def run_once(exe: str, args: list[str], out: Path) -> tuple[float, float, float, float]:
+def run_once(exe: str, args: list[str], out: Path,
+             env: dict | None = None) -> tuple[float, float, float, float]:
     """``(wall, cpu, tree cpu, shown)`` [s] of one ``exe args --out out --overwrite``
     process, run as a user runs it (not ``-q``): its CPU time with that of the children it
     waited for, the CPU time of its whole tree (with the sweep's forkserver and workers,
     when this process is a subreaper), and ``shown``, when its first line reached stdout
     (the run's report: a gyrobot that prints it before drawing the plots shows it before
-    it ends)."""
+    it ends). ``env``: the process's environment (default :data:`ENV`); a ``simulate``
+    job writes ``out/result.parquet``."""
     before = os.times()
     t = time.perf_counter()
-    proc = subprocess.Popen([exe, *args, "--out", str(out), "--overwrite"],
+    target = out / "result.parquet" if args[0] == "simulate" else out  # a file, there
+    proc = subprocess.Popen([exe, *args, "--out", str(target), "--overwrite"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            cwd=out.parent, env=ENV)  # not a checkout
+                            cwd=out.parent, env=ENV if env is None else env)  # not a checkout
     errors = []  # the progress bar and the phase lines, read meanwhile (never blocks it)
     drain = threading.Thread(target=lambda: errors.append(proc.stderr.read()))
     drain.start()
@@ -150,14 +172,18 @@ def main(argv=None) -> None:
     print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at start; "
           f"tree cpu: {'the whole process tree' if reaper else 'not available'}")
     with tempfile.TemporaryDirectory() as tmp:
+        # fmpy's validation results of this sitting only (the warm-up run stores them)
+        env = {**ENV, "GYROBOT_CACHE_DIR": str(Path(tmp) / "cache")}
+        fmu = user_fmu(Path(tmp)) if "simulate-file" in jobs else None
         for job in jobs:
             times = {label: [] for label in exes}
             if args.warm_up:  # builds, caches, page cache
                 for label, exe in exes.items():
-                    run_once(exe, job_args(exe, job), Path(tmp) / label)
+                    run_once(exe, job_args(exe, job, fmu), Path(tmp) / label, env)
             for _ in range(args.repeat):
                 for label, exe in exes.items():
-                    times[label].append(run_once(exe, job_args(exe, job), Path(tmp) / label))
+                    times[label].append(run_once(exe, job_args(exe, job, fmu),
+                                                 Path(tmp) / label, env))
             first = None
             for label, runs in times.items():
                 wall, cpu, tree, shown = (statistics.median(r[k] for r in runs)

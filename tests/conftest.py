@@ -3,7 +3,9 @@
 Every test, and every gyrobot process a test starts, builds gyrobot's components into one
 session folder (never the developer's build/): ``$GYROBOT_FMU_DIR`` is set to it for the
 session (FMI 3.0 builds in its ``fmi3/``, ``$GYROBOT_FMU3_DIR``, where a system's
-``fmu_dir=`` puts them too), so each component is built once per FMI version.
+``fmu_dir=`` puts them too), so each component is built once per FMI version. gyrobot's
+cache folder (fmpy's validation results: ``$GYROBOT_CACHE_DIR``) is a session folder too,
+so that no test reads a result another session (or the developer) stored.
 
 The master's own fixtures: small pythonfmu FMUs built once per session (``fixture_fmu``).
 
@@ -34,6 +36,10 @@ def pytest_configure(config):
         _SESSION_FMUS.append(folder)
         os.environ["GYROBOT_FMU_DIR"] = str(folder)
     os.environ.setdefault("GYROBOT_FMU3_DIR", str(Path(os.environ["GYROBOT_FMU_DIR"]) / "fmi3"))
+    if not os.environ.get("GYROBOT_CACHE_DIR"):  # never the developer's cache
+        cache = Path(tempfile.mkdtemp(prefix="gyrobot_test_cache_"))
+        _SESSION_FMUS.append(cache)
+        os.environ["GYROBOT_CACHE_DIR"] = str(cache)
     config.addinivalue_line("markers", f"{DASK_MARKER}: the test asks for the dask_cluster "
                                        "fixture at run time (it runs with its other users)")
 

@@ -158,9 +158,11 @@ def test_bench_startup_tree_cpu_counts_a_descendant_left_behind():
 
 @pytest.mark.slow
 def test_bench_startup_prints_every_figure():
-    out = _run("bench_startup.py", "--repeat", "1", "--job", "1-step", "--no-warm-up")
+    out = _run("bench_startup.py", "--repeat", "1", "--job", "1-step", "--job",
+               "simulate-file", "--no-warm-up")
     assert "tree cpu: the whole process tree" in out, out
     assert "1-step   now        wall" in out and "tree cpu" in out and "1 runs, median" in out
+    assert "simulate-file now        wall" in out and "report shown" in out, out
 
 
 @pytest.mark.slow

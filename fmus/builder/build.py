@@ -42,6 +42,7 @@ from fmus import COMPONENTS
 from fmus.builder import fmi3
 from fmus.builder.errors import BuildError
 from fmus.builder.model_description import rewrite_model_description
+from fmus.cache import cache_home
 from fmus.version import distribution_version, gyrobot_version
 
 #: announces each build as it starts (a build takes seconds): ``gyrobot`` shows the
@@ -82,7 +83,8 @@ def default_out_dir(fmi: int = 2) -> Path:
     -------
     pathlib.Path
         ``$GYROBOT_FMU_DIR``, else ``<repo>/build/fmus`` for a source checkout, else
-        ``~/.cache/gyrobot/fmus`` for an installed package; for ``fmi=3``
+        ``fmus`` in gyrobot's cache folder for an installed package
+        (:func:`fmus.cache.cache_home`: ``~/.cache/gyrobot`` unless moved); for ``fmi=3``
         ``$GYROBOT_FMU3_DIR``, else ``.../fmus3`` in the same places.
 
     Raises
@@ -97,7 +99,7 @@ def default_out_dir(fmi: int = 2) -> Path:
     repo = PACKAGE_DIR.parent
     if (repo / "pyproject.toml").is_file():
         return repo / "build" / folder
-    return Path.home() / ".cache" / "gyrobot" / folder
+    return cache_home() / folder
 
 
 def source_files(name: str, fmi: int = 2) -> dict[str, Path]:

@@ -343,14 +343,22 @@ def fmpy_problems(path) -> list[str]:
     list of str
         The problems ``fmpy.validation.validate_fmu`` reports (``[]``: valid), or the
         message of the exception it raised; computed once per content of the file and
-        process. Never raises.
+        process, and kept between runs per content and fmpy version
+        (:mod:`orchestrator.system.validation_cache`; an exception is not kept). Never
+        raises.
     """
+    from orchestrator.system.provenance import fmu_sha256
+    from orchestrator.system.validation_cache import stored_problems
+
     def validate() -> list[str]:
         from fmpy.validation import validate_fmu
 
+        return [str(p) for p in validate_fmu(str(path))]
+
+    def problems() -> list[str]:
         try:
-            return [str(p) for p in validate_fmu(str(path))]
+            return stored_problems(fmu_sha256(path), validate)
         except Exception as exc:  # pragma: no cover - fmpy reports problems as a list
             return [str(exc)]
 
-    return list(_by_content(path, "fmpy", validate, per_path=False))
+    return list(_by_content(path, "fmpy", problems, per_path=False))

@@ -143,6 +143,7 @@ def test_fmpy_validation_runs_once_per_content_and_read_model_once_per_path(tmp_
 
     from orchestrator.system.fmufile import fmpy_problems
 
+    monkeypatch.setenv("GYROBOT_CACHE_DIR", str(tmp_path / "cache"))  # its fake problems
     seen = []
     monkeypatch.setattr(fmpy.validation, "validate_fmu",
                         lambda path: seen.append(path) or [f"problem of {len(seen)}"])
