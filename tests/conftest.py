@@ -27,25 +27,25 @@ import pytest
 
 from fmus.builder.build import build_fmu
 
-_SESSION_FMUS: list[Path] = []
+_SESSION_FOLDERS: list[Path] = []
 
 
 def pytest_configure(config):
     if not os.environ.get("GYROBOT_FMU_DIR"):
         folder = Path(tempfile.mkdtemp(prefix="gyrobot_test_fmus_"))
-        _SESSION_FMUS.append(folder)
+        _SESSION_FOLDERS.append(folder)
         os.environ["GYROBOT_FMU_DIR"] = str(folder)
     os.environ.setdefault("GYROBOT_FMU3_DIR", str(Path(os.environ["GYROBOT_FMU_DIR"]) / "fmi3"))
-    if not os.environ.get("GYROBOT_CACHE_DIR"):  # never the developer's cache
+    if not os.environ.get("GYROBOT_CACHE_DIR"):  # not the developer's, unless set
         cache = Path(tempfile.mkdtemp(prefix="gyrobot_test_cache_"))
-        _SESSION_FMUS.append(cache)
+        _SESSION_FOLDERS.append(cache)
         os.environ["GYROBOT_CACHE_DIR"] = str(cache)
     config.addinivalue_line("markers", f"{DASK_MARKER}: the test asks for the dask_cluster "
                                        "fixture at run time (it runs with its other users)")
 
 
 def pytest_unconfigure(config):
-    for folder in _SESSION_FMUS:
+    for folder in _SESSION_FOLDERS:
         shutil.rmtree(folder, ignore_errors=True)
 
 

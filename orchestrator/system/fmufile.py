@@ -343,9 +343,8 @@ def fmpy_problems(path) -> list[str]:
     list of str
         The problems ``fmpy.validation.validate_fmu`` reports (``[]``: valid), or the
         message of the exception it raised; computed once per content of the file and
-        process, and kept between runs per content and fmpy version
-        (:mod:`orchestrator.system.validation_cache`; an exception is not kept). Never
-        raises.
+        process, and a clean result kept between runs per content and version of the
+        validating code (:mod:`orchestrator.system.validation_cache`). Never raises.
     """
     from orchestrator.system.provenance import fmu_sha256
     from orchestrator.system.validation_cache import stored_problems
@@ -357,7 +356,7 @@ def fmpy_problems(path) -> list[str]:
 
     def problems() -> list[str]:
         try:
-            return stored_problems(fmu_sha256(path), validate)
+            return stored_problems(lambda: fmu_sha256(path), validate)
         except Exception as exc:  # pragma: no cover - fmpy reports problems as a list
             return [str(exc)]
 
