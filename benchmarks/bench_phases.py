@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
 """Where the Table 1 main job's time goes, process by process, and the floor it sets.
 
-Runs ``gyrobot run experiments/paper_table1.yaml`` (as ``bench_startup.py``'s ``table1``
+Runs ``gyrobot run experiments/paper_table1.yaml -q`` (as ``bench_startup.py``'s ``table1``
 job: a fresh process from a temporary folder, the bytecode cache on) with the tracer of
 ``benchmarks/phases/`` on ``PYTHONPATH``: every process of the run (the ``gyrobot``
 process, the pool's workers, each case's supervised child, each plot's child) logs the
 entry and exit of a few functions with its wall and CPU clocks. From that log, per run:
 
-- ``start``: from the process's start to the first case's start [s wall];
+- ``start``: from the interpreter's start (the tracer's import, before gyrobot's) to the
+  first case's start [s wall];
 - ``cases``: from the first case's start to the last case's end [s wall], with the CPU
   of the six stepping loops (``loop.run_loop`` in the case children), of the rest of the
   case children (loading, instantiating, initialising, sending the rows) and of the

@@ -10,8 +10,9 @@ together (the CPU time is the figure to read on a loaded machine):
 - ``old``: the plots module of commit ``--baseline`` (default 7fb99c0, main before the
   plotting work), read from git and imported under another name (it uses the figure
   helpers' old names, which are kept); skipped when git or the commit is not there;
-- with the controls plot, ``matplotlib alone``: a figure of as many panels drawn by
-  matplotlib without gyrobot's code (:func:`bare_figure`), the floor of that plot.
+- with the controls plot, ``matplotlib alone``: the same layout of panels drawn by
+  matplotlib without gyrobot's plotting code (:func:`bare_figure`): what matplotlib
+  itself costs for such a figure.
 
 Each repetition writes into a fresh temporary folder. The first drawing of each path is a
 warm-up (imports, font cache) and is not counted (none with ``--no-warm-up``).
@@ -93,29 +94,37 @@ def time_plots(plots, res, names, repeat: int, warm_up: bool = True) -> tuple[di
 
 
 def bare_figure(rows: int, cols: int, repeat: int) -> tuple[float, float]:
-    """Median wall and CPU time [s] of matplotlib alone drawing a figure like the controls
-    plot: ``rows x cols`` panels of its size, shared x, each with two lines of 1400
-    points (its pixel columns' envelope), a title, a y label, a grid and small tick
-    labels, saved as a PNG at gyrobot's DPI into memory (no gyrobot code: the floor that
-    matplotlib sets for such a figure; one drawing first, not counted)."""
+    """Median wall and CPU time [s] of matplotlib drawing the controls plot's layout
+    without gyrobot's plotting code: ``rows x cols`` panels of
+    :data:`~orchestrator.results.plots.CONTROLS_LAYOUT` (``figure.panel_figure``), each
+    with two lines of two points per pixel column (as many as the plot's envelope
+    draws), a title, a y label, the plot's tick intervals, a grid and small tick labels,
+    one legend and a title for the figure, saved as a PNG at gyrobot's DPI into memory;
+    no robust limits, notes, singular marks, units: what matplotlib costs for such a
+    figure (one drawing first, not counted)."""
     import io
 
     import numpy as np
-    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
 
-    from orchestrator.results.figure import DPI
-
-    t = np.linspace(0.0, 10.0, 1400)
+    from orchestrator.results.figure import DPI, panel_figure, pixels, ticks
+    from orchestrator.results.plots import CONTROLS_LAYOUT
 
     def draw():
-        fig = Figure(figsize=(8.3, 1.55 * rows + 0.4 * (rows - 1) + 1.2))
-        for ax in fig.subplots(rows, cols, sharex=True).ravel():
-            ax.plot(t, np.sin(t), lw=0.9)
-            ax.plot(t, np.cos(t), ls="--", lw=0.9)
+        fig, axes = panel_figure(rows, cols, **CONTROLS_LAYOUT)
+        t = np.linspace(0.0, 10.0, 2 * pixels(axes[0]))
+        for ax in axes:
+            ax.plot(t, np.sin(t), color="C0", lw=0.9)
+            ax.plot(t, np.cos(t), color="k", ls="--", lw=0.9)
             ax.set_title("fl_circle: v_cmd", fontsize=8)
             ax.set_ylabel("v_cmd [m/s]", fontsize=8)
-            ax.grid(alpha=0.3)
             ax.tick_params(labelsize=7)
+            ticks(ax)  # the plot's tick intervals (figure.TICK_BINS)
+            ax.grid(alpha=0.3)
+        fig.legend(handles=[Line2D([], [], color="C0"), Line2D([], [], color="k", ls="--")],
+                   labels=["recorded signal", "feed-forward"], loc="upper right",
+                   ncol=2, fontsize=8, frameon=False)
+        fig.suptitle("control signals", x=0.01, ha="left", y=0.995, va="top", fontsize=10)
         fig.savefig(io.BytesIO(), format="png", dpi=DPI)
 
     draw()

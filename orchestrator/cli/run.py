@@ -232,9 +232,12 @@ def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", worker
         err(f"error: {exc}")
         sys.exit(exc.exit_code)
 
+    shown = []  # the report was printed (before the plots)
+
     def report(res):  # run_experiment's on_summary: before the plots are drawn
         if requested() is not None:  # interrupted: said below, not a table
             return
+        shown.append(True)
         failed = res.summary[res.summary["status"] != "ok"]
         if not quiet:
             _print_summary(file, res, out_dir, resume, len(failed))
@@ -260,6 +263,12 @@ def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", worker
             err(f"error: cannot write the results to {out_dir}: {exc}")
             sys.exit(EXIT_RUN_FAILED)
     signum = requested()
+    if signum is not None and shown:  # after the report: nothing was left undone
+        for text in res.plot_errors:
+            err(f"error: plot {text}")
+        err(f"error: {file}: interrupted after its report: every case and the summary are "
+             f"written ({len(res.paths)} files in {out_dir})")
+        sys.exit(exit_code_for_signal(signum))
     if signum is not None:
         stopped = res.summary[res.summary["status"] == "interrupted"]
         where = "; ".join(f"case {r.case}: {r.message}" for r in stopped.itertuples())

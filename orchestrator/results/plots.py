@@ -79,6 +79,11 @@ FEED_FORWARD = ("reference.v_r", "reference.omega_r")
 #: Monte Carlo plots, a few hundred marks each, keep theirs)
 TIME_FORMATS = ("png",)
 
+#: the controls plot's grid (``figure.panel_figure``: a panel's size [in], shared time
+#: axis, margins [in])
+CONTROLS_LAYOUT = {"panel": (3.3, 1.55), "sharex": True, "top": 0.65, "hspace": 0.4,
+                   "wspace": 0.7, "left": 0.75}
+
 #: how the singular steps are drawn
 SINGULAR_STYLE = {"color": "C3", "lw": 0.8, "alpha": 0.45}
 
@@ -280,8 +285,7 @@ def plot_controls(result, folder) -> list[Path]:
     cases = pd_.cases(result)
     if not cases:
         return []
-    fig, axes = panel_figure(len(cases), len(pairs), (3.3, 1.55), sharex=True, top=0.65,
-                             hspace=0.4, wspace=0.7, left=0.75)
+    fig, axes = panel_figure(len(cases), len(pairs), **CONTROLS_LAYOUT)
     signal = {"color": "C0", "lw": 0.9}
     ff = {"color": "k", "ls": "--", "lw": 0.9}
     for i, case in enumerate(cases):
@@ -447,8 +451,7 @@ PLOTS: dict[str, Callable[[object, Path], list[Path]]] = {
     "montecarlo": plot_montecarlo,
 }
 
-__all__ = ["FEED_FORWARD", "MAX_POINTS", "MC_METRICS", "PLOTS", "SYNC_LAWS", "TIME_FORMATS",
-           "WORLD_SYNC_LAWS",
-           "decimate",
-           "plot_controls", "plot_gyroscope", "plot_montecarlo", "plot_path", "plot_sweep",
-           "plot_sync", "plot_table1"]
+__all__ = ["CONTROLS_LAYOUT", "FEED_FORWARD", "MAX_POINTS", "MC_METRICS", "PLOTS",
+           "SYNC_LAWS", "TIME_FORMATS", "WORLD_SYNC_LAWS", "decimate", "plot_controls",
+           "plot_gyroscope", "plot_montecarlo", "plot_path", "plot_sweep", "plot_sync",
+           "plot_table1"]

@@ -397,9 +397,11 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
         How each case runs (:class:`orchestrator.cosim.isolated.Supervision`; default:
         in a supervised child process, the systems' own timeouts).
     on_summary : callable, optional
-        ``on_summary(result)``, called once the summary is written and before the plots
-        are drawn (``result.paths`` without the plots yet): ``gyrobot run`` prints the
-        table there, so that the user reads it while the plots are drawn.
+        ``on_summary(result)``, called once the summary is written (with ``out_dir``;
+        without one, once the summary is made) and before the plots are drawn
+        (``result.paths`` without the plots yet): ``gyrobot run`` prints the table there,
+        so that the user reads it while the plots are drawn. If it raises, the plots are
+        drawn all the same, then its exception propagates.
 
     Returns
     -------
@@ -447,10 +449,12 @@ def run_experiment(exp: Experiment, out_dir=None, progress: bool = False,
                                             exp.description, metadata=result.metadata,
                                             notes=summary_notes(exp, result.warnings),
                                             comparison_notes=comparison_notes(exp))
-        if on_summary is not None:
-            on_summary(result)
-        if out is not None and plots and exp.plots:
-            _plot(result, out / "plots")
+        try:
+            if on_summary is not None:
+                on_summary(result)
+        finally:  # the plots are drawn even if it raised (a closed stdout, say)
+            if out is not None and plots and exp.plots:
+                _plot(result, out / "plots")
     finally:
         if own and isinstance(ex, Executor):
             ex.close()

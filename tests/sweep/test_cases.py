@@ -435,6 +435,62 @@ def test_the_table_is_printed_before_the_plots_are_drawn(fixture_fmu, tmp_path, 
     assert table < drawn < files, lines
 
 
+def _one_plot(monkeypatch, plot):
+    """The experiment plots are ``{"only": plot}`` (one plot: drawn in this process)."""
+    fake = types.ModuleType("orchestrator.results.plots")
+    fake.PLOTS = {"only": plot}
+    monkeypatch.setitem(sys.modules, "orchestrator.results.plots", fake)
+    from orchestrator.results import plot_names
+
+    monkeypatch.setattr(plot_names, "PLOT_NAMES", ("only",))
+
+
+def test_the_plots_are_drawn_when_the_report_fails(fixture_fmu, tmp_path, monkeypatch):
+    def plot(res, folder):
+        (folder / "only.txt").write_text("drawn")
+        return [folder / "only.txt"]
+
+    _one_plot(monkeypatch, plot)
+    data = {"system": loop_system(fixture_fmu), "metrics": {"velocity": ["a.y", "g.y"]},
+            "plots": ["only"]}
+
+    def broken_pipe(res):
+        raise BrokenPipeError("stdout closed")
+
+    with pytest.raises(BrokenPipeError):
+        run_experiment(load_experiment(data), out_dir=tmp_path, on_summary=broken_pipe)
+    assert (tmp_path / "plots" / "only.txt").read_text() == "drawn"
+    assert (tmp_path / "summary.md").is_file()
+
+
+def test_a_signal_after_the_report_says_nothing_is_left_to_resume(fixture_fmu, tmp_path,
+                                                                  monkeypatch, capsys):
+    """Ctrl-C while the plots are drawn (the table already printed): exit 130, and the
+    message says the cases and the summary are complete, not "--resume runs the rest"."""
+    import os
+    import signal
+
+    from orchestrator import interrupt
+
+    monkeypatch.setattr(interrupt, "_pending", None)  # and back after, for the next tests
+
+    def plot(res, folder):
+        os.kill(os.getpid(), signal.SIGINT)  # recorded by gyrobot's handler, not raised
+        (folder / "only.txt").write_text("drawn")
+        return [folder / "only.txt"]
+
+    _one_plot(monkeypatch, plot)
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump({"system": loop_system(fixture_fmu), "plots": ["only"],
+                                    "metrics": {"velocity": ["a.y", "g.y"]}}))
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--executor", "serial"]) == 130
+    got = capsys.readouterr()
+    assert any(ln.startswith("case ") for ln in got.out.splitlines()), got.out
+    assert "interrupted after its report: every case and the summary are written" in got.err
+    assert "--resume" not in got.err and (out / "plots" / "only.txt").is_file()
+
+
 ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENTS = sorted((ROOT / "experiments").glob("*.yaml"))
 
