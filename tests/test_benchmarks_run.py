@@ -56,6 +56,19 @@ def bench_main(capsys, monkeypatch):
             del sys.modules[name]
 
 
+@pytest.fixture
+def bench_module(monkeypatch):
+    """``bench_module(NAME)``: the module benchmarks/NAME.py, imported as a script's
+    folder allows (on ``sys.path`` meanwhile); the benchmarks' modules imported through
+    it are forgotten afterwards."""
+    monkeypatch.syspath_prepend(str(BENCHMARKS))  # restored after
+    before = set(sys.modules)
+    yield importlib.import_module
+    for name in set(sys.modules) - before:
+        if name.startswith("bench_"):
+            del sys.modules[name]
+
+
 @pytest.fixture(scope="module")
 def table1_stored(tmp_path_factory):
     """paper_table1's stored result at 0.05 s, as ``gyrobot run EXP --set
@@ -104,19 +117,10 @@ def test_bench_plots_prints_every_figure(bench_main, table1_stored):
     assert "were not stored" not in out, out  # read back: nothing ran
 
 
-def test_bench_plots_bare_figure_draws_in_matplotlib_alone(monkeypatch):
-    """bench_plots.py's floor figure (matplotlib alone, panels like the controls plot),
-    one row of two panels drawn once: a time in seconds for each clock."""
-    monkeypatch.syspath_prepend(str(BENCHMARKS))
-    before = set(sys.modules)
-    try:
-        import bench_plots as b
-
-        wall, cpu = b.bare_figure(1, 2, 1)
-    finally:  # the benchmarks' modules imported here are forgotten
-        for name in set(sys.modules) - before:
-            if name.startswith("bench_"):
-                del sys.modules[name]
+def test_bench_plots_bare_figure_draws_in_matplotlib_alone(bench_module):
+    """bench_plots.py's figure of matplotlib alone (the controls plot's layout), one row of
+    two panels drawn once: a time in seconds for each clock."""
+    wall, cpu = bench_module("bench_plots").bare_figure(1, 2, 1)
     assert 0 < wall < 60 and 0 < cpu < 60, (wall, cpu)
 
 
@@ -195,18 +199,11 @@ def test_bench_interrupt_prints_every_figure(bench_main):
         assert name not in out, (name, out)  # not asked for
 
 
-def test_bench_phases_figures_from_a_known_log(monkeypatch):
+def test_bench_phases_figures_from_a_known_log(bench_module):
     """bench_phases.py's arithmetic on a log written by hand: a main process (pid 1), one
     worker (2) whose case child (3) steps 1.5 s of CPU in 2 s, and two plot children (4, 5);
     every figure is what the log says."""
-    monkeypatch.syspath_prepend(str(BENCHMARKS))  # as for the script; restored after
-    before = set(sys.modules)
-    try:
-        import bench_phases as b
-    finally:  # the benchmarks' modules imported here are forgotten
-        for name in set(sys.modules) - before:
-            if name.startswith("bench_"):
-                del sys.modules[name]
+    b = bench_module("bench_phases")
     log = [(100.0, 0.1, 1, "start"),
            (100.5, 0.6, 1, "> runner._run_pending"),
            (100.6, 0.0, 2, "> runner.run_case"),
