@@ -111,6 +111,20 @@ def test_fmi3_has_its_own_folder_and_digest(monkeypatch, tmp_path):
         build_fmu("robot", tmp_path, fmi=4)
 
 
+def test_an_installed_package_builds_into_the_cache_folder(monkeypatch, tmp_path):
+    """Outside a source checkout (no pyproject.toml beside the package) the FMUs go to
+    gyrobot's cache folder (fmus/cache.py), fmus/ and fmus3/; a checkout's go to build/."""
+    from fmus.builder import build
+
+    monkeypatch.delenv("GYROBOT_FMU_DIR")
+    monkeypatch.delenv("GYROBOT_FMU3_DIR")
+    assert default_out_dir(2) == build.PACKAGE_DIR.parent / "build" / "fmus"  # checkout
+    monkeypatch.setattr(build, "PACKAGE_DIR", tmp_path / "site-packages" / "fmus")
+    monkeypatch.setenv("GYROBOT_CACHE_DIR", str(tmp_path / "cache"))
+    assert default_out_dir(2) == tmp_path / "cache" / "fmus"
+    assert default_out_dir(3) == tmp_path / "cache" / "fmus3"
+
+
 def test_command_line_builds_only_the_robot(tmp_path, monkeypatch, capsys):
     """build_fmus.py run as ``__main__`` in this process (runpy: the script itself, its
     arguments, its exit status; an interpreter's start and the imports, about 0.5 s of
