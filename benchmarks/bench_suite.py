@@ -114,7 +114,7 @@ def main(argv=None) -> int:
               f"{len(done)} run(s), median): {done[-1][2]}")
         if args.per_file:
             for name, cpu in per_file(done[-1][3]).most_common(args.per_file):
-                print(f"    {cpu:7.1f} s  {name}")
+                print(f"    {cpu:8.2f} s  {name}")
     print(f"load average {os.getloadavg()[0]:.2f} at end")
     return 0
 

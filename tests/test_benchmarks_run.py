@@ -260,6 +260,6 @@ def test_bench_suite_prints_every_figure():
     assert "tree cpu: the whole process tree" in out, out
     assert re.search(r"run 1 now: +\d+\.\d s wall, +\d+\.\d s cpu: \d+ passed", out), out
     tree = float(re.search(r"suite now +wall +\S+ s +tree cpu +(\S+) s", out)[1])
-    files = re.findall(r"^ +(\d+\.\d) s  (\S+)$", out, re.M)
+    files = re.findall(r"^ +(\d+\.\d\d) s  (\S+)$", out, re.M)
     assert [name for _, name in files] == ["tests/test_cli.py"], out
-    assert 0 < float(files[0][0]) <= tree, out
+    assert 0 <= float(files[0][0]) <= tree, out  # (9 tiny tests: may round to 0.00)
