@@ -230,12 +230,12 @@ def test_bench_phases_figures_from_a_known_log(bench_module):
 
 @pytest.mark.slow
 def test_bench_phases_prints_every_figure(bench_main):
-    """A real traced run of the main job (0.01 s: ten steps a case): the six cases'
+    """A real traced run of the main job (0.05 s: 50 steps a case): the six cases'
     loops and the three plots are seen, the plots' CPU is the sum of theirs, and the
     floor is not above the total."""
     import re
 
-    out = bench_main("bench_phases.py", "--stop", "0.01", "--repeat", "1", "--no-warm-up")
+    out = bench_main("bench_phases.py", "--stop", "0.05", "--repeat", "1", "--no-warm-up")
     figures = dict((m[1], float(m[2])) for m in
                    re.finditer(r"^ +(\S.*?) +(\d+\.\d+) s (?:wall|cpu)", out, re.M))
     for name in ("start", "cases", "loops cpu", "plots", "total", "plot table1 cpu",
