@@ -28,14 +28,26 @@ def _run(script, *args):
 
 
 @pytest.fixture
-def bench_main(capsys, monkeypatch):
+def bench_module(monkeypatch):
+    """``bench_module(NAME)``: the module benchmarks/NAME.py, imported as a script's folder
+    allows: the benchmarks' folder is on ``sys.path`` meanwhile, and the benchmarks'
+    modules imported while the test runs are forgotten afterwards."""
+    monkeypatch.syspath_prepend(str(BENCHMARKS))  # restored after
+    before = set(sys.modules)
+    yield importlib.import_module
+    for name in set(sys.modules) - before:
+        if str(getattr(sys.modules[name], "__file__", "") or "").startswith(str(BENCHMARKS)):
+            del sys.modules[name]
+
+
+@pytest.fixture
+def bench_main(capsys, monkeypatch, bench_module):
     """``bench_main(SCRIPT, *ARGS)``: benchmarks/SCRIPT's ``main(ARGS)`` in this process, from
     the repository's folder (what ``python benchmarks/SCRIPT ARGS`` runs, but for its
     ``if __name__ == "__main__"`` line): its stdout. The benchmarks' folder is on
-    ``sys.path`` meanwhile (as for a script), and its modules are forgotten afterwards."""
+    ``sys.path`` meanwhile (as for a script), and its modules are forgotten afterwards
+    (:func:`bench_module`)."""
     monkeypatch.chdir(REPO)
-    monkeypatch.setattr(sys, "path", [str(BENCHMARKS), *sys.path])  # restored after
-    before = set(sys.modules)
 
     def run(script, *args):
         spec = importlib.util.spec_from_file_location(f"_bench_{Path(script).stem}",
@@ -50,23 +62,7 @@ def bench_main(capsys, monkeypatch):
         assert code in (None, 0), code
         return capsys.readouterr().out
 
-    yield run
-    for name in set(sys.modules) - before:
-        if str(getattr(sys.modules[name], "__file__", "") or "").startswith(str(BENCHMARKS)):
-            del sys.modules[name]
-
-
-@pytest.fixture
-def bench_module(monkeypatch):
-    """``bench_module(NAME)``: the module benchmarks/NAME.py, imported as a script's
-    folder allows (on ``sys.path`` meanwhile); the benchmarks' modules imported through
-    it are forgotten afterwards."""
-    monkeypatch.syspath_prepend(str(BENCHMARKS))  # restored after
-    before = set(sys.modules)
-    yield importlib.import_module
-    for name in set(sys.modules) - before:
-        if name.startswith("bench_"):
-            del sys.modules[name]
+    return run
 
 
 @pytest.fixture(scope="module")

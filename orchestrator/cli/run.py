@@ -263,13 +263,7 @@ def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", worker
             err(f"error: cannot write the results to {out_dir}: {exc}")
             sys.exit(EXIT_RUN_FAILED)
     signum = requested()
-    if signum is not None and shown:  # after the report: nothing was left undone
-        for text in res.plot_errors:
-            err(f"error: plot {text}")
-        err(f"error: {file}: interrupted after its report: every case and the summary are "
-             f"written ({len(res.paths)} files in {out_dir})")
-        sys.exit(exit_code_for_signal(signum))
-    if signum is not None:
+    if signum is not None and not shown:  # before the report: cases were left undone
         stopped = res.summary[res.summary["status"] == "interrupted"]
         where = "; ".join(f"case {r.case}: {r.message}" for r in stopped.itertuples())
         err(f"error: {file}: interrupted: {len(res.summary)} of {len(exp.cases)} case(s) "
@@ -277,9 +271,13 @@ def _run_experiment(file, exp, out_dir, fmt, quiet, executor="processes", worker
              f"{len(exp.cases) - len(res.summary)} not run; their summary and "
              f"{len(res.paths)} files are in {out_dir} (--resume runs the rest)")
         sys.exit(exit_code_for_signal(signum))
-    failed = res.summary[res.summary["status"] != "ok"]
     for text in res.plot_errors:
         err(f"error: plot {text}")
+    if signum is not None:  # after the report: nothing was left undone
+        err(f"error: {file}: interrupted after its report: every case and the summary are "
+             f"written ({len(res.paths)} files in {out_dir})")
+        sys.exit(exit_code_for_signal(signum))
+    failed = res.summary[res.summary["status"] != "ok"]
     if not quiet or len(failed):
         click.echo(f"{len(res.paths)} files written to {out_dir}",
                    err=bool(len(failed) or res.plot_errors))

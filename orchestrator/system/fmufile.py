@@ -357,7 +357,7 @@ def fmpy_problems(path) -> list[str]:
     def problems() -> list[str]:
         try:
             return stored_problems(lambda: fmu_sha256(path), validate)
-        except Exception as exc:  # pragma: no cover - fmpy reports problems as a list
+        except Exception as exc:  # fmpy reports its own failures as problems: not this
             return [str(exc)]
 
     return list(_by_content(path, "fmpy", problems, per_path=False))
